@@ -1,0 +1,176 @@
+"""Parameters of the Linear Inverted Pendulum step-timing problem.
+
+Pure numerics: no I/O. Conventions follow ``NOTES.md`` beside the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["LipParams"]
+
+_WEIGHT_FIELDS = ("W1", "W2", "Q")
+_SCALAR_FIELDS = ("z_c", "g", "T_sd", "v_d", "T_min", "T_max", "L_max")
+
+
+def _as_weight(name: str, value: Any) -> tuple[float, float]:
+    try:
+        pair = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} must be a pair of numbers (w_x, w_xdot), got {value!r}"
+        ) from None
+    if len(pair) != 2:
+        raise ValueError(f"{name} must have exactly 2 entries (w_x, w_xdot), got {len(pair)}")
+    if not all(math.isfinite(v) for v in pair):
+        raise ValueError(f"{name} must be finite, got {pair}")
+    if any(v < 0 for v in pair):
+        raise ValueError(f"{name} must be non-negative, got {pair}")
+    if all(v == 0 for v in pair):
+        raise ValueError(f"{name} must not be all zero, got {pair}")
+    return (pair[0], pair[1])
+
+
+@dataclass(frozen=True)
+class LipParams:
+    r"""Robot and gait parameters of the step-timing problem (immutable).
+
+    The defaults are the paper's setup (Hu et al. 2018, Sec. IV).
+
+    Parameters
+    ----------
+    z_c : float
+        CoM height [m]; :math:`T_c = \sqrt{z_c / g}`.
+    g : float
+        Gravity [m/s^2].
+    T_sd : float
+        Desired step duration [s].
+    v_d : float
+        Desired CoM velocity at the end of a step [m/s] (the paper's
+        :math:`\dot x_d`).
+    T_min, T_max : float
+        Bounds on the step durations [s]: :math:`T_{min} \le T_{s1} \le
+        T_{max}` and :math:`\max(T_{min} - T_{elap}, 0) \le T_{s0} \le T_{max}`.
+        ``T_min == T_max`` (a fixed step duration) is allowed.
+    L_max : float
+        Bound on the next foothold relative to the CoM, :math:`|p| \le
+        L_{max}` [m].
+    W1, W2 : pair of float
+        Diagonal weights :math:`(w_x, w_{\dot x})` of the end-of-step error of
+        the current and of the next step, in 1/m^2 and s^2/m^2.
+    Q : pair of float or None
+        Weights of the least-squares foothold of the sequential approach
+        (paper eq. p_ls); ``None`` means ``Q = W2``.
+
+    Attributes
+    ----------
+    T_c : float
+        Pendulum time constant :math:`\sqrt{z_c/g}` [s].
+    x_d : tuple of float
+        Desired end-of-step state
+        :math:`(T_c \tanh(T_{sd} / 2T_c)\, v_d,\; v_d)` [m, m/s] (paper eq. Xd).
+    """
+
+    z_c: float = 1.0
+    g: float = 9.81
+    T_sd: float = 0.8
+    v_d: float = 1.0
+    T_min: float = 0.6
+    T_max: float = 2.0
+    L_max: float = 0.5
+    W1: tuple[float, float] = (1.0, 1.0)
+    W2: tuple[float, float] = (1.0, 1.0)
+    Q: tuple[float, float] | None = None
+    T_c: float = field(init=False, repr=False, compare=False)
+    x_d: tuple[float, float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name in _SCALAR_FIELDS:
+            raw = getattr(self, name)
+            if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating, np.integer)):
+                raise ValueError(f"{name} must be a number, got {raw!r}")
+            value = float(raw)
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value}")
+            object.__setattr__(self, name, value)
+        for name, rule in (
+            ("z_c", self.z_c > 0),
+            ("g", self.g > 0),
+            ("T_sd", self.T_sd > 0),
+            ("T_min", self.T_min > 0),
+            ("L_max", self.L_max > 0),
+        ):
+            if not rule:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.T_min > self.T_max:
+            raise ValueError(
+                f"T_min must be <= T_max, got T_min={self.T_min} > T_max={self.T_max}"
+            )
+        for name in _WEIGHT_FIELDS:
+            raw = getattr(self, name)
+            if name == "Q" and raw is None:
+                continue
+            object.__setattr__(self, name, _as_weight(name, raw))
+        T_c = math.sqrt(self.z_c / self.g)
+        object.__setattr__(self, "T_c", T_c)
+        object.__setattr__(
+            self, "x_d", (T_c * math.tanh(self.T_sd / (2.0 * T_c)) * self.v_d, self.v_d)
+        )
+
+    @property
+    def Q_eff(self) -> tuple[float, float]:
+        """The foothold weights actually used: ``Q``, or ``W2`` when ``Q`` is None."""
+        return self.W2 if self.Q is None else self.Q
+
+    def to_dict(self) -> dict[str, Any]:
+        """The constructor's fields as plain JSON/TOML-compatible values."""
+        out: dict[str, Any] = {name: getattr(self, name) for name in _SCALAR_FIELDS}
+        out["W1"] = list(self.W1)
+        out["W2"] = list(self.W2)
+        out["Q"] = None if self.Q is None else list(self.Q)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LipParams:
+        """Inverse of :meth:`to_dict`; unknown keys are a ``ValueError``."""
+        allowed = set(_SCALAR_FIELDS) | set(_WEIGHT_FIELDS)
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise ValueError(
+                f"unknown parameter(s) {unknown}; allowed: {sorted(allowed)}"
+            )
+        kwargs = dict(data)
+        for name in _WEIGHT_FIELDS:
+            if kwargs.get(name) is not None:
+                kwargs[name] = tuple(kwargs[name])
+        return cls(**kwargs)
+
+    def as_array(self) -> np.ndarray:
+        """Packed float64 vector that the compiled kernels take.
+
+        Layout: ``[T_c, x_d, v_d, T_min, T_max, L_max, W1x, W1v, W2x, W2v, Qx, Qv,
+        T_sd]``.
+        """
+        q = self.Q_eff
+        return np.array(
+            [
+                self.T_c,
+                self.x_d[0],
+                self.x_d[1],
+                self.T_min,
+                self.T_max,
+                self.L_max,
+                self.W1[0],
+                self.W1[1],
+                self.W2[0],
+                self.W2[1],
+                q[0],
+                q[1],
+                self.T_sd,
+            ],
+            dtype=np.float64,
+        )

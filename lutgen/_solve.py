@@ -1,0 +1,273 @@
+r"""Public solvers: the holistic (global) and the sequential approach.
+
+Pure numerics: no I/O.
+
+The plan ``v = (T_s0, T_s1, p)`` of the paper minimises (holistic) or
+approximates (sequential) the objective
+
+.. math::
+
+    J = \lVert x_1 - x_d \rVert^2_{W_1} + \lVert x_2 - x_d \rVert^2_{W_2},
+
+    x_1 = \begin{bmatrix} C_0 & T_c S_0 \\ S_0/T_c & C_0 \end{bmatrix} x_0,
+    \qquad
+    x_2 = \begin{bmatrix} -C_1 \\ -S_1/T_c \end{bmatrix} p
+        + \begin{bmatrix} T_c S_1 \\ C_1 \end{bmatrix} \dot x_1,
+
+with :math:`C_i = \cosh(T_{si}/T_c)`, :math:`S_i = \sinh(T_{si}/T_c)`, over
+the box :math:`\max(T_{min} - T_{elap}, 0) \le T_{s0} \le T_{max}`,
+:math:`T_{min} \le T_{s1} \le T_{max}`, :math:`|p| \le L_{max}`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _kernels
+from ._params import LipParams
+
+__all__ = [
+    "Plan",
+    "PlanBatch",
+    "solve_holistic",
+    "solve_sequential",
+    "solve_holistic_batch",
+    "solve_sequential_batch",
+    "plan_cost",
+    "T_s0_lower_bound",
+]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One step-timing plan.
+
+    Attributes
+    ----------
+    T_s0 : float
+        Remaining duration of the current step [s].
+    T_s1 : float
+        Duration of the next step [s].
+    p : float
+        Next foothold relative to the CoM at touchdown (foot minus CoM) [m].
+    cost : float
+        Holistic objective :math:`|x_1 - x_d|^2_{W1} + |x_2 - x_d|^2_{W2}` of
+        this plan, for either solver, so that plans compare directly.
+    x_end : tuple of float
+        ``(x, xdot)`` at the end of the current step, current stance frame
+        [m, m/s].
+    x_next : tuple of float
+        ``(x, xdot)`` at the end of the next step, next stance frame [m, m/s].
+    """
+
+    T_s0: float
+    T_s1: float
+    p: float
+    cost: float
+    x_end: tuple[float, float]
+    x_next: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PlanBatch:
+    """Plans for many states; every attribute is an array of shape ``(n,)``.
+
+    Attributes
+    ----------
+    T_s0, T_s1, p, cost : ndarray
+        As in :class:`Plan`.
+    """
+
+    T_s0: NDArray[np.float64]
+    T_s1: NDArray[np.float64]
+    p: NDArray[np.float64]
+    cost: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return int(self.T_s0.shape[0])
+
+    def __getitem__(self, i: int) -> tuple[float, float, float, float]:
+        return (float(self.T_s0[i]), float(self.T_s1[i]), float(self.p[i]), float(self.cost[i]))
+
+
+def _check_finite_scalar(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {out}")
+    return out
+
+
+def T_s0_lower_bound(params: LipParams, t_elapsed: float | None) -> float:
+    """Lower bound of ``T_s0``: 0 for ``t_elapsed=None`` (the paper's scans),
+    else ``max(T_min - t_elapsed, 0)`` (paper eq. first_stage)."""
+    if t_elapsed is None:
+        return 0.0
+    t = _check_finite_scalar("t_elapsed", t_elapsed)
+    if t < 0:
+        raise ValueError(f"t_elapsed must be >= 0, got {t}")
+    return max(params.T_min - t, 0.0)
+
+
+def _states_array(states: ArrayLike) -> NDArray[np.float64]:
+    try:
+        arr = np.asarray(states, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError("states must be an array of numbers of shape (n, 2)") from None
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"states must have shape (n, 2), got {arr.shape}")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        rows = np.flatnonzero(bad)[:10].tolist()
+        raise ValueError(f"states must be finite; non-finite rows: {rows}")
+    return np.ascontiguousarray(arr)
+
+
+def _lower_bounds(params: LipParams, t_elapsed: ArrayLike | None, n: int) -> NDArray[np.float64]:
+    """Per-row lower bound of ``T_s0`` for a batch."""
+    if t_elapsed is None:
+        return np.zeros(n)
+    try:
+        t = np.asarray(t_elapsed, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError("t_elapsed must be None, a number or an array of shape (n,)") from None
+    if t.ndim == 0:
+        t = np.full(n, float(t))
+    if t.shape != (n,):
+        raise ValueError(f"t_elapsed must be a scalar or have shape ({n},), got {t.shape}")
+    if not np.isfinite(t).all():
+        rows = np.flatnonzero(~np.isfinite(t))[:10].tolist()
+        raise ValueError(f"t_elapsed must be finite; non-finite rows: {rows}")
+    if (t < 0).any():
+        rows = np.flatnonzero(t < 0)[:10].tolist()
+        raise ValueError(f"t_elapsed must be >= 0; negative rows: {rows}")
+    return np.ascontiguousarray(np.maximum(params.T_min - t, 0.0))
+
+
+def _end_states(
+    x: float, xdot: float, T_s0: float, T_s1: float, p: float, params: LipParams
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    Tc = params.T_c
+    C0, S0 = math.cosh(T_s0 / Tc), math.sinh(T_s0 / Tc)
+    x1 = C0 * x + Tc * S0 * xdot
+    v1 = S0 * x / Tc + C0 * xdot
+    C1, S1 = math.cosh(T_s1 / Tc), math.sinh(T_s1 / Tc)
+    return (x1, v1), (-C1 * p + Tc * S1 * v1, -S1 * p / Tc + C1 * v1)
+
+
+def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
+               t_elapsed: float | None) -> Plan:
+    params = LipParams() if params is None else params
+    if not isinstance(params, LipParams):
+        raise ValueError(f"params must be a LipParams, got {type(params).__name__}")
+    xf = _check_finite_scalar("x", x)
+    vf = _check_finite_scalar("xdot", xdot)
+    lo0 = T_s0_lower_bound(params, t_elapsed)
+    out = np.empty(4)
+    kernel = _kernels.solve_holistic_kernel if holistic else _kernels.solve_sequential_kernel
+    kernel(xf, vf, lo0, params.as_array(), out)
+    T_s0, T_s1, p, cost = (float(v) for v in out)
+    x_end, x_next = _end_states(xf, vf, T_s0, T_s1, p, params)
+    return Plan(T_s0=T_s0, T_s1=T_s1, p=p, cost=cost, x_end=x_end, x_next=x_next)
+
+
+def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
+                t_elapsed: ArrayLike | None) -> PlanBatch:
+    params = LipParams() if params is None else params
+    if not isinstance(params, LipParams):
+        raise ValueError(f"params must be a LipParams, got {type(params).__name__}")
+    arr = _states_array(states)
+    lo0 = _lower_bounds(params, t_elapsed, arr.shape[0])
+    out = np.empty((arr.shape[0], 4))
+    _kernels.solve_batch_kernel(arr, lo0, params.as_array(), holistic, out)
+    return PlanBatch(
+        T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(), cost=out[:, 3].copy()
+    )
+
+
+def solve_holistic(
+    x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None
+) -> Plan:
+    r"""Global minimiser of the holistic problem (paper eq. holistic_opt).
+
+    Parameters
+    ----------
+    x : float
+        CoM position relative to the stance foot [m].
+    xdot : float
+        CoM velocity [m/s].
+    params : LipParams, optional
+        Problem parameters; the paper's setup by default.
+    t_elapsed : float or None
+        Time already spent in the current step [s]. ``None`` uses the paper's
+        scan bound :math:`0 \le T_{s0} \le T_{max}`; a number uses
+        :math:`\max(T_{min} - t_{elapsed}, 0) \le T_{s0} \le T_{max}`.
+
+    Returns
+    -------
+    Plan
+        The global optimum over the box (see ``docs/solvers.md`` for why it
+        is global and how that is tested).
+
+    Raises
+    ------
+    ValueError
+        Non-finite ``x``, ``xdot`` or ``t_elapsed``, or negative ``t_elapsed``.
+
+    Examples
+    --------
+    >>> plan = solve_holistic(0.04, -0.12)      # paper Table I
+    >>> round(plan.T_s0, 3), round(plan.T_s1, 3), round(plan.p, 3)
+    (1.891, 0.795, 0.266)
+    """
+    return _solve_one(True, x, xdot, params, t_elapsed)
+
+
+def solve_sequential(
+    x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None
+) -> Plan:
+    r"""The paper's sequential approach (Alg. 1), each stage solved exactly.
+
+    Stage 1 minimises :math:`|x_1 - x_d|^2_{W1}` over ``T_s0``; stage 2
+    minimises :math:`|x_2 - x_d|^2_{W2}` over ``T_s1`` with ``p`` the
+    ``Q``-weighted least-squares foothold clipped to :math:`[-L_{max},
+    L_{max}]`. Arguments as in :func:`solve_holistic`; ``cost`` is the
+    holistic objective of the resulting plan.
+    """
+    return _solve_one(False, x, xdot, params, t_elapsed)
+
+
+def solve_holistic_batch(
+    states: ArrayLike, params: LipParams | None = None, t_elapsed: ArrayLike | None = None
+) -> PlanBatch:
+    """:func:`solve_holistic` for every row of ``states`` (shape ``(n, 2)``).
+
+    ``t_elapsed`` is ``None``, a scalar, or an array of shape ``(n,)``.
+    Results equal the scalar solver's.
+    """
+    return _solve_many(True, states, params, t_elapsed)
+
+
+def solve_sequential_batch(
+    states: ArrayLike, params: LipParams | None = None, t_elapsed: ArrayLike | None = None
+) -> PlanBatch:
+    """:func:`solve_sequential` for every row of ``states`` (shape ``(n, 2)``)."""
+    return _solve_many(False, states, params, t_elapsed)
+
+
+def plan_cost(
+    x: float, xdot: float, T_s0: float, T_s1: float, p: float, params: LipParams | None = None
+) -> float:
+    """Holistic objective of an arbitrary plan (for checking other solvers)."""
+    params = LipParams() if params is None else params
+    return float(_kernels.plan_cost(float(x), float(xdot), float(T_s0), float(T_s1), float(p),
+                                    params.as_array()))

@@ -1,0 +1,105 @@
+"""The ``lutgen`` command: solve a state, generate a policy table, inspect one."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from ._params import LipParams
+from ._solve import solve_holistic, solve_sequential
+
+_DESCRIPTION = """\
+Step timing and foot placement for dynamic walking (Linear Inverted Pendulum).
+
+  lutgen solve X XDOT            optimal plan for one CoM state
+  lutgen generate CONFIG --out T build a policy table (a zarr store)
+  lutgen info TABLE              parameters, grid, status and provenance
+  lutgen plot TABLE --out DIR    state-space maps of a table
+
+Run 'lutgen COMMAND --help' for the options of each command.
+"""
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    params = LipParams()
+    if args.config is not None:
+        from ._config import load_config
+
+        params = load_config(args.config).params
+    solver = solve_holistic if args.approach == "holistic" else solve_sequential
+    plan = solver(args.x, args.xdot, params, t_elapsed=args.t_elapsed)
+    if args.json:
+        print(json.dumps({
+            "approach": args.approach, "x": args.x, "xdot": args.xdot,
+            "t_elapsed": args.t_elapsed, "T_s0": plan.T_s0, "T_s1": plan.T_s1, "p": plan.p,
+            "cost": plan.cost, "x_end": list(plan.x_end), "x_next": list(plan.x_next),
+        }))
+    else:
+        print(f"{args.approach} plan for x = {args.x:g} m, xdot = {args.xdot:g} m/s"
+              + ("" if args.t_elapsed is None else f", t_elapsed = {args.t_elapsed:g} s"))
+        print(f"  T_s0 = {plan.T_s0:.4f} s   (remaining duration of the current step)")
+        print(f"  T_s1 = {plan.T_s1:.4f} s   (duration of the next step)")
+        print(f"  p    = {plan.p:+.4f} m   (next foothold relative to the CoM)")
+        print(f"  cost = {plan.cost:.6g}")
+        for label, (xe, ve) in (("current", plan.x_end), ("next", plan.x_next)):
+            print(f"  end of {label + ' step:':14s} x = {xe:+.4f} m, xdot = {ve:+.4f} m/s")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lutgen", description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser(
+        "solve", help="optimal plan for one CoM state",
+        description="Solve the step-timing problem for one CoM state and print the plan. "
+        "Parameters are the paper's unless --config names a table config.",
+    )
+    p.add_argument("x", type=_finite, help="CoM position relative to the stance foot [m]")
+    p.add_argument("xdot", type=_finite, help="CoM velocity [m/s]")
+    p.add_argument("--approach", choices=["holistic", "sequential"], default="holistic",
+                   help="holistic (global optimum, default) or the paper's sequential approach")
+    p.add_argument("--t-elapsed", type=_finite, default=None, metavar="SECONDS",
+                   help="time already spent in the current step [s]; bounds T_s0 below by "
+                   "max(T_min - t_elapsed, 0). Default: the paper's scan bound T_s0 >= 0")
+    p.add_argument("--config", default=None, metavar="CONFIG.toml",
+                   help="take the [params] of a table config instead of the paper's")
+    p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
+    p.set_defaults(func=_cmd_solve)
+
+    from ._cli_table import add_commands
+
+    add_commands(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except ValueError as exc:
+        print(f"lutgen: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

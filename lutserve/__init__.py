@@ -1,0 +1,3 @@
+"""lutserve: the online policy layer over a lutgen table (and its HTTP shell)."""
+
+__all__: list[str] = []

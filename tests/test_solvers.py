@@ -1,0 +1,250 @@
+"""The solvers against the paper's tables and against brute force."""
+
+import math
+
+import numpy as np
+import pytest
+from _reference import brute_holistic, holistic_cost
+from scipy.optimize import minimize_scalar
+
+from lutgen import (
+    LipParams,
+    solve_holistic,
+    solve_holistic_batch,
+    solve_sequential,
+    solve_sequential_batch,
+)
+
+PAPER = LipParams()
+
+# Parameter sets the global check runs on: the paper's, its Table II
+# weights, and random-looking robots (short and long legs, fixed duration).
+PARAM_SETS = [
+    PAPER,
+    LipParams(W1=(10.0, 1.0), W2=(10.0, 1.0)),
+    LipParams(z_c=0.6, T_sd=0.5, v_d=0.6, T_min=0.3, T_max=1.2, L_max=0.35,
+              W1=(30.0, 2.0), W2=(5.0, 0.5)),
+    LipParams(z_c=1.2, T_sd=1.0, v_d=-0.4, T_min=0.4, T_max=2.5, L_max=0.7,
+              W1=(0.2, 8.0), W2=(40.0, 1.0)),
+    LipParams(T_min=0.8, T_max=0.8),
+]
+
+
+# --- The paper's numbers (NOTES.md, paper Tables I and II) ------------------
+
+def test_table_I_left_state():
+    s = solve_holistic(0.03, -0.12)
+    assert s.T_s0 == pytest.approx(0.311, abs=1e-3)  # paper prints 0.309
+    assert s.T_s1 == pytest.approx(2.000, abs=1e-3)
+    assert s.p == pytest.approx(-0.025, abs=1e-3)
+
+
+def test_table_I_right_state():
+    s = solve_holistic(0.04, -0.12)
+    assert s.T_s0 == pytest.approx(1.891, abs=1e-3)
+    assert s.T_s1 == pytest.approx(0.795, abs=1e-3)
+    assert s.p == pytest.approx(0.266, abs=1e-3)
+
+
+def test_table_II_holistic():
+    P = LipParams(W1=(10.0, 1.0), W2=(10.0, 1.0))
+    s = solve_holistic(0.35, -1.90, P)
+    assert (s.T_s0, s.T_s1, s.p) == pytest.approx((0.17, 2.00, -0.50), abs=5e-3)
+    assert s.x_end == pytest.approx((0.06, -1.56), abs=5e-3)
+    assert s.x_next == pytest.approx((0.29, 0.91), abs=5e-3)
+    # NOTES.md: the optimum is J = 7.0321; a plan 5e-4 worse ends at 0.921.
+    assert s.cost == pytest.approx(7.0321, abs=1e-4)
+
+
+def test_table_II_sequential():
+    P = LipParams(W1=(58.0, 1.0), W2=(58.0, 1.0))
+    s = solve_sequential(0.35, -1.90, P)
+    assert (s.T_s0, s.T_s1, s.p) == pytest.approx((0.08, 0.60, -0.50), abs=5e-3)
+    assert s.x_end == pytest.approx((0.21, -1.69), abs=5e-3)
+    assert s.x_next[0] == pytest.approx(-0.05, abs=5e-3)
+    assert s.x_next[1] == pytest.approx(-0.66, abs=1e-2)
+
+
+# --- Global optimality against brute force ----------------------------------
+
+def _random_states(rng, n):
+    return np.column_stack([rng.uniform(-0.55, 0.55, n), rng.uniform(-2.2, 2.2, n)])
+
+
+@pytest.mark.parametrize("k", range(len(PARAM_SETS)))
+@pytest.mark.parametrize("with_elapsed", [False, True])
+def test_holistic_is_global(k, with_elapsed):
+    P = PARAM_SETS[k]
+    rng = np.random.default_rng(100 + k)
+    for x, xd in _random_states(rng, 12):
+        t_el = float(rng.uniform(0, P.T_max)) if with_elapsed else None
+        lo0 = 0.0 if t_el is None else max(P.T_min - t_el, 0.0)
+        s = solve_holistic(x, xd, P, t_elapsed=t_el)
+        ref = brute_holistic(x, xd, P, lo0)
+        assert s.cost <= ref * (1 + 1e-9) + 1e-12, (x, xd, t_el, s, ref)
+        # the reported cost is the plan's true cost and the plan is feasible
+        assert s.cost == pytest.approx(holistic_cost(x, xd, s.T_s0, s.T_s1, s.p, P), rel=1e-12)
+        assert lo0 - 1e-12 <= s.T_s0 <= P.T_max + 1e-12
+        assert P.T_min - 1e-12 <= s.T_s1 <= P.T_max + 1e-12
+        assert abs(s.p) <= P.L_max + 1e-15
+
+
+def test_holistic_beats_or_equals_sequential_everywhere():
+    rng = np.random.default_rng(7)
+    st = _random_states(rng, 2000)
+    for P in PARAM_SETS[:3]:
+        h = solve_holistic_batch(st, P)
+        s = solve_sequential_batch(st, P)
+        assert np.all(h.cost <= s.cost * (1 + 1e-9) + 1e-12)
+
+
+def test_the_sharp_state_of_notes():
+    """NOTES.md: a plan 5e-4 worse than the optimum ends the next step at
+    xdot = 0.921 instead of 0.915; the global solve must find the 0.915 one."""
+    P = LipParams(W1=(10.0, 1.0), W2=(10.0, 1.0))
+    s = solve_holistic(0.35, -1.90, P)
+    assert s.x_next[1] == pytest.approx(0.915, abs=1e-3)
+
+
+def test_clipped_foothold_is_exact_for_fixed_durations():
+    """For fixed durations J is a convex quadratic in p: the clipped
+    least-squares foothold beats every p on a dense grid."""
+    rng = np.random.default_rng(3)
+    P = PARAM_SETS[2]
+    ps = np.linspace(-P.L_max, P.L_max, 20001)
+    for _ in range(20):
+        x, xd = rng.uniform(-0.5, 0.5), rng.uniform(-2, 2)
+        T0, T1 = rng.uniform(0, P.T_max), rng.uniform(P.T_min, P.T_max)
+        from _reference import _objective
+
+        J_clip, _ = _objective(x, xd, np.float64(T0), np.float64(T1), P)
+        J_grid = min(holistic_cost(x, xd, T0, T1, p, P) for p in ps[::50])
+        J_dense = _objective(x, xd, np.float64(T0), np.full_like(ps, T1), P, p=ps)[0].min()
+        assert J_clip <= min(J_grid, J_dense) * (1 + 1e-12) + 1e-14
+
+
+# --- The sequential approach: each stage exact --------------------------------
+
+@pytest.mark.parametrize("k", range(len(PARAM_SETS)))
+def test_sequential_stages_are_exact(k):
+    P = PARAM_SETS[k]
+    Tc, (xdes, vdes) = P.T_c, P.x_d
+    rng = np.random.default_rng(200 + k)
+    for x, xd in _random_states(rng, 15):
+        s = solve_sequential(x, xd, P)
+
+        def stage1(T0, x=x, xd=xd):
+            C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
+            return (P.W1[0] * (C0 * x + Tc * S0 * xd - xdes) ** 2
+                    + P.W1[1] * (S0 * x / Tc + C0 * xd - vdes) ** 2)
+
+        grid = np.linspace(0, P.T_max, 4001)
+        best = min(stage1(t) for t in grid)
+        best = min(best, minimize_scalar(stage1, bounds=(0, P.T_max), method="bounded").fun)
+        assert stage1(s.T_s0) <= best * (1 + 1e-9) + 1e-12
+
+        v1 = s.x_end[1]
+        q = P.Q_eff
+
+        def stage2(T1, v1=v1, q=q):
+            C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
+            e0, e1 = Tc * S1 * v1 - xdes, C1 * v1 - vdes
+            p = (q[0] * C1 * e0 + q[1] * S1 / Tc * e1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
+            p = min(max(p, -P.L_max), P.L_max)
+            return (P.W2[0] * (e0 - C1 * p) ** 2 + P.W2[1] * (e1 - S1 * p / Tc) ** 2), p
+
+        grid1 = np.linspace(P.T_min, P.T_max, 4001)
+        best2 = min(stage2(t)[0] for t in grid1)
+        got, p_got = stage2(s.T_s1)
+        assert got <= best2 * (1 + 1e-9) + 1e-12
+        assert s.p == pytest.approx(p_got, abs=1e-12)
+
+
+def test_sequential_with_distinct_Q_uses_Q_for_the_foothold():
+    # A fixed next-step duration, so that the foothold cannot reach x_d
+    # exactly and the weights of the least squares matter.
+    P = LipParams(T_min=1.0, T_max=1.0, Q=(50.0, 0.1))
+    s = solve_sequential(-0.1, 0.8, P)
+    s_w2 = solve_sequential(-0.1, 0.8, LipParams(T_min=1.0, T_max=1.0))
+    assert s.T_s0 == s_w2.T_s0  # stage 1 does not see Q
+    Tc, (xdes, vdes), v1 = P.T_c, P.x_d, s.x_end[1]
+    C1, S1 = math.cosh(1.0 / Tc), math.sinh(1.0 / Tc)
+    e0, e1 = Tc * S1 * v1 - xdes, C1 * v1 - vdes
+    for plan, (qx, qv) in ((s, (50.0, 0.1)), (s_w2, (1.0, 1.0))):
+        p_ls = (qx * C1 * e0 + qv * S1 / Tc * e1) / (qx * C1**2 + qv * S1**2 / Tc**2)
+        assert abs(p_ls) < P.L_max and plan.p == pytest.approx(p_ls, rel=1e-12)
+    # with Q != W2 the clipped foothold is no longer the W2 optimum
+    assert s.cost > s_w2.cost
+
+
+# --- Batch equals scalar -------------------------------------------------------
+
+@pytest.mark.parametrize("holistic", [True, False])
+def test_batch_equals_scalar(holistic):
+    rng = np.random.default_rng(11)
+    st = _random_states(rng, 200)
+    t_el = rng.uniform(0, 1.0, 200)
+    P = PARAM_SETS[1]
+    batch = (solve_holistic_batch if holistic else solve_sequential_batch)(st, P, t_el)
+    one = solve_holistic if holistic else solve_sequential
+    for i in range(0, 200, 7):
+        s = one(st[i, 0], st[i, 1], P, t_elapsed=float(t_el[i]))
+        got = np.array([batch.T_s0[i], batch.T_s1[i], batch.p[i], batch.cost[i]])
+        assert got == pytest.approx([s.T_s0, s.T_s1, s.p, s.cost], rel=1e-9, abs=1e-12)
+    scalar_t = (solve_holistic_batch if holistic else solve_sequential_batch)(st[:5], P, 0.2)
+    for i in range(5):
+        s = one(st[i, 0], st[i, 1], P, t_elapsed=0.2)
+        assert scalar_t.T_s0[i] == pytest.approx(s.T_s0, rel=1e-9)
+
+
+def test_t_elapsed_bound_is_respected():
+    P = PAPER
+    # a state whose unconstrained optimum steps at once (T_s0 = 0)
+    s = solve_holistic(-0.2, -1.0, P)
+    assert s.T_s0 < 0.1
+    s2 = solve_holistic(-0.2, -1.0, P, t_elapsed=0.25)
+    assert s2.T_s0 >= P.T_min - 0.25 - 1e-12
+    s3 = solve_holistic(-0.2, -1.0, P, t_elapsed=5.0)
+    assert s3.T_s0 == pytest.approx(s.T_s0)
+
+
+def test_empty_batch():
+    b = solve_holistic_batch(np.empty((0, 2)))
+    assert len(b) == 0 and b.T_s0.shape == (0,)
+
+
+# --- Bad input ------------------------------------------------------------------
+
+@pytest.mark.parametrize("solver", [solve_holistic, solve_sequential])
+@pytest.mark.parametrize(
+    "args, kwargs, words",
+    [
+        ((float("nan"), 0.0), {}, "x must be finite"),
+        ((0.0, float("inf")), {}, "xdot must be finite"),
+        (("a", 0.0), {}, "x must be a finite number"),
+        ((0.0, 0.0), {"t_elapsed": -0.1}, "t_elapsed must be >= 0"),
+        ((0.0, 0.0), {"t_elapsed": float("nan")}, "t_elapsed must be finite"),
+        ((0.0, 0.0, "paper"), {}, "params must be a LipParams"),
+    ],
+)
+def test_bad_scalar_input(solver, args, kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        solver(*args, **kwargs)
+
+
+@pytest.mark.parametrize("solver", [solve_holistic_batch, solve_sequential_batch])
+@pytest.mark.parametrize(
+    "states, t_el, words",
+    [
+        ([[0.0, 0.0], [np.nan, 0.0]], None, r"non-finite rows: \[1\]"),
+        ([[0.0, 0.0, 0.0]], None, "shape"),
+        ([0.0, 0.0], None, "shape"),
+        ([["a", "b"]], None, "states must be an array of numbers"),
+        ([[0.0, 0.0]] * 3, [0.1, 0.2], r"shape \(3,\)"),
+        ([[0.0, 0.0]] * 2, [0.1, -0.2], r"negative rows: \[1\]"),
+        ([[0.0, 0.0]] * 2, [0.1, np.inf], r"non-finite rows: \[1\]"),
+    ],
+)
+def test_bad_batch_input(solver, states, t_el, words):
+    with pytest.raises(ValueError, match=words):
+        solver(states, None, t_el)
