@@ -1,0 +1,172 @@
+"""The batch job: run the holistic solver over the grid, chunk by chunk.
+
+Local processes (``workers``) or an existing Dask cluster (``scheduler``).
+Each chunk is computed, written whole, then marked done, so that a killed
+run resumes where it stopped and ends bit-identical to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from ._config import TableConfig
+from ._store import create_or_resume, done_chunks, mark_complete, write_tile
+from ._tile import chunk_grid, compute_tile
+
+__all__ = ["GenerateSummary", "generate"]
+
+
+@dataclass(frozen=True)
+class GenerateSummary:
+    """What a run did.
+
+    Attributes
+    ----------
+    states : int
+        Grid points in the table.
+    chunks : int
+        Chunks in the table.
+    computed, resumed : int
+        Chunks computed in this run, and chunks found done and skipped.
+    seconds : float
+        Wall time of this run.
+    """
+
+    states: int
+    chunks: int
+    computed: int
+    resumed: int
+    seconds: float
+
+    def line(self) -> str:
+        rate = self.states * self.computed / max(self.chunks, 1) / max(self.seconds, 1e-9)
+        return (f"{self.states} states in {self.chunks} chunks: {self.computed} computed, "
+                f"{self.resumed} resumed, {self.seconds:.1f} s, {rate:,.0f} states/s")
+
+
+def _work(cfg_dict: dict[str, Any], path: str, index: tuple[int, int]) -> tuple[int, int]:
+    """One unit of work, run in a worker process or on a Dask worker."""
+    from ._config import parse_config
+
+    cfg = parse_config(cfg_dict)
+    write_tile(path, compute_tile(cfg, index))
+    return index
+
+
+def _progress(total: int, initial: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="chunk", desc="generate",
+                dynamic_ncols=True, file=sys.stderr)
+
+
+def _run_local(todo: list[tuple[int, int]], cfg: dict[str, Any], path: str,
+               workers: int) -> Iterator[tuple[int, int]]:
+    if workers == 1:
+        for idx in todo:
+            yield _work(cfg, path, idx)
+        return
+    # spawn: workers start clean (no inherited threads or locks)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(_work, cfg, path, idx) for idx in todo]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+def _connect(scheduler: str) -> Any:
+    try:
+        from distributed import Client
+    except ImportError:
+        raise RuntimeError(
+            "--scheduler needs dask.distributed: pip install 'steptiming-lut[distributed]'"
+        ) from None
+    try:
+        return Client(scheduler, timeout="5s")
+    except (OSError, ValueError, TypeError) as exc:
+        raise RuntimeError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+
+
+def _run_dask(todo: list[tuple[int, int]], cfg: dict[str, Any], path: str,
+              client: Any) -> Iterator[tuple[int, int]]:
+    from distributed import as_completed as dask_completed
+
+    with client:
+        futures = [client.submit(_work, cfg, path, idx, pure=False) for idx in todo]
+        for fut in dask_completed(futures):
+            yield fut.result()
+
+
+def generate(
+    cfg: TableConfig,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    overwrite: bool = False,
+    progress: bool | None = None,
+    version: str = "0",
+    on_chunk: Callable[[tuple[int, int]], None] | None = None,
+) -> GenerateSummary:
+    """Build (or finish) the table of ``cfg`` at ``out``.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local worker processes; default: the machine's cores. Ignored with
+        ``scheduler``.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://HOST:PORT``); the store
+        path must be visible to its workers.
+    overwrite : bool
+        Replace an existing store made from another config.
+    progress : bool, optional
+        Show a progress bar; default: when stderr is a terminal.
+    """
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    t0 = time.perf_counter()
+    path = str(Path(out))
+    # reach the cluster before touching the store, so a bad address changes nothing
+    client = _connect(scheduler) if scheduler else None
+    try:
+        group, _ = create_or_resume(path, cfg, overwrite=overwrite, version=version)
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
+    all_chunks = chunk_grid(cfg)
+    done = done_chunks(group)
+    todo = [idx for idx in all_chunks if not done[idx]]
+    resumed = len(all_chunks) - len(todo)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    bar = _progress(len(all_chunks), resumed, progress)
+    cfg_dict = cfg.to_dict()
+    n_workers = workers or os.cpu_count() or 1
+    runner = (_run_dask(todo, cfg_dict, path, client) if client is not None
+              else _run_local(todo, cfg_dict, path, min(n_workers, max(len(todo), 1))))
+    try:
+        for idx in runner:
+            if bar is not None:
+                bar.update(1)
+            if on_chunk is not None:
+                on_chunk(idx)
+    finally:
+        if bar is not None:
+            bar.close()
+    if not done_chunks(group).all():
+        raise RuntimeError(f"{path}: some chunks were not written; run the same command again")
+    mark_complete(group)
+    nx, nv = cfg.shape
+    return GenerateSummary(states=nx * nv, chunks=len(all_chunks), computed=len(todo),
+                           resumed=resumed, seconds=time.perf_counter() - t0)

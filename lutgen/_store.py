@@ -1,0 +1,218 @@
+"""The table's zarr v3 store: layout, metadata, chunk writes and status.
+
+Layout (a zarr v3 group, readable by plain zarr and ``xarray.open_zarr``):
+
+- ``x``, ``xdot``: 1-D coordinates.
+- ``T_s0``, ``T_s1``, ``p``, ``cost``: float64 on the grid points,
+  ``dimension_names = ("x", "xdot")``.
+- ``flag``: uint8 bits per grid cell (the cell between points ``i, i+1`` and
+  ``j, j+1``), ``dimension_names = ("x_cell", "xdot_cell")``; ``centre_cost``
+  the holistic optimum at each cell centre.
+- ``done``: one uint8 per chunk, written after the chunk's data; the
+  resume marker.
+- group attributes: ``schema_version``, ``lutgen_version``, ``params``,
+  ``grid``, ``chunks``, ``config_hash``, ``table_hash``, ``flag_rule``,
+  ``complete``, ``provenance``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import platform
+import shutil
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zarr
+
+from ._config import TableConfig
+from ._tile import (
+    FLAG_CRITICAL_LINE,
+    FLAG_FOOTHOLD_BOUND,
+    FLAG_REGRET,
+    REGRET_ABS,
+    REGRET_REL,
+    Tile,
+)
+
+__all__ = ["SCHEMA_VERSION", "StoreError", "array", "create_or_resume", "write_tile", "done_chunks",
+           "mark_complete", "read_attrs"]
+
+SCHEMA_VERSION = 1
+
+_DATA = {
+    "T_s0": ("s", "remaining duration of the current step"),
+    "T_s1": ("s", "duration of the next step"),
+    "p": ("m", "next foothold relative to the CoM at touchdown (foot minus CoM)"),
+    "cost": ("1", "holistic objective |x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 of the plan"),
+}
+
+
+class StoreError(RuntimeError):
+    """A store that cannot be used as asked (wrong config, not a table, ...)."""
+
+
+def _flag_rule() -> dict[str, Any]:
+    return {
+        "bits": {
+            "critical_line": FLAG_CRITICAL_LINE,
+            "foothold_bound": FLAG_FOOTHOLD_BOUND,
+            "regret": FLAG_REGRET,
+        },
+        "critical_line": "the cell's corners straddle (or touch) x = -T_c * xdot",
+        "foothold_bound": "the corners differ in which foothold bound |p| = L_max is active",
+        "regret": "bilinear plan at the cell centre costs more than "
+                  f"(1 + {REGRET_REL}) * optimum + {REGRET_ABS}",
+        "regret_rel": REGRET_REL,
+        "regret_abs": REGRET_ABS,
+    }
+
+
+def _n_chunks(cfg: TableConfig) -> tuple[int, int]:
+    (nx, nv), (cx, cv) = cfg.shape, cfg.chunks
+    return (nx + cx - 1) // cx, (nv + cv - 1) // cv
+
+
+def read_attrs(path: str | Path) -> dict[str, Any]:
+    """Group attributes of a store; :class:`StoreError` if it is not a table."""
+    try:
+        group = zarr.open_group(store=str(path), mode="r")
+    except (FileNotFoundError, zarr.errors.GroupNotFoundError, ValueError) as exc:
+        raise StoreError(f"{path}: not a zarr group ({exc.__class__.__name__})") from None
+    attrs = dict(group.attrs)
+    if "schema_version" not in attrs:
+        raise StoreError(f"{path}: a zarr group, but not a lutgen table (no schema_version)")
+    return attrs
+
+
+def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
+                     version: str) -> tuple[zarr.Group, bool]:
+    """Open the store for writing; returns ``(group, resumed)``.
+
+    A store made from another config is refused unless ``overwrite``.
+    """
+    p = Path(path)
+    if p.exists() and overwrite:
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    if p.exists():
+        try:
+            attrs = read_attrs(p)
+        except StoreError:
+            if p.is_dir() and not any(p.iterdir()):
+                attrs = None
+            else:
+                raise StoreError(
+                    f"{p} exists and is not a lutgen table; choose another --out or pass "
+                    "--overwrite to replace it") from None
+        if attrs is not None:
+            if attrs.get("config_hash") != cfg.config_hash():
+                raise StoreError(
+                    f"{p} was made from a different config (config_hash "
+                    f"{str(attrs.get('config_hash'))[:12]}... != {cfg.config_hash()[:12]}...); "
+                    "pass --overwrite to replace it, or choose another --out")
+            group = zarr.open_group(store=str(p), mode="r+")
+            _ensure_arrays(group, cfg)
+            return group, True
+    group = zarr.open_group(store=str(p), mode="w")
+    # metadata first, marked incomplete, so a crash leaves a store that says so
+    group.attrs.update({
+        "schema_version": SCHEMA_VERSION,
+        "lutgen_version": version,
+        "params": cfg.params.to_dict(),
+        "grid": {a.name: a.to_dict() for a in cfg.axes},
+        "chunks": list(cfg.chunks),
+        "config_hash": cfg.config_hash(),
+        "table_hash": cfg.table_hash(),
+        "flag_rule": _flag_rule(),
+        "complete": False,
+        "provenance": {
+            "generator": f"lutgen {version}",
+            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "zarr": zarr.__version__,
+        },
+    })
+    _ensure_arrays(group, cfg)
+    return group, False
+
+
+def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
+    nx, nv = cfg.shape
+    existing = set(group.array_keys())
+    for ax in cfg.axes:
+        if ax.name not in existing:
+            a = group.create_array(ax.name, shape=(ax.num,), chunks=(ax.num,), dtype="f8",
+                                   dimension_names=(ax.name,),
+                                   attributes={"units": "m" if ax.name == "x" else "m/s",
+                                               "long_name": "CoM position" if ax.name == "x"
+                                               else "CoM velocity"})
+            a[:] = ax.points()
+    for name, (units, meaning) in _DATA.items():
+        if name not in existing:
+            group.create_array(name, shape=(nx, nv), chunks=cfg.chunks, dtype="f8",
+                               fill_value=np.nan, dimension_names=("x", "xdot"),
+                               attributes={"units": units, "long_name": meaning})
+    cell_chunks = cfg.chunks
+    if "flag" not in existing:
+        group.create_array("flag", shape=(nx - 1, nv - 1), chunks=cell_chunks, dtype="u1",
+                           fill_value=0, dimension_names=("x_cell", "xdot_cell"),
+                           attributes={"long_name": "interpolation-safety bits per cell",
+                                       "flag_rule": _flag_rule()})
+    if "centre_cost" not in existing:
+        group.create_array("centre_cost", shape=(nx - 1, nv - 1), chunks=cell_chunks,
+                           dtype="f8", fill_value=np.nan, dimension_names=("x_cell", "xdot_cell"),
+                           attributes={"long_name": "holistic optimum at the cell centre"})
+    if "done" not in existing:
+        group.create_array("done", shape=_n_chunks(cfg), chunks=(1, 1), dtype="u1",
+                           fill_value=0, compressors=None, dimension_names=("chunk_x",
+                                                                             "chunk_xdot"),
+                           attributes={"long_name": "1 once the chunk's data is written"})
+
+
+def array(group: zarr.Group, name: str) -> zarr.Array:
+    """The array ``name`` of a table group (a typed ``group[name]``)."""
+    node = group[name]
+    if not isinstance(node, zarr.Array):
+        raise StoreError(f"{name} in the store is a group, not an array")
+    return node
+
+
+def write_tile(path: str | Path, tile: Tile) -> None:
+    """Write one chunk's results, then its done marker (the resume point)."""
+    group = zarr.open_group(store=str(path), mode="r+")
+    for name in ("T_s0", "T_s1", "p", "cost"):
+        array(group, name)[tile.points] = getattr(tile, name)
+    if tile.flag.size:
+        array(group, "flag")[tile.cells] = tile.flag
+        array(group, "centre_cost")[tile.cells] = tile.centre_cost
+    array(group, "done")[tile.index] = 1
+
+
+def done_chunks(group: zarr.Group) -> np.ndarray:
+    """Boolean array of finished chunks; an unreadable marker counts as not done."""
+    done = array(group, "done")
+    try:
+        return np.asarray(done[...]) == 1
+    except Exception:  # a marker torn by a kill: read them one by one
+        out = np.zeros(done.shape, dtype=bool)
+        for i in range(done.shape[0]):
+            for j in range(done.shape[1]):
+                try:
+                    out[i, j] = done[i, j] == 1
+                except Exception:
+                    out[i, j] = False
+        return out
+
+
+def mark_complete(group: zarr.Group) -> None:
+    """Flag the table complete (the last write of a run) and consolidate its
+    metadata so that readers open it with one request."""
+    group.attrs["complete"] = True
+    with warnings.catch_warnings():
+        # zarr notes that consolidated metadata is an extension of v3; readers
+        # that do not know it read the plain metadata
+        warnings.simplefilter("ignore", UserWarning)
+        zarr.consolidate_metadata(group.store)

@@ -1,0 +1,47 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).parent))
+
+SMALL_TOML = """
+[params]
+W1 = [10.0, 1.0]
+W2 = [10.0, 1.0]
+
+[grid.x]
+min = -0.5
+max = 0.5
+num = {nx}
+
+[grid.xdot]
+min = -2.0
+max = 2.0
+num = {nv}
+
+[store]
+chunks = [{cx}, {cv}]
+"""
+
+
+@pytest.fixture
+def small_config(tmp_path):
+    """Write a small table config and return its path."""
+
+    def make(nx=21, nv=41, cx=8, cv=8, name="small.toml"):
+        p = tmp_path / name
+        p.write_text(SMALL_TOML.format(nx=nx, nv=nv, cx=cx, cv=cv))
+        return p
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def env():
+    """Environment for subprocesses: the project importable, no terminal bar."""
+    e = dict(os.environ)
+    e["PYTHONPATH"] = str(ROOT) + os.pathsep + e.get("PYTHONPATH", "")
+    return e

@@ -1,0 +1,171 @@
+"""The table generator: store layout, crash safety, resume, determinism."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import zarr
+
+from lutgen import LipParams, solve_holistic_batch
+from lutgen._config import load_config
+from lutgen._generate import generate
+from lutgen._store import StoreError
+from lutgen.cli import main
+
+ARRAYS = ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost")
+
+
+def _arrays(path):
+    g = zarr.open_group(str(path), mode="r")
+    return {k: np.asarray(g[k][...]) for k in ARRAYS}
+
+
+def _assert_bit_identical(a, b):
+    for k in ARRAYS:
+        assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape, k
+        assert a[k].tobytes() == b[k].tobytes(), f"{k} differs"
+
+
+def test_store_layout_and_values(small_config, tmp_path):
+    cfg = load_config(small_config())
+    out = tmp_path / "t.zarr"
+    s = generate(cfg, out, workers=1, progress=False, version="test")
+    assert s.computed == s.chunks and s.resumed == 0 and s.states == 21 * 41
+    g = zarr.open_group(str(out), mode="r")
+    attrs = dict(g.attrs)
+    assert attrs["complete"] is True and attrs["schema_version"] == 1
+    assert LipParams.from_dict(attrs["params"]) == cfg.params
+    assert attrs["grid"]["x"] == {"min": -0.5, "max": 0.5, "num": 21}
+    assert attrs["config_hash"] == cfg.config_hash() and attrs["lutgen_version"] == "test"
+    for name in ("T_s0", "T_s1", "p", "cost"):
+        assert g[name].metadata.dimension_names == ("x", "xdot")
+        assert "units" in g[name].attrs
+    assert g["x"].metadata.dimension_names == ("x",)
+    # the stored plans are the solver's
+    xs, vs = np.asarray(g["x"][:]), np.asarray(g["xdot"][:])
+    X, V = np.meshgrid(xs, vs, indexing="ij")
+    sol = solve_holistic_batch(np.column_stack([X.ravel(), V.ravel()]), cfg.params)
+    assert np.array_equal(np.asarray(g["T_s0"][...]).ravel(), sol.T_s0)
+    assert np.array_equal(np.asarray(g["cost"][...]).ravel(), sol.cost)
+    flag = np.asarray(g["flag"][...])
+    assert flag.shape == (20, 40)
+    # every cell the critical line x = -T_c xdot crosses is flagged
+    Tc = cfg.params.T_c
+    side = np.sign(X + Tc * V)
+    crossed = (side[:-1, :-1] != side[1:, 1:]) | (side[1:, :-1] != side[:-1, 1:])
+    assert np.all(flag[crossed] & 1)
+
+
+def test_readable_by_xarray(small_config, tmp_path):
+    xr = pytest.importorskip("xarray")
+    out = tmp_path / "t.zarr"
+    generate(load_config(small_config()), out, workers=1, progress=False)
+    ds = xr.open_zarr(out)
+    assert ds["T_s0"].dims == ("x", "xdot")
+    assert float(ds["x"][0]) == -0.5 and ds["T_s1"].attrs["units"] == "s"
+
+
+def test_same_config_same_arrays_whatever_workers_or_chunking(small_config, tmp_path):
+    a = tmp_path / "a.zarr"
+    b = tmp_path / "b.zarr"
+    c = tmp_path / "c.zarr"
+    generate(load_config(small_config()), a, workers=1, progress=False)
+    generate(load_config(small_config()), b, workers=2, progress=False)
+    generate(load_config(small_config(cx=5, cv=13, name="other.toml")), c, workers=2,
+             progress=False)
+    _assert_bit_identical(_arrays(a), _arrays(b))
+    _assert_bit_identical(_arrays(a), _arrays(c))
+
+
+def test_other_config_is_refused_unless_overwrite(small_config, tmp_path):
+    out = tmp_path / "t.zarr"
+    generate(load_config(small_config()), out, workers=1, progress=False)
+    other = load_config(small_config(nx=11, name="o.toml"))
+    with pytest.raises(StoreError, match="different config"):
+        generate(other, out, workers=1, progress=False)
+    assert _arrays(out)["T_s0"].shape == (21, 41)  # untouched
+    generate(other, out, workers=1, progress=False, overwrite=True)
+    assert _arrays(out)["T_s0"].shape == (11, 41)
+
+
+def test_a_foreign_directory_is_refused(small_config, tmp_path):
+    out = tmp_path / "t.zarr"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(StoreError, match="not a lutgen table"):
+        generate(load_config(small_config()), out, workers=1, progress=False)
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+def _done_count(path):
+    try:
+        g = zarr.open_group(str(path), mode="r")
+        return int((np.asarray(g["done"][...]) == 1).sum())
+    except Exception:
+        return 0
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_sigkill_then_resume_is_bit_identical(small_config, tmp_path, env, workers):
+    cfg_path = small_config(nx=61, nv=121, cx=8, cv=8)
+    ref = tmp_path / "ref.zarr"
+    generate(load_config(cfg_path), ref, workers=1, progress=False)
+    out = tmp_path / "t.zarr"
+    cmd = [sys.executable, "-m", "lutgen.cli", "generate", str(cfg_path), "--out", str(out),
+           "--workers", str(workers)]
+    kills = 0
+    for target in (3, 40):
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                start_new_session=True)
+        deadline = time.time() + 60
+        while _done_count(out) < target and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.005)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)  # the run and its workers, mid-flight
+            kills += 1
+        proc.wait()
+        if kills:
+            g = zarr.open_group(str(out), mode="r")
+            assert g.attrs["complete"] is False  # a killed table never looks whole
+    assert kills >= 1
+    done_before = _done_count(out)
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert f"{done_before} resumed" in r.stdout
+    assert zarr.open_group(str(out), mode="r").attrs["complete"] is True
+    _assert_bit_identical(_arrays(ref), _arrays(out))
+
+
+def test_cli_bad_config_writes_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[grid.x]\nmin = 1\nmax = 0\nnum = 3\n[grid.xdot]\nmin=0\nmax=1\nnum=3\n")
+    out = tmp_path / "t.zarr"
+    assert main(["generate", str(bad), "--out", str(out)]) == 2
+    assert "grid.x.min" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["--workers", "0"], ["--workers", "two"]])
+def test_cli_bad_options(small_config, tmp_path, argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["generate", str(small_config()), "--out", str(tmp_path / "t.zarr"), *argv])
+    assert exc.value.code == 2
+    assert "--workers" in capsys.readouterr().err
+    assert not (tmp_path / "t.zarr").exists()
+
+
+def test_cli_generate_info_and_refusal(small_config, tmp_path, capsys):
+    out = tmp_path / "t.zarr"
+    assert main(["generate", str(small_config()), "--out", str(out), "--workers", "1"]) == 0
+    assert "0 resumed" in capsys.readouterr().out
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "complete" in text and "grid x: 21 points" in text and "cells flagged" in text
+    assert main(["generate", str(small_config(nv=11, name="o.toml")), "--out", str(out)]) == 1
+    assert "different config" in capsys.readouterr().err
+    assert main(["info", str(tmp_path / "nothing.zarr")]) == 1
+    assert "not a zarr group" in capsys.readouterr().err
