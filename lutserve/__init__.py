@@ -1,3 +1,10 @@
-"""lutserve: the online policy layer over a lutgen table (and its HTTP shell)."""
+"""lutserve: the online policy layer over a lutgen table, and its HTTP shell.
 
-__all__: list[str] = []
+See ``docs/policy.md``.
+"""
+
+from ._policy import LiveMode, Policy, PolicyPlan, PolicyPlans
+from ._table import Table, TableError, open_table
+
+__all__ = ["LiveMode", "Policy", "PolicyPlan", "PolicyPlans", "Table", "TableError",
+           "open_table"]

@@ -45,3 +45,32 @@ def env():
     e = dict(os.environ)
     e["PYTHONPATH"] = str(ROOT) + os.pathsep + e.get("PYTHONPATH", "")
     return e
+
+
+PAPER_SMALL_TOML = """
+[grid.x]
+min = -0.5
+max = 0.5
+num = 41
+
+[grid.xdot]
+min = -2.0
+max = 2.0
+num = 81
+
+[store]
+chunks = [16, 16]
+"""
+
+
+@pytest.fixture(scope="session")
+def paper_small_table(tmp_path_factory):
+    """A complete table of the paper's setup on a coarse 41 x 81 grid."""
+    import tomllib
+
+    from lutgen._config import parse_config
+    from lutgen._generate import generate
+
+    out = tmp_path_factory.mktemp("tables") / "paper_small.zarr"
+    generate(parse_config(tomllib.loads(PAPER_SMALL_TOML)), out, workers=1, progress=False)
+    return out

@@ -1,0 +1,170 @@
+"""Multilinear interpolation on a regular N-D grid that never crosses an
+unsafe cell.
+
+Pure numerics: no I/O. The grid has ``N`` axes, each uniformly spaced (the
+generator's ``numpy.linspace``); values sit on grid points and a flag on
+every cell (the box between points ``i`` and ``i + 1`` on each axis). A query
+is answered from the ``2**N`` corners of its cell only, and only when the
+cell's flag is clear.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["REASON_CODES", "Grid", "interp_batch", "interp_point"]
+
+# Reason codes, in the documented order of precedence.
+REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
+                "elapsed_bound")
+OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND = range(6)
+
+
+class Grid:
+    """A regular grid with values on points and flags on cells.
+
+    Parameters
+    ----------
+    axes : sequence of 1-D arrays
+        Coordinates of each axis, increasing and uniformly spaced.
+    values : ndarray, shape ``(n_1, ..., n_N, K)``
+        ``K`` fields at each grid point.
+    cell_flags : ndarray of uint8, shape ``(n_1 - 1, ..., n_N - 1)``
+        Bit 1: critical line; bit 2: foothold bound; bit 4: regret (any
+        other bit counts as flagged).
+    """
+
+    def __init__(self, axes: list[np.ndarray], values: np.ndarray,
+                 cell_flags: np.ndarray) -> None:
+        self.ndim = len(axes)
+        shape = tuple(a.size for a in axes)
+        if values.shape[:-1] != shape:
+            raise ValueError(f"values shape {values.shape} does not match the axes {shape}")
+        if cell_flags.shape != tuple(n - 1 for n in shape):
+            raise ValueError(f"cell flags shape {cell_flags.shape} does not match the axes")
+        for a in axes:
+            if a.size < 2 or not np.all(np.diff(a) > 0):
+                raise ValueError("every axis needs at least 2 increasing points")
+        self.axes = [np.ascontiguousarray(a, dtype=np.float64) for a in axes]
+        self.lo = np.array([a[0] for a in axes])
+        self.hi = np.array([a[-1] for a in axes])
+        shape_c = tuple(n - 1 for n in shape)
+        step = [(a[-1] - a[0]) / (a.size - 1) for a in axes]
+        # Packed so that a compiled call takes few arguments (numba's
+        # per-argument dispatch dominates a single query):
+        # fmeta = steps, then every axis's coordinates;
+        # imeta = sizes, coordinate offsets, point strides, cell strides.
+        self.fmeta = np.ascontiguousarray(np.concatenate([step, *self.axes]))
+        offsets = self.ndim + np.concatenate([[0], np.cumsum(shape)[:-1]])
+        self.imeta = np.ascontiguousarray(np.concatenate(
+            [shape, offsets, _c_strides(shape), _c_strides(shape_c)]).astype(np.int64))
+        self.values = np.ascontiguousarray(values.reshape(-1, 3), dtype=np.float64) \
+            if values.shape[-1] == 3 else None
+        if self.values is None:
+            raise ValueError("the policy grid holds exactly 3 fields (T_s0, T_s1, p)")
+        self.flags = np.ascontiguousarray(cell_flags.reshape(-1), dtype=np.uint8)
+        for arr in (self.lo, self.hi, self.fmeta, self.imeta, self.values, self.flags):
+            arr.flags.writeable = False  # shared between threads, never written
+
+    def query_one(self, q: tuple[float, ...], lo0: float) -> tuple[float, float, float, int]:
+        """One point: ``(T_s0, T_s1, p, reason_code)``; see :meth:`query`."""
+        return interp_point(q, lo0, self.fmeta, self.imeta, self.values, self.flags)
+
+    def query(self, pts: np.ndarray, lo0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Interpolated fields and reason codes for ``pts`` of shape ``(n, N)``.
+
+        ``lo0`` is each row's lower bound on field 0 (``T_s0``), or a negative
+        number for none. Rows whose reason is not 0 have their fields set to
+        the (unsafe) plain interpolation where the point is in the domain and
+        to NaN where it is not.
+        """
+        n = pts.shape[0]
+        out = np.empty((n, 3))
+        reason = np.empty(n, dtype=np.int8)
+        interp_batch(pts, lo0, self.fmeta, self.imeta, self.values, self.flags, out, reason)
+        return out, reason
+
+
+def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
+    strides = np.ones(len(shape), dtype=np.int64)
+    for d in range(len(shape) - 2, -1, -1):
+        strides[d] = strides[d + 1] * shape[d + 1]
+    return strides
+
+
+@njit(cache=True, inline="always")
+def _interp(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    N = len(q)
+    base = 0
+    cbase = 0
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    tt = np.empty(N)
+    for d in range(N):
+        qd = q[d]
+        nd = imeta[d]
+        off = imeta[N + d]
+        first = fmeta[off]
+        last = fmeta[off + nd - 1]
+        if not (first <= qd <= last):
+            return np.nan, np.nan, np.nan, OUT_OF_DOMAIN
+        i = int(math.floor((qd - first) / fmeta[d]))
+        if i > nd - 2:
+            i = nd - 2
+        if i < 0:
+            i = 0
+        # the uniform guess can be one off by rounding; the stored
+        # coordinates decide
+        if qd < fmeta[off + i] and i > 0:
+            i -= 1
+        elif qd > fmeta[off + i + 1] and i < nd - 2:
+            i += 1
+        a = fmeta[off + i]
+        tt[d] = (qd - a) / (fmeta[off + i + 1] - a)
+        base += i * imeta[2 * N + d]
+        cbase += i * imeta[3 * N + d]
+    f = flags[cbase]
+    code = OK
+    if f & 1:
+        code = CRITICAL_LINE
+    elif f & 2:
+        code = FOOTHOLD_BOUND
+    elif f != 0:
+        code = FLAGGED_CELL
+    for c in range(1 << N):
+        w = 1.0
+        flat = base
+        for d in range(N):
+            if (c >> d) & 1:
+                w *= tt[d]
+                flat += imeta[2 * N + d]
+            else:
+                w *= 1.0 - tt[d]
+        if w != 0.0:
+            r0 += w * values[flat, 0]
+            r1 += w * values[flat, 1]
+            r2 += w * values[flat, 2]
+    if code == OK and lo0 >= 0.0 and r0 < lo0:
+        code = ELAPSED_BOUND
+    return r0, r1, r2, code
+
+
+@njit(cache=True)
+def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """One query point (a tuple of N coordinates): ``(T_s0, T_s1, p, code)``."""
+    return _interp(q, lo0, fmeta, imeta, values, flags)
+
+
+@njit(cache=True)
+def interp_batch(pts, lo0, fmeta, imeta, values, flags, out, reason):  # type: ignore[no-untyped-def]
+    """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (``(n, 3)``) and ``reason``."""
+    for r in range(pts.shape[0]):
+        a, b, c, code = _interp(pts[r], lo0[r], fmeta, imeta, values, flags)
+        out[r, 0] = a
+        out[r, 1] = b
+        out[r, 2] = c
+        reason[r] = code

@@ -1,0 +1,243 @@
+"""lutserve.Policy: table answers where safe, live solves where not."""
+
+import shutil
+import threading
+
+import numpy as np
+import pytest
+import zarr
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.interpolate import RegularGridInterpolator
+
+from lutgen import LipParams, solve_holistic, solve_sequential
+from lutserve import Policy, TableError
+from lutserve._interp import Grid
+
+
+@pytest.fixture(scope="module")
+def policy(paper_small_table):
+    return Policy.open(paper_small_table)
+
+
+@pytest.fixture(scope="module")
+def tables(paper_small_table):
+    g = zarr.open_group(str(paper_small_table), mode="r")
+    return {k: np.asarray(g[k][...]) for k in ("x", "xdot", "T_s0", "T_s1", "p", "flag")}
+
+
+def _cell(tables, x, xd):
+    i = min(np.searchsorted(tables["x"], x, side="right") - 1, tables["x"].size - 2)
+    j = min(np.searchsorted(tables["xdot"], xd, side="right") - 1, tables["xdot"].size - 2)
+    return i, j
+
+
+def test_table_answers_equal_bilinear_interpolation(policy, tables):
+    rgi = {k: RegularGridInterpolator((tables["x"], tables["xdot"]), tables[k])
+           for k in ("T_s0", "T_s1", "p")}
+    rng = np.random.default_rng(0)
+    n_table = 0
+    for x, xd in np.column_stack([rng.uniform(-0.5, 0.5, 400), rng.uniform(-2, 2, 400)]):
+        plan = policy.query(x, xd)
+        i, j = _cell(tables, x, xd)
+        if tables["flag"][i, j] == 0:
+            n_table += 1
+            assert plan.source == "table" and plan.reason == ""
+            for k in ("T_s0", "T_s1", "p"):
+                assert getattr(plan, k) == pytest.approx(float(rgi[k]([x, xd])[0]), abs=1e-12)
+        else:
+            assert plan.source == "live"
+    assert n_table > 250
+
+
+def test_grid_points_return_the_stored_plan(policy, tables):
+    for i, j in [(3, 5), (20, 40), (40, 80), (0, 0)]:
+        x, xd = tables["x"][i], tables["xdot"][j]
+        plan = Policy(policy.table, live=None).query(x, xd)
+        assert plan.T_s0 == pytest.approx(tables["T_s0"][i, j], abs=1e-15)
+
+
+def test_critical_line_goes_live_with_the_tables_parameters(policy, tables):
+    P = policy.params
+    xd = -0.8
+    x = -P.T_c * xd + 1e-4  # just beside the critical line
+    plan = policy.query(x, xd)
+    assert plan.source == "live" and plan.reason == "critical_line"
+    s = solve_sequential(x, xd, P)
+    assert (plan.T_s0, plan.T_s1, plan.p) == (s.T_s0, s.T_s1, s.p)
+    h = Policy(policy.table, live="holistic").query(x, xd)
+    s = solve_holistic(x, xd, P)
+    assert (h.T_s0, h.T_s1, h.p, h.reason) == (s.T_s0, s.T_s1, s.p, "critical_line")
+
+
+def test_each_reason_is_reported(policy, tables):
+    rng = np.random.default_rng(1)
+    states = np.column_stack([rng.uniform(-0.6, 0.6, 5000), rng.uniform(-2.2, 2.2, 5000)])
+    plans = policy.query_batch(states, t_elapsed=rng.uniform(0, 0.6, 5000))
+    seen = set(plans.reason.tolist())
+    assert {"", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
+            "elapsed_bound"} <= seen
+    assert set(plans.source[plans.reason == ""].tolist()) == {"table"}
+    assert set(plans.source[plans.reason != ""].tolist()) == {"live"}
+
+
+def test_elapsed_bound(policy, tables):
+    # a safe cell whose table T_s0 is short: a late t_elapsed forbids it
+    ok = np.argwhere(tables["flag"] == 0)
+    P = policy.params
+    for i, j in ok:
+        x = 0.5 * (tables["x"][i] + tables["x"][i + 1])
+        xd = 0.5 * (tables["xdot"][j] + tables["xdot"][j + 1])
+        plan = policy.query(x, xd)
+        if plan.source == "table" and 0.05 < plan.T_s0 < 0.4:
+            break
+    else:
+        pytest.fail("no safe cell with a short T_s0")
+    t_el = P.T_min - plan.T_s0 - 0.02  # bound = T_s0 + 0.02 > the table's T_s0
+    late = policy.query(x, xd, t_elapsed=t_el)
+    assert late.source == "live" and late.reason == "elapsed_bound"
+    assert late.T_s0 >= P.T_min - t_el - 1e-12
+    early = policy.query(x, xd, t_elapsed=P.T_min)  # bound 0: the table's answer stands
+    assert early.source == "table" and early.T_s0 == plan.T_s0
+    plain = Policy(policy.table, live=None).query(x, xd, t_elapsed=t_el)
+    assert plain.source == "table" and plain.T_s0 == plan.T_s0  # the baseline ignores it
+
+
+def test_out_of_domain(policy):
+    plan = policy.query(0.9, 0.0)
+    assert plan.source == "live" and plan.reason == "out_of_domain"
+    plain = Policy(policy.table, live=None)
+    with pytest.raises(ValueError, match="outside the table's domain"):
+        plain.query(0.9, 0.0)
+    with pytest.raises(ValueError, match=r"rows \[1\] are outside"):
+        plain.query_batch([[0.0, 0.0], [0.0, 3.0]])
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(-0.7, 0.7), xd=st.floats(-2.5, 2.5),
+       t_el=st.one_of(st.none(), st.floats(0, 3.0)),
+       live=st.sampled_from(["sequential", "holistic"]))
+def test_every_plan_respects_the_bounds(paper_small_table, x, xd, t_el, live):
+    pol = _POLICIES.setdefault(live, Policy.open(paper_small_table, live=live))
+    P: LipParams = pol.params
+    plan = pol.query(x, xd, t_elapsed=t_el)
+    lo0 = 0.0 if t_el is None else max(P.T_min - t_el, 0.0)
+    assert lo0 - 1e-12 <= plan.T_s0 <= P.T_max + 1e-12
+    assert P.T_min - 1e-12 <= plan.T_s1 <= P.T_max + 1e-12
+    assert abs(plan.p) <= P.L_max + 1e-12
+    batch = pol.query_batch([[x, xd]], t_elapsed=t_el)
+    assert (batch.T_s0[0], batch.T_s1[0], batch.p[0]) == (plan.T_s0, plan.T_s1, plan.p)
+    assert (batch.source[0], batch.reason[0]) == (plan.source, plan.reason)
+
+
+_POLICIES: dict = {}
+
+
+def test_batch_equals_scalar_row_by_row(policy):
+    rng = np.random.default_rng(2)
+    states = np.column_stack([rng.uniform(-0.6, 0.6, 300), rng.uniform(-2.2, 2.2, 300)])
+    t_el = rng.uniform(0, 1, 300)
+    b = policy.query_batch(states, t_el)
+    for i in range(300):
+        q = policy.query(*states[i], t_elapsed=t_el[i])
+        assert (b.T_s0[i], b.T_s1[i], b.p[i], b.source[i], b.reason[i]) == \
+            (q.T_s0, q.T_s1, q.p, q.source, q.reason)
+    assert len(policy.query_batch(np.empty((0, 2)))) == 0
+
+
+def test_shared_between_threads(policy):
+    rng = np.random.default_rng(3)
+    states = np.column_stack([rng.uniform(-0.5, 0.5, 400), rng.uniform(-2, 2, 400)])
+    expected = [policy.query(x, xd) for x, xd in states]
+    errors = []
+
+    def worker():
+        for _k in range(3):
+            for (x, xd), e in zip(states, expected, strict=True):
+                if policy.query(x, xd) != e:
+                    errors.append((x, xd))
+
+    threads = [threading.Thread(target=worker) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+
+
+@pytest.mark.parametrize(
+    "args, kwargs, words",
+    [((float("nan"), 0.0), {}, "x must be finite"), ((0.0, float("-inf")), {}, "xdot must be"),
+     (("1", None), {}, "xdot must be a finite number"), ((0.0, 0.0), {"t_elapsed": -1.0},
+                                                         "t_elapsed must be >= 0"),
+     ((0.0, 0.0), {"t_elapsed": float("nan")}, "t_elapsed must be finite"),
+     ((True, 0.0), {}, "x must be a finite number")],
+)
+def test_bad_query_input(policy, args, kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        policy.query(*args, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "states, t_el, words",
+    [([[0.0, np.nan]], None, "non-finite rows"), ([[0.0, 0.0, 1.0]], None, "shape"),
+     ([[0.0, 0.0]] * 2, [0.1], r"shape \(2,\)"), ([[0.0, 0.0]], -0.5, "negative rows")],
+)
+def test_bad_batch_input(policy, states, t_el, words):
+    with pytest.raises(ValueError, match=words):
+        policy.query_batch(states, t_el)
+
+
+def test_bad_live_mode(paper_small_table):
+    with pytest.raises(ValueError, match="live must be"):
+        Policy.open(paper_small_table, live="fast")  # type: ignore[arg-type]
+
+
+def test_open_refuses_missing_incomplete_and_unknown_schema(paper_small_table, tmp_path):
+    with pytest.raises(TableError, match="no such table"):
+        Policy.open(tmp_path / "none.zarr")
+    (tmp_path / "junk").mkdir()
+    with pytest.raises(TableError, match="not a zarr group"):
+        Policy.open(tmp_path / "junk")
+    inc = tmp_path / "inc.zarr"
+    shutil.copytree(paper_small_table, inc)
+    zarr.open_group(str(inc), mode="r+").attrs["complete"] = False
+    zarr.consolidate_metadata(str(inc))
+    with pytest.raises(TableError, match="incomplete"):
+        Policy.open(inc)
+    new = tmp_path / "new.zarr"
+    shutil.copytree(paper_small_table, new)
+    zarr.open_group(str(new), mode="r+").attrs["schema_version"] = 99
+    zarr.consolidate_metadata(str(new))
+    with pytest.raises(TableError, match="schema 99"):
+        Policy.open(new)
+
+
+# --- The N-D interpolation kernel --------------------------------------------
+
+def test_grid_is_exact_on_multilinear_functions_in_3d():
+    axes = [np.linspace(0, 1, 5), np.linspace(-1, 1, 7), np.linspace(2, 3, 4)]
+    X, Y, Z = np.meshgrid(*axes, indexing="ij")
+    vals = np.stack([1 + X + 2 * Y - Z, X * Y, X * Y * Z], axis=-1)
+    flags = np.zeros((4, 6, 3), dtype=np.uint8)
+    g = Grid(axes, vals, flags)
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(0, 1, 200), rng.uniform(-1, 1, 200),
+                           rng.uniform(2, 3, 200)])
+    out, reason = g.query(pts, np.full(200, -1.0))
+    x, y, z = pts.T
+    assert np.all(reason == 0)
+    np.testing.assert_allclose(out, np.column_stack([1 + x + 2 * y - z, x * y, x * y * z]),
+                               atol=1e-12)
+    a, b, c, code = g.query_one(tuple(pts[0]), -1.0)
+    assert (a, b, c) == tuple(out[0]) and code == 0
+
+
+def test_grid_reports_flagged_cells_and_domain():
+    axes = [np.linspace(0, 1, 3), np.linspace(0, 1, 3)]
+    vals = np.zeros((3, 3, 3))
+    flags = np.array([[0, 1], [2, 4]], dtype=np.uint8)
+    g = Grid(axes, vals, flags)
+    pts = np.array([[0.2, 0.2], [0.2, 0.7], [0.7, 0.2], [0.7, 0.7], [1.2, 0.5], [1.0, 1.0]])
+    _, reason = g.query(pts, np.full(6, -1.0))
+    assert reason.tolist() == [0, 2, 3, 4, 1, 4]
