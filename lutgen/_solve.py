@@ -39,6 +39,7 @@ __all__ = [
     "solve_holistic_batch",
     "solve_sequential_batch",
     "plan_cost",
+    "plan_cost_batch",
     "T_s0_lower_bound",
 ]
 
@@ -262,6 +263,29 @@ def solve_sequential_batch(
 ) -> PlanBatch:
     """:func:`solve_sequential` for every row of ``states`` (shape ``(n, 2)``)."""
     return _solve_many(False, states, params, t_elapsed)
+
+
+def plan_cost_batch(
+    states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, p: ArrayLike,
+    params: LipParams | None = None,
+) -> NDArray[np.float64]:
+    """Holistic objective of many plans (vectorised :func:`plan_cost`)."""
+    P = LipParams() if params is None else params
+    st = _states_array(states)
+    x, xd = st[:, 0], st[:, 1]
+    T0, T1, pp = (np.asarray(a, dtype=np.float64) for a in (T_s0, T_s1, p))
+    Tc = P.T_c
+    C0, S0 = np.cosh(T0 / Tc), np.sinh(T0 / Tc)
+    x1 = C0 * x + Tc * S0 * xd
+    v1 = S0 * x / Tc + C0 * xd
+    C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
+    x2 = -C1 * pp + Tc * S1 * v1
+    v2 = -S1 * pp / Tc + C1 * v1
+    out: NDArray[np.float64] = (
+        P.W1[0] * (x1 - P.x_d[0]) ** 2 + P.W1[1] * (v1 - P.x_d[1]) ** 2
+        + P.W2[0] * (x2 - P.x_d[0]) ** 2 + P.W2[1] * (v2 - P.x_d[1]) ** 2
+    )
+    return out
 
 
 def plan_cost(

@@ -1,0 +1,110 @@
+"""Accuracy of the policy against the exact holistic optimum.
+
+Pure numerics over an opened table: no I/O.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from lutgen import plan_cost_batch, solve_holistic_batch
+
+from ._policy import LiveMode, Policy
+from ._table import Table
+
+__all__ = ["PolicyScore", "evaluate", "WITHIN_REL", "WITHIN_ABS"]
+
+# "within 1% (+1e-3) of the optimal cost"
+WITHIN_REL = 0.01
+WITHIN_ABS = 1e-3
+
+
+@dataclass(frozen=True)
+class PolicyScore:
+    """Accuracy figures of one policy.
+
+    Attributes
+    ----------
+    live : str
+        ``"holistic"``, ``"sequential"`` or ``"none"`` (plain interpolation).
+    within : float
+        Share of all sampled states whose plan costs at most
+        ``(1 + 0.01) * J* + 1e-3``.
+    worst_regret, p999_regret : float
+        Largest and 99.9th-percentile ``cost - J*``.
+    fallback_rate : float
+        Share of the queries without ``t_elapsed`` answered live.
+    elapsed_fallback_rate : float
+        Share of the queries with ``t_elapsed`` answered live, and
+        ``elapsed_bound_rate`` the share of those that went live for the
+        elapsed-time bound alone.
+    violations : int
+        Plans outside the bounds (``t_elapsed`` included).
+    """
+
+    live: str
+    samples: int
+    within: float
+    worst_regret: float
+    p999_regret: float
+    fallback_rate: float
+    elapsed_fallback_rate: float
+    elapsed_bound_rate: float
+    violations: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def sample_states(table: Table, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Uniform states over the table's domain; the second half get a
+    ``t_elapsed`` uniform in ``[0, T_min]`` (where the bound binds)."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([a[0] for a in table.axes])
+    hi = np.array([a[-1] for a in table.axes])
+    states = rng.uniform(lo, hi, size=(n, len(lo)))
+    t_el = np.full(n, np.nan)
+    half = n // 2
+    t_el[half:] = rng.uniform(0.0, table.params.T_min, n - half)
+    return states, t_el
+
+
+def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
+             modes: tuple[LiveMode, ...] = ("holistic", "sequential", None)) -> list[PolicyScore]:
+    """Score each policy mode on the same random states (see :class:`PolicyScore`)."""
+    if samples < 2:
+        raise ValueError(f"samples must be >= 2, got {samples}")
+    P = table.params
+    states, t_el = sample_states(table, samples, seed)
+    half = samples // 2
+    # t_elapsed = T_min gives the lower bound 0, the same problem as None
+    te_exact = np.where(np.isnan(t_el), P.T_min, t_el)
+    opt = solve_holistic_batch(states, P, te_exact).cost
+    lo0 = np.where(np.isnan(t_el), 0.0, np.maximum(P.T_min - te_exact, 0.0))
+    scores = []
+    for mode in modes:
+        pol = Policy(table, live=mode)
+        a = pol.query_batch(states[:half])
+        b = pol.query_batch(states[half:], t_el[half:])
+        T0 = np.concatenate([a.T_s0, b.T_s0])
+        T1 = np.concatenate([a.T_s1, b.T_s1])
+        p = np.concatenate([a.p, b.p])
+        cost = plan_cost_batch(states, T0, T1, p, P)
+        regret = cost - opt
+        viol = ((T0 < lo0 - 1e-12) | (T0 > P.T_max + 1e-12) | (T1 < P.T_min - 1e-12)
+                | (T1 > P.T_max + 1e-12) | (np.abs(p) > P.L_max + 1e-12))
+        scores.append(PolicyScore(
+            live="none" if mode is None else mode,
+            samples=samples,
+            within=float(np.mean(cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS)),
+            worst_regret=float(regret.max()),
+            p999_regret=float(np.quantile(regret, 0.999)),
+            fallback_rate=float(np.mean(a.source == "live")),
+            elapsed_fallback_rate=float(np.mean(b.source == "live")),
+            elapsed_bound_rate=float(np.mean(b.reason == "elapsed_bound")),
+            violations=int(viol.sum()),
+        ))
+    return scores

@@ -1,0 +1,163 @@
+"""The ``lutserve`` command: serve a table over HTTP, evaluate a policy."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+_DESCRIPTION = """\
+The online policy over a lutgen table: interpolate where safe, solve live where not.
+
+  lutserve serve TABLE             HTTP endpoint (POST /v1/query, /v1/query/batch)
+  lutserve evaluate TABLE          accuracy of the policy against the exact optimum
+
+Run 'lutserve COMMAND --help' for the options of each command.
+"""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be in 0..65535, got {value}")
+    return value
+
+
+def _live_list(text: str) -> list[str]:
+    modes = [m.strip() for m in text.split(",") if m.strip()]
+    bad = [m for m in modes if m not in ("holistic", "sequential", "none")]
+    if bad or not modes:
+        raise argparse.ArgumentTypeError(
+            f"expected a comma list of holistic, sequential, none; got {text!r}")
+    return modes
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from ._table import TableError, open_table
+
+    try:
+        open_table(args.table)  # fail here, with the message, not in a worker
+    except TableError as exc:
+        print(f"lutserve: error: {exc}", file=sys.stderr)
+        return 1
+    live = None if args.live == "none" else args.live
+    if args.workers == 1:
+        from ._app import create_app
+
+        uvicorn.run(create_app(args.table, live=live), host=args.host, port=args.port,
+                    log_level=args.log_level)
+    else:
+        os.environ["LUTSERVE_TABLE"] = str(Path(args.table).resolve())
+        os.environ["LUTSERVE_LIVE"] = args.live
+        uvicorn.run("lutserve._app:app_from_env", factory=True, host=args.host,
+                    port=args.port, workers=args.workers, log_level=args.log_level)
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from ._evaluate import evaluate
+    from ._table import TableError, open_table
+
+    try:
+        table = open_table(args.table)
+    except TableError as exc:
+        print(f"lutserve: error: {exc}", file=sys.stderr)
+        return 1
+    modes = tuple(None if m == "none" else m for m in args.live)
+    scores = evaluate(table, samples=args.samples, seed=args.seed, modes=modes)
+    if args.json:
+        print(json.dumps([s.to_dict() for s in scores], indent=2))
+    else:
+        n = args.samples
+        print(f"table {args.table}: {n} random states over the grid, the second half with "
+              "t_elapsed ~ U(0, T_min)")
+        print(f"{'policy':18s} {'within 1%':>10s} {'worst regret':>13s} {'p99.9 regret':>13s} "
+              f"{'fallback':>9s} {'fb (t_el)':>10s} {'elapsed':>8s} {'violations':>10s}")
+        for s in scores:
+            name = {"holistic": "holistic-live", "sequential": "sequential-live",
+                    "none": "plain interp."}[s.live]
+            print(f"{name:18s} {100 * s.within:9.3f}% {s.worst_regret:13.4g} "
+                  f"{s.p999_regret:13.4g} {100 * s.fallback_rate:8.2f}% "
+                  f"{100 * s.elapsed_fallback_rate:9.2f}% {100 * s.elapsed_bound_rate:7.2f}% "
+                  f"{s.violations:10d}")
+    if args.map is not None:
+        from ._figures import live_map
+
+        live_map(table, args.map)
+        print(f"map of where the policy goes live: {args.map}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lutserve", description=_DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    s = sub.add_parser("serve", help="serve a table over HTTP",
+                       description="Serve a table over HTTP with uvicorn. Endpoints: GET "
+                       "/healthz, /readyz, /v1/table; POST /v1/query, /v1/query/batch; "
+                       "OpenAPI at /docs and /openapi.json.")
+    s.add_argument("table", metavar="PATH.zarr")
+    s.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback)")
+    s.add_argument("--port", type=_port, default=8000, help="port (default 8000)")
+    s.add_argument("--workers", type=_positive_int, default=1, help="uvicorn worker processes")
+    s.add_argument("--live", choices=["sequential", "holistic", "none"], default="sequential",
+                   help="live solver where the table cannot be trusted (default sequential; "
+                   "none: plain interpolation, out-of-domain is a 422)")
+    s.add_argument("--log-level", default="warning",
+                   choices=["critical", "error", "warning", "info", "debug"])
+    s.set_defaults(func=_cmd_serve)
+
+    e = sub.add_parser("evaluate", help="accuracy of the policy against the exact optimum",
+                       description="Sample random states over the table's domain (half with a "
+                       "random t_elapsed), solve each exactly with the holistic solver, and "
+                       "report per policy: the share within 1%% (+1e-3) of the optimal cost, "
+                       "the worst and 99.9th-percentile regret, the fallback rates and the "
+                       "bound violations.")
+    e.add_argument("table", metavar="PATH.zarr")
+    e.add_argument("--samples", type=_positive_int, default=100_000,
+                   help="random states (default 100000)")
+    e.add_argument("--live", type=_live_list, default=["holistic", "sequential", "none"],
+                   metavar="MODES", help="comma list of holistic, sequential, none "
+                   "(default: all three)")
+    e.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    e.add_argument("--map", default=None, metavar="FILE.png",
+                   help="also draw where the policy goes live")
+    e.add_argument("--json", action="store_true", help="print the figures as JSON")
+    e.set_defaults(func=_cmd_evaluate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except ValueError as exc:
+        print(f"lutserve: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

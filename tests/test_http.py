@@ -1,0 +1,176 @@
+"""The HTTP endpoint over a real uvicorn server on loopback."""
+
+import json
+
+import httpx
+import numpy as np
+import pytest
+from _server import serving
+
+from lutserve import Policy, create_app
+
+
+@pytest.fixture(scope="module")
+def server(paper_small_table):
+    app = create_app(paper_small_table, max_body_bytes=2_000_000)
+    with serving(app) as url:
+        with httpx.Client(base_url=url, timeout=30) as client:
+            yield client
+
+
+@pytest.fixture(scope="module")
+def policy(paper_small_table):
+    return Policy.open(paper_small_table)
+
+
+def test_health_ready_table(server, paper_small_table):
+    assert server.get("/healthz").json() == {"status": "ok"}
+    assert server.get("/readyz").status_code == 200
+    info = server.get("/v1/table").json()
+    assert info["schema_version"] == 1 and info["live"] == "sequential"
+    assert info["grid"]["x"]["num"] == 41 and info["params"]["T_max"] == 2.0
+    assert str(paper_small_table.parent) not in json.dumps(info)  # no server paths leak
+
+
+def test_query_equals_policy_to_the_last_bit(server, policy):
+    rng = np.random.default_rng(0)
+    for x, xd in np.column_stack([rng.uniform(-0.6, 0.6, 60), rng.uniform(-2.2, 2.2, 60)]):
+        for t_el in (None, float(rng.uniform(0, 1))):
+            r = server.post("/v1/query", json={"x": x, "xdot": xd, "t_elapsed": t_el})
+            assert r.status_code == 200
+            got = r.json()
+            q = policy.query(x, xd, t_elapsed=t_el)
+            assert (got["T_s0"], got["T_s1"], got["p"], got["source"], got["reason"]) == \
+                (q.T_s0, q.T_s1, q.p, q.source, q.reason)
+
+
+def test_batch_equals_policy(server, policy):
+    rng = np.random.default_rng(1)
+    st = np.column_stack([rng.uniform(-0.6, 0.6, 500), rng.uniform(-2.2, 2.2, 500)])
+    te = rng.uniform(0, 1, 500)
+    for t_el in (None, 0.3, te.tolist()):
+        r = server.post("/v1/query/batch", json={"states": st.tolist(), "t_elapsed": t_el})
+        assert r.status_code == 200, r.text
+        got = r.json()
+        q = policy.query_batch(st, t_el)
+        assert got["T_s0"] == q.T_s0.tolist() and got["p"] == q.p.tolist()
+        assert got["source"] == q.source.tolist() and got["reason"] == q.reason.tolist()
+
+
+BAD_SINGLE = [
+    b'{"x": NaN, "xdot": 0}',
+    b'{"x": Infinity, "xdot": 0}',
+    b'{"x": -Infinity, "xdot": 0}',
+    b'{"x": 1e999, "xdot": 0}',
+    b'{"x": "0.1", "xdot": 0}',
+    b'{"x": [0.1], "xdot": 0}',
+    b'{"x": true, "xdot": 0}',
+    b'{"x": 0.1}',
+    b'{"x": 0.1, "xdot": 0, "speed": 1}',
+    b'{"x": 0.1, "xdot": 0, "t_elapsed": -0.1}',
+    b'{"x": 0.1, "xdot": 0, "t_elapsed": NaN}',
+    b'{"x": 0.1, "xdot": ',
+    b'[0.1, 0.2]',
+    b'',
+    b'null',
+    b'\xff\xfe',
+]
+
+
+@pytest.mark.parametrize("body", BAD_SINGLE)
+def test_bad_single_queries_are_4xx_and_never_echo(server, body):
+    r = server.post("/v1/query", content=body, headers={"content-type": "application/json"})
+    assert 400 <= r.status_code < 500, (body, r.status_code, r.text)
+    assert "NaN" not in r.text and "Infinity" not in r.text
+    assert server.get("/healthz").status_code == 200  # keeps serving
+
+
+BAD_BATCH = [
+    {"states": []},
+    {"states": [[0.0]]},
+    {"states": [[0.0, 0.0, 0.0]]},
+    {"states": [0.0, 0.0]},
+    {"states": [["a", 0.0]]},
+    {"states": [[0.0, 0.0]], "t_elapsed": [0.1, 0.2]},
+    {"states": [[0.0, 0.0]], "t_elapsed": -1.0},
+    {"states": [[0.0, 0.0]], "t_elapsed": [-1.0]},
+    {"states": [[0.0, 0.0]], "extra": 1},
+    {"t_elapsed": 0.1},
+]
+
+
+@pytest.mark.parametrize("body", BAD_BATCH)
+def test_bad_batches_are_422(server, body):
+    r = server.post("/v1/query/batch", json=body)
+    assert r.status_code == 422, (body, r.text)
+
+
+def test_batch_with_nan_inside_is_422(server):
+    body = b'{"states": [[0.0, 0.0], [NaN, 0.0]]}'
+    r = server.post("/v1/query/batch", content=body, headers={"content-type": "application/json"})
+    assert r.status_code == 422 and "NaN" not in r.text
+
+
+def test_mismatched_t_elapsed_says_what_to_do(server):
+    r = server.post("/v1/query/batch", json={"states": [[0.0, 0.0]] * 3, "t_elapsed": [0.1]})
+    assert r.status_code == 422 and "1 entries for 3 states" in r.json()["detail"]
+
+
+def test_oversized_batch_and_body(server):
+    r = server.post("/v1/query/batch", json={"states": [[0.0, 0.0]] * 100_001})
+    assert r.status_code in (413, 422)
+    big = b'{"states": [' + b"[0.0, 0.0]," * 300_000 + b"[0.0, 0.0]]}"
+    r = server.post("/v1/query/batch", content=big, headers={"content-type": "application/json"})
+    assert r.status_code == 413 and "too large" in r.json()["detail"]
+    assert server.get("/healthz").status_code == 200
+
+
+def test_max_batch_setting(paper_small_table):
+    app = create_app(paper_small_table, max_batch=5)
+    with serving(app) as url, httpx.Client(base_url=url) as c:
+        assert c.post("/v1/query/batch", json={"states": [[0, 0]] * 5}).status_code == 200
+        r = c.post("/v1/query/batch", json={"states": [[0, 0]] * 6})
+        assert r.status_code == 422 and "at most 5" in r.json()["detail"]
+
+
+def test_plain_interpolation_out_of_domain_is_422(paper_small_table):
+    app = create_app(paper_small_table, live=None)
+    with serving(app) as url, httpx.Client(base_url=url) as c:
+        r = c.post("/v1/query", json={"x": 5.0, "xdot": 0.0})
+        assert r.status_code == 422 and "outside the table's domain" in r.json()["detail"]
+
+
+def test_openapi_documents_the_models(server):
+    spec = server.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+    assert {"QueryRequest", "QueryResponse", "BatchRequest", "BatchResponse"} <= set(schemas)
+    assert "CoM position" in schemas["QueryRequest"]["properties"]["x"]["description"]
+    assert server.get("/docs").status_code == 200
+
+
+def test_readyz_is_503_before_the_table_loads(paper_small_table):
+    from starlette.testclient import TestClient
+
+    app = create_app(paper_small_table)
+    client = TestClient(app)  # without the context manager the lifespan has not run
+    assert client.get("/readyz").status_code == 503
+    assert client.post("/v1/query", json={"x": 0.0, "xdot": 0.0}).status_code == 503
+    with TestClient(app) as started:
+        assert started.get("/readyz").status_code == 200
+
+
+def test_app_factory_arguments():
+    with pytest.raises(ValueError, match="exactly one"):
+        create_app()
+    with pytest.raises(ValueError, match="max_batch"):
+        create_app("t.zarr", max_batch=0)
+
+
+def test_incomplete_table_fails_at_startup(tmp_path):
+    from lutserve import TableError
+
+    app = create_app(tmp_path / "none.zarr")
+    from starlette.testclient import TestClient
+
+    with pytest.raises(TableError, match="no such table"), TestClient(app):
+        pass
