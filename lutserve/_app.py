@@ -16,10 +16,13 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
+import orjson
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse, Response
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from starlette.concurrency import run_in_threadpool
 
 from ._policy import LiveMode, Policy
 
@@ -75,10 +78,10 @@ class BatchResponse(BaseModel):
     reason: list[str]
 
 
-def _errors(exc: RequestValidationError) -> list[dict[str, Any]]:
+def _errors(exc: RequestValidationError | ValidationError) -> list[dict[str, Any]]:
     # loc, msg and type only: never the input (it may be NaN or huge)
     out = []
-    for e in exc.errors()[:20]:
+    for e in list(exc.errors())[:20]:
         out.append({"loc": [str(v) for v in e.get("loc", ())], "msg": str(e.get("msg", "")),
                     "type": str(e.get("type", ""))})
     return out
@@ -143,9 +146,19 @@ class _BodyLimit:
 
 
 def _json(data: dict[str, Any]) -> Response:
-    # floats from the policy are finite; repr round-trips them to the last bit
-    return Response(json.dumps(data, allow_nan=False, separators=(",", ":")),
+    # orjson writes the shortest repr that round-trips, so clients read back
+    # the policy's floats to the last bit; numpy arrays go in without a copy
+    return Response(orjson.dumps(data, option=orjson.OPT_SERIALIZE_NUMPY),
                     media_type="application/json")
+
+
+def _body_schema(model: type[BaseModel]) -> dict[str, Any]:
+    return {"requestBody": {"required": True, "content": {"application/json": {
+        "schema": {"$ref": f"#/components/schemas/{model.__name__}"}}}}}
+
+
+def _invalid_body(exc: ValidationError) -> JSONResponse:
+    return JSONResponse(status_code=422, content={"detail": _errors(exc)})
 
 
 def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential",
@@ -221,12 +234,22 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
             return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
         return JSONResponse(content=pol.describe())
 
+    # The bodies are validated from the raw bytes by pydantic-core (JSON
+    # parsing in Rust, several times faster than json.loads + validation on a
+    # 10,000-state batch); openapi_extra keeps the request models documented.
     @app.post("/v1/query", response_model=QueryResponse, summary="the plan for one state",
+              openapi_extra=_body_schema(QueryRequest),
               responses={**errors, 422: {"description": "invalid state"}})
-    def query(req: QueryRequest, request: Request) -> Response:
+    async def query(request: Request) -> Response:
         pol = _policy(request)
         if pol is None:
             return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+        try:
+            req = QueryRequest.model_validate_json(await request.body())
+        except ValidationError as exc:
+            return _invalid_body(exc)
+        # one query is a few microseconds (tens for a live solve): answered on
+        # the event loop, without a thread hop
         try:
             plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed)
         except ValueError as exc:
@@ -236,12 +259,17 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
 
     @app.post("/v1/query/batch", response_model=BatchResponse,
               summary=f"plans for up to {max_batch} states",
+              openapi_extra=_body_schema(BatchRequest),
               responses={**errors, 422: {"description": "invalid states, or t_elapsed "
                                               "whose length is not the number of states"}})
-    def query_batch(req: BatchRequest, request: Request) -> Response:
+    async def query_batch(request: Request) -> Response:
         pol = _policy(request)
         if pol is None:
             return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+        try:
+            req = BatchRequest.model_validate_json(await request.body())
+        except ValidationError as exc:
+            return _invalid_body(exc)
         n = len(req.states)
         if n > request.app.state.max_batch:
             return JSONResponse(status_code=422, content={
@@ -251,14 +279,28 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
             return JSONResponse(status_code=422, content={
                 "detail": f"t_elapsed has {len(t_el)} entries for {n} states; give one per "
                 "state, one number, or null"})
+        states = np.asarray(req.states, dtype=np.float64)
         try:
-            plans = pol.query_batch(np.asarray(req.states, dtype=np.float64), t_el)
+            # live solves can take milliseconds here: off the event loop
+            plans = await run_in_threadpool(pol.query_batch, states, t_el)
         except ValueError as exc:
             return JSONResponse(status_code=422, content={"detail": str(exc)})
-        return _json({"T_s0": plans.T_s0.tolist(), "T_s1": plans.T_s1.tolist(),
-                      "p": plans.p.tolist(), "source": plans.source.tolist(),
-                      "reason": plans.reason.tolist()})
+        return _json({"T_s0": plans.T_s0, "T_s1": plans.T_s1, "p": plans.p,
+                      "source": plans.source.tolist(), "reason": plans.reason.tolist()})
 
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            spec = get_openapi(title=app.title, version=app.version, summary=app.summary,
+                               description=app.description, routes=app.routes)
+            schemas = spec.setdefault("components", {}).setdefault("schemas", {})
+            for model in (QueryRequest, BatchRequest):
+                schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+                schemas.update(schema.pop("$defs", {}))
+                schemas[model.__name__] = schema
+            app.openapi_schema = spec
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
     app.add_middleware(_BodyLimit, limit=max_body_bytes)
     return app
 

@@ -1,0 +1,97 @@
+"""Policy benchmark: lutserve.Policy against scipy's RegularGridInterpolator.
+
+Run: python benchmarks/bench_policy.py [TABLE] [--batch N] [--scalar M]
+
+On the same table arrays in one run: scalar queries answered from the table
+(states drawn from cells the policy interpolates) against scalar RGI calls;
+query_batch (with its critical-state checks) against RGI's batch call; and
+scalar live queries (sequential and holistic). Prints times and ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+
+from lutserve import Policy
+
+
+def _cpu() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.machine()
+
+
+def _best(fn, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("table", nargs="?", default="tables/paper.zarr")
+    ap.add_argument("--batch", type=int, default=1_000_000)
+    ap.add_argument("--scalar", type=int, default=20_000)
+    args = ap.parse_args()
+
+    pol = Policy.open(args.table)
+    plain = Policy(pol.table, live=None)
+    x, v = pol.table.axes
+    rgi = RegularGridInterpolator((x, v), pol.table.values)
+    rng = np.random.default_rng(0)
+    st = np.column_stack([rng.uniform(x[0], x[-1], args.batch), rng.uniform(v[0], v[-1],
+                                                                           args.batch)])
+    plans = pol.query_batch(st[:200_000])
+    safe = st[:200_000][plans.source == "table"][: args.scalar]
+    live_st = st[:200_000][plans.source == "live"][:2000]
+    pol.query(*safe[0])
+    rgi(safe[:1])
+
+    def scalar_policy() -> None:
+        for a, b in safe:
+            pol.query(a, b)
+
+    t_q = _best(scalar_policy) / len(safe)
+    t_r = _best(lambda: [rgi(row[None, :]) for row in safe[:2000]], 2) / 2000
+    t_bp = _best(lambda: plain.query_batch(st)) / len(st)
+    t_bl = _best(lambda: pol.query_batch(st), 1) / len(st)
+    t_br = _best(lambda: rgi(st)) / len(st)
+    seq_live = Policy(pol.table, live="sequential")
+    hol_live = Policy(pol.table, live="holistic")
+    t_ls = _best(lambda: [seq_live.query(a, b) for a, b in live_st], 1) / len(live_st)
+    t_lh = _best(lambda: [hol_live.query(a, b) for a, b in live_st], 1) / len(live_st)
+
+    print(f"machine: {_cpu()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    print(f"table {args.table}: {x.size} x {v.size}; batch {len(st)} uniform states, "
+          f"scalar {len(safe)} table-answered states, {len(live_st)} live states")
+    rows = [
+        ("Policy.query, table answer", t_q, t_r),
+        ("RGI scalar call", t_r, t_r),
+        ("Policy.query_batch, live=None (checks, no live)", t_bp, t_br),
+        ("Policy.query_batch, live=sequential (4% live)", t_bl, t_br),
+        ("RGI batch call", t_br, t_br),
+        ("Policy.query, live sequential", t_ls, t_r),
+        ("Policy.query, live holistic", t_lh, t_r),
+    ]
+    print(f"{'':50s} {'us/query':>9s} {'queries/s':>12s} {'speed-up vs RGI':>16s}")
+    for name, t, ref in rows:
+        print(f"{name:50s} {t * 1e6:9.3f} {1 / t:12,.0f} {ref / t:15.1f}x")
+
+
+if __name__ == "__main__":
+    main()
