@@ -72,6 +72,36 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    import numpy as np
+    import zarr
+
+    from ._params import LipParams
+    from ._plot import table_maps
+    from ._store import array, read_attrs
+
+    try:
+        attrs = read_attrs(args.table)
+    except StoreError as exc:
+        print(f"lutgen: error: {exc}", file=sys.stderr)
+        return 1
+    if attrs.get("complete") is not True:
+        print(f"lutgen: error: {args.table} is incomplete; finish it with 'lutgen generate' "
+              "first", file=sys.stderr)
+        return 1
+    group = zarr.open_group(store=str(args.table), mode="r")
+    arrays = {k: np.asarray(array(group, k)[...])
+              for k in ("x", "xdot", "T_s0", "T_s1", "p", "cost", "flag")}
+    try:
+        files = table_maps(arrays, LipParams.from_dict(attrs["params"]), args.out)
+    except RuntimeError as exc:
+        print(f"lutgen: error: {exc}", file=sys.stderr)
+        return 1
+    for f in files:
+        print(f)
+    return 0
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register the table commands on the ``lutgen`` parser."""
     g = sub.add_parser(
@@ -100,3 +130,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     i.add_argument("table", metavar="PATH.zarr")
     i.add_argument("--json", action="store_true", help="print the attributes as JSON")
     i.set_defaults(func=_cmd_info)
+
+    pl = sub.add_parser("plot", help="state-space maps of a table",
+                        description="Maps of T_s0, T_s1 and p over (x, xdot) with the critical "
+                        "line, the holistic and sequential cost maps and their difference "
+                        "(the paper's Fig. of cost differences), and the cells where the "
+                        "policy goes live. Writes PNG files to --out.")
+    pl.add_argument("table", metavar="PATH.zarr")
+    pl.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files")
+    pl.set_defaults(func=_cmd_plot)

@@ -1,4 +1,4 @@
-"""Figures of a table (matplotlib, the optional ``plot`` extra)."""
+"""Figures of tables and simulations (matplotlib, the optional ``plot`` extra)."""
 
 from __future__ import annotations
 
@@ -6,55 +6,119 @@ from pathlib import Path
 
 import numpy as np
 
+from lutgen._plot import live_map as _live_map
+from lutgen._plot import pyplot
+
+from ._simulate import SimResult
 from ._table import Table
 
-__all__ = ["live_map"]
+__all__ = ["live_map", "simulation_figures", "recoverability_figure"]
 
-
-def _plt():  # type: ignore[no-untyped-def]
-    try:
-        import matplotlib
-    except ImportError:
-        raise RuntimeError("figures need matplotlib: pip install 'steptiming-lut[plot]'") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+_COLOURS = {"policy": "#2ca02c", "holistic": "#d62728", "sequential": "#1f77b4"}
+_STYLES = {"policy": "-", "holistic": "-", "sequential": "--"}
 
 
 def live_map(table: Table, out: str | Path) -> None:
-    """Where the policy goes live, by reason, over (x, xdot), with the
-    critical line x = -T_c xdot drawn."""
-    plt = _plt()
+    """Where the policy goes live over (x, xdot), from the table's flags."""
     x, v = table.axes
-    flag = table.flag
-    code = np.zeros(flag.shape)
-    code[flag != 0] = 3  # flagged (regret)
-    code[(flag & 2) != 0] = 2
-    code[(flag & 1) != 0] = 1
-    from matplotlib.colors import ListedColormap
+    _live_map(x, v, table.flag, table.params, out)
 
-    cmap = ListedColormap(["#f4f4f4", "#d62728", "#1f77b4", "#ff7f0e"])
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
-    ax.pcolormesh(v, x, code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="flat")
-    Tc = table.params.T_c
-    vv = np.linspace(v[0], v[-1], 50)
-    ax.plot(vv, -Tc * vv, "k--", lw=1, label="critical line x = -T_c xdot")
-    ax.set_xlim(v[0], v[-1])
-    ax.set_ylim(x[0], x[-1])
-    ax.set_xlabel("CoM velocity xdot [m/s]")
-    ax.set_ylabel("CoM position x [m]")
-    share = 100 * np.mean(flag != 0)
-    ax.set_title(f"Where the policy solves live ({share:.1f}% of cells)")
-    from matplotlib.patches import Patch
 
-    handles = [Patch(color="#d62728", label="critical line"),
-               Patch(color="#1f77b4", label="foothold bound"),
-               Patch(color="#ff7f0e", label="flagged (interpolation regret)"),
-               Patch(color="#f4f4f4", label="table")]
-    line_handles, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=[*handles, *line_handles], loc="upper right", fontsize=8)
+def _push_span(ax, r: SimResult) -> None:  # type: ignore[no-untyped-def]
+    if r.push is not None:
+        ax.axvspan(r.push.onset, r.push.onset + r.push.duration, color="0.85", lw=0,
+                   label="push")
+
+
+def simulation_figures(results: list[SimResult], out_dir: str | Path) -> list[Path]:
+    """The paper's push-recovery figures, controllers overlaid; returns the files."""
+    plt = pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    first = results[0]
+    files = []
+
+    fig, ax = plt.subplots(figsize=(8, 3.8), dpi=120)
+    _push_span(ax, first)
+    for r in results:
+        c = _COLOURS.get(r.controller, None)
+        ax.plot(r.t, r.com, _STYLES.get(r.controller, "-"), color=c, lw=1.2,
+                label=f"CoM ({r.controller})")
+        ax.plot([s["t"] for s in r.steps], [s["foot"] for s in r.steps], "o", color=c, ms=4,
+                mfc="none", label=f"footholds ({r.controller})")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("position [m]")
+    ax.set_title("CoM and foothold positions")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    files.append(out / "com_and_footholds.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6.5), dpi=120, sharex=True)
+    for ax, key, label in zip(axes, ("T_s0", "T_s1", "p"),
+                              ("T_s0 [s]", "T_s1 [s]", "p [m]"), strict=True):
+        _push_span(ax, first)
+        for r in results:
+            ax.step(r.ticks["t"], r.ticks[key], _STYLES.get(r.controller, "-"), where="post",
+                    color=_COLOURS.get(r.controller), lw=1.1, label=r.controller)
+        ax.set_ylabel(label)
+    axes[0].set_title("Walking parameters re-planned every control tick")
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    files.append(out / "walking_parameters.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
+    _push_span(ax, first)
+    for r in results:
+        ax.plot(r.t, r.com_v, _STYLES.get(r.controller, "-"), color=_COLOURS.get(r.controller),
+                lw=1.1, label=r.controller)
+    ax.axhline(first.params.v_d, color="k", lw=0.6, ls=":", label="v_d")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("CoM velocity [m/s]")
+    ax.set_title("CoM velocity")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    files.append(out / "com_velocity.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
+    for r in results:
+        us = r.ticks["compute_us"]
+        ax.semilogy(r.ticks["t"], np.maximum(us, 0.1), ".", ms=2,
+                    color=_COLOURS.get(r.controller),
+                    label=f"{r.controller}: mean {us.mean():.1f} us")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("compute time per plan [us]")
+    ax.set_title("Computation time per control cycle")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    files.append(out / "compute_time.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+    return files
+
+
+def recoverability_figure(phases: np.ndarray, table: dict[str, dict[str, np.ndarray]],
+                          duration: float, out: str | Path) -> Path:
+    """Largest survivable push against onset phase, per controller and direction."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4), dpi=120)
+    for ctl, by_dir in table.items():
+        c = _COLOURS.get(ctl)
+        ax.plot(phases, by_dir["forward"], "-o", color=c, ms=3, label=f"{ctl}, forward")
+        ax.plot(phases, -by_dir["backward"], "--s", color=c, ms=3, label=f"{ctl}, backward")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("push onset, fraction of the nominal step")
+    ax.set_ylabel("largest survivable push [m/s^2]\n(backward negative)")
+    ax.set_title(f"Recoverability: pushes of {duration:g} s")
+    ax.legend(fontsize=7, ncol=3)
     fig.tight_layout()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
     plt.close(fig)
+    return Path(out)

@@ -106,6 +106,64 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _push(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"expected ONSET,DURATION,ACCEL, got {text!r}")
+    try:
+        onset, duration, accel = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected three numbers, got {text!r}") from None
+    return onset, duration, accel
+
+
+def _controllers(text: str) -> list[str]:
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    bad = [c for c in names if c not in ("policy", "holistic", "sequential")]
+    if bad or not names or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(
+            f"expected a comma list of policy, holistic, sequential; got {text!r}")
+    return names
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from ._simulate import PRESETS, Push
+    from ._simulation_report import run_simulations
+
+    if args.push is not None:
+        push = Push(*args.push)
+        label = f"push {args.push[0]:g} s, {args.push[1]:g} s, {args.push[2]:g} m/s^2"
+    elif args.preset == "none":
+        push, label = None, "no push"
+    else:
+        push, label = PRESETS[args.preset], args.preset
+    try:
+        summary = run_simulations(
+            table=args.table, controllers=args.controller, push=push, label=label,
+            out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt, fall_x=args.fall_x,
+            with_recoverability=args.recoverability, figures=not args.no_figures)
+    except Exception as exc:  # a missing table or matplotlib: say so, exit non-zero
+        from ._table import TableError
+
+        if isinstance(exc, (TableError, RuntimeError, ValueError)):
+            print(f"lutserve: error: {exc}", file=sys.stderr)
+            return 1
+        raise
+    for line in summary:
+        print(line)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lutserve", description=_DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -143,6 +201,40 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also draw where the policy goes live")
     e.add_argument("--json", action="store_true", help="print the figures as JSON")
     e.set_defaults(func=_cmd_evaluate)
+
+    m = sub.add_parser(
+        "simulate", help="push-recovery simulation with figures",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Simulate the LIP walking from the nominal gait under a push, re-planning "
+        "every control tick,\nand write the trajectory (CSV), the steps and a summary (JSON) "
+        "and figures like the paper's.\n\npresets (the paper's pushes):\n"
+        "  paper-backward  3.0 m/s^2 backward at 3.0 s for 0.3 s\n"
+        "  paper-forward   2.5 m/s^2 forward at 3.3 s for 0.3 s")
+    m.add_argument("--table", default="tables/paper.zarr", metavar="PATH",
+                   help="table of the policy controller (default tables/paper.zarr); its "
+                   "parameters are used for every controller")
+    m.add_argument("--controller", type=_controllers, default=["policy"], metavar="NAMES",
+                   help="policy, holistic or sequential; a comma list overlays several "
+                   "(default policy)")
+    g = m.add_mutually_exclusive_group()
+    g.add_argument("--preset", choices=["paper-backward", "paper-forward", "none"],
+                   default="paper-backward", help="a paper push (default paper-backward)")
+    g.add_argument("--push", type=_push, default=None, metavar="ONSET,DURATION,ACCEL",
+                   help="a push of ACCEL m/s^2 (negative: backward) at ONSET s for DURATION s")
+    m.add_argument("--out", default="out/simulate", metavar="DIR",
+                   help="folder for the files (default out/simulate)")
+    m.add_argument("--t-end", type=_positive_float, default=8.0, help="seconds (default 8)")
+    m.add_argument("--tick", type=_positive_float, default=0.01,
+                   help="control period [s] (default 0.01)")
+    m.add_argument("--dt", type=_positive_float, default=0.001,
+                   help="plant integration step [s] (default 0.001; exact LIP propagation)")
+    m.add_argument("--fall-x", type=_positive_float, default=1.0,
+                   help="fall when |x| relative to the stance foot exceeds this [m] (default 1)")
+    m.add_argument("--recoverability", action="store_true",
+                   help="also map the largest survivable push against onset and direction "
+                   "for each controller (takes a minute or two)")
+    m.add_argument("--no-figures", action="store_true", help="write data files only")
+    m.set_defaults(func=_cmd_simulate)
     return parser
 
 

@@ -1,0 +1,247 @@
+r"""Push-recovery simulation of the LIP walking under a step-timing controller.
+
+Pure numerics: no I/O (the CLI writes the files and figures).
+
+The plant is the LIP with an extra CoM acceleration during the push,
+:math:`\ddot x = x / T_c^2 + a_{push}(t)`, propagated exactly (the closed-form
+solution for a constant acceleration) in steps of ``dt`` (1 ms by default),
+split exactly at touchdowns and at the push's start and end. The controller
+re-plans every ``tick`` (10 ms by default) and at every touchdown, from the
+current state relative to the stance foot and the time spent in the step;
+a step ends when the latest plan's remaining duration ``T_s0`` has passed,
+and the stance switches to the planned foothold (``p`` is foot minus CoM at
+touchdown). The walk starts from the nominal gait, ``(-x_d, v_d)`` at the
+start of a step. A fall is ``|x| > fall_x`` relative to the stance foot.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lutgen import LipParams, solve_holistic, solve_sequential
+
+from ._policy import Policy
+
+__all__ = ["PRESETS", "Push", "SimResult", "simulate", "make_controller", "max_survivable_push"]
+
+
+@dataclass(frozen=True)
+class Push:
+    """A push: a constant CoM acceleration ``accel`` [m/s^2] from ``onset``
+    [s] for ``duration`` [s]; positive is forward."""
+
+    onset: float
+    duration: float
+    accel: float
+
+    def __post_init__(self) -> None:
+        for name in ("onset", "duration", "accel"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"push {name} must be a finite number, got {v!r}")
+        if self.onset < 0:
+            raise ValueError(f"push onset must be >= 0, got {self.onset}")
+        if self.duration <= 0:
+            raise ValueError(f"push duration must be > 0, got {self.duration}")
+
+
+# The paper's pushes (Sec. IV-A).
+PRESETS = {
+    "paper-backward": Push(3.0, 0.3, -3.0),
+    "paper-forward": Push(3.3, 0.3, 2.5),
+}
+
+
+@dataclass
+class SimResult:
+    """A simulated walk.
+
+    Attributes
+    ----------
+    t, com, com_v, foot : ndarray
+        Plant samples every ``dt``: time [s], CoM position in the world [m],
+        CoM velocity [m/s], stance foot position in the world [m].
+    ticks : dict of ndarray
+        One entry per plan: ``t``, ``T_s0``, ``T_s1``, ``p``, ``t_elapsed``,
+        ``compute_us`` (time of the controller call), and ``source`` /
+        ``reason`` (policy controller; ``"live"`` for the solvers).
+    steps : list of dict
+        One per touchdown: ``t``, ``foot`` (world), ``duration`` of the step
+        that ended, ``v`` (CoM velocity at touchdown).
+    fell : bool
+        Whether ``|x| > fall_x`` happened; ``fall_t`` when.
+    settle_time : float or None
+        Seconds from the end of the push to the first touchdown after which
+        every step ends within ``settle_tol`` of ``v_d``; None if never.
+    """
+
+    controller: str
+    t: np.ndarray
+    com: np.ndarray
+    com_v: np.ndarray
+    foot: np.ndarray
+    ticks: dict[str, np.ndarray]
+    steps: list[dict[str, float]]
+    fell: bool
+    fall_t: float | None
+    settle_time: float | None
+    push: Push | None
+    params: LipParams = field(repr=False)
+
+    @property
+    def recovered(self) -> bool:
+        return not self.fell and self.settle_time is not None
+
+
+Controller = Callable[[float, float, float], tuple[float, float, float, str, str]]
+
+
+def make_controller(kind: str, params: LipParams, policy: Policy | None = None) -> Controller:
+    """A controller ``(x, xdot, t_elapsed) -> (T_s0, T_s1, p, source, reason)``."""
+    if kind == "policy":
+        if policy is None:
+            raise ValueError("the policy controller needs a table")
+        pol = policy
+
+        def ctl(x: float, v: float, te: float) -> tuple[float, float, float, str, str]:
+            q = pol.query(x, v, t_elapsed=te)
+            return q.T_s0, q.T_s1, q.p, q.source, q.reason
+
+        return ctl
+    if kind in ("holistic", "sequential"):
+        solve = solve_holistic if kind == "holistic" else solve_sequential
+
+        def ctl2(x: float, v: float, te: float) -> tuple[float, float, float, str, str]:
+            s = solve(x, v, params, t_elapsed=te)
+            return s.T_s0, s.T_s1, s.p, "live", kind
+
+        return ctl2
+    raise ValueError(f"controller must be policy, holistic or sequential, got {kind!r}")
+
+
+def _propagate(x: float, v: float, a: float, dt: float, Tc: float) -> tuple[float, float]:
+    # exact: y = x + a Tc^2 follows the free LIP
+    c, s = math.cosh(dt / Tc), math.sinh(dt / Tc)
+    y = x + a * Tc * Tc
+    return c * y + Tc * s * v - a * Tc * Tc, s * y / Tc + c * v
+
+
+def simulate(params: LipParams, controller: Controller, *, push: Push | None = None,
+             t_end: float = 8.0, dt: float = 1e-3, tick: float = 0.01, fall_x: float = 1.0,
+             settle_tol: float = 0.01, name: str = "controller") -> SimResult:
+    """Simulate a walk; see the module docstring for the model."""
+    for label, value, lo in (("t_end", t_end, 0.0), ("dt", dt, 0.0), ("tick", tick, 0.0),
+                             ("fall_x", fall_x, 0.0)):
+        if not math.isfinite(value) or value <= lo:
+            raise ValueError(f"{label} must be a finite number > 0, got {value}")
+    if dt > tick:
+        raise ValueError(f"dt must be <= tick, got dt={dt} > tick={tick}")
+    Tc = params.T_c
+    x, v = -params.x_d[0], params.x_d[1]  # nominal gait, start of a step
+    foot = 0.0
+    t = 0.0
+    t_step0 = 0.0
+    T: list[float] = [0.0]
+    C: list[float] = [foot + x]
+    V: list[float] = [v]
+    F: list[float] = [foot]
+    ticks: dict[str, list] = {k: [] for k in ("t", "T_s0", "T_s1", "p", "t_elapsed",
+                                              "compute_us", "source", "reason")}
+    steps: list[dict[str, float]] = []
+    fell = False
+    fall_t = None
+
+    def plan() -> tuple[float, float]:
+        te = t - t_step0
+        t0 = time.perf_counter()
+        T0, T1, p, src, why = controller(x, v, te)
+        us = (time.perf_counter() - t0) * 1e6
+        for k, val in (("t", t), ("T_s0", T0), ("T_s1", T1), ("p", p), ("t_elapsed", te),
+                       ("compute_us", us), ("source", src), ("reason", why)):
+            ticks[k].append(val)
+        return t + T0, p
+
+    t_td, p_plan = plan()
+    next_tick = tick
+    n_samples = round(t_end / dt)
+    k = 0
+    while k < n_samples:
+        t_sample = (k + 1) * dt
+        # advance to the next event: sample, touchdown or push edge
+        events = [t_sample, t_td]
+        if push is not None:
+            events += [e for e in (push.onset, push.onset + push.duration) if e > t + 1e-12]
+        t_next = min(e for e in events if e > t - 1e-12)
+        if t_next > t:
+            a = 0.0
+            if push is not None and push.onset - 1e-12 <= t < push.onset + push.duration - 1e-12:
+                a = push.accel
+            x, v = _propagate(x, v, a, t_next - t, Tc)
+            t = t_next
+        if abs(x) > fall_x:
+            fell = True
+            fall_t = t
+            T.append(t)
+            C.append(foot + x)
+            V.append(v)
+            F.append(foot)
+            break
+        if t >= t_td - 1e-12:
+            new_foot = foot + x + p_plan  # p = foot minus CoM at touchdown
+            steps.append({"t": t, "foot": new_foot, "duration": t - t_step0, "v": v})
+            foot = new_foot
+            x = -p_plan
+            t_step0 = t
+            t_td, p_plan = plan()
+        if t >= t_sample - 1e-12:
+            k += 1
+            T.append(t)
+            C.append(foot + x)
+            V.append(v)
+            F.append(foot)
+            if t >= next_tick - 1e-12:
+                t_td, p_plan = plan()
+                next_tick += tick
+    settle = None
+    if not fell and push is not None:
+        end = push.onset + push.duration
+        after = [s for s in steps if s["t"] > end]
+        for i in range(len(after)):
+            if all(abs(s["v"] - params.v_d) <= settle_tol for s in after[i:]) and \
+                    len(after) - i >= 2:
+                settle = after[i]["t"] - end
+                break
+    tick_arrays = {k: np.asarray(vals) for k, vals in ticks.items()}
+    return SimResult(controller=name, t=np.asarray(T), com=np.asarray(C), com_v=np.asarray(V),
+                     foot=np.asarray(F), ticks=tick_arrays, steps=steps, fell=fell,
+                     fall_t=fall_t, settle_time=settle, push=push, params=params)
+
+
+def max_survivable_push(params: LipParams, controller: Controller, onset: float,
+                        duration: float, direction: float, *, a_max: float = 30.0,
+                        iters: int = 10, horizon: float = 6.0, tick: float = 0.01,
+                        dt: float = 1e-3, fall_x: float = 1.0) -> float:
+    """Largest push magnitude [m/s^2] (bisection to ``a_max / 2**iters``)
+    after which the walk does not fall within ``horizon`` seconds."""
+    lo, hi = 0.0, a_max
+
+    def survives(a: float) -> bool:
+        push = Push(onset, duration, direction * a)
+        r = simulate(params, controller, push=push, t_end=onset + duration + horizon,
+                     tick=tick, dt=dt, fall_x=fall_x)
+        return not r.fell
+
+    if survives(hi):
+        return hi
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if survives(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo

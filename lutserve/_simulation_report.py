@@ -1,0 +1,151 @@
+"""Run simulations and write their files: CSV trajectories, JSON steps and
+summary, figures. The numerics are in :mod:`lutserve._simulate`."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lutgen import LipParams
+
+from ._policy import Policy
+from ._simulate import Push, SimResult, make_controller, max_survivable_push, simulate
+
+__all__ = ["run_simulations", "recoverability_table"]
+
+# Pushes of the recoverability map: 0.3 s (the paper's), in the fourth step of
+# the nominal gait, at ten onsets across the step.
+REC_DURATION = 0.3
+REC_PHASES = np.linspace(0.0, 0.9, 10)
+
+
+def _summary(r: SimResult) -> dict[str, Any]:
+    us = r.ticks["compute_us"]
+    src = r.ticks["source"]
+    return {
+        "controller": r.controller,
+        "fell": r.fell,
+        "fall_t": r.fall_t,
+        "recovered": r.recovered,
+        "settle_time_s": r.settle_time,
+        "steps": len(r.steps),
+        "plans": int(us.size),
+        "compute_us_mean": float(us.mean()),
+        "compute_us_p50": float(np.percentile(us, 50)),
+        "compute_us_p99": float(np.percentile(us, 99)),
+        "compute_us_max": float(us.max()),
+        "live_share": float(np.mean(src == "live")),
+    }
+
+
+def _outcome(s: dict[str, Any], push: Push | None) -> str:
+    if s["fell"]:
+        return f"FELL at {s['fall_t']:.2f} s"
+    if push is None:
+        return "walked"
+    if s["settle_time_s"] is None:
+        return "did not fall; velocity not settled"
+    return f"recovered, velocity settled {s['settle_time_s']:.2f} s after the push"
+
+
+def _write(r: SimResult, out: Path) -> None:
+    with open(out / f"trajectory_{r.controller}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "com_m", "com_v_mps", "stance_foot_m"])
+        for row in zip(r.t, r.com, r.com_v, r.foot, strict=True):
+            w.writerow([f"{v:.6f}" for v in row])
+    with open(out / f"plans_{r.controller}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        keys = ["t", "t_elapsed", "T_s0", "T_s1", "p", "source", "reason", "compute_us"]
+        w.writerow(keys)
+        for i in range(r.ticks["t"].size):
+            w.writerow([r.ticks[k][i] for k in keys])
+    (out / f"steps_{r.controller}.json").write_text(json.dumps(r.steps, indent=1))
+
+
+def recoverability_table(params: LipParams, controllers: dict[str, Any], phases: np.ndarray,
+                         duration: float, step_start: float, progress: bool, *,
+                         tick: float = 0.01, dt: float = 1e-3, fall_x: float = 1.0
+                         ) -> dict[str, dict[str, np.ndarray]]:
+    """Largest survivable push per controller, direction and onset phase."""
+    bar = None
+    total = len(controllers) * 2 * len(phases)
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc="recoverability", unit="case", file=sys.stderr)
+    table: dict[str, dict[str, np.ndarray]] = {}
+    for name, ctl in controllers.items():
+        table[name] = {}
+        for direction, sign in (("forward", 1.0), ("backward", -1.0)):
+            vals = []
+            for ph in phases:
+                onset = step_start + ph * params.T_sd
+                vals.append(max_survivable_push(params, ctl, onset, duration, sign,
+                                                a_max=20.0, iters=8, horizon=4.0, tick=tick,
+                                                dt=dt, fall_x=fall_x))
+                if bar is not None:
+                    bar.update(1)
+            table[name][direction] = np.asarray(vals)
+    if bar is not None:
+        bar.close()
+    return table
+
+
+def run_simulations(*, table: str, controllers: list[str], push: Push | None, label: str,
+                    out: str, t_end: float, tick: float, dt: float, fall_x: float,
+                    with_recoverability: bool = False, figures: bool = True) -> list[str]:
+    """Simulate each controller, write the files, return summary lines."""
+    pol = Policy.open(table)
+    P = pol.params
+    ctls = {c: make_controller(c, P, pol) for c in controllers}
+    for ctl in ctls.values():  # warm the compiled kernels so timing is of the solve
+        ctl(0.0, 0.5, 0.0)
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results = [simulate(P, ctl, push=push, t_end=t_end, dt=dt, tick=tick, fall_x=fall_x,
+                        name=name) for name, ctl in ctls.items()]
+    summaries = [_summary(r) for r in results]
+    for r in results:
+        _write(r, out_dir)
+    lines = [f"{label}: {t_end:g} s, control tick {tick * 1e3:g} ms, plant step "
+             f"{dt * 1e3:g} ms, table {table}"]
+    for s in summaries:
+        lines.append(f"  {s['controller']:10s} {_outcome(s, push)}; {s['steps']} steps; "
+                     f"compute per plan mean {s['compute_us_mean']:.1f} us, "
+                     f"p99 {s['compute_us_p99']:.1f} us; "
+                     f"live {100 * s['live_share']:.1f}%")
+    report: dict[str, Any] = {"push": None if push is None else vars(push), "label": label,
+                              "t_end": t_end, "tick": tick, "dt": dt, "fall_x": fall_x,
+                              "params": P.to_dict(), "results": summaries}
+    if figures:
+        from ._figures import simulation_figures
+
+        files = simulation_figures(results, out_dir)
+        lines += [f"  figure {f}" for f in files]
+    if with_recoverability:
+        rec = recoverability_table(P, ctls, REC_PHASES, REC_DURATION, 3 * P.T_sd,
+                                   sys.stderr.isatty(), tick=tick, dt=dt, fall_x=fall_x)
+        report["recoverability"] = {
+            "push_duration_s": REC_DURATION, "onset_phase": REC_PHASES.tolist(),
+            "largest_push_mps2": {c: {d: v.tolist() for d, v in by.items()}
+                                  for c, by in rec.items()}}
+        for c, by in rec.items():
+            lines.append(f"  {c:10s} largest {REC_DURATION:g} s push: forward mean "
+                         f"{by['forward'].mean():.2f}, backward mean "
+                         f"{by['backward'].mean():.2f} m/s^2 over the step")
+        if figures:
+            from ._figures import recoverability_figure
+
+            f = recoverability_figure(REC_PHASES, rec, REC_DURATION,
+                                      out_dir / "recoverability.png")
+            lines.append(f"  figure {f}")
+    (out_dir / "summary.json").write_text(json.dumps(report, indent=2))
+    lines.append(f"  files in {out_dir}")
+    return lines
+

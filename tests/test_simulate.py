@@ -1,0 +1,151 @@
+"""Push-recovery simulation."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from lutgen import LipParams
+from lutserve import Policy
+from lutserve._simulate import (
+    PRESETS,
+    Push,
+    _propagate,
+    make_controller,
+    max_survivable_push,
+    simulate,
+)
+from lutserve.cli import main
+
+P = LipParams()
+
+
+@pytest.fixture(scope="module")
+def policy(paper_small_table):
+    return Policy.open(paper_small_table)
+
+
+def test_plant_propagation_is_exact():
+    Tc, a = P.T_c, 2.5
+
+    def rhs(t, y):
+        return [y[1], y[0] / Tc**2 + a]
+
+    ref = solve_ivp(rhs, (0, 0.4), [-0.2, 0.7], rtol=1e-12, atol=1e-12).y[:, -1]
+    x, v = -0.2, 0.7
+    for _ in range(400):
+        x, v = _propagate(x, v, a, 1e-3, Tc)
+    assert (x, v) == pytest.approx(tuple(ref), abs=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["policy", "holistic", "sequential"])
+def test_nominal_gait_is_periodic(kind, policy):
+    r = simulate(P, make_controller(kind, P, policy), t_end=4.1, name=kind)
+    # the solvers are exact; the policy interpolates a coarse 41 x 81 table
+    tol = 1e-6 if kind != "policy" else 2e-3
+    assert not r.fell and len(r.steps) == 5
+    for s in r.steps:
+        assert s["duration"] == pytest.approx(P.T_sd, abs=tol)
+        assert s["v"] == pytest.approx(P.v_d, abs=tol)
+    assert np.diff([s["foot"] for s in r.steps]) == pytest.approx(2 * P.x_d[0], abs=tol)
+
+
+@pytest.mark.parametrize("preset", ["paper-backward", "paper-forward"])
+@pytest.mark.parametrize("kind", ["policy", "holistic", "sequential"])
+def test_the_papers_pushes_are_recovered(preset, kind, policy):
+    r = simulate(P, make_controller(kind, P, policy), push=PRESETS[preset], name=kind)
+    assert r.recovered
+    assert 0 < r.settle_time < 3.0  # the paper: about 2 s
+    # every plan respected the bounds, t_elapsed included
+    t = r.ticks
+    lo0 = np.maximum(P.T_min - t["t_elapsed"], 0.0)
+    assert np.all(t["T_s0"] >= lo0 - 1e-9)
+    assert np.all((t["T_s1"] >= P.T_min - 1e-12) & (t["T_s1"] <= P.T_max + 1e-12))
+    assert np.all(np.abs(t["p"]) <= P.L_max + 1e-12)
+
+
+def test_the_push_changes_the_velocity_by_its_impulse(policy):
+    push = Push(1.0, 0.2, 2.0)
+    ctl = make_controller("holistic", P, policy)
+    a = simulate(P, ctl, push=push, t_end=1.3)
+    b = simulate(P, ctl, push=None, t_end=1.3)
+    # up to the push the walks agree; just after it they differ
+    i = np.searchsorted(a.t, 0.999)
+    assert a.com_v[i] == b.com_v[i]
+    j = np.searchsorted(a.t, 1.2)
+    assert a.com_v[j] - b.com_v[j] > 0.3
+
+
+def test_a_large_push_is_a_fall():
+    ctl = make_controller("sequential", P)
+    r = simulate(P, ctl, push=Push(1.0, 0.3, 15.0), t_end=5.0)
+    assert r.fell and r.fall_t is not None and not r.recovered
+    assert abs(r.com[-1] - r.foot[-1]) > 1.0
+
+
+def test_max_survivable_push_brackets_the_fall():
+    ctl = make_controller("sequential", P)
+    a = max_survivable_push(P, ctl, 2.6, 0.3, 1.0, a_max=20.0, iters=6, horizon=3.0)
+    assert 0 < a < 20
+    ok = simulate(P, ctl, push=Push(2.6, 0.3, a), t_end=6.0)
+    bad = simulate(P, ctl, push=Push(2.6, 0.3, a + 20.0 / 2**6 + 1e-6), t_end=6.0)
+    assert not ok.fell and bad.fell
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"t_end": 0.0}, "t_end"), ({"dt": -1.0}, "dt"), ({"tick": math.nan}, "tick"),
+    ({"dt": 0.02, "tick": 0.01}, "dt must be <= tick"), ({"fall_x": 0.0}, "fall_x")])
+def test_bad_simulation_settings(kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        simulate(P, make_controller("sequential", P), **kwargs)
+
+
+@pytest.mark.parametrize("args, words", [((1.0, 0.0, 1.0), "duration"), ((-1.0, 0.1, 1.0), "onset"),
+                                         ((1.0, 0.1, math.inf), "accel")])
+def test_bad_push(args, words):
+    with pytest.raises(ValueError, match=words):
+        Push(*args)
+
+
+def test_make_controller_needs_a_known_kind():
+    with pytest.raises(ValueError, match="controller must be"):
+        make_controller("mpc", P)
+    with pytest.raises(ValueError, match="needs a table"):
+        make_controller("policy", P)
+
+
+def test_cli_simulate_writes_files_and_figures(paper_small_table, tmp_path, capsys):
+    out = tmp_path / "sim"
+    assert main(["simulate", "--table", str(paper_small_table), "--controller",
+                 "policy,sequential", "--push", "2.8,0.2,-3", "--t-end", "8", "--out",
+                 str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "recovered" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["controller"] for r in summary["results"]] == ["policy", "sequential"]
+    for name in ("trajectory_policy.csv", "plans_sequential.csv", "steps_policy.json",
+                 "com_and_footholds.png", "walking_parameters.png", "com_velocity.png",
+                 "compute_time.png"):
+        assert (out / name).stat().st_size > 0, name
+
+
+@pytest.mark.parametrize("argv", [
+    ["--preset", "paper-forward", "--push", "1,1,1"], ["--push", "1,2"], ["--push", "a,b,c"],
+    ["--controller", "mpc"], ["--controller", "policy,policy"], ["--tick", "0"],
+    ["--t-end", "-1"], ["--preset", "sideways"]])
+def test_cli_simulate_bad_options(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", *argv])
+    assert exc.value.code == 2 and "error" in capsys.readouterr().err
+
+
+def test_cli_simulate_bad_push_values(paper_small_table, tmp_path, capsys):
+    assert main(["simulate", "--table", str(paper_small_table), "--push", "1,-0.1,2",
+                 "--out", str(tmp_path / "s"), "--no-figures"]) == 2
+    assert "duration must be > 0" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+    assert main(["simulate", "--table", str(tmp_path / "missing.zarr"), "--out",
+                 str(tmp_path / "s")]) == 1
+    assert "no such table" in capsys.readouterr().err
