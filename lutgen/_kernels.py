@@ -209,6 +209,16 @@ def _cost_u(a: float, b: float, u: float, C1: float, S1: float, prm: np.ndarray)
     )
 
 
+@njit(cache=_CACHE, inline="always")
+def _relaxed_u(a: float, b: float, u: float, k: float, vstar: float, prm: np.ndarray) -> float:
+    """Objective with an unbounded foothold, at u = exp(T_s0/T_c)."""
+    Tc = prm[TC]
+    x1 = a * u + b / u
+    v1 = (a * u - b / u) / Tc
+    return (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
+            + k * (v1 - vstar) ** 2)
+
+
 @njit(cache=_CACHE)
 def inner_T0(x: float, xd: float, T1: float, lo0: float,
              prm: np.ndarray) -> tuple[float, float, float]:
@@ -218,10 +228,16 @@ def inner_T0(x: float, xd: float, T1: float, lo0: float,
     is the partial derivative of the objective in ``T_s1`` at the inner
     optimum: ``2 W2x (x2 - x_d) xdot2 + 2 W2v (xdot2 - v_d) x2 / T_c^2``.
     """
+    return _inner(x, xd, T1, lo0, math.exp(lo0 / prm[TC]), math.exp(prm[TMAX] / prm[TC]), prm)
+
+
+@njit(cache=_CACHE)
+def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
+           prm: np.ndarray) -> tuple[float, float, float]:
+    """:func:`inner_T0` with ``u``'s bounds precomputed (the grid calls it
+    with one state many times)."""
     Tc = prm[TC]
     T_max = prm[TMAX]
-    ulo = math.exp(lo0 / Tc)
-    uhi = math.exp(T_max / Tc)
     a = 0.5 * (x + Tc * xd)
     b = 0.5 * (x - Tc * xd)
     C1 = math.cosh(T1 / Tc)
@@ -238,43 +254,64 @@ def inner_T0(x: float, xd: float, T1: float, lo0: float,
     R1 = 2.0 * (w1x * a * (-prm[XD]) + w1v * aa * (-prm[VD]))
     S1c = 2.0 * (w1x * b * (-prm[XD]) + w1v * bb * (-prm[VD]))
 
-    best_J = _cost_u(a, b, ulo, C1, S1, prm)
-    best_u = ulo
-    J = _cost_u(a, b, uhi, C1, S1, prm)
-    if J < best_J:
-        best_J = J
-        best_u = uhi
     h = prm[TSD] / (2.0 * Tc)
     L = prm[LMAX]
-    for case in range(3):
-        if case == 0:
-            # p free: min_p |x2 - x_d|^2_W2 = k (v1 - v*)^2 (docs/solvers.md)
-            D = w2x * C1 * C1 + w2v * S1 * S1 / (Tc * Tc)
-            k = w2x * w2v / D
-            vstar = prm[VD] * math.cosh(T1 / Tc - h) / math.cosh(h)
-            P = P1 + k * aa * aa
-            Q = Q1 + k * bb * bb
-            R = R1 + 2.0 * k * aa * (-vstar)
-            S = S1c + 2.0 * k * bb * (-vstar)
-        else:
-            p = L if case == 1 else -L
-            ax = S1 * a
-            bx = -S1 * b
-            gx = -C1 * p - prm[XD]
-            av = C1 * a / Tc
-            bv = -C1 * b / Tc
-            gv = -S1 * p / Tc - prm[VD]
-            P = P1 + w2x * ax * ax + w2v * av * av
-            Q = Q1 + w2x * bx * bx + w2v * bv * bv
-            R = R1 + 2.0 * (w2x * ax * gx + w2v * av * gv)
-            S = S1c + 2.0 * (w2x * bx * gx + w2v * bv * gv)
-        n, ua, ub = _quartic_minima(P, Q, R, S, ulo, uhi)
+    # p free (the relaxation |p| < inf): min_p |x2 - x_d|^2_W2 = k (v1 - v*)^2
+    # (docs/solvers.md). If its minimiser over T_s0 has a foothold within the
+    # bounds, it is feasible for the real problem and hence optimal, and the
+    # two bound cases need not be solved.
+    D = w2x * C1 * C1 + w2v * S1 * S1 / (Tc * Tc)
+    k = w2x * w2v / D
+    vstar = prm[VD] * math.cosh(T1 / Tc - h) / math.cosh(h)
+    n, ua, ub = _quartic_minima(P1 + k * aa * aa, Q1 + k * bb * bb,
+                                R1 + 2.0 * k * aa * (-vstar), S1c + 2.0 * k * bb * (-vstar),
+                                ulo, uhi)
+    r_u = ulo
+    r_J = _relaxed_u(a, b, ulo, k, vstar, prm)
+    for i in range(n + 1):
+        u = uhi if i == n else (ua if i == 0 else ub)
+        J = _relaxed_u(a, b, u, k, vstar, prm)
+        if J < r_J:
+            r_J = J
+            r_u = u
+    v1r = (a * r_u - b / r_u) / Tc
+    e0 = Tc * S1 * v1r - prm[XD]
+    e1 = C1 * v1r - prm[VD]
+    p_ls = (w2x * C1 * e0 + w2v * (S1 / Tc) * e1) / D
+    if abs(p_ls) <= L:
+        best_u = r_u
+        best_J = _cost_u(a, b, r_u, C1, S1, prm)
+    else:
+        best_J = _cost_u(a, b, ulo, C1, S1, prm)
+        best_u = ulo
+        J = _cost_u(a, b, uhi, C1, S1, prm)
+        if J < best_J:
+            best_J = J
+            best_u = uhi
         for i in range(n):
             u = ua if i == 0 else ub
             J = _cost_u(a, b, u, C1, S1, prm)
             if J < best_J:
                 best_J = J
                 best_u = u
+        for case in range(2):
+            p = L if case == 0 else -L
+            ax = S1 * a
+            bx = -S1 * b
+            gx = -C1 * p - prm[XD]
+            av = C1 * a / Tc
+            bv = -C1 * b / Tc
+            gv = -S1 * p / Tc - prm[VD]
+            n, ua, ub = _quartic_minima(
+                P1 + w2x * ax * ax + w2v * av * av, Q1 + w2x * bx * bx + w2v * bv * bv,
+                R1 + 2.0 * (w2x * ax * gx + w2v * av * gv),
+                S1c + 2.0 * (w2x * bx * gx + w2v * bv * gv), ulo, uhi)
+            for i in range(n):
+                u = ua if i == 0 else ub
+                J = _cost_u(a, b, u, C1, S1, prm)
+                if J < best_J:
+                    best_J = J
+                    best_u = u
     v1 = (a * best_u - b / best_u) / Tc
     p = _foothold(v1, C1, S1, w2x, w2v, prm)
     x2 = -C1 * p + Tc * S1 * v1
@@ -481,13 +518,15 @@ def search_T1_holistic(x: float, xd: float, lo0: float, prm: np.ndarray, n_grid:
     T_max = prm[TMAX]
     if not T_max > T_min:
         return T_min
+    ulo = math.exp(lo0 / prm[TC])
+    uhi = math.exp(T_max / prm[TC])
     grid = np.empty(n_grid)
     H = np.empty(n_grid)
     dH = np.empty(n_grid)
     T0 = np.empty(n_grid)
     for i in range(n_grid):
         grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
-        H[i], T0[i], dH[i] = inner_T0(x, xd, grid[i], lo0, prm)
+        H[i], T0[i], dH[i] = _inner(x, xd, grid[i], lo0, ulo, uhi, prm)
     ib = np.argmin(H)
     best_T1 = grid[ib]
     best_H = H[ib]
