@@ -17,7 +17,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from ._config import TableConfig
+from ._schema import TableConfig
 from ._store import create_or_resume, done_chunks, mark_complete, write_tile
 from ._tile import chunk_grid, compute_tile
 
@@ -54,7 +54,7 @@ class GenerateSummary:
 
 def _work(cfg_dict: dict[str, Any], path: str, index: tuple[int, int]) -> tuple[int, int]:
     """One unit of work, run in a worker process or on a Dask worker."""
-    from ._config import parse_config
+    from ._schema import parse_config
 
     cfg = parse_config(cfg_dict)
     write_tile(path, compute_tile(cfg, index))

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import zarr
 
-from ._config import TableConfig
+from ._schema import TableConfig
 from ._tile import (
     FLAG_CRITICAL_LINE,
     FLAG_FOOTHOLD_BOUND,

@@ -10,9 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._config import TableConfig
-from ._kernels import plan_cost
-from ._solve import solve_holistic_batch
+from ._schema import TableConfig
+from ._solve import plan_cost_batch, solve_holistic_batch
 
 __all__ = [
     "FLAG_CRITICAL_LINE", "FLAG_FOOTHOLD_BOUND", "FLAG_REGRET", "REGRET_REL", "REGRET_ABS",
@@ -98,11 +97,9 @@ def compute_tile(cfg: TableConfig, index: tuple[int, int]) -> Tile:
         XC, VC = np.meshgrid(xc, vc, indexing="ij")
         opt = solve_holistic_batch(np.column_stack([XC.ravel(), VC.ravel()]), P)
         centre_cost = opt.cost.reshape(XC.shape)
-        prm = P.as_array()
-        interp = [corners(a).mean(0) for a in (T0, T1, pp)]
-        icost = np.array([plan_cost(a, b, c, d, e, prm) for a, b, c, d, e in zip(
-            XC.ravel(), VC.ravel(), interp[0].ravel(), interp[1].ravel(), interp[2].ravel(),
-            strict=True)]).reshape(XC.shape)
+        iT0, iT1, ip = (corners(a).mean(0).ravel() for a in (T0, T1, pp))
+        icost = plan_cost_batch(np.column_stack([XC.ravel(), VC.ravel()]), iT0, iT1, ip,
+                                P).reshape(XC.shape)
         bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
         flag |= np.where(bad, FLAG_REGRET, 0).astype(np.uint8)
     n_i, n_j = i1 - i0, j1 - j0

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -45,9 +45,9 @@ LiveMode = Literal["sequential", "holistic"] | None
 _LIVE_MODES = ("sequential", "holistic", None)
 
 
-@dataclass(frozen=True)
-class PolicyPlan:
-    """The policy's answer for one state.
+class PolicyPlan(NamedTuple):
+    """The policy's answer for one state (immutable; a named tuple, which is
+    several times cheaper to build than a frozen dataclass in a 1 kHz loop).
 
     Attributes
     ----------
@@ -236,6 +236,8 @@ class Policy:
 
 
 def _finite(name: str, value: Any) -> float:
+    if isinstance(value, float) and math.isfinite(value):  # the common case, fast
+        return float(value)
     if isinstance(value, bool):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     try:

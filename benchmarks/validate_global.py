@@ -1,0 +1,85 @@
+"""Validation of the holistic solver's global optimality, larger than the tests.
+
+Run: python benchmarks/validate_global.py [--brute N] [--grid-states N]
+
+1. Against the independent brute force of tests/_reference.py (801 x 801
+   grid over (T_s0, T_s1) with the exact foothold, polished by L-BFGS-B) on N
+   random states, random robots and weights, half with a random t_elapsed.
+2. Against the same solver with an 801-point T_s1 grid instead of 29 (the
+   only part that rests on a grid) on 12 parameter sets x N states.
+Prints how many states the solver ends worse than the reference by more
+than 1e-9 relative.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from _reference import brute_holistic  # noqa: E402
+
+from lutgen import LipParams, solve_holistic  # noqa: E402
+from lutgen import _kernels as kernels  # noqa: E402
+
+
+def _random_params(rng: np.random.Generator) -> LipParams:
+    return LipParams(z_c=rng.uniform(0.5, 1.2), T_sd=rng.uniform(0.4, 1.0),
+                     v_d=rng.uniform(-1, 1.5), T_min=rng.uniform(0.2, 0.6),
+                     T_max=rng.uniform(0.8, 2.5), L_max=rng.uniform(0.2, 0.8),
+                     W1=tuple(rng.uniform(0.05, 60, 2)), W2=tuple(rng.uniform(0.05, 60, 2)))
+
+
+@njit
+def _with_grid(states, lo0, prm, n):  # type: ignore[no-untyped-def]
+    out = np.empty(states.shape[0])
+    for i in range(states.shape[0]):
+        T1 = kernels.search_T1_holistic(states[i, 0], states[i, 1], lo0[i], prm, n)
+        out[i] = kernels.inner_T0(states[i, 0], states[i, 1], T1, lo0[i], prm)[0]
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--brute", type=int, default=1500, help="states against brute force")
+    ap.add_argument("--grid-states", type=int, default=5000, help="states per parameter set")
+    ap.add_argument("--seed", type=int, default=42)
+    args = ap.parse_args()
+    rng = np.random.default_rng(args.seed)
+
+    worse = 0
+    for k in range(args.brute):
+        P = _random_params(rng) if k % 3 else LipParams()
+        x, xd = rng.uniform(-0.6, 0.6), rng.uniform(-2.5, 2.5)
+        te = None if k % 2 else float(rng.uniform(0, P.T_max))
+        lo0 = 0.0 if te is None else max(P.T_min - te, 0.0)
+        s = solve_holistic(x, xd, P, t_elapsed=te)
+        ref = brute_holistic(x, xd, P, lo0, n=801)
+        if s.cost > ref * (1 + 1e-9) + 1e-12:
+            worse += 1
+            print(f"worse than brute force: x={x}, xdot={xd}, t_elapsed={te}, {P}")
+    print(f"brute force: worse on {worse} of {args.brute} states")
+
+    worse = total = 0
+    for k in range(12):
+        P = LipParams() if k == 0 else _random_params(rng)
+        n = args.grid_states
+        st = np.column_stack([rng.uniform(-0.6, 0.6, n), rng.uniform(-2.5, 2.5, n)])
+        lo0 = np.where(rng.random(n) < 0.5, 0.0,
+                       np.maximum(P.T_min - rng.uniform(0, P.T_max, n), 0))
+        a = _with_grid(st, lo0, P.as_array(), kernels.N_T1_GRID)
+        b = _with_grid(st, lo0, P.as_array(), 801)
+        worse += int(np.sum(a > b * (1 + 1e-9) + 1e-12))
+        total += n
+    print(f"{kernels.N_T1_GRID}-point against 801-point T_s1 grid: worse on {worse} of "
+          f"{total} states")
+
+
+if __name__ == "__main__":
+    main()

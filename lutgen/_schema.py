@@ -1,0 +1,174 @@
+"""The table-config schema: validated data classes, no file access.
+
+A bad config raises :class:`ConfigError` naming the key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._params import LipParams
+
+__all__ = ["ConfigError", "GridAxis", "TableConfig", "parse_config"]
+
+_PARAM_KEYS = ("z_c", "g", "T_sd", "v_d", "T_min", "T_max", "L_max", "W1", "W2", "Q")
+_AXES = ("x", "xdot")
+_AXIS_UNITS = {"x": "m", "xdot": "m/s"}
+
+
+class ConfigError(ValueError):
+    """A table config that breaks the schema; the message names the key."""
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """One axis of the table grid: ``num`` points from ``min`` to ``max``."""
+
+    name: str
+    min: float
+    max: float
+    num: int
+
+    def points(self) -> np.ndarray:
+        """The grid coordinates, computed the same way everywhere."""
+        return np.linspace(self.min, self.max, self.num)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"min": self.min, "max": self.max, "num": self.num}
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """A validated table config.
+
+    Attributes
+    ----------
+    params : LipParams
+        The problem the table solves.
+    axes : tuple of GridAxis
+        The grid, in array-dimension order (``x``, ``xdot``).
+    chunks : tuple of int
+        Chunk shape of the data arrays; one chunk is one unit of work.
+    """
+
+    params: LipParams
+    axes: tuple[GridAxis, ...]
+    chunks: tuple[int, ...]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(a.num for a in self.axes)
+
+    def to_dict(self) -> dict[str, Any]:
+        params = {k: v for k, v in self.params.to_dict().items() if v is not None}
+        return {
+            "params": params,
+            "grid": {a.name: a.to_dict() for a in self.axes},
+            "store": {"chunks": list(self.chunks)},
+        }
+
+    def config_hash(self) -> str:
+        """Hash of the whole normalised config (a store is resumed only with
+        the config it was made from)."""
+        return _hash(self.to_dict())
+
+    def table_hash(self) -> str:
+        """Hash of what determines the values: parameters and grid, not the
+        chunking (the same values come out whatever the chunking)."""
+        d = self.to_dict()
+        del d["store"]
+        return _hash(d)
+
+
+def _hash(data: dict[str, Any]) -> str:
+    blob = json.dumps(data, sort_keys=True, separators=(",", ":")).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
+def _table(d: Any, key: str) -> dict[str, Any]:
+    if not isinstance(d, dict):
+        raise ConfigError(f"{key}: must be a table, got {type(d).__name__}")
+    return d
+
+
+def _number(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{key}: must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{key}: must be finite, got {value!r}")
+    return float(value)
+
+
+def _int(value: Any, key: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key}: must be an integer, got {value!r}")
+    if value < minimum:
+        raise ConfigError(f"{key}: must be >= {minimum}, got {value}")
+    return value
+
+
+def _unknown(d: dict[str, Any], allowed: tuple[str, ...], where: str) -> None:
+    extra = sorted(set(d) - set(allowed))
+    if extra:
+        prefix = f"{where}." if where else ""
+        raise ConfigError(
+            f"{prefix}{extra[0]}: unknown key (allowed here: {', '.join(allowed)})"
+        )
+
+
+def parse_config(data: dict[str, Any]) -> TableConfig:
+    """Validate a parsed TOML document against the table-config schema."""
+    _unknown(data, ("params", "grid", "store"), "")
+    raw_params = _table(data.get("params", {}), "params")
+    _unknown(raw_params, _PARAM_KEYS, "params")
+    kwargs: dict[str, Any] = {}
+    for key, value in raw_params.items():
+        if key in ("W1", "W2", "Q"):
+            if not isinstance(value, list) or len(value) != 2:
+                raise ConfigError(f"params.{key}: must be a list of 2 numbers, got {value!r}")
+            kwargs[key] = tuple(_number(v, f"params.{key}") for v in value)
+        else:
+            kwargs[key] = _number(value, f"params.{key}")
+    try:
+        params = LipParams(**kwargs)
+    except ValueError as exc:
+        name = str(exc).split(" ", 1)[0]
+        raise ConfigError(f"params.{name}: {exc}") from None
+
+    if "grid" not in data:
+        raise ConfigError("grid: missing; need [grid.x] and [grid.xdot] with min, max, num")
+    grid = _table(data["grid"], "grid")
+    _unknown(grid, _AXES, "grid")
+    axes = []
+    for name in _AXES:
+        key = f"grid.{name}"
+        if name not in grid:
+            raise ConfigError(f"{key}: missing; need min, max and num")
+        ax = _table(grid[name], key)
+        _unknown(ax, ("min", "max", "num"), key)
+        for k in ("min", "max", "num"):
+            if k not in ax:
+                raise ConfigError(f"{key}.{k}: missing")
+        lo = _number(ax["min"], f"{key}.min")
+        hi = _number(ax["max"], f"{key}.max")
+        if not lo < hi:
+            raise ConfigError(f"{key}.min: must be < {key}.max, got min={lo} >= max={hi}")
+        num = _int(ax["num"], f"{key}.num", 2)
+        if num > 100_000:
+            raise ConfigError(f"{key}.num: must be <= 100000, got {num}")
+        axes.append(GridAxis(name, lo, hi, num))
+
+    store = _table(data.get("store", {}), "store")
+    _unknown(store, ("chunks",), "store")
+    chunks_raw = store.get("chunks", [64, 64])
+    if not isinstance(chunks_raw, list) or len(chunks_raw) != len(axes):
+        raise ConfigError(f"store.chunks: must be a list of {len(axes)} integers, "
+                          f"got {chunks_raw!r}")
+    chunks = tuple(_int(c, "store.chunks", 1) for c in chunks_raw)
+    return TableConfig(params=params, axes=tuple(axes), chunks=chunks)
