@@ -246,6 +246,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args))
+    except BrokenPipeError:  # output piped into head and the like
+        sys.stderr.close()
+        return 0
     except ValueError as exc:
         print(f"lutserve: error: {exc}", file=sys.stderr)
         return 2

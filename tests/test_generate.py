@@ -169,3 +169,11 @@ def test_cli_generate_info_and_refusal(small_config, tmp_path, capsys):
     assert "different config" in capsys.readouterr().err
     assert main(["info", str(tmp_path / "nothing.zarr")]) == 1
     assert "not a zarr group" in capsys.readouterr().err
+
+
+def test_bad_workers_argument_writes_nothing(small_config, tmp_path):
+    out = tmp_path / "t.zarr"
+    for bad in (0, -2, True):
+        with pytest.raises(ValueError, match="workers must be >= 1"):
+            generate(load_config(small_config()), out, workers=bad, progress=False)
+    assert not out.exists()

@@ -241,3 +241,23 @@ def test_grid_reports_flagged_cells_and_domain():
     pts = np.array([[0.2, 0.2], [0.2, 0.7], [0.7, 0.2], [0.7, 0.7], [1.2, 0.5], [1.0, 1.0]])
     _, reason = g.query(pts, np.full(6, -1.0))
     assert reason.tolist() == [0, 2, 3, 4, 1, 4]
+
+
+def test_grid_rejects_inconsistent_shapes():
+    axes = [np.linspace(0, 1, 3), np.linspace(0, 1, 4)]
+    with pytest.raises(ValueError, match="values shape"):
+        Grid(axes, np.zeros((3, 3, 3)), np.zeros((2, 3), np.uint8))
+    with pytest.raises(ValueError, match="cell flags shape"):
+        Grid(axes, np.zeros((3, 4, 3)), np.zeros((3, 3), np.uint8))
+    with pytest.raises(ValueError, match="increasing"):
+        Grid([np.array([0.0, 0.0, 1.0]), axes[1]], np.zeros((3, 4, 3)),
+             np.zeros((2, 3), np.uint8))
+    with pytest.raises(ValueError, match="exactly 3 fields"):
+        Grid(axes, np.zeros((3, 4, 2)), np.zeros((2, 3), np.uint8))
+
+
+def test_evaluate_rejects_too_few_samples(policy):
+    from lutserve._evaluate import evaluate
+
+    with pytest.raises(ValueError, match="samples must be >= 2"):
+        evaluate(policy.table, samples=1)
