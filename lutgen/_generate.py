@@ -17,7 +17,10 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ._schema import TableConfig
+from ._solve import solve_holistic_batch
 from ._store import create_or_resume, done_chunks, mark_complete, write_tile
 from ._tile import chunk_grid, compute_tile
 
@@ -153,6 +156,10 @@ def generate(
     bar = _progress(len(all_chunks), resumed, progress)
     cfg_dict = cfg.to_dict()
     n_workers = workers or os.cpu_count() or 1
+    if todo and n_workers > 1 and client is None:
+        # compile the kernels once here, into numba's on-disk cache, so that
+        # the spawned workers load them instead of each compiling its own
+        solve_holistic_batch(np.zeros((1, 2)), cfg.params)
     runner = (_run_dask(todo, cfg_dict, path, client) if client is not None
               else _run_local(todo, cfg_dict, path, min(n_workers, max(len(todo), 1))))
     try:

@@ -59,6 +59,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         print(f"lutserve: error: {exc}", file=sys.stderr)
         return 1
     live = None if args.live == "none" else args.live
+    print(f"serving {args.table} on http://{args.host}:{args.port} (live: {args.live}, "
+          f"workers: {args.workers}); API docs at /docs; Ctrl-C stops", flush=True)
     if args.workers == 1:
         from ._app import create_app
 
