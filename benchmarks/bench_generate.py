@@ -11,12 +11,14 @@ point costs two holistic solves: the point and its cell's centre).
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+# the script's folder is on sys.path when it is run as a script
+from _machine import describe
 
 CONFIG = """
 [grid.x]
@@ -32,13 +34,14 @@ chunks = [64, 64]
 """
 
 
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="101x201,201x401,401x801")
     ap.add_argument("--workers", default="1,2")
     args = ap.parse_args()
-    print(f"machine: {os.cpu_count()} cores, Python {sys.version.split()[0]}")
+    print(describe())
     print(f"{'grid':>10s} {'states':>8s} {'workers':>7s} {'seconds':>8s} {'states/s':>9s}")
     for size in args.sizes.split(","):
         nx, nv = (int(v) for v in size.split("x"))

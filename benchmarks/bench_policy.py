@@ -11,25 +11,15 @@ scalar live queries (sequential and holistic). Prints times and ratios.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 
 import numpy as np
+
+# the script's folder is on sys.path when it is run as a script
+from _machine import describe
 from scipy.interpolate import RegularGridInterpolator
 
 from lutserve import Policy
-
-
-def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.machine()
 
 
 def _best(fn, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
@@ -39,6 +29,7 @@ def _best(fn, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
         fn()
         best = min(best, time.perf_counter() - t)
     return best
+
 
 
 def main() -> None:
@@ -76,7 +67,7 @@ def main() -> None:
     t_ls = _best(lambda: [seq_live.query(a, b) for a, b in live_st], 1) / len(live_st)
     t_lh = _best(lambda: [hol_live.query(a, b) for a, b in live_st], 1) / len(live_st)
 
-    print(f"machine: {_cpu()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    print(describe())
     print(f"table {args.table}: {x.size} x {v.size}; batch {len(st)} uniform states, "
           f"scalar {len(safe)} table-answered states, {len(live_st)} live states")
     rows = [

@@ -12,12 +12,13 @@ share of states where it ends worse than the global optimum.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 import warnings
 
 import numpy as np
+
+# the script's folder is on sys.path when it is run as a script
+from _machine import describe
 from scipy.optimize import Bounds, minimize
 
 from lutgen import (
@@ -42,16 +43,6 @@ def _scipy_solve(method: str, x: float, xd: float, P: LipParams) -> float:
     v = np.clip(res.x, bounds.lb, bounds.ub)
     return f(v)
 
-
-def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main() -> None:
@@ -105,8 +96,7 @@ def main() -> None:
         costs = np.array([_scipy_solve(method, x, xd, P) for x, xd in st[:k]])
         rows.append((f"scipy minimize {method}", (time.perf_counter() - t) / k, worse(costs, k)))
 
-    print(f"machine: {_cpu()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, numpy {np.__version__}")
+    print(describe())
     print(f"states: {n} (scipy: {k}), paper setup, x in [-0.5, 0.5], xdot in [-2, 2]")
     print(f"{'solver':34s} {'us/state':>9s} {'states/s':>9s} {'worse>1e-6':>11s}"
           f" {'worse>1%':>9s} {'time / batch holistic':>22s}")

@@ -6,17 +6,8 @@ import argparse
 import json
 import sys
 
+from ._cliutil import positive_int as _positive_int
 from ._store import StoreError
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:

@@ -145,6 +145,17 @@ def _quartic_minima(
     return k, ua, ub
 
 
+@njit(cache=_CACHE, inline="always")
+def _end_cost(x1: float, v1: float, x2: float, v2: float, prm: np.ndarray) -> float:
+    """|x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 from the two end-of-step states."""
+    return (
+        prm[W1X] * (x1 - prm[XD]) ** 2
+        + prm[W1V] * (v1 - prm[VD]) ** 2
+        + prm[W2X] * (x2 - prm[XD]) ** 2
+        + prm[W2V] * (v2 - prm[VD]) ** 2
+    )
+
+
 @njit(cache=_CACHE)
 def plan_cost(x: float, xd: float, T0: float, T1: float, p: float, prm: np.ndarray) -> float:
     """Holistic objective |x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 of a plan."""
@@ -155,14 +166,7 @@ def plan_cost(x: float, xd: float, T0: float, T1: float, p: float, prm: np.ndarr
     v1 = S0 * x / Tc + C0 * xd
     C1 = math.cosh(T1 / Tc)
     S1 = math.sinh(T1 / Tc)
-    x2 = -C1 * p + Tc * S1 * v1
-    v2 = -S1 * p / Tc + C1 * v1
-    return (
-        prm[W1X] * (x1 - prm[XD]) ** 2
-        + prm[W1V] * (v1 - prm[VD]) ** 2
-        + prm[W2X] * (x2 - prm[XD]) ** 2
-        + prm[W2V] * (v2 - prm[VD]) ** 2
-    )
+    return _end_cost(x1, v1, -C1 * p + Tc * S1 * v1, -S1 * p / Tc + C1 * v1, prm)
 
 
 @njit(cache=_CACHE, inline="always")
@@ -199,14 +203,7 @@ def _cost_u(a: float, b: float, u: float, C1: float, S1: float, prm: np.ndarray)
     x1 = a * u + b / u
     v1 = (a * u - b / u) / Tc
     p = _foothold(v1, C1, S1, prm[W2X], prm[W2V], prm)
-    x2 = -C1 * p + Tc * S1 * v1
-    v2 = -S1 * p / Tc + C1 * v1
-    return (
-        prm[W1X] * (x1 - prm[XD]) ** 2
-        + prm[W1V] * (v1 - prm[VD]) ** 2
-        + prm[W2X] * (x2 - prm[XD]) ** 2
-        + prm[W2V] * (v2 - prm[VD]) ** 2
-    )
+    return _end_cost(x1, v1, -C1 * p + Tc * S1 * v1, -S1 * p / Tc + C1 * v1, prm)
 
 
 @njit(cache=_CACHE, inline="always")
@@ -288,24 +285,20 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
         if J < best_J:
             best_J = J
             best_u = uhi
-        for i in range(n):
-            u = ua if i == 0 else ub
-            J = _cost_u(a, b, u, C1, S1, prm)
-            if J < best_J:
-                best_J = J
-                best_u = u
-        for case in range(2):
-            p = L if case == 0 else -L
-            ax = S1 * a
-            bx = -S1 * b
-            gx = -C1 * p - prm[XD]
-            av = C1 * a / Tc
-            bv = -C1 * b / Tc
-            gv = -S1 * p / Tc - prm[VD]
-            n, ua, ub = _quartic_minima(
-                P1 + w2x * ax * ax + w2v * av * av, Q1 + w2x * bx * bx + w2v * bv * bv,
-                R1 + 2.0 * (w2x * ax * gx + w2v * av * gv),
-                S1c + 2.0 * (w2x * bx * gx + w2v * bv * gv), ulo, uhi)
+        # candidates: the relaxed minima (now with clipped feet), then p = +-L
+        for case in range(3):
+            if case > 0:
+                p = L if case == 1 else -L
+                ax = S1 * a
+                bx = -S1 * b
+                gx = -C1 * p - prm[XD]
+                av = C1 * a / Tc
+                bv = -C1 * b / Tc
+                gv = -S1 * p / Tc - prm[VD]
+                n, ua, ub = _quartic_minima(
+                    P1 + w2x * ax * ax + w2v * av * av, Q1 + w2x * bx * bx + w2v * bv * bv,
+                    R1 + 2.0 * (w2x * ax * gx + w2v * av * gv),
+                    S1c + 2.0 * (w2x * bx * gx + w2v * bv * gv), ulo, uhi)
             for i in range(n):
                 u = ua if i == 0 else ub
                 J = _cost_u(a, b, u, C1, S1, prm)

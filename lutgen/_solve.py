@@ -97,6 +97,9 @@ class PlanBatch:
 
 
 def _check_finite_scalar(name: str, value: Any) -> float:
+    """``float(value)``, or a ValueError naming ``name`` if it is not a finite number."""
+    if isinstance(value, float) and math.isfinite(value):  # the common case, fast
+        return float(value)
     if isinstance(value, bool):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     try:

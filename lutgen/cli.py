@@ -7,6 +7,7 @@ import json
 import sys
 from collections.abc import Sequence
 
+from ._cliutil import run
 from ._params import LipParams
 from ._solve import solve_holistic, solve_sequential
 
@@ -89,19 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "func", None) is None:
-        parser.print_help()
-        return 2
-    try:
-        return int(args.func(args))
-    except BrokenPipeError:  # output piped into head and the like
-        sys.stderr.close()
-        return 0
-    except ValueError as exc:
-        print(f"lutgen: error: {exc}", file=sys.stderr)
-        return 2
+    return run(build_parser(), argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

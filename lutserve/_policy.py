@@ -19,7 +19,6 @@ Otherwise the answer is the multilinear interpolation of the cell's corners,
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
@@ -34,6 +33,7 @@ from lutgen import (
     solve_sequential,
     solve_sequential_batch,
 )
+from lutgen._solve import _check_finite_scalar as _finite
 from lutgen._solve import _lower_bounds, _states_array
 
 from ._interp import OK, OUT_OF_DOMAIN, REASON_CODES, Grid
@@ -234,16 +234,3 @@ class Policy:
             "lutgen_version": a.get("lutgen_version"),
         }
 
-
-def _finite(name: str, value: Any) -> float:
-    if isinstance(value, float) and math.isfinite(value):  # the common case, fast
-        return float(value)
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out}")
-    return out
