@@ -87,34 +87,48 @@ def read_attrs(path: str | Path) -> dict[str, Any]:
     return attrs
 
 
+def _classify(p: Path) -> str:
+    """``"missing"``, ``"empty"`` (an empty folder, or a group whose creation
+    was cut before its attributes: only ``zarr.json``), ``"table"`` or
+    ``"foreign"`` (anything else, which is never deleted)."""
+    if not p.exists():
+        return "missing"
+    if not p.is_dir():
+        return "foreign"
+    try:
+        read_attrs(p)
+        return "table"
+    except StoreError:
+        pass
+    names = {c.name for c in p.iterdir()}
+    return "empty" if names <= {"zarr.json"} else "foreign"
+
+
 def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
                      version: str) -> tuple[zarr.Group, bool]:
     """Open the store for writing; returns ``(group, resumed)``.
 
-    A store made from another config is refused unless ``overwrite``.
+    A table made from another config is refused unless ``overwrite``; a path
+    that is not a lutgen table is refused always (and left alone).
     """
     p = Path(path)
-    if p.exists() and overwrite:
-        shutil.rmtree(p) if p.is_dir() else p.unlink()
-    if p.exists():
-        try:
-            attrs = read_attrs(p)
-        except StoreError:
-            if p.is_dir() and not any(p.iterdir()):
-                attrs = None
-            else:
-                raise StoreError(
-                    f"{p} exists and is not a lutgen table; choose another --out or pass "
-                    "--overwrite to replace it") from None
-        if attrs is not None:
-            if attrs.get("config_hash") != cfg.config_hash():
-                raise StoreError(
-                    f"{p} was made from a different config (config_hash "
-                    f"{str(attrs.get('config_hash'))[:12]}... != {cfg.config_hash()[:12]}...); "
-                    "pass --overwrite to replace it, or choose another --out")
-            group = zarr.open_group(store=str(p), mode="r+")
-            _ensure_arrays(group, cfg)
-            return group, True
+    kind = _classify(p)
+    if kind == "foreign":
+        raise StoreError(
+            f"{p} exists and is not a lutgen table; choose another --out (it is left alone, "
+            "--overwrite only replaces lutgen tables)")
+    if kind == "table" and not overwrite:
+        attrs = read_attrs(p)
+        if attrs.get("config_hash") != cfg.config_hash():
+            raise StoreError(
+                f"{p} was made from a different config (config_hash "
+                f"{str(attrs.get('config_hash'))[:12]}... != {cfg.config_hash()[:12]}...); "
+                "pass --overwrite to replace it, or choose another --out")
+        group = zarr.open_group(store=str(p), mode="r+")
+        _ensure_arrays(group, cfg)
+        return group, True
+    if kind != "missing":
+        shutil.rmtree(p)
     group = zarr.open_group(store=str(p), mode="w")
     # metadata first, marked incomplete, so a crash leaves a store that says so
     group.attrs.update({

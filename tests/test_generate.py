@@ -96,9 +96,23 @@ def test_a_foreign_directory_is_refused(small_config, tmp_path):
     out = tmp_path / "t.zarr"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
-    with pytest.raises(StoreError, match="not a lutgen table"):
-        generate(load_config(small_config()), out, workers=1, progress=False)
+    for overwrite in (False, True):
+        with pytest.raises(StoreError, match="not a lutgen table"):
+            generate(load_config(small_config()), out, workers=1, progress=False,
+                     overwrite=overwrite)
     assert (out / "notes.txt").read_text() == "mine"
+    f = tmp_path / "file.zarr"
+    f.write_text("x")
+    with pytest.raises(StoreError, match="not a lutgen table"):
+        generate(load_config(small_config()), f, workers=1, progress=False, overwrite=True)
+    assert f.read_text() == "x"
+
+
+def test_a_creation_cut_before_the_attributes_is_restarted(small_config, tmp_path):
+    out = tmp_path / "t.zarr"
+    zarr.open_group(str(out), mode="w")  # what a kill right after creation leaves
+    s = generate(load_config(small_config()), out, workers=1, progress=False)
+    assert s.resumed == 0 and zarr.open_group(str(out), mode="r").attrs["complete"] is True
 
 
 def _done_count(path):
