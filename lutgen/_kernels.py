@@ -18,8 +18,11 @@ derivative is monotone, whose roots split it into pieces where the quartic
 is monotone. Every local minimiser of the inner problem in ``(T_s0, p)`` is
 among the candidates of the three cases, so the minimum over the candidates
 (each evaluated with the exact clipped foothold) is the exact inner minimum
-``H(T_s1)``. What is left is a one-dimensional search over ``T_s1``: a grid
-of ``H`` and a bounded Brent refinement of the best grid minima.
+``H(T_s1)``; when the ``p``-free relaxation's minimiser already has a
+feasible foothold, it is that minimum and the bound cases are skipped. What
+is left is a one-dimensional search over ``T_s1``: a grid of ``H`` and its
+envelope derivative, and false-position (or Brent) refinement of the
+intervals that can hold a minimum (:func:`search_T1_holistic`).
 """
 
 from __future__ import annotations
@@ -32,10 +35,12 @@ from numba import njit
 # Indices into the packed parameter vector (LipParams.as_array).
 TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD = range(13)
 
-# Outer T_s1 grid of the holistic solve; see docs/solvers.md for the study
-# that chose it (finer grids found no better optimum on 10^5 random states).
+# Outer T_s1 grid of the holistic solve: an 801-point grid finds no better
+# optimum on 60,000 random states (benchmarks/validate_global.py).
 N_T1_GRID = 29
+# Candidate intervals refined per solve, best first.
 N_REFINE = 3
+# T_s1 grid of the sequential stage 2 (a cheap objective; Brent refines).
 N_SEQ_GRID = 57
 _XTOL = 1e-11
 # A change of the inner optimum T_s0 between neighbouring T_s1 grid points
@@ -412,8 +417,12 @@ def _objective_T1(x: float, xd: float, lo0: float, prm: np.ndarray, T1: float,
 @njit(cache=_CACHE)
 def _search_T1(x: float, xd: float, lo0: float, prm: np.ndarray, mode: int, v1: float,
                n_grid: int) -> float:
-    """Global 1-D search over T_s1 in [T_min, T_max]: grid, then Brent on the
-    best grid minima. Returns the best T_s1 found."""
+    """1-D search over T_s1 in [T_min, T_max] by a grid, then Brent on the
+    best grid minima; returns the best T_s1 found. The sequential stage 2
+    uses it (mode 1); the holistic search has its own, derivative-based one.
+
+    Stage 2 is unimodal per the paper; ``tests/test_solvers.py`` checks the
+    result against a dense 4001-point grid."""
     T_min = prm[TMIN]
     T_max = prm[TMAX]
     if not T_max > T_min:
