@@ -24,7 +24,7 @@ from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from ._policy import LiveMode, Policy
+from ._policy import LiveMode, Policy, _check_live
 
 __all__ = ["create_app", "MAX_BATCH", "MAX_BODY_BYTES"]
 
@@ -179,12 +179,21 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     """
     if (table is None) == (policy is None):
         raise ValueError("give exactly one of table and policy")
-    if not 1 <= max_batch <= MAX_BATCH:
-        raise ValueError(f"max_batch must be in 1..{MAX_BATCH}, got {max_batch}")
+    if isinstance(max_batch, bool) or not isinstance(max_batch, int) or \
+            not 1 <= max_batch <= MAX_BATCH:
+        raise ValueError(f"max_batch must be an integer in 1..{MAX_BATCH}, got {max_batch!r}")
+    if isinstance(max_body_bytes, bool) or not isinstance(max_body_bytes, int) or \
+            max_body_bytes < 1:
+        raise ValueError(f"max_body_bytes must be an integer >= 1, got {max_body_bytes!r}")
+    _check_live(live)  # here, not at start-up
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        app.state.policy = policy if policy is not None else Policy.open(table, live=live)  # type: ignore[arg-type]
+        if policy is not None:
+            app.state.policy = policy
+        else:
+            assert table is not None
+            app.state.policy = Policy.open(table, live=live)
         yield
         app.state.policy = None
 

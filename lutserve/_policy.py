@@ -113,8 +113,7 @@ class Policy:
     """
 
     def __init__(self, table: Table, live: LiveMode = "sequential") -> None:
-        if live not in _LIVE_MODES:
-            raise ValueError(f"live must be 'sequential', 'holistic' or None, got {live!r}")
+        _check_live(live)
         self.table = table
         self.live: LiveMode = live
         self.params: LipParams = table.params
@@ -136,8 +135,7 @@ class Policy:
         ValueError
             Unknown ``live`` mode.
         """
-        if live not in _LIVE_MODES:
-            raise ValueError(f"live must be 'sequential', 'holistic' or None, got {live!r}")
+        _check_live(live)  # before reading the table
         return cls(open_table(path), live=live)
 
     # -- queries -----------------------------------------------------------
@@ -234,3 +232,7 @@ class Policy:
             "lutgen_version": a.get("lutgen_version"),
         }
 
+
+def _check_live(live: Any) -> None:
+    if live not in _LIVE_MODES:
+        raise ValueError(f"live must be 'sequential', 'holistic' or None, got {live!r}")

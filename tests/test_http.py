@@ -162,8 +162,14 @@ def test_readyz_is_503_before_the_table_loads(paper_small_table):
 def test_app_factory_arguments():
     with pytest.raises(ValueError, match="exactly one"):
         create_app()
-    with pytest.raises(ValueError, match="max_batch"):
-        create_app("t.zarr", max_batch=0)
+    for bad in (0, 100_001, 2.5, True):
+        with pytest.raises(ValueError, match="max_batch"):
+            create_app("t.zarr", max_batch=bad)
+    for bad in (0, -1, 1.5, None):
+        with pytest.raises(ValueError, match="max_body_bytes"):
+            create_app("t.zarr", max_body_bytes=bad)
+    with pytest.raises(ValueError, match="live must be"):
+        create_app("t.zarr", live="fast")
 
 
 def test_incomplete_table_fails_at_startup(tmp_path):
