@@ -27,7 +27,8 @@ from lutgen import LipParams, solve_holistic, solve_sequential
 
 from ._policy import Policy
 
-__all__ = ["PRESETS", "Push", "SimResult", "simulate", "make_controller", "max_survivable_push"]
+__all__ = ["PRESETS", "Push", "SimResult", "check_settings", "simulate", "make_controller",
+           "max_survivable_push"]
 
 
 @dataclass(frozen=True)
@@ -124,6 +125,16 @@ def make_controller(kind: str, params: LipParams, policy: Policy | None = None) 
     raise ValueError(f"controller must be policy, holistic or sequential, got {kind!r}")
 
 
+def check_settings(*, t_end: float, dt: float, tick: float, fall_x: float) -> None:
+    """ValueError naming the first bad simulation setting."""
+    for label, value in (("t_end", t_end), ("dt", dt), ("tick", tick), ("fall_x", fall_x)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not math.isfinite(value) or value <= 0:
+            raise ValueError(f"{label} must be a finite number > 0, got {value!r}")
+    if dt > tick:
+        raise ValueError(f"dt must be <= tick, got dt={dt} > tick={tick}")
+
+
 def _propagate(x: float, v: float, a: float, dt: float, Tc: float) -> tuple[float, float]:
     # exact: y = x + a Tc^2 follows the free LIP
     c, s = math.cosh(dt / Tc), math.sinh(dt / Tc)
@@ -135,12 +146,7 @@ def simulate(params: LipParams, controller: Controller, *, push: Push | None = N
              t_end: float = 8.0, dt: float = 1e-3, tick: float = 0.01, fall_x: float = 1.0,
              settle_tol: float = 0.01, name: str = "controller") -> SimResult:
     """Simulate a walk; see the module docstring for the model."""
-    for label, value, lo in (("t_end", t_end, 0.0), ("dt", dt, 0.0), ("tick", tick, 0.0),
-                             ("fall_x", fall_x, 0.0)):
-        if not math.isfinite(value) or value <= lo:
-            raise ValueError(f"{label} must be a finite number > 0, got {value}")
-    if dt > tick:
-        raise ValueError(f"dt must be <= tick, got dt={dt} > tick={tick}")
+    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)
     Tc = params.T_c
     x, v = -params.x_d[0], params.x_d[1]  # nominal gait, start of a step
     foot = 0.0

@@ -14,7 +14,14 @@ import numpy as np
 from lutgen import LipParams
 
 from ._policy import Policy
-from ._simulate import Push, SimResult, make_controller, max_survivable_push, simulate
+from ._simulate import (
+    Push,
+    SimResult,
+    check_settings,
+    make_controller,
+    max_survivable_push,
+    simulate,
+)
 
 __all__ = ["run_simulations", "recoverability_table"]
 
@@ -101,6 +108,7 @@ def run_simulations(*, table: str, controllers: list[str], push: Push | None, la
                     out: str, t_end: float, tick: float, dt: float, fall_x: float,
                     with_recoverability: bool = False, figures: bool = True) -> list[str]:
     """Simulate each controller, write the files, return summary lines."""
+    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)  # before any file
     pol = Policy.open(table)
     P = pol.params
     ctls = {c: make_controller(c, P, pol) for c in controllers}

@@ -39,3 +39,17 @@ def test_help_explains():
     out = subprocess.run([sys.executable, "-m", "lutgen.cli", "--help"], capture_output=True,
                          text=True, check=True).stdout
     assert "lutgen solve" in out and "generate" in out
+
+
+def test_solve_with_a_config(tmp_path, capsys):
+    good = tmp_path / "c.toml"
+    good.write_text("[params]\nL_max = 0.3\n[grid.x]\nmin=-1\nmax=1\nnum=3\n"
+                    "[grid.xdot]\nmin=-1\nmax=1\nnum=3\n")
+    assert main(["solve", "0.35", "-1.9", "--config", str(good), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["p"] == pytest.approx(-0.3)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[params]\nL_max = -1\n")
+    assert main(["solve", "0", "0", "--config", str(bad)]) == 2
+    assert "params.L_max" in capsys.readouterr().err
+    assert main(["solve", "0", "0", "--config", str(tmp_path / "none.toml")]) == 2
+    assert "cannot read config" in capsys.readouterr().err

@@ -179,6 +179,11 @@ def test_cli_generate_info_and_refusal(small_config, tmp_path, capsys):
     assert main(["info", str(out)]) == 0
     text = capsys.readouterr().out
     assert "complete" in text and "grid x: 21 points" in text and "cells flagged" in text
+    import json
+
+    assert main(["info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["complete"] is True and info["chunks_done"] == info["chunks_total"] == 18
     assert main(["generate", str(small_config(nv=11, name="o.toml")), "--out", str(out)]) == 1
     assert "different config" in capsys.readouterr().err
     assert main(["info", str(tmp_path / "nothing.zarr")]) == 1

@@ -149,3 +149,7 @@ def test_cli_simulate_bad_push_values(paper_small_table, tmp_path, capsys):
     assert main(["simulate", "--table", str(tmp_path / "missing.zarr"), "--out",
                  str(tmp_path / "s")]) == 1
     assert "no such table" in capsys.readouterr().err
+    assert main(["simulate", "--table", str(paper_small_table), "--dt", "0.05", "--out",
+                 str(tmp_path / "s")]) == 1
+    assert "dt must be <= tick" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
