@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from ._cliutil import positive_int as _positive_int
 from ._store import StoreError
@@ -16,12 +15,8 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from ._generate import generate
 
     cfg = load_config(args.config)  # validated before anything is written
-    try:
-        summary = generate(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
-                           overwrite=args.overwrite, version=__version__)
-    except (StoreError, RuntimeError) as exc:
-        print(f"lutgen: error: {exc}", file=sys.stderr)
-        return 1
+    summary = generate(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
+                       overwrite=args.overwrite, version=__version__)
     print(summary.line())
     return 0
 
@@ -32,11 +27,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
     from ._store import array, read_attrs
 
-    try:
-        attrs = read_attrs(args.table)
-    except StoreError as exc:
-        print(f"lutgen: error: {exc}", file=sys.stderr)
-        return 1
+    attrs = read_attrs(args.table)
     group = zarr.open_group(store=str(args.table), mode="r")
     done = np.asarray(array(group, "done")[...]) == 1 if "done" in group else np.zeros(0, bool)
     if args.json:
@@ -71,23 +62,13 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from ._plot import table_maps
     from ._store import array, read_attrs
 
-    try:
-        attrs = read_attrs(args.table)
-    except StoreError as exc:
-        print(f"lutgen: error: {exc}", file=sys.stderr)
-        return 1
+    attrs = read_attrs(args.table)
     if attrs.get("complete") is not True:
-        print(f"lutgen: error: {args.table} is incomplete; finish it with 'lutgen generate' "
-              "first", file=sys.stderr)
-        return 1
+        raise StoreError(f"{args.table} is incomplete; finish it with 'lutgen generate' first")
     group = zarr.open_group(store=str(args.table), mode="r")
     arrays = {k: np.asarray(array(group, k)[...])
               for k in ("x", "xdot", "T_s0", "T_s1", "p", "cost", "flag")}
-    try:
-        files = table_maps(arrays, LipParams.from_dict(attrs["params"]), args.out)
-    except RuntimeError as exc:
-        print(f"lutgen: error: {exc}", file=sys.stderr)
-        return 1
+    files = table_maps(arrays, LipParams.from_dict(attrs["params"]), args.out)
     for f in files:
         print(f)
     return 0

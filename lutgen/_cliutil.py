@@ -20,9 +20,12 @@ def positive_int(text: str) -> int:
     return value
 
 
-def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
-    """Parse, dispatch to the sub-command, and turn ``ValueError`` into a
-    message and exit status 2 (no traceback for a user's mistake)."""
+def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None,
+        failures: tuple[type[BaseException], ...] = (RuntimeError,)) -> int:
+    """Parse, dispatch to the sub-command, and turn errors into a message (no
+    traceback for a user's mistake): ``failures`` (a store or table that cannot
+    be used, a cluster out of reach, ...) exit 1, other ``ValueError`` (bad
+    values) exit 2."""
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help()
@@ -32,6 +35,9 @@ def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     except BrokenPipeError:  # output piped into head and the like
         sys.stderr.close()
         return 0
+    except failures as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 1
     except ValueError as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return 2

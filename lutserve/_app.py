@@ -8,6 +8,7 @@ offending input (a NaN echoed back would break the JSON encoder and turn the
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 from collections.abc import AsyncIterator, Awaitable, Callable, MutableMapping
@@ -17,7 +18,7 @@ from typing import Annotated, Any
 
 import numpy as np
 import orjson
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse, Response
@@ -161,6 +162,21 @@ def _invalid_body(exc: ValidationError) -> JSONResponse:
     return JSONResponse(status_code=422, content={"detail": _errors(exc)})
 
 
+def _policy(request: Request) -> Policy | None:
+    pol: Policy | None = request.app.state.policy
+    return pol
+
+
+async def _ready(request: Request) -> Policy:
+    """The loaded policy, or 503: a dependency of the table's endpoints
+    (module level, so that FastAPI can resolve it from the annotations; async,
+    so that it is not sent to the thread pool: that halved the request rate)."""
+    pol = _policy(request)
+    if pol is None:
+        raise HTTPException(status_code=503, detail="the table is not loaded")
+    return pol
+
+
 def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential",
                policy: Policy | None = None, max_batch: int = MAX_BATCH,
                max_body_bytes: int = MAX_BODY_BYTES) -> FastAPI:
@@ -194,6 +210,11 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         else:
             assert table is not None
             app.state.policy = Policy.open(table, live=live)
+        # Everything alive now (modules, the table) lives as long as the
+        # server: moved out of the collector's view, a full collection no
+        # longer walks it, which cut the tail latency of batch requests.
+        gc.collect()
+        gc.freeze()
         yield
         app.state.policy = None
 
@@ -220,9 +241,6 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": _errors(exc)})
 
-    def _policy(request: Request) -> Policy | None:
-        pol: Policy | None = request.app.state.policy
-        return pol
 
     @app.get("/healthz", summary="alive")
     async def healthz() -> dict[str, str]:
@@ -237,10 +255,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
 
     @app.get("/v1/table", summary="parameters, grid, schema version, provenance, live mode",
              responses={503: errors[503]})
-    async def table_info(request: Request) -> JSONResponse:
-        pol = _policy(request)
-        if pol is None:
-            return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+    async def table_info(pol: Annotated[Policy, Depends(_ready)]) -> JSONResponse:
         return JSONResponse(content=pol.describe())
 
     # The bodies are validated from the raw bytes by pydantic-core (JSON
@@ -249,10 +264,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     @app.post("/v1/query", response_model=QueryResponse, summary="the plan for one state",
               openapi_extra=_body_schema(QueryRequest),
               responses={**errors, 422: {"description": "invalid state"}})
-    async def query(request: Request) -> Response:
-        pol = _policy(request)
-        if pol is None:
-            return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+    async def query(request: Request, pol: Annotated[Policy, Depends(_ready)]) -> Response:
         try:
             req = QueryRequest.model_validate_json(await request.body())
         except ValidationError as exc:
@@ -271,10 +283,8 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
               openapi_extra=_body_schema(BatchRequest),
               responses={**errors, 422: {"description": "invalid states, or t_elapsed "
                                               "whose length is not the number of states"}})
-    async def query_batch(request: Request) -> Response:
-        pol = _policy(request)
-        if pol is None:
-            return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+    async def query_batch(request: Request,
+                          pol: Annotated[Policy, Depends(_ready)]) -> Response:
         try:
             req = BatchRequest.model_validate_json(await request.body())
         except ValidationError as exc:

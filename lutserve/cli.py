@@ -44,13 +44,9 @@ def _live_list(text: str) -> list[str]:
 def _cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from ._table import TableError, open_table
+    from ._table import open_table
 
-    try:
-        open_table(args.table)  # fail here, with the message, not in a worker
-    except TableError as exc:
-        print(f"lutserve: error: {exc}", file=sys.stderr)
-        return 1
+    open_table(args.table)  # fail here, with the message, not in a worker
     live = None if args.live == "none" else args.live
     print(f"serving {args.table} on http://{args.host}:{args.port} (live: {args.live}, "
           f"workers: {args.workers}); API docs at /docs; Ctrl-C stops", flush=True)
@@ -69,13 +65,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ._evaluate import evaluate
-    from ._table import TableError, open_table
+    from ._table import open_table
 
-    try:
-        table = open_table(args.table)
-    except TableError as exc:
-        print(f"lutserve: error: {exc}", file=sys.stderr)
-        return 1
+    table = open_table(args.table)
     modes = tuple(None if m == "none" else m for m in args.live)
     scores = evaluate(table, samples=args.samples, seed=args.seed, modes=modes)
     if args.json:
@@ -147,13 +139,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             table=args.table, controllers=args.controller, push=push, label=label,
             out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt, fall_x=args.fall_x,
             with_recoverability=args.recoverability, figures=not args.no_figures)
-    except Exception as exc:  # a missing table or matplotlib: say so, exit non-zero
-        from ._table import TableError
-
-        if isinstance(exc, (TableError, RuntimeError, ValueError)):
-            print(f"lutserve: error: {exc}", file=sys.stderr)
-            return 1
-        raise
+    except ValueError as exc:  # settings the options' types let through
+        raise _SettingsError(str(exc)) from None
     for line in summary:
         print(line)
     return 0
@@ -233,8 +220,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _SettingsError(RuntimeError):
+    """Simulation settings the option types let through but the model refuses
+    (dt > tick, ...): exit status 1, like a missing table."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return run(build_parser(), argv)
+    from ._table import TableError
+
+    return run(build_parser(), argv, failures=(TableError, RuntimeError))
 
 
 if __name__ == "__main__":  # pragma: no cover
