@@ -49,8 +49,6 @@ class Grid:
             if a.size < 2 or not np.all(np.diff(a) > 0):
                 raise ValueError("every axis needs at least 2 increasing points")
         self.axes = [np.ascontiguousarray(a, dtype=np.float64) for a in axes]
-        self.lo = np.array([a[0] for a in axes])
-        self.hi = np.array([a[-1] for a in axes])
         shape_c = tuple(n - 1 for n in shape)
         step = [(a[-1] - a[0]) / (a.size - 1) for a in axes]
         # Packed so that a compiled call takes few arguments (numba's
@@ -66,7 +64,7 @@ class Grid:
         if self.values is None:
             raise ValueError("the policy grid holds exactly 3 fields (T_s0, T_s1, p)")
         self.flags = np.ascontiguousarray(cell_flags.reshape(-1), dtype=np.uint8)
-        for arr in (self.lo, self.hi, self.fmeta, self.imeta, self.values, self.flags):
+        for arr in (self.fmeta, self.imeta, self.values, self.flags):
             arr.flags.writeable = False  # shared between threads, never written
 
     def query_one(self, q: tuple[float, ...], lo0: float) -> tuple[float, float, float, int]:
