@@ -1,14 +1,33 @@
 """lutgen: the step-timing solvers and the offline policy-table generator.
 
-The numerics (``LipParams``, the solvers) do no I/O; the generator writes
-zarr stores. See ``docs/architecture.md``.
+The numerics (``LipParams``, the solvers, the flag rule) do no I/O; the
+generator writes zarr stores and :func:`read_table` reads them. This module
+is the package's public surface: ``lutserve`` uses nothing else of it. See
+``docs/architecture.md``.
 """
 
-from ._params import LipParams
+from ._config import config_names, config_text, load_config
+from ._errors import (
+    ClusterError,
+    ConfigError,
+    InputError,
+    LutError,
+    MissingDependencyError,
+    ParameterError,
+    StoreError,
+    TableError,
+)
+from ._flags import REGRET_ABS, REGRET_REL, Flag
+from ._generate import GenerateSummary, generate
+from ._params import PARAM_FIELDS, LipParams
+from ._schema import GridAxis, TableConfig, parse_config
 from ._solve import (
     Plan,
     PlanBatch,
     T_s0_lower_bound,
+    T_s0_lower_bounds,
+    as_finite,
+    as_states,
     plan_cost,
     plan_cost_batch,
     solve_holistic,
@@ -16,19 +35,47 @@ from ._solve import (
     solve_sequential,
     solve_sequential_batch,
 )
+from ._store import KNOWN_SCHEMAS, SCHEMA_VERSION, StoredTable, read_table
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "KNOWN_SCHEMAS",
+    "PARAM_FIELDS",
+    "REGRET_ABS",
+    "REGRET_REL",
+    "SCHEMA_VERSION",
+    "ClusterError",
+    "ConfigError",
+    "Flag",
+    "GenerateSummary",
+    "GridAxis",
+    "InputError",
     "LipParams",
+    "LutError",
+    "MissingDependencyError",
+    "ParameterError",
     "Plan",
     "PlanBatch",
+    "StoreError",
+    "StoredTable",
     "T_s0_lower_bound",
+    "T_s0_lower_bounds",
+    "TableConfig",
+    "TableError",
+    "__version__",
+    "as_finite",
+    "as_states",
+    "config_names",
+    "config_text",
+    "generate",
+    "load_config",
+    "parse_config",
     "plan_cost",
     "plan_cost_batch",
+    "read_table",
     "solve_holistic",
     "solve_holistic_batch",
     "solve_sequential",
     "solve_sequential_batch",
-    "__version__",
 ]

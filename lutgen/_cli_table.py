@@ -1,12 +1,26 @@
-"""Table sub-commands of ``lutgen``: generate and info."""
+"""Table sub-commands of ``lutgen``: config, generate, info and plot."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 
-from ._cliutil import positive_int as _positive_int
-from ._store import StoreError
+import numpy as np
+
+from ._store import read_table
+from .cli import positive_int
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    from ._config import config_names, config_text
+
+    if args.name is None:
+        for name in config_names():
+            print(name)
+        return 0
+    sys.stdout.write(config_text(args.name))
+    return 0
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
@@ -22,29 +36,23 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    import numpy as np
-    import zarr
-
-    from ._store import array, read_attrs
-
-    attrs = read_attrs(args.table)
-    group = zarr.open_group(store=str(args.table), mode="r")
-    done = np.asarray(array(group, "done")[...]) == 1 if "done" in group else np.zeros(0, bool)
+    t = read_table(args.table, ("done",), complete=False)
+    attrs, done = t.attrs, t.arrays["done"] == 1
     if args.json:
         print(json.dumps({**attrs, "chunks_done": int(done.sum()),
                           "chunks_total": int(done.size)}, indent=2))
         return 0
     P = attrs["params"]
     print(f"table {args.table}")
-    print(f"  status: {'complete' if attrs.get('complete') else 'INCOMPLETE'} "
+    print(f"  status: {'complete' if t.complete else 'INCOMPLETE'} "
           f"({int(done.sum())}/{done.size} chunks), schema {attrs['schema_version']}")
     print("  params: " + ", ".join(f"{k}={v}" for k, v in P.items()))
     for name, ax in attrs["grid"].items():
         step = (ax["max"] - ax["min"]) / (ax["num"] - 1)
         print(f"  grid {name}: {ax['num']} points from {ax['min']} to {ax['max']} (step {step:g})")
     print(f"  chunks: {attrs['chunks']}")
-    if "flag" in group and attrs.get("complete"):
-        flag = np.asarray(array(group, "flag")[...])
+    if t.complete:
+        flag = read_table(args.table, ("flag",)).arrays["flag"]
         bits = attrs["flag_rule"]["bits"]
         shares = ", ".join(f"{k} {100 * np.mean(flag & v > 0):.2f}%" for k, v in bits.items())
         print(f"  cells flagged: {100 * np.mean(flag > 0):.2f}% ({shares})")
@@ -55,20 +63,11 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    import numpy as np
-    import zarr
-
     from ._params import LipParams
-    from ._plot import table_maps
-    from ._store import array, read_attrs
+    from .plotting import table_maps
 
-    attrs = read_attrs(args.table)
-    if attrs.get("complete") is not True:
-        raise StoreError(f"{args.table} is incomplete; finish it with 'lutgen generate' first")
-    group = zarr.open_group(store=str(args.table), mode="r")
-    arrays = {k: np.asarray(array(group, k)[...])
-              for k in ("x", "xdot", "T_s0", "T_s1", "p", "cost", "flag")}
-    files = table_maps(arrays, LipParams.from_dict(attrs["params"]), args.out)
+    t = read_table(args.table)
+    files = table_maps(t.arrays, LipParams.from_dict(t.attrs["params"]), args.out)
     for f in files:
         print(f)
     return 0
@@ -76,19 +75,28 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register the table commands on the ``lutgen`` parser."""
+    c = sub.add_parser(
+        "config", help="list or print the configs installed with lutgen",
+        description="Without NAME, list the table configs installed with lutgen; with NAME, "
+        "print that config (TOML) to stdout, e.g. 'lutgen config paper > my.toml' to start a "
+        "config of your own. 'lutgen generate NAME --out T.zarr' builds one directly.")
+    c.add_argument("name", nargs="?", default=None, metavar="NAME")
+    c.set_defaults(func=_cmd_config)
+
     g = sub.add_parser(
         "generate", help="build a policy table (zarr store) from a TOML config",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Run the holistic solver over the config's grid of CoM states and store "
         "T_s0, T_s1, p, the cost and per-cell interpolation-safety flags in a chunked zarr "
         "store.\n\nKilled runs resume: run the same command again and finished chunks are "
-        "kept;\nthe result is bit-identical to an uninterrupted run. See tables/paper.toml for "
-        "the config schema.",
+        "kept;\nthe result is bit-identical to an uninterrupted run.\n\nCONFIG is a TOML file "
+        "or the name of an installed config ('lutgen config' lists them;\n'lutgen config paper' "
+        "prints the paper's setup, a commented example of the schema).",
     )
-    g.add_argument("config", metavar="CONFIG.toml", help="table config ([params], [grid.x], "
-                   "[grid.xdot], [store])")
+    g.add_argument("config", metavar="CONFIG", help="a TOML file ([params], [grid.x], "
+                   "[grid.xdot], [store]) or an installed config's name")
     g.add_argument("--out", required=True, metavar="PATH.zarr", help="the store to write")
-    g.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    g.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="local worker processes (default: the machine's cores)")
     g.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786 "
@@ -111,3 +119,4 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("table", metavar="PATH.zarr")
     pl.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files")
     pl.set_defaults(func=_cmd_plot)
+

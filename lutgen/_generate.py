@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ._errors import ClusterError, InputError, MissingDependencyError, StoreError
 from ._schema import TableConfig
 from ._solve import solve_holistic_batch
 from ._store import create_or_resume, done_chunks, mark_complete, write_tile
@@ -55,11 +56,9 @@ class GenerateSummary:
                 f"{self.resumed} resumed, {self.seconds:.1f} s, {rate:,.0f} states/s")
 
 
-def _work(cfg_dict: dict[str, Any], path: str, index: tuple[int, int]) -> tuple[int, int]:
-    """One unit of work, run in a worker process or on a Dask worker."""
-    from ._schema import parse_config
-
-    cfg = parse_config(cfg_dict)
+def _work(cfg: TableConfig, path: str, index: tuple[int, int]) -> tuple[int, int]:
+    """One unit of work, run in a worker process or on a Dask worker (the
+    config travels pickled, already validated)."""
     write_tile(path, compute_tile(cfg, index))
     return index
 
@@ -73,7 +72,7 @@ def _progress(total: int, initial: int, enabled: bool) -> Any:
                 dynamic_ncols=True, file=sys.stderr)
 
 
-def _run_local(todo: list[tuple[int, int]], cfg: dict[str, Any], path: str,
+def _run_local(todo: list[tuple[int, int]], cfg: TableConfig, path: str,
                workers: int) -> Iterator[tuple[int, int]]:
     if workers == 1:
         for idx in todo:
@@ -90,16 +89,16 @@ def _connect(scheduler: str) -> Any:
     try:
         from distributed import Client
     except ImportError:
-        raise RuntimeError(
+        raise MissingDependencyError(
             "--scheduler needs dask.distributed: pip install 'steptiming-lut[distributed]'"
         ) from None
     try:
         return Client(scheduler, timeout="5s")
     except (OSError, ValueError, TypeError) as exc:
-        raise RuntimeError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        raise ClusterError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
 
 
-def _run_dask(todo: list[tuple[int, int]], cfg: dict[str, Any], path: str,
+def _run_dask(todo: list[tuple[int, int]], cfg: TableConfig, path: str,
               client: Any) -> Iterator[tuple[int, int]]:
     from distributed import as_completed as dask_completed
 
@@ -118,7 +117,6 @@ def generate(
     overwrite: bool = False,
     progress: bool | None = None,
     version: str = "0",
-    on_chunk: Callable[[tuple[int, int]], None] | None = None,
 ) -> GenerateSummary:
     """Build (or finish) the table of ``cfg`` at ``out``.
 
@@ -134,9 +132,25 @@ def generate(
         Replace an existing store made from another config.
     progress : bool, optional
         Show a progress bar; default: when stderr is a terminal.
+    version : str
+        The lutgen version recorded in the store.
+
+    Raises
+    ------
+    InputError
+        Bad ``workers``.
+    StoreError
+        ``out`` holds another config's table (without ``overwrite``) or
+        something that is not a lutgen table.
+    ClusterError, MissingDependencyError
+        The scheduler cannot be reached, or dask.distributed is missing.
     """
-    if workers is not None and (isinstance(workers, bool) or workers < 1):
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    if not isinstance(cfg, TableConfig):
+        raise InputError(f"cfg must be a TableConfig (see lutgen.load_config), got "
+                         f"{type(cfg).__name__}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise InputError(f"workers must be an integer >= 1, got {workers!r}")
     t0 = time.perf_counter()
     path = str(Path(out))
     # reach the cluster before touching the store, so a bad address changes nothing
@@ -154,26 +168,22 @@ def generate(
     if progress is None:
         progress = sys.stderr.isatty()
     bar = _progress(len(all_chunks), resumed, progress)
-    cfg_dict = cfg.to_dict()
     n_workers = workers or os.cpu_count() or 1
     if todo and n_workers > 1 and client is None:
         # compile the kernels once here, into numba's on-disk cache, so that
         # the spawned workers load them instead of each compiling its own
         solve_holistic_batch(np.zeros((1, 2)), cfg.params)
-    runner = (_run_dask(todo, cfg_dict, path, client) if client is not None
-              else _run_local(todo, cfg_dict, path, min(n_workers, max(len(todo), 1))))
+    runner = (_run_dask(todo, cfg, path, client) if client is not None
+              else _run_local(todo, cfg, path, min(n_workers, max(len(todo), 1))))
     try:
-        for idx in runner:
+        for _ in runner:
             if bar is not None:
                 bar.update(1)
-            if on_chunk is not None:
-                on_chunk(idx)
     finally:
         if bar is not None:
             bar.close()
     if not done_chunks(group).all():
-        raise RuntimeError(f"{path}: some chunks were not written; run the same command again")
+        raise StoreError(f"{path}: some chunks were not written; run the same command again")
     mark_complete(group)
-    nx, nv = cfg.shape
-    return GenerateSummary(states=nx * nv, chunks=len(all_chunks), computed=len(todo),
-                           resumed=resumed, seconds=time.perf_counter() - t0)
+    return GenerateSummary(states=int(np.prod(cfg.shape)), chunks=len(all_chunks),
+                           computed=len(todo), resumed=resumed, seconds=time.perf_counter() - t0)

@@ -151,6 +151,15 @@ def _quartic_minima(
 
 
 @njit(cache=_CACHE, inline="always")
+def propagate(x: float, v: float, C: float, S: float, Tc: float) -> tuple[float, float]:
+    """LIP state after a step with ``C = cosh(T/T_c)``, ``S = sinh(T/T_c)``
+    (paper eq. X1): ``(C x + T_c S v, S x / T_c + C v)``. The next step
+    starts from ``(-p, v_1)``, so ``propagate(-p, v_1, C_1, S_1, T_c)`` is
+    eq. X2."""
+    return C * x + Tc * S * v, S * x / Tc + C * v
+
+
+@njit(cache=_CACHE, inline="always")
 def _end_cost(x1: float, v1: float, x2: float, v2: float, prm: np.ndarray) -> float:
     """|x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 from the two end-of-step states."""
     return (
@@ -162,26 +171,45 @@ def _end_cost(x1: float, v1: float, x2: float, v2: float, prm: np.ndarray) -> fl
 
 
 @njit(cache=_CACHE)
+def end_states(x: float, xd: float, T0: float, T1: float, p: float,
+               prm: np.ndarray) -> tuple[float, float, float, float]:
+    """``(x_1, xdot_1, x_2, xdot_2)``: the ends of the current and next step."""
+    Tc = prm[TC]
+    x1, v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)
+    x2, v2 = propagate(-p, v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), Tc)
+    return x1, v1, x2, v2
+
+
+@njit(cache=_CACHE)
 def plan_cost(x: float, xd: float, T0: float, T1: float, p: float, prm: np.ndarray) -> float:
     """Holistic objective |x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 of a plan."""
-    Tc = prm[TC]
-    C0 = math.cosh(T0 / Tc)
-    S0 = math.sinh(T0 / Tc)
-    x1 = C0 * x + Tc * S0 * xd
-    v1 = S0 * x / Tc + C0 * xd
-    C1 = math.cosh(T1 / Tc)
-    S1 = math.sinh(T1 / Tc)
-    return _end_cost(x1, v1, -C1 * p + Tc * S1 * v1, -S1 * p / Tc + C1 * v1, prm)
+    x1, v1, x2, v2 = end_states(x, xd, T0, T1, p, prm)
+    return _end_cost(x1, v1, x2, v2, prm)
+
+
+@njit(cache=_CACHE)
+def plan_cost_batch_kernel(states: np.ndarray, T0: np.ndarray, T1: np.ndarray, p: np.ndarray,
+                           prm: np.ndarray, out: np.ndarray) -> None:
+    """:func:`plan_cost` of every row."""
+    for i in range(states.shape[0]):
+        out[i] = plan_cost(states[i, 0], states[i, 1], T0[i], T1[i], p[i], prm)
 
 
 @njit(cache=_CACHE, inline="always")
-def _foothold(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray) -> float:
-    """Weighted least-squares foothold (paper eq. p_ls) clipped to |p| <= L_max."""
+def _p_ls(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray) -> float:
+    """Weighted least-squares foothold (paper eq. p_ls), unclipped: the ``p``
+    minimising ``wx (x_2 - x_d)^2 + wv (xdot_2 - v_d)^2``."""
     Tc = prm[TC]
     e0 = Tc * S1 * v1 - prm[XD]
     e1 = C1 * v1 - prm[VD]
     D = wx * C1 * C1 + wv * S1 * S1 / (Tc * Tc)
-    p = (wx * C1 * e0 + wv * (S1 / Tc) * e1) / D
+    return (wx * C1 * e0 + wv * (S1 / Tc) * e1) / D
+
+
+@njit(cache=_CACHE, inline="always")
+def _foothold(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray) -> float:
+    """:func:`_p_ls` clipped to |p| <= L_max: the exact constrained optimum."""
+    p = _p_ls(v1, C1, S1, wx, wv, prm)
     L = prm[LMAX]
     if p > L:
         return L
@@ -194,10 +222,8 @@ def _foothold(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.nda
 def _eval_T(x: float, xd: float, T0: float, T1: float, prm: np.ndarray) -> tuple[float, float]:
     """Objective and exact optimal foothold for fixed durations."""
     Tc = prm[TC]
-    v1 = math.sinh(T0 / Tc) * x / Tc + math.cosh(T0 / Tc) * xd
-    C1 = math.cosh(T1 / Tc)
-    S1 = math.sinh(T1 / Tc)
-    p = _foothold(v1, C1, S1, prm[W2X], prm[W2V], prm)
+    v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)[1]
+    p = _foothold(v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm[W2X], prm[W2V], prm)
     return plan_cost(x, xd, T0, T1, p, prm), p
 
 
@@ -208,7 +234,8 @@ def _cost_u(a: float, b: float, u: float, C1: float, S1: float, prm: np.ndarray)
     x1 = a * u + b / u
     v1 = (a * u - b / u) / Tc
     p = _foothold(v1, C1, S1, prm[W2X], prm[W2V], prm)
-    return _end_cost(x1, v1, -C1 * p + Tc * S1 * v1, -S1 * p / Tc + C1 * v1, prm)
+    x2, v2 = propagate(-p, v1, C1, S1, Tc)
+    return _end_cost(x1, v1, x2, v2, prm)
 
 
 @njit(cache=_CACHE, inline="always")
@@ -219,6 +246,22 @@ def _relaxed_u(a: float, b: float, u: float, k: float, vstar: float, prm: np.nda
     v1 = (a * u - b / u) / Tc
     return (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
             + k * (v1 - vstar) ** 2)
+
+
+@njit(cache=_CACHE, inline="always")
+def _stage1_coeffs(a: float, b: float, prm: np.ndarray) -> tuple[float, float, float, float]:
+    """``(P, Q, R, S)`` of ``|x_1 - x_d|^2_W1 = P u^2 + Q/u^2 + R u + S/u + K``
+    with ``x_1 = a u + b/u``, ``xdot_1 = (a u - b/u)/T_c``, ``u = exp(T_s0/T_c)``."""
+    Tc = prm[TC]
+    aa = a / Tc
+    bb = -b / Tc
+    w1x = prm[W1X]
+    w1v = prm[W1V]
+    P = w1x * a * a + w1v * aa * aa
+    Q = w1x * b * b + w1v * bb * bb
+    R = 2.0 * (w1x * a * (-prm[XD]) + w1v * aa * (-prm[VD]))
+    S = 2.0 * (w1x * b * (-prm[XD]) + w1v * bb * (-prm[VD]))
+    return P, Q, R, S
 
 
 @njit(cache=_CACHE)
@@ -244,17 +287,12 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
     b = 0.5 * (x - Tc * xd)
     C1 = math.cosh(T1 / Tc)
     S1 = math.sinh(T1 / Tc)
-    w1x = prm[W1X]
-    w1v = prm[W1V]
     w2x = prm[W2X]
     w2v = prm[W2V]
-    # Current-step residuals: x1 - x_d and v1 - v_d.
     aa = a / Tc
     bb = -b / Tc
-    P1 = w1x * a * a + w1v * aa * aa
-    Q1 = w1x * b * b + w1v * bb * bb
-    R1 = 2.0 * (w1x * a * (-prm[XD]) + w1v * aa * (-prm[VD]))
-    S1c = 2.0 * (w1x * b * (-prm[XD]) + w1v * bb * (-prm[VD]))
+    # current-step residuals x1 - x_d and v1 - v_d
+    P1, Q1, R1, S1c = _stage1_coeffs(a, b, prm)
 
     h = prm[TSD] / (2.0 * Tc)
     L = prm[LMAX]
@@ -276,11 +314,7 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
         if J < r_J:
             r_J = J
             r_u = u
-    v1r = (a * r_u - b / r_u) / Tc
-    e0 = Tc * S1 * v1r - prm[XD]
-    e1 = C1 * v1r - prm[VD]
-    p_ls = (w2x * C1 * e0 + w2v * (S1 / Tc) * e1) / D
-    if abs(p_ls) <= L:
+    if abs(_p_ls((a * r_u - b / r_u) / Tc, C1, S1, w2x, w2v, prm)) <= L:
         best_u = r_u
         best_J = _cost_u(a, b, r_u, C1, S1, prm)
     else:
@@ -311,9 +345,7 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
                     best_J = J
                     best_u = u
     v1 = (a * best_u - b / best_u) / Tc
-    p = _foothold(v1, C1, S1, w2x, w2v, prm)
-    x2 = -C1 * p + Tc * S1 * v1
-    v2 = -S1 * p / Tc + C1 * v1
+    x2, v2 = propagate(-_foothold(v1, C1, S1, w2x, w2v, prm), v1, C1, S1, Tc)
     dH = 2.0 * w2x * (x2 - prm[XD]) * v2 + 2.0 * w2v * (v2 - prm[VD]) * x2 / (Tc * Tc)
     if best_u == ulo:
         return best_J, lo0, dH
@@ -401,8 +433,7 @@ def _seq_stage2(v1: float, T1: float, prm: np.ndarray) -> tuple[float, float]:
     C1 = math.cosh(T1 / Tc)
     S1 = math.sinh(T1 / Tc)
     p = _foothold(v1, C1, S1, prm[QX], prm[QV], prm)
-    x2 = -C1 * p + Tc * S1 * v1
-    v2 = -S1 * p / Tc + C1 * v1
+    x2, v2 = propagate(-p, v1, C1, S1, Tc)
     return prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2, p
 
 
@@ -415,11 +446,10 @@ def _objective_T1(x: float, xd: float, lo0: float, prm: np.ndarray, T1: float,
 
 
 @njit(cache=_CACHE)
-def _search_T1(x: float, xd: float, lo0: float, prm: np.ndarray, mode: int, v1: float,
-               n_grid: int) -> float:
-    """1-D search over T_s1 in [T_min, T_max] by a grid, then Brent on the
-    best grid minima; returns the best T_s1 found. The sequential stage 2
-    uses it (mode 1); the holistic search has its own, derivative-based one.
+def _search_T1_stage2(v1: float, prm: np.ndarray, n_grid: int) -> float:
+    """The sequential stage 2 over T_s1 in [T_min, T_max] from ``xdot_1 = v1``:
+    a grid, then Brent on the best grid minima; returns the best T_s1 found
+    (the holistic search has its own, derivative-based one).
 
     Stage 2 is unimodal per the paper; ``tests/test_solvers.py`` checks the
     result against a dense 4001-point grid."""
@@ -431,7 +461,7 @@ def _search_T1(x: float, xd: float, lo0: float, prm: np.ndarray, mode: int, v1: 
     vals = np.empty(n_grid)
     for i in range(n_grid):
         grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
-        vals[i] = _objective_T1(x, xd, lo0, prm, grid[i], mode, v1)
+        vals[i] = _seq_stage2(v1, grid[i], prm)[0]
     # local minima of the grid sequence, best first
     cand = np.empty(n_grid, dtype=np.int64)
     nc = 0
@@ -448,7 +478,7 @@ def _search_T1(x: float, xd: float, lo0: float, prm: np.ndarray, mode: int, v1: 
         i = cand[order[j]]
         a = grid[max(i - 1, 0)]
         b = grid[min(i + 1, n_grid - 1)]
-        T1, f = _brent_H(x, xd, lo0, prm, a, b, mode, v1)
+        T1, f = _brent_H(0.0, 0.0, 0.0, prm, a, b, 1, v1)
         if f < best_f:
             best_f = f
             best_T1 = T1
@@ -579,16 +609,7 @@ def stage1_T0(x: float, xd: float, lo0: float, prm: np.ndarray) -> float:
     """Exact minimiser over T_s0 of |x_1 - x_d|^2_W1 (paper eq. first_stage)."""
     Tc = prm[TC]
     T_max = prm[TMAX]
-    a = 0.5 * (x + Tc * xd)
-    b = 0.5 * (x - Tc * xd)
-    aa = a / Tc
-    bb = -b / Tc
-    w1x = prm[W1X]
-    w1v = prm[W1V]
-    P = w1x * a * a + w1v * aa * aa
-    Q = w1x * b * b + w1v * bb * bb
-    R = 2.0 * (w1x * a * (-prm[XD]) + w1v * aa * (-prm[VD]))
-    S = 2.0 * (w1x * b * (-prm[XD]) + w1v * bb * (-prm[VD]))
+    P, Q, R, S = _stage1_coeffs(0.5 * (x + Tc * xd), 0.5 * (x - Tc * xd), prm)
     n, ua, ub = _quartic_minima(P, Q, R, S, math.exp(lo0 / Tc), math.exp(T_max / Tc))
     best_T0 = lo0
     best = _stage1_cost(x, xd, lo0, prm)
@@ -608,10 +629,7 @@ def stage1_T0(x: float, xd: float, lo0: float, prm: np.ndarray) -> float:
 @njit(cache=_CACHE)
 def _stage1_cost(x: float, xd: float, T0: float, prm: np.ndarray) -> float:
     Tc = prm[TC]
-    C0 = math.cosh(T0 / Tc)
-    S0 = math.sinh(T0 / Tc)
-    x1 = C0 * x + Tc * S0 * xd
-    v1 = S0 * x / Tc + C0 * xd
+    x1, v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)
     return prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
 
 
@@ -621,8 +639,8 @@ def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
     """Sequential plan (paper Alg. 1); writes (T_s0, T_s1, p, cost) to out[0:4]."""
     Tc = prm[TC]
     T0 = stage1_T0(x, xd, lo0, prm)
-    v1 = math.sinh(T0 / Tc) * x / Tc + math.cosh(T0 / Tc) * xd
-    T1 = _search_T1(x, xd, lo0, prm, 1, v1, N_SEQ_GRID)
+    v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)[1]
+    T1 = _search_T1_stage2(v1, prm, N_SEQ_GRID)
     _, p = _seq_stage2(v1, T1, prm)
     out[0] = T0
     out[1] = T1

@@ -1,6 +1,6 @@
 """Parameters of the Linear Inverted Pendulum step-timing problem.
 
-Pure numerics: no I/O. Conventions follow ``NOTES.md`` beside the paper.
+Pure numerics: no I/O. The conventions are derived in ``docs/paper.md``.
 """
 
 from __future__ import annotations
@@ -11,27 +11,32 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LipParams"]
+from ._errors import ParameterError
+
+__all__ = ["PARAM_FIELDS", "LipParams"]
 
 _WEIGHT_FIELDS = ("W1", "W2", "Q")
 _SCALAR_FIELDS = ("z_c", "g", "T_sd", "v_d", "T_min", "T_max", "L_max")
+#: The constructor's fields, in the order of the docs and of ``to_dict``.
+PARAM_FIELDS = _SCALAR_FIELDS + _WEIGHT_FIELDS
 
 
 def _as_weight(name: str, value: Any) -> tuple[float, float]:
     try:
         pair = tuple(float(v) for v in value)
     except (TypeError, ValueError):
-        raise ValueError(
-            f"{name} must be a pair of numbers (w_x, w_xdot), got {value!r}"
+        raise ParameterError(
+            name, f"{name} must be a pair of numbers (w_x, w_xdot), got {value!r}"
         ) from None
     if len(pair) != 2:
-        raise ValueError(f"{name} must have exactly 2 entries (w_x, w_xdot), got {len(pair)}")
+        raise ParameterError(
+            name, f"{name} must have exactly 2 entries (w_x, w_xdot), got {len(pair)}")
     if not all(math.isfinite(v) for v in pair):
-        raise ValueError(f"{name} must be finite, got {pair}")
+        raise ParameterError(name, f"{name} must be finite, got {pair}")
     if any(v < 0 for v in pair):
-        raise ValueError(f"{name} must be non-negative, got {pair}")
+        raise ParameterError(name, f"{name} must be non-negative, got {pair}")
     if all(v == 0 for v in pair):
-        raise ValueError(f"{name} must not be all zero, got {pair}")
+        raise ParameterError(name, f"{name} must not be all zero, got {pair}")
     return (pair[0], pair[1])
 
 
@@ -92,10 +97,10 @@ class LipParams:
         for name in _SCALAR_FIELDS:
             raw = getattr(self, name)
             if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating, np.integer)):
-                raise ValueError(f"{name} must be a number, got {raw!r}")
+                raise ParameterError(name, f"{name} must be a number, got {raw!r}")
             value = float(raw)
             if not math.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value}")
+                raise ParameterError(name, f"{name} must be finite, got {value}")
             object.__setattr__(self, name, value)
         for name, rule in (
             ("z_c", self.z_c > 0),
@@ -105,10 +110,10 @@ class LipParams:
             ("L_max", self.L_max > 0),
         ):
             if not rule:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+                raise ParameterError(name, f"{name} must be > 0, got {getattr(self, name)}")
         if self.T_min > self.T_max:
-            raise ValueError(
-                f"T_min must be <= T_max, got T_min={self.T_min} > T_max={self.T_max}"
+            raise ParameterError(
+                "T_min", f"T_min must be <= T_max, got T_min={self.T_min} > T_max={self.T_max}"
             )
         for name in _WEIGHT_FIELDS:
             raw = getattr(self, name)
@@ -136,12 +141,11 @@ class LipParams:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LipParams:
-        """Inverse of :meth:`to_dict`; unknown keys are a ``ValueError``."""
-        allowed = set(_SCALAR_FIELDS) | set(_WEIGHT_FIELDS)
-        unknown = sorted(set(data) - allowed)
+        """Inverse of :meth:`to_dict`; unknown keys are a :class:`ParameterError`."""
+        unknown = sorted(set(data) - set(PARAM_FIELDS))
         if unknown:
-            raise ValueError(
-                f"unknown parameter(s) {unknown}; allowed: {sorted(allowed)}"
+            raise ParameterError(
+                unknown[0], f"unknown parameter(s) {unknown}; allowed: {list(PARAM_FIELDS)}"
             )
         kwargs = dict(data)
         for name in _WEIGHT_FIELDS:

@@ -13,17 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from ._params import LipParams
+from ._errors import ConfigError, ParameterError
+from ._params import PARAM_FIELDS, LipParams
 
-__all__ = ["ConfigError", "GridAxis", "TableConfig", "parse_config"]
+__all__ = ["AXIS_META", "ConfigError", "GridAxis", "TableConfig", "parse_config"]
 
-_PARAM_KEYS = ("z_c", "g", "T_sd", "v_d", "T_min", "T_max", "L_max", "W1", "W2", "Q")
-_AXES = ("x", "xdot")
-_AXIS_UNITS = {"x": "m", "xdot": "m/s"}
-
-
-class ConfigError(ValueError):
-    """A table config that breaks the schema; the message names the key."""
+#: The grid axes a config may have, in array order, with their units and
+#: meaning (stored with the coordinates).
+AXIS_META: dict[str, tuple[str, str]] = {
+    "x": ("m", "CoM position relative to the stance foot"),
+    "xdot": ("m/s", "CoM velocity"),
+}
+_AXES = tuple(AXIS_META)
 
 
 @dataclass(frozen=True)
@@ -63,7 +64,13 @@ class TableConfig:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """Grid points per axis."""
         return tuple(a.num for a in self.axes)
+
+    @property
+    def chunk_counts(self) -> tuple[int, ...]:
+        """Chunks per axis (the last chunk of an axis may be partial)."""
+        return tuple((n + c - 1) // c for n, c in zip(self.shape, self.chunks, strict=True))
 
     def to_dict(self) -> dict[str, Any]:
         params = {k: v for k, v in self.params.to_dict().items() if v is not None}
@@ -126,7 +133,7 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
     """Validate a parsed TOML document against the table-config schema."""
     _unknown(data, ("params", "grid", "store"), "")
     raw_params = _table(data.get("params", {}), "params")
-    _unknown(raw_params, _PARAM_KEYS, "params")
+    _unknown(raw_params, PARAM_FIELDS, "params")
     kwargs: dict[str, Any] = {}
     for key, value in raw_params.items():
         if key in ("W1", "W2", "Q"):
@@ -137,9 +144,8 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
             kwargs[key] = _number(value, f"params.{key}")
     try:
         params = LipParams(**kwargs)
-    except ValueError as exc:
-        name = str(exc).split(" ", 1)[0]
-        raise ConfigError(f"params.{name}: {exc}") from None
+    except ParameterError as exc:
+        raise ConfigError(f"params.{exc.field}: {exc}") from None
 
     if "grid" not in data:
         raise ConfigError("grid: missing; need [grid.x] and [grid.xdot] with min, max, num")

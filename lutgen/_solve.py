@@ -29,9 +29,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _kernels
+from ._errors import InputError
 from ._params import LipParams
 
 __all__ = [
+    "as_finite",
+    "as_states",
     "Plan",
     "PlanBatch",
     "solve_holistic",
@@ -41,6 +44,7 @@ __all__ = [
     "plan_cost",
     "plan_cost_batch",
     "T_s0_lower_bound",
+    "T_s0_lower_bounds",
 ]
 
 
@@ -92,22 +96,20 @@ class PlanBatch:
     def __len__(self) -> int:
         return int(self.T_s0.shape[0])
 
-    def __getitem__(self, i: int) -> tuple[float, float, float, float]:
-        return (float(self.T_s0[i]), float(self.T_s1[i]), float(self.p[i]), float(self.cost[i]))
 
-
-def _check_finite_scalar(name: str, value: Any) -> float:
-    """``float(value)``, or a ValueError naming ``name`` if it is not a finite number."""
+def as_finite(name: str, value: Any) -> float:
+    """``float(value)``, or an :class:`InputError` naming ``name`` if it is
+    not a finite number (booleans are refused)."""
     if isinstance(value, float) and math.isfinite(value):  # the common case, fast
         return float(value)
     if isinstance(value, bool):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise InputError(f"{name} must be a finite number, got {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+        raise InputError(f"{name} must be a finite number, got {value!r}") from None
     if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out}")
+        raise InputError(f"{name} must be finite, got {out}")
     return out
 
 
@@ -116,81 +118,83 @@ def T_s0_lower_bound(params: LipParams, t_elapsed: float | None) -> float:
     else ``max(T_min - t_elapsed, 0)`` (paper eq. first_stage)."""
     if t_elapsed is None:
         return 0.0
-    t = _check_finite_scalar("t_elapsed", t_elapsed)
+    t = as_finite("t_elapsed", t_elapsed)
     if t < 0:
-        raise ValueError(f"t_elapsed must be >= 0, got {t}")
+        raise InputError(f"t_elapsed must be >= 0, got {t}")
     return max(params.T_min - t, 0.0)
 
 
-def _states_array(states: ArrayLike) -> NDArray[np.float64]:
+def as_states(states: ArrayLike, dims: int = 2) -> NDArray[np.float64]:
+    """``states`` as a C-contiguous float64 array of shape ``(n, dims)``, or an
+    :class:`InputError` that names the shape or the first non-finite rows."""
     try:
         arr = np.asarray(states, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError("states must be an array of numbers of shape (n, 2)") from None
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"states must have shape (n, 2), got {arr.shape}")
+        raise InputError(f"states must be an array of numbers of shape (n, {dims})") from None
+    if arr.ndim != 2 or arr.shape[1] != dims:
+        raise InputError(f"states must have shape (n, {dims}), got {arr.shape}")
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         rows = np.flatnonzero(bad)[:10].tolist()
-        raise ValueError(f"states must be finite; non-finite rows: {rows}")
+        raise InputError(f"states must be finite; non-finite rows: {rows}")
     return np.ascontiguousarray(arr)
 
 
-def _lower_bounds(params: LipParams, t_elapsed: ArrayLike | None, n: int) -> NDArray[np.float64]:
-    """Per-row lower bound of ``T_s0`` for a batch."""
+def T_s0_lower_bounds(params: LipParams, t_elapsed: ArrayLike | None,
+                      n: int) -> NDArray[np.float64]:
+    """Per-row :func:`T_s0_lower_bound` of a batch of ``n`` states.
+
+    ``t_elapsed`` is ``None`` (every bound 0), a number, or an array of shape
+    ``(n,)``; non-finite or negative entries are an :class:`InputError`
+    naming the rows.
+    """
     if t_elapsed is None:
         return np.zeros(n)
     try:
         t = np.asarray(t_elapsed, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError("t_elapsed must be None, a number or an array of shape (n,)") from None
+        raise InputError("t_elapsed must be None, a number or an array of shape (n,)") from None
     if t.ndim == 0:
         t = np.full(n, float(t))
     if t.shape != (n,):
-        raise ValueError(f"t_elapsed must be a scalar or have shape ({n},), got {t.shape}")
+        raise InputError(f"t_elapsed must be a scalar or have shape ({n},), got {t.shape}")
     if not np.isfinite(t).all():
         rows = np.flatnonzero(~np.isfinite(t))[:10].tolist()
-        raise ValueError(f"t_elapsed must be finite; non-finite rows: {rows}")
+        raise InputError(f"t_elapsed must be finite; non-finite rows: {rows}")
     if (t < 0).any():
         rows = np.flatnonzero(t < 0)[:10].tolist()
-        raise ValueError(f"t_elapsed must be >= 0; negative rows: {rows}")
+        raise InputError(f"t_elapsed must be >= 0; negative rows: {rows}")
     return np.ascontiguousarray(np.maximum(params.T_min - t, 0.0))
 
 
-def _end_states(
-    x: float, xdot: float, T_s0: float, T_s1: float, p: float, params: LipParams
-) -> tuple[tuple[float, float], tuple[float, float]]:
-    Tc = params.T_c
-    C0, S0 = math.cosh(T_s0 / Tc), math.sinh(T_s0 / Tc)
-    x1 = C0 * x + Tc * S0 * xdot
-    v1 = S0 * x / Tc + C0 * xdot
-    C1, S1 = math.cosh(T_s1 / Tc), math.sinh(T_s1 / Tc)
-    return (x1, v1), (-C1 * p + Tc * S1 * v1, -S1 * p / Tc + C1 * v1)
+def _params(params: LipParams | None) -> LipParams:
+    if params is None:
+        return LipParams()
+    if not isinstance(params, LipParams):
+        raise InputError(f"params must be a LipParams, got {type(params).__name__}")
+    return params
 
 
 def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
                t_elapsed: float | None) -> Plan:
-    params = LipParams() if params is None else params
-    if not isinstance(params, LipParams):
-        raise ValueError(f"params must be a LipParams, got {type(params).__name__}")
-    xf = _check_finite_scalar("x", x)
-    vf = _check_finite_scalar("xdot", xdot)
+    params = _params(params)
+    xf = as_finite("x", x)
+    vf = as_finite("xdot", xdot)
     lo0 = T_s0_lower_bound(params, t_elapsed)
     out = np.empty(4)
     kernel = _kernels.solve_holistic_kernel if holistic else _kernels.solve_sequential_kernel
-    kernel(xf, vf, lo0, params.as_array(), out)
+    prm = params.as_array()
+    kernel(xf, vf, lo0, prm, out)
     T_s0, T_s1, p, cost = (float(v) for v in out)
-    x_end, x_next = _end_states(xf, vf, T_s0, T_s1, p, params)
-    return Plan(T_s0=T_s0, T_s1=T_s1, p=p, cost=cost, x_end=x_end, x_next=x_next)
+    x1, v1, x2, v2 = _kernels.end_states(xf, vf, T_s0, T_s1, p, prm)
+    return Plan(T_s0=T_s0, T_s1=T_s1, p=p, cost=cost, x_end=(x1, v1), x_next=(x2, v2))
 
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
                 t_elapsed: ArrayLike | None) -> PlanBatch:
-    params = LipParams() if params is None else params
-    if not isinstance(params, LipParams):
-        raise ValueError(f"params must be a LipParams, got {type(params).__name__}")
-    arr = _states_array(states)
-    lo0 = _lower_bounds(params, t_elapsed, arr.shape[0])
+    params = _params(params)
+    arr = as_states(states)
+    lo0 = T_s0_lower_bounds(params, t_elapsed, arr.shape[0])
     out = np.empty((arr.shape[0], 4))
     _kernels.solve_batch_kernel(arr, lo0, params.as_array(), holistic, out)
     return PlanBatch(
@@ -272,22 +276,21 @@ def plan_cost_batch(
     states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, p: ArrayLike,
     params: LipParams | None = None,
 ) -> NDArray[np.float64]:
-    """Holistic objective of many plans (vectorised :func:`plan_cost`)."""
-    P = LipParams() if params is None else params
-    st = _states_array(states)
-    x, xd = st[:, 0], st[:, 1]
-    T0, T1, pp = (np.asarray(a, dtype=np.float64) for a in (T_s0, T_s1, p))
-    Tc = P.T_c
-    C0, S0 = np.cosh(T0 / Tc), np.sinh(T0 / Tc)
-    x1 = C0 * x + Tc * S0 * xd
-    v1 = S0 * x / Tc + C0 * xd
-    C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
-    x2 = -C1 * pp + Tc * S1 * v1
-    v2 = -S1 * pp / Tc + C1 * v1
-    out: NDArray[np.float64] = (
-        P.W1[0] * (x1 - P.x_d[0]) ** 2 + P.W1[1] * (v1 - P.x_d[1]) ** 2
-        + P.W2[0] * (x2 - P.x_d[0]) ** 2 + P.W2[1] * (v2 - P.x_d[1]) ** 2
-    )
+    """Holistic objective of many plans: :func:`plan_cost` of every row.
+
+    ``T_s0``, ``T_s1`` and ``p`` are arrays of shape ``(n,)``, one per state.
+    """
+    P = _params(params)
+    st = as_states(states)
+    n = st.shape[0]
+    cols = []
+    for name, a in (("T_s0", T_s0), ("T_s1", T_s1), ("p", p)):
+        arr = np.ascontiguousarray(a, dtype=np.float64)
+        if arr.shape != (n,):
+            raise InputError(f"{name} must have shape ({n},), got {arr.shape}")
+        cols.append(arr)
+    out = np.empty(n)
+    _kernels.plan_cost_batch_kernel(st, cols[0], cols[1], cols[2], P.as_array(), out)
     return out
 
 
@@ -295,6 +298,5 @@ def plan_cost(
     x: float, xdot: float, T_s0: float, T_s1: float, p: float, params: LipParams | None = None
 ) -> float:
     """Holistic objective of an arbitrary plan (for checking other solvers)."""
-    params = LipParams() if params is None else params
     return float(_kernels.plan_cost(float(x), float(xdot), float(T_s0), float(T_s1), float(p),
-                                    params.as_array()))
+                                    _params(params).as_array()))

@@ -21,26 +21,26 @@ import datetime as _dt
 import platform
 import shutil
 import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import zarr
 
-from ._schema import TableConfig
-from ._tile import (
-    FLAG_CRITICAL_LINE,
-    FLAG_FOOTHOLD_BOUND,
-    FLAG_REGRET,
-    REGRET_ABS,
-    REGRET_REL,
-    Tile,
-)
+from ._errors import StoreError, TableError
+from ._flags import flag_rule
+from ._schema import AXIS_META, TableConfig
+from ._tile import Tile
 
-__all__ = ["SCHEMA_VERSION", "StoreError", "array", "create_or_resume", "write_tile", "done_chunks",
-           "mark_complete", "read_attrs"]
+__all__ = ["KNOWN_SCHEMAS", "SCHEMA_VERSION", "StoredTable", "array", "create_or_resume",
+           "done_chunks", "mark_complete", "read_attrs", "read_table", "write_tile"]
 
+#: The layout version this lutgen writes.
 SCHEMA_VERSION = 1
+#: The layout versions :func:`read_table` reads.
+KNOWN_SCHEMAS = (SCHEMA_VERSION,)
 
 _DATA = {
     "T_s0": ("s", "remaining duration of the current step"),
@@ -50,41 +50,86 @@ _DATA = {
 }
 
 
-class StoreError(RuntimeError):
-    """A store that cannot be used as asked (wrong config, not a table, ...)."""
-
-
-def _flag_rule() -> dict[str, Any]:
-    return {
-        "bits": {
-            "critical_line": FLAG_CRITICAL_LINE,
-            "foothold_bound": FLAG_FOOTHOLD_BOUND,
-            "regret": FLAG_REGRET,
-        },
-        "critical_line": "the cell's corners straddle (or touch) x = -T_c * xdot",
-        "foothold_bound": "the corners differ in which foothold bound |p| = L_max is active",
-        "regret": "bilinear plan at the cell centre costs more than "
-                  f"(1 + {REGRET_REL}) * optimum + {REGRET_ABS}",
-        "regret_rel": REGRET_REL,
-        "regret_abs": REGRET_ABS,
-    }
-
-
-def _n_chunks(cfg: TableConfig) -> tuple[int, int]:
-    (nx, nv), (cx, cv) = cfg.shape, cfg.chunks
-    return (nx + cx - 1) // cx, (nv + cv - 1) // cv
-
-
 def read_attrs(path: str | Path) -> dict[str, Any]:
-    """Group attributes of a store; :class:`StoreError` if it is not a table."""
+    """Group attributes of a store; :class:`TableError` if it is not a table."""
+    if not Path(path).exists():
+        raise TableError(f"{path}: no such table; build one with 'lutgen generate CONFIG "
+                         f"--out {path}'")
     try:
         group = zarr.open_group(store=str(path), mode="r")
     except (FileNotFoundError, zarr.errors.GroupNotFoundError, ValueError) as exc:
-        raise StoreError(f"{path}: not a zarr group ({exc.__class__.__name__})") from None
+        raise TableError(f"{path}: not a zarr group ({exc.__class__.__name__})") from None
     attrs = dict(group.attrs)
     if "schema_version" not in attrs:
-        raise StoreError(f"{path}: a zarr group, but not a lutgen table (no schema_version)")
+        raise TableError(f"{path}: a zarr group, but not a lutgen table (no schema_version)")
     return attrs
+
+
+@dataclass(frozen=True)
+class StoredTable:
+    """What :func:`read_table` read.
+
+    Attributes
+    ----------
+    path : str
+        Where it was read from.
+    attrs : dict
+        The group attributes (``params``, ``grid``, ``flag_rule``, ...).
+    arrays : dict of str to ndarray
+        The arrays asked for, loaded into memory.
+    """
+
+    path: str
+    attrs: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def complete(self) -> bool:
+        """Whether every chunk was written (the last write of a run)."""
+        return self.attrs.get("complete") is True
+
+
+#: The arrays a reader of a finished table needs by default.
+_READ_DEFAULT = ("x", "xdot", "T_s0", "T_s1", "p", "cost", "flag")
+
+
+def read_table(path: str | Path, arrays: Sequence[str] = _READ_DEFAULT, *,
+               complete: bool = True) -> StoredTable:
+    """Read a table's attributes and the named arrays.
+
+    Parameters
+    ----------
+    path : path
+        The zarr store.
+    arrays : sequence of str
+        Arrays to load (coordinates ``x``, ``xdot``; data ``T_s0``, ``T_s1``,
+        ``p``, ``cost``; cells ``flag``, ``centre_cost``; ``done``).
+    complete : bool
+        Refuse a table whose generation has not finished (the default); with
+        False an unfinished table is read as it is (``lutgen info``).
+
+    Raises
+    ------
+    TableError
+        Missing, not a table, of a schema this version does not know,
+        incomplete (with ``complete``), or damaged.
+    """
+    p = Path(path)
+    attrs = read_attrs(p)
+    schema = attrs.get("schema_version")
+    if schema not in KNOWN_SCHEMAS:
+        raise TableError(f"{p}: table schema {schema!r} is not one this lutgen knows "
+                         f"({', '.join(map(str, KNOWN_SCHEMAS))}); regenerate it with this "
+                         "version's lutgen")
+    if complete and attrs.get("complete") is not True:
+        raise TableError(f"{p}: the table is incomplete (its generation was interrupted); "
+                         "run the same 'lutgen generate' command again to finish it")
+    try:
+        group = zarr.open_group(store=str(p), mode="r")
+        loaded = {name: np.asarray(array(group, name)[...]) for name in arrays}
+    except (KeyError, ValueError, TableError) as exc:
+        raise TableError(f"{p}: the table is damaged ({exc})") from None
+    return StoredTable(path=str(p), attrs=attrs, arrays=loaded)
 
 
 def _classify(p: Path) -> str:
@@ -98,7 +143,7 @@ def _classify(p: Path) -> str:
     try:
         read_attrs(p)
         return "table"
-    except StoreError:
+    except TableError:
         pass
     names = {c.name for c in p.iterdir()}
     return "empty" if names <= {"zarr.json"} else "foreign"
@@ -139,7 +184,7 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
         "chunks": list(cfg.chunks),
         "config_hash": cfg.config_hash(),
         "table_hash": cfg.table_hash(),
-        "flag_rule": _flag_rule(),
+        "flag_rule": flag_rule(),
         "complete": False,
         "provenance": {
             "generator": f"lutgen {version}",
@@ -158,11 +203,10 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
     existing = set(group.array_keys())
     for ax in cfg.axes:
         if ax.name not in existing:
+            units, meaning = AXIS_META[ax.name]
             a = group.create_array(ax.name, shape=(ax.num,), chunks=(ax.num,), dtype="f8",
                                    dimension_names=(ax.name,),
-                                   attributes={"units": "m" if ax.name == "x" else "m/s",
-                                               "long_name": "CoM position" if ax.name == "x"
-                                               else "CoM velocity"})
+                                   attributes={"units": units, "long_name": meaning})
             a[:] = ax.points()
     for name, (units, meaning) in _DATA.items():
         if name not in existing:
@@ -174,13 +218,13 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
         group.create_array("flag", shape=(nx - 1, nv - 1), chunks=cell_chunks, dtype="u1",
                            fill_value=0, dimension_names=("x_cell", "xdot_cell"),
                            attributes={"long_name": "interpolation-safety bits per cell",
-                                       "flag_rule": _flag_rule()})
+                                       "flag_rule": flag_rule()})
     if "centre_cost" not in existing:
         group.create_array("centre_cost", shape=(nx - 1, nv - 1), chunks=cell_chunks,
                            dtype="f8", fill_value=np.nan, dimension_names=("x_cell", "xdot_cell"),
                            attributes={"long_name": "holistic optimum at the cell centre"})
     if "done" not in existing:
-        group.create_array("done", shape=_n_chunks(cfg), chunks=(1, 1), dtype="u1",
+        group.create_array("done", shape=cfg.chunk_counts, chunks=(1, 1), dtype="u1",
                            fill_value=0, compressors=None, dimension_names=("chunk_x",
                                                                              "chunk_xdot"),
                            attributes={"long_name": "1 once the chunk's data is written"})
@@ -190,7 +234,7 @@ def array(group: zarr.Group, name: str) -> zarr.Array:
     """The array ``name`` of a table group (a typed ``group[name]``)."""
     node = group[name]
     if not isinstance(node, zarr.Array):
-        raise StoreError(f"{name} in the store is a group, not an array")
+        raise TableError(f"{name} in the store is a group, not an array")
     return node
 
 

@@ -10,22 +10,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._flags import REGRET_ABS, REGRET_REL, Flag
 from ._schema import TableConfig
 from ._solve import plan_cost_batch, solve_holistic_batch
 
-__all__ = [
-    "FLAG_CRITICAL_LINE", "FLAG_FOOTHOLD_BOUND", "FLAG_REGRET", "REGRET_REL", "REGRET_ABS",
-    "Tile", "compute_tile", "chunk_grid",
-]
+__all__ = ["Tile", "compute_tile", "chunk_grid"]
 
-# Cell flags (bits of the uint8 `flag` array), in the order the policy
-# reports them.
-FLAG_CRITICAL_LINE = 1   # the cell's corners straddle x = -T_c xdot
-FLAG_FOOTHOLD_BOUND = 2  # the corners differ in which foothold bound is active
-FLAG_REGRET = 4          # the bilinear plan at the cell centre costs too much
-# The regret rule: interpolated cost > (1 + REGRET_REL) * optimum + REGRET_ABS.
-REGRET_REL = 0.01
-REGRET_ABS = 1e-3
 # |p| within this of L_max counts as the bound being active [m].
 _BOUND_TOL = 1e-9
 
@@ -51,9 +41,8 @@ class Tile:
 
 def chunk_grid(cfg: TableConfig) -> list[tuple[int, int]]:
     """Block indices of all chunks, in row-major order."""
-    nx, nv = cfg.shape
-    cx, cv = cfg.chunks
-    return [(i, j) for i in range((nx + cx - 1) // cx) for j in range((nv + cv - 1) // cv)]
+    ni, nj = cfg.chunk_counts
+    return [(i, j) for i in range(ni) for j in range(nj)]
 
 
 def compute_tile(cfg: TableConfig, index: tuple[int, int]) -> Tile:
@@ -86,11 +75,11 @@ def compute_tile(cfg: TableConfig, index: tuple[int, int]) -> Tile:
 
         side = np.sign(corners(X + P.T_c * V))
         straddle = (side.max(0) > 0) & (side.min(0) < 0) | (side == 0).any(0)
-        flag |= np.where(straddle, FLAG_CRITICAL_LINE, 0).astype(np.uint8)
+        flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
         active = np.where(pp >= P.L_max - _BOUND_TOL, 1, np.where(pp <= -P.L_max + _BOUND_TOL,
                                                                   -1, 0))
         ac = corners(active)
-        flag |= np.where(ac.min(0) != ac.max(0), FLAG_FOOTHOLD_BOUND, 0).astype(np.uint8)
+        flag |= np.where(ac.min(0) != ac.max(0), Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
         # regret of the bilinear plan at the cell centre
         xc = 0.5 * (xs[i0:ci1] + xs[i0 + 1:ci1 + 1])
         vc = 0.5 * (vs[j0:cj1] + vs[j0 + 1:cj1 + 1])
@@ -101,7 +90,7 @@ def compute_tile(cfg: TableConfig, index: tuple[int, int]) -> Tile:
         icost = plan_cost_batch(np.column_stack([XC.ravel(), VC.ravel()]), iT0, iT1, ip,
                                 P).reshape(XC.shape)
         bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
-        flag |= np.where(bad, FLAG_REGRET, 0).astype(np.uint8)
+        flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
     n_i, n_j = i1 - i0, j1 - j0
     return Tile(
         index=index,

@@ -1,4 +1,8 @@
-"""The ``lutgen`` command: solve a state, generate a policy table, inspect one."""
+"""The ``lutgen`` command: solve a state, generate a policy table, inspect one.
+
+Also the helpers that the ``lutserve`` command shares (:func:`run`,
+:func:`positive_int`).
+"""
 
 from __future__ import annotations
 
@@ -7,9 +11,11 @@ import json
 import sys
 from collections.abc import Sequence
 
-from ._cliutil import run
+from ._errors import LutError
 from ._params import LipParams
 from ._solve import solve_holistic, solve_sequential
+
+__all__ = ["build_parser", "main", "positive_int", "run"]
 
 _DESCRIPTION = """\
 Step timing and foot placement for dynamic walking (Linear Inverted Pendulum).
@@ -21,6 +27,35 @@ Step timing and foot placement for dynamic walking (Linear Inverted Pendulum).
 
 Run 'lutgen COMMAND --help' for the options of each command.
 """
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
+    """Parse, dispatch to the sub-command, and turn a :class:`lutgen.LutError`
+    into a one-line message and its ``exit_code`` (no traceback for a user's
+    mistake; anything else is a bug and keeps its traceback)."""
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except BrokenPipeError:  # output piped into head and the like
+        sys.stderr.close()
+        return 0
+    except LutError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
 
 
 def _finite(text: str) -> float:

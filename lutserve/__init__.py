@@ -1,11 +1,16 @@
 """lutserve: the online policy layer over a lutgen table, and its HTTP shell.
 
+``TableError`` is :class:`lutgen.TableError`, re-exported here because
+:meth:`Policy.open` raises it.
+
 See ``docs/policy.md`` and ``docs/http.md``.
 """
 
+from lutgen import TableError
+
 from ._app import create_app
 from ._policy import LiveMode, Policy, PolicyPlan, PolicyPlans
-from ._table import Table, TableError, open_table
+from ._table import Table, open_table
 
 __all__ = [
     "LiveMode",

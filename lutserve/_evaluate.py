@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from lutgen import plan_cost_batch, solve_holistic_batch
+from lutgen import InputError, plan_cost_batch, solve_holistic_batch
 
 from ._policy import LiveMode, Policy
 from ._table import Table
@@ -76,7 +76,7 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
              modes: tuple[LiveMode, ...] = ("holistic", "sequential", None)) -> list[PolicyScore]:
     """Score each policy mode on the same random states (see :class:`PolicyScore`)."""
     if samples < 2:
-        raise ValueError(f"samples must be >= 2, got {samples}")
+        raise InputError(f"samples must be >= 2, got {samples}")
     P = table.params
     states, t_el = sample_states(table, samples, seed)
     half = samples // 2

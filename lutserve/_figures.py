@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lutgen._plot import live_map as _live_map
-from lutgen._plot import pyplot
+from lutgen.plotting import live_map as _live_map
+from lutgen.plotting import pyplot
 
 from ._simulate import SimResult
 from ._table import Table

@@ -15,12 +15,20 @@ import math
 import numpy as np
 from numba import njit
 
+from lutgen import Flag, InputError
+
 __all__ = ["REASON_CODES", "Grid", "interp_batch", "interp_point"]
 
 # Reason codes, in the documented order of precedence.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
                 "elapsed_bound")
 OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND = range(6)
+# plain ints: the compiled kernel takes module globals as constants
+_BIT_CRITICAL_LINE = int(Flag.CRITICAL_LINE)
+_BIT_FOOTHOLD_BOUND = int(Flag.FOOTHOLD_BOUND)
+# Largest deviation of a coordinate from its uniform position, in steps, for
+# which the kernel's guess of the cell (then one correction) is exact.
+_UNIFORM_TOL = 1e-6
 
 
 class Grid:
@@ -29,12 +37,18 @@ class Grid:
     Parameters
     ----------
     axes : sequence of 1-D arrays
-        Coordinates of each axis, increasing and uniformly spaced.
-    values : ndarray, shape ``(n_1, ..., n_N, K)``
-        ``K`` fields at each grid point.
+        Coordinates of each axis: at least 2, increasing and uniformly spaced
+        (as ``numpy.linspace`` makes them: each within ``1e-6`` of a step of
+        its uniform position).
+    values : ndarray, shape ``(n_1, ..., n_N, 3)``
+        The 3 fields (``T_s0``, ``T_s1``, ``p``) at each grid point.
     cell_flags : ndarray of uint8, shape ``(n_1 - 1, ..., n_N - 1)``
-        Bit 1: critical line; bit 2: foothold bound; bit 4: regret (any
-        other bit counts as flagged).
+        :class:`lutgen.Flag` bits per cell (any other bit counts as flagged).
+
+    Raises
+    ------
+    lutgen.InputError
+        Shapes that do not match, or an axis that is not uniform.
     """
 
     def __init__(self, axes: list[np.ndarray], values: np.ndarray,
@@ -42,12 +56,17 @@ class Grid:
         self.ndim = len(axes)
         shape = tuple(a.size for a in axes)
         if values.shape[:-1] != shape:
-            raise ValueError(f"values shape {values.shape} does not match the axes {shape}")
+            raise InputError(f"values shape {values.shape} does not match the axes {shape}")
         if cell_flags.shape != tuple(n - 1 for n in shape):
-            raise ValueError(f"cell flags shape {cell_flags.shape} does not match the axes")
-        for a in axes:
+            raise InputError(f"cell flags shape {cell_flags.shape} does not match the axes")
+        for d, a in enumerate(axes):
             if a.size < 2 or not np.all(np.diff(a) > 0):
-                raise ValueError("every axis needs at least 2 increasing points")
+                raise InputError(f"axis {d}: needs at least 2 increasing points")
+            step = (a[-1] - a[0]) / (a.size - 1)
+            dev = float(np.max(np.abs(a - (a[0] + step * np.arange(a.size))))) / step
+            if not dev <= _UNIFORM_TOL:
+                raise InputError(f"axis {d}: not uniformly spaced (a point is {dev:.3g} steps "
+                                 "from its uniform position); Grid needs uniform axes")
         self.axes = [np.ascontiguousarray(a, dtype=np.float64) for a in axes]
         shape_c = tuple(n - 1 for n in shape)
         step = [(a[-1] - a[0]) / (a.size - 1) for a in axes]
@@ -62,7 +81,7 @@ class Grid:
         self.values = np.ascontiguousarray(values.reshape(-1, 3), dtype=np.float64) \
             if values.shape[-1] == 3 else None
         if self.values is None:
-            raise ValueError("the policy grid holds exactly 3 fields (T_s0, T_s1, p)")
+            raise InputError("the policy grid holds exactly 3 fields (T_s0, T_s1, p)")
         self.flags = np.ascontiguousarray(cell_flags.reshape(-1), dtype=np.uint8)
         for arr in (self.fmeta, self.imeta, self.values, self.flags):
             arr.flags.writeable = False  # shared between threads, never written
@@ -127,9 +146,9 @@ def _interp(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def
         cbase += i * imeta[3 * N + d]
     f = flags[cbase]
     code = OK
-    if f & 1:
+    if f & _BIT_CRITICAL_LINE:
         code = CRITICAL_LINE
-    elif f & 2:
+    elif f & _BIT_FOOTHOLD_BOUND:
         code = FOOTHOLD_BOUND
     elif f != 0:
         code = FLAGGED_CELL

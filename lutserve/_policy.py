@@ -27,14 +27,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lutgen import (
+    InputError,
     LipParams,
+    T_s0_lower_bound,
+    T_s0_lower_bounds,
+    as_finite,
+    as_states,
     solve_holistic,
     solve_holistic_batch,
     solve_sequential,
     solve_sequential_batch,
 )
-from lutgen._solve import _check_finite_scalar as _finite
-from lutgen._solve import _lower_bounds, _states_array
 
 from ._interp import OK, OUT_OF_DOMAIN, REASON_CODES, Grid
 from ._table import Table, open_table
@@ -102,14 +105,15 @@ class Policy:
         The live solver for states the table cannot answer: ``"sequential"``
         (default, the fast one), ``"holistic"`` (the table's own problem), or
         ``None``: never solve live, plain interpolation everywhere (the
-        baseline); out-of-domain queries are then a ``ValueError``.
+        baseline); out-of-domain queries are then a ``lutgen.InputError``
+        (a ``ValueError``).
 
     Notes
     -----
     Out of domain (compare ``scipy.interpolate.RegularGridInterpolator``'s
     ``bounds_error``): with a live solver, states outside the grid are solved
     live (``reason = "out_of_domain"``); with ``live=None`` they raise
-    ``ValueError`` naming the rows. There is no extrapolation.
+    :class:`lutgen.InputError` naming the rows. There is no extrapolation.
     """
 
     def __init__(self, table: Table, live: LiveMode = "sequential") -> None:
@@ -122,7 +126,6 @@ class Policy:
             live or "")
         self._solve_batch = {"sequential": solve_sequential_batch,
                              "holistic": solve_holistic_batch}.get(live or "")
-        self._T_min = float(table.params.T_min)
 
     @classmethod
     def open(cls, path: str | Path, live: LiveMode = "sequential") -> Policy:
@@ -130,9 +133,9 @@ class Policy:
 
         Raises
         ------
-        lutserve.TableError
-            Missing, incomplete or unknown-schema table.
-        ValueError
+        lutgen.TableError
+            Missing, incomplete, unknown-schema or damaged table.
+        lutgen.InputError
             Unknown ``live`` mode.
         """
         _check_live(live)  # before reading the table
@@ -153,19 +156,14 @@ class Policy:
             Time already spent in the current step [s]; ``None``: the table's
             own bound ``T_s0 >= 0``.
         """
-        xf = _finite("x", x)
-        vf = _finite("xdot", xdot)
-        if t_elapsed is None:
-            lo0 = -1.0
-        else:
-            te = _finite("t_elapsed", t_elapsed)
-            if te < 0:
-                raise ValueError(f"t_elapsed must be >= 0, got {te}")
-            lo0 = max(self._T_min - te, 0.0)
+        xf = as_finite("x", x)
+        vf = as_finite("xdot", xdot)
+        # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
+        lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
         T_s0, T_s1, p, code = self._grid.query_one((xf, vf), lo0)
         if code == OK or self.live is None:
             if code == OUT_OF_DOMAIN:
-                raise ValueError(f"state ({xf}, {vf}) is outside the table's domain "
+                raise InputError(f"state ({xf}, {vf}) is outside the table's domain "
                                  f"{self.domain}; open the policy with a live solver to "
                                  "answer it")
             return PolicyPlan(T_s0, T_s1, p, "table", "")
@@ -179,16 +177,16 @@ class Policy:
         ``t_elapsed`` is ``None``, a scalar, or an array of shape ``(n,)``.
         Row ``i`` equals ``query(*states[i], t_elapsed[i])``.
         """
-        arr = _states_array(states)
+        arr = as_states(states)
         n = arr.shape[0]
         lo0 = (np.full(n, -1.0) if t_elapsed is None
-               else _lower_bounds(self.params, t_elapsed, n))
+               else T_s0_lower_bounds(self.params, t_elapsed, n))
         out, reason = self._grid.query(arr, lo0)
         live = reason != OK
         if self.live is None:
             bad = np.flatnonzero(reason == OUT_OF_DOMAIN)
             if bad.size:
-                raise ValueError(f"rows {bad[:10].tolist()} are outside the table's domain "
+                raise InputError(f"rows {bad[:10].tolist()} are outside the table's domain "
                                  f"{self.domain}; open the policy with a live solver to "
                                  "answer them")
             live[:] = False
@@ -235,4 +233,4 @@ class Policy:
 
 def _check_live(live: Any) -> None:
     if live not in _LIVE_MODES:
-        raise ValueError(f"live must be 'sequential', 'holistic' or None, got {live!r}")
+        raise InputError(f"live must be 'sequential', 'holistic' or None, got {live!r}")

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lutgen import LipParams, solve_holistic, solve_sequential
+from lutgen import InputError, LipParams, solve_holistic, solve_sequential
 
 from ._policy import Policy
 
@@ -44,11 +44,11 @@ class Push:
         for name in ("onset", "duration", "accel"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"push {name} must be a finite number, got {v!r}")
+                raise InputError(f"push {name} must be a finite number, got {v!r}")
         if self.onset < 0:
-            raise ValueError(f"push onset must be >= 0, got {self.onset}")
+            raise InputError(f"push onset must be >= 0, got {self.onset}")
         if self.duration <= 0:
-            raise ValueError(f"push duration must be > 0, got {self.duration}")
+            raise InputError(f"push duration must be > 0, got {self.duration}")
 
 
 # The paper's pushes (Sec. IV-A).
@@ -106,7 +106,7 @@ def make_controller(kind: str, params: LipParams, policy: Policy | None = None) 
     """A controller ``(x, xdot, t_elapsed) -> (T_s0, T_s1, p, source, reason)``."""
     if kind == "policy":
         if policy is None:
-            raise ValueError("the policy controller needs a table")
+            raise InputError("the policy controller needs a table")
         pol = policy
 
         def ctl(x: float, v: float, te: float) -> tuple[float, float, float, str, str]:
@@ -122,17 +122,17 @@ def make_controller(kind: str, params: LipParams, policy: Policy | None = None) 
             return s.T_s0, s.T_s1, s.p, "live", kind
 
         return ctl2
-    raise ValueError(f"controller must be policy, holistic or sequential, got {kind!r}")
+    raise InputError(f"controller must be policy, holistic or sequential, got {kind!r}")
 
 
 def check_settings(*, t_end: float, dt: float, tick: float, fall_x: float) -> None:
-    """ValueError naming the first bad simulation setting."""
+    """:class:`lutgen.InputError` naming the first bad simulation setting."""
     for label, value in (("t_end", t_end), ("dt", dt), ("tick", tick), ("fall_x", fall_x)):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                 not math.isfinite(value) or value <= 0:
-            raise ValueError(f"{label} must be a finite number > 0, got {value!r}")
+            raise InputError(f"{label} must be a finite number > 0, got {value!r}")
     if dt > tick:
-        raise ValueError(f"dt must be <= tick, got dt={dt} > tick={tick}")
+        raise InputError(f"dt must be <= tick, got dt={dt} > tick={tick}")
 
 
 def _propagate(x: float, v: float, a: float, dt: float, Tc: float) -> tuple[float, float]:

@@ -9,8 +9,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from lutgen._cliutil import positive_int as _positive_int
-from lutgen._cliutil import run
+from lutgen.cli import positive_int as _positive_int
+from lutgen.cli import run
+
+__all__ = ["build_parser", "main"]
 
 _DESCRIPTION = """\
 The online policy over a lutgen table: interpolate where safe, solve live where not.
@@ -134,13 +136,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         push, label = None, "no push"
     else:
         push, label = PRESETS[args.preset], args.preset
-    try:
-        summary = run_simulations(
-            table=args.table, controllers=args.controller, push=push, label=label,
-            out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt, fall_x=args.fall_x,
-            with_recoverability=args.recoverability, figures=not args.no_figures)
-    except ValueError as exc:  # settings the options' types let through
-        raise _SettingsError(str(exc)) from None
+    summary = run_simulations(
+        table=args.table, controllers=args.controller, push=push, label=label,
+        out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt, fall_x=args.fall_x,
+        with_recoverability=args.recoverability, figures=not args.no_figures)
     for line in summary:
         print(line)
     return 0
@@ -220,15 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _SettingsError(RuntimeError):
-    """Simulation settings the option types let through but the model refuses
-    (dt > tick, ...): exit status 1, like a missing table."""
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    from ._table import TableError
-
-    return run(build_parser(), argv, failures=(TableError, RuntimeError))
+    return run(build_parser(), argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -68,8 +68,7 @@ def paper_small_table(tmp_path_factory):
     """A complete table of the paper's setup on a coarse 41 x 81 grid."""
     import tomllib
 
-    from lutgen._config import parse_config
-    from lutgen._generate import generate
+    from lutgen import generate, parse_config
 
     out = tmp_path_factory.mktemp("tables") / "paper_small.zarr"
     generate(parse_config(tomllib.loads(PAPER_SMALL_TOML)), out, workers=1, progress=False)

@@ -1,6 +1,6 @@
 import pytest
 
-from lutgen._config import ConfigError, load_config, parse_config
+from lutgen import ConfigError, load_config, parse_config
 
 GOOD = {
     "params": {"z_c": 1.0, "W1": [1.0, 1.0]},

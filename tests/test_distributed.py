@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 import zarr
 
-from lutgen._config import load_config
-from lutgen._generate import generate
+from lutgen import ClusterError, generate, load_config
 
 distributed = pytest.importorskip("distributed")
 
@@ -74,10 +73,10 @@ def test_generate_on_a_dask_cluster_matches_local(cluster, small_config, tmp_pat
 
 def test_unreachable_scheduler_is_a_clear_error(small_config, tmp_path):
     cfg = load_config(small_config())
-    with pytest.raises(RuntimeError, match="cannot reach the Dask scheduler"):
+    with pytest.raises(ClusterError, match="cannot reach the Dask scheduler"):
         generate(cfg, tmp_path / "t.zarr", scheduler=f"tcp://127.0.0.1:{_free_port()}",
                  progress=False)
     assert not (tmp_path / "t.zarr").exists()
-    with pytest.raises(RuntimeError, match="cannot reach the Dask scheduler"):
+    with pytest.raises(ClusterError, match="cannot reach the Dask scheduler"):
         generate(cfg, tmp_path / "t.zarr", scheduler="not an address", progress=False)
     assert not (tmp_path / "t.zarr").exists()

@@ -11,9 +11,8 @@ import pytest
 import zarr
 
 from lutgen import LipParams, solve_holistic_batch
-from lutgen._config import load_config
-from lutgen._generate import generate
-from lutgen._store import StoreError
+from lutgen import generate, load_config
+from lutgen import StoreError
 from lutgen.cli import main
 
 ARRAYS = ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost")
@@ -187,12 +186,15 @@ def test_cli_generate_info_and_refusal(small_config, tmp_path, capsys):
     assert main(["generate", str(small_config(nv=11, name="o.toml")), "--out", str(out)]) == 1
     assert "different config" in capsys.readouterr().err
     assert main(["info", str(tmp_path / "nothing.zarr")]) == 1
+    assert "no such table" in capsys.readouterr().err
+    (tmp_path / "empty.zarr").mkdir()
+    assert main(["info", str(tmp_path / "empty.zarr")]) == 1
     assert "not a zarr group" in capsys.readouterr().err
 
 
 def test_bad_workers_argument_writes_nothing(small_config, tmp_path):
     out = tmp_path / "t.zarr"
-    for bad in (0, -2, True):
-        with pytest.raises(ValueError, match="workers must be >= 1"):
+    for bad in (0, -2, True, 1.5, "2"):
+        with pytest.raises(ValueError, match="workers must be an integer >= 1"):
             generate(load_config(small_config()), out, workers=bad, progress=False)
     assert not out.exists()

@@ -1,17 +1,26 @@
-"""The dependency rules of docs/architecture.md, checked on the source."""
+"""The dependency rules of docs/architecture.md, checked on the source, and
+each package's public surface."""
 
 import ast
+import importlib
+import types
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
 NUMERICS = ["lutgen/_params.py", "lutgen/_kernels.py", "lutgen/_solve.py", "lutgen/_tile.py",
+            "lutgen/_flags.py", "lutgen/_errors.py",
             "lutserve/_interp.py", "lutserve/_policy.py", "lutserve/_evaluate.py",
             "lutserve/_simulate.py"]
 IO_MODULES = {"zarr", "fastapi", "starlette", "uvicorn", "matplotlib", "tomllib", "xarray",
               "dask", "distributed", "lutgen._store", "lutgen._config", "lutgen._generate",
-              "lutgen._plot", "lutserve._table", "lutserve._app", "lutserve._figures",
+              "lutgen.plotting", "lutserve._table", "lutserve._app", "lutserve._figures",
               "lutserve._simulation_report", "csv", "json", "shutil"}
+# Every module of both packages, so that a new one is checked too.
+ALL_MODULES = sorted(str(p.relative_to(ROOT)) for pkg in ("lutgen", "lutserve")
+                     for p in (ROOT / pkg).glob("*.py"))
 
 
 def _imports(path: Path) -> set[str]:
@@ -28,6 +37,7 @@ def _imports(path: Path) -> set[str]:
                 names.update(f"{base}.{a.name}" for a in node.names)
             else:
                 names.add(node.module or "")
+                names.update(f"{node.module}.{a.name}" for a in node.names)
     return names
 
 
@@ -41,6 +51,49 @@ def test_numerics_do_no_io():
         if rel == "lutserve/_policy.py":
             bad -= {"lutserve._table.open_table"}
         assert not bad, f"{rel} imports {sorted(bad)}"
+
+
+@pytest.mark.parametrize("rel", ALL_MODULES)
+def test_no_private_import_across_packages(rel):
+    """lutserve uses lutgen's public surface only (and lutgen never lutserve)."""
+    own = rel.split("/")[0]
+    for name in _imports(ROOT / rel):
+        parts = name.split(".")
+        if parts[0] in ("lutgen", "lutserve") and parts[0] != own:
+            assert own == "lutserve" and parts[0] == "lutgen", f"{rel} imports {name}"
+            assert not any(p.startswith("_") and p != "__version__" for p in parts[1:]), \
+                f"{rel} imports the private {name}"
+
+
+def test_the_layer_test_sees_private_imports(tmp_path):
+    bad = tmp_path / "lutserve" / "x.py"
+    bad.parent.mkdir()
+    bad.write_text("from lutgen._solve import as_finite\nimport lutgen._kernels\n")
+    assert {"lutgen._solve", "lutgen._kernels"} <= _imports(bad)
+
+
+@pytest.mark.parametrize("package", ["lutgen", "lutserve"])
+def test_exported_members(package):
+    """``__all__`` is exactly the public names, each one importable, and every
+    public module-level name of the package is in it."""
+    mod = importlib.import_module(package)
+    exported = set(mod.__all__)
+    assert len(exported) == len(mod.__all__), "duplicates in __all__"
+    for name in exported:
+        assert hasattr(mod, name), f"{package}.{name} is in __all__ but missing"
+    public = {n for n in vars(mod) if not n.startswith("_")
+              and not isinstance(getattr(mod, n), type(mod))}  # submodules aside
+    assert public - exported == set(), f"public but not exported: {public - exported}"
+    for name in exported - {"__version__"}:
+        obj = getattr(mod, name)
+        if isinstance(obj, (type, types.FunctionType)):
+            assert obj.__doc__, f"{package}.{name} has no docstring"
+
+
+def test_public_modules_declare_all():
+    for name in ("lutgen.cli", "lutgen.plotting", "lutserve.cli"):
+        mod = importlib.import_module(name)
+        assert mod.__all__ and all(hasattr(mod, n) for n in mod.__all__)
 
 
 def test_lutgen_never_imports_lutserve():

@@ -14,7 +14,7 @@ def test_lutgen_plot_writes_the_maps(paper_small_table, tmp_path, capsys):
 
 def test_lutgen_plot_refuses_what_is_not_a_table(tmp_path, capsys):
     assert lutgen_main(["plot", str(tmp_path / "none"), "--out", str(tmp_path / "m")]) == 1
-    assert "not a zarr group" in capsys.readouterr().err
+    assert "no such table" in capsys.readouterr().err
 
 
 def test_evaluate_command(paper_small_table, tmp_path, capsys):

@@ -150,6 +150,6 @@ def test_cli_simulate_bad_push_values(paper_small_table, tmp_path, capsys):
                  str(tmp_path / "s")]) == 1
     assert "no such table" in capsys.readouterr().err
     assert main(["simulate", "--table", str(paper_small_table), "--dt", "0.05", "--out",
-                 str(tmp_path / "s")]) == 1
+                 str(tmp_path / "s")]) == 2
     assert "dt must be <= tick" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()

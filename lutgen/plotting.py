@@ -1,4 +1,8 @@
-"""State-space maps of a table (matplotlib, the optional ``plot`` extra)."""
+"""State-space maps of a table (matplotlib, the optional ``plot`` extra).
+
+A public module: ``lutserve`` draws its figures with :func:`pyplot` and
+:func:`live_map`.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from ._errors import MissingDependencyError
+from ._flags import Flag
 from ._params import LipParams
 from ._solve import solve_sequential_batch
 
@@ -14,11 +20,12 @@ __all__ = ["pyplot", "live_map", "table_maps"]
 
 
 def pyplot() -> Any:
-    """matplotlib.pyplot on the Agg backend, or a clear error."""
+    """matplotlib.pyplot on the Agg backend, or :class:`MissingDependencyError`."""
     try:
         import matplotlib
     except ImportError:
-        raise RuntimeError("figures need matplotlib: pip install 'steptiming-lut[plot]'") from None
+        raise MissingDependencyError(
+            "figures need matplotlib: pip install 'steptiming-lut[plot]'") from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -54,10 +61,11 @@ def live_map(x: np.ndarray, v: np.ndarray, flag: np.ndarray, params: LipParams,
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
+    # one colour per reason, in the policy's order of precedence
     code = np.zeros(flag.shape)
     code[flag != 0] = 3
-    code[(flag & 2) != 0] = 2
-    code[(flag & 1) != 0] = 1
+    code[(flag & Flag.FOOTHOLD_BOUND) != 0] = 2
+    code[(flag & Flag.CRITICAL_LINE) != 0] = 1
     cmap = ListedColormap(["#f4f4f4", "#d62728", "#1f77b4", "#ff7f0e"])
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     ax.pcolormesh(v, x, code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="flat")

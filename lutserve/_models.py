@@ -1,0 +1,70 @@
+"""The HTTP request and response models (pydantic), validated from the raw
+body bytes; they are also what the OpenAPI schema documents."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi.exceptions import RequestValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+__all__ = ["MAX_BATCH", "BatchRequest", "BatchResponse", "QueryRequest", "QueryResponse",
+           "error_list"]
+
+#: Most states one batch request may hold (``create_app(max_batch=)`` lowers it).
+MAX_BATCH = 100_000
+
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)]
+
+
+class QueryRequest(BaseModel):
+    """One CoM state."""
+
+    model_config = ConfigDict(extra="forbid")
+    x: FiniteFloat = Field(description="CoM position relative to the stance foot [m]")
+    xdot: FiniteFloat = Field(description="CoM velocity [m/s]")
+    t_elapsed: NonNegFloat | None = Field(
+        default=None, description="time already spent in the current step [s]; null: the "
+        "table's own bound T_s0 >= 0")
+
+
+class QueryResponse(BaseModel):
+    """The policy's plan, the same numbers as ``Policy.query``."""
+
+    T_s0: float = Field(description="remaining duration of the current step [s]")
+    T_s1: float = Field(description="duration of the next step [s]")
+    p: float = Field(description="next foothold relative to the CoM at touchdown [m]")
+    source: str = Field(description='"table" (interpolated) or "live" (solved for this query)')
+    reason: str = Field(description='why it went live: "out_of_domain", "critical_line", '
+                        '"foothold_bound", "flagged_cell", "elapsed_bound"; "" for table answers')
+
+
+class BatchRequest(BaseModel):
+    """Many CoM states."""
+
+    model_config = ConfigDict(extra="forbid")
+    states: list[tuple[FiniteFloat, FiniteFloat]] = Field(
+        min_length=1, max_length=MAX_BATCH,
+        description=f"[[x, xdot], ...], 1 to {MAX_BATCH} states [m, m/s]")
+    t_elapsed: NonNegFloat | list[NonNegFloat] | None = Field(
+        default=None, description="null, one number for all states, or one per state [s]")
+
+
+class BatchResponse(BaseModel):
+    """Arrays of the same length as ``states``."""
+
+    T_s0: list[float]
+    T_s1: list[float]
+    p: list[float]
+    source: list[str]
+    reason: list[str]
+
+
+def error_list(exc: RequestValidationError | ValidationError) -> list[dict[str, Any]]:
+    # loc, msg and type only: never the input (it may be NaN or huge)
+    out = []
+    for e in list(exc.errors())[:20]:
+        out.append({"loc": [str(v) for v in e.get("loc", ())], "msg": str(e.get("msg", "")),
+                    "type": str(e.get("type", ""))})
+    return out
