@@ -9,10 +9,9 @@ import time
 import numpy as np
 import pytest
 import zarr
+from _reference import brute_holistic, holistic_cost
 
-from lutgen import LipParams, solve_holistic_batch
-from lutgen import generate, load_config
-from lutgen import StoreError
+from lutgen import LipParams, StoreError, generate, load_config, solve_holistic_batch
 from lutgen.cli import main
 
 ARRAYS = ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost")
@@ -44,12 +43,21 @@ def test_store_layout_and_values(small_config, tmp_path):
         assert g[name].metadata.dimension_names == ("x", "xdot")
         assert "units" in g[name].attrs
     assert g["x"].metadata.dimension_names == ("x",)
-    # the stored plans are the solver's
+    # the stored plans are optimal: no better than an independent brute force
+    # (tests/_reference.py) on a sample of grid points, and their stored cost
+    # is their true cost
     xs, vs = np.asarray(g["x"][:]), np.asarray(g["xdot"][:])
     X, V = np.meshgrid(xs, vs, indexing="ij")
+    T0, T1, pp, J = (np.asarray(g[k][...]) for k in ("T_s0", "T_s1", "p", "cost"))
+    rng = np.random.default_rng(4)
+    for i, j in zip(rng.integers(0, 21, 12), rng.integers(0, 41, 12), strict=True):
+        ref = brute_holistic(xs[i], vs[j], cfg.params, n=301)
+        assert J[i, j] <= ref * (1 + 1e-9) + 1e-12, (i, j)
+        assert J[i, j] == pytest.approx(
+            holistic_cost(xs[i], vs[j], T0[i, j], T1[i, j], pp[i, j], cfg.params), rel=1e-12)
+    # and bit for bit what the public solver gives for the grid states
     sol = solve_holistic_batch(np.column_stack([X.ravel(), V.ravel()]), cfg.params)
-    assert np.array_equal(np.asarray(g["T_s0"][...]).ravel(), sol.T_s0)
-    assert np.array_equal(np.asarray(g["cost"][...]).ravel(), sol.cost)
+    assert np.array_equal(T0.ravel(), sol.T_s0) and np.array_equal(J.ravel(), sol.cost)
     flag = np.asarray(g["flag"][...])
     assert flag.shape == (20, 40)
     # every cell the critical line x = -T_c xdot crosses is flagged

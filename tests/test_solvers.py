@@ -9,6 +9,8 @@ from scipy.optimize import minimize_scalar
 
 from lutgen import (
     LipParams,
+    plan_cost,
+    plan_cost_batch,
     solve_holistic,
     solve_holistic_batch,
     solve_sequential,
@@ -187,14 +189,37 @@ def test_batch_equals_scalar(holistic):
     P = PARAM_SETS[1]
     batch = (solve_holistic_batch if holistic else solve_sequential_batch)(st, P, t_el)
     one = solve_holistic if holistic else solve_sequential
-    for i in range(0, 200, 7):
+    # the same kernel on the same inputs: equal to the last bit, every row
+    for i in range(200):
         s = one(st[i, 0], st[i, 1], P, t_elapsed=float(t_el[i]))
-        got = np.array([batch.T_s0[i], batch.T_s1[i], batch.p[i], batch.cost[i]])
-        assert got == pytest.approx([s.T_s0, s.T_s1, s.p, s.cost], rel=1e-9, abs=1e-12)
+        assert (batch.T_s0[i], batch.T_s1[i], batch.p[i], batch.cost[i]) == \
+            (s.T_s0, s.T_s1, s.p, s.cost), i
     scalar_t = (solve_holistic_batch if holistic else solve_sequential_batch)(st[:5], P, 0.2)
     for i in range(5):
         s = one(st[i, 0], st[i, 1], P, t_elapsed=0.2)
-        assert scalar_t.T_s0[i] == pytest.approx(s.T_s0, rel=1e-9)
+        assert (scalar_t.T_s0[i], scalar_t.T_s1[i], scalar_t.p[i]) == (s.T_s0, s.T_s1, s.p)
+    # and without t_elapsed (the kernel's bound 0)
+    none = (solve_holistic_batch if holistic else solve_sequential_batch)(st[:20], P)
+    for i in range(20):
+        s = one(st[i, 0], st[i, 1], P)
+        assert (none.T_s0[i], none.T_s1[i], none.p[i], none.cost[i]) == \
+            (s.T_s0, s.T_s1, s.p, s.cost)
+
+
+def test_plan_cost_batch_equals_the_independent_objective():
+    rng = np.random.default_rng(12)
+    st = _random_states(rng, 300)
+    P = PARAM_SETS[2]
+    T0 = rng.uniform(0, P.T_max, 300)
+    T1 = rng.uniform(P.T_min, P.T_max, 300)
+    p = rng.uniform(-P.L_max, P.L_max, 300)
+    got = plan_cost_batch(st, T0, T1, p, P)
+    for i in range(300):
+        ref = holistic_cost(st[i, 0], st[i, 1], T0[i], T1[i], p[i], P)
+        assert got[i] == pytest.approx(ref, rel=1e-12, abs=1e-14)
+        assert got[i] == plan_cost(st[i, 0], st[i, 1], T0[i], T1[i], p[i], P)
+    with pytest.raises(ValueError, match="T_s1 must have shape"):
+        plan_cost_batch(st, T0, T1[:3], p, P)
 
 
 def test_t_elapsed_bound_is_respected():
