@@ -6,12 +6,20 @@ On the same table arrays in one run: scalar queries answered from the table
 (states drawn from cells the policy interpolates) against scalar RGI calls;
 query_batch (with its critical-state checks) against RGI's batch call; and
 scalar live queries (sequential and holistic). Prints times and ratios.
+
+The answers are scored against independent references: the table answers
+against RGI's interpolation of the same arrays (largest difference), and
+the plans of each policy and of plain RGI on --scored uniform states
+against the brute-force optimum of tests/_reference.py (share within 1% +
+1e-3 of it, and bound violations).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -19,7 +27,11 @@ import numpy as np
 from _machine import describe
 from scipy.interpolate import RegularGridInterpolator
 
-from lutserve import Policy
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from _reference import brute_holistic, holistic_cost  # noqa: E402
+
+from lutserve import Policy  # noqa: E402
 
 
 def _best(fn, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
@@ -38,6 +50,8 @@ def main() -> None:
     ap.add_argument("table", nargs="?", default="tables/paper.zarr")
     ap.add_argument("--batch", type=int, default=1_000_000)
     ap.add_argument("--scalar", type=int, default=20_000)
+    ap.add_argument("--scored", type=int, default=200,
+                    help="uniform states scored against the brute force (default 200)")
     args = ap.parse_args()
 
     pol = Policy.open(args.table)
@@ -82,6 +96,29 @@ def main() -> None:
     print(f"{'':50s} {'us/query':>9s} {'queries/s':>12s} {'speed-up vs RGI':>16s}")
     for name, t, ref in rows:
         print(f"{name:50s} {t * 1e6:9.3f} {1 / t:12,.0f} {ref / t:15.1f}x")
+
+    # scores against independent references
+    got = np.array([pol.query(a, b)[:3] for a, b in safe])
+    print(f"table answers vs RGI on the same arrays: largest difference "
+          f"{float(np.max(np.abs(got - rgi(safe)))):.3g}")
+    P = pol.params
+    k = args.scored
+    sample = st[:k]
+    ref = np.array([brute_holistic(a, b, P, 0.0, n=801) for a, b in sample])
+    answers = {"Policy live=sequential": seq_live.query_batch(sample),
+               "Policy live=holistic": hol_live.query_batch(sample),
+               "Policy live=None (plain interpolation)": plain.query_batch(sample)}
+    rgi_plans = rgi(sample)
+    print(f"{'plans of ' + str(k) + ' uniform states':50s} {'within 1% of optimum':>21s} "
+          f"{'bound violations':>17s}")
+    for name, plan in [*answers.items(), ("RGI", None)]:
+        T0, T1, p = ((plan.T_s0, plan.T_s1, plan.p) if plan is not None
+                     else rgi_plans.T)
+        cost = np.array([holistic_cost(a, b, *v, P) for (a, b), *v in
+                         zip(sample, T0, T1, p, strict=True)])
+        within = float(np.mean(cost <= ref * 1.01 + 1e-3))
+        bad = int(np.sum((T0 < -1e-12) | (T1 < P.T_min - 1e-12) | (np.abs(p) > P.L_max + 1e-12)))
+        print(f"{name:50s} {100 * within:20.2f}% {bad:17d}")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,9 @@ each request body once, then drives it with wrk (Debian package `wrk`;
 `apt-get install wrk`) for: single queries answered from the table, single
 queries on the live path, and batches of 10,000 states. Prints requests/s,
 p50/p99 latency and errors. Every load is bounded in time and stops by
-itself; traffic only goes to 127.0.0.1.
+itself; traffic only goes to 127.0.0.1. The answers are checked first
+against an independent reference: the batch's table rows against scipy's
+RegularGridInterpolator on the table's arrays.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import urllib.request
 from pathlib import Path
 
 import numpy as np
+from scipy.interpolate import RegularGridInterpolator
 
 from lutserve import Policy
 
@@ -119,6 +122,15 @@ def main() -> None:
                 assert r.status == 200, name
                 if path == "/v1/query":
                     assert answer["source"] == ("table" if "table" in name else "live"), answer
+                else:
+                    rows = np.array(answer["source"]) == "table"
+                    got = np.column_stack([answer[k] for k in ("T_s0", "T_s1", "p")])[rows]
+                    ref = RegularGridInterpolator(tuple(pol.table.axes),
+                                                  pol.table.values)(batch[rows])
+                    diff = float(np.max(np.abs(got - ref)))
+                    assert diff < 1e-12, diff
+                    print(f"batch answers: {rows.sum()} table rows within {diff:.2g} of RGI",
+                          file=sys.stderr)
                 # one batch at a time: the latency of a batch, not of a queue
                 conns = args.connections if path == "/v1/query" else 1
                 results[name] = _wrk(base + path, text, args.duration, conns, Path(tmp))

@@ -7,7 +7,7 @@ code with lutgen's kernels.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize, minimize_scalar
 
 from lutgen import LipParams
 
@@ -56,3 +56,42 @@ def brute_holistic(x, xd, P: LipParams, lo0=0.0, n=601):
 
 def holistic_cost(x, xd, T0, T1, p, P: LipParams) -> float:
     return float(_objective(x, xd, np.float64(T0), np.float64(T1), P, p=np.float64(p))[0])
+
+
+def stage1_cost(x, xd, T0, P: LipParams) -> float:
+    """|x_1 - x_d|^2_W1 of the sequential stage 1."""
+    Tc, (xdes, vdes) = P.T_c, P.x_d
+    C0, S0 = np.cosh(T0 / Tc), np.sinh(T0 / Tc)
+    return float(P.W1[0] * (C0 * x + Tc * S0 * xd - xdes) ** 2
+                 + P.W1[1] * (S0 * x / Tc + C0 * xd - vdes) ** 2)
+
+
+def stage2_cost(v1, T1, P: LipParams) -> tuple[float, float]:
+    """|x_2 - x_d|^2_W2 of the sequential stage 2 with the Q-weighted
+    least-squares foothold clipped to the bound; returns (cost, p)."""
+    Tc, (xdes, vdes), q = P.T_c, P.x_d, P.Q_eff
+    C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
+    e0, e1 = Tc * S1 * v1 - xdes, C1 * v1 - vdes
+    p = (q[0] * C1 * e0 + q[1] * S1 / Tc * e1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
+    p = min(max(float(p), -P.L_max), P.L_max)
+    return float(P.W2[0] * (e0 - C1 * p) ** 2 + P.W2[1] * (e1 - S1 * p / Tc) ** 2), p
+
+
+def brute_stage1(x, xd, P: LipParams, lo0=0.0, n=4001) -> float:
+    """Minimum of stage 1 over T_s0 in [lo0, T_max]: dense grid, then bounded Brent."""
+    best = min(stage1_cost(x, xd, t, P) for t in np.linspace(lo0, P.T_max, n))
+    if P.T_max > lo0:
+        res = minimize_scalar(lambda t: stage1_cost(x, xd, t, P), bounds=(lo0, P.T_max),
+                              method="bounded")
+        best = min(best, float(res.fun))
+    return best
+
+
+def brute_stage2(v1, P: LipParams, n=4001) -> float:
+    """Minimum of stage 2 over T_s1 in [T_min, T_max] from xdot_1 = v1."""
+    best = min(stage2_cost(v1, t, P)[0] for t in np.linspace(P.T_min, P.T_max, n))
+    if P.T_max > P.T_min:
+        res = minimize_scalar(lambda t: stage2_cost(v1, t, P)[0], bounds=(P.T_min, P.T_max),
+                              method="bounded")
+        best = min(best, float(res.fun))
+    return best

@@ -12,7 +12,6 @@ from _server import serving
 
 from lutserve import create_app
 
-
 # Every schemathesis check but one. Excluded: "positive_data_acceptance"
 # (a schema-valid request must be accepted): /v1/query/batch refuses, by
 # design and with a 422, a t_elapsed list whose length differs from the

@@ -4,8 +4,14 @@ import math
 
 import numpy as np
 import pytest
-from _reference import brute_holistic, holistic_cost
-from scipy.optimize import minimize_scalar
+from _reference import (
+    brute_holistic,
+    brute_stage1,
+    brute_stage2,
+    holistic_cost,
+    stage1_cost,
+    stage2_cost,
+)
 
 from lutgen import (
     LipParams,
@@ -130,35 +136,14 @@ def test_clipped_foothold_is_exact_for_fixed_durations():
 @pytest.mark.parametrize("k", range(len(PARAM_SETS)))
 def test_sequential_stages_are_exact(k):
     P = PARAM_SETS[k]
-    Tc, (xdes, vdes) = P.T_c, P.x_d
     rng = np.random.default_rng(200 + k)
     for x, xd in _random_states(rng, 15):
         s = solve_sequential(x, xd, P)
-
-        def stage1(T0, x=x, xd=xd):
-            C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
-            return (P.W1[0] * (C0 * x + Tc * S0 * xd - xdes) ** 2
-                    + P.W1[1] * (S0 * x / Tc + C0 * xd - vdes) ** 2)
-
-        grid = np.linspace(0, P.T_max, 4001)
-        best = min(stage1(t) for t in grid)
-        best = min(best, minimize_scalar(stage1, bounds=(0, P.T_max), method="bounded").fun)
-        assert stage1(s.T_s0) <= best * (1 + 1e-9) + 1e-12
-
+        best = brute_stage1(x, xd, P)
+        assert stage1_cost(x, xd, s.T_s0, P) <= best * (1 + 1e-9) + 1e-12
         v1 = s.x_end[1]
-        q = P.Q_eff
-
-        def stage2(T1, v1=v1, q=q):
-            C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
-            e0, e1 = Tc * S1 * v1 - xdes, C1 * v1 - vdes
-            p = (q[0] * C1 * e0 + q[1] * S1 / Tc * e1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
-            p = min(max(p, -P.L_max), P.L_max)
-            return (P.W2[0] * (e0 - C1 * p) ** 2 + P.W2[1] * (e1 - S1 * p / Tc) ** 2), p
-
-        grid1 = np.linspace(P.T_min, P.T_max, 4001)
-        best2 = min(stage2(t)[0] for t in grid1)
-        got, p_got = stage2(s.T_s1)
-        assert got <= best2 * (1 + 1e-9) + 1e-12
+        got, p_got = stage2_cost(v1, s.T_s1, P)
+        assert got <= brute_stage2(v1, P) * (1 + 1e-9) + 1e-12
         assert s.p == pytest.approx(p_got, abs=1e-12)
 
 
