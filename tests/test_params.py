@@ -11,7 +11,7 @@ def test_defaults_are_the_papers_setup():
     assert (P.T_min, P.T_max, P.L_max) == (0.6, 2.0, 0.5)
     assert P.W1 == (1.0, 1.0) and P.W2 == (1.0, 1.0) and P.Q is None and P.Q_eff == P.W2
     assert P.T_c == pytest.approx(math.sqrt(1 / 9.81))
-    # NOTES.md: x_d = (0.271, 1.0), the paper's (0.27, 1.00)
+    # docs/paper.md (eq. Xd): x_d = (0.271, 1.0), the paper's (0.27, 1.00)
     assert P.x_d[0] == pytest.approx(0.271, abs=5e-4) and P.x_d[1] == 1.0
 
 

@@ -38,7 +38,7 @@ PARAM_SETS = [
 ]
 
 
-# --- The paper's numbers (NOTES.md, paper Tables I and II) ------------------
+# --- The paper's numbers (docs/paper.md, paper Tables I and II) -------------
 
 def test_table_I_left_state():
     s = solve_holistic(0.03, -0.12)
@@ -60,7 +60,7 @@ def test_table_II_holistic():
     assert (s.T_s0, s.T_s1, s.p) == pytest.approx((0.17, 2.00, -0.50), abs=5e-3)
     assert s.x_end == pytest.approx((0.06, -1.56), abs=5e-3)
     assert s.x_next == pytest.approx((0.29, 0.91), abs=5e-3)
-    # NOTES.md: the optimum is J = 7.0321; a plan 5e-4 worse ends at 0.921.
+    # docs/paper.md: the optimum is J = 7.0321; a plan 5e-4 worse ends at 0.921.
     assert s.cost == pytest.approx(7.0321, abs=1e-4)
 
 
@@ -106,8 +106,8 @@ def test_holistic_beats_or_equals_sequential_everywhere():
         assert np.all(h.cost <= s.cost * (1 + 1e-9) + 1e-12)
 
 
-def test_the_sharp_state_of_notes():
-    """NOTES.md: a plan 5e-4 worse than the optimum ends the next step at
+def test_the_sharp_state():
+    """docs/paper.md: a plan 5e-4 worse than the optimum ends the next step at
     xdot = 0.921 instead of 0.915; the global solve must find the 0.915 one."""
     P = LipParams(W1=(10.0, 1.0), W2=(10.0, 1.0))
     s = solve_holistic(0.35, -1.90, P)
