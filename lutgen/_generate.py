@@ -56,7 +56,7 @@ class GenerateSummary:
                 f"{self.resumed} resumed, {self.seconds:.1f} s, {rate:,.0f} states/s")
 
 
-def _work(cfg: TableConfig, path: str, index: tuple[int, int]) -> tuple[int, int]:
+def _work(cfg: TableConfig, path: str, index: tuple[int, ...]) -> tuple[int, ...]:
     """One unit of work, run in a worker process or on a Dask worker (the
     config travels pickled, already validated)."""
     write_tile(path, compute_tile(cfg, index))
@@ -72,8 +72,8 @@ def _progress(total: int, initial: int, enabled: bool) -> Any:
                 dynamic_ncols=True, file=sys.stderr)
 
 
-def _run_local(todo: list[tuple[int, int]], cfg: TableConfig, path: str,
-               workers: int) -> Iterator[tuple[int, int]]:
+def _run_local(todo: list[tuple[int, ...]], cfg: TableConfig, path: str,
+               workers: int) -> Iterator[tuple[int, ...]]:
     if workers == 1:
         for idx in todo:
             yield _work(cfg, path, idx)
@@ -98,8 +98,8 @@ def _connect(scheduler: str) -> Any:
         raise ClusterError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
 
 
-def _run_dask(todo: list[tuple[int, int]], cfg: TableConfig, path: str,
-              client: Any) -> Iterator[tuple[int, int]]:
+def _run_dask(todo: list[tuple[int, ...]], cfg: TableConfig, path: str,
+              client: Any) -> Iterator[tuple[int, ...]]:
     from distributed import as_completed as dask_completed
 
     with client:

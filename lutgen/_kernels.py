@@ -189,10 +189,13 @@ def plan_cost(x: float, xd: float, T0: float, T1: float, p: float, prm: np.ndarr
 
 @njit(cache=_CACHE)
 def plan_cost_batch_kernel(states: np.ndarray, T0: np.ndarray, T1: np.ndarray, p: np.ndarray,
-                           prm: np.ndarray, out: np.ndarray) -> None:
-    """:func:`plan_cost` of every row."""
+                           prms: np.ndarray, out: np.ndarray) -> None:
+    """:func:`plan_cost` of every row; ``prms`` has one parameter row for all
+    (shape ``(1, 13)``) or one per state."""
+    one = prms.shape[0] == 1
     for i in range(states.shape[0]):
-        out[i] = plan_cost(states[i, 0], states[i, 1], T0[i], T1[i], p[i], prm)
+        out[i] = plan_cost(states[i, 0], states[i, 1], T0[i], T1[i], p[i],
+                           prms[0] if one else prms[i])
 
 
 @njit(cache=_CACHE, inline="always")
@@ -649,10 +652,13 @@ def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
 
 
 @njit(cache=_CACHE)
-def solve_batch_kernel(states: np.ndarray, lo0: np.ndarray, prm: np.ndarray,
+def solve_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
                        holistic: bool, out: np.ndarray) -> None:
-    """Solve every row of ``states``; ``out`` has shape (n, 4)."""
+    """Solve every row of ``states``; ``out`` has shape (n, 4); ``prms`` has
+    one parameter row for all (shape ``(1, 13)``) or one per state."""
+    one = prms.shape[0] == 1
     for i in range(states.shape[0]):
+        prm = prms[0] if one else prms[i]
         if holistic:
             solve_holistic_kernel(states[i, 0], states[i, 1], lo0[i], prm, out[i])
         else:

@@ -23,8 +23,14 @@ __all__ = ["AXIS_META", "ConfigError", "GridAxis", "TableConfig", "parse_config"
 AXIS_META: dict[str, tuple[str, str]] = {
     "x": ("m", "CoM position relative to the stance foot"),
     "xdot": ("m/s", "CoM velocity"),
+    "t_elapsed": ("s", "time already spent in the current step"),
+    "v_d": ("m/s", "desired end-of-step velocity (speed command)"),
 }
 _AXES = tuple(AXIS_META)
+_REQUIRED = ("x", "xdot")
+# Most grid points of a table (memory of the policy that loads it: 24 bytes
+# of plan per point).
+MAX_POINTS = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -51,9 +57,12 @@ class TableConfig:
     Attributes
     ----------
     params : LipParams
-        The problem the table solves.
+        The problem the table solves; with a ``v_d`` axis its ``v_d`` is the
+        speed a query without one asks for, and each node is solved with its
+        own.
     axes : tuple of GridAxis
-        The grid, in array-dimension order (``x``, ``xdot``).
+        The grid, in array-dimension order: ``x``, ``xdot``, then the
+        optional ``t_elapsed`` and ``v_d``.
     chunks : tuple of int
         Chunk shape of the data arrays; one chunk is one unit of work.
     """
@@ -66,6 +75,18 @@ class TableConfig:
     def shape(self) -> tuple[int, ...]:
         """Grid points per axis."""
         return tuple(a.num for a in self.axes)
+
+    @property
+    def axis_names(self) -> tuple[str, ...]:
+        """The axes' names, in array order."""
+        return tuple(a.name for a in self.axes)
+
+    def axis(self, name: str) -> GridAxis | None:
+        """The axis ``name``, or None if the grid has none."""
+        for a in self.axes:
+            if a.name == name:
+                return a
+        return None
 
     @property
     def chunk_counts(self) -> tuple[int, ...]:
@@ -155,7 +176,9 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
     for name in _AXES:
         key = f"grid.{name}"
         if name not in grid:
-            raise ConfigError(f"{key}: missing; need min, max and num")
+            if name in _REQUIRED:
+                raise ConfigError(f"{key}: missing; need min, max and num")
+            continue
         ax = _table(grid[name], key)
         _unknown(ax, ("min", "max", "num"), key)
         for k in ("min", "max", "num"):
@@ -169,12 +192,35 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
         if num > 100_000:
             raise ConfigError(f"{key}.num: must be <= 100000, got {num}")
         axes.append(GridAxis(name, lo, hi, num))
+    _check_axes(axes, params)
 
     store = _table(data.get("store", {}), "store")
     _unknown(store, ("chunks",), "store")
-    chunks_raw = store.get("chunks", [64, 64])
+    # the phase and speed axes are short: whole by default, so that a chunk
+    # has no halo along them
+    chunks_raw = store.get("chunks", [64 if a.name in _REQUIRED else a.num for a in axes])
     if not isinstance(chunks_raw, list) or len(chunks_raw) != len(axes):
         raise ConfigError(f"store.chunks: must be a list of {len(axes)} integers, "
                           f"got {chunks_raw!r}")
     chunks = tuple(_int(c, "store.chunks", 1) for c in chunks_raw)
     return TableConfig(params=params, axes=tuple(axes), chunks=chunks)
+
+
+def _check_axes(axes: list[GridAxis], params: LipParams) -> None:
+    """The optional axes within their meaning; the grid within memory."""
+    for ax in axes:
+        if ax.name == "t_elapsed":
+            if ax.min < 0:
+                raise ConfigError(f"grid.t_elapsed.min: must be >= 0 (time spent in the step), "
+                                  f"got {ax.min}")
+            if ax.max > params.T_min:
+                raise ConfigError(
+                    f"grid.t_elapsed.max: must be <= params.T_min = {params.T_min} (from T_min "
+                    f"on, the bound on T_s0 is 0, as at T_min), got {ax.max}")
+        if ax.name == "v_d" and not ax.min <= params.v_d <= ax.max:
+            raise ConfigError(
+                f"params.v_d: must lie on the v_d axis [{ax.min}, {ax.max}] (it is the speed "
+                f"of a query that gives none), got {params.v_d}")
+    total = int(np.prod([a.num for a in axes], dtype=np.int64))
+    if total > MAX_POINTS:
+        raise ConfigError(f"grid: {total} points; at most {MAX_POINTS} (reduce a num)")

@@ -33,6 +33,8 @@ from ._errors import InputError
 from ._params import LipParams
 
 __all__ = [
+    "as_v_d",
+    "param_rows",
     "as_finite",
     "as_states",
     "Plan",
@@ -150,21 +152,51 @@ def T_s0_lower_bounds(params: LipParams, t_elapsed: ArrayLike | None,
     """
     if t_elapsed is None:
         return np.zeros(n)
-    try:
-        t = np.asarray(t_elapsed, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError("t_elapsed must be None, a number or an array of shape (n,)") from None
-    if t.ndim == 0:
-        t = np.full(n, float(t))
-    if t.shape != (n,):
-        raise InputError(f"t_elapsed must be a scalar or have shape ({n},), got {t.shape}")
-    if not np.isfinite(t).all():
-        rows = np.flatnonzero(~np.isfinite(t))[:10].tolist()
-        raise InputError(f"t_elapsed must be finite; non-finite rows: {rows}")
+    t = _per_row("t_elapsed", t_elapsed, n)
     if (t < 0).any():
         rows = np.flatnonzero(t < 0)[:10].tolist()
         raise InputError(f"t_elapsed must be >= 0; negative rows: {rows}")
     return np.ascontiguousarray(np.maximum(params.T_min - t, 0.0))
+
+
+def _per_row(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+    """A number or an array of shape ``(n,)`` as ``n`` finite float64 values,
+    or an :class:`InputError` naming ``name`` and the first bad rows."""
+    try:
+        v = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be None, a number or an array of shape (n,)") from None
+    if v.ndim == 0:
+        v = np.full(n, float(v))
+    if v.shape != (n,):
+        raise InputError(f"{name} must be a scalar or have shape ({n},), got {v.shape}")
+    if not np.isfinite(v).all():
+        rows = np.flatnonzero(~np.isfinite(v))[:10].tolist()
+        raise InputError(f"{name} must be finite; non-finite rows: {rows}")
+    return np.ascontiguousarray(v)
+
+
+def as_v_d(v_d: ArrayLike, n: int) -> NDArray[np.float64]:
+    """Speed commands of a batch of ``n`` states: a number or an array of
+    shape ``(n,)`` [m/s], as ``n`` finite float64 values (:class:`InputError`
+    naming the rows otherwise)."""
+    return _per_row("v_d", v_d, n)
+
+
+def param_rows(params: LipParams, v_d: ArrayLike | None, n: int) -> NDArray[np.float64]:
+    """The packed parameters of a batch of ``n`` states: one row for all
+    (``v_d=None``: the params' own), or one per state with its own desired
+    velocity ``v_d`` (see :func:`as_v_d`) and the ``x_d`` that follows from
+    it (eq. Xd), bit for bit as ``LipParams(v_d=...)`` computes them."""
+    base = params.as_array()
+    if v_d is None:
+        return base[None, :]
+    v = as_v_d(v_d, n)
+    rows = np.repeat(base[None, :], n, axis=0)
+    Tc = params.T_c
+    rows[:, _kernels.XD] = Tc * math.tanh(params.T_sd / (2.0 * Tc)) * v
+    rows[:, _kernels.VD] = v
+    return rows
 
 
 def _params(params: LipParams | None) -> LipParams:
@@ -176,14 +208,17 @@ def _params(params: LipParams | None) -> LipParams:
 
 
 def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
-               t_elapsed: float | None) -> Plan:
+               t_elapsed: float | None, v_d: float | None) -> Plan:
     params = _params(params)
     xf = as_finite("x", x)
     vf = as_finite("xdot", xdot)
     lo0 = T_s0_lower_bound(params, t_elapsed)
     out = np.empty(4)
     kernel = _kernels.solve_holistic_kernel if holistic else _kernels.solve_sequential_kernel
-    prm = params.as_array()
+    if v_d is None:
+        prm = params.as_array()
+    else:
+        prm = param_rows(params, as_finite("v_d", v_d), 1)[0]
     kernel(xf, vf, lo0, prm, out)
     T_s0, T_s1, p, cost = (float(v) for v in out)
     x1, v1, x2, v2 = _kernels.end_states(xf, vf, T_s0, T_s1, p, prm)
@@ -191,19 +226,21 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
 
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
-                t_elapsed: ArrayLike | None) -> PlanBatch:
+                t_elapsed: ArrayLike | None, v_d: ArrayLike | None) -> PlanBatch:
     params = _params(params)
     arr = as_states(states)
     lo0 = T_s0_lower_bounds(params, t_elapsed, arr.shape[0])
+    prms = param_rows(params, v_d, arr.shape[0])
     out = np.empty((arr.shape[0], 4))
-    _kernels.solve_batch_kernel(arr, lo0, params.as_array(), holistic, out)
+    _kernels.solve_batch_kernel(arr, lo0, prms, holistic, out)
     return PlanBatch(
         T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(), cost=out[:, 3].copy()
     )
 
 
 def solve_holistic(
-    x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None
+    x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None,
+    *, v_d: float | None = None,
 ) -> Plan:
     r"""Global minimiser of the holistic problem (paper eq. holistic_opt).
 
@@ -219,6 +256,9 @@ def solve_holistic(
         Time already spent in the current step [s]. ``None`` uses the paper's
         scan bound :math:`0 \le T_{s0} \le T_{max}`; a number uses
         :math:`\max(T_{min} - t_{elapsed}, 0) \le T_{s0} \le T_{max}`.
+    v_d : float or None
+        Desired end-of-step velocity [m/s] in place of ``params.v_d`` (the
+        same plan as with ``LipParams(v_d=...)``, without building one).
 
     Returns
     -------
@@ -229,7 +269,8 @@ def solve_holistic(
     Raises
     ------
     ValueError
-        Non-finite ``x``, ``xdot`` or ``t_elapsed``, or negative ``t_elapsed``.
+        Non-finite ``x``, ``xdot``, ``t_elapsed`` or ``v_d``, or negative
+        ``t_elapsed``.
 
     Examples
     --------
@@ -237,11 +278,12 @@ def solve_holistic(
     >>> round(plan.T_s0, 3), round(plan.T_s1, 3), round(plan.p, 3)
     (1.891, 0.795, 0.266)
     """
-    return _solve_one(True, x, xdot, params, t_elapsed)
+    return _solve_one(True, x, xdot, params, t_elapsed, v_d)
 
 
 def solve_sequential(
-    x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None
+    x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None,
+    *, v_d: float | None = None,
 ) -> Plan:
     r"""The paper's sequential approach (Alg. 1), each stage solved exactly.
 
@@ -251,34 +293,40 @@ def solve_sequential(
     L_{max}]`. Arguments as in :func:`solve_holistic`; ``cost`` is the
     holistic objective of the resulting plan.
     """
-    return _solve_one(False, x, xdot, params, t_elapsed)
+    return _solve_one(False, x, xdot, params, t_elapsed, v_d)
 
 
 def solve_holistic_batch(
-    states: ArrayLike, params: LipParams | None = None, t_elapsed: ArrayLike | None = None
+    states: ArrayLike, params: LipParams | None = None, t_elapsed: ArrayLike | None = None,
+    *, v_d: ArrayLike | None = None,
 ) -> PlanBatch:
     """:func:`solve_holistic` for every row of ``states`` (shape ``(n, 2)``).
 
-    ``t_elapsed`` is ``None``, a scalar, or an array of shape ``(n,)``.
-    Results equal the scalar solver's.
+    ``t_elapsed`` is ``None``, a scalar, or an array of shape ``(n,)``;
+    ``v_d`` is ``None`` (the params' desired velocity), a scalar, or one per
+    state [m/s], each row then solved as with ``LipParams(v_d=...)``.
+    Results equal the scalar solver's to the last bit.
     """
-    return _solve_many(True, states, params, t_elapsed)
+    return _solve_many(True, states, params, t_elapsed, v_d)
 
 
 def solve_sequential_batch(
-    states: ArrayLike, params: LipParams | None = None, t_elapsed: ArrayLike | None = None
+    states: ArrayLike, params: LipParams | None = None, t_elapsed: ArrayLike | None = None,
+    *, v_d: ArrayLike | None = None,
 ) -> PlanBatch:
-    """:func:`solve_sequential` for every row of ``states`` (shape ``(n, 2)``)."""
-    return _solve_many(False, states, params, t_elapsed)
+    """:func:`solve_sequential` for every row of ``states`` (shape ``(n, 2)``);
+    ``t_elapsed`` and ``v_d`` as in :func:`solve_holistic_batch`."""
+    return _solve_many(False, states, params, t_elapsed, v_d)
 
 
 def plan_cost_batch(
     states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, p: ArrayLike,
-    params: LipParams | None = None,
+    params: LipParams | None = None, *, v_d: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """Holistic objective of many plans: :func:`plan_cost` of every row.
 
-    ``T_s0``, ``T_s1`` and ``p`` are arrays of shape ``(n,)``, one per state.
+    ``T_s0``, ``T_s1`` and ``p`` are arrays of shape ``(n,)``, one per state;
+    ``v_d`` as in :func:`solve_holistic_batch`.
     """
     P = _params(params)
     st = as_states(states)
@@ -290,7 +338,7 @@ def plan_cost_batch(
             raise InputError(f"{name} must have shape ({n},), got {arr.shape}")
         cols.append(arr)
     out = np.empty(n)
-    _kernels.plan_cost_batch_kernel(st, cols[0], cols[1], cols[2], P.as_array(), out)
+    _kernels.plan_cost_batch_kernel(st, cols[0], cols[1], cols[2], param_rows(P, v_d, n), out)
     return out
 
 

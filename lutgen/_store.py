@@ -1,16 +1,18 @@
 """The table's zarr v3 store: layout, metadata, chunk writes and status.
 
-Layout (a zarr v3 group, readable by plain zarr and ``xarray.open_zarr``):
+Layout (a zarr v3 group, readable by plain zarr and ``xarray.open_zarr``),
+for the axes ``x``, ``xdot`` and the optional ``t_elapsed``, ``v_d``:
 
-- ``x``, ``xdot``: 1-D coordinates.
+- one 1-D coordinate array per axis, named after it, with its units.
 - ``T_s0``, ``T_s1``, ``p``, ``cost``: float64 on the grid points,
-  ``dimension_names = ("x", "xdot")``.
-- ``flag``: uint8 bits per grid cell (the cell between points ``i, i+1`` and
-  ``j, j+1``), ``dimension_names = ("x_cell", "xdot_cell")``; ``centre_cost``
-  the holistic optimum at each cell centre.
+  ``dimension_names`` the axes' names (``("x", "xdot", "t_elapsed", "v_d")``).
+- ``flag``: uint8 bits per grid cell (the box between points ``i, i+1`` on
+  every axis), ``dimension_names = ("x_cell", "xdot_cell", ...)``;
+  ``centre_cost`` the holistic optimum at each cell centre.
 - ``done``: one uint8 per chunk, written after the chunk's data; the
   resume marker.
-- group attributes: ``schema_version``, ``lutgen_version``, ``params``,
+- group attributes: ``schema_version`` (1 for ``(x, xdot)`` tables, 2 with
+  more axes), ``lutgen_version``, ``params``,
   ``grid``, ``chunks``, ``config_hash``, ``table_hash``, ``flag_rule``,
   ``complete``, ``provenance``.
 """
@@ -37,10 +39,17 @@ from ._tile import Tile
 __all__ = ["KNOWN_SCHEMAS", "SCHEMA_VERSION", "StoredTable", "array", "create_or_resume",
            "done_chunks", "mark_complete", "read_attrs", "read_table", "write_tile"]
 
-#: The layout version this lutgen writes.
-SCHEMA_VERSION = 1
+#: The newest layout version: 2 adds the optional axes ``t_elapsed`` and
+#: ``v_d``. A table on ``(x, xdot)`` alone is written as version 1, which it
+#: is, so that readers of version 1 keep reading it.
+SCHEMA_VERSION = 2
 #: The layout versions :func:`read_table` reads.
-KNOWN_SCHEMAS = (SCHEMA_VERSION,)
+KNOWN_SCHEMAS = (1, 2)
+
+
+def schema_version(cfg: TableConfig) -> int:
+    """The layout version of the table of ``cfg``."""
+    return 1 if cfg.axis_names == ("x", "xdot") else SCHEMA_VERSION
 
 _DATA = {
     "T_s0": ("s", "remaining duration of the current step"),
@@ -102,8 +111,10 @@ def read_table(path: str | Path, arrays: Sequence[str] = _READ_DEFAULT, *,
     path : path
         The zarr store.
     arrays : sequence of str
-        Arrays to load (coordinates ``x``, ``xdot``; data ``T_s0``, ``T_s1``,
-        ``p``, ``cost``; cells ``flag``, ``centre_cost``; ``done``).
+        Arrays to load (the coordinates, named after their axes; data
+        ``T_s0``, ``T_s1``, ``p``, ``cost``; cells ``flag``, ``centre_cost``;
+        ``done``). The default is the coordinates of ``x`` and ``xdot``, the
+        data and the flags; a table's other axes are in ``attrs["grid"]``.
     complete : bool
         Refuse a table whose generation has not finished (the default); with
         False an unfinished table is read as it is (``lutgen info``).
@@ -177,7 +188,7 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
     group = zarr.open_group(store=str(p), mode="w")
     # metadata first, marked incomplete, so a crash leaves a store that says so
     group.attrs.update({
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": schema_version(cfg),
         "lutgen_version": version,
         "params": cfg.params.to_dict(),
         "grid": {a.name: a.to_dict() for a in cfg.axes},
@@ -199,7 +210,10 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
 
 
 def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
-    nx, nv = cfg.shape
+    shape = cfg.shape
+    dims = cfg.axis_names
+    cells = tuple(n - 1 for n in shape)
+    cell_dims = tuple(f"{d}_cell" for d in dims)
     existing = set(group.array_keys())
     for ax in cfg.axes:
         if ax.name not in existing:
@@ -210,23 +224,23 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
             a[:] = ax.points()
     for name, (units, meaning) in _DATA.items():
         if name not in existing:
-            group.create_array(name, shape=(nx, nv), chunks=cfg.chunks, dtype="f8",
-                               fill_value=np.nan, dimension_names=("x", "xdot"),
+            group.create_array(name, shape=shape, chunks=cfg.chunks, dtype="f8",
+                               fill_value=np.nan, dimension_names=dims,
                                attributes={"units": units, "long_name": meaning})
-    cell_chunks = cfg.chunks
+    # a chunk's cells are those whose lower corner is in it: the same chunking
     if "flag" not in existing:
-        group.create_array("flag", shape=(nx - 1, nv - 1), chunks=cell_chunks, dtype="u1",
-                           fill_value=0, dimension_names=("x_cell", "xdot_cell"),
+        group.create_array("flag", shape=cells, chunks=cfg.chunks, dtype="u1",
+                           fill_value=0, dimension_names=cell_dims,
                            attributes={"long_name": "interpolation-safety bits per cell",
                                        "flag_rule": flag_rule()})
     if "centre_cost" not in existing:
-        group.create_array("centre_cost", shape=(nx - 1, nv - 1), chunks=cell_chunks,
-                           dtype="f8", fill_value=np.nan, dimension_names=("x_cell", "xdot_cell"),
+        group.create_array("centre_cost", shape=cells, chunks=cfg.chunks,
+                           dtype="f8", fill_value=np.nan, dimension_names=cell_dims,
                            attributes={"long_name": "holistic optimum at the cell centre"})
     if "done" not in existing:
-        group.create_array("done", shape=cfg.chunk_counts, chunks=(1, 1), dtype="u1",
-                           fill_value=0, compressors=None, dimension_names=("chunk_x",
-                                                                             "chunk_xdot"),
+        group.create_array("done", shape=cfg.chunk_counts, chunks=(1,) * len(shape), dtype="u1",
+                           fill_value=0, compressors=None,
+                           dimension_names=tuple(f"chunk_{d}" for d in dims),
                            attributes={"long_name": "1 once the chunk's data is written"})
 
 
@@ -256,12 +270,11 @@ def done_chunks(group: zarr.Group) -> np.ndarray:
         return np.asarray(done[...]) == 1
     except Exception:  # a marker torn by a kill: read them one by one
         out = np.zeros(done.shape, dtype=bool)
-        for i in range(done.shape[0]):
-            for j in range(done.shape[1]):
-                try:
-                    out[i, j] = done[i, j] == 1
-                except Exception:
-                    out[i, j] = False
+        for idx in np.ndindex(*done.shape):
+            try:
+                out[idx] = done[idx] == 1
+            except Exception:
+                out[idx] = False
         return out
 
 

@@ -33,6 +33,7 @@ from lutgen import (
     T_s0_lower_bounds,
     as_finite,
     as_states,
+    as_v_d,
     solve_holistic,
     solve_holistic_batch,
     solve_sequential,
@@ -126,6 +127,10 @@ class Policy:
             live or "")
         self._solve_batch = {"sequential": solve_sequential_batch,
                              "holistic": solve_holistic_batch}.get(live or "")
+        names = table.axis_names
+        self._has_t = "t_elapsed" in names
+        self._has_v = "v_d" in names
+        self._extra = len(names) - 2
 
     @classmethod
     def open(cls, path: str | Path, live: LiveMode = "sequential") -> Policy:
@@ -143,7 +148,8 @@ class Policy:
 
     # -- queries -----------------------------------------------------------
 
-    def query(self, x: float, xdot: float, t_elapsed: float | None = None) -> PolicyPlan:
+    def query(self, x: float, xdot: float, t_elapsed: float | None = None, *,
+              v_d: float | None = None) -> PolicyPlan:
         """The plan for one state.
 
         Parameters
@@ -153,14 +159,31 @@ class Policy:
         xdot : float
             CoM velocity [m/s].
         t_elapsed : float or None
-            Time already spent in the current step [s]; ``None``: the table's
-            own bound ``T_s0 >= 0``.
+            Time already spent in the current step [s]; ``None``: no bound
+            beyond ``T_s0 >= 0``. A table with a ``t_elapsed`` axis
+            interpolates along it, answering ``t_elapsed >= T_min`` (and
+            ``None``) at ``T_min``, where the bound is 0.
+        v_d : float or None
+            Speed command, the desired end-of-step velocity [m/s]; ``None``:
+            the table's own (``params.v_d``). A table with a ``v_d`` axis
+            interpolates along it; a ``v_d`` off the axis, or different from
+            the single ``v_d`` of a table without one, is solved live
+            (``reason = "out_of_domain"``) for that ``v_d``.
         """
         xf = as_finite("x", x)
         vf = as_finite("xdot", xdot)
         # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
         lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
-        T_s0, T_s1, p, code = self._grid.query_one((xf, vf), lo0)
+        vq = None if v_d is None else as_finite("v_d", v_d)
+        if vq is not None and not self._has_v and vq != self.params.v_d:
+            # another speed than the table's single one: nothing to interpolate
+            T_s0 = T_s1 = p = float("nan")
+            code = OUT_OF_DOMAIN
+        elif self._extra == 0:  # (x, xdot) tables: the 1 kHz path, kept short
+            T_s0, T_s1, p, code = self._grid.query_one((xf, vf), lo0)
+        else:
+            T_s0, T_s1, p, code = self._grid.query_one(
+                self._point(xf, vf, t_elapsed, vq), lo0)
         if code == OK or self.live is None:
             if code == OUT_OF_DOMAIN:
                 raise InputError(f"state ({xf}, {vf}) is outside the table's domain "
@@ -168,20 +191,48 @@ class Policy:
                                  "answer it")
             return PolicyPlan(T_s0, T_s1, p, "table", "")
         assert self._solve is not None
-        s = self._solve(xf, vf, self.params, t_elapsed=t_elapsed)
+        s = self._solve(xf, vf, self.params, t_elapsed=t_elapsed, v_d=vq)
         return PolicyPlan(s.T_s0, s.T_s1, s.p, "live", REASON_CODES[code])
 
-    def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None) -> PolicyPlans:
+    def _point(self, x: float, xdot: float, t_elapsed: float | None,
+               v_d: float | None) -> tuple[float, ...]:
+        """The query's coordinates on the table's axes."""
+        pt = [x, xdot]
+        if self._has_t:
+            T_min = self.params.T_min
+            pt.append(T_min if t_elapsed is None else min(float(t_elapsed), T_min))
+        if self._has_v:
+            pt.append(self.params.v_d if v_d is None else v_d)
+        return tuple(pt)
+
+    def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None, *,
+                    v_d: ArrayLike | None = None) -> PolicyPlans:
         """Plans for every row of ``states`` (shape ``(n, 2)``).
 
-        ``t_elapsed`` is ``None``, a scalar, or an array of shape ``(n,)``.
-        Row ``i`` equals ``query(*states[i], t_elapsed[i])``.
+        ``t_elapsed`` and ``v_d`` are each ``None``, a scalar, or an array of
+        shape ``(n,)``. Row ``i`` equals
+        ``query(*states[i], t_elapsed[i], v_d=v_d[i])``.
         """
         arr = as_states(states)
         n = arr.shape[0]
         lo0 = (np.full(n, -1.0) if t_elapsed is None
                else T_s0_lower_bounds(self.params, t_elapsed, n))
-        out, reason = self._grid.query(arr, lo0)
+        v = None if v_d is None else as_v_d(v_d, n)
+        cols = [arr]
+        if self._has_t:
+            T_min = self.params.T_min
+            te = (np.full(n, T_min) if t_elapsed is None
+                  else np.minimum(np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64),
+                                                  (n,)), T_min))
+            cols.append(te[:, None])
+        if self._has_v:
+            cols.append((np.full(n, self.params.v_d) if v is None else v)[:, None])
+        pts = arr if len(cols) == 1 else np.ascontiguousarray(np.hstack(cols))
+        out, reason = self._grid.query(pts, lo0)
+        if v is not None and not self._has_v:
+            off = v != self.params.v_d
+            out[off] = np.nan
+            reason[off] = OUT_OF_DOMAIN
         live = reason != OK
         if self.live is None:
             bad = np.flatnonzero(reason == OUT_OF_DOMAIN)
@@ -193,10 +244,11 @@ class Policy:
         elif live.any():
             assert self._solve_batch is not None
             rows = np.flatnonzero(live)
-            te = None
+            te_rows = None
             if t_elapsed is not None:
-                te = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
-            s = self._solve_batch(arr[rows], self.params, te)
+                te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
+            s = self._solve_batch(arr[rows], self.params, te_rows,
+                                  v_d=None if v is None else v[rows])
             out[rows, 0], out[rows, 1], out[rows, 2] = s.T_s0, s.T_s1, s.p
         codes = np.where(live, reason, OK)
         return PolicyPlans(

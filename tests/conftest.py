@@ -73,3 +73,60 @@ def paper_small_table(tmp_path_factory):
     out = tmp_path_factory.mktemp("tables") / "paper_small.zarr"
     generate(parse_config(tomllib.loads(PAPER_SMALL_TOML)), out, workers=1, progress=False)
     return out
+
+
+PHASE_SPEED_TOML = """
+[params]
+v_d = 1.0
+
+[grid.x]
+min = -0.5
+max = 0.5
+num = 21
+
+[grid.xdot]
+min = -2.0
+max = 2.0
+num = 41
+
+[grid.t_elapsed]
+min = 0.0
+max = 0.6
+num = 4
+{speed}
+[store]
+chunks = [8, 16, 4{speed_chunk}]
+"""
+
+
+def phase_speed_toml(speed: bool) -> str:
+    """A small table with a t_elapsed axis, and a v_d axis with ``speed``."""
+    return PHASE_SPEED_TOML.format(
+        speed="\n[grid.v_d]\nmin = 0.6\nmax = 1.4\nnum = 3\n" if speed else "",
+        speed_chunk=", 3" if speed else "")
+
+
+@pytest.fixture(scope="session")
+def phase_table(tmp_path_factory):
+    """A complete (x, xdot, t_elapsed) table of the paper's setup, 21 x 41 x 4."""
+    import tomllib
+
+    from lutgen import generate, parse_config
+
+    out = tmp_path_factory.mktemp("tables") / "phase.zarr"
+    generate(parse_config(tomllib.loads(phase_speed_toml(False))), out, workers=1,
+             progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def speed_table(tmp_path_factory):
+    """A complete (x, xdot, t_elapsed, v_d) table, 21 x 41 x 4 x 3."""
+    import tomllib
+
+    from lutgen import generate, parse_config
+
+    out = tmp_path_factory.mktemp("tables") / "speed.zarr"
+    generate(parse_config(tomllib.loads(phase_speed_toml(True))), out, workers=1,
+             progress=False)
+    return out

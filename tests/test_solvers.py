@@ -191,6 +191,33 @@ def test_batch_equals_scalar(holistic):
             (s.T_s0, s.T_s1, s.p, s.cost)
 
 
+@pytest.mark.parametrize("holistic", [True, False])
+def test_v_d_per_state_is_the_params_with_that_v_d(holistic):
+    rng = np.random.default_rng(13)
+    st = _random_states(rng, 40)
+    v = rng.uniform(0.3, 1.5, 40)
+    t_el = rng.uniform(0, 0.8, 40)
+    P = PARAM_SETS[2]
+    batch = (solve_holistic_batch if holistic else solve_sequential_batch)(st, P, t_el, v_d=v)
+    one = solve_holistic if holistic else solve_sequential
+    for i in range(40):
+        Pv = LipParams(**{**P.to_dict(), "v_d": float(v[i]), "W1": P.W1, "W2": P.W2,
+                          "Q": P.Q})
+        ref = one(st[i, 0], st[i, 1], Pv, t_elapsed=float(t_el[i]))
+        got = one(st[i, 0], st[i, 1], P, t_elapsed=float(t_el[i]), v_d=float(v[i]))
+        assert (got.T_s0, got.T_s1, got.p, got.cost) == (ref.T_s0, ref.T_s1, ref.p, ref.cost)
+        assert (batch.T_s0[i], batch.T_s1[i], batch.p[i], batch.cost[i]) == \
+            (ref.T_s0, ref.T_s1, ref.p, ref.cost)
+        assert plan_cost_batch(st[i:i + 1], [ref.T_s0], [ref.T_s1], [ref.p], P,
+                               v_d=v[i])[0] == ref.cost
+    with pytest.raises(ValueError, match="v_d must be finite; non-finite rows: \\[3\\]"):
+        solve_holistic_batch(st[:5], P, v_d=[1, 1, 1, np.nan, 1])
+    with pytest.raises(ValueError, match="v_d must be a scalar or have shape"):
+        solve_holistic_batch(st[:5], P, v_d=[1, 1])
+    with pytest.raises(ValueError, match="v_d must be"):
+        solve_holistic(0.0, 0.0, P, v_d=float("inf"))
+
+
 def test_plan_cost_batch_equals_the_independent_objective():
     rng = np.random.default_rng(12)
     st = _random_states(rng, 300)
