@@ -20,7 +20,7 @@ from ._errors import (
 from ._flags import REGRET_ABS, REGRET_REL, Flag
 from ._generate import GenerateSummary, generate
 from ._params import PARAM_FIELDS, LipParams
-from ._schema import GridAxis, TableConfig, parse_config
+from ._schema import AXIS_META, GridAxis, TableConfig, parse_config
 from ._solve import (
     Plan,
     PlanBatch,
@@ -41,6 +41,7 @@ from ._store import KNOWN_SCHEMAS, SCHEMA_VERSION, StoredTable, read_table
 __version__ = "0.1.0"
 
 __all__ = [
+    "AXIS_META",
     "KNOWN_SCHEMAS",
     "PARAM_FIELDS",
     "REGRET_ABS",

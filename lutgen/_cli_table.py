@@ -64,10 +64,14 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from ._params import LipParams
-    from .plotting import table_maps
+    from .plotting import nominal_slice, table_maps
 
-    t = read_table(args.table)
-    files = table_maps(t.arrays, LipParams.from_dict(t.attrs["params"]), args.out)
+    names = list(read_table(args.table, ()).attrs["grid"])
+    face = ("face_flag",) if "t_elapsed" in names else ()
+    t = read_table(args.table, (*names, "T_s0", "T_s1", "p", "cost", "flag", *face))
+    grid = {n: t.arrays.pop(n) for n in names}
+    arrays, P, where = nominal_slice(grid, t.arrays, LipParams.from_dict(t.attrs["params"]))
+    files = table_maps(arrays, P, args.out, where)
     for f in files:
         print(f)
     return 0
@@ -115,7 +119,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                         description="Maps of T_s0, T_s1 and p over (x, xdot) with the critical "
                         "line, the holistic and sequential cost maps and their difference "
                         "(the paper's Fig. of cost differences), and the cells where the "
-                        "policy goes live. Writes PNG files to --out.")
+                        "policy goes live. Writes PNG files to --out. A table with more axes "
+                        "is drawn on its slice through the nominal gait: t_elapsed at its last "
+                        "node (T_min, no bound) and v_d at the node nearest [params] v_d.")
     pl.add_argument("table", metavar="PATH.zarr")
     pl.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files")
     pl.set_defaults(func=_cmd_plot)

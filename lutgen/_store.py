@@ -9,6 +9,9 @@ for the axes ``x``, ``xdot`` and the optional ``t_elapsed``, ``v_d``:
 - ``flag``: uint8 bits per grid cell (the box between points ``i, i+1`` on
   every axis), ``dimension_names = ("x_cell", "xdot_cell", ...)``;
   ``centre_cost`` the holistic optimum at each cell centre.
+- with a ``t_elapsed`` axis, ``face_flag`` and ``face_centre_cost``: the
+  same for the cells of the face ``t_elapsed = t_max`` (dims without
+  ``t_elapsed_cell``), where queries without a ``t_elapsed`` are answered.
 - ``done``: one uint8 per chunk, written after the chunk's data; the
   resume marker.
 - group attributes: ``schema_version`` (1 for ``(x, xdot)`` tables, 2 with
@@ -237,6 +240,23 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
         group.create_array("centre_cost", shape=cells, chunks=cfg.chunks,
                            dtype="f8", fill_value=np.nan, dimension_names=cell_dims,
                            attributes={"long_name": "holistic optimum at the cell centre"})
+    if "t_elapsed" in dims:
+        # the face t_elapsed = t_max: its cells, flagged in one dimension less
+        d = dims.index("t_elapsed")
+        fshape = tuple(c for e, c in enumerate(cells) if e != d)
+        fdims = tuple(c for e, c in enumerate(cell_dims) if e != d)
+        fchunks = tuple(c for e, c in enumerate(cfg.chunks) if e != d)
+        if "face_flag" not in existing:
+            group.create_array("face_flag", shape=fshape, chunks=fchunks, dtype="u1",
+                               fill_value=0, dimension_names=fdims,
+                               attributes={"long_name": "interpolation-safety bits per cell "
+                                           "of the face t_elapsed = t_max",
+                                           "flag_rule": flag_rule()})
+        if "face_centre_cost" not in existing:
+            group.create_array("face_centre_cost", shape=fshape, chunks=fchunks, dtype="f8",
+                               fill_value=np.nan, dimension_names=fdims,
+                               attributes={"long_name": "holistic optimum at the centre of "
+                                           "each face cell"})
     if "done" not in existing:
         group.create_array("done", shape=cfg.chunk_counts, chunks=(1,) * len(shape), dtype="u1",
                            fill_value=0, compressors=None,
@@ -260,6 +280,10 @@ def write_tile(path: str | Path, tile: Tile) -> None:
     if tile.flag.size:
         array(group, "flag")[tile.cells] = tile.flag
         array(group, "centre_cost")[tile.cells] = tile.centre_cost
+    if tile.face is not None and tile.face[1].size:
+        cells, fflag, fcost = tile.face
+        array(group, "face_flag")[cells] = fflag
+        array(group, "face_centre_cost")[cells] = fcost
     array(group, "done")[tile.index] = 1
 
 

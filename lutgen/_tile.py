@@ -26,7 +26,9 @@ class Tile:
     """Results of one chunk.
 
     ``index`` is the chunk's block index; ``points`` the slices of the point
-    arrays; ``cells`` the slices of the cell arrays (possibly empty).
+    arrays; ``cells`` the slices of the cell arrays (possibly empty);
+    ``face`` the flags of the ``t_elapsed = t_max`` face (see
+    :func:`compute_tile`).
     """
 
     index: tuple[int, ...]
@@ -38,6 +40,9 @@ class Tile:
     cost: np.ndarray
     flag: np.ndarray
     centre_cost: np.ndarray
+    #: with a t_elapsed axis, in the chunk that holds its last node: the
+    #: slices, flags and centre optima of the face t_elapsed = t_max
+    face: tuple[tuple[slice, ...], np.ndarray, np.ndarray] | None = None
 
 
 def chunk_grid(cfg: TableConfig) -> list[tuple[int, ...]]:
@@ -64,14 +69,70 @@ def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarr
     return tuple(a.reshape(shape) for a in (sol.T_s0, sol.T_s1, sol.p, sol.cost))
 
 
-def _mesh(cfg: TableConfig, coords: list[np.ndarray]) -> dict[str, np.ndarray]:
+def _mesh(names: tuple[str, ...], coords: list[np.ndarray]) -> dict[str, np.ndarray]:
     grids = np.meshgrid(*coords, indexing="ij")
-    return dict(zip(cfg.axis_names, grids, strict=True))
+    return dict(zip(names, grids, strict=True))
+
+
+def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
+                lo: list[int], nc: list[int], mesh: dict[str, np.ndarray],
+                plans: tuple[np.ndarray, np.ndarray, np.ndarray],
+                fixed: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Flags and centre optima of the cells of a block (the flag rule).
+
+    ``names``, ``pts``, ``lo`` and ``nc`` give the block's axes, their full
+    coordinates, the block's first point and its cell counts; ``mesh`` and
+    ``plans`` the coordinates and ``(T_s0, T_s1, p)`` of its points (halo
+    included); ``fixed`` the coordinates of axes the block lies in at one
+    value (the ``t_elapsed = T_min`` face).
+    """
+    P = cfg.params
+    flag = np.zeros(nc, dtype=np.uint8)
+    centre_cost = np.zeros(flag.shape)
+    if not flag.size:
+        return flag, centre_cost
+    T0, T1, pp = plans
+    # the 2^N corners of every cell, the first axis' offset varying fastest
+    dims = len(nc)
+    offsets = [tuple((c >> d) & 1 for d in range(dims)) for c in range(1 << dims)]
+
+    def corners(a: np.ndarray) -> np.ndarray:
+        return np.stack([a[tuple(slice(o, o + k) for o, k in zip(off, nc, strict=True))]
+                         for off in offsets])
+
+    side = np.sign(corners(mesh["x"] + P.T_c * mesh["xdot"]))
+    straddle = (side.max(0) > 0) & (side.min(0) < 0) | (side == 0).any(0)
+    flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
+    active = np.where(pp >= P.L_max - _BOUND_TOL, 1, np.where(pp <= -P.L_max + _BOUND_TOL,
+                                                              -1, 0))
+    ac = corners(active)
+    flag |= np.where(ac.min(0) != ac.max(0), Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
+    # regret of the multilinear plan at the cell centre, where the centre
+    # node has its own t_elapsed and v_d
+    centres = [0.5 * (p[a:a + k] + p[a + 1:a + k + 1]) for p, a, k in zip(pts, lo, nc,
+                                                                           strict=True)]
+    cmesh = _mesh(names, centres)
+    for name, value in fixed.items():
+        cmesh[name] = np.full(cmesh["x"].shape, value)
+    centre_cost = solve_nodes(cfg, cmesh)[3]
+    iT0, iT1, ip = (corners(a).mean(0).ravel() for a in (T0, T1, pp))
+    states, _, v_d = _node_columns(cfg, cmesh)
+    icost = plan_cost_batch(states, iT0, iT1, ip, P, v_d=v_d).reshape(centre_cost.shape)
+    bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
+    flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
+    return flag, centre_cost
 
 
 def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:
-    """Solve one chunk, with a one-point halo for the flags of its cells."""
-    P = cfg.params
+    """Solve one chunk, with a one-point halo for the flags of its cells.
+
+    With a ``t_elapsed`` axis, the chunk that holds its last node also flags
+    the cells of that face (``t_elapsed = T_min``, where queries without a
+    ``t_elapsed`` or past ``T_min`` are answered) by the same rule in one
+    dimension less: the full cells' flags judge the interpolation between
+    phase nodes, which such a query, on the face, never does.
+    """
+    names = cfg.axis_names
     pts = [a.points() for a in cfg.axes]
     n = [p.size for p in pts]
     lo = [i * c for i, c in zip(index, cfg.chunks, strict=True)]
@@ -79,44 +140,31 @@ def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:
     # points with the halo; the halo values are recomputed here, bit-identical
     # to the neighbour's, so that each chunk is independent
     halo = [min(b + 1, m) for b, m in zip(hi, n, strict=True)]
-    mesh = _mesh(cfg, [p[a:h] for p, a, h in zip(pts, lo, halo, strict=True)])
+    mesh = _mesh(names, [p[a:h] for p, a, h in zip(pts, lo, halo, strict=True)])
     T0, T1, pp, J = solve_nodes(cfg, mesh)
 
     # cells whose lower corner is in this chunk
     nc = [max(min(b, m - 1) - a, 0) for a, b, m in zip(lo, hi, n, strict=True)]
-    flag = np.zeros(nc, dtype=np.uint8)
-    centre_cost = np.zeros(flag.shape)
-    if flag.size:
-        # the 2^N corners of every cell, the first axis' offset varying fastest
-        offsets = [tuple((c >> d) & 1 for d in range(len(n))) for c in range(1 << len(n))]
-
-        def corners(a: np.ndarray) -> np.ndarray:
-            return np.stack([a[tuple(slice(o, o + k) for o, k in zip(off, nc, strict=True))]
-                             for off in offsets])
-
-        side = np.sign(corners(mesh["x"] + P.T_c * mesh["xdot"]))
-        straddle = (side.max(0) > 0) & (side.min(0) < 0) | (side == 0).any(0)
-        flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
-        active = np.where(pp >= P.L_max - _BOUND_TOL, 1, np.where(pp <= -P.L_max + _BOUND_TOL,
-                                                                  -1, 0))
-        ac = corners(active)
-        flag |= np.where(ac.min(0) != ac.max(0), Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
-        # regret of the multilinear plan at the cell centre, where the centre
-        # node has its own t_elapsed and v_d
-        centres = [0.5 * (p[a:a + k] + p[a + 1:a + k + 1]) for p, a, k in zip(pts, lo, nc,
-                                                                               strict=True)]
-        cmesh = _mesh(cfg, centres)
-        centre_cost = solve_nodes(cfg, cmesh)[3]
-        iT0, iT1, ip = (corners(a).mean(0).ravel() for a in (T0, T1, pp))
-        states, _, v_d = _node_columns(cfg, cmesh)
-        icost = plan_cost_batch(states, iT0, iT1, ip, P, v_d=v_d).reshape(centre_cost.shape)
-        bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
-        flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
+    flag, centre_cost = _cell_flags(cfg, names, pts, lo, nc, mesh, (T0, T1, pp), {})
+    face = None
+    if "t_elapsed" in names:
+        d = names.index("t_elapsed")
+        if hi[d] == n[d]:  # the chunk holds the face t_elapsed = t_max
+            k = n[d] - 1 - lo[d]
+            on = tuple(k if e == d else slice(None) for e in range(len(names)))
+            sub = [e for e in range(len(names)) if e != d]
+            fmesh = {nm: a[on] for nm, a in mesh.items() if nm != "t_elapsed"}
+            fflag, fcost = _cell_flags(
+                cfg, tuple(names[e] for e in sub), [pts[e] for e in sub], [lo[e] for e in sub],
+                [nc[e] for e in sub], fmesh, (T0[on], T1[on], pp[on]),
+                {"t_elapsed": float(pts[d][-1])})
+            face = (tuple(slice(lo[e], lo[e] + fflag.shape[i]) for i, e in enumerate(sub)),
+                    fflag, fcost)
     own = tuple(slice(0, b - a) for a, b in zip(lo, hi, strict=True))
     return Tile(
         index=tuple(index),
         points=tuple(slice(a, b) for a, b in zip(lo, hi, strict=True)),
         cells=tuple(slice(a, a + k) for a, k in zip(lo, flag.shape, strict=True)),
         T_s0=T0[own].copy(), T_s1=T1[own].copy(), p=pp[own].copy(), cost=J[own].copy(),
-        flag=flag, centre_cost=centre_cost,
+        flag=flag, centre_cost=centre_cost, face=face,
     )

@@ -16,7 +16,7 @@ from ._flags import Flag
 from ._params import LipParams
 from ._solve import solve_sequential_batch
 
-__all__ = ["pyplot", "live_map", "table_maps"]
+__all__ = ["nominal_slice", "pyplot", "live_map", "table_maps"]
 
 
 def pyplot() -> Any:
@@ -30,6 +30,50 @@ def pyplot() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def nominal_slice(grid: dict[str, np.ndarray], arrays: dict[str, np.ndarray],
+                  params: LipParams) -> tuple[dict[str, np.ndarray], LipParams, str]:
+    """The ``(x, xdot)`` slice of an N-D table through the nominal gait.
+
+    ``grid`` maps each axis name to its coordinates, in array order;
+    ``arrays`` holds point arrays (``T_s0``, ...) and ``flag`` (and, with a
+    ``t_elapsed`` axis, ``face_flag``). The slice is at ``t_elapsed`` =
+    its last node (``T_min``: no bound, where queries without one are
+    answered, with the face's flags) and at the ``v_d`` node nearest the
+    params' ``v_d``. Returns the 2-D arrays (with ``x``, ``xdot``), the params
+    of the slice and a label saying where it is (empty for 2-D tables).
+    """
+    names = list(grid)
+    if names == ["x", "xdot"]:
+        return {"x": grid["x"], "xdot": grid["xdot"], **arrays}, params, ""
+    point_idx: list[Any] = [slice(None), slice(None)]
+    cell_idx: list[Any] = [slice(None), slice(None)]
+    label = []
+    P = params
+    for name in names[2:]:
+        ax = grid[name]
+        if name == "t_elapsed":
+            point_idx.append(ax.size - 1)
+            label.append(f"t_elapsed = {ax[-1]:g} s")
+        else:
+            k = int(np.argmin(np.abs(ax - params.v_d)))
+            point_idx.append(k)
+            cell_idx.append(min(k, ax.size - 2))
+            P = LipParams(**{**params.to_dict(), "v_d": float(ax[k]), "W1": params.W1,
+                             "W2": params.W2, "Q": params.Q})
+            label.append(f"v_d = {ax[k]:g} m/s")
+    out = {"x": grid["x"], "xdot": grid["xdot"]}
+    for key, a in arrays.items():
+        if key == "flag" and "face_flag" in arrays:
+            continue  # the face's flags are the ones of the slice t = T_min
+        if key == "face_flag":
+            out["flag"] = a[tuple(cell_idx)]
+        elif key == "flag":
+            out["flag"] = a[tuple(cell_idx + [0] * (len(names) - len(cell_idx)))]
+        else:
+            out[key] = a[tuple(point_idx)]
+    return out, P, "slice " + ", ".join(label)
 
 
 def _critical_line(ax: Any, v: np.ndarray, Tc: float) -> None:
@@ -47,7 +91,7 @@ def _map(plt: Any, x: np.ndarray, v: np.ndarray, z: np.ndarray, Tc: float, title
     ax.set_ylim(x[0], x[-1])
     ax.set_xlabel("CoM velocity xdot [m/s]")
     ax.set_ylabel("CoM position x [m]")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(out)
@@ -55,7 +99,7 @@ def _map(plt: Any, x: np.ndarray, v: np.ndarray, z: np.ndarray, Tc: float, title
 
 
 def live_map(x: np.ndarray, v: np.ndarray, flag: np.ndarray, params: LipParams,
-             out: str | Path) -> None:
+             out: str | Path, where: str = "") -> None:
     """Where the policy goes live, by reason, over (x, xdot)."""
     plt = pyplot()
     from matplotlib.colors import ListedColormap
@@ -73,7 +117,8 @@ def live_map(x: np.ndarray, v: np.ndarray, flag: np.ndarray, params: LipParams,
     ax.set_ylim(x[0], x[-1])
     ax.set_xlabel("CoM velocity xdot [m/s]")
     ax.set_ylabel("CoM position x [m]")
-    ax.set_title(f"Where the policy solves live ({100 * np.mean(flag != 0):.1f}% of cells)")
+    ax.set_title(f"Where the policy solves live ({100 * np.mean(flag != 0):.1f}% of cells)"
+                 + (f"\n{where}" if where else ""), fontsize=10)
     handles = [Patch(color="#d62728", label="critical line"),
                Patch(color="#1f77b4", label="foothold bound"),
                Patch(color="#ff7f0e", label="flagged (interpolation regret)"),
@@ -86,10 +131,13 @@ def live_map(x: np.ndarray, v: np.ndarray, flag: np.ndarray, params: LipParams,
     plt.close(fig)
 
 
-def table_maps(arrays: dict[str, np.ndarray], params: LipParams, out_dir: str | Path) -> list[Path]:
+def table_maps(arrays: dict[str, np.ndarray], params: LipParams, out_dir: str | Path,
+               where: str = "") -> list[Path]:
     """The paper's state-space figures from a table's arrays; returns the files.
 
-    ``arrays`` holds ``x``, ``xdot``, ``T_s0``, ``T_s1``, ``p``, ``cost``, ``flag``.
+    ``arrays`` holds ``x``, ``xdot``, ``T_s0``, ``T_s1``, ``p``, ``cost``, ``flag``
+    on the ``(x, xdot)`` grid (an N-D table's :func:`nominal_slice`, whose
+    label ``where`` goes into the titles).
     """
     plt = pyplot()
     out = Path(out_dir)
@@ -103,7 +151,7 @@ def table_maps(arrays: dict[str, np.ndarray], params: LipParams, out_dir: str | 
         ("p", "p [m]", "Optimal next foothold p (relative to the CoM)"),
     ):
         f = out / f"map_{name}.png"
-        _map(plt, x, v, arrays[name], Tc, title, label, f)
+        _map(plt, x, v, arrays[name], Tc, _titled(title, where), label, f)
         files.append(f)
     X, V = np.meshgrid(x, v, indexing="ij")
     seq = solve_sequential_batch(np.column_stack([X.ravel(), V.ravel()]), params)
@@ -114,17 +162,21 @@ def table_maps(arrays: dict[str, np.ndarray], params: LipParams, out_dir: str | 
     for name, z, title in (("cost_holistic", hol, "Holistic cost (the optimum)"),
                            ("cost_sequential", seq_cost, "Sequential cost")):
         f = out / f"map_{name}.png"
-        _map(plt, x, v, np.maximum(z, 1e-6), Tc, title, "cost (log scale)", f,
+        _map(plt, x, v, np.maximum(z, 1e-6), Tc, _titled(title, where), "cost (log scale)", f,
              norm=LogNorm(vmin=1e-4, vmax=max(float(z.max()), 1e-3)))
         files.append(f)
     diff = seq_cost - hol
     f = out / "map_cost_difference.png"
-    _map(plt, x, v, diff, Tc, "Sequential minus holistic cost "
-         f"(differs on {100 * np.mean(diff > 1e-6 * (1 + hol)):.1f}% of states)",
+    _map(plt, x, v, diff, Tc, _titled("Sequential minus holistic cost "
+         f"(differs on {100 * np.mean(diff > 1e-6 * (1 + hol)):.1f}% of states)", where),
          "cost difference", f, cmap="magma",
          norm=SymLogNorm(linthresh=1e-3, vmin=0, vmax=max(float(diff.max()), 1e-2)))
     files.append(f)
     f = out / "map_live.png"
-    live_map(x, v, arrays["flag"], params, f)
+    live_map(x, v, arrays["flag"], params, f, where)
     files.append(f)
     return files
+
+
+def _titled(title: str, where: str) -> str:
+    return f"{title}\n{where}" if where else title

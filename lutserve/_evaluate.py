@@ -43,6 +43,12 @@ class PolicyScore:
         elapsed-time bound alone.
     violations : int
         Plans outside the bounds (``t_elapsed`` included).
+    fallback_by_t_elapsed : list of (float, float, float)
+        ``(lo, hi, rate)``: the fallback rate of the queries with
+        ``t_elapsed`` in ``[lo, hi)``, in six bins over ``[0, T_min]``.
+    fallback_by_v_d : list of (float, float, float)
+        For a table with a ``v_d`` axis, the fallback rate of all queries by
+        speed command, one bin per interval of the axis; empty otherwise.
     """
 
     live: str
@@ -54,22 +60,40 @@ class PolicyScore:
     elapsed_fallback_rate: float
     elapsed_bound_rate: float
     violations: int
+    fallback_by_t_elapsed: list[tuple[float, float, float]]
+    fallback_by_v_d: list[tuple[float, float, float]]
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def sample_states(table: Table, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Uniform states over the table's domain; the second half get a
-    ``t_elapsed`` uniform in ``[0, T_min]`` (where the bound binds)."""
+def sample_states(table: Table, n: int, seed: int) -> tuple[np.ndarray, np.ndarray,
+                                                               np.ndarray | None]:
+    """Uniform states over the table's ``(x, xdot)`` domain; the second half
+    get a ``t_elapsed`` uniform in ``[0, T_min]`` (where the bound binds), the
+    first half none (NaN). With a ``v_d`` axis every state also gets a speed
+    command uniform over it (off the grid nodes); otherwise ``v_d`` is None."""
     rng = np.random.default_rng(seed)
-    lo = np.array([a[0] for a in table.axes])
-    hi = np.array([a[-1] for a in table.axes])
-    states = rng.uniform(lo, hi, size=(n, len(lo)))
+    axes = dict(zip(table.axis_names, table.axes, strict=True))
+    lo = np.array([axes["x"][0], axes["xdot"][0]])
+    hi = np.array([axes["x"][-1], axes["xdot"][-1]])
+    states = rng.uniform(lo, hi, size=(n, 2))
     t_el = np.full(n, np.nan)
     half = n // 2
     t_el[half:] = rng.uniform(0.0, table.params.T_min, n - half)
-    return states, t_el
+    v_d = None
+    if "v_d" in axes:
+        v_d = rng.uniform(axes["v_d"][0], axes["v_d"][-1], n)
+    return states, t_el, v_d
+
+
+def _binned(values: np.ndarray, live: np.ndarray,
+            edges: np.ndarray) -> list[tuple[float, float, float]]:
+    out = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        sel = (values >= a) & ((values < b) | (b == edges[-1]))
+        out.append((float(a), float(b), float(np.mean(live[sel])) if sel.any() else 0.0))
+    return out
 
 
 def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
@@ -78,21 +102,26 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     if samples < 2:
         raise InputError(f"samples must be >= 2, got {samples}")
     P = table.params
-    states, t_el = sample_states(table, samples, seed)
+    states, t_el, v_d = sample_states(table, samples, seed)
     half = samples // 2
     # t_elapsed = T_min gives the lower bound 0, the same problem as None
     te_exact = np.where(np.isnan(t_el), P.T_min, t_el)
-    opt = solve_holistic_batch(states, P, te_exact).cost
+    opt = solve_holistic_batch(states, P, te_exact, v_d=v_d).cost
     lo0 = np.where(np.isnan(t_el), 0.0, np.maximum(P.T_min - te_exact, 0.0))
+    va = None if v_d is None else v_d[:half]
+    vb = None if v_d is None else v_d[half:]
+    t_edges = np.linspace(0.0, P.T_min, 7)
+    v_axis = dict(zip(table.axis_names, table.axes, strict=True)).get("v_d")
     scores = []
     for mode in modes:
         pol = Policy(table, live=mode)
-        a = pol.query_batch(states[:half])
-        b = pol.query_batch(states[half:], t_el[half:])
+        a = pol.query_batch(states[:half], v_d=va)
+        b = pol.query_batch(states[half:], t_el[half:], v_d=vb)
         T0 = np.concatenate([a.T_s0, b.T_s0])
         T1 = np.concatenate([a.T_s1, b.T_s1])
         p = np.concatenate([a.p, b.p])
-        cost = plan_cost_batch(states, T0, T1, p, P)
+        live = np.concatenate([a.source, b.source]) == "live"
+        cost = plan_cost_batch(states, T0, T1, p, P, v_d=v_d)
         regret = cost - opt
         viol = ((T0 < lo0 - 1e-12) | (T0 > P.T_max + 1e-12) | (T1 < P.T_min - 1e-12)
                 | (T1 > P.T_max + 1e-12) | (np.abs(p) > P.L_max + 1e-12))
@@ -106,5 +135,8 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
             elapsed_fallback_rate=float(np.mean(b.source == "live")),
             elapsed_bound_rate=float(np.mean(b.reason == "elapsed_bound")),
             violations=int(viol.sum()),
+            fallback_by_t_elapsed=_binned(t_el[half:], live[half:], t_edges),
+            fallback_by_v_d=([] if v_axis is None or v_d is None
+                             else _binned(v_d, live, v_axis)),
         ))
     return scores

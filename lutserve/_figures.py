@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from lutgen.plotting import live_map as _live_map
-from lutgen.plotting import pyplot
+from lutgen.plotting import nominal_slice, pyplot
 
 from ._simulate import SimResult
 from ._table import Table
@@ -19,9 +19,14 @@ _STYLES = {"policy": "-", "holistic": "-", "sequential": "--"}
 
 
 def live_map(table: Table, out: str | Path) -> None:
-    """Where the policy goes live over (x, xdot), from the table's flags."""
-    x, v = table.axes
-    _live_map(x, v, table.flag, table.params, out)
+    """Where the policy goes live over (x, xdot), from the table's flags (an
+    N-D table on its slice through the nominal gait)."""
+    flags = {"flag": table.flag}
+    if table.face_flag is not None:
+        flags["face_flag"] = table.face_flag
+    arrays, P, where = nominal_slice(dict(zip(table.axis_names, table.axes, strict=True)),
+                                     flags, table.params)
+    _live_map(arrays["x"], arrays["xdot"], arrays["flag"], P, out, where)
 
 
 def _push_span(ax, r: SimResult) -> None:  # type: ignore[no-untyped-def]
@@ -76,7 +81,8 @@ def simulation_figures(results: list[SimResult], out_dir: str | Path) -> list[Pa
     for r in results:
         ax.plot(r.t, r.com_v, _STYLES.get(r.controller, "-"), color=_COLOURS.get(r.controller),
                 lw=1.1, label=r.controller)
-    ax.axhline(first.params.v_d, color="k", lw=0.6, ls=":", label="v_d")
+    ax.step(first.ticks["t"], first.ticks["v_d"], "k:", where="post", lw=0.8,
+            label="v_d (command)")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("CoM velocity [m/s]")
     ax.set_title("CoM velocity")

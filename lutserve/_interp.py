@@ -44,6 +44,12 @@ class Grid:
         The 3 fields (``T_s0``, ``T_s1``, ``p``) at each grid point.
     cell_flags : ndarray of uint8, shape ``(n_1 - 1, ..., n_N - 1)``
         :class:`lutgen.Flag` bits per cell (any other bit counts as flagged).
+    elapsed_tol : float
+        An interpolated ``T_s0`` at most this far below a query's lower bound
+        is answered at the bound instead of going live [s]. On a grid with a
+        ``t_elapsed`` axis every node meets its own bound and the bound is
+        linear in ``t_elapsed``, so the interpolation meets it up to rounding:
+        1e-9 s there, 0 (exact) otherwise.
 
     Raises
     ------
@@ -52,7 +58,7 @@ class Grid:
     """
 
     def __init__(self, axes: list[np.ndarray], values: np.ndarray,
-                 cell_flags: np.ndarray) -> None:
+                 cell_flags: np.ndarray, elapsed_tol: float = 0.0) -> None:
         self.ndim = len(axes)
         shape = tuple(a.size for a in axes)
         if values.shape[:-1] != shape:
@@ -72,9 +78,12 @@ class Grid:
         step = [(a[-1] - a[0]) / (a.size - 1) for a in axes]
         # Packed so that a compiled call takes few arguments (numba's
         # per-argument dispatch dominates a single query):
-        # fmeta = steps, then every axis's coordinates;
+        # fmeta = steps, then every axis's coordinates, then elapsed_tol;
         # imeta = sizes, coordinate offsets, point strides, cell strides.
-        self.fmeta = np.ascontiguousarray(np.concatenate([step, *self.axes]))
+        if not (isinstance(elapsed_tol, (int, float)) and 0.0 <= elapsed_tol < 1e-3):
+            raise InputError(f"elapsed_tol must be in [0, 1e-3) s, got {elapsed_tol!r}")
+        self.fmeta = np.ascontiguousarray(np.concatenate([step, *self.axes,
+                                                          [float(elapsed_tol)]]))
         offsets = self.ndim + np.concatenate([[0], np.cumsum(shape)[:-1]])
         self.imeta = np.ascontiguousarray(np.concatenate(
             [shape, offsets, _c_strides(shape), _c_strides(shape_c)]).astype(np.int64))
@@ -166,7 +175,10 @@ def _interp(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def
             r1 += w * values[flat, 1]
             r2 += w * values[flat, 2]
     if code == OK and lo0 >= 0.0 and r0 < lo0:
-        code = ELAPSED_BOUND
+        if r0 >= lo0 - fmeta[fmeta.shape[0] - 1]:
+            r0 = lo0  # rounding of an interpolated bound
+        else:
+            code = ELAPSED_BOUND
     return r0, r1, r2, code
 
 

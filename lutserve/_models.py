@@ -27,6 +27,10 @@ class QueryRequest(BaseModel):
     t_elapsed: NonNegFloat | None = Field(
         default=None, description="time already spent in the current step [s]; null: the "
         "table's own bound T_s0 >= 0")
+    v_d: FiniteFloat | None = Field(
+        default=None, description="speed command, the desired end-of-step velocity [m/s]; "
+        "null: the table's own. Off the table's v_d axis (or unlike the single v_d of a "
+        "table without one) the plan is solved live for this v_d")
 
 
 class QueryResponse(BaseModel):
@@ -49,6 +53,9 @@ class BatchRequest(BaseModel):
         description=f"[[x, xdot], ...], 1 to {MAX_BATCH} states [m, m/s]")
     t_elapsed: NonNegFloat | list[NonNegFloat] | None = Field(
         default=None, description="null, one number for all states, or one per state [s]")
+    v_d: FiniteFloat | list[FiniteFloat] | None = Field(
+        default=None, description="speed command [m/s]: null (the table's own), one number "
+        "for all states, or one per state")
 
 
 class BatchResponse(BaseModel):

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lutgen import (
+    AXIS_META,
     InputError,
     LipParams,
     T_s0_lower_bound,
@@ -44,6 +45,10 @@ from ._interp import OK, OUT_OF_DOMAIN, REASON_CODES, Grid
 from ._table import Table, open_table
 
 __all__ = ["LiveMode", "Policy", "PolicyPlan", "PolicyPlans"]
+
+# An interpolated T_s0 this close below an interpolated bound is rounding
+# (see lutserve._interp.Grid) [s]
+_ELAPSED_TOL = 1e-9
 
 LiveMode = Literal["sequential", "holistic"] | None
 _LIVE_MODES = ("sequential", "holistic", None)
@@ -122,15 +127,25 @@ class Policy:
         self.table = table
         self.live: LiveMode = live
         self.params: LipParams = table.params
-        self._grid = Grid(table.axes, table.values, table.flag)
-        self._solve = {"sequential": solve_sequential, "holistic": solve_holistic}.get(
-            live or "")
-        self._solve_batch = {"sequential": solve_sequential_batch,
-                             "holistic": solve_holistic_batch}.get(live or "")
         names = table.axis_names
         self._has_t = "t_elapsed" in names
         self._has_v = "v_d" in names
         self._extra = len(names) - 2
+        self._grid = Grid(table.axes, table.values, table.flag,
+                          elapsed_tol=_ELAPSED_TOL if self._has_t else 0.0)
+        # queries at t_elapsed >= T_min (or none) lie on the face t = T_min:
+        # answered from it, with its own flags, when the axis ends there
+        self._face: Grid | None = None
+        if self._has_t and table.face_flag is not None:
+            d = names.index("t_elapsed")
+            if table.axes[d][-1] == table.params.T_min:
+                self._face = Grid([a for e, a in enumerate(table.axes) if e != d],
+                                  np.take(table.values, -1, axis=d), table.face_flag)
+                self._t_axis = d
+        self._solve = {"sequential": solve_sequential, "holistic": solve_holistic}.get(
+            live or "")
+        self._solve_batch = {"sequential": solve_sequential_batch,
+                             "holistic": solve_holistic_batch}.get(live or "")
 
     @classmethod
     def open(cls, path: str | Path, live: LiveMode = "sequential") -> Policy:
@@ -181,6 +196,10 @@ class Policy:
             code = OUT_OF_DOMAIN
         elif self._extra == 0:  # (x, xdot) tables: the 1 kHz path, kept short
             T_s0, T_s1, p, code = self._grid.query_one((xf, vf), lo0)
+        elif self._face is not None and (t_elapsed is None or lo0 == 0.0):
+            pt = (xf, vf) if not self._has_v else (
+                xf, vf, self.params.v_d if vq is None else vq)
+            T_s0, T_s1, p, code = self._face.query_one(pt, lo0)
         else:
             T_s0, T_s1, p, code = self._grid.query_one(
                 self._point(xf, vf, t_elapsed, vq), lo0)
@@ -228,7 +247,18 @@ class Policy:
         if self._has_v:
             cols.append((np.full(n, self.params.v_d) if v is None else v)[:, None])
         pts = arr if len(cols) == 1 else np.ascontiguousarray(np.hstack(cols))
-        out, reason = self._grid.query(pts, lo0)
+        if self._face is None:
+            out, reason = self._grid.query(pts, lo0)
+        else:
+            on_face = lo0 <= 0.0  # no t_elapsed, or one >= T_min
+            out = np.empty((n, 3))
+            reason = np.empty(n, dtype=np.int8)
+            for sel, grid, p_sel in (
+                    (on_face, self._face, np.delete(pts, self._t_axis, axis=1)),
+                    (~on_face, self._grid, pts)):
+                if sel.any():
+                    o, r = grid.query(np.ascontiguousarray(p_sel[sel]), lo0[sel])
+                    out[sel], reason[sel] = o, r
         if v is not None and not self._has_v:
             off = v != self.params.v_d
             out[off] = np.nan
@@ -274,6 +304,9 @@ class Policy:
             "schema_version": a["schema_version"],
             "params": a["params"],
             "grid": a["grid"],
+            "axes": [{"name": n, "min": float(ax[0]), "max": float(ax[-1]),
+                      "num": int(ax.size), "units": AXIS_META[n][0]}
+                     for n, ax in zip(self.table.axis_names, self.table.axes, strict=True)],
             "chunks": a.get("chunks"),
             "config_hash": a.get("config_hash"),
             "table_hash": a.get("table_hash"),

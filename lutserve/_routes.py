@@ -7,6 +7,7 @@ would break the JSON encoder and turn the 422 into a 500).
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated, Any
 
 import numpy as np
@@ -94,7 +95,7 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
         # one query is a few microseconds (tens for a live solve): answered on
         # the event loop, without a thread hop
         try:
-            plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed)
+            plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed, v_d=req.v_d)
         except ValueError as exc:
             return _unprocessable(str(exc))
         return _json({"T_s0": plan.T_s0, "T_s1": plan.T_s1, "p": plan.p,
@@ -105,9 +106,9 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
                  openapi_extra=_body_schema(BatchRequest),
                  responses={**post_errors,
                             422: {"description": "a body that is not valid states, more "
-                                  f"than {max_batch} states, t_elapsed whose length is not "
-                                  "the number of states, or states outside the table with "
-                                  "live=none"}})
+                                  f"than {max_batch} states, a t_elapsed or v_d list whose "
+                                  "length is not the number of states, or states outside the "
+                                  "table with live=none"}})
     async def query_batch(request: Request,
                           pol: Annotated[Policy, Depends(_ready)]) -> Response:
         try:
@@ -118,14 +119,17 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
         limit = request.app.state.max_batch
         if n > limit:
             return _unprocessable(f"at most {limit} states per batch, got {n}")
-        t_el: Any = req.t_elapsed
-        if isinstance(t_el, list) and len(t_el) != n:
-            return _unprocessable(f"t_elapsed has {len(t_el)} entries for {n} states; give "
-                                  "one per state, one number, or null")
+        for name in ("t_elapsed", "v_d"):
+            value = getattr(req, name)
+            if isinstance(value, list) and len(value) != n:
+                return _unprocessable(f"{name} has {len(value)} entries for {n} states; give "
+                                      "one per state, one number, or null")
         states = np.asarray(req.states, dtype=np.float64)
+        t_el: Any = req.t_elapsed
+        v_d: Any = req.v_d
         try:
             # live solves can take milliseconds here: off the event loop
-            plans = await run_in_threadpool(pol.query_batch, states, t_el)
+            plans = await run_in_threadpool(partial(pol.query_batch, states, t_el, v_d=v_d))
         except ValueError as exc:
             return _unprocessable(str(exc))
         return _json({"T_s0": plans.T_s0, "T_s1": plans.T_s1, "p": plans.p,

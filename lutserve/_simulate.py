@@ -12,6 +12,10 @@ a step ends when the latest plan's remaining duration ``T_s0`` has passed,
 and the stance switches to the planned foothold (``p`` is foot minus CoM at
 touchdown). The walk starts from the nominal gait, ``(-x_d, v_d)`` at the
 start of a step. A fall is ``|x| > fall_x`` relative to the stance foot.
+
+A :class:`SpeedChange` steps the speed command (the ``v_d`` every plan asks
+for) mid-walk; the walk then starts from the nominal gait of the first
+speed.
 """
 
 from __future__ import annotations
@@ -27,8 +31,8 @@ from lutgen import InputError, LipParams, solve_holistic, solve_sequential
 
 from ._policy import Policy
 
-__all__ = ["PRESETS", "Push", "SimResult", "check_settings", "simulate", "make_controller",
-           "max_survivable_push"]
+__all__ = ["PRESETS", "SPEED_PRESETS", "Push", "SimResult", "SpeedChange", "check_settings",
+           "simulate", "make_controller", "max_survivable_push"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,32 @@ PRESETS = {
 }
 
 
+@dataclass(frozen=True)
+class SpeedChange:
+    """A step of the speed command: ``v_from`` [m/s] until ``at`` [s], then
+    ``v_to``."""
+
+    at: float
+    v_from: float
+    v_to: float
+
+    def __post_init__(self) -> None:
+        for name in ("at", "v_from", "v_to"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"speed change {name} must be a finite number, got {v!r}")
+        if self.at < 0:
+            raise InputError(f"speed change time must be >= 0, got {self.at}")
+
+    def v_d(self, t: float) -> float:
+        """The command at time ``t``."""
+        return self.v_from if t < self.at else self.v_to
+
+
+# A walk that speeds up from 0.6 to 1.2 m/s mid-walk.
+SPEED_PRESETS = {"speed-change": SpeedChange(4.0, 0.6, 1.2)}
+
+
 @dataclass
 class SimResult:
     """A simulated walk.
@@ -77,8 +107,12 @@ class SimResult:
     fell : bool
         Whether ``|x| > fall_x`` happened; ``fall_t`` when.
     settle_time : float or None
-        Seconds from the end of the push to the first touchdown after which
-        every step ends within ``settle_tol`` of ``v_d``; None if never.
+        Seconds from the end of the push (or from a speed change) to the
+        first touchdown after which every step ends within ``settle_tol`` of
+        the speed command (for a speed change: within ``settle_tol`` times
+        the new speed, a relative tolerance); None if never.
+    speed : SpeedChange or None
+        The speed command's step, if any.
     """
 
     controller: str
@@ -93,32 +127,37 @@ class SimResult:
     settle_time: float | None
     push: Push | None
     params: LipParams = field(repr=False)
+    speed: SpeedChange | None = None
 
     @property
     def recovered(self) -> bool:
         return not self.fell and self.settle_time is not None
 
 
-Controller = Callable[[float, float, float], tuple[float, float, float, str, str]]
+Controller = Callable[[float, float, float, float | None],
+                      tuple[float, float, float, str, str]]
 
 
 def make_controller(kind: str, params: LipParams, policy: Policy | None = None) -> Controller:
-    """A controller ``(x, xdot, t_elapsed) -> (T_s0, T_s1, p, source, reason)``."""
+    """A controller ``(x, xdot, t_elapsed, v_d) -> (T_s0, T_s1, p, source,
+    reason)``; ``v_d`` None is the params' own speed."""
     if kind == "policy":
         if policy is None:
             raise InputError("the policy controller needs a table")
         pol = policy
 
-        def ctl(x: float, v: float, te: float) -> tuple[float, float, float, str, str]:
-            q = pol.query(x, v, t_elapsed=te)
+        def ctl(x: float, v: float, te: float,
+                v_d: float | None) -> tuple[float, float, float, str, str]:
+            q = pol.query(x, v, t_elapsed=te, v_d=v_d)
             return q.T_s0, q.T_s1, q.p, q.source, q.reason
 
         return ctl
     if kind in ("holistic", "sequential"):
         solve = solve_holistic if kind == "holistic" else solve_sequential
 
-        def ctl2(x: float, v: float, te: float) -> tuple[float, float, float, str, str]:
-            s = solve(x, v, params, t_elapsed=te)
+        def ctl2(x: float, v: float, te: float,
+                 v_d: float | None) -> tuple[float, float, float, str, str]:
+            s = solve(x, v, params, t_elapsed=te, v_d=v_d)
             return s.T_s0, s.T_s1, s.p, "live", kind
 
         return ctl2
@@ -144,11 +183,15 @@ def _propagate(x: float, v: float, a: float, dt: float, Tc: float) -> tuple[floa
 
 def simulate(params: LipParams, controller: Controller, *, push: Push | None = None,
              t_end: float = 8.0, dt: float = 1e-3, tick: float = 0.01, fall_x: float = 1.0,
-             settle_tol: float = 0.01, name: str = "controller") -> SimResult:
+             settle_tol: float = 0.01, name: str = "controller",
+             speed: SpeedChange | None = None) -> SimResult:
     """Simulate a walk; see the module docstring for the model."""
     check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)
     Tc = params.T_c
     x, v = -params.x_d[0], params.x_d[1]  # nominal gait, start of a step
+    if speed is not None:  # the nominal gait of the first speed (eq. Xd)
+        v = speed.v_from
+        x = -Tc * math.tanh(params.T_sd / (2.0 * Tc)) * v
     foot = 0.0
     t = 0.0
     t_step0 = 0.0
@@ -156,7 +199,7 @@ def simulate(params: LipParams, controller: Controller, *, push: Push | None = N
     C: list[float] = [foot + x]
     V: list[float] = [v]
     F: list[float] = [foot]
-    ticks: dict[str, list] = {k: [] for k in ("t", "T_s0", "T_s1", "p", "t_elapsed",
+    ticks: dict[str, list] = {k: [] for k in ("t", "T_s0", "T_s1", "p", "t_elapsed", "v_d",
                                               "compute_us", "source", "reason")}
     steps: list[dict[str, float]] = []
     fell = False
@@ -164,11 +207,13 @@ def simulate(params: LipParams, controller: Controller, *, push: Push | None = N
 
     def plan() -> tuple[float, float]:
         te = t - t_step0
+        cmd = None if speed is None else speed.v_d(t)
         t0 = time.perf_counter()
-        T0, T1, p, src, why = controller(x, v, te)
+        T0, T1, p, src, why = controller(x, v, te, cmd)
         us = (time.perf_counter() - t0) * 1e6
         for k, val in (("t", t), ("T_s0", T0), ("T_s1", T1), ("p", p), ("t_elapsed", te),
-                       ("compute_us", us), ("source", src), ("reason", why)):
+                       ("v_d", params.v_d if cmd is None else cmd), ("compute_us", us),
+                       ("source", src), ("reason", why)):
             ticks[k].append(val)
         return t + T0, p
 
@@ -214,18 +259,24 @@ def simulate(params: LipParams, controller: Controller, *, push: Push | None = N
                 t_td, p_plan = plan()
                 next_tick += tick
     settle = None
-    if not fell and push is not None:
-        end = push.onset + push.duration
+    if not fell and (push is not None or speed is not None):
+        if push is not None:
+            end, target, tol = push.onset + push.duration, params.v_d, settle_tol
+            if speed is not None:
+                target = speed.v_d(end)
+        else:
+            assert speed is not None
+            end, target, tol = speed.at, speed.v_to, settle_tol * abs(speed.v_to)
         after = [s for s in steps if s["t"] > end]
         for i in range(len(after)):
-            if all(abs(s["v"] - params.v_d) <= settle_tol for s in after[i:]) and \
-                    len(after) - i >= 2:
+            if all(abs(s["v"] - target) <= tol for s in after[i:]) and len(after) - i >= 2:
                 settle = after[i]["t"] - end
                 break
     tick_arrays = {k: np.asarray(vals) for k, vals in ticks.items()}
     return SimResult(controller=name, t=np.asarray(T), com=np.asarray(C), com_v=np.asarray(V),
                      foot=np.asarray(F), ticks=tick_arrays, steps=steps, fell=fell,
-                     fall_t=fall_t, settle_time=settle, push=push, params=params)
+                     fall_t=fall_t, settle_time=settle, push=push, params=params,
+                     speed=speed)
 
 
 def max_survivable_push(params: LipParams, controller: Controller, onset: float,

@@ -17,6 +17,7 @@ from ._policy import Policy
 from ._simulate import (
     Push,
     SimResult,
+    SpeedChange,
     check_settings,
     make_controller,
     max_survivable_push,
@@ -50,9 +51,14 @@ def _summary(r: SimResult) -> dict[str, Any]:
     }
 
 
-def _outcome(s: dict[str, Any], push: Push | None) -> str:
+def _outcome(s: dict[str, Any], push: Push | None, speed: SpeedChange | None = None) -> str:
     if s["fell"]:
         return f"FELL at {s['fall_t']:.2f} s"
+    if push is None and speed is not None:
+        if s["settle_time_s"] is None:
+            return f"did not settle at the new speed {speed.v_to:g} m/s"
+        return (f"tracks the new speed {speed.v_to:g} m/s within 2% from "
+                f"{s['settle_time_s']:.2f} s after the change")
     if push is None:
         return "walked"
     if s["settle_time_s"] is None:
@@ -68,7 +74,7 @@ def _write(r: SimResult, out: Path) -> None:
             w.writerow([f"{v:.6f}" for v in row])
     with open(out / f"plans_{r.controller}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        keys = ["t", "t_elapsed", "T_s0", "T_s1", "p", "source", "reason", "compute_us"]
+        keys = ["t", "t_elapsed", "v_d", "T_s0", "T_s1", "p", "source", "reason", "compute_us"]
         w.writerow(keys)
         for i in range(r.ticks["t"].size):
             w.writerow([r.ticks[k][i] for k in keys])
@@ -106,29 +112,38 @@ def recoverability_table(params: LipParams, controllers: dict[str, Any], phases:
 
 def run_simulations(*, table: str, controllers: list[str], push: Push | None, label: str,
                     out: str, t_end: float, tick: float, dt: float, fall_x: float,
-                    with_recoverability: bool = False, figures: bool = True) -> list[str]:
+                    with_recoverability: bool = False, figures: bool = True,
+                    speed: SpeedChange | None = None) -> list[str]:
     """Simulate each controller, write the files, return summary lines."""
     check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)  # before any file
     pol = Policy.open(table)
     P = pol.params
     ctls = {c: make_controller(c, P, pol) for c in controllers}
     for ctl in ctls.values():  # warm the compiled kernels so timing is of the solve
-        ctl(0.0, 0.5, 0.0)
+        ctl(0.0, 0.5, 0.0, None)
+        ctl(0.0, 0.5, 0.0, 0.9)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
+    # a relative 2% for a speed change; the push's 0.01 m/s otherwise
+    tol = 0.02 if push is None and speed is not None else 0.01
     results = [simulate(P, ctl, push=push, t_end=t_end, dt=dt, tick=tick, fall_x=fall_x,
-                        name=name) for name, ctl in ctls.items()]
+                        name=name, speed=speed, settle_tol=tol) for name, ctl in ctls.items()]
     summaries = [_summary(r) for r in results]
     for r in results:
         _write(r, out_dir)
     lines = [f"{label}: {t_end:g} s, control tick {tick * 1e3:g} ms, plant step "
              f"{dt * 1e3:g} ms, table {table}"]
+    if speed is not None and "v_d" not in pol.table.axis_names:
+        lines.append(f"  note: {table} has no v_d axis: the policy solves every plan at a "
+                     "speed other than its own live (build a table with [grid.v_d])")
     for s in summaries:
-        lines.append(f"  {s['controller']:10s} {_outcome(s, push)}; {s['steps']} steps; "
+        lines.append(f"  {s['controller']:10s} {_outcome(s, push, speed)}; {s['steps']} steps; "
                      f"compute per plan mean {s['compute_us_mean']:.1f} us, "
                      f"p99 {s['compute_us_p99']:.1f} us; "
                      f"live {100 * s['live_share']:.1f}%")
-    report: dict[str, Any] = {"push": None if push is None else vars(push), "label": label,
+    report: dict[str, Any] = {"push": None if push is None else vars(push),
+                              "speed_change": None if speed is None else vars(speed),
+                              "label": label,
                               "t_end": t_end, "tick": tick, "dt": dt, "fall_x": fall_x,
                               "params": P.to_dict(), "results": summaries}
     if figures:

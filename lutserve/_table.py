@@ -36,6 +36,9 @@ class Table:
         Per-cell flags (:class:`lutgen.Flag` bits; see docs/table.md).
     attrs : dict
         The store's group attributes.
+    face_flag : ndarray of uint8 or None
+        With a ``t_elapsed`` axis, the flags of the cells of the face
+        ``t_elapsed = t_max`` (the axes but ``t_elapsed``); None otherwise.
     """
 
     path: str
@@ -45,6 +48,7 @@ class Table:
     values: np.ndarray
     flag: np.ndarray
     attrs: dict[str, Any]
+    face_flag: np.ndarray | None = None
 
 
 def open_table(path: str | Path) -> Table:
@@ -56,10 +60,12 @@ def open_table(path: str | Path) -> Table:
         params = LipParams.from_dict(attrs["params"])
     except (KeyError, TypeError, ParameterError) as exc:
         raise TableError(f"{p}: the table is damaged ({exc})") from None
-    t = read_table(p, (*names, *FIELDS, "flag"))
+    face = ("face_flag",) if "t_elapsed" in names else ()
+    t = read_table(p, (*names, *FIELDS, "flag", *face))
     axes = [t.arrays[n].astype(np.float64) for n in names]
     values = np.stack([t.arrays[f].astype(np.float64) for f in FIELDS], axis=-1)
     if not np.isfinite(values).all():
         raise TableError(f"{p}: the table has missing values although marked complete")
     return Table(path=str(p), params=params, axis_names=names, axes=axes, values=values,
-                 flag=t.arrays["flag"].astype(np.uint8), attrs=t.attrs)
+                 flag=t.arrays["flag"].astype(np.uint8), attrs=t.attrs,
+                 face_flag=t.arrays["face_flag"].astype(np.uint8) if face else None)

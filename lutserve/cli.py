@@ -76,8 +76,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         print(json.dumps([s.to_dict() for s in scores], indent=2))
     else:
         n = args.samples
-        print(f"table {args.table}: {n} random states over the grid, the second half with "
-              "t_elapsed ~ U(0, T_min)")
+        speed = "" if "v_d" not in table.axis_names else ", v_d ~ U over the v_d axis"
+        print(f"table {args.table} (axes {', '.join(table.axis_names)}): {n} random states "
+              f"over (x, xdot), the second half with t_elapsed ~ U(0, T_min){speed}")
         print(f"{'policy':18s} {'within 1%':>10s} {'worst regret':>13s} {'p99.9 regret':>13s} "
               f"{'fallback':>9s} {'fb (t_el)':>10s} {'elapsed':>8s} {'violations':>10s}")
         for s in scores:
@@ -87,6 +88,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                   f"{s.p999_regret:13.4g} {100 * s.fallback_rate:8.2f}% "
                   f"{100 * s.elapsed_fallback_rate:9.2f}% {100 * s.elapsed_bound_rate:7.2f}% "
                   f"{s.violations:10d}")
+        for s in scores:
+            if s.live == "none":
+                continue  # plain interpolation never goes live
+            by_t = "  ".join(f"[{a:.2f},{b:.2f}) {100 * r:.1f}%"
+                             for a, b, r in s.fallback_by_t_elapsed)
+            print(f"fallback by t_elapsed ({s.live}-live): {by_t}")
+            if s.fallback_by_v_d:
+                by_v = "  ".join(f"[{a:.2f},{b:.2f}] {100 * r:.1f}%"
+                                 for a, b, r in s.fallback_by_v_d)
+                print(f"fallback by v_d ({s.live}-live): {by_v}")
     if args.map is not None:
         from ._figures import live_map
 
@@ -126,20 +137,25 @@ def _positive_float(text: str) -> float:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from ._simulate import PRESETS, Push
+    from ._simulate import PRESETS, SPEED_PRESETS, Push
     from ._simulation_report import run_simulations
 
+    speed = None
     if args.push is not None:
         push = Push(*args.push)
         label = f"push {args.push[0]:g} s, {args.push[1]:g} s, {args.push[2]:g} m/s^2"
     elif args.preset == "none":
         push, label = None, "no push"
+    elif args.preset in SPEED_PRESETS:
+        push, speed = None, SPEED_PRESETS[args.preset]
+        label = (f"{args.preset}: v_d {speed.v_from:g} -> {speed.v_to:g} m/s at "
+                 f"{speed.at:g} s")
     else:
         push, label = PRESETS[args.preset], args.preset
     summary = run_simulations(
         table=args.table, controllers=args.controller, push=push, label=label,
         out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt, fall_x=args.fall_x,
-        with_recoverability=args.recoverability, figures=not args.no_figures)
+        with_recoverability=args.recoverability, figures=not args.no_figures, speed=speed)
     for line in summary:
         print(line)
     return 0
@@ -188,9 +204,11 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Simulate the LIP walking from the nominal gait under a push, re-planning "
         "every control tick,\nand write the trajectory (CSV), the steps and a summary (JSON) "
-        "and figures like the paper's.\n\npresets (the paper's pushes):\n"
+        "and figures like the paper's.\n\npresets (the paper's pushes, and a speed command):\n"
         "  paper-backward  3.0 m/s^2 backward at 3.0 s for 0.3 s\n"
-        "  paper-forward   2.5 m/s^2 forward at 3.3 s for 0.3 s")
+        "  paper-forward   2.5 m/s^2 forward at 3.3 s for 0.3 s\n"
+        "  speed-change    no push; the speed command v_d steps from 0.6 to 1.2 m/s at 4 s\n"
+        "                  (give a table with a v_d axis: --table tables/speed.zarr)")
     m.add_argument("--table", default="tables/paper.zarr", metavar="PATH",
                    help="table of the policy controller (default tables/paper.zarr); its "
                    "parameters are used for every controller")
@@ -198,8 +216,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="policy, holistic or sequential; a comma list overlays several "
                    "(default policy)")
     g = m.add_mutually_exclusive_group()
-    g.add_argument("--preset", choices=["paper-backward", "paper-forward", "none"],
-                   default="paper-backward", help="a paper push (default paper-backward)")
+    g.add_argument("--preset", choices=["paper-backward", "paper-forward", "speed-change",
+                                        "none"],
+                   default="paper-backward", help="a paper push or the speed change "
+                   "(default paper-backward)")
     g.add_argument("--push", type=_push, default=None, metavar="ONSET,DURATION,ACCEL",
                    help="a push of ACCEL m/s^2 (negative: backward) at ONSET s for DURATION s")
     m.add_argument("--out", default="out/simulate", metavar="DIR",

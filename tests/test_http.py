@@ -69,6 +69,10 @@ BAD_SINGLE = [
     b'{"x": 0.1, "xdot": 0, "speed": 1}',
     b'{"x": 0.1, "xdot": 0, "t_elapsed": -0.1}',
     b'{"x": 0.1, "xdot": 0, "t_elapsed": NaN}',
+    b'{"x": 0.1, "xdot": 0, "v_d": NaN}',
+    b'{"x": 0.1, "xdot": 0, "v_d": "fast"}',
+    b'{"x": 0.1, "xdot": 0, "v_d": [1.0]}',
+    b'{"x": 0.1, "xdot": 0, "v_d": 1e999}',
     b'{"x": 0.1, "xdot": ',
     b'[0.1, 0.2]',
     b'',
@@ -95,6 +99,9 @@ BAD_BATCH = [
     {"states": [[0.0, 0.0]], "t_elapsed": -1.0},
     {"states": [[0.0, 0.0]], "t_elapsed": [-1.0]},
     {"states": [[0.0, 0.0]], "extra": 1},
+    {"states": [[0.0, 0.0]], "v_d": [1.0, 1.0]},
+    {"states": [[0.0, 0.0]], "v_d": "fast"},
+    {"states": [[0.0, 0.0]], "v_d": [None]},
     {"t_elapsed": 0.1},
 ]
 
@@ -114,6 +121,31 @@ def test_batch_with_nan_inside_is_422(server):
 def test_mismatched_t_elapsed_says_what_to_do(server):
     r = server.post("/v1/query/batch", json={"states": [[0.0, 0.0]] * 3, "t_elapsed": [0.1]})
     assert r.status_code == 422 and "1 entries for 3 states" in r.json()["detail"]
+    r = server.post("/v1/query/batch", json={"states": [[0.0, 0.0]] * 3, "v_d": [1.0, 1.1]})
+    assert r.status_code == 422 and r.json()["detail"].startswith("v_d has 2 entries")
+
+
+def test_v_d_over_http_equals_the_policy(speed_table):
+    pol = Policy.open(speed_table)
+    rng = np.random.default_rng(3)
+    st = np.column_stack([rng.uniform(-0.6, 0.6, 200), rng.uniform(-2.2, 2.2, 200)])
+    v = rng.uniform(0.4, 1.6, 200)
+    with serving(create_app(speed_table)) as url, httpx.Client(base_url=url) as c:
+        info = c.get("/v1/table").json()
+        assert [a["name"] for a in info["axes"]] == ["x", "xdot", "t_elapsed", "v_d"]
+        assert info["axes"][3] == {"name": "v_d", "min": 0.6, "max": 1.4, "num": 3,
+                                   "units": "m/s"}
+        assert info["schema_version"] == 2
+        for i in range(0, 200, 10):
+            got = c.post("/v1/query", json={"x": st[i, 0], "xdot": st[i, 1], "t_elapsed": 0.2,
+                                            "v_d": v[i]}).json()
+            q = pol.query(*st[i], t_elapsed=0.2, v_d=v[i])
+            assert (got["T_s0"], got["T_s1"], got["p"], got["reason"]) == \
+                (q.T_s0, q.T_s1, q.p, q.reason)
+        for v_arg in (v.tolist(), 1.1, None):
+            got = c.post("/v1/query/batch", json={"states": st.tolist(), "v_d": v_arg}).json()
+            q = pol.query_batch(st, v_d=v_arg)
+            assert got["T_s0"] == q.T_s0.tolist() and got["reason"] == q.reason.tolist()
 
 
 def test_oversized_batch_and_body(server):

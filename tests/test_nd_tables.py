@@ -125,6 +125,32 @@ def test_each_node_is_solved_with_its_own_t_elapsed_and_v_d(speed_table):
     assert np.all(a["flag"][crossed[..., :-1, :-1]] & 1)
 
 
+def test_the_t_min_face_is_the_2d_table(phase_table, tmp_path):
+    """At t_elapsed = T_min the bound is 0: the face of a phase table is the
+    (x, xdot) table of the same grid, plans and flags bit for bit."""
+    import tomllib
+
+    from conftest import phase_speed_toml
+
+    text = phase_speed_toml(False)
+    cut = text[:text.index("[grid.t_elapsed]")] + "[store]\nchunks = [8, 16]\n"
+    generate(parse_config(tomllib.loads(cut)), tmp_path / "2d.zarr", workers=1, progress=False)
+    flat = read_table(tmp_path / "2d.zarr", ("T_s0", "T_s1", "p", "flag", "centre_cost"))
+    face = read_table(phase_table, ("T_s0", "T_s1", "p", "face_flag", "face_centre_cost"))
+    for k in ("T_s0", "T_s1", "p"):
+        assert face.arrays[k][:, :, -1].tobytes() == flat.arrays[k].tobytes(), k
+    assert face.arrays["face_flag"].tobytes() == flat.arrays["flag"].tobytes()
+    assert face.arrays["face_centre_cost"].tobytes() == flat.arrays["centre_cost"].tobytes()
+    # and the policy answers a query without t_elapsed as the 2-D table does
+    a, b = Policy.open(phase_table), Policy.open(tmp_path / "2d.zarr")
+    rng = np.random.default_rng(9)
+    st = np.column_stack([rng.uniform(-0.6, 0.6, 400), rng.uniform(-2.2, 2.2, 400)])
+    for t_arg in (None, 0.6, 2.0):
+        pa, pb = a.query_batch(st, t_arg), b.query_batch(st, t_arg)
+        assert np.array_equal(pa.T_s0, pb.T_s0) and np.array_equal(pa.reason, pb.reason)
+    assert a.query(0.1, 0.3) == b.query(0.1, 0.3)
+
+
 def test_n_d_tables_are_the_same_whatever_workers_or_chunking(tmp_path):
     import tomllib
 

@@ -39,3 +39,15 @@ def test_evaluate_bad_options(paper_small_table, capsys):
             lutserve_main(["evaluate", str(paper_small_table), *argv])
         assert exc.value.code == 2
     assert lutserve_main(["evaluate", "missing.zarr"]) == 1
+
+
+def test_lutgen_plot_draws_the_nominal_slice_of_an_n_d_table(speed_table, tmp_path, capsys):
+    assert lutgen_main(["plot", str(speed_table), "--out", str(tmp_path / "m")]) == 0
+    files = capsys.readouterr().out.split()
+    assert len(files) == 7 and all((tmp_path / "m" / f.split("/")[-1]).stat().st_size > 10_000
+                                   for f in files)
+    assert lutserve_main(["evaluate", str(speed_table), "--samples", "400", "--map",
+                          str(tmp_path / "live.png")]) == 0
+    out = capsys.readouterr().out
+    assert "fallback by v_d" in out and "fallback by t_elapsed" in out
+    assert (tmp_path / "live.png").stat().st_size > 10_000

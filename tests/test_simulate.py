@@ -153,3 +153,48 @@ def test_cli_simulate_bad_push_values(paper_small_table, tmp_path, capsys):
                  str(tmp_path / "s")]) == 2
     assert "dt must be <= tick" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("kind", ["policy", "holistic"])
+def test_speed_change_tracks_the_new_speed(kind, speed_table):
+    from lutserve._simulate import SPEED_PRESETS
+
+    pol = Policy.open(speed_table)
+    change = SPEED_PRESETS["speed-change"]
+    r = simulate(pol.params, make_controller(kind, pol.params, pol), speed=change, t_end=9.0,
+                 name=kind, settle_tol=0.02)
+    assert not r.fell
+    # the walk starts in the nominal gait of 0.6 m/s and keeps it until 4 s
+    before = [s for s in r.steps if s["t"] < change.at]
+    assert before and all(abs(s["v"] - 0.6) < 0.6 * 0.02 for s in before)
+    assert set(r.ticks["v_d"][r.ticks["t"] < change.at]) == {0.6}
+    assert set(r.ticks["v_d"][r.ticks["t"] >= change.at]) == {1.2}
+    # then every step from within 3 s of the change ends within 2% of 1.2 m/s
+    assert r.settle_time is not None and r.settle_time <= 3.0
+    after = [s for s in r.steps if s["t"] > change.at + r.settle_time - 1e-9]
+    assert len(after) >= 2 and all(abs(s["v"] - 1.2) <= 0.024 for s in after)
+
+
+def test_cli_speed_change(speed_table, tmp_path, capsys):
+    assert main(["simulate", "--table", str(speed_table), "--preset", "speed-change",
+                 "--controller", "policy,sequential", "--t-end", "9", "--out",
+                 str(tmp_path / "s"), "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("tracks the new speed 1.2 m/s") == 2, out
+    summary = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert summary["speed_change"] == {"at": 4.0, "v_from": 0.6, "v_to": 1.2}
+
+
+def test_speed_change_on_a_table_without_a_v_d_axis_says_so(paper_small_table, tmp_path,
+                                                            capsys):
+    assert main(["simulate", "--table", str(paper_small_table), "--preset", "speed-change",
+                 "--t-end", "6", "--out", str(tmp_path / "s"), "--no-figures"]) == 0
+    assert "has no v_d axis" in capsys.readouterr().out
+
+
+def test_bad_speed_change():
+    from lutserve._simulate import SpeedChange
+
+    for bad in ((float("nan"), 0.6, 1.2), (-1.0, 0.6, 1.2), (1.0, "fast", 1.2)):
+        with pytest.raises(ValueError, match="speed change"):
+            SpeedChange(*bad)
