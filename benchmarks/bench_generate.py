@@ -1,11 +1,13 @@
 """Generator benchmark: wall time of `lutgen generate` by grid size and workers.
 
-Run: python benchmarks/bench_generate.py [--sizes 101x201,201x401,401x801] [--workers 1,2]
+Run: python benchmarks/bench_generate.py [--sizes 101x201,201x401x13,...] [--workers 1,2]
 
 Each run builds a fresh table of the paper's setup in a temporary folder,
 in a new process as a user would run it (process start and compilation
 cache load included), and prints states, seconds and states/s (each grid
-point costs two holistic solves: the point and its cell's centre). Each
+point costs two holistic solves: the point and its cell's centre), and the
+peak memory of the largest process. Grids with a t_elapsed and a v_d axis
+measure the N-D tables. Each
 table is then scored against an independent reference: the stored cost of
 --checked random grid points against the brute-force optimum of
 tests/_reference.py.
@@ -14,6 +16,7 @@ tests/_reference.py.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -40,48 +43,86 @@ num = {nx}
 min = -2.0
 max = 2.0
 num = {nv}
-[store]
-chunks = [64, 64]
+"""
+PHASE = """
+[grid.t_elapsed]
+min = 0.0
+max = 0.6
+num = {nt}
+"""
+SPEED = """
+[grid.v_d]
+min = 0.4
+max = 1.4
+num = {nd}
 """
 
+
+def _config(dims: list[int]) -> str:
+    """The paper's setup on the grid ``dims``: x, xdot, then t_elapsed, v_d."""
+    text = CONFIG.format(nx=dims[0], nv=dims[1])
+    if len(dims) > 2:
+        text += PHASE.format(nt=dims[2])
+    if len(dims) > 3:
+        text += SPEED.format(nd=dims[3])
+    chunks = [64, 64, *dims[2:]]  # the short axes whole: no halo along them
+    return text + f"[store]\nchunks = {chunks}\n"
+
+
+def _run(cmd: list[str]) -> tuple[float, float]:
+    """Wall seconds and peak resident memory [MB] of the largest process."""
+    t = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    dt = time.perf_counter() - t
+    if status != 0:
+        sys.exit(f"generate failed: {proc.stderr.read().decode() if proc.stderr else ''}")
+    return dt, usage.ru_maxrss / 1024
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sizes", default="101x201,201x401,401x801")
+    ap.add_argument("--sizes", default="101x201,201x401,401x801,201x401x13,101x201x13x11",
+                    help="grids, comma separated: NXxNV, with xNT for a t_elapsed axis "
+                    "(0 to T_min) and then xND for a v_d axis (0.4 to 1.4 m/s)")
     ap.add_argument("--workers", default="1,2")
     ap.add_argument("--checked", type=int, default=20,
                     help="grid points per table checked against the brute force (default 20)")
     args = ap.parse_args()
     print(describe())
-    print(f"{'grid':>10s} {'states':>8s} {'workers':>7s} {'seconds':>8s} {'states/s':>9s} "
-          f"{'worse than brute force':>23s}")
+    print(f"{'grid':>14s} {'states':>9s} {'workers':>7s} {'seconds':>8s} {'states/s':>9s} "
+          f"{'per worker':>10s} {'peak MB':>8s} {'worse than brute force':>23s}")
     rng = np.random.default_rng(0)
     for size in args.sizes.split(","):
-        nx, nv = (int(v) for v in size.split("x"))
+        dims = [int(v) for v in size.split("x")]
+        states = int(np.prod(dims))
         for w in (int(v) for v in args.workers.split(",")):
             with tempfile.TemporaryDirectory() as tmp:
                 cfg = Path(tmp) / "c.toml"
-                cfg.write_text(CONFIG.format(nx=nx, nv=nv))
-                t = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "lutgen.cli", "generate", str(cfg),
-                                "--out", str(Path(tmp) / "t.zarr"), "--workers", str(w)],
-                               check=True, capture_output=True)
-                dt = time.perf_counter() - t
+                cfg.write_text(_config(dims))
+                dt, peak = _run([sys.executable, "-m", "lutgen.cli", "generate", str(cfg),
+                                 "--out", str(Path(tmp) / "t.zarr"), "--workers", str(w)])
                 worse = _check(Path(tmp) / "t.zarr", args.checked, rng)
-            print(f"{size:>10s} {nx * nv:8d} {w:7d} {dt:8.2f} {nx * nv / dt:9.0f} "
-                  f"{worse:>15d} of {args.checked}")
+            print(f"{size:>14s} {states:9d} {w:7d} {dt:8.2f} {states / dt:9.0f} "
+                  f"{states / dt / w:10.0f} {peak:8.0f} {worse:>15d} of {args.checked}")
 
 
 def _check(path: Path, k: int, rng: np.random.Generator) -> int:
-    """Grid points whose stored cost is above the brute-force optimum."""
-    t = read_table(path, ("x", "xdot", "cost"))
+    """Grid points whose stored cost is above the brute-force optimum (each
+    with its own t_elapsed and v_d)."""
+    names = list(read_table(path, ()).attrs["grid"])
+    t = read_table(path, (*names, "cost"))
     P = LipParams.from_dict(t.attrs["params"])
-    x, v, J = t.arrays["x"], t.arrays["xdot"], t.arrays["cost"]
+    J = t.arrays["cost"]
     worse = 0
-    for i, j in zip(rng.integers(0, x.size, k), rng.integers(0, v.size, k), strict=True):
-        worse += bool(J[i, j] > brute_holistic(x[i], v[j], P, 0.0, n=801) * (1 + 1e-9) + 1e-12)
+    for _ in range(k):
+        idx = tuple(int(rng.integers(0, n)) for n in J.shape)
+        node = {n: float(t.arrays[n][i]) for n, i in zip(names, idx, strict=True)}
+        Pn = P if "v_d" not in node else LipParams(v_d=node["v_d"])
+        lo0 = max(P.T_min - node["t_elapsed"], 0.0) if "t_elapsed" in node else 0.0
+        ref = brute_holistic(node["x"], node["xdot"], Pn, lo0, n=801)
+        worse += bool(J[idx] > ref * (1 + 1e-9) + 1e-12)
     return worse
 
 

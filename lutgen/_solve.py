@@ -191,8 +191,12 @@ def param_rows(params: LipParams, v_d: ArrayLike | None, n: int) -> NDArray[np.f
     base = params.as_array()
     if v_d is None:
         return base[None, :]
-    v = as_v_d(v_d, n)
-    rows = np.repeat(base[None, :], n, axis=0)
+    if np.ndim(v_d) == 0:  # one speed for all: one row
+        v = as_v_d(v_d, 1)
+        rows = base[None, :].copy()
+    else:
+        v = as_v_d(v_d, n)
+        rows = np.repeat(base[None, :], n, axis=0)
     Tc = params.T_c
     rows[:, _kernels.XD] = Tc * math.tanh(params.T_sd / (2.0 * Tc)) * v
     rows[:, _kernels.VD] = v

@@ -64,9 +64,18 @@ def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarr
     (one array of coordinates per axis, all of one shape), each node with
     its own ``t_elapsed`` and ``v_d`` where the grid has those axes."""
     states, t_el, v_d = _node_columns(cfg, mesh)
-    sol = solve_holistic_batch(states, cfg.params, t_el, v_d=v_d)
     shape = mesh["x"].shape
-    return tuple(a.reshape(shape) for a in (sol.T_s0, sol.T_s1, sol.p, sol.cost))
+    if v_d is None:
+        sol = solve_holistic_batch(states, cfg.params, t_el)
+        return tuple(a.reshape(shape) for a in (sol.T_s0, sol.T_s1, sol.p, sol.cost))
+    # one solve per speed: one parameter row each instead of one per node
+    out = np.empty((4, states.shape[0]))
+    for v in np.unique(v_d):
+        rows = v_d == v
+        sol = solve_holistic_batch(states[rows], cfg.params,
+                                   None if t_el is None else t_el[rows], v_d=float(v))
+        out[:, rows] = sol.T_s0, sol.T_s1, sol.p, sol.cost
+    return tuple(a.reshape(shape) for a in out)
 
 
 def _mesh(names: tuple[str, ...], coords: list[np.ndarray]) -> dict[str, np.ndarray]:
@@ -92,21 +101,38 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     if not flag.size:
         return flag, centre_cost
     T0, T1, pp = plans
-    # the 2^N corners of every cell, the first axis' offset varying fastest
+    # the 2^N corners of every cell, the first axis' offset varying fastest;
+    # visited one at a time, so that memory stays a few times the block's
     dims = len(nc)
-    offsets = [tuple((c >> d) & 1 for d in range(dims)) for c in range(1 << dims)]
+    views = [tuple(slice(o, o + k) for o, k in
+                   zip(tuple((c >> d) & 1 for d in range(dims)), nc, strict=True))
+             for c in range(1 << dims)]
 
-    def corners(a: np.ndarray) -> np.ndarray:
-        return np.stack([a[tuple(slice(o, o + k) for o, k in zip(off, nc, strict=True))]
-                         for off in offsets])
+    def spread(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per cell: the corners' minimum and maximum, and whether one is 0."""
+        lo, hi = a[views[0]].copy(), a[views[0]].copy()
+        zero = a[views[0]] == 0
+        for v in views[1:]:
+            np.minimum(lo, a[v], out=lo)
+            np.maximum(hi, a[v], out=hi)
+            zero |= a[v] == 0
+        return lo, hi, zero
 
-    side = np.sign(corners(mesh["x"] + P.T_c * mesh["xdot"]))
-    straddle = (side.max(0) > 0) & (side.min(0) < 0) | (side == 0).any(0)
+    def mean(a: np.ndarray) -> np.ndarray:
+        # summed in corner order, then divided: what np.stack(...).mean(0) gives
+        s = a[views[0]].copy()
+        for v in views[1:]:
+            s += a[v]
+        s /= len(views)
+        return s
+
+    lo_s, hi_s, zero = spread(np.sign(mesh["x"] + P.T_c * mesh["xdot"]))
+    straddle = (hi_s > 0) & (lo_s < 0) | zero
     flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
     active = np.where(pp >= P.L_max - _BOUND_TOL, 1, np.where(pp <= -P.L_max + _BOUND_TOL,
-                                                              -1, 0))
-    ac = corners(active)
-    flag |= np.where(ac.min(0) != ac.max(0), Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
+                                                              -1, 0)).astype(np.int8)
+    lo_a, hi_a, _ = spread(active)
+    flag |= np.where(lo_a != hi_a, Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
     # regret of the multilinear plan at the cell centre, where the centre
     # node has its own t_elapsed and v_d
     centres = [0.5 * (p[a:a + k] + p[a + 1:a + k + 1]) for p, a, k in zip(pts, lo, nc,
@@ -115,9 +141,17 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     for name, value in fixed.items():
         cmesh[name] = np.full(cmesh["x"].shape, value)
     centre_cost = solve_nodes(cfg, cmesh)[3]
-    iT0, iT1, ip = (corners(a).mean(0).ravel() for a in (T0, T1, pp))
+    iT0, iT1, ip = (mean(a).ravel() for a in (T0, T1, pp))
     states, _, v_d = _node_columns(cfg, cmesh)
-    icost = plan_cost_batch(states, iT0, iT1, ip, P, v_d=v_d).reshape(centre_cost.shape)
+    if v_d is None:
+        icost = plan_cost_batch(states, iT0, iT1, ip, P)
+    else:
+        icost = np.empty(states.shape[0])
+        for v in np.unique(v_d):
+            rows = v_d == v
+            icost[rows] = plan_cost_batch(states[rows], iT0[rows], iT1[rows], ip[rows], P,
+                                          v_d=float(v))
+    icost = icost.reshape(centre_cost.shape)
     bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
     return flag, centre_cost

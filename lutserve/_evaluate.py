@@ -32,7 +32,8 @@ class PolicyScore:
         ``"holistic"``, ``"sequential"`` or ``"none"`` (plain interpolation).
     within : float
         Share of all sampled states whose plan costs at most
-        ``(1 + 0.01) * J* + 1e-3``.
+        ``(1 + 0.01) * J* + 1e-3``; ``within_without_t_elapsed`` and
+        ``within_with_t_elapsed`` the same over each half.
     worst_regret, p999_regret : float
         Largest and 99.9th-percentile ``cost - J*``.
     fallback_rate : float
@@ -54,6 +55,8 @@ class PolicyScore:
     live: str
     samples: int
     within: float
+    within_without_t_elapsed: float
+    within_with_t_elapsed: float
     worst_regret: float
     p999_regret: float
     fallback_rate: float
@@ -123,12 +126,15 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
         live = np.concatenate([a.source, b.source]) == "live"
         cost = plan_cost_batch(states, T0, T1, p, P, v_d=v_d)
         regret = cost - opt
+        ok = cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS
         viol = ((T0 < lo0 - 1e-12) | (T0 > P.T_max + 1e-12) | (T1 < P.T_min - 1e-12)
                 | (T1 > P.T_max + 1e-12) | (np.abs(p) > P.L_max + 1e-12))
         scores.append(PolicyScore(
             live="none" if mode is None else mode,
             samples=samples,
-            within=float(np.mean(cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS)),
+            within=float(np.mean(ok)),
+            within_without_t_elapsed=float(np.mean(ok[:half])),
+            within_with_t_elapsed=float(np.mean(ok[half:])),
             worst_regret=float(np.max(regret)),
             p999_regret=float(np.quantile(regret, 0.999)),
             fallback_rate=float(np.mean(a.source == "live")),

@@ -84,8 +84,9 @@ class SpeedChange:
         return self.v_from if t < self.at else self.v_to
 
 
-# A walk that speeds up from 0.6 to 1.2 m/s mid-walk.
-SPEED_PRESETS = {"speed-change": SpeedChange(4.0, 0.6, 1.2)}
+# A walk that speeds up from 0.6 to 1.2 m/s mid-walk, a quarter into a step
+# (the nominal gait touches down every T_sd = 0.8 s).
+SPEED_PRESETS = {"speed-change": SpeedChange(4.2, 0.6, 1.2)}
 
 
 @dataclass

@@ -122,6 +122,7 @@ def run_simulations(*, table: str, controllers: list[str], push: Push | None, la
     for ctl in ctls.values():  # warm the compiled kernels so timing is of the solve
         ctl(0.0, 0.5, 0.0, None)
         ctl(0.0, 0.5, 0.0, 0.9)
+        ctl(0.0, 0.5, 10.0, None)  # t_elapsed past T_min: a phase table's face
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     # a relative 2% for a speed change; the push's 0.01 m/s otherwise

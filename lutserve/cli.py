@@ -79,12 +79,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         speed = "" if "v_d" not in table.axis_names else ", v_d ~ U over the v_d axis"
         print(f"table {args.table} (axes {', '.join(table.axis_names)}): {n} random states "
               f"over (x, xdot), the second half with t_elapsed ~ U(0, T_min){speed}")
-        print(f"{'policy':18s} {'within 1%':>10s} {'worst regret':>13s} {'p99.9 regret':>13s} "
+        print(f"{'policy':18s} {'within 1%':>10s} {'(no t_el)':>10s} {'(t_el)':>9s} "
+              f"{'worst regret':>13s} {'p99.9 regret':>13s} "
               f"{'fallback':>9s} {'fb (t_el)':>10s} {'elapsed':>8s} {'violations':>10s}")
         for s in scores:
             name = {"holistic": "holistic-live", "sequential": "sequential-live",
                     "none": "plain interp."}[s.live]
-            print(f"{name:18s} {100 * s.within:9.3f}% {s.worst_regret:13.4g} "
+            print(f"{name:18s} {100 * s.within:9.3f}% {100 * s.within_without_t_elapsed:9.3f}% "
+                  f"{100 * s.within_with_t_elapsed:8.3f}% {s.worst_regret:13.4g} "
                   f"{s.p999_regret:13.4g} {100 * s.fallback_rate:8.2f}% "
                   f"{100 * s.elapsed_fallback_rate:9.2f}% {100 * s.elapsed_bound_rate:7.2f}% "
                   f"{s.violations:10d}")
@@ -207,7 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
         "and figures like the paper's.\n\npresets (the paper's pushes, and a speed command):\n"
         "  paper-backward  3.0 m/s^2 backward at 3.0 s for 0.3 s\n"
         "  paper-forward   2.5 m/s^2 forward at 3.3 s for 0.3 s\n"
-        "  speed-change    no push; the speed command v_d steps from 0.6 to 1.2 m/s at 4 s\n"
+        "  speed-change    no push; the speed command v_d steps from 0.6 to 1.2 m/s at 4.2 s\n"
         "                  (give a table with a v_d axis: --table tables/speed.zarr)")
     m.add_argument("--table", default="tables/paper.zarr", metavar="PATH",
                    help="table of the policy controller (default tables/paper.zarr); its "

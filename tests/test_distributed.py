@@ -80,3 +80,20 @@ def test_unreachable_scheduler_is_a_clear_error(small_config, tmp_path):
     with pytest.raises(ClusterError, match="cannot reach the Dask scheduler"):
         generate(cfg, tmp_path / "t.zarr", scheduler="not an address", progress=False)
     assert not (tmp_path / "t.zarr").exists()
+
+
+def test_a_4d_table_on_a_dask_cluster_matches_local(cluster, tmp_path):
+    import tomllib
+
+    from conftest import phase_speed_toml
+
+    from lutgen import parse_config
+
+    cfg = parse_config(tomllib.loads(phase_speed_toml(True)))
+    local, remote = tmp_path / "local.zarr", tmp_path / "remote.zarr"
+    generate(cfg, local, workers=1, progress=False)
+    s = generate(cfg, remote, scheduler=cluster, progress=False)
+    assert s.computed == s.chunks
+    gl, gr = zarr.open_group(str(local), mode="r"), zarr.open_group(str(remote), mode="r")
+    for k in ("T_s0", "T_s1", "p", "cost", "flag", "face_flag"):
+        assert np.asarray(gl[k][...]).tobytes() == np.asarray(gr[k][...]).tobytes(), k

@@ -182,7 +182,7 @@ def test_cli_speed_change(speed_table, tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.count("tracks the new speed 1.2 m/s") == 2, out
     summary = json.loads((tmp_path / "s" / "summary.json").read_text())
-    assert summary["speed_change"] == {"at": 4.0, "v_from": 0.6, "v_to": 1.2}
+    assert summary["speed_change"] == {"at": 4.2, "v_from": 0.6, "v_to": 1.2}
 
 
 def test_speed_change_on_a_table_without_a_v_d_axis_says_so(paper_small_table, tmp_path,
