@@ -56,8 +56,18 @@ def main() -> None:
 
     pol = Policy.open(args.table)
     plain = Policy(pol.table, live=None)
-    x, v = pol.table.axes
-    rgi = RegularGridInterpolator((x, v), pol.table.values)
+    x, v = pol.table.axes[:2]
+    # an N-D table is queried without t_elapsed and at its own v_d: RGI then
+    # interpolates its full grid at t_elapsed = T_min and v_d = params.v_d
+    fixed = [pol.params.T_min if n == "t_elapsed" else pol.params.v_d
+             for n in pol.table.axis_names[2:]]
+    full = RegularGridInterpolator(tuple(pol.table.axes), pol.table.values)
+
+    def rgi(q: np.ndarray) -> np.ndarray:
+        if not fixed:
+            return full(q)
+        return full(np.hstack([q, np.broadcast_to(fixed, (q.shape[0], len(fixed)))]))
+
     rng = np.random.default_rng(0)
     st = np.column_stack([rng.uniform(x[0], x[-1], args.batch), rng.uniform(v[0], v[-1],
                                                                            args.batch)])
@@ -82,7 +92,8 @@ def main() -> None:
     t_lh = _best(lambda: [hol_live.query(a, b) for a, b in live_st], 1) / len(live_st)
 
     print(describe())
-    print(f"table {args.table}: {x.size} x {v.size}; batch {len(st)} uniform states, "
+    print(f"table {args.table}: {' x '.join(str(a.size) for a in pol.table.axes)} "
+          f"({', '.join(pol.table.axis_names)}); batch {len(st)} uniform states, "
           f"scalar {len(safe)} table-answered states, {len(live_st)} live states")
     rows = [
         ("Policy.query, table answer", t_q, t_r),

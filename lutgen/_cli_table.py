@@ -98,7 +98,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "prints the paper's setup, a commented example of the schema).",
     )
     g.add_argument("config", metavar="CONFIG", help="a TOML file ([params], [grid.x], "
-                   "[grid.xdot], [store]) or an installed config's name")
+                   "[grid.xdot], optional [grid.t_elapsed] and [grid.v_d], [store]) or an "
+                   "installed config's name")
     g.add_argument("--out", required=True, metavar="PATH.zarr", help="the store to write")
     g.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="local worker processes (default: the machine's cores)")

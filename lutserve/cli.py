@@ -184,11 +184,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_serve)
 
     e = sub.add_parser("evaluate", help="accuracy of the policy against the exact optimum",
-                       description="Sample random states over the table's domain (half with a "
-                       "random t_elapsed), solve each exactly with the holistic solver, and "
-                       "report per policy: the share within 1%% (+1e-3) of the optimal cost, "
-                       "the worst and 99.9th-percentile regret, the fallback rates and the "
-                       "bound violations.")
+                       description="Sample random states over the table's (x, xdot) domain "
+                       "(half with a random t_elapsed in [0, T_min]; with a v_d axis each with a "
+                       "random speed command over it), solve each exactly with the holistic "
+                       "solver, and report per policy: the share within 1%% (+1e-3) of the "
+                       "optimal cost (all, and each half), the worst and 99.9th-percentile "
+                       "regret, the fallback rates (by t_elapsed and by v_d too) and the bound "
+                       "violations.")
     e.add_argument("table", metavar="PATH.zarr")
     e.add_argument("--samples", type=_positive_int, default=100_000,
                    help="random states (default 100000)")
