@@ -39,7 +39,7 @@ def _random_params(rng: np.random.Generator) -> LipParams:
 def _with_grid(states, lo0, prm, n):  # type: ignore[no-untyped-def]
     out = np.empty(states.shape[0])
     for i in range(states.shape[0]):
-        T1 = kernels.search_T1_holistic(states[i, 0], states[i, 1], lo0[i], prm, n)
+        T1 = kernels.search_T1_holistic(states[i], lo0[i], prm, n)
         out[i] = kernels.inner_T0(states[i, 0], states[i, 1], T1, lo0[i], prm)[0]
     return out
 

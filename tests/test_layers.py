@@ -11,6 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 NUMERICS = ["lutgen/_params.py", "lutgen/_kernels.py", "lutgen/_solve.py", "lutgen/_tile.py",
+            "lutgen/_lip.py", "lutgen/_roots.py", "lutgen/_inner.py", "lutgen/_search.py",
             "lutgen/_flags.py", "lutgen/_errors.py",
             "lutserve/_interp.py", "lutserve/_policy.py", "lutserve/_evaluate.py",
             "lutserve/_simulate.py"]

@@ -1,0 +1,251 @@
+"""The LIP model in the kernels' terms: the packed parameter vector, the
+propagation of a step, the costs, the least-squares footholds and the
+coefficients of the cost in ``u = exp(T_s0 / T_c)``.
+
+Pure numerics: no I/O. Every kernel takes the packed parameter vector of
+:meth:`lutgen.LipParams.as_array` (and :meth:`lutgen.LipParams3D.as_array`,
+which extends it with the lateral plane).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Indices into the packed parameter vector (LipParams.as_array).
+TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD = range(13)
+# The lateral plane, after the sagittal entries (LipParams3D.as_array): the
+# end of the right-stance step y_R = (YR, VYR) (the next step's target is
+# y_L = -y_R), the foothold bounds, the weights.
+YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV = range(13, 23)
+N_PARAMS_3D = 23
+
+# numba's on-disk cache of the compiled kernels (beside the package)
+CACHE = True
+
+@njit(cache=CACHE, inline="always")
+def propagate(x: float, v: float, C: float, S: float, Tc: float) -> tuple[float, float]:
+    """LIP state after a step with ``C = cosh(T/T_c)``, ``S = sinh(T/T_c)``
+    (paper eq. X1): ``(C x + T_c S v, S x / T_c + C v)``. The next step
+    starts from ``(-p, v_1)``, so ``propagate(-p, v_1, C_1, S_1, T_c)`` is
+    eq. X2."""
+    return C * x + Tc * S * v, S * x / Tc + C * v
+
+
+@njit(cache=CACHE, inline="always")
+def _end_cost(x1: float, v1: float, x2: float, v2: float, prm: np.ndarray) -> float:
+    """|x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 from the two end-of-step states."""
+    return (
+        prm[W1X] * (x1 - prm[XD]) ** 2
+        + prm[W1V] * (v1 - prm[VD]) ** 2
+        + prm[W2X] * (x2 - prm[XD]) ** 2
+        + prm[W2V] * (v2 - prm[VD]) ** 2
+    )
+
+
+@njit(cache=CACHE)
+def end_states(x: float, xd: float, T0: float, T1: float, p: float,
+               prm: np.ndarray) -> tuple[float, float, float, float]:
+    """``(x_1, xdot_1, x_2, xdot_2)``: the ends of the current and next step."""
+    Tc = prm[TC]
+    x1, v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)
+    x2, v2 = propagate(-p, v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), Tc)
+    return x1, v1, x2, v2
+
+
+@njit(cache=CACHE)
+def plan_cost(x: float, xd: float, T0: float, T1: float, p: float, prm: np.ndarray) -> float:
+    """Holistic objective |x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 of a plan."""
+    x1, v1, x2, v2 = end_states(x, xd, T0, T1, p, prm)
+    return _end_cost(x1, v1, x2, v2, prm)
+
+
+@njit(cache=CACHE)
+def plan_cost_batch_kernel(states: np.ndarray, T0: np.ndarray, T1: np.ndarray, p: np.ndarray,
+                           prms: np.ndarray, out: np.ndarray) -> None:
+    """:func:`plan_cost` of every row; ``prms`` has one parameter row for all
+    (shape ``(1, 13)``) or one per state."""
+    one = prms.shape[0] == 1
+    for i in range(states.shape[0]):
+        out[i] = plan_cost(states[i, 0], states[i, 1], T0[i], T1[i], p[i],
+                           prms[0] if one else prms[i])
+
+
+@njit(cache=CACHE, inline="always")
+def p_ls_to(v1: float, C1: float, S1: float, wx: float, wv: float, tx: float, tv: float,
+            Tc: float) -> float:
+    """Weighted least-squares foothold (paper eq. p_ls), unclipped: the ``p``
+    minimising ``wx (x_2 - tx)^2 + wv (xdot_2 - tv)^2`` from ``xdot_1 = v1``."""
+    e0 = Tc * S1 * v1 - tx
+    e1 = C1 * v1 - tv
+    D = wx * C1 * C1 + wv * S1 * S1 / (Tc * Tc)
+    return (wx * C1 * e0 + wv * (S1 / Tc) * e1) / D
+
+
+@njit(cache=CACHE, inline="always")
+def _p_ls(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray) -> float:
+    """:func:`p_ls_to` with the sagittal target ``x_d``."""
+    return p_ls_to(v1, C1, S1, wx, wv, prm[XD], prm[VD], prm[TC])
+
+
+@njit(cache=CACHE, inline="always")
+def _foothold(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray) -> float:
+    """:func:`_p_ls` clipped to |p| <= L_max: the exact constrained optimum."""
+    p = _p_ls(v1, C1, S1, wx, wv, prm)
+    L = prm[LMAX]
+    if p > L:
+        return L
+    if p < -L:
+        return -L
+    return p
+
+
+@njit(cache=CACHE)
+def _eval_T(x: float, xd: float, T0: float, T1: float, prm: np.ndarray) -> tuple[float, float]:
+    """Objective and exact optimal foothold for fixed durations."""
+    Tc = prm[TC]
+    v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)[1]
+    p = _foothold(v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm[W2X], prm[W2V], prm)
+    return plan_cost(x, xd, T0, T1, p, prm), p
+
+
+@njit(cache=CACHE, inline="always")
+def _cost_u(a: float, b: float, u: float, C1: float, S1: float, prm: np.ndarray) -> float:
+    """Objective at u = exp(T_s0/T_c), for fixed T_s1, with the exact foothold."""
+    Tc = prm[TC]
+    x1 = a * u + b / u
+    v1 = (a * u - b / u) / Tc
+    p = _foothold(v1, C1, S1, prm[W2X], prm[W2V], prm)
+    x2, v2 = propagate(-p, v1, C1, S1, Tc)
+    return _end_cost(x1, v1, x2, v2, prm)
+
+
+@njit(cache=CACHE, inline="always")
+def _relaxed_u(a: float, b: float, u: float, k: float, vstar: float, prm: np.ndarray) -> float:
+    """Objective with an unbounded foothold, at u = exp(T_s0/T_c)."""
+    Tc = prm[TC]
+    x1 = a * u + b / u
+    v1 = (a * u - b / u) / Tc
+    return (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
+            + k * (v1 - vstar) ** 2)
+
+
+@njit(cache=CACHE, inline="always")
+def coeffs_to(a: float, b: float, wx: float, wv: float, tx: float, tv: float,
+              Tc: float) -> tuple[float, float, float, float]:
+    """``(P, Q, R, S)`` of ``wx (x_1 - tx)^2 + wv (xdot_1 - tv)^2 = P u^2 + Q/u^2
+    + R u + S/u + K`` with ``x_1 = a u + b/u``, ``xdot_1 = (a u - b/u)/T_c``,
+    ``u = exp(T_s0/T_c)``."""
+    aa = a / Tc
+    bb = -b / Tc
+    P = wx * a * a + wv * aa * aa
+    Q = wx * b * b + wv * bb * bb
+    R = 2.0 * (wx * a * (-tx) + wv * aa * (-tv))
+    S = 2.0 * (wx * b * (-tx) + wv * bb * (-tv))
+    return P, Q, R, S
+
+
+@njit(cache=CACHE, inline="always")
+def _stage1_coeffs(a: float, b: float, prm: np.ndarray) -> tuple[float, float, float, float]:
+    """:func:`coeffs_to` of the current step's sagittal error ``|x_1 - x_d|^2_W1``."""
+    return coeffs_to(a, b, prm[W1X], prm[W1V], prm[XD], prm[VD], prm[TC])
+
+
+@njit(cache=CACHE, inline="always")
+def clip(p: float, lo: float, hi: float) -> float:
+    """``p`` clipped to ``[lo, hi]``."""
+    if p > hi:
+        return hi
+    if p < lo:
+        return lo
+    return p
+
+
+@njit(cache=CACHE, inline="always")
+def footholds_3d(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray,
+                 sequential: bool) -> tuple[float, float]:
+    """The exact footholds of both planes for fixed durations: each the
+    weighted least squares (W2 / W2y, or Q / Qy for the sequential stage 2)
+    clipped to its bounds (``|p_x| <= L_max``, ``Ly_min <= p_y <= Ly_max``)."""
+    Tc = prm[TC]
+    if sequential:
+        px = p_ls_to(v1x, C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], Tc)
+        py = p_ls_to(v1y, C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], Tc)
+    else:
+        px = p_ls_to(v1x, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)
+        py = p_ls_to(v1y, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
+    return clip(px, -prm[LMAX], prm[LMAX]), clip(py, prm[LYMIN], prm[LYMAX])
+
+
+@njit(cache=CACHE, inline="always")
+def lateral_cost(y1: float, w1: float, y2: float, w2: float, prm: np.ndarray) -> float:
+    """|y_1 - y_R|^2_W1y + |y_2 - y_L|^2_W2y, with y_L = -y_R."""
+    return (prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2
+            + prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2)
+
+
+@njit(cache=CACHE)
+def end_states_3d(st: np.ndarray, T0: float, T1: float, px: float, py: float,
+                  prm: np.ndarray) -> tuple[float, float, float, float, float, float, float,
+                                            float]:
+    """Both planes' ends of the current and the next step:
+    ``(x_1, xdot_1, x_2, xdot_2, y_1, ydot_1, y_2, ydot_2)`` (right stance)."""
+    Tc = prm[TC]
+    C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
+    C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
+    x1, v1 = propagate(st[0], st[1], C0, S0, Tc)
+    x2, v2 = propagate(-px, v1, C1, S1, Tc)
+    y1, w1 = propagate(st[2], st[3], C0, S0, Tc)
+    y2, w2 = propagate(-py, w1, C1, S1, Tc)
+    return x1, v1, x2, v2, y1, w1, y2, w2
+
+
+@njit(cache=CACHE)
+def plan_cost_3d(st: np.ndarray, T0: float, T1: float, px: float, py: float,
+                 prm: np.ndarray) -> float:
+    """The 3-D holistic objective of a plan (right stance)."""
+    x1, v1, x2, v2, y1, w1, y2, w2 = end_states_3d(st, T0, T1, px, py, prm)
+    return _end_cost(x1, v1, x2, v2, prm) + lateral_cost(y1, w1, y2, w2, prm)
+
+
+@njit(cache=CACHE)
+def _stage1_cost(x: float, xd: float, T0: float, prm: np.ndarray) -> float:
+    Tc = prm[TC]
+    x1, v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)
+    return prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
+
+
+@njit(cache=CACHE)
+def _seq_stage2(v1: float, T1: float, prm: np.ndarray) -> tuple[float, float]:
+    """Stage-2 cost |x_2 - x_d|^2_W2 with the Q-weighted clipped foothold."""
+    Tc = prm[TC]
+    C1 = math.cosh(T1 / Tc)
+    S1 = math.sinh(T1 / Tc)
+    p = _foothold(v1, C1, S1, prm[QX], prm[QV], prm)
+    x2, v2 = propagate(-p, v1, C1, S1, Tc)
+    return prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2, p
+
+
+@njit(cache=CACHE)
+def _seq_stage2_3d(v1x: float, v1y: float, T1: float, prm: np.ndarray) -> float:
+    """Both planes' second-step errors |x_2 - x_d|^2_W2 + |y_2 - y_L|^2_W2y
+    with the Q / Qy-weighted clipped footholds."""
+    Tc = prm[TC]
+    C1 = math.cosh(T1 / Tc)
+    S1 = math.sinh(T1 / Tc)
+    px, py = footholds_3d(v1x, v1y, C1, S1, prm, True)
+    x2, v2 = propagate(-px, v1x, C1, S1, Tc)
+    y2, w2 = propagate(-py, v1y, C1, S1, Tc)
+    return (prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2
+            + prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2)
+
+
+@njit(cache=CACHE)
+def seq_stage2_any(v1: np.ndarray, T1: float, prm: np.ndarray) -> float:
+    """The sequential stage-2 cost from ``(xdot_1,)`` (2-D) or
+    ``(xdot_1, ydot_1)`` (3-D)."""
+    if v1.shape[0] == 1:
+        return _seq_stage2(v1[0], T1, prm)[0]
+    return _seq_stage2_3d(v1[0], v1[1], T1, prm)

@@ -1,0 +1,250 @@
+"""The one-dimensional searches over ``T_s1``: the holistic search of
+``H(T_s1) = min over (T_s0, p)`` and the sequential stage 2.
+
+Pure numerics: no I/O. The state is an array: ``(x, xdot)`` for the 2-D
+problem, ``(x, xdot, y, ydot)`` for the 3-D one; the searches are the same.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._inner import inner_any, inner_T0_any
+from ._lip import CACHE, TC, TMAX, TMIN, seq_stage2_any
+
+# Candidate intervals refined per solve, best first.
+N_REFINE = 3
+_XTOL = 1e-11
+# A change of the inner optimum T_s0 between neighbouring T_s1 grid points
+# larger than this [s] is taken as a jump between basins.
+_JUMP = 0.05
+
+@njit(cache=CACHE)
+def _brent_H(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float,
+             mode: int, v1: np.ndarray) -> tuple[float, float]:
+    """Bounded Brent minimisation of H(T_s1) (mode 0) or the sequential
+    stage-2 cost from the end-of-step velocities ``v1`` (mode 1) on [a, b];
+    returns (T_s1, value)."""
+    golden = 0.3819660112501051
+    xm = a + golden * (b - a)
+    w = xm
+    v = xm
+    fx = _objective_T1(st, lo0, prm, xm, mode, v1)
+    fw = fx
+    fv = fx
+    d = 0.0
+    e = 0.0
+    for _ in range(200):
+        mid = 0.5 * (a + b)
+        tol1 = _XTOL + 1e-10 * abs(xm)
+        tol2 = 2.0 * tol1
+        if abs(xm - mid) <= tol2 - 0.5 * (b - a):
+            break
+        use_golden = True
+        if abs(e) > tol1:
+            r = (xm - w) * (fx - fv)
+            q = (xm - v) * (fx - fw)
+            pp = (xm - v) * q - (xm - w) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                pp = -pp
+            q = abs(q)
+            etemp = e
+            e = d
+            if abs(pp) < abs(0.5 * q * etemp) and pp > q * (a - xm) and pp < q * (b - xm):
+                d = pp / q
+                u = xm + d
+                if u - a < tol2 or b - u < tol2:
+                    d = tol1 if mid >= xm else -tol1
+                use_golden = False
+        if use_golden:
+            e = (a - xm) if xm >= mid else (b - xm)
+            d = golden * e
+        if abs(d) >= tol1:
+            u = xm + d
+        else:
+            u = xm + (tol1 if d > 0 else -tol1)
+        fu = _objective_T1(st, lo0, prm, u, mode, v1)
+        if fu <= fx:
+            if u >= xm:
+                a = xm
+            else:
+                b = xm
+            v = w
+            fv = fw
+            w = xm
+            fw = fx
+            xm = u
+            fx = fu
+        else:
+            if u < xm:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == xm:
+                v = w
+                fv = fw
+                w = u
+                fw = fu
+            elif fu <= fv or v == xm or v == w:
+                v = u
+                fv = fu
+    return xm, fx
+
+
+@njit(cache=CACHE)
+def _objective_T1(st: np.ndarray, lo0: float, prm: np.ndarray, T1: float,
+                  mode: int, v1: np.ndarray) -> float:
+    if mode == 0:
+        return inner_T0_any(st, T1, lo0, prm)[0]
+    return seq_stage2_any(v1, T1, prm)
+
+
+@njit(cache=CACHE)
+def _search_T1_stage2(v1: np.ndarray, prm: np.ndarray, n_grid: int) -> float:
+    """The sequential stage 2 over T_s1 in [T_min, T_max] from the
+    end-of-step velocities ``v1`` (``(xdot_1,)``, or ``(xdot_1, ydot_1)``):
+    a grid, then Brent on the best grid minima; returns the best T_s1 found
+    (the holistic search has its own, derivative-based one).
+
+    Stage 2 is unimodal per the paper; ``tests/test_solvers.py`` checks the
+    result against a dense 4001-point grid."""
+    T_min = prm[TMIN]
+    T_max = prm[TMAX]
+    if not T_max > T_min:
+        return T_min
+    grid = np.empty(n_grid)
+    vals = np.empty(n_grid)
+    for i in range(n_grid):
+        grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
+        vals[i] = seq_stage2_any(v1, grid[i], prm)
+    # local minima of the grid sequence, best first
+    cand = np.empty(n_grid, dtype=np.int64)
+    nc = 0
+    for i in range(n_grid):
+        left = vals[i - 1] if i > 0 else np.inf
+        right = vals[i + 1] if i < n_grid - 1 else np.inf
+        if vals[i] <= left and vals[i] <= right:
+            cand[nc] = i
+            nc += 1
+    order = np.argsort(vals[cand[:nc]])
+    best_T1 = grid[cand[order[0]]]
+    best_f = vals[cand[order[0]]]
+    for j in range(min(N_REFINE, nc)):
+        i = cand[order[j]]
+        a = grid[max(i - 1, 0)]
+        b = grid[min(i + 1, n_grid - 1)]
+        T1, f = _brent_H(v1, 0.0, prm, a, b, 1, v1)
+        if f < best_f:
+            best_f = f
+            best_T1 = T1
+    return best_T1
+
+
+@njit(cache=CACHE)
+def _falsi_dH(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float,
+              ga: float, gb: float) -> tuple[float, float]:
+    """Root of dH/dT_s1 on [a, b] where it goes from negative to positive
+    (Illinois false position); returns (T_s1, H)."""
+    side = 0
+    t = a
+    H = np.inf
+    for _ in range(60):
+        t = (a * gb - b * ga) / (gb - ga)
+        if not a < t < b:
+            t = 0.5 * (a + b)
+        H, _, g = inner_T0_any(st, t, lo0, prm)
+        if g < 0.0:
+            a, ga = t, g
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        elif g > 0.0:
+            b, gb = t, g
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            break
+        if b - a <= _XTOL:
+            break
+    return t, H
+
+
+@njit(cache=CACHE)
+def _hermite_has_min(H0: float, H1: float, g0: float, g1: float, h: float) -> bool:
+    """Whether the cubic Hermite interpolant of (H, H') on an interval of
+    length h has a local minimum strictly inside it."""
+    m0 = g0 * h
+    m1 = g1 * h
+    A = 6.0 * H0 + 3.0 * m0 - 6.0 * H1 + 3.0 * m1
+    B = -6.0 * H0 - 4.0 * m0 + 6.0 * H1 - 2.0 * m1
+    C = m0
+    if A == 0.0:
+        return B > 0.0 and 0.0 < -C / B < 1.0
+    disc = B * B - 4.0 * A * C
+    if disc < 0.0:
+        return False
+    sq = math.sqrt(disc)
+    for t in ((-B - sq) / (2.0 * A), (-B + sq) / (2.0 * A)):
+        if 0.0 < t < 1.0 and 2.0 * A * t + B > 0.0:
+            return True
+    return False
+
+
+@njit(cache=CACHE)
+def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int) -> float:
+    """Global search of H(T_s1) = min over (T_s0, p) on [T_min, T_max].
+
+    H is evaluated with its exact derivative on a grid; every grid interval
+    where dH/dT_s1 turns from negative to positive holds a local minimum and
+    is refined by false position (H's kinks, where the inner optimum jumps,
+    only ever turn the derivative down, so they cannot hide a minimum
+    there). A grid minimum without such a sign change falls back to Brent.
+    """
+    T_min = prm[TMIN]
+    T_max = prm[TMAX]
+    if not T_max > T_min:
+        return T_min
+    ulo = math.exp(lo0 / prm[TC])
+    uhi = math.exp(T_max / prm[TC])
+    grid = np.empty(n_grid)
+    H = np.empty(n_grid)
+    dH = np.empty(n_grid)
+    T0 = np.empty(n_grid)
+    for i in range(n_grid):
+        grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
+        H[i], T0[i], dH[i] = inner_any(st, grid[i], lo0, ulo, uhi, prm)
+    ib = np.argmin(H)
+    best_T1 = grid[ib]
+    best_H = H[ib]
+    # candidate intervals, best first
+    cand = np.empty(n_grid, dtype=np.int64)
+    key = np.empty(n_grid)
+    nc = 0
+    for i in range(n_grid - 1):
+        # A smooth minimum (derivative sign change), or a descent into an
+        # interval where the inner optimum jumps: a kink can hide a minimum
+        # just before it.
+        # A cubic Hermite fit with an interior minimum flags two stationary
+        # points closer than the grid spacing.
+        if (dH[i] < 0.0 and (
+            dH[i + 1] > 0.0 or H[i] <= H[i + 1] or abs(T0[i + 1] - T0[i]) > _JUMP
+        )) or _hermite_has_min(H[i], H[i + 1], dH[i], dH[i + 1], grid[i + 1] - grid[i]):
+            cand[nc] = i
+            key[nc] = min(H[i], H[i + 1])
+            nc += 1
+    order = np.argsort(key[:nc])
+    for j in range(min(N_REFINE, nc)):
+        i = cand[order[j]]
+        if dH[i] < 0.0 < dH[i + 1]:
+            T1, f = _falsi_dH(st, lo0, prm, grid[i], grid[i + 1], dH[i], dH[i + 1])
+        else:
+            T1, f = _brent_H(st, lo0, prm, grid[i], grid[i + 1], 0, st)
+        if f < best_H:
+            best_H = f
+            best_T1 = T1
+    return best_T1
