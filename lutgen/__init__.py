@@ -19,7 +19,7 @@ from ._errors import (
 )
 from ._flags import REGRET_ABS, REGRET_REL, Flag
 from ._generate import GenerateSummary, generate
-from ._params import PARAM_FIELDS, LipParams
+from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 from ._schema import AXIS_META, GridAxis, TableConfig, parse_config
 from ._solve import (
     Plan,
@@ -36,6 +36,16 @@ from ._solve import (
     solve_sequential,
     solve_sequential_batch,
 )
+from ._solve3d import (
+    Plan3D,
+    PlanBatch3D,
+    as_stances,
+    plan_cost_3d,
+    solve_holistic_3d,
+    solve_holistic_3d_batch,
+    solve_sequential_3d,
+    solve_sequential_3d_batch,
+)
 from ._store import KNOWN_SCHEMAS, SCHEMA_VERSION, StoredTable, read_table
 
 __version__ = "0.1.0"
@@ -44,6 +54,7 @@ __all__ = [
     "AXIS_META",
     "KNOWN_SCHEMAS",
     "PARAM_FIELDS",
+    "PARAM_FIELDS_3D",
     "REGRET_ABS",
     "REGRET_REL",
     "SCHEMA_VERSION",
@@ -54,11 +65,14 @@ __all__ = [
     "GridAxis",
     "InputError",
     "LipParams",
+    "LipParams3D",
     "LutError",
     "MissingDependencyError",
     "ParameterError",
     "Plan",
+    "Plan3D",
     "PlanBatch",
+    "PlanBatch3D",
     "StoreError",
     "StoredTable",
     "T_s0_lower_bound",
@@ -67,6 +81,7 @@ __all__ = [
     "TableError",
     "__version__",
     "as_finite",
+    "as_stances",
     "as_states",
     "as_v_d",
     "config_names",
@@ -75,10 +90,15 @@ __all__ = [
     "load_config",
     "parse_config",
     "plan_cost",
+    "plan_cost_3d",
     "plan_cost_batch",
     "read_table",
     "solve_holistic",
+    "solve_holistic_3d",
+    "solve_holistic_3d_batch",
     "solve_holistic_batch",
     "solve_sequential",
+    "solve_sequential_3d",
+    "solve_sequential_3d_batch",
     "solve_sequential_batch",
 ]

@@ -7,18 +7,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ._errors import ParameterError
 
-__all__ = ["PARAM_FIELDS", "LipParams"]
+__all__ = ["PARAM_FIELDS", "PARAM_FIELDS_3D", "LipParams", "LipParams3D"]
 
 _WEIGHT_FIELDS = ("W1", "W2", "Q")
 _SCALAR_FIELDS = ("z_c", "g", "T_sd", "v_d", "T_min", "T_max", "L_max")
 #: The constructor's fields, in the order of the docs and of ``to_dict``.
 PARAM_FIELDS = _SCALAR_FIELDS + _WEIGHT_FIELDS
+_SCALAR_FIELDS_Y = ("w_d", "Ly_min", "Ly_max")
+_WEIGHT_FIELDS_Y = ("W1y", "W2y", "Qy")
+#: :class:`LipParams3D`'s fields: those of :class:`LipParams`, then the lateral ones.
+PARAM_FIELDS_3D = PARAM_FIELDS + _SCALAR_FIELDS_Y + _WEIGHT_FIELDS_Y
 
 
 def _as_weight(name: str, value: Any) -> tuple[float, float]:
@@ -92,6 +96,8 @@ class LipParams:
     Q: tuple[float, float] | None = None
     T_c: float = field(init=False, repr=False, compare=False)
     x_d: tuple[float, float] = field(init=False, repr=False, compare=False)
+    FIELDS: ClassVar[tuple[str, ...]] = PARAM_FIELDS
+    _WEIGHTS: ClassVar[tuple[str, ...]] = _WEIGHT_FIELDS
 
     def __post_init__(self) -> None:
         for name in _SCALAR_FIELDS:
@@ -142,13 +148,13 @@ class LipParams:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LipParams:
         """Inverse of :meth:`to_dict`; unknown keys are a :class:`ParameterError`."""
-        unknown = sorted(set(data) - set(PARAM_FIELDS))
+        unknown = sorted(set(data) - set(cls.FIELDS))
         if unknown:
             raise ParameterError(
-                unknown[0], f"unknown parameter(s) {unknown}; allowed: {list(PARAM_FIELDS)}"
+                unknown[0], f"unknown parameter(s) {unknown}; allowed: {list(cls.FIELDS)}"
             )
         kwargs = dict(data)
-        for name in _WEIGHT_FIELDS:
+        for name in cls._WEIGHTS:
             if kwargs.get(name) is not None:
                 kwargs[name] = tuple(kwargs[name])
         return cls(**kwargs)
@@ -178,3 +184,96 @@ class LipParams:
             ],
             dtype=np.float64,
         )
+
+
+@dataclass(frozen=True)
+class LipParams3D(LipParams):
+    r"""Parameters of the 3-D problem: the sagittal plane of :class:`LipParams`
+    and the lateral plane, with one step timing for both (immutable).
+
+    Parameters
+    ----------
+    (every :class:`LipParams` field, the sagittal plane), and:
+    w_d : float
+        Desired step width [m]: the periodic gait's lateral CoM swing. The
+        end of a right-stance step is
+        :math:`y_R = (w_d / 2,\; w_d / (2 T_c) \tanh(T_{sd} / 2T_c))` and the
+        end of the next (left-stance) step :math:`y_L = -y_R` (relative to
+        each stance foot, positive to the left).
+    Ly_min, Ly_max : float
+        Bounds of the lateral foothold :math:`L_{y,min} \le p_y \le L_{y,max}`
+        [m]: the swing foot relative to the CoM at touchdown, on its own side
+        (positive to the left for a right stance; mirrored for a left one).
+    W1y, W2y : pair of float
+        Diagonal weights of the lateral end-of-step errors of the current and
+        of the next step, in 1/m^2 and s^2/m^2.
+    Qy : pair of float or None
+        Weights of the sequential lateral least-squares foothold; ``None``
+        means ``Qy = W2y``.
+
+    Attributes
+    ----------
+    y_R : tuple of float
+        The end of a right-stance step of the periodic gait [m, m/s].
+    """
+
+    w_d: float = 0.2
+    Ly_min: float = 0.0
+    Ly_max: float = 0.4
+    W1y: tuple[float, float] = (1.0, 1.0)
+    W2y: tuple[float, float] = (1.0, 1.0)
+    Qy: tuple[float, float] | None = None
+    y_R: tuple[float, float] = field(init=False, repr=False, compare=False)
+    FIELDS: ClassVar[tuple[str, ...]] = PARAM_FIELDS_3D
+    _WEIGHTS: ClassVar[tuple[str, ...]] = _WEIGHT_FIELDS + _WEIGHT_FIELDS_Y
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in _SCALAR_FIELDS_Y:
+            raw = getattr(self, name)
+            if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating, np.integer)):
+                raise ParameterError(name, f"{name} must be a number, got {raw!r}")
+            value = float(raw)
+            if not math.isfinite(value):
+                raise ParameterError(name, f"{name} must be finite, got {value}")
+            object.__setattr__(self, name, value)
+        if self.w_d < 0:
+            raise ParameterError("w_d", f"w_d must be >= 0, got {self.w_d}")
+        if not self.Ly_min < self.Ly_max:
+            raise ParameterError("Ly_min", f"Ly_min must be < Ly_max, got Ly_min={self.Ly_min} "
+                                 f">= Ly_max={self.Ly_max}")
+        for name in _WEIGHT_FIELDS_Y:
+            raw = getattr(self, name)
+            if name == "Qy" and raw is None:
+                continue
+            object.__setattr__(self, name, _as_weight(name, raw))
+        T_c = self.T_c
+        object.__setattr__(self, "y_R", (0.5 * self.w_d, self.w_d / (2.0 * T_c)
+                                         * math.tanh(self.T_sd / (2.0 * T_c))))
+
+    @property
+    def Qy_eff(self) -> tuple[float, float]:
+        """The lateral foothold weights actually used: ``Qy``, or ``W2y``."""
+        return self.W2y if self.Qy is None else self.Qy
+
+    @property
+    def sagittal(self) -> LipParams:
+        """The sagittal plane alone, as a :class:`LipParams`."""
+        return LipParams.from_dict(LipParams.to_dict(self))
+
+    def to_dict(self) -> dict[str, Any]:
+        out = super().to_dict()
+        out.update({name: getattr(self, name) for name in _SCALAR_FIELDS_Y})
+        out["W1y"] = list(self.W1y)
+        out["W2y"] = list(self.W2y)
+        out["Qy"] = None if self.Qy is None else list(self.Qy)
+        return out
+
+    def as_array(self) -> np.ndarray:
+        """Packed float64 vector of the 3-D kernels: :meth:`LipParams.as_array`,
+        then ``[y_R, ydot_R, Ly_min, Ly_max, W1y_y, W1y_v, W2y_y, W2y_v, Qy_y,
+        Qy_v]``."""
+        qy = self.Qy_eff
+        return np.concatenate([super().as_array(), np.array(
+            [self.y_R[0], self.y_R[1], self.Ly_min, self.Ly_max, self.W1y[0], self.W1y[1],
+             self.W2y[0], self.W2y[1], qy[0], qy[1]], dtype=np.float64)])

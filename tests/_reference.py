@@ -95,3 +95,56 @@ def brute_stage2(v1, P: LipParams, n=4001) -> float:
                               method="bounded")
         best = min(best, float(res.fun))
     return best
+
+
+# --- 3-D: sagittal and lateral planes, one timing (docs/solvers.md) -----------
+
+def _plane(p0, v0, T0, T1, Tc, w1, w2, t1, t2, lo, hi, p=None):
+    """One plane's two step errors for durations T0, T1 (broadcast), with the
+    exact W2-weighted foothold clipped to [lo, hi] (or the given p)."""
+    C0, S0 = np.cosh(T0 / Tc), np.sinh(T0 / Tc)
+    e1 = C0 * p0 + Tc * S0 * v0
+    d1 = S0 * p0 / Tc + C0 * v0
+    C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
+    # x_2 = -C1 p + Tc S1 d1, xdot_2 = -S1 p / Tc + C1 d1
+    b0, b1 = Tc * S1 * d1 - t2[0], C1 * d1 - t2[1]
+    if p is None:
+        p = (w2[0] * C1 * b0 + w2[1] * S1 / Tc * b1) / (w2[0] * C1**2 + w2[1] * S1**2 / Tc**2)
+        p = np.clip(p, lo, hi)
+    J = (w1[0] * (e1 - t1[0]) ** 2 + w1[1] * (d1 - t1[1]) ** 2
+         + w2[0] * (b0 - C1 * p) ** 2 + w2[1] * (b1 - S1 * p / Tc) ** 2)
+    return J, p
+
+
+def objective_3d(st, T0, T1, P, px=None, py=None):
+    """The 3-D holistic objective of a right-stance state; with px/py None
+    the exact clipped footholds. Returns (J, px, py)."""
+    x, xd, y, yd = st
+    yR = np.array(P.y_R)
+    Jx, px = _plane(x, xd, T0, T1, P.T_c, P.W1, P.W2, P.x_d, P.x_d, -P.L_max, P.L_max, px)
+    Jy, py = _plane(y, yd, T0, T1, P.T_c, P.W1y, P.W2y, yR, -yR, P.Ly_min, P.Ly_max, py)
+    return Jx + Jy, px, py
+
+
+def brute_holistic_3d(st, P, lo0=0.0, n=401, stance="right"):
+    """Dense (T0, T1) grid with both exact footholds, polished by L-BFGS-B."""
+    s = 1.0 if stance == "right" else -1.0
+    st = (st[0], st[1], s * st[2], s * st[3])
+    T0 = np.linspace(lo0, P.T_max, n)[:, None]
+    T1 = np.linspace(P.T_min, P.T_max, n)[None, :]
+    J, _, _ = objective_3d(st, T0, T1, P)
+    i, j = np.unravel_index(np.argmin(J), J.shape)
+    best = float(J[i, j])
+    if P.T_max > P.T_min:
+        res = minimize(lambda v: float(objective_3d(st, v[0], v[1], P)[0]),
+                       x0=[T0[i, 0], T1[0, j]], method="L-BFGS-B",
+                       bounds=[(lo0, P.T_max), (P.T_min, P.T_max)])
+        best = min(best, float(res.fun))
+    return best
+
+
+def cost_3d(st, T0, T1, px, py, P, stance="right") -> float:
+    s = 1.0 if stance == "right" else -1.0
+    st = (st[0], st[1], s * st[2], s * st[3])
+    return float(objective_3d(st, np.float64(T0), np.float64(T1), P, np.float64(px),
+                              np.float64(s * py))[0])

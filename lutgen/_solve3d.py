@@ -1,0 +1,237 @@
+r"""The 3-D solvers: sagittal and lateral planes with one shared step timing.
+
+Pure numerics: no I/O. The model (docs/solvers.md): for a right stance,
+
+.. math::
+
+    J = \lVert x_1 - x_d \rVert^2_{W_1} + \lVert x_2 - x_d \rVert^2_{W_2}
+      + \lVert y_1 - y_R \rVert^2_{W_{1y}} + \lVert y_2 - y_L \rVert^2_{W_{2y}},
+
+with each plane propagated as the 2-D LIP (eq. X1, X2) over the same
+:math:`T_{s0}`, :math:`T_{s1}`, the lateral targets :math:`y_R` (end of the
+right-stance step) and :math:`y_L = -y_R`, and the bounds
+:math:`\max(T_{min} - t_{elapsed}, 0) \le T_{s0} \le T_{max}`,
+:math:`T_{min} \le T_{s1} \le T_{max}`, :math:`|p_x| \le L_{max}`,
+:math:`L_{y,min} \le p_y \le L_{y,max}`. A left stance is the mirror image:
+``y``, ``ydot`` and ``p_y`` negated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _kernels
+from ._errors import InputError
+from ._params import LipParams3D
+from ._solve import T_s0_lower_bound, T_s0_lower_bounds, as_finite, as_states
+
+__all__ = ["Plan3D", "PlanBatch3D", "as_stances", "plan_cost_3d", "solve_holistic_3d",
+           "solve_holistic_3d_batch", "solve_sequential_3d", "solve_sequential_3d_batch"]
+
+_STANCES = ("right", "left")
+
+
+@dataclass(frozen=True)
+class Plan3D:
+    """One 3-D step-timing plan.
+
+    Attributes
+    ----------
+    T_s0, T_s1 : float
+        Remaining duration of the current step, duration of the next [s].
+    p_x, p_y : float
+        Next foothold relative to the CoM at touchdown, sagittal and lateral
+        (positive to the left) [m].
+    cost : float
+        The 3-D holistic objective of this plan, for either solver.
+    x_end, x_next : tuple of float
+        ``(x, xdot)`` at the end of the current and of the next step [m, m/s].
+    y_end, y_next : tuple of float
+        ``(y, ydot)`` at the same instants, each in its own stance frame.
+    stance : str
+        ``"right"`` or ``"left"``: the current stance foot.
+    """
+
+    T_s0: float
+    T_s1: float
+    p_x: float
+    p_y: float
+    cost: float
+    x_end: tuple[float, float]
+    x_next: tuple[float, float]
+    y_end: tuple[float, float]
+    y_next: tuple[float, float]
+    stance: str
+
+
+@dataclass(frozen=True)
+class PlanBatch3D:
+    """3-D plans for many states; every attribute is an array of shape ``(n,)``.
+
+    Attributes
+    ----------
+    T_s0, T_s1, p_x, p_y, cost : ndarray
+        As in :class:`Plan3D`.
+    """
+
+    T_s0: NDArray[np.float64]
+    T_s1: NDArray[np.float64]
+    p_x: NDArray[np.float64]
+    p_y: NDArray[np.float64]
+    cost: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return int(self.T_s0.shape[0])
+
+
+def _params3d(params: LipParams3D | None) -> LipParams3D:
+    if params is None:
+        return LipParams3D()
+    if not isinstance(params, LipParams3D):
+        raise InputError(f"params must be a LipParams3D, got {type(params).__name__}")
+    return params
+
+
+def _sign(stance: Any) -> float:
+    if stance not in _STANCES:
+        raise InputError(f"stance must be 'right' or 'left', got {stance!r}")
+    return 1.0 if stance == "right" else -1.0
+
+
+def as_stances(stance: str | Sequence[str] | ArrayLike, n: int) -> NDArray[np.float64]:
+    """The mirror sign of each of ``n`` states: +1 for ``"right"``, -1 for
+    ``"left"``; ``stance`` is one string or one per state (:class:`InputError`
+    naming the rows otherwise)."""
+    if isinstance(stance, str):
+        return np.full(n, _sign(stance))
+    try:
+        arr = np.asarray(stance, dtype=object)
+    except (TypeError, ValueError):
+        raise InputError("stance must be 'right', 'left' or one of them per state") from None
+    if arr.shape != (n,):
+        raise InputError(f"stance must be a string or have shape ({n},), got {arr.shape}")
+    right = arr == "right"
+    left = arr == "left"
+    bad = np.flatnonzero(~(right | left))
+    if bad.size:
+        raise InputError(f"stance must be 'right' or 'left'; bad rows: {bad[:10].tolist()}")
+    return np.where(right, 1.0, -1.0)
+
+
+def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
+               params: LipParams3D | None, t_elapsed: float | None, stance: str) -> Plan3D:
+    P = _params3d(params)
+    s = _sign(stance)
+    st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
+                   s * as_finite("ydot", ydot)])
+    lo0 = T_s0_lower_bound(P, t_elapsed)
+    prm = P.as_array()
+    out = np.empty(5)
+    (_kernels.solve_holistic_3d_kernel if holistic
+     else _kernels.solve_sequential_3d_kernel)(st, lo0, prm, out)
+    T0, T1, px, py, J = (float(v) for v in out)
+    x1, v1, x2, v2, y1, w1, y2, w2 = _kernels.end_states_3d(st, T0, T1, px, py, prm)
+    return Plan3D(T_s0=T0, T_s1=T1, p_x=px, p_y=s * py, cost=J, x_end=(x1, v1),
+                  x_next=(x2, v2), y_end=(s * y1, s * w1), y_next=(s * y2, s * w2),
+                  stance=stance)
+
+
+def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
+                t_elapsed: ArrayLike | None, stance: str | Sequence[str]) -> PlanBatch3D:
+    P = _params3d(params)
+    arr = as_states(states, dims=4).copy()
+    n = arr.shape[0]
+    sign = as_stances(stance, n)
+    arr[:, 2:] *= sign[:, None]
+    lo0 = T_s0_lower_bounds(P, t_elapsed, n)
+    out = np.empty((n, 5))
+    _kernels.solve_batch_3d_kernel(arr, lo0, P.as_array(), holistic, out)
+    return PlanBatch3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p_x=out[:, 2].copy(),
+                       p_y=out[:, 3] * sign, cost=out[:, 4].copy())
+
+
+def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
+                      params: LipParams3D | None = None, t_elapsed: float | None = None,
+                      stance: str = "right") -> Plan3D:
+    r"""Global minimiser of the 3-D holistic problem (module docstring).
+
+    Parameters
+    ----------
+    x, xdot : float
+        Sagittal CoM position relative to the stance foot [m] and velocity [m/s].
+    y, ydot : float
+        Lateral CoM position relative to the stance foot (positive to the
+        left) [m] and velocity [m/s].
+    params : LipParams3D, optional
+        Problem parameters; the paper's robot with the lateral defaults.
+    t_elapsed : float or None
+        Time already spent in the current step [s]; as in
+        :func:`lutgen.solve_holistic`.
+    stance : {"right", "left"}
+        The current stance foot; a left stance is solved as the mirror image
+        of a right one.
+
+    Returns
+    -------
+    Plan3D
+        The global optimum over the box (docs/solvers.md: why, and how it is
+        checked against a brute force).
+
+    Raises
+    ------
+    InputError
+        Non-finite state or ``t_elapsed``, negative ``t_elapsed``, an
+        unknown stance.
+
+    Examples
+    --------
+    >>> P = LipParams3D()  # the nominal gait: the start of a right-stance step
+    >>> plan = solve_holistic_3d(-P.x_d[0], P.x_d[1], P.y_R[0], -P.y_R[1], P)
+    >>> round(plan.T_s0, 3), round(plan.p_x, 3), round(plan.p_y, 3)
+    (0.8, 0.271, 0.1)
+    """
+    return _solve_one(True, x, xdot, y, ydot, params, t_elapsed, stance)
+
+
+def solve_sequential_3d(x: float, xdot: float, y: float, ydot: float,
+                        params: LipParams3D | None = None, t_elapsed: float | None = None,
+                        stance: str = "right") -> Plan3D:
+    """The sequential approach in 3-D, each stage exact: stage 1 ``T_s0``
+    minimises both planes' first-step error; stage 2 ``T_s1`` both planes'
+    second-step error with each foothold the ``Q`` / ``Qy``-weighted least
+    squares clipped to its bounds. Arguments as in :func:`solve_holistic_3d`;
+    ``cost`` is the 3-D holistic objective of the plan."""
+    return _solve_one(False, x, xdot, y, ydot, params, t_elapsed, stance)
+
+
+def solve_holistic_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
+                            t_elapsed: ArrayLike | None = None,
+                            stance: str | Sequence[str] = "right") -> PlanBatch3D:
+    """:func:`solve_holistic_3d` for every row of ``states`` (shape ``(n, 4)``:
+    ``x, xdot, y, ydot``); ``t_elapsed`` None, a scalar or one per state;
+    ``stance`` one string or one per state. Equal to the scalar solver to the
+    last bit."""
+    return _solve_many(True, states, params, t_elapsed, stance)
+
+
+def solve_sequential_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
+                              t_elapsed: ArrayLike | None = None,
+                              stance: str | Sequence[str] = "right") -> PlanBatch3D:
+    """:func:`solve_sequential_3d` for every row of ``states`` (shape ``(n, 4)``)."""
+    return _solve_many(False, states, params, t_elapsed, stance)
+
+
+def plan_cost_3d(x: float, xdot: float, y: float, ydot: float, T_s0: float, T_s1: float,
+                 p_x: float, p_y: float, params: LipParams3D | None = None,
+                 stance: str = "right") -> float:
+    """The 3-D holistic objective of an arbitrary plan (for checking solvers)."""
+    P = _params3d(params)
+    s = _sign(stance)
+    st = np.array([float(x), float(xdot), s * float(y), s * float(ydot)])
+    return float(_kernels.plan_cost_3d(st, float(T_s0), float(T_s1), float(p_x),
+                                       s * float(p_y), P.as_array()))

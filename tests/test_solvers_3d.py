@@ -1,0 +1,222 @@
+"""The 3-D solvers (sagittal and lateral planes, one timing) against an
+independent brute force, the 2-D solver and their own mirror symmetry."""
+
+import numpy as np
+import pytest
+from _reference import brute_holistic_3d, cost_3d, objective_3d
+from scipy.optimize import minimize_scalar
+
+from lutgen import (
+    LipParams,
+    LipParams3D,
+    ParameterError,
+    plan_cost_3d,
+    solve_holistic,
+    solve_holistic_3d,
+    solve_holistic_3d_batch,
+    solve_holistic_batch,
+    solve_sequential_3d,
+    solve_sequential_3d_batch,
+)
+
+PARAM_SETS = [
+    LipParams3D(),
+    LipParams3D(W1=(10.0, 1.0), W2=(10.0, 1.0), W1y=(5.0, 0.5), W2y=(20.0, 1.0)),
+    LipParams3D(z_c=0.6, T_sd=0.5, v_d=0.6, T_min=0.3, T_max=1.2, L_max=0.35, w_d=0.15,
+                Ly_min=0.05, Ly_max=0.3, W1=(30.0, 2.0), W2=(5.0, 0.5), W1y=(2.0, 8.0),
+                W2y=(40.0, 1.0)),
+    LipParams3D(z_c=1.2, T_sd=1.0, v_d=-0.4, T_min=0.4, T_max=2.5, L_max=0.7, w_d=0.3,
+                Ly_min=-0.05, Ly_max=0.6, W1=(0.2, 8.0), W2=(40.0, 1.0), W1y=(0.1, 0.1),
+                W2y=(3.0, 30.0), Qy=(1.0, 5.0)),
+]
+
+
+def _random_states(rng, n):
+    return np.column_stack([rng.uniform(-0.5, 0.5, n), rng.uniform(-2.0, 2.0, n),
+                            rng.uniform(-0.2, 0.45, n), rng.uniform(-1.2, 1.2, n)])
+
+
+def test_the_nominal_gait_is_its_own_plan():
+    P = LipParams3D()
+    for solve in (solve_holistic_3d, solve_sequential_3d):
+        s = solve(-P.x_d[0], P.x_d[1], P.y_R[0], -P.y_R[1], P)
+        assert (s.T_s0, s.T_s1, s.p_x, s.p_y) == pytest.approx((0.8, 0.8, P.x_d[0], 0.1),
+                                                               abs=1e-6)
+        assert s.cost < 1e-12
+        assert s.y_end == pytest.approx(P.y_R, abs=1e-9)
+        assert s.y_next == pytest.approx((-P.y_R[0], -P.y_R[1]), abs=1e-9)
+
+
+@pytest.mark.parametrize("k", range(len(PARAM_SETS)))
+@pytest.mark.parametrize("with_elapsed", [False, True])
+def test_holistic_3d_is_global(k, with_elapsed):
+    P = PARAM_SETS[k]
+    rng = np.random.default_rng(300 + k)
+    for st in _random_states(rng, 8):
+        t_el = float(rng.uniform(0, P.T_max)) if with_elapsed else None
+        stance = "right" if rng.random() < 0.5 else "left"
+        lo0 = 0.0 if t_el is None else max(P.T_min - t_el, 0.0)
+        s = solve_holistic_3d(*st, P, t_elapsed=t_el, stance=stance)
+        ref = brute_holistic_3d(st, P, lo0, stance=stance)
+        assert s.cost <= ref * (1 + 1e-9) + 1e-12, (st, t_el, stance, s, ref)
+        # the reported cost is the plan's true cost, and the plan is feasible
+        assert s.cost == pytest.approx(cost_3d(st, s.T_s0, s.T_s1, s.p_x, s.p_y, P, stance),
+                                       rel=1e-12, abs=1e-14)
+        assert lo0 - 1e-12 <= s.T_s0 <= P.T_max + 1e-12
+        assert P.T_min - 1e-12 <= s.T_s1 <= P.T_max + 1e-12
+        assert abs(s.p_x) <= P.L_max + 1e-15
+        sign = 1 if stance == "right" else -1
+        assert P.Ly_min - 1e-15 <= sign * s.p_y <= P.Ly_max + 1e-15
+
+
+def test_left_stance_is_the_mirror_of_right():
+    rng = np.random.default_rng(7)
+    P = PARAM_SETS[1]
+    for st in _random_states(rng, 20):
+        left = solve_holistic_3d(*st, P, stance="left")
+        right = solve_holistic_3d(st[0], st[1], -st[2], -st[3], P, stance="right")
+        assert (left.T_s0, left.T_s1, left.p_x, left.cost) == \
+            (right.T_s0, right.T_s1, right.p_x, right.cost)
+        assert left.p_y == -right.p_y and left.y_end == tuple(-v for v in right.y_end)
+
+
+def test_without_the_lateral_plane_it_is_the_2d_solve():
+    """W1y = W2y -> 0: the lateral plane weighs nothing, and the 3-D plan is
+    the 2-D one."""
+    rng = np.random.default_rng(8)
+    P2 = LipParams(W1=(10.0, 1.0), W2=(10.0, 1.0))
+    P3 = LipParams3D(W1=(10.0, 1.0), W2=(10.0, 1.0), W1y=(1e-20, 1e-20), W2y=(1e-20, 1e-20))
+    st = _random_states(rng, 300)
+    b2 = solve_holistic_batch(st[:, :2], P2)
+    b3 = solve_holistic_3d_batch(st, P3)
+    assert b3.cost == pytest.approx(b2.cost, rel=1e-9, abs=1e-9)
+    same = (np.abs(b3.T_s0 - b2.T_s0) < 1e-6) & (np.abs(b3.T_s1 - b2.T_s1) < 1e-6) & \
+        (np.abs(b3.p_x - b2.p) < 1e-6)
+    assert same.mean() >= 0.98  # the rest are ties between basins of equal cost
+    for i in np.flatnonzero(~same):
+        assert b3.cost[i] == pytest.approx(b2.cost[i], rel=1e-9, abs=1e-9)
+    one = solve_holistic_3d(*st[0], P3)
+    two = solve_holistic(st[0, 0], st[0, 1], P2)
+    assert one.x_end == pytest.approx(two.x_end, abs=1e-6)
+
+
+@pytest.mark.parametrize("k", range(len(PARAM_SETS)))
+def test_sequential_3d_stages_are_exact(k):
+    P = PARAM_SETS[k]
+    Tc = P.T_c
+    rng = np.random.default_rng(400 + k)
+    yR = np.array(P.y_R)
+    for st in _random_states(rng, 10):
+        s = solve_sequential_3d(*st, P)
+
+        def stage1(T0, st=st):
+            C0, S0 = np.cosh(T0 / Tc), np.sinh(T0 / Tc)
+            x1, v1 = C0 * st[0] + Tc * S0 * st[1], S0 * st[0] / Tc + C0 * st[1]
+            y1, w1 = C0 * st[2] + Tc * S0 * st[3], S0 * st[2] / Tc + C0 * st[3]
+            return (P.W1[0] * (x1 - P.x_d[0]) ** 2 + P.W1[1] * (v1 - P.x_d[1]) ** 2
+                    + P.W1y[0] * (y1 - yR[0]) ** 2 + P.W1y[1] * (w1 - yR[1]) ** 2)
+
+        best = min(stage1(t) for t in np.linspace(0, P.T_max, 4001))
+        best = min(best, minimize_scalar(stage1, bounds=(0, P.T_max), method="bounded").fun)
+        assert stage1(s.T_s0) <= best * (1 + 1e-9) + 1e-12
+        v1, w1 = s.x_end[1], s.y_end[1]
+
+        def stage2(T1, v1=v1, w1=w1):
+            C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
+            out = 0.0
+            for d1, t, w2, q, lo, hi in ((v1, P.x_d, P.W2, P.Q_eff, -P.L_max, P.L_max),
+                                         (w1, -yR, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max)):
+                b0, b1 = Tc * S1 * d1 - t[0], C1 * d1 - t[1]
+                p = (q[0] * C1 * b0 + q[1] * S1 / Tc * b1) / (q[0] * C1**2 + q[1] * S1**2
+                                                               / Tc**2)
+                p = min(max(p, lo), hi)
+                out += w2[0] * (b0 - C1 * p) ** 2 + w2[1] * (b1 - S1 * p / Tc) ** 2
+            return out
+
+        best2 = min(stage2(t) for t in np.linspace(P.T_min, P.T_max, 4001))
+        assert stage2(s.T_s1) <= best2 * (1 + 1e-9) + 1e-12
+        # cost is the holistic objective of the plan
+        assert s.cost == pytest.approx(float(objective_3d(st, s.T_s0, s.T_s1, P, s.p_x,
+                                                          s.p_y)[0]), rel=1e-12)
+
+
+def test_holistic_beats_or_equals_sequential():
+    rng = np.random.default_rng(9)
+    st = _random_states(rng, 500)
+    for P in PARAM_SETS:
+        h = solve_holistic_3d_batch(st, P)
+        s = solve_sequential_3d_batch(st, P)
+        assert np.all(h.cost <= s.cost * (1 + 1e-9) + 1e-12)
+
+
+@pytest.mark.parametrize("holistic", [True, False])
+def test_batch_equals_scalar_on_every_row(holistic):
+    rng = np.random.default_rng(10)
+    st = _random_states(rng, 60)
+    t_el = rng.uniform(0, 1.0, 60)
+    stance = np.where(rng.random(60) < 0.5, "right", "left").tolist()
+    P = PARAM_SETS[2]
+    batch = (solve_holistic_3d_batch if holistic else solve_sequential_3d_batch)(
+        st, P, t_el, stance=stance)
+    one = solve_holistic_3d if holistic else solve_sequential_3d
+    for i in range(60):
+        s = one(*st[i], P, t_elapsed=float(t_el[i]), stance=stance[i])
+        assert (batch.T_s0[i], batch.T_s1[i], batch.p_x[i], batch.p_y[i], batch.cost[i]) == \
+            (s.T_s0, s.T_s1, s.p_x, s.p_y, s.cost), i
+        assert plan_cost_3d(*st[i], s.T_s0, s.T_s1, s.p_x, s.p_y, P, stance[i]) == s.cost
+    assert len(solve_holistic_3d_batch(np.empty((0, 4)), P)) == 0
+
+
+@pytest.mark.parametrize("args,kwargs,words", [
+    ((float("nan"), 0, 0, 0), {}, "x must be finite"),
+    ((0, 0, float("inf"), 0), {}, "y must be finite"),
+    ((0, 0, 0, "fast"), {}, "ydot must be a finite number"),
+    ((0, 0, 0, 0), {"stance": "both"}, "stance must be 'right' or 'left'"),
+    ((0, 0, 0, 0), {"stance": None}, "stance must be"),
+    ((0, 0, 0, 0), {"t_elapsed": -0.1}, "t_elapsed must be >= 0"),
+    ((0, 0, 0, 0), {"params": LipParams()}, "params must be a LipParams3D"),
+])
+@pytest.mark.parametrize("solver", [solve_holistic_3d, solve_sequential_3d])
+def test_bad_scalar_input(solver, args, kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        solver(*args, **kwargs)
+
+
+@pytest.mark.parametrize("states,kwargs,words", [
+    (np.zeros((3, 2)), {}, r"shape \(n, 4\)"),
+    ([[0, 0, 0, np.nan]], {}, r"non-finite rows: \[0\]"),
+    (np.zeros((2, 4)), {"stance": ["right"]}, r"stance must be a string or have shape"),
+    (np.zeros((2, 4)), {"stance": ["right", "up"]}, r"bad rows: \[1\]"),
+    (np.zeros((2, 4)), {"stance": "up"}, "stance must be 'right' or 'left'"),
+    (np.zeros((2, 4)), {"t_elapsed": [0.1, -1]}, r"negative rows: \[1\]"),
+])
+def test_bad_batch_input(states, kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        solve_holistic_3d_batch(states, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    ({"Ly_min": 0.4, "Ly_max": 0.4}, "Ly_min"),
+    ({"Ly_min": float("nan")}, "Ly_min"),
+    ({"w_d": -0.1}, "w_d"),
+    ({"w_d": "wide"}, "w_d"),
+    ({"W1y": (0.0, 0.0)}, "W1y"),
+    ({"W2y": (1.0, -1.0)}, "W2y"),
+    ({"Qy": (1.0,)}, "Qy"),
+    ({"T_min": 3.0}, "T_min"),
+])
+def test_bad_params_3d_name_the_field(kwargs, field):
+    with pytest.raises(ParameterError) as exc:
+        LipParams3D(**kwargs)
+    assert exc.value.field == field
+
+
+def test_params_3d_round_trip_and_targets():
+    P = PARAM_SETS[3]
+    assert LipParams3D.from_dict(P.to_dict()) == P
+    assert P.sagittal == LipParams.from_dict({k: v for k, v in P.to_dict().items()
+                                              if k in LipParams.FIELDS})
+    Tc = P.T_c
+    assert P.y_R == pytest.approx((P.w_d / 2, P.w_d / (2 * Tc) * np.tanh(P.T_sd / (2 * Tc))))
+    with pytest.raises(ParameterError, match="unknown parameter"):
+        LipParams3D.from_dict({"w_e": 1.0})
