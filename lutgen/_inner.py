@@ -188,6 +188,62 @@ def _case_coeffs(a: float, b: float, case: int, C1: float, S1: float, wx: float,
 
 
 @njit(cache=CACHE, inline="always")
+def _case_mask(a: float, b: float, C1: float, S1: float, wx: float, wv: float, tx: float,
+               tv: float, plo: float, phi: float, ulo: float, uhi: float, Tc: float) -> int:
+    """Which foothold cases can occur for some ``u`` in ``[ulo, uhi]``: bit 1
+    free, bit 2 at ``phi``, bit 4 at ``plo``. The least-squares foothold is
+    affine in ``xdot_1 = (a u - b/u) / T_c``, which has at most one extremum
+    in ``u`` (at ``u^2 = -b/a``), so its range over the interval is exact."""
+    u = ulo
+    pa = p_ls_to((a * u - b / u) / Tc, C1, S1, wx, wv, tx, tv, Tc)
+    u = uhi
+    pb = p_ls_to((a * u - b / u) / Tc, C1, S1, wx, wv, tx, tv, Tc)
+    pmin = min(pa, pb)
+    pmax = max(pa, pb)
+    if a * b < 0.0:
+        u = math.sqrt(-b / a)
+        if ulo < u < uhi:
+            pc = p_ls_to((a * u - b / u) / Tc, C1, S1, wx, wv, tx, tv, Tc)
+            pmin = min(pmin, pc)
+            pmax = max(pmax, pc)
+    mask = 0
+    if pmax >= plo and pmin <= phi:
+        mask |= 1
+    if pmax > phi:
+        mask |= 2
+    if pmin < plo:
+        mask |= 4
+    return mask
+
+
+# The order of the case pairs of _inner3d: (p_x case, p_y case).
+_CX = (0, 0, 0, 1, 2, 1, 1, 2, 2)
+_CY = (0, 1, 2, 0, 0, 1, 2, 1, 2)
+
+
+@njit(cache=CACHE, inline="always")
+def _relaxed3_u(ax: float, bx: float, ay: float, by: float, u: float, C1: float, S1: float,
+                kx: float, vxs: float, ky: float, vys: float,
+                prm: np.ndarray) -> tuple[float, float]:
+    """At ``u``: the objective with the sagittal foothold unbounded (the
+    lateral one exact), and with the lateral one unbounded (the sagittal one
+    exact)."""
+    Tc = prm[TC]
+    x1 = ax * u + bx / u
+    v1 = (ax * u - bx / u) / Tc
+    y1 = ay * u + by / u
+    w1 = (ay * u - by / u) / Tc
+    first = (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
+             + prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2)
+    px, py = footholds_3d(v1, w1, C1, S1, prm, False)
+    x2, v2 = propagate(-px, v1, C1, S1, Tc)
+    y2, w2 = propagate(-py, w1, C1, S1, Tc)
+    ex = prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2
+    ey = prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2
+    return first + kx * (v1 - vxs) ** 2 + ey, first + ex + ky * (w1 - vys) ** 2
+
+
+@njit(cache=CACHE, inline="always")
 def _cost3_u(ax: float, bx: float, ay: float, by: float, u: float, C1: float, S1: float,
              prm: np.ndarray) -> float:
     """The 3-D objective at ``u = exp(T_s0/T_c)`` for fixed ``T_s1``, with
@@ -213,8 +269,13 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     with ``T_s1`` and each plane's foothold case (free, upper, lower bound)
     fixed, every residual is ``alpha u + beta/u + gamma``, so each of the 9
     case pairs is a quartic whose stationary points are isolated exactly.
-    The free pair is the relaxation: if its minimiser has both footholds
-    within their bounds it is optimal and the others are skipped.
+    Two relaxations cut the work: with ``p_x`` unbounded (the pairs with
+    ``p_x`` free), and with ``p_y`` unbounded; if a relaxation's minimiser
+    has its relaxed foothold within the bounds, it is feasible, hence
+    optimal, and the remaining pairs are skipped. A case a
+    plane's foothold cannot take for any ``T_s0`` of the interval is skipped
+    too (:func:`_case_mask`): the candidates of the cases that remain hold
+    every minimiser.
     """
     Tc = prm[TC]
     T_max = prm[TMAX]
@@ -238,11 +299,41 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     if J < best_J:
         best_J = J
         best_u = uhi
-    relaxed_done = False
-    for cx in range(3):
-        for cy in range(3):
-            if relaxed_done:
-                break
+    mx = _case_mask(ax, bx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], -L, L, ulo, uhi,
+                    Tc)
+    my = _case_mask(ay, by, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], prm[LYMIN],
+                    prm[LYMAX], ulo, uhi, Tc)
+    # the relaxations: one plane's foothold (or both) unbounded, its next-step
+    # error then k (xdot_1 - v*)^2
+    Dx = prm[W2X] * C1 * C1 + prm[W2V] * S1 * S1 / (Tc * Tc)
+    kx = prm[W2X] * prm[W2V] / Dx
+    vxs = C1 * prm[VD] - S1 * prm[XD] / Tc
+    Dy = prm[W2YX] * C1 * C1 + prm[W2YV] * S1 * S1 / (Tc * Tc)
+    ky = prm[W2YX] * prm[W2YV] / Dy
+    vys = C1 * (-prm[VYR]) - S1 * (-prm[YR]) / Tc
+    # their minimisers so far, among the candidates of their case pairs
+    xr_J = np.inf
+    xr_u = ulo
+    yr_J = np.inf
+    yr_u = ulo
+    for e in range(2):  # the interval's ends are candidates of every problem
+        u = ulo if e == 0 else uhi
+        Jx, Jy = _relaxed3_u(ax, bx, ay, by, u, C1, S1, kx, vxs, ky, vys, prm)
+        if Jx < xr_J:
+            xr_J = Jx
+            xr_u = u
+        if Jy < yr_J:
+            yr_J = Jy
+            yr_u = u
+    done = False
+    # case pairs: first those with p_x free (the sagittal relaxation), then p_y
+    # free (the lateral one), then the rest
+    for k in range(9):
+        cx = _CX[k]
+        cy = _CY[k]
+        if done:
+            break
+        if (mx >> cx) & 1 and (my >> cy) & 1:
             a2 = _case_coeffs(ax, bx, cx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], -L, L,
                               Tc)
             b2 = _case_coeffs(ay, by, cy, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR],
@@ -255,33 +346,29 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
                 if J < best_J:
                     best_J = J
                     best_u = u
-            if cx == 0 and cy == 0:
-                # the relaxation's minimiser over [ulo, uhi], by its own objective
-                r_u = ulo
-                r_J = np.inf
-                for i in range(n + 2):
-                    u = ulo if i == n else (uhi if i == n + 1 else (ua if i == 0 else ub))
-                    v1 = (ax * u - bx / u) / Tc
-                    w1 = (ay * u - by / u) / Tc
-                    x1 = ax * u + bx / u
-                    y1 = ay * u + by / u
-                    Jr = (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
-                          + prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2
-                          + a2[0] * u * u + a2[1] / (u * u) + a2[2] * u + a2[3] / u
-                          + b2[0] * u * u + b2[1] / (u * u) + b2[2] * u + b2[3] / u)
-                    if Jr < r_J:
-                        r_J = Jr
-                        r_u = u
-                v1 = (ax * r_u - bx / r_u) / Tc
-                w1 = (ay * r_u - by / r_u) / Tc
-                px = p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)
-                py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
-                if abs(px) <= L and prm[LYMIN] <= py <= prm[LYMAX]:
-                    # feasible for the bounded problem: optimal, and the case
-                    # pairs with a bound need not be solved
-                    best_u = r_u
-                    best_J = _cost3_u(ax, bx, ay, by, r_u, C1, S1, prm)
-                    relaxed_done = True
+                if cx == 0 or cy == 0:
+                    Jx, Jy = _relaxed3_u(ax, bx, ay, by, u, C1, S1, kx, vxs, ky, vys, prm)
+                    if cx == 0 and Jx < xr_J:
+                        xr_J = Jx
+                        xr_u = u
+                    if cy == 0 and Jy < yr_J:
+                        yr_J = Jy
+                        yr_u = u
+        # after the last pair of a relaxation: if its minimiser has the relaxed
+        # foothold within the bounds, it is feasible, hence optimal
+        if k == 2 and mx & 1:
+            v1 = (ax * xr_u - bx / xr_u) / Tc
+            if abs(p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)) <= L:
+                best_u = xr_u
+                best_J = _cost3_u(ax, bx, ay, by, xr_u, C1, S1, prm)
+                done = True
+        if k == 4 and my & 1 and not done:
+            w1 = (ay * yr_u - by / yr_u) / Tc
+            py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
+            if prm[LYMIN] <= py <= prm[LYMAX]:
+                best_u = yr_u
+                best_J = _cost3_u(ax, bx, ay, by, yr_u, C1, S1, prm)
+                done = True
     v1 = (ax * best_u - bx / best_u) / Tc
     w1 = (ay * best_u - by / best_u) / Tc
     px, py = footholds_3d(v1, w1, C1, S1, prm, False)

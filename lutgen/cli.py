@@ -11,7 +11,7 @@ import json
 import sys
 from collections.abc import Sequence
 
-from ._errors import LutError
+from ._errors import InputError, LutError
 from ._params import LipParams
 from ._solve import solve_holistic, solve_sequential
 
@@ -74,6 +74,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         from ._config import load_config
 
         params = load_config(args.config).params
+    if (args.y is None) != (args.ydot is None):
+        raise InputError("give both --y and --ydot for a 3-D solve, or neither")
+    if args.y is not None:
+        return _solve_3d(args, params)
+    if args.stance is not None:
+        raise InputError("--stance needs --y and --ydot (a 3-D solve)")
     solver = solve_holistic if args.approach == "holistic" else solve_sequential
     plan = solver(args.x, args.xdot, params, t_elapsed=args.t_elapsed)
     if args.json:
@@ -91,6 +97,35 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"  cost = {plan.cost:.6g}")
         for label, (xe, ve) in (("current", plan.x_end), ("next", plan.x_next)):
             print(f"  end of {label + ' step:':14s} x = {xe:+.4f} m, xdot = {ve:+.4f} m/s")
+    return 0
+
+
+def _solve_3d(args: argparse.Namespace, params: LipParams) -> int:
+    from ._params import LipParams3D
+    from ._solve3d import solve_holistic_3d, solve_sequential_3d
+
+    P = LipParams3D(**{k: v for k, v in params.to_dict().items()
+                       if k not in ("W1", "W2", "Q")}, W1=params.W1, W2=params.W2, Q=params.Q)
+    stance = args.stance or "right"
+    solver = solve_holistic_3d if args.approach == "holistic" else solve_sequential_3d
+    plan = solver(args.x, args.xdot, args.y, args.ydot, P, t_elapsed=args.t_elapsed,
+                  stance=stance)
+    if args.json:
+        print(json.dumps({
+            "approach": args.approach, "x": args.x, "xdot": args.xdot, "y": args.y,
+            "ydot": args.ydot, "stance": stance, "t_elapsed": args.t_elapsed,
+            "T_s0": plan.T_s0, "T_s1": plan.T_s1, "p_x": plan.p_x, "p_y": plan.p_y,
+            "cost": plan.cost, "x_end": list(plan.x_end), "x_next": list(plan.x_next),
+            "y_end": list(plan.y_end), "y_next": list(plan.y_next)}))
+        return 0
+    print(f"{args.approach} 3-D plan for x = {args.x:g} m, xdot = {args.xdot:g} m/s, "
+          f"y = {args.y:g} m, ydot = {args.ydot:g} m/s, {stance} stance"
+          + ("" if args.t_elapsed is None else f", t_elapsed = {args.t_elapsed:g} s"))
+    print(f"  T_s0 = {plan.T_s0:.4f} s   (remaining duration of the current step)")
+    print(f"  T_s1 = {plan.T_s1:.4f} s   (duration of the next step)")
+    print(f"  p_x  = {plan.p_x:+.4f} m   (next foothold relative to the CoM, forward)")
+    print(f"  p_y  = {plan.p_y:+.4f} m   (next foothold relative to the CoM, to the left)")
+    print(f"  cost = {plan.cost:.6g}")
     return 0
 
 
@@ -115,6 +150,14 @@ def build_parser() -> argparse.ArgumentParser:
                    "max(T_min - t_elapsed, 0). Default: the paper's scan bound T_s0 >= 0")
     p.add_argument("--config", default=None, metavar="CONFIG.toml",
                    help="take the [params] of a table config instead of the paper's")
+    p.add_argument("--y", type=_finite, default=None, metavar="Y",
+                   help="lateral CoM position relative to the stance foot, positive to the "
+                   "left [m]: solve the 3-D problem (both planes, one timing; the lateral "
+                   "defaults of LipParams3D) with --ydot")
+    p.add_argument("--ydot", type=_finite, default=None, metavar="YDOT",
+                   help="lateral CoM velocity [m/s] (with --y)")
+    p.add_argument("--stance", choices=["right", "left"], default=None,
+                   help="the current stance foot of a 3-D solve (default right)")
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
     p.set_defaults(func=_cmd_solve)
 

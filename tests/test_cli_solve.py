@@ -53,3 +53,31 @@ def test_solve_with_a_config(tmp_path, capsys):
     assert "params.L_max" in capsys.readouterr().err
     assert main(["solve", "0", "0", "--config", str(tmp_path / "none.toml")]) == 2
     assert "cannot read config" in capsys.readouterr().err
+
+
+def test_solve_3d(capsys):
+    assert main(["solve", "-0.2711", "1.0", "--y", "0.1", "--ydot", "-0.2659", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["stance"] == "right" and out["p_y"] == pytest.approx(0.1, abs=1e-3)
+    assert main(["solve", "0.1", "0.3", "--y", "-0.05", "--ydot", "0.2", "--stance", "left",
+                 "--approach", "sequential"]) == 0
+    text = capsys.readouterr().out
+    assert "sequential 3-D plan" in text and "left stance" in text and "p_y" in text
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["solve", "0", "0", "--y", "0.1"], "give both --y and --ydot"),
+    (["solve", "0", "0", "--stance", "left"], "--stance needs --y and --ydot"),
+])
+def test_solve_3d_bad_options(argv, words, capsys):
+    assert main(argv) == 2
+    assert words in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["solve", "0", "0", "--y", "nan", "--ydot", "0"],
+                                  ["solve", "0", "0", "--y", "0", "--ydot", "0",
+                                   "--stance", "middle"]])
+def test_solve_3d_bad_values_are_usage_errors(argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
