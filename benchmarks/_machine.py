@@ -1,9 +1,12 @@
-"""The machine line every benchmark prints."""
+"""The machine line every benchmark prints, and a timer."""
 
 from __future__ import annotations
 
 import os
 import platform
+import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -21,3 +24,10 @@ def describe() -> str:
         pass
     return (f"machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
             f"numpy {np.__version__}")
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
+    """``fn()`` and its wall time [s]."""
+    t = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t

@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 # the script's folder is on sys.path when it is run as a script
-from _machine import describe
+from _machine import describe, timed
 from scipy.optimize import Bounds, minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -63,12 +62,6 @@ def _scipy_solve(method: str, x: float, xd: float, P: LipParams) -> tuple[float,
     return float(v[0]), float(v[1]), float(v[2])
 
 
-def _timed(fn):  # type: ignore[no-untyped-def]
-    t = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - t
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -96,16 +89,16 @@ def main() -> None:
     times: dict[str, float] = {}
     for name, batch in (("holistic", solve_holistic_batch), ("sequential",
                                                              solve_sequential_batch)):
-        b, t = _timed(lambda batch=batch: batch(st, P))
+        b, t = timed(lambda batch=batch: batch(st, P))
         plans[f"lutgen solve_{name}_batch"] = np.column_stack([b.T_s0, b.T_s1, b.p])
         times[f"lutgen solve_{name}_batch"] = t / n
     m = min(n, 5000)
     for name, one in (("holistic", solve_holistic), ("sequential", solve_sequential)):
-        res, t = _timed(lambda one=one: [one(x, xd, P) for x, xd in st[:m]])
+        res, t = timed(lambda one=one: [one(x, xd, P) for x, xd in st[:m]])
         plans[f"lutgen solve_{name} (scalar)"] = np.array([[s.T_s0, s.T_s1, s.p] for s in res])
         times[f"lutgen solve_{name} (scalar)"] = t / m
     for method in ("SLSQP", "trust-constr"):
-        res, t = _timed(lambda method=method: [_scipy_solve(method, x, xd, P)
+        res, t = timed(lambda method=method: [_scipy_solve(method, x, xd, P)
                                                for x, xd in st[:k]])
         plans[f"scipy minimize {method}"] = np.array(res)
         times[f"scipy minimize {method}"] = t / k

@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 # the script's folder is on sys.path when it is run as a script
-from _machine import describe
+from _machine import describe, timed
 from scipy.optimize import Bounds, minimize
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -58,12 +57,6 @@ def _slsqp(st: np.ndarray, stance: str, P: LipParams3D) -> tuple[float, ...]:
     return float(v[0]), float(v[1]), float(v[2]), float(s * v[3])
 
 
-def _timed(fn):  # type: ignore[no-untyped-def]
-    t = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - t
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -89,17 +82,17 @@ def main() -> None:
     times: dict[str, float] = {}
     for name, batch in (("holistic", solve_holistic_3d_batch),
                         ("sequential", solve_sequential_3d_batch)):
-        b, t = _timed(lambda batch=batch: batch(st, P, stance=stance.tolist()))
+        b, t = timed(lambda batch=batch: batch(st, P, stance=stance.tolist()))
         plans[f"lutgen solve_{name}_3d_batch"] = np.column_stack([b.T_s0, b.T_s1, b.p_x, b.p_y])
         times[f"lutgen solve_{name}_3d_batch"] = t / n
     m = min(n, 5000)
     for name, one in (("holistic", solve_holistic_3d), ("sequential", solve_sequential_3d)):
-        res, t = _timed(lambda one=one: [one(*row, P, stance=s)
+        res, t = timed(lambda one=one: [one(*row, P, stance=s)
                                          for row, s in zip(st[:m], stance[:m], strict=True)])
         plans[f"lutgen solve_{name}_3d (scalar)"] = np.array([[r.T_s0, r.T_s1, r.p_x, r.p_y]
                                                               for r in res])
         times[f"lutgen solve_{name}_3d (scalar)"] = t / m
-    res, t = _timed(lambda: [_slsqp(row, s, P) for row, s in zip(st[:k], stance[:k],
+    res, t = timed(lambda: [_slsqp(row, s, P) for row, s in zip(st[:k], stance[:k],
                                                                  strict=True)])
     plans["scipy minimize SLSQP"] = np.array(res)
     times["scipy minimize SLSQP"] = t / k

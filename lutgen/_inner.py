@@ -47,6 +47,16 @@ from ._lip import (
 from ._roots import _quartic_minima
 
 
+@njit(cache=CACHE, inline="always")
+def _T0_of(u: float, ulo: float, uhi: float, lo0: float, T_max: float, Tc: float) -> float:
+    """``T_s0`` of ``u = exp(T_s0/T_c)``, the interval's ends exactly."""
+    if u == ulo:
+        return lo0
+    if u == uhi:
+        return T_max
+    return min(max(Tc * math.log(u), lo0), T_max)
+
+
 @njit(cache=CACHE)
 def inner_T0(x: float, xd: float, T1: float, lo0: float,
              prm: np.ndarray) -> tuple[float, float, float]:
@@ -130,11 +140,7 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
     v1 = (a * best_u - b / best_u) / Tc
     x2, v2 = propagate(-_foothold(v1, C1, S1, w2x, w2v, prm), v1, C1, S1, Tc)
     dH = 2.0 * w2x * (x2 - prm[XD]) * v2 + 2.0 * w2v * (v2 - prm[VD]) * x2 / (Tc * Tc)
-    if best_u == ulo:
-        return best_J, lo0, dH
-    if best_u == uhi:
-        return best_J, T_max, dH
-    return best_J, min(max(Tc * math.log(best_u), lo0), T_max), dH
+    return best_J, _T0_of(best_u, ulo, uhi, lo0, T_max, Tc), dH
 
 
 @njit(cache=CACHE)
@@ -377,11 +383,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     dH = (2.0 * prm[W2X] * (x2 - prm[XD]) * v2 + 2.0 * prm[W2V] * (v2 - prm[VD]) * x2 / (Tc * Tc)
           + 2.0 * prm[W2YX] * (y2 + prm[YR]) * w2
           + 2.0 * prm[W2YV] * (w2 + prm[VYR]) * y2 / (Tc * Tc))
-    if best_u == ulo:
-        return best_J, lo0, dH
-    if best_u == uhi:
-        return best_J, T_max, dH
-    return best_J, min(max(Tc * math.log(best_u), lo0), T_max), dH
+    return best_J, _T0_of(best_u, ulo, uhi, lo0, T_max, Tc), dH
 
 
 @njit(cache=CACHE)

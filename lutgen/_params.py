@@ -44,6 +44,16 @@ def _as_weight(name: str, value: Any) -> tuple[float, float]:
     return (pair[0], pair[1])
 
 
+def _as_number(name: str, raw: Any) -> float:
+    """A finite number as float, or a :class:`ParameterError` naming ``name``."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating, np.integer)):
+        raise ParameterError(name, f"{name} must be a number, got {raw!r}")
+    value = float(raw)
+    if not math.isfinite(value):
+        raise ParameterError(name, f"{name} must be finite, got {value}")
+    return value
+
+
 @dataclass(frozen=True)
 class LipParams:
     r"""Robot and gait parameters of the step-timing problem (immutable).
@@ -101,13 +111,7 @@ class LipParams:
 
     def __post_init__(self) -> None:
         for name in _SCALAR_FIELDS:
-            raw = getattr(self, name)
-            if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating, np.integer)):
-                raise ParameterError(name, f"{name} must be a number, got {raw!r}")
-            value = float(raw)
-            if not math.isfinite(value):
-                raise ParameterError(name, f"{name} must be finite, got {value}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, _as_number(name, getattr(self, name)))
         for name, rule in (
             ("z_c", self.z_c > 0),
             ("g", self.g > 0),
@@ -230,13 +234,7 @@ class LipParams3D(LipParams):
     def __post_init__(self) -> None:
         super().__post_init__()
         for name in _SCALAR_FIELDS_Y:
-            raw = getattr(self, name)
-            if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating, np.integer)):
-                raise ParameterError(name, f"{name} must be a number, got {raw!r}")
-            value = float(raw)
-            if not math.isfinite(value):
-                raise ParameterError(name, f"{name} must be finite, got {value}")
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, _as_number(name, getattr(self, name)))
         if self.w_d < 0:
             raise ParameterError("w_d", f"w_d must be >= 0, got {self.w_d}")
         if not self.Ly_min < self.Ly_max:
