@@ -164,7 +164,19 @@ class LipParams:
         return cls(**kwargs)
 
     def as_array(self) -> np.ndarray:
-        """Packed float64 vector that the compiled kernels take.
+        """Packed float64 vector that the compiled kernels take (a fresh copy;
+        packed once, since a scalar solve at 1 kHz should not pay for it).
+
+        Layout: see :meth:`_pack`.
+        """
+        packed: np.ndarray | None = self.__dict__.get("_packed")
+        if packed is None:
+            packed = self._pack()
+            object.__setattr__(self, "_packed", packed)
+        return packed.copy()
+
+    def _pack(self) -> np.ndarray:
+        """The packed vector of :meth:`as_array`.
 
         Layout: ``[T_c, x_d, v_d, T_min, T_max, L_max, W1x, W1v, W2x, W2v, Qx, Qv,
         T_sd]``.
@@ -267,11 +279,11 @@ class LipParams3D(LipParams):
         out["Qy"] = None if self.Qy is None else list(self.Qy)
         return out
 
-    def as_array(self) -> np.ndarray:
-        """Packed float64 vector of the 3-D kernels: :meth:`LipParams.as_array`,
+    def _pack(self) -> np.ndarray:
+        """Packed float64 vector of the 3-D kernels: :meth:`LipParams._pack`,
         then ``[y_R, ydot_R, Ly_min, Ly_max, W1y_y, W1y_v, W2y_y, W2y_v, Qy_y,
         Qy_v]``."""
         qy = self.Qy_eff
-        return np.concatenate([super().as_array(), np.array(
+        return np.concatenate([super()._pack(), np.array(
             [self.y_R[0], self.y_R[1], self.Ly_min, self.Ly_max, self.W1y[0], self.W1y[1],
              self.W2y[0], self.W2y[1], qy[0], qy[1]], dtype=np.float64)])
