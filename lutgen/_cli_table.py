@@ -52,10 +52,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
         print(f"  grid {name}: {ax['num']} points from {ax['min']} to {ax['max']} (step {step:g})")
     print(f"  chunks: {attrs['chunks']}")
     if t.complete:
-        flag = read_table(args.table, ("flag",)).arrays["flag"]
         bits = attrs["flag_rule"]["bits"]
-        shares = ", ".join(f"{k} {100 * np.mean(flag & v > 0):.2f}%" for k, v in bits.items())
-        print(f"  cells flagged: {100 * np.mean(flag > 0):.2f}% ({shares})")
+        names = ["flag"] + (["face_flag"] if "t_elapsed" in attrs["grid"] else [])
+        flags = read_table(args.table, names).arrays
+        for name, label in (("flag", "cells flagged"),
+                            ("face_flag", "face t_elapsed = T_min (queries without one)")):
+            if name in flags:
+                f = flags[name]
+                shares = ", ".join(f"{k} {100 * np.mean(f & v > 0):.2f}%" for k, v in bits.items())
+                print(f"  {label}: {100 * np.mean(f > 0):.2f}% ({shares})")
     prov = attrs.get("provenance", {})
     print("  provenance: " + ", ".join(f"{k} {v}" for k, v in prov.items()))
     print(f"  config_hash: {attrs['config_hash']}")
