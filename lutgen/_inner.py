@@ -230,10 +230,10 @@ _CY = (0, 1, 2, 0, 0, 1, 2, 1, 2)
 @njit(cache=CACHE, inline="always")
 def _relaxed3_u(ax: float, bx: float, ay: float, by: float, u: float, C1: float, S1: float,
                 kx: float, vxs: float, ky: float, vys: float,
-                prm: np.ndarray) -> tuple[float, float]:
+                prm: np.ndarray) -> tuple[float, float, float]:
     """At ``u``: the objective with the sagittal foothold unbounded (the
-    lateral one exact), and with the lateral one unbounded (the sagittal one
-    exact)."""
+    lateral one exact), with the lateral one unbounded (the sagittal one
+    exact), and with both unbounded."""
     Tc = prm[TC]
     x1 = ax * u + bx / u
     v1 = (ax * u - bx / u) / Tc
@@ -246,7 +246,9 @@ def _relaxed3_u(ax: float, bx: float, ay: float, by: float, u: float, C1: float,
     y2, w2 = propagate(-py, w1, C1, S1, Tc)
     ex = prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2
     ey = prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2
-    return first + kx * (v1 - vxs) ** 2 + ey, first + ex + ky * (w1 - vys) ** 2
+    rx = kx * (v1 - vxs) ** 2
+    ry = ky * (w1 - vys) ** 2
+    return first + rx + ey, first + ex + ry, first + rx + ry
 
 
 @njit(cache=CACHE, inline="always")
@@ -322,15 +324,20 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     xr_u = ulo
     yr_J = np.inf
     yr_u = ulo
+    fr_J = np.inf
+    fr_u = ulo
     for e in range(2):  # the interval's ends are candidates of every problem
         u = ulo if e == 0 else uhi
-        Jx, Jy = _relaxed3_u(ax, bx, ay, by, u, C1, S1, kx, vxs, ky, vys, prm)
+        Jx, Jy, Jf = _relaxed3_u(ax, bx, ay, by, u, C1, S1, kx, vxs, ky, vys, prm)
         if Jx < xr_J:
             xr_J = Jx
             xr_u = u
         if Jy < yr_J:
             yr_J = Jy
             yr_u = u
+        if Jf < fr_J:
+            fr_J = Jf
+            fr_u = u
     done = False
     # case pairs: first those with p_x free (the sagittal relaxation), then p_y
     # free (the lateral one), then the rest
@@ -353,16 +360,28 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
                     best_J = J
                     best_u = u
                 if cx == 0 or cy == 0:
-                    Jx, Jy = _relaxed3_u(ax, bx, ay, by, u, C1, S1, kx, vxs, ky, vys, prm)
+                    Jx, Jy, Jf = _relaxed3_u(ax, bx, ay, by, u, C1, S1, kx, vxs, ky, vys, prm)
                     if cx == 0 and Jx < xr_J:
                         xr_J = Jx
                         xr_u = u
                     if cy == 0 and Jy < yr_J:
                         yr_J = Jy
                         yr_u = u
+                    if k == 0 and Jf < fr_J:
+                        fr_J = Jf
+                        fr_u = u
         # after the last pair of a relaxation: if its minimiser has the relaxed
-        # foothold within the bounds, it is feasible, hence optimal
-        if k == 2 and mx & 1:
+        # foothold(s) within the bounds, it is feasible, hence optimal
+        if k == 0 and mx & 1 and my & 1:
+            v1 = (ax * fr_u - bx / fr_u) / Tc
+            w1 = (ay * fr_u - by / fr_u) / Tc
+            px = p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)
+            py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
+            if abs(px) <= L and prm[LYMIN] <= py <= prm[LYMAX]:
+                best_u = fr_u
+                best_J = _cost3_u(ax, bx, ay, by, fr_u, C1, S1, prm)
+                done = True
+        if k == 2 and mx & 1 and not done:
             v1 = (ax * xr_u - bx / xr_u) / Tc
             if abs(p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)) <= L:
                 best_u = xr_u
