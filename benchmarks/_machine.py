@@ -26,8 +26,13 @@ def describe() -> str:
             f"numpy {np.__version__}")
 
 
-def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
-    """``fn()`` and its wall time [s]."""
-    t = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - t
+def timed(fn: Callable[[], Any], repeat: int = 1) -> tuple[Any, float]:
+    """``fn()`` and its best wall time over ``repeat`` runs [s] (the best: a
+    shared machine only ever adds time)."""
+    best = float("inf")
+    out = None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return out, best

@@ -13,6 +13,7 @@ L-BFGS-B; it shares no code with lutgen): the share of states where the
 plan's cost exceeds the brute-force optimum by more than 1e-9 relative,
 1e-6 relative, and 1% + 1e-3. The sequential rows are also scored against
 brute forces of their own two stages (4001-point grids polished by Brent).
+lutgen's times are the best of 3 runs; scipy's are of one.
 """
 
 from __future__ import annotations
@@ -89,12 +90,12 @@ def main() -> None:
     times: dict[str, float] = {}
     for name, batch in (("holistic", solve_holistic_batch), ("sequential",
                                                              solve_sequential_batch)):
-        b, t = timed(lambda batch=batch: batch(st, P))
+        b, t = timed(lambda batch=batch: batch(st, P), 3)
         plans[f"lutgen solve_{name}_batch"] = np.column_stack([b.T_s0, b.T_s1, b.p])
         times[f"lutgen solve_{name}_batch"] = t / n
     m = min(n, 5000)
     for name, one in (("holistic", solve_holistic), ("sequential", solve_sequential)):
-        res, t = timed(lambda one=one: [one(x, xd, P) for x, xd in st[:m]])
+        res, t = timed(lambda one=one: [one(x, xd, P) for x, xd in st[:m]], 3)
         plans[f"lutgen solve_{name} (scalar)"] = np.array([[s.T_s0, s.T_s1, s.p] for s in res])
         times[f"lutgen solve_{name} (scalar)"] = t / m
     for method in ("SLSQP", "trust-constr"):

@@ -12,7 +12,7 @@ the first K states are scored against the brute force of
 tests/_reference.py (a 401 x 401 grid over (T_s0, T_s1) with both exact
 footholds, polished by L-BFGS-B; no code shared with lutgen): the share
 whose cost exceeds it by more than 1e-9 relative, 1e-6 relative, and
-1% + 1e-3.
+1% + 1e-3. Times are the best of 3 runs (a shared machine only adds time).
 """
 
 from __future__ import annotations
@@ -82,18 +82,18 @@ def main() -> None:
     times: dict[str, float] = {}
     for name, batch in (("holistic", solve_holistic_3d_batch),
                         ("sequential", solve_sequential_3d_batch)):
-        b, t = timed(lambda batch=batch: batch(st, P, stance=stance.tolist()))
+        b, t = timed(lambda batch=batch: batch(st, P, stance=stance.tolist()), 3)
         plans[f"lutgen solve_{name}_3d_batch"] = np.column_stack([b.T_s0, b.T_s1, b.p_x, b.p_y])
         times[f"lutgen solve_{name}_3d_batch"] = t / n
     m = min(n, 5000)
     for name, one in (("holistic", solve_holistic_3d), ("sequential", solve_sequential_3d)):
         res, t = timed(lambda one=one: [one(*row, P, stance=s)
-                                         for row, s in zip(st[:m], stance[:m], strict=True)])
+                                        for row, s in zip(st[:m], stance[:m], strict=True)], 3)
         plans[f"lutgen solve_{name}_3d (scalar)"] = np.array([[r.T_s0, r.T_s1, r.p_x, r.p_y]
                                                               for r in res])
         times[f"lutgen solve_{name}_3d (scalar)"] = t / m
     res, t = timed(lambda: [_slsqp(row, s, P) for row, s in zip(st[:k], stance[:k],
-                                                                 strict=True)])
+                                                                 strict=True)], 3)
     plans["scipy minimize SLSQP"] = np.array(res)
     times["scipy minimize SLSQP"] = t / k
 

@@ -67,8 +67,9 @@ from ._search import _search_T1_stage2, search_T1_holistic
 __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_states",
            "end_states_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
            "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel", "search_T1_holistic",
-           "solve_batch_3d_kernel", "solve_batch_kernel", "solve_holistic_3d_kernel",
-           "solve_holistic_kernel", "solve_sequential_3d_kernel", "solve_sequential_kernel",
+           "solve_3d_one_kernel", "solve_batch_3d_kernel", "solve_batch_kernel",
+           "solve_holistic_3d_kernel", "solve_holistic_kernel", "solve_sequential_3d_kernel",
+           "solve_sequential_kernel",
            "stage1_T0"]
 
 # Outer T_s1 grid of the holistic solve: an 801-point grid finds no better
@@ -188,3 +189,18 @@ def plan_cost_3d_batch_kernel(states: np.ndarray, plans: np.ndarray, prm: np.nda
     for i in range(states.shape[0]):
         out[i] = plan_cost_3d(states[i], plans[i, 0], plans[i, 1], plans[i, 2], plans[i, 3],
                               prm)
+
+
+@njit(cache=CACHE)
+def solve_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, holistic: bool,
+                        out: np.ndarray) -> None:
+    """One 3-D plan and its end states in one compiled call (a scalar solve
+    pays numba's dispatch once): out[0:5] as the solve kernels, out[5:13]
+    the ends of both steps in both planes (:func:`end_states_3d`)."""
+    if holistic:
+        solve_holistic_3d_kernel(st, lo0, prm, out)
+    else:
+        solve_sequential_3d_kernel(st, lo0, prm, out)
+    ends = end_states_3d(st, out[0], out[1], out[2], out[3], prm)
+    for i in range(8):
+        out[5 + i] = ends[i]

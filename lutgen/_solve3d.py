@@ -130,12 +130,9 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
                    s * as_finite("ydot", ydot)])
     lo0 = T_s0_lower_bound(P, t_elapsed)
-    prm = P.as_array()
-    out = np.empty(5)
-    (_kernels.solve_holistic_3d_kernel if holistic
-     else _kernels.solve_sequential_3d_kernel)(st, lo0, prm, out)
-    T0, T1, px, py, J = (float(v) for v in out)
-    x1, v1, x2, v2, y1, w1, y2, w2 = _kernels.end_states_3d(st, T0, T1, px, py, prm)
+    out = np.empty(13)
+    _kernels.solve_3d_one_kernel(st, lo0, P.as_array(), holistic, out)
+    T0, T1, px, py, J, x1, v1, x2, v2, y1, w1, y2, w2 = out.tolist()
     return Plan3D(T_s0=T0, T_s1=T1, p_x=px, p_y=s * py, cost=J, x_end=(x1, v1),
                   x_next=(x2, v2), y_end=(s * y1, s * w1), y_next=(s * y2, s * w2),
                   stance=stance)
