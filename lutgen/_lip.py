@@ -74,6 +74,16 @@ def plan_cost_batch_kernel(states: np.ndarray, T0: np.ndarray, T1: np.ndarray, p
 
 
 @njit(cache=CACHE, inline="always")
+def clip(p: float, lo: float, hi: float) -> float:
+    """``p`` clipped to ``[lo, hi]``."""
+    if p > hi:
+        return hi
+    if p < lo:
+        return lo
+    return p
+
+
+@njit(cache=CACHE, inline="always")
 def p_ls_to(v1: float, C1: float, S1: float, wx: float, wv: float, tx: float, tv: float,
             Tc: float) -> float:
     """Weighted least-squares foothold (paper eq. p_ls), unclipped: the ``p``
@@ -93,13 +103,7 @@ def _p_ls(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray
 @njit(cache=CACHE, inline="always")
 def _foothold(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray) -> float:
     """:func:`_p_ls` clipped to |p| <= L_max: the exact constrained optimum."""
-    p = _p_ls(v1, C1, S1, wx, wv, prm)
-    L = prm[LMAX]
-    if p > L:
-        return L
-    if p < -L:
-        return -L
-    return p
+    return clip(_p_ls(v1, C1, S1, wx, wv, prm), -prm[LMAX], prm[LMAX])
 
 
 @njit(cache=CACHE)
@@ -151,16 +155,6 @@ def coeffs_to(a: float, b: float, wx: float, wv: float, tx: float, tv: float,
 def _stage1_coeffs(a: float, b: float, prm: np.ndarray) -> tuple[float, float, float, float]:
     """:func:`coeffs_to` of the current step's sagittal error ``|x_1 - x_d|^2_W1``."""
     return coeffs_to(a, b, prm[W1X], prm[W1V], prm[XD], prm[VD], prm[TC])
-
-
-@njit(cache=CACHE, inline="always")
-def clip(p: float, lo: float, hi: float) -> float:
-    """``p`` clipped to ``[lo, hi]``."""
-    if p > hi:
-        return hi
-    if p < lo:
-        return lo
-    return p
 
 
 @njit(cache=CACHE, inline="always")

@@ -8,6 +8,7 @@ the optional ``t_elapsed`` and ``v_d`` (each node solved with its own).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,7 @@ def chunk_grid(cfg: TableConfig) -> list[tuple[int, ...]]:
     return [tuple(int(i) for i in idx) for idx in np.ndindex(*cfg.chunk_counts)]
 
 
-def _node_columns(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[
+def _node_columns(mesh: dict[str, np.ndarray]) -> tuple[
         np.ndarray, np.ndarray | None, np.ndarray | None]:
     """States, t_elapsed and v_d of the nodes of a mesh (None: no such axis)."""
     states = np.column_stack([mesh["x"].ravel(), mesh["xdot"].ravel()])
@@ -59,23 +60,26 @@ def _node_columns(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[
     return states, t_el, v_d
 
 
+def _speed_groups(v_d: np.ndarray | None) -> list[tuple[Any, float | None]]:
+    """``(rows, v_d)`` of the nodes of each speed: one solve per speed needs
+    one parameter row instead of one per node. Without a speed axis, all
+    rows and None (the params' own)."""
+    if v_d is None:
+        return [(slice(None), None)]
+    return [(v_d == v, float(v)) for v in np.unique(v_d)]
+
+
 def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
     """The holistic plan ``(T_s0, T_s1, p, cost)`` at every node of ``mesh``
     (one array of coordinates per axis, all of one shape), each node with
     its own ``t_elapsed`` and ``v_d`` where the grid has those axes."""
-    states, t_el, v_d = _node_columns(cfg, mesh)
-    shape = mesh["x"].shape
-    if v_d is None:
-        sol = solve_holistic_batch(states, cfg.params, t_el)
-        return tuple(a.reshape(shape) for a in (sol.T_s0, sol.T_s1, sol.p, sol.cost))
-    # one solve per speed: one parameter row each instead of one per node
+    states, t_el, v_d = _node_columns(mesh)
     out = np.empty((4, states.shape[0]))
-    for v in np.unique(v_d):
-        rows = v_d == v
+    for rows, v in _speed_groups(v_d):
         sol = solve_holistic_batch(states[rows], cfg.params,
-                                   None if t_el is None else t_el[rows], v_d=float(v))
+                                   None if t_el is None else t_el[rows], v_d=v)
         out[:, rows] = sol.T_s0, sol.T_s1, sol.p, sol.cost
-    return tuple(a.reshape(shape) for a in out)
+    return tuple(a.reshape(mesh["x"].shape) for a in out)
 
 
 def _mesh(names: tuple[str, ...], coords: list[np.ndarray]) -> dict[str, np.ndarray]:
@@ -142,15 +146,10 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
         cmesh[name] = np.full(cmesh["x"].shape, value)
     centre_cost = solve_nodes(cfg, cmesh)[3]
     iT0, iT1, ip = (mean(a).ravel() for a in (T0, T1, pp))
-    states, _, v_d = _node_columns(cfg, cmesh)
-    if v_d is None:
-        icost = plan_cost_batch(states, iT0, iT1, ip, P)
-    else:
-        icost = np.empty(states.shape[0])
-        for v in np.unique(v_d):
-            rows = v_d == v
-            icost[rows] = plan_cost_batch(states[rows], iT0[rows], iT1[rows], ip[rows], P,
-                                          v_d=float(v))
+    states, _, v_d = _node_columns(cmesh)
+    icost = np.empty(states.shape[0])
+    for rows, v in _speed_groups(v_d):
+        icost[rows] = plan_cost_batch(states[rows], iT0[rows], iT1[rows], ip[rows], P, v_d=v)
     icost = icost.reshape(centre_cost.shape)
     bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
