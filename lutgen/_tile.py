@@ -150,8 +150,7 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     icost = np.empty(states.shape[0])
     for rows, v in _speed_groups(v_d):
         icost[rows] = plan_cost_batch(states[rows], iT0[rows], iT1[rows], ip[rows], P, v_d=v)
-    icost = icost.reshape(centre_cost.shape)
-    bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
+    bad = icost.reshape(centre_cost.shape) > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
     return flag, centre_cost
 
