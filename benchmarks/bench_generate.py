@@ -111,8 +111,8 @@ def main() -> None:
 def _check(path: Path, k: int, rng: np.random.Generator) -> int:
     """Grid points whose stored cost is above the brute-force optimum (each
     with its own t_elapsed and v_d)."""
-    names = list(read_table(path, ()).attrs["grid"])
-    t = read_table(path, (*names, "cost"))
+    t = read_table(path)
+    names = list(t.attrs["grid"])
     P = LipParams.from_dict(t.attrs["params"])
     J = t.arrays["cost"]
     worse = 0

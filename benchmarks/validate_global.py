@@ -48,6 +48,16 @@ def _with_grid(states, lo0, prm, n):  # type: ignore[no-untyped-def]
     return out
 
 
+def _worse_than_801(st: np.ndarray, P: LipParams, rng: np.random.Generator) -> int:
+    """States (half with a random t_elapsed) whose optimum with the solver's
+    T_s1 grid is worse than with an 801-point one."""
+    n = st.shape[0]
+    lo0 = np.where(rng.random(n) < 0.5, 0.0, np.maximum(P.T_min - rng.uniform(0, P.T_max, n), 0))
+    a = _with_grid(st, lo0, P.as_array(), kernels.N_T1_GRID)
+    b = _with_grid(st, lo0, P.as_array(), 801)
+    return int(np.sum(a > b * (1 + 1e-9) + 1e-12))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -76,11 +86,7 @@ def main() -> None:
         P = LipParams() if k == 0 else _random_params(rng)
         n = args.grid_states
         st = np.column_stack([rng.uniform(-0.6, 0.6, n), rng.uniform(-2.5, 2.5, n)])
-        lo0 = np.where(rng.random(n) < 0.5, 0.0,
-                       np.maximum(P.T_min - rng.uniform(0, P.T_max, n), 0))
-        a = _with_grid(st, lo0, P.as_array(), kernels.N_T1_GRID)
-        b = _with_grid(st, lo0, P.as_array(), 801)
-        worse += int(np.sum(a > b * (1 + 1e-9) + 1e-12))
+        worse += _worse_than_801(st, P, rng)
         total += n
     print(f"{kernels.N_T1_GRID}-point against 801-point T_s1 grid: worse on {worse} of "
           f"{total} states")
@@ -115,11 +121,7 @@ def main() -> None:
         n = args.grid_states // 5
         st = np.column_stack([rng.uniform(-0.6, 0.6, n), rng.uniform(-2.5, 2.5, n),
                               rng.uniform(-0.3, 0.5, n), rng.uniform(-1.5, 1.5, n)])
-        lo0 = np.where(rng.random(n) < 0.5, 0.0,
-                       np.maximum(P.T_min - rng.uniform(0, P.T_max, n), 0))
-        a = _with_grid(st, lo0, P.as_array(), kernels.N_T1_GRID)
-        b = _with_grid(st, lo0, P.as_array(), 801)
-        worse += int(np.sum(a > b * (1 + 1e-9) + 1e-12))
+        worse += _worse_than_801(st, P, rng)
         total += n
     print(f"3-D: {kernels.N_T1_GRID}-point against 801-point T_s1 grid: worse on {worse} of "
           f"{total} states")

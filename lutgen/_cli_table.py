@@ -71,10 +71,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from ._params import LipParams
     from .plotting import nominal_slice, table_maps
 
-    names = list(read_table(args.table, ()).attrs["grid"])
-    face = ("face_flag",) if "t_elapsed" in names else ()
-    t = read_table(args.table, (*names, "T_s0", "T_s1", "p", "cost", "flag", *face))
-    grid = {n: t.arrays.pop(n) for n in names}
+    t = read_table(args.table)
+    grid = {n: t.arrays.pop(n) for n in t.attrs["grid"]}
     arrays, P, where = nominal_slice(grid, t.arrays, LipParams.from_dict(t.attrs["params"]))
     files = table_maps(arrays, P, args.out, where)
     for f in files:

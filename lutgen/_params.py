@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import numpy as np
 
@@ -150,7 +150,7 @@ class LipParams:
         return out
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> LipParams:
+    def from_dict(cls, data: dict[str, Any]) -> Self:
         """Inverse of :meth:`to_dict`; unknown keys are a :class:`ParameterError`."""
         unknown = sorted(set(data) - set(cls.FIELDS))
         if unknown:

@@ -101,11 +101,7 @@ class StoredTable:
         return self.attrs.get("complete") is True
 
 
-#: The arrays a reader of a finished table needs by default.
-_READ_DEFAULT = ("x", "xdot", "T_s0", "T_s1", "p", "cost", "flag")
-
-
-def read_table(path: str | Path, arrays: Sequence[str] = _READ_DEFAULT, *,
+def read_table(path: str | Path, arrays: Sequence[str] | None = None, *,
                complete: bool = True) -> StoredTable:
     """Read a table's attributes and the named arrays.
 
@@ -116,8 +112,9 @@ def read_table(path: str | Path, arrays: Sequence[str] = _READ_DEFAULT, *,
     arrays : sequence of str
         Arrays to load (the coordinates, named after their axes; data
         ``T_s0``, ``T_s1``, ``p``, ``cost``; cells ``flag``, ``centre_cost``;
-        ``done``). The default is the coordinates of ``x`` and ``xdot``, the
-        data and the flags; a table's other axes are in ``attrs["grid"]``.
+        ``done``). The default (None) is what a reader of a finished table
+        needs: every axis's coordinates, the data, ``flag`` and, with a
+        ``t_elapsed`` axis, ``face_flag``.
     complete : bool
         Refuse a table whose generation has not finished (the default); with
         False an unfinished table is read as it is (``lutgen info``).
@@ -139,6 +136,10 @@ def read_table(path: str | Path, arrays: Sequence[str] = _READ_DEFAULT, *,
         raise TableError(f"{p}: the table is incomplete (its generation was interrupted); "
                          "run the same 'lutgen generate' command again to finish it")
     try:
+        if arrays is None:
+            grid = list(attrs["grid"])
+            arrays = (*grid, "T_s0", "T_s1", "p", "cost", "flag",
+                      *(("face_flag",) if "t_elapsed" in grid else ()))
         group = zarr.open_group(store=str(p), mode="r")
         loaded = {name: np.asarray(array(group, name)[...]) for name in arrays}
     except (KeyError, ValueError, TableError) as exc:

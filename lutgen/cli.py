@@ -104,8 +104,7 @@ def _solve_3d(args: argparse.Namespace, params: LipParams) -> int:
     from ._params import LipParams3D
     from ._solve3d import solve_holistic_3d, solve_sequential_3d
 
-    P = LipParams3D(**{k: v for k, v in params.to_dict().items()
-                       if k not in ("W1", "W2", "Q")}, W1=params.W1, W2=params.W2, Q=params.Q)
+    P = LipParams3D.from_dict(params.to_dict())  # the lateral plane's defaults
     stance = args.stance or "right"
     solver = solve_holistic_3d if args.approach == "holistic" else solve_sequential_3d
     plan = solver(args.x, args.xdot, args.y, args.ydot, P, t_elapsed=args.t_elapsed,

@@ -6,6 +6,7 @@ A public module: ``lutserve`` draws its figures with :func:`pyplot` and
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -60,19 +61,15 @@ def nominal_slice(grid: dict[str, np.ndarray], arrays: dict[str, np.ndarray],
             k = int(np.argmin(np.abs(ax - params.v_d)))
             point_idx.append(k)
             cell_idx.append(min(k, ax.size - 2))
-            P = LipParams(**{**params.to_dict(), "v_d": float(ax[k]), "W1": params.W1,
-                             "W2": params.W2, "Q": params.Q})
+            P = dataclasses.replace(params, v_d=float(ax[k]))
             label.append(f"v_d = {ax[k]:g} m/s")
     out = {"x": grid["x"], "xdot": grid["xdot"]}
     for key, a in arrays.items():
-        if key == "flag" and "face_flag" in arrays:
-            continue  # the face's flags are the ones of the slice t = T_min
-        if key == "face_flag":
-            out["flag"] = a[tuple(cell_idx)]
-        elif key == "flag":
-            out["flag"] = a[tuple(cell_idx + [0] * (len(names) - len(cell_idx)))]
-        else:
+        if key not in ("flag", "face_flag"):
             out[key] = a[tuple(point_idx)]
+    # the slice t_elapsed = T_min is the face, with its own flags (the cells
+    # of the face have no t_elapsed axis: cell_idx has none)
+    out["flag"] = arrays["face_flag" if "t_elapsed" in names else "flag"][tuple(cell_idx)]
     return out, P, "slice " + ", ".join(label)
 
 

@@ -54,18 +54,17 @@ class Table:
 def open_table(path: str | Path) -> Table:
     """Read a complete table of a known schema; :class:`lutgen.TableError` otherwise."""
     p = Path(path)
-    attrs = read_table(p, ()).attrs  # the checks, before loading any array
+    t = read_table(p)
     try:
-        names = tuple(attrs["grid"])
-        params = LipParams.from_dict(attrs["params"])
+        names = tuple(t.attrs["grid"])
+        params = LipParams.from_dict(t.attrs["params"])
     except (KeyError, TypeError, ParameterError) as exc:
         raise TableError(f"{p}: the table is damaged ({exc})") from None
-    face = ("face_flag",) if "t_elapsed" in names else ()
-    t = read_table(p, (*names, *FIELDS, "flag", *face))
     axes = [t.arrays[n].astype(np.float64) for n in names]
     values = np.stack([t.arrays[f].astype(np.float64) for f in FIELDS], axis=-1)
     if not np.isfinite(values).all():
         raise TableError(f"{p}: the table has missing values although marked complete")
     return Table(path=str(p), params=params, axis_names=names, axes=axes, values=values,
                  flag=t.arrays["flag"].astype(np.uint8), attrs=t.attrs,
-                 face_flag=t.arrays["face_flag"].astype(np.uint8) if face else None)
+                 face_flag=(t.arrays["face_flag"].astype(np.uint8) if "face_flag" in t.arrays
+                            else None))
