@@ -206,3 +206,21 @@ def test_bad_workers_argument_writes_nothing(small_config, tmp_path):
         with pytest.raises(ValueError, match="workers must be an integer >= 1"):
             generate(load_config(small_config()), out, workers=bad, progress=False)
     assert not out.exists()
+
+
+def test_generate_refuses_what_is_not_a_config_and_writes_nothing(tmp_path):
+    out = tmp_path / "t.zarr"
+    for bad in ({"grid": {}}, "tables/paper.toml", None):
+        with pytest.raises(ValueError, match="cfg must be a TableConfig"):
+            generate(bad, out, workers=1, progress=False)
+    assert not out.exists()
+
+
+def test_read_table_names_a_missing_array(small_config, tmp_path):
+    from lutgen import TableError, read_table
+
+    out = tmp_path / "t.zarr"
+    generate(load_config(small_config(nx=5, nv=5)), out, workers=1, progress=False)
+    with pytest.raises(TableError, match="damaged"):
+        read_table(out, ("T_s0", "no_such_array"))
+    assert read_table(out).arrays.keys() == {"x", "xdot", "T_s0", "T_s1", "p", "cost", "flag"}

@@ -131,3 +131,10 @@ def test_config_round_trip(data):
     assert pickle.loads(pickle.dumps(cfg)) == cfg
     assert cfg.chunk_counts == tuple(-(-n // c) for n, c in zip(cfg.shape, cfg.chunks,
                                                                  strict=True))
+
+
+@pytest.mark.parametrize("tol", [-1e-9, 1e-3, float("nan"), "1e-9"])
+def test_grid_refuses_a_bad_elapsed_tolerance(tol):
+    axis = np.linspace(0.0, 1.0, 3)
+    with pytest.raises(ValueError, match="elapsed_tol must be in"):
+        Grid([axis], np.zeros((3, 3)), np.zeros(2, dtype=np.uint8), elapsed_tol=tol)
