@@ -68,13 +68,19 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from ._params import LipParams
+    from ._params import LipParams, LipParams3D
     from .plotting import nominal_slice, table_maps
 
     t = read_table(args.table)
     grid = {n: t.arrays.pop(n) for n in t.attrs["grid"]}
-    arrays, P, where = nominal_slice(grid, t.arrays, LipParams.from_dict(t.attrs["params"]))
-    files = table_maps(arrays, P, args.out, where)
+    three_d = "y" in grid
+    params = (LipParams3D if three_d else LipParams).from_dict(t.attrs["params"])
+    files = []
+    # a 3-D table: both planes, each a slice through the nominal gait
+    planes = [(("x", "xdot"), "")] + ([(("y", "ydot"), "lateral_")] if three_d else [])
+    for plane, prefix in planes:
+        arrays, P, where = nominal_slice(grid, t.arrays, params, plane)
+        files += table_maps(arrays, P, args.out, where, plane, prefix)
     for f in files:
         print(f)
     return 0

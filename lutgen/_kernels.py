@@ -170,11 +170,13 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
 
 
 @njit(cache=CACHE)
-def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prm: np.ndarray,
+def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
                           holistic: bool, out: np.ndarray) -> None:
     """Solve every (right-stance) row of ``states`` (shape (n, 4)); ``out``
-    has shape (n, 5)."""
+    has shape (n, 5); ``prms`` one parameter row for all or one per state."""
+    one = prms.shape[0] == 1
     for i in range(states.shape[0]):
+        prm = prms[0] if one else prms[i]
         if holistic:
             solve_holistic_3d_kernel(states[i], lo0[i], prm, out[i])
         else:
@@ -182,11 +184,13 @@ def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prm: np.ndarray,
 
 
 @njit(cache=CACHE)
-def plan_cost_3d_batch_kernel(states: np.ndarray, plans: np.ndarray, prm: np.ndarray,
+def plan_cost_3d_batch_kernel(states: np.ndarray, plans: np.ndarray, prms: np.ndarray,
                               out: np.ndarray) -> None:
     """:func:`plan_cost_3d` of every row; ``plans`` has columns
-    (T_s0, T_s1, p_x, p_y)."""
+    (T_s0, T_s1, p_x, p_y); ``prms`` one parameter row or one per state."""
+    one = prms.shape[0] == 1
     for i in range(states.shape[0]):
+        prm = prms[0] if one else prms[i]
         out[i] = plan_cost_3d(states[i], plans[i, 0], plans[i, 1], plans[i, 2], plans[i, 3],
                               prm)
 

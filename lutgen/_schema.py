@@ -14,23 +14,39 @@ from typing import Any
 import numpy as np
 
 from ._errors import ConfigError, ParameterError
-from ._params import PARAM_FIELDS, LipParams
+from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 
-__all__ = ["AXIS_META", "ConfigError", "GridAxis", "TableConfig", "parse_config"]
+__all__ = ["AXIS_META", "STATE_AXES_3D", "ConfigError", "GridAxis", "TableConfig", "parse_config",
+           "plan_fields"]
 
 #: The grid axes a config may have, in array order, with their units and
 #: meaning (stored with the coordinates).
 AXIS_META: dict[str, tuple[str, str]] = {
     "x": ("m", "CoM position relative to the stance foot"),
     "xdot": ("m/s", "CoM velocity"),
+    "y": ("m", "lateral CoM position relative to the stance foot (positive to the left)"),
+    "ydot": ("m/s", "lateral CoM velocity"),
     "t_elapsed": ("s", "time already spent in the current step"),
     "v_d": ("m/s", "desired end-of-step velocity (speed command)"),
 }
 _AXES = tuple(AXIS_META)
 _REQUIRED = ("x", "xdot")
+#: The state axes of a 3-D table, after which the optional axes follow.
+STATE_AXES_3D = ("x", "xdot", "y", "ydot")
+# Default chunk edge along a state axis: 64 x 64 for a 2-D table; 12 on each
+# of the four axes of a 3-D one (about 20,000 states per chunk before the
+# phase and speed axes, which are whole)
+_CHUNK_2D = 64
+_CHUNK_3D = 12
 # Most grid points of a table (memory of the policy that loads it: 24 bytes
 # of plan per point).
 MAX_POINTS = 50_000_000
+
+
+def plan_fields(axis_names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """The plan fields a table with these axes stores: ``T_s0, T_s1, p``, or
+    ``T_s0, T_s1, p_x, p_y`` for a 3-D table (one with ``y``)."""
+    return ("T_s0", "T_s1", "p_x", "p_y") if "y" in axis_names else ("T_s0", "T_s1", "p")
 
 
 @dataclass(frozen=True)
@@ -56,13 +72,14 @@ class TableConfig:
 
     Attributes
     ----------
-    params : LipParams
-        The problem the table solves; with a ``v_d`` axis its ``v_d`` is the
-        speed a query without one asks for, and each node is solved with its
-        own.
+    params : LipParams or LipParams3D
+        The problem the table solves (a :class:`LipParams3D` for a 3-D
+        table); with a ``v_d`` axis its ``v_d`` is the speed a query without
+        one asks for, and each node is solved with its own.
     axes : tuple of GridAxis
-        The grid, in array-dimension order: ``x``, ``xdot``, then the
-        optional ``t_elapsed`` and ``v_d``.
+        The grid, in array-dimension order: ``x``, ``xdot`` (and ``y``,
+        ``ydot`` for a 3-D table), then the optional ``t_elapsed`` and
+        ``v_d``.
     chunks : tuple of int
         Chunk shape of the data arrays; one chunk is one unit of work.
     """
@@ -70,6 +87,22 @@ class TableConfig:
     params: LipParams
     axes: tuple[GridAxis, ...]
     chunks: tuple[int, ...]
+
+    @property
+    def is_3d(self) -> bool:
+        """Whether the table has both planes (axes ``y``, ``ydot``)."""
+        return "y" in self.axis_names
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The plan's stored fields: ``T_s0, T_s1, p`` (2-D) or ``T_s0, T_s1,
+        p_x, p_y`` (3-D)."""
+        return plan_fields(self.axis_names)
+
+    @property
+    def state_dims(self) -> int:
+        """The CoM state's size: 2 (``x, xdot``) or 4 (``x, xdot, y, ydot``)."""
+        return 4 if self.is_3d else 2
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -151,27 +184,23 @@ def _unknown(d: dict[str, Any], allowed: tuple[str, ...], where: str) -> None:
 
 
 def parse_config(data: dict[str, Any]) -> TableConfig:
-    """Validate a parsed TOML document against the table-config schema."""
-    _unknown(data, ("params", "grid", "store"), "")
-    raw_params = _table(data.get("params", {}), "params")
-    _unknown(raw_params, PARAM_FIELDS, "params")
-    kwargs: dict[str, Any] = {}
-    for key, value in raw_params.items():
-        if key in ("W1", "W2", "Q"):
-            if not isinstance(value, list) or len(value) != 2:
-                raise ConfigError(f"params.{key}: must be a list of 2 numbers, got {value!r}")
-            kwargs[key] = tuple(_number(v, f"params.{key}") for v in value)
-        else:
-            kwargs[key] = _number(value, f"params.{key}")
-    try:
-        params = LipParams(**kwargs)
-    except ParameterError as exc:
-        raise ConfigError(f"params.{exc.field}: {exc}") from None
+    """Validate a parsed TOML document against the table-config schema.
 
+    A grid with ``[grid.y]`` and ``[grid.ydot]`` makes a 3-D table, whose
+    ``[params]`` take the :class:`LipParams3D` fields.
+    """
+    _unknown(data, ("params", "grid", "store"), "")
     if "grid" not in data:
         raise ConfigError("grid: missing; need [grid.x] and [grid.xdot] with min, max, num")
     grid = _table(data["grid"], "grid")
     _unknown(grid, _AXES, "grid")
+    lateral = [n for n in ("y", "ydot") if n in grid]
+    if len(lateral) == 1:
+        other = "ydot" if lateral[0] == "y" else "y"
+        raise ConfigError(f"grid.{other}: missing; a 3-D table needs both [grid.y] and "
+                          "[grid.ydot] (or neither, for a 2-D table)")
+    three_d = bool(lateral)
+    params = _parse_params(_table(data.get("params", {}), "params"), three_d)
     axes = []
     for name in _AXES:
         key = f"grid.{name}"
@@ -198,12 +227,37 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
     _unknown(store, ("chunks",), "store")
     # the phase and speed axes are short: whole by default, so that a chunk
     # has no halo along them
-    chunks_raw = store.get("chunks", [64 if a.name in _REQUIRED else a.num for a in axes])
+    edge = _CHUNK_3D if three_d else _CHUNK_2D
+    chunks_raw = store.get("chunks", [edge if a.name in STATE_AXES_3D else a.num
+                                      for a in axes])
     if not isinstance(chunks_raw, list) or len(chunks_raw) != len(axes):
-        raise ConfigError(f"store.chunks: must be a list of {len(axes)} integers, "
-                          f"got {chunks_raw!r}")
+        raise ConfigError(f"store.chunks: must be a list of {len(axes)} integers (one per "
+                          f"axis: {', '.join(a.name for a in axes)}), got {chunks_raw!r}")
     chunks = tuple(_int(c, "store.chunks", 1) for c in chunks_raw)
     return TableConfig(params=params, axes=tuple(axes), chunks=chunks)
+
+
+def _parse_params(raw: dict[str, Any], three_d: bool) -> LipParams:
+    """``[params]`` as :class:`LipParams`, or :class:`LipParams3D` for a 3-D table."""
+    fields = PARAM_FIELDS_3D if three_d else PARAM_FIELDS
+    if not three_d:
+        lateral = sorted(set(raw) & (set(PARAM_FIELDS_3D) - set(PARAM_FIELDS)))
+        if lateral:
+            raise ConfigError(f"params.{lateral[0]}: a lateral parameter, only for a 3-D table "
+                              "(one with [grid.y] and [grid.ydot])")
+    _unknown(raw, fields, "params")
+    kwargs: dict[str, Any] = {}
+    for key, value in raw.items():
+        if key in ("W1", "W2", "Q", "W1y", "W2y", "Qy"):
+            if not isinstance(value, list) or len(value) != 2:
+                raise ConfigError(f"params.{key}: must be a list of 2 numbers, got {value!r}")
+            kwargs[key] = tuple(_number(v, f"params.{key}") for v in value)
+        else:
+            kwargs[key] = _number(value, f"params.{key}")
+    try:
+        return (LipParams3D if three_d else LipParams)(**kwargs)
+    except ParameterError as exc:
+        raise ConfigError(f"params.{exc.field}: {exc}") from None
 
 
 def _check_axes(axes: list[GridAxis], params: LipParams) -> None:

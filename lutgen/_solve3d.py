@@ -28,9 +28,10 @@ from numpy.typing import ArrayLike, NDArray
 from . import _kernels
 from ._errors import InputError
 from ._params import LipParams3D
-from ._solve import T_s0_lower_bound, T_s0_lower_bounds, as_finite, as_states
+from ._solve import T_s0_lower_bound, T_s0_lower_bounds, as_finite, as_states, param_rows
 
-__all__ = ["Plan3D", "PlanBatch3D", "as_stances", "plan_cost_3d", "solve_holistic_3d",
+__all__ = ["Plan3D", "PlanBatch3D", "as_stances", "plan_cost_3d", "plan_cost_3d_batch",
+           "solve_holistic_3d",
            "solve_holistic_3d_batch", "solve_sequential_3d", "solve_sequential_3d_batch"]
 
 _STANCES = ("right", "left")
@@ -124,14 +125,16 @@ def as_stances(stance: str | Sequence[str] | ArrayLike, n: int) -> NDArray[np.fl
 
 
 def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
-               params: LipParams3D | None, t_elapsed: float | None, stance: str) -> Plan3D:
+               params: LipParams3D | None, t_elapsed: float | None, stance: str,
+               v_d: float | None) -> Plan3D:
     P = _params3d(params)
     s = _sign(stance)
     st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
                    s * as_finite("ydot", ydot)])
     lo0 = T_s0_lower_bound(P, t_elapsed)
+    prm = P.as_array() if v_d is None else param_rows(P, as_finite("v_d", v_d), 1)[0]
     out = np.empty(13)
-    _kernels.solve_3d_one_kernel(st, lo0, P.as_array(), holistic, out)
+    _kernels.solve_3d_one_kernel(st, lo0, prm, holistic, out)
     T0, T1, px, py, J, x1, v1, x2, v2, y1, w1, y2, w2 = out.tolist()
     return Plan3D(T_s0=T0, T_s1=T1, p_x=px, p_y=s * py, cost=J, x_end=(x1, v1),
                   x_next=(x2, v2), y_end=(s * y1, s * w1), y_next=(s * y2, s * w2),
@@ -139,7 +142,8 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
 
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
-                t_elapsed: ArrayLike | None, stance: str | Sequence[str]) -> PlanBatch3D:
+                t_elapsed: ArrayLike | None, stance: str | Sequence[str],
+                v_d: ArrayLike | None) -> PlanBatch3D:
     P = _params3d(params)
     arr = as_states(states, dims=4).copy()
     n = arr.shape[0]
@@ -147,14 +151,14 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
     arr[:, 2:] *= sign[:, None]
     lo0 = T_s0_lower_bounds(P, t_elapsed, n)
     out = np.empty((n, 5))
-    _kernels.solve_batch_3d_kernel(arr, lo0, P.as_array(), holistic, out)
+    _kernels.solve_batch_3d_kernel(arr, lo0, param_rows(P, v_d, n), holistic, out)
     return PlanBatch3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p_x=out[:, 2].copy(),
                        p_y=out[:, 3] * sign, cost=out[:, 4].copy())
 
 
 def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
                       params: LipParams3D | None = None, t_elapsed: float | None = None,
-                      stance: str = "right") -> Plan3D:
+                      stance: str = "right", *, v_d: float | None = None) -> Plan3D:
     r"""Global minimiser of the 3-D holistic problem (module docstring).
 
     Parameters
@@ -172,6 +176,9 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
     stance : {"right", "left"}
         The current stance foot; a left stance is solved as the mirror image
         of a right one.
+    v_d : float or None
+        Desired end-of-step sagittal velocity [m/s] in place of
+        ``params.v_d`` (as with ``dataclasses.replace(params, v_d=...)``).
 
     Returns
     -------
@@ -192,35 +199,37 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
     >>> round(plan.T_s0, 3), round(plan.p_x, 3), round(plan.p_y, 3)
     (0.8, 0.271, 0.1)
     """
-    return _solve_one(True, x, xdot, y, ydot, params, t_elapsed, stance)
+    return _solve_one(True, x, xdot, y, ydot, params, t_elapsed, stance, v_d)
 
 
 def solve_sequential_3d(x: float, xdot: float, y: float, ydot: float,
                         params: LipParams3D | None = None, t_elapsed: float | None = None,
-                        stance: str = "right") -> Plan3D:
+                        stance: str = "right", *, v_d: float | None = None) -> Plan3D:
     """The sequential approach in 3-D, each stage exact: stage 1 ``T_s0``
     minimises both planes' first-step error; stage 2 ``T_s1`` both planes'
     second-step error with each foothold the ``Q`` / ``Qy``-weighted least
     squares clipped to its bounds. Arguments as in :func:`solve_holistic_3d`;
     ``cost`` is the 3-D holistic objective of the plan."""
-    return _solve_one(False, x, xdot, y, ydot, params, t_elapsed, stance)
+    return _solve_one(False, x, xdot, y, ydot, params, t_elapsed, stance, v_d)
 
 
 def solve_holistic_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
                             t_elapsed: ArrayLike | None = None,
-                            stance: str | Sequence[str] = "right") -> PlanBatch3D:
+                            stance: str | Sequence[str] = "right", *,
+                            v_d: ArrayLike | None = None) -> PlanBatch3D:
     """:func:`solve_holistic_3d` for every row of ``states`` (shape ``(n, 4)``:
-    ``x, xdot, y, ydot``); ``t_elapsed`` None, a scalar or one per state;
-    ``stance`` one string or one per state. Equal to the scalar solver to the
-    last bit."""
-    return _solve_many(True, states, params, t_elapsed, stance)
+    ``x, xdot, y, ydot``); ``t_elapsed`` and ``v_d`` None, a scalar or one
+    per state; ``stance`` one string or one per state. Equal to the scalar
+    solver to the last bit."""
+    return _solve_many(True, states, params, t_elapsed, stance, v_d)
 
 
 def solve_sequential_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
                               t_elapsed: ArrayLike | None = None,
-                              stance: str | Sequence[str] = "right") -> PlanBatch3D:
+                              stance: str | Sequence[str] = "right", *,
+                              v_d: ArrayLike | None = None) -> PlanBatch3D:
     """:func:`solve_sequential_3d` for every row of ``states`` (shape ``(n, 4)``)."""
-    return _solve_many(False, states, params, t_elapsed, stance)
+    return _solve_many(False, states, params, t_elapsed, stance, v_d)
 
 
 def plan_cost_3d(x: float, xdot: float, y: float, ydot: float, T_s0: float, T_s1: float,
@@ -232,3 +241,28 @@ def plan_cost_3d(x: float, xdot: float, y: float, ydot: float, T_s0: float, T_s1
     st = np.array([float(x), float(xdot), s * float(y), s * float(ydot)])
     return float(_kernels.plan_cost_3d(st, float(T_s0), float(T_s1), float(p_x),
                                        s * float(p_y), P.as_array()))
+
+
+def plan_cost_3d_batch(states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, p_x: ArrayLike,
+                       p_y: ArrayLike, params: LipParams3D | None = None,
+                       stance: str | Sequence[str] = "right", *,
+                       v_d: ArrayLike | None = None) -> NDArray[np.float64]:
+    """:func:`plan_cost_3d` of every row of ``states`` (shape ``(n, 4)``) with
+    its plan (each of ``T_s0, T_s1, p_x, p_y`` of shape ``(n,)``); ``stance``
+    and ``v_d`` as in :func:`solve_holistic_3d_batch`."""
+    P = _params3d(params)
+    arr = as_states(states, dims=4).copy()
+    n = arr.shape[0]
+    sign = as_stances(stance, n)
+    arr[:, 2:] *= sign[:, None]
+    plans = np.empty((n, 4))
+    for j, (name, col) in enumerate((("T_s0", T_s0), ("T_s1", T_s1), ("p_x", p_x),
+                                     ("p_y", p_y))):
+        a = np.asarray(col, dtype=np.float64)
+        if a.shape != (n,):
+            raise InputError(f"{name} must have shape ({n},), got {a.shape}")
+        plans[:, j] = a
+    plans[:, 3] *= sign
+    out = np.empty(n)
+    _kernels.plan_cost_3d_batch_kernel(arr, plans, param_rows(P, v_d, n), out)
+    return out

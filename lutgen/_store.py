@@ -1,10 +1,12 @@
 """The table's zarr v3 store: layout, metadata, chunk writes and status.
 
 Layout (a zarr v3 group, readable by plain zarr and ``xarray.open_zarr``),
-for the axes ``x``, ``xdot`` and the optional ``t_elapsed``, ``v_d``:
+for the axes ``x``, ``xdot`` (and ``y``, ``ydot`` for a 3-D table) and the
+optional ``t_elapsed``, ``v_d``:
 
 - one 1-D coordinate array per axis, named after it, with its units.
-- ``T_s0``, ``T_s1``, ``p``, ``cost``: float64 on the grid points,
+- ``T_s0``, ``T_s1``, ``p``, ``cost`` (3-D: ``T_s0``, ``T_s1``, ``p_x``,
+  ``p_y``, ``cost``, right stance): float64 on the grid points,
   ``dimension_names`` the axes' names (``("x", "xdot", "t_elapsed", "v_d")``).
 - ``flag``: uint8 bits per grid cell (the box between points ``i, i+1`` on
   every axis), ``dimension_names = ("x_cell", "xdot_cell", ...)``;
@@ -15,7 +17,7 @@ for the axes ``x``, ``xdot`` and the optional ``t_elapsed``, ``v_d``:
 - ``done``: one uint8 per chunk, written after the chunk's data; the
   resume marker.
 - group attributes: ``schema_version`` (1 for ``(x, xdot)`` tables, 2 with
-  more axes), ``lutgen_version``, ``params``,
+  a phase or speed axis, 3 for 3-D tables), ``lutgen_version``, ``params``,
   ``grid``, ``chunks``, ``config_hash``, ``table_hash``, ``flag_rule``,
   ``complete``, ``provenance``.
 """
@@ -36,30 +38,42 @@ import zarr
 
 from ._errors import StoreError, TableError
 from ._flags import flag_rule
-from ._schema import AXIS_META, TableConfig
+from ._schema import AXIS_META, TableConfig, plan_fields
 from ._tile import Tile
 
 __all__ = ["KNOWN_SCHEMAS", "SCHEMA_VERSION", "StoredTable", "array", "create_or_resume",
+           "data_names",
            "done_chunks", "mark_complete", "read_attrs", "read_table", "write_tile"]
 
 #: The newest layout version: 2 adds the optional axes ``t_elapsed`` and
-#: ``v_d``. A table on ``(x, xdot)`` alone is written as version 1, which it
-#: is, so that readers of version 1 keep reading it.
-SCHEMA_VERSION = 2
+#: ``v_d``, 3 the 3-D tables (axes ``y``, ``ydot``; fields ``p_x``, ``p_y``).
+#: Each table is written as the oldest version that describes it (a table on
+#: ``(x, xdot)`` alone as version 1), so that older readers keep reading it.
+SCHEMA_VERSION = 3
 #: The layout versions :func:`read_table` reads.
-KNOWN_SCHEMAS = (1, 2)
+KNOWN_SCHEMAS = (1, 2, 3)
 
 
 def schema_version(cfg: TableConfig) -> int:
     """The layout version of the table of ``cfg``."""
-    return 1 if cfg.axis_names == ("x", "xdot") else SCHEMA_VERSION
+    if cfg.is_3d:
+        return 3
+    return 1 if cfg.axis_names == ("x", "xdot") else 2
 
 _DATA = {
     "T_s0": ("s", "remaining duration of the current step"),
     "T_s1": ("s", "duration of the next step"),
     "p": ("m", "next foothold relative to the CoM at touchdown (foot minus CoM)"),
-    "cost": ("1", "holistic objective |x_1 - x_d|^2_W1 + |x_2 - x_d|^2_W2 of the plan"),
+    "p_x": ("m", "next sagittal foothold relative to the CoM at touchdown"),
+    "p_y": ("m", "next lateral foothold relative to the CoM at touchdown (right stance: "
+            "positive to the left)"),
+    "cost": ("1", "holistic objective of the plan (docs/solvers.md)"),
 }
+
+
+def data_names(axis_names: Sequence[str]) -> tuple[str, ...]:
+    """The point arrays of a table with these axes: its plan fields, then ``cost``."""
+    return (*plan_fields(tuple(axis_names)), "cost")
 
 
 def read_attrs(path: str | Path) -> dict[str, Any]:
@@ -111,7 +125,8 @@ def read_table(path: str | Path, arrays: Sequence[str] | None = None, *,
         The zarr store.
     arrays : sequence of str
         Arrays to load (the coordinates, named after their axes; data
-        ``T_s0``, ``T_s1``, ``p``, ``cost``; cells ``flag``, ``centre_cost``;
+        ``T_s0``, ``T_s1``, ``p`` (3-D: ``p_x``, ``p_y``), ``cost``; cells
+        ``flag``, ``centre_cost``;
         ``done``). The default (None) is what a reader of a finished table
         needs: every axis's coordinates, the data, ``flag`` and, with a
         ``t_elapsed`` axis, ``face_flag``.
@@ -138,7 +153,7 @@ def read_table(path: str | Path, arrays: Sequence[str] | None = None, *,
     try:
         if arrays is None:
             grid = list(attrs["grid"])
-            arrays = (*grid, "T_s0", "T_s1", "p", "cost", "flag",
+            arrays = (*grid, *data_names(grid), "flag",
                       *(("face_flag",) if "t_elapsed" in grid else ()))
         group = zarr.open_group(store=str(p), mode="r")
         loaded = {name: np.asarray(array(group, name)[...]) for name in arrays}
@@ -226,7 +241,8 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
                                    dimension_names=(ax.name,),
                                    attributes={"units": units, "long_name": meaning})
             a[:] = ax.points()
-    for name, (units, meaning) in _DATA.items():
+    for name in data_names(cfg.axis_names):
+        units, meaning = _DATA[name]
         if name not in existing:
             group.create_array(name, shape=shape, chunks=cfg.chunks, dtype="f8",
                                fill_value=np.nan, dimension_names=dims,
@@ -276,8 +292,8 @@ def array(group: zarr.Group, name: str) -> zarr.Array:
 def write_tile(path: str | Path, tile: Tile) -> None:
     """Write one chunk's results, then its done marker (the resume point)."""
     group = zarr.open_group(store=str(path), mode="r+")
-    for name in ("T_s0", "T_s1", "p", "cost"):
-        array(group, name)[tile.points] = getattr(tile, name)
+    for name, values in tile.data.items():
+        array(group, name)[tile.points] = values
     if tile.flag.size:
         array(group, "flag")[tile.cells] = tile.flag
         array(group, "centre_cost")[tile.cells] = tile.centre_cost

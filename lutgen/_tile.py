@@ -1,8 +1,9 @@
 """One unit of table work: the plans on a block of grid points and the
 interpolation-safety flags of the cells whose lower corner is in the block.
 
-Pure numerics: no I/O. Works for any number of axes: ``x``, ``xdot``, then
-the optional ``t_elapsed`` and ``v_d`` (each node solved with its own).
+Pure numerics: no I/O. Works for any number of axes: the state axes ``x``,
+``xdot`` (and ``y``, ``ydot`` for a 3-D table), then the optional
+``t_elapsed`` and ``v_d`` (each node solved with its own).
 """
 
 from __future__ import annotations
@@ -13,12 +14,14 @@ from typing import Any
 import numpy as np
 
 from ._flags import REGRET_ABS, REGRET_REL, Flag
+from ._params import LipParams3D
 from ._schema import TableConfig
 from ._solve import plan_cost_batch, solve_holistic_batch
+from ._solve3d import plan_cost_3d_batch, solve_holistic_3d_batch
 
 __all__ = ["Tile", "chunk_grid", "compute_tile", "solve_nodes"]
 
-# |p| within this of L_max counts as the bound being active [m].
+# A foothold within this of a bound counts as the bound being active [m].
 _BOUND_TOL = 1e-9
 
 
@@ -28,17 +31,15 @@ class Tile:
 
     ``index`` is the chunk's block index; ``points`` the slices of the point
     arrays; ``cells`` the slices of the cell arrays (possibly empty);
-    ``face`` the flags of the ``t_elapsed = t_max`` face (see
-    :func:`compute_tile`).
+    ``data`` the plan's fields (:attr:`TableConfig.fields`) and ``cost`` on
+    the chunk's points; ``face`` the flags of the ``t_elapsed = t_max`` face
+    (see :func:`compute_tile`).
     """
 
     index: tuple[int, ...]
     points: tuple[slice, ...]
     cells: tuple[slice, ...]
-    T_s0: np.ndarray
-    T_s1: np.ndarray
-    p: np.ndarray
-    cost: np.ndarray
+    data: dict[str, np.ndarray]
     flag: np.ndarray
     centre_cost: np.ndarray
     #: with a t_elapsed axis, in the chunk that holds its last node: the
@@ -51,10 +52,11 @@ def chunk_grid(cfg: TableConfig) -> list[tuple[int, ...]]:
     return [tuple(int(i) for i in idx) for idx in np.ndindex(*cfg.chunk_counts)]
 
 
-def _node_columns(mesh: dict[str, np.ndarray]) -> tuple[
+def _node_columns(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[
         np.ndarray, np.ndarray | None, np.ndarray | None]:
     """States, t_elapsed and v_d of the nodes of a mesh (None: no such axis)."""
-    states = np.column_stack([mesh["x"].ravel(), mesh["xdot"].ravel()])
+    names = ("x", "xdot", "y", "ydot") if cfg.is_3d else ("x", "xdot")
+    states = np.column_stack([mesh[n].ravel() for n in names])
     t_el = mesh["t_elapsed"].ravel() if "t_elapsed" in mesh else None
     v_d = mesh["v_d"].ravel() if "v_d" in mesh else None
     return states, t_el, v_d
@@ -70,16 +72,36 @@ def _speed_groups(v_d: np.ndarray | None) -> list[tuple[Any, float | None]]:
 
 
 def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
-    """The holistic plan ``(T_s0, T_s1, p, cost)`` at every node of ``mesh``
-    (one array of coordinates per axis, all of one shape), each node with
-    its own ``t_elapsed`` and ``v_d`` where the grid has those axes."""
-    states, t_el, v_d = _node_columns(mesh)
-    out = np.empty((4, states.shape[0]))
+    """The holistic plan (:attr:`TableConfig.fields`, then ``cost``) at every
+    node of ``mesh`` (one array of coordinates per axis, all of one shape),
+    each node with its own ``t_elapsed`` and ``v_d`` where the grid has those
+    axes; a 3-D table's nodes are right-stance states."""
+    states, t_el, v_d = _node_columns(cfg, mesh)
+    out = np.empty((len(cfg.fields) + 1, states.shape[0]))
     for rows, v in _speed_groups(v_d):
-        sol = solve_holistic_batch(states[rows], cfg.params,
-                                   None if t_el is None else t_el[rows], v_d=v)
-        out[:, rows] = sol.T_s0, sol.T_s1, sol.p, sol.cost
+        te = None if t_el is None else t_el[rows]
+        if isinstance(cfg.params, LipParams3D):
+            s3 = solve_holistic_3d_batch(states[rows], cfg.params, te, v_d=v)
+            out[:, rows] = s3.T_s0, s3.T_s1, s3.p_x, s3.p_y, s3.cost
+        else:
+            sol = solve_holistic_batch(states[rows], cfg.params, te, v_d=v)
+            out[:, rows] = sol.T_s0, sol.T_s1, sol.p, sol.cost
     return tuple(a.reshape(mesh["x"].shape) for a in out)
+
+
+def _plan_costs(cfg: TableConfig, states: np.ndarray, plan: list[np.ndarray],
+                v_d: float | None) -> np.ndarray:
+    """The holistic objective of given plans (columns of ``plan`` in the
+    order of :attr:`TableConfig.fields`)."""
+    if isinstance(cfg.params, LipParams3D):
+        return plan_cost_3d_batch(states, *plan, cfg.params, v_d=v_d)
+    return plan_cost_batch(states, *plan, cfg.params, v_d=v_d)
+
+
+def _bound_side(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """-1 where ``a`` is at its lower bound, 1 at its upper, 0 between."""
+    return np.where(a >= hi - _BOUND_TOL, 1, np.where(a <= lo + _BOUND_TOL, -1, 0)).astype(
+        np.int8)
 
 
 def _mesh(names: tuple[str, ...], coords: list[np.ndarray]) -> dict[str, np.ndarray]:
@@ -89,22 +111,21 @@ def _mesh(names: tuple[str, ...], coords: list[np.ndarray]) -> dict[str, np.ndar
 
 def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
                 lo: list[int], nc: list[int], mesh: dict[str, np.ndarray],
-                plans: tuple[np.ndarray, np.ndarray, np.ndarray],
+                plans: tuple[np.ndarray, ...],
                 fixed: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """Flags and centre optima of the cells of a block (the flag rule).
 
     ``names``, ``pts``, ``lo`` and ``nc`` give the block's axes, their full
     coordinates, the block's first point and its cell counts; ``mesh`` and
-    ``plans`` the coordinates and ``(T_s0, T_s1, p)`` of its points (halo
-    included); ``fixed`` the coordinates of axes the block lies in at one
-    value (the ``t_elapsed = T_min`` face).
+    ``plans`` the coordinates and plan fields of its points (halo included);
+    ``fixed`` the coordinates of axes the block lies in at one value (the
+    ``t_elapsed = T_min`` face).
     """
     P = cfg.params
     flag = np.zeros(nc, dtype=np.uint8)
     centre_cost = np.zeros(flag.shape)
     if not flag.size:
         return flag, centre_cost
-    T0, T1, pp = plans
     # the 2^N corners of every cell, the first axis' offset varying fastest;
     # visited one at a time, so that memory stays a few times the block's
     dims = len(nc)
@@ -130,13 +151,19 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
         s /= len(views)
         return s
 
-    lo_s, hi_s, zero = spread(np.sign(mesh["x"] + P.T_c * mesh["xdot"]))
-    straddle = (hi_s > 0) & (lo_s < 0) | zero
-    flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
-    active = np.where(pp >= P.L_max - _BOUND_TOL, 1, np.where(pp <= -P.L_max + _BOUND_TOL,
-                                                              -1, 0)).astype(np.int8)
-    lo_a, hi_a, _ = spread(active)
-    flag |= np.where(lo_a != hi_a, Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
+    # each plane's critical line (docs/table.md: where the 3-D plan jumps)
+    planes = [("x", "xdot")] + ([("y", "ydot")] if cfg.is_3d else [])
+    for pos, vel in planes:
+        lo_s, hi_s, zero = spread(np.sign(mesh[pos] + P.T_c * mesh[vel]))
+        straddle = (hi_s > 0) & (lo_s < 0) | zero
+        flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
+    # each foothold's bounds: where the active one changes, T_s1 jumps
+    bounds = [(plans[2], -P.L_max, P.L_max)]
+    if isinstance(P, LipParams3D):
+        bounds.append((plans[3], P.Ly_min, P.Ly_max))
+    for foothold, b_lo, b_hi in bounds:
+        lo_a, hi_a, _ = spread(_bound_side(foothold, b_lo, b_hi))
+        flag |= np.where(lo_a != hi_a, Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
     # regret of the multilinear plan at the cell centre, where the centre
     # node has its own t_elapsed and v_d
     centres = [0.5 * (p[a:a + k] + p[a + 1:a + k + 1]) for p, a, k in zip(pts, lo, nc,
@@ -144,12 +171,12 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     cmesh = _mesh(names, centres)
     for name, value in fixed.items():
         cmesh[name] = np.full(cmesh["x"].shape, value)
-    centre_cost = solve_nodes(cfg, cmesh)[3]
-    iT0, iT1, ip = (mean(a).ravel() for a in (T0, T1, pp))
-    states, _, v_d = _node_columns(cmesh)
+    centre_cost = solve_nodes(cfg, cmesh)[-1]
+    interp = [mean(a).ravel() for a in plans]
+    states, _, v_d = _node_columns(cfg, cmesh)
     icost = np.empty(states.shape[0])
     for rows, v in _speed_groups(v_d):
-        icost[rows] = plan_cost_batch(states[rows], iT0[rows], iT1[rows], ip[rows], P, v_d=v)
+        icost[rows] = _plan_costs(cfg, states[rows], [a[rows] for a in interp], v)
     bad = icost.reshape(centre_cost.shape) > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
     return flag, centre_cost
@@ -173,11 +200,11 @@ def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:
     # to the neighbour's, so that each chunk is independent
     halo = [min(b + 1, m) for b, m in zip(hi, n, strict=True)]
     mesh = _mesh(names, [p[a:h] for p, a, h in zip(pts, lo, halo, strict=True)])
-    T0, T1, pp, J = solve_nodes(cfg, mesh)
+    *plans, J = solve_nodes(cfg, mesh)
 
     # cells whose lower corner is in this chunk
     nc = [max(min(b, m - 1) - a, 0) for a, b, m in zip(lo, hi, n, strict=True)]
-    flag, centre_cost = _cell_flags(cfg, names, pts, lo, nc, mesh, (T0, T1, pp), {})
+    flag, centre_cost = _cell_flags(cfg, names, pts, lo, nc, mesh, tuple(plans), {})
     face = None
     if "t_elapsed" in names:
         d = names.index("t_elapsed")
@@ -188,15 +215,15 @@ def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:
             fmesh = {nm: a[on] for nm, a in mesh.items() if nm != "t_elapsed"}
             fflag, fcost = _cell_flags(
                 cfg, tuple(names[e] for e in sub), [pts[e] for e in sub], [lo[e] for e in sub],
-                [nc[e] for e in sub], fmesh, (T0[on], T1[on], pp[on]),
+                [nc[e] for e in sub], fmesh, tuple(a[on] for a in plans),
                 {"t_elapsed": float(pts[d][-1])})
             face = (tuple(slice(lo[e], lo[e] + fflag.shape[i]) for i, e in enumerate(sub)),
                     fflag, fcost)
     own = tuple(slice(0, b - a) for a, b in zip(lo, hi, strict=True))
+    data = {f: a[own].copy() for f, a in zip((*cfg.fields, "cost"), (*plans, J), strict=True)}
     return Tile(
         index=tuple(index),
         points=tuple(slice(a, b) for a, b in zip(lo, hi, strict=True)),
         cells=tuple(slice(a, a + k) for a, k in zip(lo, flag.shape, strict=True)),
-        T_s0=T0[own].copy(), T_s1=T1[own].copy(), p=pp[own].copy(), cost=J[own].copy(),
-        flag=flag, centre_cost=centre_cost, face=face,
+        data=data, flag=flag, centre_cost=centre_cost, face=face,
     )

@@ -9,14 +9,16 @@ See ``docs/policy.md`` and ``docs/http.md``.
 from lutgen import TableError
 
 from ._app import create_app
-from ._policy import LiveMode, Policy, PolicyPlan, PolicyPlans
+from ._policy import LiveMode, Policy, PolicyPlan, PolicyPlan3D, PolicyPlans, PolicyPlans3D
 from ._table import Table, open_table
 
 __all__ = [
     "LiveMode",
     "Policy",
     "PolicyPlan",
+    "PolicyPlan3D",
     "PolicyPlans",
+    "PolicyPlans3D",
     "Table",
     "TableError",
     "create_app",

@@ -10,7 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from lutgen import InputError, plan_cost_batch, solve_holistic_batch
+from lutgen import (
+    InputError,
+    LipParams3D,
+    plan_cost_3d_batch,
+    plan_cost_batch,
+    solve_holistic_3d_batch,
+    solve_holistic_batch,
+)
 
 from ._policy import LiveMode, Policy
 from ._table import Table
@@ -43,7 +50,8 @@ class PolicyScore:
         ``elapsed_bound_rate`` the share of those that went live for the
         elapsed-time bound alone.
     violations : int
-        Plans outside the bounds (``t_elapsed`` included).
+        Plans outside the bounds (``t_elapsed`` included; both footholds' for
+        a 3-D table).
     fallback_by_t_elapsed : list of (float, float, float)
         ``(lo, hi, rate)``: the fallback rate of the queries with
         ``t_elapsed`` in ``[lo, hi)``, in six bins over ``[0, T_min]``.
@@ -70,24 +78,34 @@ class PolicyScore:
         return asdict(self)
 
 
-def sample_states(table: Table, n: int, seed: int) -> tuple[np.ndarray, np.ndarray,
-                                                               np.ndarray | None]:
-    """Uniform states over the table's ``(x, xdot)`` domain; the second half
-    get a ``t_elapsed`` uniform in ``[0, T_min]`` (where the bound binds), the
-    first half none (NaN). With a ``v_d`` axis every state also gets a speed
-    command uniform over it (off the grid nodes); otherwise ``v_d`` is None."""
+def sample_states(table: Table, n: int, seed: int) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Uniform states over the table's state domain (``x, xdot``, and ``y,
+    ydot`` for a 3-D table); the second half get a ``t_elapsed`` uniform in
+    ``[0, T_min]`` (where the bound binds), the first half none (NaN). With a
+    ``v_d`` axis every state also gets a speed command uniform over it (off
+    the grid nodes); otherwise ``v_d`` is None. On a 3-D table half the
+    states, at random, are left stances: the mirror image of a sample of the
+    right-stance domain (``y``, ``ydot`` negated); the last item is then the
+    stances, None otherwise."""
     rng = np.random.default_rng(seed)
     axes = dict(zip(table.axis_names, table.axes, strict=True))
-    lo = np.array([axes["x"][0], axes["xdot"][0]])
-    hi = np.array([axes["x"][-1], axes["xdot"][-1]])
-    states = rng.uniform(lo, hi, size=(n, 2))
+    names = ("x", "xdot", "y", "ydot") if table.is_3d else ("x", "xdot")
+    lo = np.array([axes[k][0] for k in names])
+    hi = np.array([axes[k][-1] for k in names])
+    states = rng.uniform(lo, hi, size=(n, len(names)))
     t_el = np.full(n, np.nan)
     half = n // 2
     t_el[half:] = rng.uniform(0.0, table.params.T_min, n - half)
     v_d = None
     if "v_d" in axes:
         v_d = rng.uniform(axes["v_d"][0], axes["v_d"][-1], n)
-    return states, t_el, v_d
+    stance = None
+    if table.is_3d:
+        left = rng.random(n) < 0.5
+        states[left, 2:] *= -1.0
+        stance = np.where(left, "left", "right")
+    return states, t_el, v_d, stance
 
 
 def _binned(values: np.ndarray, live: np.ndarray,
@@ -105,30 +123,46 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     if samples < 2:
         raise InputError(f"samples must be >= 2, got {samples}")
     P = table.params
-    states, t_el, v_d = sample_states(table, samples, seed)
+    states, t_el, v_d, stance = sample_states(table, samples, seed)
     half = samples // 2
     # t_elapsed = T_min gives the lower bound 0, the same problem as None
     te_exact = np.where(np.isnan(t_el), P.T_min, t_el)
-    opt = solve_holistic_batch(states, P, te_exact, v_d=v_d).cost
+    if isinstance(P, LipParams3D):
+        assert stance is not None
+        opt = solve_holistic_3d_batch(states, P, te_exact, stance, v_d=v_d).cost
+    else:
+        opt = solve_holistic_batch(states, P, te_exact, v_d=v_d).cost
     lo0 = np.where(np.isnan(t_el), 0.0, np.maximum(P.T_min - te_exact, 0.0))
     va = None if v_d is None else v_d[:half]
     vb = None if v_d is None else v_d[half:]
+    sa: dict[str, Any] = {} if stance is None else {"stance": stance[:half]}
+    sb: dict[str, Any] = {} if stance is None else {"stance": stance[half:]}
     t_edges = np.linspace(0.0, P.T_min, 7)
     v_axis = dict(zip(table.axis_names, table.axes, strict=True)).get("v_d")
     scores = []
     for mode in modes:
         pol = Policy(table, live=mode)
-        a = pol.query_batch(states[:half], v_d=va)
-        b = pol.query_batch(states[half:], t_el[half:], v_d=vb)
+        a = pol.query_batch(states[:half], v_d=va, **sa)
+        b = pol.query_batch(states[half:], t_el[half:], v_d=vb, **sb)
         T0 = np.concatenate([a.T_s0, b.T_s0])
         T1 = np.concatenate([a.T_s1, b.T_s1])
-        p = np.concatenate([a.p, b.p])
         live = np.concatenate([a.source, b.source]) == "live"
-        cost = plan_cost_batch(states, T0, T1, p, P, v_d=v_d)
+        viol = ((T0 < lo0 - 1e-12) | (T0 > P.T_max + 1e-12) | (T1 < P.T_min - 1e-12)
+                | (T1 > P.T_max + 1e-12))
+        if isinstance(P, LipParams3D):
+            assert stance is not None
+            px = np.concatenate([a.p_x, b.p_x])
+            py = np.concatenate([a.p_y, b.p_y])
+            cost = plan_cost_3d_batch(states, T0, T1, px, py, P, stance, v_d=v_d)
+            own = np.where(stance == "left", -py, py)  # the foothold on its own side
+            viol |= ((np.abs(px) > P.L_max + 1e-12) | (own < P.Ly_min - 1e-12)
+                     | (own > P.Ly_max + 1e-12))
+        else:
+            p = np.concatenate([a.p, b.p])
+            cost = plan_cost_batch(states, T0, T1, p, P, v_d=v_d)
+            viol |= np.abs(p) > P.L_max + 1e-12
         regret = cost - opt
         ok = cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS
-        viol = ((T0 < lo0 - 1e-12) | (T0 > P.T_max + 1e-12) | (T1 < P.T_min - 1e-12)
-                | (T1 > P.T_max + 1e-12) | (np.abs(p) > P.L_max + 1e-12))
         scores.append(PolicyScore(
             live="none" if mode is None else mode,
             samples=samples,

@@ -18,15 +18,21 @@ _COLOURS = {"policy": "#2ca02c", "holistic": "#d62728", "sequential": "#1f77b4"}
 _STYLES = {"policy": "-", "holistic": "-", "sequential": "--"}
 
 
-def live_map(table: Table, out: str | Path) -> None:
+def live_map(table: Table, out: str | Path) -> list[Path]:
     """Where the policy goes live over (x, xdot), from the table's flags (an
-    N-D table on its slice through the nominal gait)."""
+    N-D table on its slice through the nominal gait); a 3-D table's lateral
+    plane too, into ``<out>_lateral.png``. Returns the files."""
     flags = {"flag": table.flag}
     if table.face_flag is not None:
         flags["face_flag"] = table.face_flag
-    arrays, P, where = nominal_slice(dict(zip(table.axis_names, table.axes, strict=True)),
-                                     flags, table.params)
-    _live_map(arrays["x"], arrays["xdot"], arrays["flag"], P, out, where)
+    grid = dict(zip(table.axis_names, table.axes, strict=True))
+    files = [Path(out)]
+    if table.is_3d:
+        files.append(Path(out).with_name(Path(out).stem + "_lateral.png"))
+    for plane, f in zip((("x", "xdot"), ("y", "ydot")), files, strict=False):
+        arrays, P, where = nominal_slice(grid, flags, table.params, plane)
+        _live_map(arrays[plane[0]], arrays[plane[1]], arrays["flag"], P, f, where, plane)
+    return files
 
 
 def _push_span(ax, r: SimResult) -> None:  # type: ignore[no-untyped-def]

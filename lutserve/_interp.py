@@ -40,8 +40,9 @@ class Grid:
         Coordinates of each axis: at least 2, increasing and uniformly spaced
         (as ``numpy.linspace`` makes them: each within ``1e-6`` of a step of
         its uniform position).
-    values : ndarray, shape ``(n_1, ..., n_N, 3)``
-        The 3 fields (``T_s0``, ``T_s1``, ``p``) at each grid point.
+    values : ndarray, shape ``(n_1, ..., n_N, F)``
+        The fields at each grid point: 3 (``T_s0``, ``T_s1``, ``p``) or 4
+        (``T_s0``, ``T_s1``, ``p_x``, ``p_y``).
     cell_flags : ndarray of uint8, shape ``(n_1 - 1, ..., n_N - 1)``
         :class:`lutgen.Flag` bits per cell (any other bit counts as flagged).
     elapsed_tol : float
@@ -87,20 +88,24 @@ class Grid:
         offsets = self.ndim + np.concatenate([[0], np.cumsum(shape)[:-1]])
         self.imeta = np.ascontiguousarray(np.concatenate(
             [shape, offsets, _c_strides(shape), _c_strides(shape_c)]).astype(np.int64))
-        self.values = np.ascontiguousarray(values.reshape(-1, 3), dtype=np.float64) \
-            if values.shape[-1] == 3 else None
-        if self.values is None:
-            raise InputError("the policy grid holds exactly 3 fields (T_s0, T_s1, p)")
+        if values.shape[-1] not in (3, 4):
+            raise InputError("the policy grid holds 3 fields (T_s0, T_s1, p) or 4 (T_s0, "
+                             f"T_s1, p_x, p_y), got {values.shape[-1]}")
+        self.nfields = int(values.shape[-1])
+        self.values = np.ascontiguousarray(values.reshape(-1, self.nfields), dtype=np.float64)
         self.flags = np.ascontiguousarray(cell_flags.reshape(-1), dtype=np.uint8)
         for arr in (self.fmeta, self.imeta, self.values, self.flags):
             arr.flags.writeable = False  # shared between threads, never written
 
-    def query_one(self, q: tuple[float, ...], lo0: float) -> tuple[float, float, float, int]:
-        """One point: ``(T_s0, T_s1, p, reason_code)``; see :meth:`query`."""
+    def query_one(self, q: tuple[float, ...], lo0: float) -> tuple[float, float, float,
+                                                                  float, int]:
+        """One point: the 3 or 4 fields (a fourth 0 for 3), then the reason
+        code; see :meth:`query`."""
         return interp_point(q, lo0, self.fmeta, self.imeta, self.values, self.flags)
 
     def query(self, pts: np.ndarray, lo0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Interpolated fields and reason codes for ``pts`` of shape ``(n, N)``.
+        """Interpolated fields (shape ``(n, F)``) and reason codes for ``pts``
+        of shape ``(n, N)``.
 
         ``lo0`` is each row's lower bound on field 0 (``T_s0``), or a negative
         number for none. Rows whose reason is not 0 have their fields set to
@@ -108,7 +113,7 @@ class Grid:
         to NaN where it is not.
         """
         n = pts.shape[0]
-        out = np.empty((n, 3))
+        out = np.empty((n, self.nfields))
         reason = np.empty(n, dtype=np.int8)
         interp_batch(pts, lo0, self.fmeta, self.imeta, self.values, self.flags, out, reason)
         return out, reason
@@ -122,13 +127,13 @@ def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _interp(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+def _interp(q, lo0, fmeta, imeta, values, flags, acc):  # type: ignore[no-untyped-def]
+    """Interpolate the fields of ``values`` at ``q`` into ``acc`` (one entry
+    per field); returns the reason code."""
     N = len(q)
+    F = values.shape[1]
     base = 0
     cbase = 0
-    r0 = 0.0
-    r1 = 0.0
-    r2 = 0.0
     tt = np.empty(N)
     for d in range(N):
         qd = q[d]
@@ -137,7 +142,9 @@ def _interp(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def
         first = fmeta[off]
         last = fmeta[off + nd - 1]
         if not (first <= qd <= last):
-            return np.nan, np.nan, np.nan, OUT_OF_DOMAIN
+            for k in range(F):
+                acc[k] = np.nan
+            return OUT_OF_DOMAIN
         i = int(math.floor((qd - first) / fmeta[d]))
         if i > nd - 2:
             i = nd - 2
@@ -161,6 +168,8 @@ def _interp(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def
         code = FOOTHOLD_BOUND
     elif f != 0:
         code = FLAGGED_CELL
+    for k in range(F):
+        acc[k] = 0.0
     for c in range(1 << N):
         w = 1.0
         flat = base
@@ -171,29 +180,27 @@ def _interp(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def
             else:
                 w *= 1.0 - tt[d]
         if w != 0.0:
-            r0 += w * values[flat, 0]
-            r1 += w * values[flat, 1]
-            r2 += w * values[flat, 2]
-    if code == OK and lo0 >= 0.0 and r0 < lo0:
-        if r0 >= lo0 - fmeta[fmeta.shape[0] - 1]:
-            r0 = lo0  # rounding of an interpolated bound
+            for k in range(F):
+                acc[k] += w * values[flat, k]
+    if code == OK and lo0 >= 0.0 and acc[0] < lo0:
+        if acc[0] >= lo0 - fmeta[fmeta.shape[0] - 1]:
+            acc[0] = lo0  # rounding of an interpolated bound
         else:
             code = ELAPSED_BOUND
-    return r0, r1, r2, code
+    return code
 
 
 @njit(cache=True)
 def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
-    """One query point (a tuple of N coordinates): ``(T_s0, T_s1, p, code)``."""
-    return _interp(q, lo0, fmeta, imeta, values, flags)
+    """One query point (a tuple of N coordinates): ``(f0, f1, f2, f3, code)``,
+    the fields ``T_s0, T_s1, p`` (``f3 = 0``) or ``T_s0, T_s1, p_x, p_y``."""
+    acc = np.zeros(4)
+    code = _interp(q, lo0, fmeta, imeta, values, flags, acc)
+    return acc[0], acc[1], acc[2], acc[3], code
 
 
 @njit(cache=True)
 def interp_batch(pts, lo0, fmeta, imeta, values, flags, out, reason):  # type: ignore[no-untyped-def]
-    """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (``(n, 3)``) and ``reason``."""
+    """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (``(n, F)``) and ``reason``."""
     for r in range(pts.shape[0]):
-        a, b, c, code = _interp(pts[r], lo0[r], fmeta, imeta, values, flags)
-        out[r, 0] = a
-        out[r, 1] = b
-        out[r, 2] = c
-        reason[r] = code
+        reason[r] = _interp(pts[r], lo0[r], fmeta, imeta, values, flags, out[r])

@@ -3,27 +3,38 @@ body bytes; they are also what the OpenAPI schema documents."""
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-__all__ = ["MAX_BATCH", "BatchRequest", "BatchResponse", "QueryRequest", "QueryResponse",
-           "error_list"]
+__all__ = ["MAX_BATCH", "BatchRequest", "BatchResponse", "BatchResponse3D", "QueryRequest",
+           "QueryResponse", "QueryResponse3D", "error_list"]
 
 #: Most states one batch request may hold (``create_app(max_batch=)`` lowers it).
 MAX_BATCH = 100_000
 
 FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 NonNegFloat = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)]
+Stance = Literal["right", "left"]
+_STANCE = ('the current stance foot, "right" or "left" (3-D tables only; a left stance is '
+           "answered by the mirror symmetry of the right-stance table)")
 
 
 class QueryRequest(BaseModel):
-    """One CoM state."""
+    """One CoM state: ``x``, ``xdot`` for a 2-D table; with ``y``, ``ydot``
+    (and ``stance``) for a 3-D one."""
 
     model_config = ConfigDict(extra="forbid")
     x: FiniteFloat = Field(description="CoM position relative to the stance foot [m]")
     xdot: FiniteFloat = Field(description="CoM velocity [m/s]")
+    y: FiniteFloat | None = Field(
+        default=None, description="lateral CoM position relative to the stance foot, positive "
+        "to the left [m]; required by a 3-D table, refused by a 2-D one")
+    ydot: FiniteFloat | None = Field(
+        default=None, description="lateral CoM velocity [m/s]; required by a 3-D table, "
+        "refused by a 2-D one")
+    stance: Stance | None = Field(default=None, description=_STANCE + '; null: "right"')
     t_elapsed: NonNegFloat | None = Field(
         default=None, description="time already spent in the current step [s]; null: the "
         "table's own bound T_s0 >= 0")
@@ -44,13 +55,34 @@ class QueryResponse(BaseModel):
                         '"foothold_bound", "flagged_cell", "elapsed_bound"; "" for table answers')
 
 
+class QueryResponse3D(BaseModel):
+    """The policy's plan from a 3-D table, the same numbers as ``Policy.query``."""
+
+    T_s0: float = Field(description="remaining duration of the current step [s]")
+    T_s1: float = Field(description="duration of the next step [s]")
+    p_x: float = Field(description="next sagittal foothold relative to the CoM at touchdown [m]")
+    p_y: float = Field(description="next lateral foothold relative to the CoM at touchdown, "
+                       "positive to the left [m]")
+    source: str = Field(description='"table" (interpolated) or "live" (solved for this query)')
+    reason: str = Field(description='why it went live; "" for table answers')
+
+
+State2 = tuple[FiniteFloat, FiniteFloat]
+State4 = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+
+
 class BatchRequest(BaseModel):
-    """Many CoM states."""
+    """Many CoM states: ``[x, xdot]`` rows for a 2-D table, ``[x, xdot, y,
+    ydot]`` rows for a 3-D one."""
 
     model_config = ConfigDict(extra="forbid")
-    states: list[tuple[FiniteFloat, FiniteFloat]] = Field(
+    states: list[State2 | State4] = Field(
         min_length=1, max_length=MAX_BATCH,
-        description=f"[[x, xdot], ...], 1 to {MAX_BATCH} states [m, m/s]")
+        description=f"1 to {MAX_BATCH} states, all of one length: [[x, xdot], ...] [m, m/s] "
+        "for a 2-D table, [[x, xdot, y, ydot], ...] for a 3-D one")
+    stance: Stance | list[Stance] | None = Field(
+        default=None, description=_STANCE + '; one for all states or one per state; null: '
+        '"right"')
     t_elapsed: NonNegFloat | list[NonNegFloat] | None = Field(
         default=None, description="null, one number for all states, or one per state [s]")
     v_d: FiniteFloat | list[FiniteFloat] | None = Field(
@@ -59,11 +91,22 @@ class BatchRequest(BaseModel):
 
 
 class BatchResponse(BaseModel):
-    """Arrays of the same length as ``states``."""
+    """Arrays of the same length as ``states`` (a 2-D table)."""
 
     T_s0: list[float]
     T_s1: list[float]
     p: list[float]
+    source: list[str]
+    reason: list[str]
+
+
+class BatchResponse3D(BaseModel):
+    """Arrays of the same length as ``states`` (a 3-D table)."""
+
+    T_s0: list[float]
+    T_s1: list[float]
+    p_x: list[float]
+    p_y: list[float]
     source: list[str]
     reason: list[str]
 

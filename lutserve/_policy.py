@@ -15,12 +15,17 @@ A query goes live, for the first reason that applies in this order:
 
 Otherwise the answer is the multilinear interpolation of the cell's corners,
 ``source = "table"`` and ``reason = ""``.
+
+A 3-D table (axes ``x, xdot, y, ydot``) holds right stances only; a left
+stance is answered from it by the mirror symmetry: ``y``, ``ydot`` negated
+for the lookup, ``p_y`` negated in the answer.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
@@ -33,18 +38,23 @@ from lutgen import (
     T_s0_lower_bound,
     T_s0_lower_bounds,
     as_finite,
+    as_stances,
     as_states,
     as_v_d,
     solve_holistic,
+    solve_holistic_3d,
+    solve_holistic_3d_batch,
     solve_holistic_batch,
     solve_sequential,
+    solve_sequential_3d,
+    solve_sequential_3d_batch,
     solve_sequential_batch,
 )
 
 from ._interp import OK, OUT_OF_DOMAIN, REASON_CODES, Grid
 from ._table import Table, open_table
 
-__all__ = ["LiveMode", "Policy", "PolicyPlan", "PolicyPlans"]
+__all__ = ["LiveMode", "Policy", "PolicyPlan", "PolicyPlan3D", "PolicyPlans", "PolicyPlans3D"]
 
 # An interpolated T_s0 this close below an interpolated bound is rounding
 # (see lutserve._interp.Grid) [s]
@@ -77,6 +87,49 @@ class PolicyPlan(NamedTuple):
     reason: str
 
 
+class PolicyPlan3D(NamedTuple):
+    """The policy's answer for one state of a 3-D table.
+
+    Attributes
+    ----------
+    T_s0, T_s1 : float
+        Remaining duration of the current step and duration of the next [s].
+    p_x, p_y : float
+        Next foothold relative to the CoM at touchdown, sagittal and lateral
+        (positive to the left, whatever the stance) [m].
+    source, reason : str
+        As in :class:`PolicyPlan`.
+    """
+
+    T_s0: float
+    T_s1: float
+    p_x: float
+    p_y: float
+    source: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class PolicyPlans3D:
+    """The policy's answers for many states of a 3-D table; arrays of shape ``(n,)``.
+
+    Attributes
+    ----------
+    T_s0, T_s1, p_x, p_y : ndarray of float
+    source, reason : ndarray of str
+    """
+
+    T_s0: NDArray[np.float64]
+    T_s1: NDArray[np.float64]
+    p_x: NDArray[np.float64]
+    p_y: NDArray[np.float64]
+    source: NDArray[np.str_]
+    reason: NDArray[np.str_]
+
+    def __len__(self) -> int:
+        return int(self.T_s0.shape[0])
+
+
 @dataclass(frozen=True)
 class PolicyPlans:
     """The policy's answers for many states; arrays of shape ``(n,)``.
@@ -98,7 +151,7 @@ class PolicyPlans:
 
 
 class Policy:
-    """Step-timing policy over a lutgen table.
+    """Step-timing policy over a lutgen table, 2-D or 3-D.
 
     Build one with :meth:`open`. A ``Policy`` is read-only after opening and
     safe to share between threads.
@@ -112,7 +165,15 @@ class Policy:
         (default, the fast one), ``"holistic"`` (the table's own problem), or
         ``None``: never solve live, plain interpolation everywhere (the
         baseline); out-of-domain queries are then a ``lutgen.InputError``
-        (a ``ValueError``).
+        (a ``ValueError``). A 3-D table's live solves are the 3-D solvers.
+
+    Attributes
+    ----------
+    is_3d : bool
+        Whether the table has both planes: queries then take ``y``, ``ydot``
+        and ``stance`` and answer ``p_x``, ``p_y``.
+    state_dims : int
+        2 (``x, xdot``) or 4 (``x, xdot, y, ydot``): the columns of a batch.
 
     Notes
     -----
@@ -128,9 +189,13 @@ class Policy:
         self.live: LiveMode = live
         self.params: LipParams = table.params
         names = table.axis_names
+        self.is_3d = table.is_3d
+        self.state_dims = 4 if self.is_3d else 2
+        self._kind = ("a 3-D table (x, xdot, y, ydot)" if self.is_3d
+                      else "a 2-D table (x, xdot)")
         self._has_t = "t_elapsed" in names
         self._has_v = "v_d" in names
-        self._extra = len(names) - 2
+        self._extra = len(names) - self.state_dims
         self._grid = Grid(table.axes, table.values, table.flag,
                           elapsed_tol=_ELAPSED_TOL if self._has_t else 0.0)
         # queries at t_elapsed >= T_min (or none) lie on the face t = T_min:
@@ -142,14 +207,16 @@ class Policy:
                 self._face = Grid([a for e, a in enumerate(table.axes) if e != d],
                                   np.take(table.values, -1, axis=d), table.face_flag)
                 self._t_axis = d
-        self._solve = {"sequential": solve_sequential, "holistic": solve_holistic}.get(
-            live or "")
-        self._solve_batch = {"sequential": solve_sequential_batch,
-                             "holistic": solve_holistic_batch}.get(live or "")
+        solvers: dict[str, tuple[Any, Any]] = (
+            {"sequential": (solve_sequential_3d, solve_sequential_3d_batch),
+             "holistic": (solve_holistic_3d, solve_holistic_3d_batch)} if self.is_3d else
+            {"sequential": (solve_sequential, solve_sequential_batch),
+             "holistic": (solve_holistic, solve_holistic_batch)})
+        self._solve, self._solve_batch = solvers.get(live or "", (None, None))
 
     @classmethod
     def open(cls, path: str | Path, live: LiveMode = "sequential") -> Policy:
-        """Open a table read-only (it is loaded into memory once).
+        """Open a table, 2-D or 3-D, read-only (it is loaded into memory once).
 
         Raises
         ------
@@ -164,7 +231,8 @@ class Policy:
     # -- queries -----------------------------------------------------------
 
     def query(self, x: float, xdot: float, t_elapsed: float | None = None, *,
-              v_d: float | None = None) -> PolicyPlan:
+              y: float | None = None, ydot: float | None = None, stance: str = "right",
+              v_d: float | None = None) -> Any:
         """The plan for one state.
 
         Parameters
@@ -178,45 +246,86 @@ class Policy:
             beyond ``T_s0 >= 0``. A table with a ``t_elapsed`` axis
             interpolates along it, answering ``t_elapsed >= T_min`` (and
             ``None``) at ``T_min``, where the bound is 0.
+        y, ydot : float
+            Lateral CoM position relative to the stance foot (positive to the
+            left) [m] and velocity [m/s]: required by a 3-D table, refused by
+            a 2-D one.
+        stance : {"right", "left"}
+            The current stance foot (3-D tables; a 2-D table takes only the
+            default). A left stance is answered by the mirror symmetry.
         v_d : float or None
             Speed command, the desired end-of-step velocity [m/s]; ``None``:
             the table's own (``params.v_d``). A table with a ``v_d`` axis
             interpolates along it; a ``v_d`` off the axis, or different from
             the single ``v_d`` of a table without one, is solved live
             (``reason = "out_of_domain"``) for that ``v_d``.
+
+        Returns
+        -------
+        PolicyPlan or PolicyPlan3D
+            ``(T_s0, T_s1, p, source, reason)`` for a 2-D table,
+            ``(T_s0, T_s1, p_x, p_y, source, reason)`` for a 3-D one.
+
+        Raises
+        ------
+        lutgen.InputError
+            Non-finite input, a negative ``t_elapsed``, ``y``/``ydot`` on a
+            2-D table or missing on a 3-D one (the message says which table
+            it is), an unknown stance; out of domain with ``live=None``.
         """
         xf = as_finite("x", x)
         vf = as_finite("xdot", xdot)
         # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
         lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
         vq = None if v_d is None else as_finite("v_d", v_d)
+        sign = 1.0
+        if self.is_3d:
+            if y is None or ydot is None:
+                raise InputError(f"this is {self._kind}: give y and ydot as well "
+                                 f"(missing: {'y' if y is None else 'ydot'})")
+            sign = _stance_sign(stance)
+            state: tuple[float, ...] = (xf, vf, sign * as_finite("y", y),
+                                        sign * as_finite("ydot", ydot))
+        else:
+            if y is not None or ydot is not None or stance != "right":
+                given = [n for n, v in (("y", y), ("ydot", ydot)) if v is not None]
+                raise InputError(f"this is {self._kind}: it takes no "
+                                 f"{' or '.join(given) or 'stance'}; y, ydot and stance are "
+                                 "for 3-D tables")
+            state = (xf, vf)
         if vq is not None and not self._has_v and vq != self.params.v_d:
             # another speed than the table's single one: nothing to interpolate
-            T_s0 = T_s1 = p = float("nan")
+            f0 = f1 = f2 = f3 = float("nan")
             code = OUT_OF_DOMAIN
         elif self._extra == 0:  # (x, xdot) tables: the 1 kHz path, kept short
-            T_s0, T_s1, p, code = self._grid.query_one((xf, vf), lo0)
+            f0, f1, f2, f3, code = self._grid.query_one(state, lo0)
         elif self._face is not None and (t_elapsed is None or lo0 == 0.0):
-            pt = (xf, vf) if not self._has_v else (
-                xf, vf, self.params.v_d if vq is None else vq)
-            T_s0, T_s1, p, code = self._face.query_one(pt, lo0)
+            pt = state if not self._has_v else (
+                *state, self.params.v_d if vq is None else vq)
+            f0, f1, f2, f3, code = self._face.query_one(pt, lo0)
         else:
-            T_s0, T_s1, p, code = self._grid.query_one(
-                self._point(xf, vf, t_elapsed, vq), lo0)
+            f0, f1, f2, f3, code = self._grid.query_one(
+                self._point(state, t_elapsed, vq), lo0)
         if code == OK or self.live is None:
             if code == OUT_OF_DOMAIN:
-                raise InputError(f"state ({xf}, {vf}) is outside the table's domain "
+                raise InputError(f"state {state} is outside the table's domain "
                                  f"{self.domain}; open the policy with a live solver to "
                                  "answer it")
-            return PolicyPlan(T_s0, T_s1, p, "table", "")
+            if self.is_3d:
+                return PolicyPlan3D(f0, f1, f2, sign * f3, "table", "")
+            return PolicyPlan(f0, f1, f2, "table", "")
         assert self._solve is not None
+        if self.is_3d:
+            s3 = self._solve(xf, vf, float(y), float(ydot), self.params, t_elapsed, stance,
+                             v_d=vq)  # type: ignore[arg-type]
+            return PolicyPlan3D(s3.T_s0, s3.T_s1, s3.p_x, s3.p_y, "live", REASON_CODES[code])
         s = self._solve(xf, vf, self.params, t_elapsed=t_elapsed, v_d=vq)
         return PolicyPlan(s.T_s0, s.T_s1, s.p, "live", REASON_CODES[code])
 
-    def _point(self, x: float, xdot: float, t_elapsed: float | None,
+    def _point(self, state: tuple[float, ...], t_elapsed: float | None,
                v_d: float | None) -> tuple[float, ...]:
         """The query's coordinates on the table's axes."""
-        pt = [x, xdot]
+        pt = list(state)
         if self._has_t:
             T_min = self.params.T_min
             pt.append(T_min if t_elapsed is None else min(float(t_elapsed), T_min))
@@ -225,15 +334,31 @@ class Policy:
         return tuple(pt)
 
     def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None, *,
-                    v_d: ArrayLike | None = None) -> PolicyPlans:
-        """Plans for every row of ``states`` (shape ``(n, 2)``).
+                    stance: str | Sequence[str] = "right",
+                    v_d: ArrayLike | None = None) -> Any:
+        """Plans for every row of ``states``.
 
-        ``t_elapsed`` and ``v_d`` are each ``None``, a scalar, or an array of
-        shape ``(n,)``. Row ``i`` equals
-        ``query(*states[i], t_elapsed[i], v_d=v_d[i])``.
+        ``states`` has shape ``(n, 2)`` (``x, xdot``) for a 2-D table and
+        ``(n, 4)`` (``x, xdot, y, ydot``) for a 3-D one; ``t_elapsed`` and
+        ``v_d`` are each ``None``, a scalar, or an array of shape ``(n,)``;
+        ``stance`` (3-D tables) one string or one per state. Row ``i`` equals
+        the :meth:`query` of that row. Returns :class:`PolicyPlans` or
+        :class:`PolicyPlans3D`.
         """
-        arr = as_states(states)
+        dims = self.state_dims
+        shape = np.shape(states)
+        if len(shape) == 2 and shape[1] in (2, 4) and shape[1] != dims:
+            raise InputError(f"this is {self._kind}: states must have shape (n, {dims}), "
+                             f"got {shape}")
+        arr = as_states(states, dims=dims)
         n = arr.shape[0]
+        if self.is_3d:
+            sign = as_stances(stance, n)
+            arr = arr.copy()
+            arr[:, 2:] *= sign[:, None]  # the mirror image of left stances
+        elif not (isinstance(stance, str) and stance == "right"):
+            raise InputError(f"this is {self._kind}: it takes no stance; stance is for "
+                             "3-D tables")
         lo0 = (np.full(n, -1.0) if t_elapsed is None
                else T_s0_lower_bounds(self.params, t_elapsed, n))
         v = None if v_d is None else as_v_d(v_d, n)
@@ -251,7 +376,7 @@ class Policy:
             out, reason = self._grid.query(pts, lo0)
         else:
             on_face = lo0 <= 0.0  # no t_elapsed, or one >= T_min
-            out = np.empty((n, 3))
+            out = np.empty((n, self._grid.nfields))
             reason = np.empty(n, dtype=np.int8)
             for sel, grid, p_sel in (
                     (on_face, self._face, np.delete(pts, self._t_axis, axis=1)),
@@ -277,15 +402,24 @@ class Policy:
             te_rows = None
             if t_elapsed is not None:
                 te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
-            s = self._solve_batch(arr[rows], self.params, te_rows,
-                                  v_d=None if v is None else v[rows])
-            out[rows, 0], out[rows, 1], out[rows, 2] = s.T_s0, s.T_s1, s.p
+            v_rows = None if v is None else v[rows]
+            # 3-D: the mirrored rows as right stances, the same plans as
+            # solving the left stances themselves (negation is exact)
+            s = self._solve_batch(arr[rows], self.params, te_rows, v_d=v_rows)
+            out[rows, 0], out[rows, 1] = s.T_s0, s.T_s1
+            if self.is_3d:
+                out[rows, 2], out[rows, 3] = s.p_x, s.p_y
+            else:
+                out[rows, 2] = s.p
         codes = np.where(live, reason, OK)
-        return PolicyPlans(
-            T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(),
-            source=np.where(live, "live", "table"),
-            reason=np.asarray(REASON_CODES)[codes],
-        )
+        source = np.where(live, "live", "table")
+        reasons = np.asarray(REASON_CODES)[codes]
+        if self.is_3d:
+            return PolicyPlans3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(),
+                                 p_x=out[:, 2].copy(), p_y=out[:, 3] * sign,
+                                 source=source, reason=reasons)
+        return PolicyPlans(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(),
+                           source=source, reason=reasons)
 
     # -- description -------------------------------------------------------
 
@@ -296,10 +430,12 @@ class Policy:
                 for n, a in zip(self.table.axis_names, self.table.axes, strict=True)}
 
     def describe(self) -> dict[str, Any]:
-        """Parameters, grid, schema, provenance and live mode (JSON-ready)."""
+        """Parameters, grid, kind, schema, provenance and live mode (JSON-ready)."""
         a = self.table.attrs
         return {
             "path": Path(self.table.path).name,
+            "kind": "3d" if self.is_3d else "2d",
+            "fields": list(self.table.fields),
             "live": self.live,
             "schema_version": a["schema_version"],
             "params": a["params"],
@@ -314,6 +450,14 @@ class Policy:
             "provenance": a.get("provenance"),
             "lutgen_version": a.get("lutgen_version"),
         }
+
+
+def _stance_sign(stance: Any) -> float:
+    if stance == "right":
+        return 1.0
+    if stance == "left":
+        return -1.0
+    raise InputError(f"stance must be 'right' or 'left', got {stance!r}")
 
 
 def _check_live(live: Any) -> None:

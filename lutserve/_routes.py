@@ -17,7 +17,15 @@ from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from ._models import BatchRequest, BatchResponse, QueryRequest, QueryResponse, error_list
+from ._models import (
+    BatchRequest,
+    BatchResponse,
+    BatchResponse3D,
+    QueryRequest,
+    QueryResponse,
+    QueryResponse3D,
+    error_list,
+)
 from ._policy import Policy
 
 __all__ = ["build_router"]
@@ -82,11 +90,14 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
     # The bodies are validated from the raw bytes by pydantic-core (JSON
     # parsing in Rust, several times faster than json.loads + validation on a
     # 10,000-state batch); openapi_extra keeps the request models documented.
-    @router.post("/v1/query", response_model=QueryResponse, summary="the plan for one state",
+    @router.post("/v1/query", response_model=QueryResponse | QueryResponse3D,
+                 summary="the plan for one state (2-D table: p; 3-D table: p_x, p_y)",
                  openapi_extra=_body_schema(QueryRequest),
                  responses={**post_errors,
-                            422: {"description": "a body that is not a valid state, or a "
-                                  "state outside the table with live=none"}})
+                            422: {"description": "a body that is not a valid state, a state "
+                                  "of the other kind of table (y, ydot, stance on a 2-D table "
+                                  "or missing on a 3-D one: the message names the table's "
+                                  "kind), or a state outside the table with live=none"}})
     async def query(request: Request, pol: Annotated[Policy, Depends(_ready)]) -> Response:
         try:
             req = QueryRequest.model_validate_json(await request.body())
@@ -95,20 +106,30 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
         # one query is a few microseconds (tens for a live solve): answered on
         # the event loop, without a thread hop
         try:
-            plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed, v_d=req.v_d)
+            if req.y is None and req.ydot is None and req.stance is None:
+                plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed, v_d=req.v_d)
+            elif not pol.is_3d:
+                given = [k for k in ("y", "ydot", "stance") if getattr(req, k) is not None]
+                return _unprocessable(f"this is a 2-D table (x, xdot): it takes no "
+                                      f"{', '.join(given)}; those are for 3-D tables")
+            else:
+                plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed, y=req.y,
+                                 ydot=req.ydot, stance=req.stance or "right", v_d=req.v_d)
         except ValueError as exc:
             return _unprocessable(str(exc))
-        return _json({"T_s0": plan.T_s0, "T_s1": plan.T_s1, "p": plan.p,
-                      "source": plan.source, "reason": plan.reason})
+        return _json(plan._asdict())
 
-    @router.post("/v1/query/batch", response_model=BatchResponse,
-                 summary=f"plans for up to {max_batch} states",
+    @router.post("/v1/query/batch", response_model=BatchResponse | BatchResponse3D,
+                 summary=f"plans for up to {max_batch} states (2-D table: [x, xdot] rows; "
+                 "3-D table: [x, xdot, y, ydot] rows)",
                  openapi_extra=_body_schema(BatchRequest),
                  responses={**post_errors,
                             422: {"description": "a body that is not valid states, more "
-                                  f"than {max_batch} states, a t_elapsed or v_d list whose "
-                                  "length is not the number of states, or states outside the "
-                                  "table with live=none"}})
+                                  f"than {max_batch} states, rows of mixed length or of the "
+                                  "other kind of table (the message names the table's kind), a "
+                                  "t_elapsed, v_d or stance list whose length is not the "
+                                  "number of states, or states outside the table with "
+                                  "live=none"}})
     async def query_batch(request: Request,
                           pol: Annotated[Policy, Depends(_ready)]) -> Response:
         try:
@@ -119,20 +140,37 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
         limit = request.app.state.max_batch
         if n > limit:
             return _unprocessable(f"at most {limit} states per batch, got {n}")
-        for name in ("t_elapsed", "v_d"):
+        for name in ("t_elapsed", "v_d", "stance"):
             value = getattr(req, name)
             if isinstance(value, list) and len(value) != n:
                 return _unprocessable(f"{name} has {len(value)} entries for {n} states; give "
-                                      "one per state, one number, or null")
+                                      "one per state, one value, or null")
+        width = len(req.states[0])
+        if any(len(row) != width for row in req.states):
+            return _unprocessable("states: rows of mixed length; all [x, xdot] (2-D table) "
+                                  "or all [x, xdot, y, ydot] (3-D table)")
+        kind = "a 3-D table (x, xdot, y, ydot)" if pol.is_3d else "a 2-D table (x, xdot)"
+        if width != pol.state_dims:
+            return _unprocessable(f"this is {kind}: states must be rows of "
+                                  f"{pol.state_dims} numbers, got {width}")
+        if req.stance is not None and not pol.is_3d:
+            return _unprocessable(f"this is {kind}: it takes no stance; stance is for 3-D "
+                                  "tables")
         states = np.asarray(req.states, dtype=np.float64)
         t_el: Any = req.t_elapsed
         v_d: Any = req.v_d
+        kwargs: dict[str, Any] = {"v_d": v_d}
+        if req.stance is not None:
+            kwargs["stance"] = req.stance
         try:
             # live solves can take milliseconds here: off the event loop
-            plans = await run_in_threadpool(partial(pol.query_batch, states, t_el, v_d=v_d))
+            plans = await run_in_threadpool(partial(pol.query_batch, states, t_el, **kwargs))
         except ValueError as exc:
             return _unprocessable(str(exc))
-        return _json({"T_s0": plans.T_s0, "T_s1": plans.T_s1, "p": plans.p,
-                      "source": plans.source.tolist(), "reason": plans.reason.tolist()})
+        fields = ("T_s0", "T_s1", "p_x", "p_y") if pol.is_3d else ("T_s0", "T_s1", "p")
+        body: dict[str, Any] = {k: getattr(plans, k) for k in fields}
+        body["source"] = plans.source.tolist()
+        body["reason"] = plans.reason.tolist()
+        return _json(body)
 
     return router

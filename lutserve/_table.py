@@ -8,12 +8,14 @@ from typing import Any
 
 import numpy as np
 
-from lutgen import LipParams, ParameterError, TableError, read_table
+from lutgen import LipParams, LipParams3D, ParameterError, TableError, read_table
 
-__all__ = ["FIELDS", "Table", "open_table"]
+__all__ = ["FIELDS", "FIELDS_3D", "Table", "open_table"]
 
-#: The fields the policy interpolates, in the order of ``Table.values``.
+#: The fields the policy interpolates, in the order of ``Table.values``: of a
+#: 2-D table, and of a 3-D one.
 FIELDS = ("T_s0", "T_s1", "p")
+FIELDS_3D = ("T_s0", "T_s1", "p_x", "p_y")
 
 
 @dataclass(frozen=True)
@@ -24,14 +26,16 @@ class Table:
     ----------
     path : str
         Where it was opened from.
-    params : LipParams
-        The problem the table solves (and the live solver solves).
+    params : LipParams or LipParams3D
+        The problem the table solves (and the live solver solves); a
+        :class:`lutgen.LipParams3D` for a 3-D table.
     axis_names : tuple of str
         Grid axes in array order.
     axes : list of ndarray
         Their coordinates.
-    values : ndarray, shape ``(n_x, n_xdot, 3)``
-        ``T_s0``, ``T_s1``, ``p`` on the grid.
+    values : ndarray, shape ``(*grid, F)``
+        The plan fields on the grid: ``T_s0``, ``T_s1``, ``p`` (``F = 3``),
+        or for a 3-D table ``T_s0``, ``T_s1``, ``p_x``, ``p_y`` (right stance).
     flag : ndarray of uint8
         Per-cell flags (:class:`lutgen.Flag` bits; see docs/table.md).
     attrs : dict
@@ -50,6 +54,16 @@ class Table:
     attrs: dict[str, Any]
     face_flag: np.ndarray | None = None
 
+    @property
+    def is_3d(self) -> bool:
+        """Whether the table has both planes (axes ``y``, ``ydot``)."""
+        return "y" in self.axis_names
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The names of ``values``' last axis."""
+        return FIELDS_3D if self.is_3d else FIELDS
+
 
 def open_table(path: str | Path) -> Table:
     """Read a complete table of a known schema; :class:`lutgen.TableError` otherwise."""
@@ -57,11 +71,12 @@ def open_table(path: str | Path) -> Table:
     t = read_table(p)
     try:
         names = tuple(t.attrs["grid"])
-        params = LipParams.from_dict(t.attrs["params"])
+        params = (LipParams3D if "y" in names else LipParams).from_dict(t.attrs["params"])
     except (KeyError, TypeError, ParameterError) as exc:
         raise TableError(f"{p}: the table is damaged ({exc})") from None
     axes = [t.arrays[n].astype(np.float64) for n in names]
-    values = np.stack([t.arrays[f].astype(np.float64) for f in FIELDS], axis=-1)
+    fields = FIELDS_3D if "y" in names else FIELDS
+    values = np.stack([t.arrays[f].astype(np.float64) for f in fields], axis=-1)
     if not np.isfinite(values).all():
         raise TableError(f"{p}: the table has missing values although marked complete")
     return Table(path=str(p), params=params, axis_names=names, axes=axes, values=values,

@@ -77,8 +77,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     else:
         n = args.samples
         speed = "" if "v_d" not in table.axis_names else ", v_d ~ U over the v_d axis"
+        over = "(x, xdot, y, ydot), half of them left stances" if table.is_3d else "(x, xdot)"
         print(f"table {args.table} (axes {', '.join(table.axis_names)}): {n} random states "
-              f"over (x, xdot), the second half with t_elapsed ~ U(0, T_min){speed}")
+              f"over {over}, the second half with t_elapsed ~ U(0, T_min){speed}")
         print(f"{'policy':18s} {'within 1%':>10s} {'(no t_el)':>10s} {'(t_el)':>9s} "
               f"{'worst regret':>13s} {'p99.9 regret':>13s} "
               f"{'fallback':>9s} {'fb (t_el)':>10s} {'elapsed':>8s} {'violations':>10s}")
@@ -103,8 +104,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.map is not None:
         from ._figures import live_map
 
-        live_map(table, args.map)
-        print(f"map of where the policy goes live: {args.map}")
+        for f in live_map(table, args.map):
+            print(f"map of where the policy goes live: {f}")
     return 0
 
 

@@ -58,7 +58,11 @@ def test_good_config_and_hash_is_stable():
         ("grid.xdot.step", 0.1, "grid.xdot.step: unknown key"),
         ("grid.xdot.num", KeyError, "grid.xdot.num: missing"),
         ("grid.x", KeyError, "grid.x: missing"),
-        ("grid.y", {"min": 0, "max": 1, "num": 2}, "grid.y: unknown key"),
+        ("grid.z", {"min": 0, "max": 1, "num": 2}, "grid.z: unknown key"),
+        ("grid.y", {"min": 0, "max": 1, "num": 2}, r"grid.ydot: missing; a 3-D table needs both"),
+        ("grid.ydot", {"min": 0, "max": 1, "num": 2}, r"grid.y: missing; a 3-D table"),
+        ("params.w_d", 0.2, "params.w_d: a lateral parameter, only for a 3-D table"),
+        ("params.W1y", [1.0, 1.0], "params.W1y: a lateral parameter"),
         ("store.chunks", [0, 8], "store.chunks: must be >= 1"),
         ("store.chunks", [8], "store.chunks: must be a list of 2"),
         ("store.compressor", "zstd", "store.compressor: unknown key"),
@@ -66,7 +70,7 @@ def test_good_config_and_hash_is_stable():
     ],
 )
 def test_bad_config_names_the_key(path, value, key):
-    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.") if "(" not in key else key):
         parse_config(_with(path, value))
 
 
@@ -77,3 +81,43 @@ def test_not_toml(tmp_path):
         load_config(p)
     with pytest.raises(ConfigError, match="cannot read config"):
         load_config(tmp_path / "missing.toml")
+
+
+GOOD_3D = {
+    "params": {"w_d": 0.25, "Ly_max": 0.35, "W1y": [2.0, 1.0]},
+    "grid": {"x": {"min": -0.4, "max": 0.4, "num": 5}, "xdot": {"min": -1, "max": 1, "num": 5},
+             "y": {"min": -0.2, "max": 0.4, "num": 4}, "ydot": {"min": -1, "max": 1, "num": 3},
+             "t_elapsed": {"min": 0.0, "max": 0.6, "num": 2}},
+}
+
+
+def test_a_grid_with_y_and_ydot_is_a_3d_table_with_lateral_params():
+    from lutgen import LipParams3D
+
+    cfg = parse_config(GOOD_3D)
+    assert cfg.is_3d and cfg.state_dims == 4
+    assert cfg.axis_names == ("x", "xdot", "y", "ydot", "t_elapsed")
+    assert cfg.fields == ("T_s0", "T_s1", "p_x", "p_y")
+    assert isinstance(cfg.params, LipParams3D) and cfg.params.w_d == 0.25
+    assert cfg.chunks == (12, 12, 12, 12, 2)  # state axes 12, the phase axis whole
+    assert parse_config(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize(
+    "section, key, value, message",
+    [
+        ("params", "w_d", -0.1, "params.w_d: w_d must be >= 0"),
+        ("params", "Ly_min", 0.5, "params.Ly_min: Ly_min must be < Ly_max"),
+        ("params", "W2y", [0.0, 0.0], "params.W2y"),
+        ("params", "Qy", [1.0], "params.Qy: must be a list of 2"),
+        ("params", "wd", 0.2, "params.wd: unknown key"),
+        ("store", "chunks", [4, 4], "store.chunks: must be a list of 5 integers"),
+    ],
+)
+def test_bad_3d_config_names_the_key(section, key, value, message):
+    import copy
+
+    data = copy.deepcopy(GOOD_3D)
+    data.setdefault(section, {})[key] = value
+    with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
+        parse_config(data)

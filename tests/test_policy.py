@@ -229,7 +229,7 @@ def test_grid_is_exact_on_multilinear_functions_in_3d():
     assert np.all(reason == 0)
     np.testing.assert_allclose(out, np.column_stack([1 + x + 2 * y - z, x * y, x * y * z]),
                                atol=1e-12)
-    a, b, c, code = g.query_one(tuple(pts[0]), -1.0)
+    a, b, c, _, code = g.query_one(tuple(pts[0]), -1.0)
     assert (a, b, c) == tuple(out[0]) and code == 0
 
 
@@ -252,7 +252,7 @@ def test_grid_rejects_inconsistent_shapes():
     with pytest.raises(ValueError, match="increasing"):
         Grid([np.array([0.0, 0.0, 1.0]), axes[1]], np.zeros((3, 4, 3)),
              np.zeros((2, 3), np.uint8))
-    with pytest.raises(ValueError, match="exactly 3 fields"):
+    with pytest.raises(ValueError, match="3 fields .* or 4"):
         Grid(axes, np.zeros((3, 4, 2)), np.zeros((2, 3), np.uint8))
 
 
