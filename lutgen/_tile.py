@@ -151,12 +151,12 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
         s /= len(views)
         return s
 
-    # each plane's critical line (docs/table.md: where the 3-D plan jumps)
-    planes = [("x", "xdot")] + ([("y", "ydot")] if cfg.is_3d else [])
-    for pos, vel in planes:
-        lo_s, hi_s, zero = spread(np.sign(mesh[pos] + P.T_c * mesh[vel]))
-        straddle = (hi_s > 0) & (lo_s < 0) | zero
-        flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
+    # the sagittal critical line. Not the lateral one, y = -T_c ydot: the 3-D
+    # plan does not jump there (docs/table.md, benchmarks/jumps_3d.py), and
+    # the periodic gait starts every step next to it
+    lo_s, hi_s, zero = spread(np.sign(mesh["x"] + P.T_c * mesh["xdot"]))
+    straddle = (hi_s > 0) & (lo_s < 0) | zero
+    flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
     # each foothold's bounds: where the active one changes, T_s1 jumps
     bounds = [(plans[2], -P.L_max, P.L_max)]
     if isinstance(P, LipParams3D):

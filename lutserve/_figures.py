@@ -10,9 +10,11 @@ from lutgen.plotting import live_map as _live_map
 from lutgen.plotting import nominal_slice, pyplot
 
 from ._simulate import SimResult
+from ._simulate3d import SimResult3D
 from ._table import Table
 
-__all__ = ["live_map", "simulation_figures", "recoverability_figure"]
+__all__ = ["live_map", "recoverability_figure", "recoverability_figure_3d", "simulation_figures",
+           "simulation_figures_3d"]
 
 _COLOURS = {"policy": "#2ca02c", "holistic": "#d62728", "sequential": "#1f77b4"}
 _STYLES = {"policy": "-", "holistic": "-", "sequential": "--"}
@@ -129,6 +131,148 @@ def recoverability_figure(phases: np.ndarray, table: dict[str, dict[str, np.ndar
     ax.set_ylabel("largest survivable push [m/s^2]\n(backward negative)")
     ax.set_title(f"Recoverability: pushes of {duration:g} s")
     ax.legend(fontsize=7, ncol=3)
+    fig.tight_layout()
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return Path(out)
+
+
+def _push_span_3d(ax, r: SimResult3D) -> None:  # type: ignore[no-untyped-def]
+    if r.push is not None:
+        ax.axvspan(r.push.onset, r.push.onset + r.push.duration, color="0.85", lw=0,
+                   label="push")
+
+
+def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> list[Path]:
+    """Figures of 3-D walks, controllers overlaid: the footsteps seen from
+    above, both planes' CoM and footholds against time, the re-planned
+    walking parameters, the CoM velocity and the compute time."""
+    plt = pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    first = results[0]
+    files = []
+
+    fig, ax = plt.subplots(figsize=(10.5, 3.8), dpi=120)
+    ax.plot([first.foot[0, 0]], [first.foot[0, 1]], "ks", ms=5, mfc="none",
+            label="first stance (right) foot")
+    for r in results:
+        c = _COLOURS.get(r.controller)
+        ax.plot(r.com[:, 0], r.com[:, 1], _STYLES.get(r.controller, "-"), color=c, lw=1.1,
+                label=f"CoM ({r.controller})")
+        for stance, marker in (("right", "s"), ("left", "o")):
+            # a step that ended in a right stance put down the left foot
+            feet = [(s["foot_x"], s["foot_y"]) for s in r.steps if s["stance"] != stance]
+            if feet:
+                fx, fy = zip(*feet, strict=True)
+                ax.plot(fx, fy, marker, color=c, ms=5, mfc="none",
+                        label=f"{stance} footholds ({r.controller})")
+    if first.push is not None:
+        i = int(np.searchsorted(first.t, first.push.onset))
+        i = min(i, first.com.shape[0] - 1)
+        scale = 0.05
+        ax.annotate("", xy=(first.com[i, 0] + scale * first.push.ax,
+                            first.com[i, 1] + scale * first.push.ay),
+                    xytext=(first.com[i, 0], first.com[i, 1]),
+                    arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.5})
+        ax.plot([], [], "k-", label="push (direction)")
+    ax.set_xlabel("x (forward) [m]")
+    ax.set_ylabel("y (left) [m]")
+    ax.set_title("Footsteps seen from above")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    files.append(out / "footsteps_top_view.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), dpi=120, sharex=True)
+    for d, (ax, name) in enumerate(zip(axes, ("sagittal x", "lateral y"), strict=True)):
+        _push_span_3d(ax, first)
+        key = "foot_x" if d == 0 else "foot_y"
+        for r in results:
+            c = _COLOURS.get(r.controller)
+            ax.plot(r.t, r.com[:, d], _STYLES.get(r.controller, "-"), color=c, lw=1.1,
+                    label=f"CoM ({r.controller})")
+            ax.plot([s["t"] for s in r.steps], [s[key] for s in r.steps], "o", color=c, ms=3,
+                    mfc="none", label=f"footholds ({r.controller})")
+        ax.set_ylabel(f"{name} [m]")
+    axes[0].set_title("CoM and foothold positions, both planes")
+    axes[0].legend(fontsize=6, loc="upper left")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    files.append(out / "com_and_footholds.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), dpi=120, sharex=True)
+    for ax, key, label in zip(axes, ("T_s0", "T_s1", "p_x", "p_y"),
+                              ("T_s0 [s]", "T_s1 [s]", "p_x [m]", "p_y [m]"), strict=True):
+        _push_span_3d(ax, first)
+        for r in results:
+            ax.step(r.ticks["t"], r.ticks[key], _STYLES.get(r.controller, "-"), where="post",
+                    color=_COLOURS.get(r.controller), lw=1.0, label=r.controller)
+        ax.set_ylabel(label)
+    axes[0].set_title("Walking parameters re-planned every control tick")
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    files.append(out / "walking_parameters.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), dpi=120, sharex=True)
+    for d, (ax, name) in enumerate(zip(axes, ("xdot", "ydot"), strict=True)):
+        _push_span_3d(ax, first)
+        for r in results:
+            ax.plot(r.t, r.com_v[:, d], _STYLES.get(r.controller, "-"),
+                    color=_COLOURS.get(r.controller), lw=1.0, label=r.controller)
+        ax.set_ylabel(f"{name} [m/s]")
+    axes[0].axhline(first.params.v_d, color="k", ls=":", lw=0.8, label="v_d")
+    axes[0].set_title("CoM velocity, both planes")
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    files.append(out / "com_velocity.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
+    for r in results:
+        us = r.ticks["compute_us"]
+        ax.semilogy(r.ticks["t"], np.maximum(us, 0.1), ".", ms=2,
+                    color=_COLOURS.get(r.controller),
+                    label=f"{r.controller}: mean {us.mean():.1f} us")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("compute time per plan [us]")
+    ax.set_title("Computation time per control cycle")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    files.append(out / "compute_time.png")
+    fig.savefig(files[-1])
+    plt.close(fig)
+    return files
+
+
+def recoverability_figure_3d(phases: np.ndarray, table: dict[str, dict[str, np.ndarray]],
+                             duration: float, out: str | Path) -> Path:
+    """Largest survivable push against onset phase, per controller (colour)
+    and direction (one panel each)."""
+    plt = pyplot()
+    directions = list(next(iter(table.values())))
+    fig, axes = plt.subplots(1, len(directions), figsize=(3 * len(directions), 3.4), dpi=120,
+                             sharey=True)
+    for ax, direction in zip(np.atleast_1d(axes), directions, strict=True):
+        for ctl, by_dir in table.items():
+            ax.plot(phases, by_dir[direction], _STYLES.get(ctl, "-") + "o",
+                    color=_COLOURS.get(ctl), ms=3, label=ctl)
+        ax.set_title(direction, fontsize=9)
+        ax.set_xlabel("onset, fraction of step")
+    np.atleast_1d(axes)[0].set_ylabel("largest survivable push [m/s^2]")
+    np.atleast_1d(axes)[0].legend(fontsize=7)
+    fig.suptitle(f"Recoverability in 3-D: pushes of {duration:g} s in a left-stance step "
+                 "(outward: to the right, away from the stance foot)", fontsize=9)
     fig.tight_layout()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from lutgen import LipParams
+from lutgen import LipParams, LipParams3D
 
 from ._policy import Policy
 from ._simulate import (
@@ -23,8 +23,16 @@ from ._simulate import (
     max_survivable_push,
     simulate,
 )
+from ._simulate3d import (
+    Push3D,
+    SimResult3D,
+    make_controller_3d,
+    max_survivable_push_3d,
+    simulate_3d,
+)
 
-__all__ = ["run_simulations", "recoverability_table"]
+__all__ = ["REC_DIRECTIONS_3D", "recoverability_table", "recoverability_table_3d",
+           "run_simulations", "run_simulations_3d"]
 
 # Pushes of the recoverability map: 0.3 s (the paper's), in the fourth step of
 # the nominal gait, at ten onsets across the step.
@@ -32,7 +40,7 @@ REC_DURATION = 0.3
 REC_PHASES = np.linspace(0.0, 0.9, 10)
 
 
-def _summary(r: SimResult) -> dict[str, Any]:
+def _summary(r: SimResult | SimResult3D) -> dict[str, Any]:
     us = r.ticks["compute_us"]
     src = r.ticks["source"]
     return {
@@ -51,7 +59,8 @@ def _summary(r: SimResult) -> dict[str, Any]:
     }
 
 
-def _outcome(s: dict[str, Any], push: Push | None, speed: SpeedChange | None = None) -> str:
+def _outcome(s: dict[str, Any], push: Push | Push3D | None,
+             speed: SpeedChange | None = None) -> str:
     if s["fell"]:
         return f"FELL at {s['fall_t']:.2f} s"
     if push is None and speed is not None:
@@ -173,3 +182,121 @@ def run_simulations(*, table: str, controllers: list[str], push: Push | None, la
     lines.append(f"  files in {out_dir}")
     return lines
 
+
+
+# Directions of the 3-D recoverability map, in the world frame (x forward, y
+# to the left). Its pushes fall in the fourth step of the nominal gait, a left
+# stance: a push to the right is outward (away from the stance foot, towards
+# the swing side), one to the left inward (over the stance foot).
+REC_DIRECTIONS_3D = {
+    "forward": (1.0, 0.0),
+    "backward": (-1.0, 0.0),
+    "outward": (0.0, -1.0),
+    "inward": (0.0, 1.0),
+    "forward-outward": (1.0, -1.0),
+}
+
+
+def recoverability_table_3d(params: LipParams3D, controllers: dict[str, Any],
+                            phases: np.ndarray, duration: float, step_start: float,
+                            progress: bool, *, tick: float = 0.01, dt: float = 1e-3
+                            ) -> dict[str, dict[str, np.ndarray]]:
+    """Largest survivable push per controller, direction
+    (:data:`REC_DIRECTIONS_3D`) and onset phase."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(controllers) * len(REC_DIRECTIONS_3D) * len(phases),
+                   desc="recoverability", unit="case", file=sys.stderr)
+    table: dict[str, dict[str, np.ndarray]] = {}
+    for name, ctl in controllers.items():
+        table[name] = {}
+        for direction, vec in REC_DIRECTIONS_3D.items():
+            vals = []
+            for ph in phases:
+                vals.append(max_survivable_push_3d(params, ctl, step_start + ph * params.T_sd,
+                                                   duration, vec, a_max=20.0, iters=8,
+                                                   horizon=4.0, tick=tick, dt=dt))
+                if bar is not None:
+                    bar.update(1)
+            table[name][direction] = np.asarray(vals)
+    if bar is not None:
+        bar.close()
+    return table
+
+
+def _write_3d(r: SimResult3D, out: Path) -> None:
+    with open(out / f"trajectory_{r.controller}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "com_x_m", "com_y_m", "com_vx_mps", "com_vy_mps", "foot_x_m",
+                    "foot_y_m"])
+        for t, c, v, f in zip(r.t, r.com, r.com_v, r.foot, strict=True):
+            w.writerow([f"{t:.6f}", *(f"{a:.6f}" for a in (*c, *v, *f))])
+    with open(out / f"plans_{r.controller}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        keys = ["t", "t_elapsed", "stance", "T_s0", "T_s1", "p_x", "p_y", "source", "reason",
+                "compute_us"]
+        w.writerow(keys)
+        for i in range(r.ticks["t"].size):
+            w.writerow([r.ticks[k][i] for k in keys])
+    (out / f"steps_{r.controller}.json").write_text(json.dumps(r.steps, indent=1))
+
+
+def run_simulations_3d(*, pol: Policy, table: str, controllers: list[str],
+                       push: Push3D | None, label: str, out: str, t_end: float, tick: float,
+                       dt: float, fall_x: float, fall_y: float,
+                       with_recoverability: bool = False, figures: bool = True) -> list[str]:
+    """The 3-D walk under each controller (both planes, stance alternating);
+    writes the files and returns summary lines."""
+    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)
+    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_y)
+    P = pol.params
+    assert isinstance(P, LipParams3D)
+    ctls = {c: make_controller_3d(c, P, pol) for c in controllers}
+    for ctl in ctls.values():  # warm the compiled kernels so timing is of the solve
+        for stance in ("right", "left"):
+            ctl(0.0, 0.5, 0.1, -0.2, 0.0, stance, None)
+            ctl(0.0, 0.5, 0.1, -0.2, 10.0, stance, None)
+    out_dir = Path(out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results = [simulate_3d(P, ctl, push=push, t_end=t_end, dt=dt, tick=tick, fall_x=fall_x,
+                           fall_y=fall_y, name=name) for name, ctl in ctls.items()]
+    summaries = [_summary(r) for r in results]
+    for r in results:
+        _write_3d(r, out_dir)
+    lines = [f"{label}: {t_end:g} s, 3-D (both planes, stance alternating), control tick "
+             f"{tick * 1e3:g} ms, plant step {dt * 1e3:g} ms, table {table}"]
+    for s in summaries:
+        lines.append(f"  {s['controller']:10s} {_outcome(s, push)}; {s['steps']} steps; "
+                     f"compute per plan mean {s['compute_us_mean']:.1f} us, "
+                     f"p99 {s['compute_us_p99']:.1f} us; live {100 * s['live_share']:.1f}%")
+    report: dict[str, Any] = {"push": None if push is None else vars(push), "label": label,
+                              "t_end": t_end, "tick": tick, "dt": dt, "fall_x": fall_x,
+                              "fall_y": fall_y, "params": P.to_dict(), "results": summaries}
+    if figures:
+        from ._figures import simulation_figures_3d
+
+        files = simulation_figures_3d(results, out_dir)
+        lines += [f"  figure {f}" for f in files]
+    if with_recoverability:
+        rec = recoverability_table_3d(P, ctls, REC_PHASES, REC_DURATION, 3 * P.T_sd,
+                                      sys.stderr.isatty(), tick=tick, dt=dt)
+        report["recoverability"] = {
+            "push_duration_s": REC_DURATION, "onset_phase": REC_PHASES.tolist(),
+            "directions": {k: list(v) for k, v in REC_DIRECTIONS_3D.items()},
+            "largest_push_mps2": {c: {d: v.tolist() for d, v in by.items()}
+                                  for c, by in rec.items()}}
+        for c, by in rec.items():
+            means = ", ".join(f"{d} {v.mean():.2f}" for d, v in by.items())
+            lines.append(f"  {c:10s} largest {REC_DURATION:g} s push, mean over the step "
+                         f"[m/s^2]: {means}")
+        if figures:
+            from ._figures import recoverability_figure_3d
+
+            f = recoverability_figure_3d(REC_PHASES, rec, REC_DURATION,
+                                         out_dir / "recoverability.png")
+            lines.append(f"  figure {f}")
+    (out_dir / "summary.json").write_text(json.dumps(report, indent=2))
+    lines.append(f"  files in {out_dir}")
+    return lines

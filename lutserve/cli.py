@@ -109,15 +109,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _push(text: str) -> tuple[float, float, float]:
+def _push(text: str) -> tuple[float, ...]:
     parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"expected ONSET,DURATION,ACCEL, got {text!r}")
+    if len(parts) not in (3, 4):
+        raise argparse.ArgumentTypeError(
+            f"expected ONSET,DURATION,ACCEL (2-D) or ONSET,DURATION,AX,AY (3-D), got {text!r}")
     try:
-        onset, duration, accel = (float(p) for p in parts)
+        values = tuple(float(p) for p in parts)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected three numbers, got {text!r}") from None
-    return onset, duration, accel
+        raise argparse.ArgumentTypeError(f"expected {len(parts)} numbers, got {text!r}") from None
+    return values
 
 
 def _controllers(text: str) -> list[str]:
@@ -140,9 +141,24 @@ def _positive_float(text: str) -> float:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from lutgen import InputError, read_table
+
     from ._simulate import PRESETS, SPEED_PRESETS, Push
+    from ._simulate3d import PRESETS_3D
     from ._simulation_report import run_simulations
 
+    # the kind of table decides the model; its attributes say which
+    three_d = "y" in read_table(args.table, []).attrs.get("grid", {})
+    if three_d:
+        return _simulate_3d(args)
+    if args.push is not None and len(args.push) == 4:
+        if args.push[3] != 0.0:
+            raise InputError(f"a lateral push (AY = {args.push[3]:g}) needs a 3-D table; "
+                             f"{args.table} is a 2-D one (x, xdot)")
+        args.push = args.push[:3]
+    if args.preset in PRESETS_3D and args.preset not in PRESETS and args.push is None:
+        raise InputError(f"preset {args.preset} is a 3-D push; give a 3-D table "
+                         "(--table tables/walk3d.zarr)")
     speed = None
     if args.push is not None:
         push = Push(*args.push)
@@ -159,6 +175,35 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         table=args.table, controllers=args.controller, push=push, label=label,
         out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt, fall_x=args.fall_x,
         with_recoverability=args.recoverability, figures=not args.no_figures, speed=speed)
+    for line in summary:
+        print(line)
+    return 0
+
+
+def _simulate_3d(args: argparse.Namespace) -> int:
+    from lutgen import InputError
+
+    from ._policy import Policy
+    from ._simulate3d import PRESETS_3D, Push3D
+    from ._simulation_report import run_simulations_3d
+
+    if args.push is not None:
+        values = (*args.push, 0.0) if len(args.push) == 3 else args.push
+        push: Push3D | None = Push3D(*values)
+        label = (f"push {values[0]:g} s, {values[1]:g} s, ({values[2]:g}, {values[3]:g}) "
+                 "m/s^2")
+    elif args.preset == "none":
+        push, label = None, "no push"
+    elif args.preset in PRESETS_3D:
+        push, label = PRESETS_3D[args.preset], args.preset
+    else:
+        raise InputError(f"preset {args.preset} is for 2-D tables; a 3-D table takes "
+                         f"{', '.join(PRESETS_3D)} or none")
+    summary = run_simulations_3d(
+        pol=Policy.open(args.table), table=args.table, controllers=args.controller, push=push,
+        label=label, out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt,
+        fall_x=args.fall_x, fall_y=args.fall_y, with_recoverability=args.recoverability,
+        figures=not args.no_figures)
     for line in summary:
         print(line)
     return 0
@@ -213,7 +258,12 @@ def build_parser() -> argparse.ArgumentParser:
         "  paper-backward  3.0 m/s^2 backward at 3.0 s for 0.3 s\n"
         "  paper-forward   2.5 m/s^2 forward at 3.3 s for 0.3 s\n"
         "  speed-change    no push; the speed command v_d steps from 0.6 to 1.2 m/s at 4.2 s\n"
-        "                  (give a table with a v_d axis: --table tables/speed.zarr)")
+        "                  (give a table with a v_d axis: --table tables/speed.zarr)\n\n"
+        "With a 3-D table (--table tables/walk3d.zarr) the walk is in both planes, the stance\n"
+        "alternating from a right stance; pushes are ONSET,DURATION,AX,AY (AY > 0: to the left)\n"
+        "and the presets are paper-backward, paper-forward (sagittal), and\n"
+        "  lateral-outward 1.5 m/s^2 to the right at 2.6 s for 0.3 s (a left stance: outward)\n"
+        "  diagonal        (2.0, -1.0) m/s^2 at 2.6 s for 0.3 s")
     m.add_argument("--table", default="tables/paper.zarr", metavar="PATH",
                    help="table of the policy controller (default tables/paper.zarr); its "
                    "parameters are used for every controller")
@@ -222,11 +272,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default policy)")
     g = m.add_mutually_exclusive_group()
     g.add_argument("--preset", choices=["paper-backward", "paper-forward", "speed-change",
-                                        "none"],
-                   default="paper-backward", help="a paper push or the speed change "
-                   "(default paper-backward)")
-    g.add_argument("--push", type=_push, default=None, metavar="ONSET,DURATION,ACCEL",
-                   help="a push of ACCEL m/s^2 (negative: backward) at ONSET s for DURATION s")
+                                        "lateral-outward", "diagonal", "none"],
+                   default="paper-backward", help="a paper push, the speed change, or a 3-D "
+                   "push (default paper-backward)")
+    g.add_argument("--push", type=_push, default=None, metavar="ONSET,DURATION,ACCEL[,AY]",
+                   help="a push of ACCEL m/s^2 (negative: backward) at ONSET s for DURATION s; "
+                   "on a 3-D table ONSET,DURATION,AX,AY (AY > 0: to the left)")
     m.add_argument("--out", default="out/simulate", metavar="DIR",
                    help="folder for the files (default out/simulate)")
     m.add_argument("--t-end", type=_positive_float, default=8.0, help="seconds (default 8)")
@@ -236,6 +287,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="plant integration step [s] (default 0.001; exact LIP propagation)")
     m.add_argument("--fall-x", type=_positive_float, default=1.0,
                    help="fall when |x| relative to the stance foot exceeds this [m] (default 1)")
+    m.add_argument("--fall-y", type=_positive_float, default=1.0,
+                   help="3-D: fall when |y| relative to the stance foot exceeds this [m] "
+                   "(default 1)")
     m.add_argument("--recoverability", action="store_true",
                    help="also map the largest survivable push against onset and direction "
                    "for each controller (takes a minute or two)")

@@ -130,3 +130,63 @@ def speed_table(tmp_path_factory):
     generate(parse_config(tomllib.loads(phase_speed_toml(True))), out, workers=1,
              progress=False)
     return out
+
+
+TABLE_3D_TOML = """
+[params]
+w_d = 0.2
+
+[grid.x]
+min = -0.45
+max = 0.45
+num = 9
+
+[grid.xdot]
+min = -1.8
+max = 1.8
+num = 13
+
+[grid.y]
+min = -0.2
+max = 0.45
+num = 7
+
+[grid.ydot]
+min = -1.2
+max = 1.2
+num = 9
+{phase}
+[store]
+chunks = [4, 5, 4, 4{phase_chunk}]
+"""
+
+
+def table_3d_toml(phase: bool) -> str:
+    """A small 3-D table (x, xdot, y, ydot), with a t_elapsed axis with ``phase``."""
+    return TABLE_3D_TOML.format(
+        phase="\n[grid.t_elapsed]\nmin = 0.0\nmax = 0.6\nnum = 3\n" if phase else "",
+        phase_chunk=", 3" if phase else "")
+
+
+@pytest.fixture(scope="session")
+def table_3d(tmp_path_factory):
+    """A complete 3-D table, 9 x 13 x 7 x 9 (x, xdot, y, ydot)."""
+    import tomllib
+
+    from lutgen import generate, parse_config
+
+    out = tmp_path_factory.mktemp("tables") / "t3d.zarr"
+    generate(parse_config(tomllib.loads(table_3d_toml(False))), out, workers=1, progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def phase_table_3d(tmp_path_factory):
+    """A complete 3-D table with a t_elapsed axis, 9 x 13 x 7 x 9 x 3."""
+    import tomllib
+
+    from lutgen import generate, parse_config
+
+    out = tmp_path_factory.mktemp("tables") / "t3d_phase.zarr"
+    generate(parse_config(tomllib.loads(table_3d_toml(True))), out, workers=1, progress=False)
+    return out

@@ -97,3 +97,20 @@ def test_a_4d_table_on_a_dask_cluster_matches_local(cluster, tmp_path):
     gl, gr = zarr.open_group(str(local), mode="r"), zarr.open_group(str(remote), mode="r")
     for k in ("T_s0", "T_s1", "p", "cost", "flag", "face_flag"):
         assert np.asarray(gl[k][...]).tobytes() == np.asarray(gr[k][...]).tobytes(), k
+
+
+def test_a_3d_table_on_a_dask_cluster_matches_local(cluster, tmp_path):
+    import tomllib
+
+    from conftest import table_3d_toml
+
+    from lutgen import parse_config
+
+    cfg = parse_config(tomllib.loads(table_3d_toml(True)))
+    local, remote = tmp_path / "local.zarr", tmp_path / "remote.zarr"
+    generate(cfg, local, workers=1, progress=False)
+    s = generate(cfg, remote, scheduler=cluster, progress=False)
+    assert s.computed == s.chunks > 1
+    gl, gr = zarr.open_group(str(local), mode="r"), zarr.open_group(str(remote), mode="r")
+    for k in ("T_s0", "T_s1", "p_x", "p_y", "cost", "flag", "centre_cost", "face_flag"):
+        assert np.asarray(gl[k][...]).tobytes() == np.asarray(gr[k][...]).tobytes(), k

@@ -51,3 +51,19 @@ def test_lutgen_plot_draws_the_nominal_slice_of_an_n_d_table(speed_table, tmp_pa
     out = capsys.readouterr().out
     assert "fallback by v_d" in out and "fallback by t_elapsed" in out
     assert (tmp_path / "live.png").stat().st_size > 10_000
+
+
+def test_lutgen_plot_draws_both_planes_of_a_3d_table(table_3d, tmp_path, capsys):
+    out = tmp_path / "m3"
+    assert lutgen_main(["plot", str(table_3d), "--out", str(out)]) == 0
+    files = capsys.readouterr().out.split()
+    names = {f.split("/")[-1] for f in files}
+    for field in ("T_s0", "T_s1", "p_x", "p_y", "live", "cost_difference"):
+        assert f"map_{field}.png" in names and f"lateral_map_{field}.png" in names
+    assert len(files) == 16 and all((out / n).stat().st_size > 10_000 for n in names)
+    assert lutserve_main(["evaluate", str(table_3d), "--samples", "300", "--live", "holistic",
+                          "--map", str(tmp_path / "live.png")]) == 0
+    text = capsys.readouterr().out
+    assert "(x, xdot, y, ydot), half of them left stances" in text
+    assert (tmp_path / "live.png").stat().st_size > 10_000
+    assert (tmp_path / "live_lateral.png").stat().st_size > 10_000

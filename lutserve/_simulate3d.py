@@ -1,0 +1,269 @@
+r"""Push-recovery simulation in 3-D: the LIP in the sagittal and the lateral
+plane, one step timing, the stance foot alternating.
+
+Pure numerics: no I/O. Each plane follows
+:math:`\ddot q = q / T_c^2 + a_q(t)` relative to the stance foot
+(:math:`q = x` or :math:`y`, :math:`y` positive to the left), propagated
+exactly as in :mod:`lutserve._simulate`. The walk starts from the periodic
+gait at the start of a right-stance step, :math:`(x, \dot x) = (-x_d,
+v_d)`, :math:`(y, \dot y) = (y_{R}, -\dot y_{R})`. The controller re-plans
+every tick and at every touchdown from the state relative to the stance
+foot, the time spent in the step and the stance; at touchdown the swing
+foot lands at the CoM plus ``(p_x, p_y)`` and becomes the stance foot. A
+fall is ``|x| > fall_x`` or ``|y| > fall_y`` relative to the stance foot.
+
+The walk is back on the periodic gait when every later step ends within
+``settle_tol`` of it in both planes: the sagittal velocity within
+``settle_tol`` [m/s] of ``v_d``, the lateral velocity within ``settle_tol``
+[m/s] and the lateral position within ``settle_tol`` [m] of the gait's
+(mirrored for left stances).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lutgen import InputError, LipParams3D, solve_holistic_3d, solve_sequential_3d
+
+from ._policy import Policy
+from ._simulate import _propagate, check_settings
+
+__all__ = ["PRESETS_3D", "Controller3D", "Push3D", "SimResult3D", "make_controller_3d",
+           "max_survivable_push_3d", "simulate_3d"]
+
+
+@dataclass(frozen=True)
+class Push3D:
+    """A push: a constant CoM acceleration ``(ax, ay)`` [m/s^2] from ``onset``
+    [s] for ``duration`` [s]; ``ax`` positive forward, ``ay`` positive to
+    the left."""
+
+    onset: float
+    duration: float
+    ax: float
+    ay: float
+
+    def __post_init__(self) -> None:
+        for name in ("onset", "duration", "ax", "ay"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"push {name} must be a finite number, got {v!r}")
+        if self.onset < 0:
+            raise InputError(f"push onset must be >= 0, got {self.onset}")
+        if self.duration <= 0:
+            raise InputError(f"push duration must be > 0, got {self.duration}")
+
+
+# The nominal gait touches down every T_sd = 0.8 s: the fourth step (2.4 to
+# 3.2 s) is a left stance, so a push to the right (ay < 0) is outward, away
+# from the stance foot, towards the swing side.
+PRESETS_3D = {
+    "paper-backward": Push3D(3.0, 0.3, -3.0, 0.0),
+    "paper-forward": Push3D(3.3, 0.3, 2.5, 0.0),
+    "lateral-outward": Push3D(2.6, 0.3, 0.0, -1.5),
+    "diagonal": Push3D(2.6, 0.3, 2.0, -1.0),
+}
+
+#: ``(x, xdot, y, ydot, t_elapsed, stance, v_d) -> (T_s0, T_s1, p_x, p_y,
+#: source, reason)``; the state relative to the stance foot, ``y`` positive
+#: to the left whatever the stance.
+Controller3D = Callable[[float, float, float, float, float, str, float | None],
+                        tuple[float, float, float, float, str, str]]
+
+
+def make_controller_3d(kind: str, params: LipParams3D,
+                       policy: Policy | None = None) -> Controller3D:
+    """A 3-D controller (see :data:`Controller3D`): ``"policy"`` over a 3-D
+    table, or the live ``"holistic"`` / ``"sequential"`` 3-D solver."""
+    if kind == "policy":
+        if policy is None or not policy.is_3d:
+            raise InputError("the 3-D policy controller needs a 3-D table")
+        pol = policy
+
+        def ctl(x: float, v: float, y: float, w: float, te: float, stance: str,
+                v_d: float | None) -> tuple[float, float, float, float, str, str]:
+            q = pol.query(x, v, te, y=y, ydot=w, stance=stance, v_d=v_d)
+            return q.T_s0, q.T_s1, q.p_x, q.p_y, q.source, q.reason
+
+        return ctl
+    if kind in ("holistic", "sequential"):
+        solve = solve_holistic_3d if kind == "holistic" else solve_sequential_3d
+
+        def ctl2(x: float, v: float, y: float, w: float, te: float, stance: str,
+                 v_d: float | None) -> tuple[float, float, float, float, str, str]:
+            s = solve(x, v, y, w, params, te, stance, v_d=v_d)
+            return s.T_s0, s.T_s1, s.p_x, s.p_y, "live", kind
+
+        return ctl2
+    raise InputError(f"controller must be policy, holistic or sequential, got {kind!r}")
+
+
+@dataclass
+class SimResult3D:
+    """A simulated 3-D walk.
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times [s] (every ``dt``).
+    com, foot : ndarray, shape ``(n, 2)``
+        CoM and stance-foot positions in the world, ``(x, y)`` [m].
+    com_v : ndarray, shape ``(n, 2)``
+        CoM velocity [m/s].
+    ticks : dict of ndarray
+        One entry per plan: ``t``, ``t_elapsed``, ``stance``, ``T_s0``,
+        ``T_s1``, ``p_x``, ``p_y``, ``source``, ``reason``, ``compute_us``.
+    steps : list of dict
+        One per touchdown: ``t``, ``foot_x``, ``foot_y`` (world), ``duration``
+        of the step that ended, ``stance`` that ended, ``vx``, ``vy``, ``y``
+        (lateral state at touchdown relative to the old stance foot).
+    fell, fall_t, settle_time
+        As in :class:`lutserve._simulate.SimResult` (both planes).
+    """
+
+    controller: str
+    t: np.ndarray
+    com: np.ndarray
+    com_v: np.ndarray
+    foot: np.ndarray
+    ticks: dict[str, np.ndarray]
+    steps: list[dict[str, float | str]]
+    fell: bool
+    fall_t: float | None
+    settle_time: float | None
+    push: Push3D | None
+    params: LipParams3D = field(repr=False)
+
+    @property
+    def recovered(self) -> bool:
+        return not self.fell and self.settle_time is not None
+
+
+def simulate_3d(params: LipParams3D, controller: Controller3D, *, push: Push3D | None = None,
+                t_end: float = 8.0, dt: float = 1e-3, tick: float = 0.01,
+                fall_x: float = 1.0, fall_y: float = 1.0, settle_tol: float = 0.01,
+                name: str = "controller") -> SimResult3D:
+    """Simulate a 3-D walk; see the module docstring for the model."""
+    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)
+    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_y)
+    Tc = params.T_c
+    x, v = -params.x_d[0], params.x_d[1]
+    y, w = params.y_R[0], -params.y_R[1]
+    stance = "right"
+    fx = fy = 0.0
+    t = t_step0 = 0.0
+    T: list[float] = [0.0]
+    C: list[tuple[float, float]] = [(x, y)]
+    V: list[tuple[float, float]] = [(v, w)]
+    F: list[tuple[float, float]] = [(0.0, 0.0)]
+    keys = ("t", "t_elapsed", "stance", "T_s0", "T_s1", "p_x", "p_y", "source", "reason",
+            "compute_us")
+    ticks: dict[str, list] = {k: [] for k in keys}
+    steps: list[dict[str, float | str]] = []
+    fell = False
+    fall_t = None
+
+    def plan() -> tuple[float, float, float]:
+        te = t - t_step0
+        t0 = time.perf_counter()
+        T0, T1, px, py, src, why = controller(x, v, y, w, te, stance, None)
+        us = (time.perf_counter() - t0) * 1e6
+        for k, val in zip(keys, (t, te, stance, T0, T1, px, py, src, why, us), strict=True):
+            ticks[k].append(val)
+        return t + T0, px, py
+
+    t_td, px_plan, py_plan = plan()
+    next_tick = tick
+    n_samples = round(t_end / dt)
+    k = 0
+    while k < n_samples:
+        t_sample = (k + 1) * dt
+        events = [t_sample, t_td]
+        if push is not None:
+            events += [e for e in (push.onset, push.onset + push.duration) if e > t + 1e-12]
+        t_next = min(e for e in events if e > t - 1e-12)
+        if t_next > t:
+            ax = ay = 0.0
+            if push is not None and push.onset - 1e-12 <= t < push.onset + push.duration - 1e-12:
+                ax, ay = push.ax, push.ay
+            x, v = _propagate(x, v, ax, t_next - t, Tc)
+            y, w = _propagate(y, w, ay, t_next - t, Tc)
+            t = t_next
+        if abs(x) > fall_x or abs(y) > fall_y:
+            fell, fall_t = True, t
+            T.append(t)
+            C.append((fx + x, fy + y))
+            V.append((v, w))
+            F.append((fx, fy))
+            break
+        if t >= t_td - 1e-12:
+            nfx, nfy = fx + x + px_plan, fy + y + py_plan
+            steps.append({"t": t, "foot_x": nfx, "foot_y": nfy, "duration": t - t_step0,
+                          "stance": stance, "vx": v, "vy": w, "y": y})
+            fx, fy = nfx, nfy
+            x, y = -px_plan, -py_plan
+            stance = "left" if stance == "right" else "right"
+            t_step0 = t
+            t_td, px_plan, py_plan = plan()
+        if t >= t_sample - 1e-12:
+            k += 1
+            T.append(t)
+            C.append((fx + x, fy + y))
+            V.append((v, w))
+            F.append((fx, fy))
+            if t >= next_tick - 1e-12:
+                t_td, px_plan, py_plan = plan()
+                next_tick += tick
+    settle = None
+    if not fell and push is not None:
+        end = push.onset + push.duration
+        after = [s for s in steps if float(s["t"]) > end]
+
+        def on_gait(s: dict[str, float | str]) -> bool:
+            m = 1.0 if s["stance"] == "right" else -1.0  # mirror a left stance
+            return (abs(float(s["vx"]) - params.v_d) <= settle_tol
+                    and abs(m * float(s["vy"]) - params.y_R[1]) <= settle_tol
+                    and abs(m * float(s["y"]) - params.y_R[0]) <= settle_tol)
+
+        for i in range(len(after)):
+            if len(after) - i >= 2 and all(on_gait(s) for s in after[i:]):
+                settle = float(after[i]["t"]) - end
+                break
+    return SimResult3D(controller=name, t=np.asarray(T), com=np.asarray(C),
+                       com_v=np.asarray(V), foot=np.asarray(F),
+                       ticks={k: np.asarray(vals) for k, vals in ticks.items()}, steps=steps,
+                       fell=fell, fall_t=fall_t, settle_time=settle, push=push, params=params)
+
+
+def max_survivable_push_3d(params: LipParams3D, controller: Controller3D, onset: float,
+                           duration: float, direction: tuple[float, float], *,
+                           a_max: float = 20.0, iters: int = 8, horizon: float = 4.0,
+                           tick: float = 0.01, dt: float = 1e-3) -> float:
+    """Largest push magnitude [m/s^2] along the unit ``direction`` ``(dx,
+    dy)`` (bisection to ``a_max / 2**iters``) after which the walk does not
+    fall within ``horizon`` seconds."""
+    n = math.hypot(*direction)
+    if not n > 0:
+        raise InputError(f"direction must be a non-zero vector, got {direction}")
+    dx, dy = direction[0] / n, direction[1] / n
+
+    def survives(a: float) -> bool:
+        r = simulate_3d(params, controller, push=Push3D(onset, duration, a * dx, a * dy),
+                        t_end=onset + duration + horizon, tick=tick, dt=dt)
+        return not r.fell
+
+    lo, hi = 0.0, a_max
+    if survives(hi):
+        return hi
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if survives(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
