@@ -39,6 +39,7 @@ from ._solve import (
 from ._solve3d import (
     Plan3D,
     PlanBatch3D,
+    Stances,
     as_stances,
     plan_cost_3d,
     plan_cost_3d_batch,
@@ -75,6 +76,7 @@ __all__ = [
     "PlanBatch",
     "PlanBatch3D",
     "StoreError",
+    "Stances",
     "StoredTable",
     "T_s0_lower_bound",
     "T_s0_lower_bounds",

@@ -190,9 +190,9 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
     ``[params]`` take the :class:`LipParams3D` fields.
     """
     _unknown(data, ("params", "grid", "store"), "")
-    if "grid" not in data:
-        raise ConfigError("grid: missing; need [grid.x] and [grid.xdot] with min, max, num")
-    grid = _table(data["grid"], "grid")
+    # the grid says which kind of table, and so which parameters; the
+    # parameters are checked before a missing grid is reported
+    grid = _table(data.get("grid", {}), "grid")
     _unknown(grid, _AXES, "grid")
     lateral = [n for n in ("y", "ydot") if n in grid]
     if len(lateral) == 1:
@@ -201,6 +201,8 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
                           "[grid.ydot] (or neither, for a 2-D table)")
     three_d = bool(lateral)
     params = _parse_params(_table(data.get("params", {}), "params"), three_d)
+    if "grid" not in data:
+        raise ConfigError("grid: missing; need [grid.x] and [grid.xdot] with min, max, num")
     axes = []
     for name in _AXES:
         key = f"grid.{name}"

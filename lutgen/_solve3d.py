@@ -30,11 +30,14 @@ from ._errors import InputError
 from ._params import LipParams3D
 from ._solve import T_s0_lower_bound, T_s0_lower_bounds, as_finite, as_states, param_rows
 
-__all__ = ["Plan3D", "PlanBatch3D", "as_stances", "plan_cost_3d", "plan_cost_3d_batch",
+__all__ = ["Plan3D", "PlanBatch3D", "Stances", "as_stances", "plan_cost_3d", "plan_cost_3d_batch",
            "solve_holistic_3d",
            "solve_holistic_3d_batch", "solve_sequential_3d", "solve_sequential_3d_batch"]
 
 _STANCES = ("right", "left")
+
+#: A stance, or one per state: ``"right"``/``"left"``, a sequence or an array of them.
+Stances = str | Sequence[str] | NDArray[Any]
 
 
 @dataclass(frozen=True)
@@ -104,7 +107,7 @@ def _sign(stance: Any) -> float:
     return 1.0 if stance == "right" else -1.0
 
 
-def as_stances(stance: str | Sequence[str] | ArrayLike, n: int) -> NDArray[np.float64]:
+def as_stances(stance: Stances | ArrayLike, n: int) -> NDArray[np.float64]:
     """The mirror sign of each of ``n`` states: +1 for ``"right"``, -1 for
     ``"left"``; ``stance`` is one string or one per state (:class:`InputError`
     naming the rows otherwise)."""
@@ -142,7 +145,7 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
 
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
-                t_elapsed: ArrayLike | None, stance: str | Sequence[str],
+                t_elapsed: ArrayLike | None, stance: Stances,
                 v_d: ArrayLike | None) -> PlanBatch3D:
     P = _params3d(params)
     arr = as_states(states, dims=4).copy()
@@ -215,7 +218,7 @@ def solve_sequential_3d(x: float, xdot: float, y: float, ydot: float,
 
 def solve_holistic_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
                             t_elapsed: ArrayLike | None = None,
-                            stance: str | Sequence[str] = "right", *,
+                            stance: Stances = "right", *,
                             v_d: ArrayLike | None = None) -> PlanBatch3D:
     """:func:`solve_holistic_3d` for every row of ``states`` (shape ``(n, 4)``:
     ``x, xdot, y, ydot``); ``t_elapsed`` and ``v_d`` None, a scalar or one
@@ -226,7 +229,7 @@ def solve_holistic_3d_batch(states: ArrayLike, params: LipParams3D | None = None
 
 def solve_sequential_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
                               t_elapsed: ArrayLike | None = None,
-                              stance: str | Sequence[str] = "right", *,
+                              stance: Stances = "right", *,
                               v_d: ArrayLike | None = None) -> PlanBatch3D:
     """:func:`solve_sequential_3d` for every row of ``states`` (shape ``(n, 4)``)."""
     return _solve_many(False, states, params, t_elapsed, stance, v_d)
@@ -245,7 +248,7 @@ def plan_cost_3d(x: float, xdot: float, y: float, ydot: float, T_s0: float, T_s1
 
 def plan_cost_3d_batch(states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, p_x: ArrayLike,
                        p_y: ArrayLike, params: LipParams3D | None = None,
-                       stance: str | Sequence[str] = "right", *,
+                       stance: Stances = "right", *,
                        v_d: ArrayLike | None = None) -> NDArray[np.float64]:
     """:func:`plan_cost_3d` of every row of ``states`` (shape ``(n, 4)``) with
     its plan (each of ``T_s0, T_s1, p_x, p_y`` of shape ``(n,)``); ``stance``

@@ -94,8 +94,9 @@ def _plan_costs(cfg: TableConfig, states: np.ndarray, plan: list[np.ndarray],
     """The holistic objective of given plans (columns of ``plan`` in the
     order of :attr:`TableConfig.fields`)."""
     if isinstance(cfg.params, LipParams3D):
-        return plan_cost_3d_batch(states, *plan, cfg.params, v_d=v_d)
-    return plan_cost_batch(states, *plan, cfg.params, v_d=v_d)
+        return plan_cost_3d_batch(states, plan[0], plan[1], plan[2], plan[3], cfg.params,
+                                  v_d=v_d)
+    return plan_cost_batch(states, plan[0], plan[1], plan[2], cfg.params, v_d=v_d)
 
 
 def _bound_side(a: np.ndarray, lo: float, hi: float) -> np.ndarray:

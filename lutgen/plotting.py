@@ -203,10 +203,10 @@ def table_maps(arrays: dict[str, np.ndarray], params: LipParams, out_dir: str | 
     states = arrays["states"]
     flat = states.reshape(-1, states.shape[-1])
     if isinstance(params, LipParams3D):
-        seq = solve_sequential_3d_batch(flat, params)
+        seq_flat = solve_sequential_3d_batch(flat, params).cost
     else:
-        seq = solve_sequential_batch(flat, params)
-    seq_cost = seq.cost.reshape(states.shape[:-1])
+        seq_flat = solve_sequential_batch(flat, params).cost
+    seq_cost = seq_flat.reshape(states.shape[:-1])
     hol = arrays["cost"]
     from matplotlib.colors import LogNorm, SymLogNorm
 

@@ -127,14 +127,19 @@ def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _interp(q, lo0, fmeta, imeta, values, flags, acc):  # type: ignore[no-untyped-def]
-    """Interpolate the fields of ``values`` at ``q`` into ``acc`` (one entry
-    per field); returns the reason code."""
+def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped-def]
+    """Interpolate the 3 or 4 fields of ``values`` at ``q``: ``(f0, f1, f2,
+    f3, code)`` (``f3 = 0`` for 3 fields); scalars, so that a 1 kHz query
+    allocates only the scratch ``wk`` (the ``2**N`` corner weights)."""
     N = len(q)
-    F = values.shape[1]
+    four = values.shape[1] == 4
     base = 0
     cbase = 0
-    tt = np.empty(N)
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    r3 = 0.0
+    wk[0] = 1.0
     for d in range(N):
         qd = q[d]
         nd = imeta[d]
@@ -142,9 +147,7 @@ def _interp(q, lo0, fmeta, imeta, values, flags, acc):  # type: ignore[no-untype
         first = fmeta[off]
         last = fmeta[off + nd - 1]
         if not (first <= qd <= last):
-            for k in range(F):
-                acc[k] = np.nan
-            return OUT_OF_DOMAIN
+            return np.nan, np.nan, np.nan, np.nan if four else 0.0, OUT_OF_DOMAIN
         i = int(math.floor((qd - first) / fmeta[d]))
         if i > nd - 2:
             i = nd - 2
@@ -157,9 +160,18 @@ def _interp(q, lo0, fmeta, imeta, values, flags, acc):  # type: ignore[no-untype
         elif qd > fmeta[off + i + 1] and i < nd - 2:
             i += 1
         a = fmeta[off + i]
-        tt[d] = (qd - a) / (fmeta[off + i + 1] - a)
+        t = (qd - a) / (fmeta[off + i + 1] - a)
         base += i * imeta[2 * N + d]
         cbase += i * imeta[3 * N + d]
+        # corner c's weight is the product over d, in axis order, of t_d
+        # (bit d of c set) or 1 - t_d: built by doubling, 2^N products
+        # instead of N 2^N, each the same product in the same order
+        h = 1 << d
+        u = 1.0 - t
+        for j in range(h):
+            wj = wk[j]
+            wk[j + h] = wj * t
+            wk[j] = wj * u
     f = flags[cbase]
     code = OK
     if f & _BIT_CRITICAL_LINE:
@@ -168,39 +180,43 @@ def _interp(q, lo0, fmeta, imeta, values, flags, acc):  # type: ignore[no-untype
         code = FOOTHOLD_BOUND
     elif f != 0:
         code = FLAGGED_CELL
-    for k in range(F):
-        acc[k] = 0.0
     for c in range(1 << N):
-        w = 1.0
-        flat = base
-        for d in range(N):
-            if (c >> d) & 1:
-                w *= tt[d]
-                flat += imeta[2 * N + d]
-            else:
-                w *= 1.0 - tt[d]
+        w = wk[c]
         if w != 0.0:
-            for k in range(F):
-                acc[k] += w * values[flat, k]
-    if code == OK and lo0 >= 0.0 and acc[0] < lo0:
-        if acc[0] >= lo0 - fmeta[fmeta.shape[0] - 1]:
-            acc[0] = lo0  # rounding of an interpolated bound
+            flat = base
+            for d in range(N):
+                if (c >> d) & 1:
+                    flat += imeta[2 * N + d]
+            r0 += w * values[flat, 0]
+            r1 += w * values[flat, 1]
+            r2 += w * values[flat, 2]
+            if four:
+                r3 += w * values[flat, 3]
+    if code == OK and lo0 >= 0.0 and r0 < lo0:
+        if r0 >= lo0 - fmeta[fmeta.shape[0] - 1]:
+            r0 = lo0  # rounding of an interpolated bound
         else:
             code = ELAPSED_BOUND
-    return code
+    return r0, r1, r2, r3, code
 
 
 @njit(cache=True)
 def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
     """One query point (a tuple of N coordinates): ``(f0, f1, f2, f3, code)``,
     the fields ``T_s0, T_s1, p`` (``f3 = 0``) or ``T_s0, T_s1, p_x, p_y``."""
-    acc = np.zeros(4)
-    code = _interp(q, lo0, fmeta, imeta, values, flags, acc)
-    return acc[0], acc[1], acc[2], acc[3], code
+    return _interp(q, lo0, fmeta, imeta, values, flags, np.empty(1 << len(q)))
 
 
 @njit(cache=True)
 def interp_batch(pts, lo0, fmeta, imeta, values, flags, out, reason):  # type: ignore[no-untyped-def]
     """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (``(n, F)``) and ``reason``."""
+    four = values.shape[1] == 4
+    wk = np.empty(1 << pts.shape[1])
     for r in range(pts.shape[0]):
-        reason[r] = _interp(pts[r], lo0[r], fmeta, imeta, values, flags, out[r])
+        a, b, c, d, code = _interp(pts[r], lo0[r], fmeta, imeta, values, flags, wk)
+        out[r, 0] = a
+        out[r, 1] = b
+        out[r, 2] = c
+        if four:
+            out[r, 3] = d
+        reason[r] = code

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from collections.abc import Sequence
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
@@ -35,6 +34,7 @@ from lutgen import (
     AXIS_META,
     InputError,
     LipParams,
+    Stances,
     T_s0_lower_bound,
     T_s0_lower_bounds,
     as_finite,
@@ -284,8 +284,9 @@ class Policy:
                 raise InputError(f"this is {self._kind}: give y and ydot as well "
                                  f"(missing: {'y' if y is None else 'ydot'})")
             sign = _stance_sign(stance)
-            state: tuple[float, ...] = (xf, vf, sign * as_finite("y", y),
-                                        sign * as_finite("ydot", ydot))
+            yf = as_finite("y", y)
+            wf = as_finite("ydot", ydot)
+            state: tuple[float, ...] = (xf, vf, sign * yf, sign * wf)
         else:
             if y is not None or ydot is not None or stance != "right":
                 given = [n for n, v in (("y", y), ("ydot", ydot)) if v is not None]
@@ -316,8 +317,7 @@ class Policy:
             return PolicyPlan(f0, f1, f2, "table", "")
         assert self._solve is not None
         if self.is_3d:
-            s3 = self._solve(xf, vf, float(y), float(ydot), self.params, t_elapsed, stance,
-                             v_d=vq)  # type: ignore[arg-type]
+            s3 = self._solve(xf, vf, yf, wf, self.params, t_elapsed, stance, v_d=vq)
             return PolicyPlan3D(s3.T_s0, s3.T_s1, s3.p_x, s3.p_y, "live", REASON_CODES[code])
         s = self._solve(xf, vf, self.params, t_elapsed=t_elapsed, v_d=vq)
         return PolicyPlan(s.T_s0, s.T_s1, s.p, "live", REASON_CODES[code])
@@ -334,7 +334,7 @@ class Policy:
         return tuple(pt)
 
     def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None, *,
-                    stance: str | Sequence[str] = "right",
+                    stance: Stances = "right",
                     v_d: ArrayLike | None = None) -> Any:
         """Plans for every row of ``states``.
 
