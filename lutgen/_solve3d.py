@@ -114,7 +114,9 @@ def as_stances(stance: Stances | ArrayLike, n: int) -> NDArray[np.float64]:
     if isinstance(stance, str):
         return np.full(n, _sign(stance))
     try:
-        arr = np.asarray(stance, dtype=object)
+        arr = np.asarray(stance)
+        if arr.dtype.kind != "U":  # compared element by element, as Python objects
+            arr = np.asarray(stance, dtype=object)
     except (TypeError, ValueError):
         raise InputError("stance must be 'right', 'left' or one of them per state") from None
     if arr.shape != (n,):
