@@ -37,7 +37,46 @@ def live_map(table: Table, out: str | Path) -> list[Path]:
     return files
 
 
-def _push_span(ax, r: SimResult) -> None:  # type: ignore[no-untyped-def]
+def _compute_time_figure(plt, results: list[SimResult] | list[SimResult3D],  # type: ignore[no-untyped-def]
+                         out: Path) -> Path:
+    """The compute time of every plan of each controller, against time."""
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
+    for r in results:
+        us = r.ticks["compute_us"]
+        ax.semilogy(r.ticks["t"], np.maximum(us, 0.1), ".", ms=2,
+                    color=_COLOURS.get(r.controller),
+                    label=f"{r.controller}: mean {us.mean():.1f} us")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("compute time per plan [us]")
+    ax.set_title("Computation time per control cycle")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "compute_time.png")
+    plt.close(fig)
+    return out / "compute_time.png"
+
+
+def _parameters_figure(plt, results: list[SimResult] | list[SimResult3D],  # type: ignore[no-untyped-def]
+                       fields: tuple[tuple[str, str], ...], out: Path) -> Path:
+    """Each plan field (name, unit) against time, one panel each."""
+    fig, axes = plt.subplots(len(fields), 1, figsize=(8, 2.1 * len(fields) + 0.2), dpi=120,
+                             sharex=True)
+    for ax, (key, unit) in zip(axes, fields, strict=True):
+        _push_span(ax, results[0])
+        for r in results:
+            ax.step(r.ticks["t"], r.ticks[key], _STYLES.get(r.controller, "-"), where="post",
+                    color=_COLOURS.get(r.controller), lw=1.1, label=r.controller)
+        ax.set_ylabel(f"{key} [{unit}]")
+    axes[0].set_title("Walking parameters re-planned every control tick")
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(out / "walking_parameters.png")
+    plt.close(fig)
+    return out / "walking_parameters.png"
+
+
+def _push_span(ax, r: SimResult | SimResult3D) -> None:  # type: ignore[no-untyped-def]
     if r.push is not None:
         ax.axvspan(r.push.onset, r.push.onset + r.push.duration, color="0.85", lw=0,
                    label="push")
@@ -68,21 +107,8 @@ def simulation_figures(results: list[SimResult], out_dir: str | Path) -> list[Pa
     fig.savefig(files[-1])
     plt.close(fig)
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 6.5), dpi=120, sharex=True)
-    for ax, key, label in zip(axes, ("T_s0", "T_s1", "p"),
-                              ("T_s0 [s]", "T_s1 [s]", "p [m]"), strict=True):
-        _push_span(ax, first)
-        for r in results:
-            ax.step(r.ticks["t"], r.ticks[key], _STYLES.get(r.controller, "-"), where="post",
-                    color=_COLOURS.get(r.controller), lw=1.1, label=r.controller)
-        ax.set_ylabel(label)
-    axes[0].set_title("Walking parameters re-planned every control tick")
-    axes[0].legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    files.append(out / "walking_parameters.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_parameters_figure(plt, results, (("T_s0", "s"), ("T_s1", "s"), ("p", "m")),
+                                    out))
 
     fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
     _push_span(ax, first)
@@ -100,20 +126,7 @@ def simulation_figures(results: list[SimResult], out_dir: str | Path) -> list[Pa
     fig.savefig(files[-1])
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
-    for r in results:
-        us = r.ticks["compute_us"]
-        ax.semilogy(r.ticks["t"], np.maximum(us, 0.1), ".", ms=2,
-                    color=_COLOURS.get(r.controller),
-                    label=f"{r.controller}: mean {us.mean():.1f} us")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("compute time per plan [us]")
-    ax.set_title("Computation time per control cycle")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    files.append(out / "compute_time.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_compute_time_figure(plt, results, out))
     return files
 
 
@@ -136,12 +149,6 @@ def recoverability_figure(phases: np.ndarray, table: dict[str, dict[str, np.ndar
     fig.savefig(out)
     plt.close(fig)
     return Path(out)
-
-
-def _push_span_3d(ax, r: SimResult3D) -> None:  # type: ignore[no-untyped-def]
-    if r.push is not None:
-        ax.axvspan(r.push.onset, r.push.onset + r.push.duration, color="0.85", lw=0,
-                   label="push")
 
 
 def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> list[Path]:
@@ -189,7 +196,7 @@ def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> li
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), dpi=120, sharex=True)
     for d, (ax, name) in enumerate(zip(axes, ("sagittal x", "lateral y"), strict=True)):
-        _push_span_3d(ax, first)
+        _push_span(ax, first)
         key = "foot_x" if d == 0 else "foot_y"
         for r in results:
             c = _COLOURS.get(r.controller)
@@ -206,25 +213,12 @@ def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> li
     fig.savefig(files[-1])
     plt.close(fig)
 
-    fig, axes = plt.subplots(4, 1, figsize=(8, 8), dpi=120, sharex=True)
-    for ax, key, label in zip(axes, ("T_s0", "T_s1", "p_x", "p_y"),
-                              ("T_s0 [s]", "T_s1 [s]", "p_x [m]", "p_y [m]"), strict=True):
-        _push_span_3d(ax, first)
-        for r in results:
-            ax.step(r.ticks["t"], r.ticks[key], _STYLES.get(r.controller, "-"), where="post",
-                    color=_COLOURS.get(r.controller), lw=1.0, label=r.controller)
-        ax.set_ylabel(label)
-    axes[0].set_title("Walking parameters re-planned every control tick")
-    axes[0].legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    files.append(out / "walking_parameters.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_parameters_figure(plt, results, (("T_s0", "s"), ("T_s1", "s"), ("p_x", "m"),
+                                                   ("p_y", "m")), out))
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), dpi=120, sharex=True)
     for d, (ax, name) in enumerate(zip(axes, ("xdot", "ydot"), strict=True)):
-        _push_span_3d(ax, first)
+        _push_span(ax, first)
         for r in results:
             ax.plot(r.t, r.com_v[:, d], _STYLES.get(r.controller, "-"),
                     color=_COLOURS.get(r.controller), lw=1.0, label=r.controller)
@@ -238,20 +232,7 @@ def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> li
     fig.savefig(files[-1])
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=120)
-    for r in results:
-        us = r.ticks["compute_us"]
-        ax.semilogy(r.ticks["t"], np.maximum(us, 0.1), ".", ms=2,
-                    color=_COLOURS.get(r.controller),
-                    label=f"{r.controller}: mean {us.mean():.1f} us")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("compute time per plan [us]")
-    ax.set_title("Computation time per control cycle")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    files.append(out / "compute_time.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_compute_time_figure(plt, results, out))
     return files
 
 

@@ -24,6 +24,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,8 @@ from lutgen import InputError, LipParams, solve_holistic, solve_sequential
 
 from ._policy import Policy
 
-__all__ = ["PRESETS", "SPEED_PRESETS", "Push", "SimResult", "SpeedChange", "check_settings",
+__all__ = ["PRESETS", "SPEED_PRESETS", "Push", "SimResult", "SpeedChange", "check_push",
+           "check_settings",
            "simulate", "make_controller", "max_survivable_push"]
 
 
@@ -45,14 +47,20 @@ class Push:
     accel: float
 
     def __post_init__(self) -> None:
-        for name in ("onset", "duration", "accel"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InputError(f"push {name} must be a finite number, got {v!r}")
-        if self.onset < 0:
-            raise InputError(f"push onset must be >= 0, got {self.onset}")
-        if self.duration <= 0:
-            raise InputError(f"push duration must be > 0, got {self.duration}")
+        check_push(self, ("accel",))
+
+
+def check_push(push: Any, accels: tuple[str, ...]) -> None:
+    """:class:`lutgen.InputError` naming the first bad field of a push: every
+    field a finite number (not a bool), ``onset >= 0``, ``duration > 0``."""
+    for name in ("onset", "duration", *accels):
+        v = getattr(push, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"push {name} must be a finite number, got {v!r}")
+    if push.onset < 0:
+        raise InputError(f"push onset must be >= 0, got {push.onset}")
+    if push.duration <= 0:
+        raise InputError(f"push duration must be > 0, got {push.duration}")
 
 
 # The paper's pushes (Sec. IV-A).
@@ -175,6 +183,20 @@ def check_settings(*, t_end: float, dt: float, tick: float, fall_x: float) -> No
         raise InputError(f"dt must be <= tick, got dt={dt} > tick={tick}")
 
 
+def next_event(t: float, t_sample: float, t_td: float, push: Push | Any | None) -> float:
+    """The next instant the plant stops at: the sample, the touchdown or an
+    edge of the push (``push`` has ``onset`` and ``duration``)."""
+    events = [t_sample, t_td]
+    if push is not None:
+        events += [e for e in (push.onset, push.onset + push.duration) if e > t + 1e-12]
+    return min(e for e in events if e > t - 1e-12)
+
+
+def pushing(push: Push | Any, t: float) -> bool:
+    """Whether the push acts on the interval that starts at ``t``."""
+    return bool(push.onset - 1e-12 <= t < push.onset + push.duration - 1e-12)
+
+
 def _propagate(x: float, v: float, a: float, dt: float, Tc: float) -> tuple[float, float]:
     # exact: y = x + a Tc^2 follows the free LIP
     c, s = math.cosh(dt / Tc), math.sinh(dt / Tc)
@@ -224,15 +246,9 @@ def simulate(params: LipParams, controller: Controller, *, push: Push | None = N
     k = 0
     while k < n_samples:
         t_sample = (k + 1) * dt
-        # advance to the next event: sample, touchdown or push edge
-        events = [t_sample, t_td]
-        if push is not None:
-            events += [e for e in (push.onset, push.onset + push.duration) if e > t + 1e-12]
-        t_next = min(e for e in events if e > t - 1e-12)
+        t_next = next_event(t, t_sample, t_td, push)
         if t_next > t:
-            a = 0.0
-            if push is not None and push.onset - 1e-12 <= t < push.onset + push.duration - 1e-12:
-                a = push.accel
+            a = push.accel if push is not None and pushing(push, t) else 0.0
             x, v = _propagate(x, v, a, t_next - t, Tc)
             t = t_next
         if abs(x) > fall_x:

@@ -31,7 +31,7 @@ import numpy as np
 from lutgen import InputError, LipParams3D, solve_holistic_3d, solve_sequential_3d
 
 from ._policy import Policy
-from ._simulate import _propagate, check_settings
+from ._simulate import _propagate, check_push, check_settings, next_event, pushing
 
 __all__ = ["PRESETS_3D", "Controller3D", "Push3D", "SimResult3D", "make_controller_3d",
            "max_survivable_push_3d", "simulate_3d"]
@@ -49,14 +49,7 @@ class Push3D:
     ay: float
 
     def __post_init__(self) -> None:
-        for name in ("onset", "duration", "ax", "ay"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InputError(f"push {name} must be a finite number, got {v!r}")
-        if self.onset < 0:
-            raise InputError(f"push onset must be >= 0, got {self.onset}")
-        if self.duration <= 0:
-            raise InputError(f"push duration must be > 0, got {self.duration}")
+        check_push(self, ("ax", "ay"))
 
 
 # The nominal gait touches down every T_sd = 0.8 s: the fourth step (2.4 to
@@ -183,14 +176,9 @@ def simulate_3d(params: LipParams3D, controller: Controller3D, *, push: Push3D |
     k = 0
     while k < n_samples:
         t_sample = (k + 1) * dt
-        events = [t_sample, t_td]
-        if push is not None:
-            events += [e for e in (push.onset, push.onset + push.duration) if e > t + 1e-12]
-        t_next = min(e for e in events if e > t - 1e-12)
+        t_next = next_event(t, t_sample, t_td, push)
         if t_next > t:
-            ax = ay = 0.0
-            if push is not None and push.onset - 1e-12 <= t < push.onset + push.duration - 1e-12:
-                ax, ay = push.ax, push.ay
+            ax, ay = (push.ax, push.ay) if push is not None and pushing(push, t) else (0.0, 0.0)
             x, v = _propagate(x, v, ax, t_next - t, Tc)
             y, w = _propagate(y, w, ay, t_next - t, Tc)
             t = t_next

@@ -63,16 +63,21 @@ chunks = [16, 16]
 """
 
 
-@pytest.fixture(scope="session")
-def paper_small_table(tmp_path_factory):
-    """A complete table of the paper's setup on a coarse 41 x 81 grid."""
+def _build(tmp_path_factory, text: str, name: str):
+    """Generate the table of a TOML config text into a session folder."""
     import tomllib
 
     from lutgen import generate, parse_config
 
-    out = tmp_path_factory.mktemp("tables") / "paper_small.zarr"
-    generate(parse_config(tomllib.loads(PAPER_SMALL_TOML)), out, workers=1, progress=False)
+    out = tmp_path_factory.mktemp("tables") / name
+    generate(parse_config(tomllib.loads(text)), out, workers=1, progress=False)
     return out
+
+
+@pytest.fixture(scope="session")
+def paper_small_table(tmp_path_factory):
+    """A complete table of the paper's setup on a coarse 41 x 81 grid."""
+    return _build(tmp_path_factory, PAPER_SMALL_TOML, "paper_small.zarr")
 
 
 PHASE_SPEED_TOML = """
@@ -109,27 +114,13 @@ def phase_speed_toml(speed: bool) -> str:
 @pytest.fixture(scope="session")
 def phase_table(tmp_path_factory):
     """A complete (x, xdot, t_elapsed) table of the paper's setup, 21 x 41 x 4."""
-    import tomllib
-
-    from lutgen import generate, parse_config
-
-    out = tmp_path_factory.mktemp("tables") / "phase.zarr"
-    generate(parse_config(tomllib.loads(phase_speed_toml(False))), out, workers=1,
-             progress=False)
-    return out
+    return _build(tmp_path_factory, phase_speed_toml(False), "phase.zarr")
 
 
 @pytest.fixture(scope="session")
 def speed_table(tmp_path_factory):
     """A complete (x, xdot, t_elapsed, v_d) table, 21 x 41 x 4 x 3."""
-    import tomllib
-
-    from lutgen import generate, parse_config
-
-    out = tmp_path_factory.mktemp("tables") / "speed.zarr"
-    generate(parse_config(tomllib.loads(phase_speed_toml(True))), out, workers=1,
-             progress=False)
-    return out
+    return _build(tmp_path_factory, phase_speed_toml(True), "speed.zarr")
 
 
 TABLE_3D_TOML = """
@@ -171,22 +162,10 @@ def table_3d_toml(phase: bool) -> str:
 @pytest.fixture(scope="session")
 def table_3d(tmp_path_factory):
     """A complete 3-D table, 9 x 13 x 7 x 9 (x, xdot, y, ydot)."""
-    import tomllib
-
-    from lutgen import generate, parse_config
-
-    out = tmp_path_factory.mktemp("tables") / "t3d.zarr"
-    generate(parse_config(tomllib.loads(table_3d_toml(False))), out, workers=1, progress=False)
-    return out
+    return _build(tmp_path_factory, table_3d_toml(False), "t3d.zarr")
 
 
 @pytest.fixture(scope="session")
 def phase_table_3d(tmp_path_factory):
     """A complete 3-D table with a t_elapsed axis, 9 x 13 x 7 x 9 x 3."""
-    import tomllib
-
-    from lutgen import generate, parse_config
-
-    out = tmp_path_factory.mktemp("tables") / "t3d_phase.zarr"
-    generate(parse_config(tomllib.loads(table_3d_toml(True))), out, workers=1, progress=False)
-    return out
+    return _build(tmp_path_factory, table_3d_toml(True), "t3d_phase.zarr")

@@ -261,46 +261,14 @@ def test_bad_batch_v_d(speed_policy):
 
 
 def test_sigkill_then_resume_of_a_4d_table_is_bit_identical(tmp_path, env):
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-    import tomllib
-
+    from _resume import sigkill_then_resume
     from conftest import phase_speed_toml
 
     text = phase_speed_toml(True).replace("num = 21", "num = 41").replace(
         "chunks = [8, 16, 4, 3]", "chunks = [4, 8, 2, 3]")
-    cfg_path = tmp_path / "c.toml"
-    cfg_path.write_text(text)
-    ref = tmp_path / "ref.zarr"
-    generate(parse_config(tomllib.loads(text)), ref, workers=2, progress=False)
-    out = tmp_path / "t.zarr"
-    cmd = [sys.executable, "-m", "lutgen.cli", "generate", str(cfg_path), "--out", str(out),
-           "--workers", "2"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
-
-    def done() -> int:
-        try:
-            return int((np.asarray(zarr.open_group(str(out), mode="r")["done"][...]) == 1).sum())
-        except Exception:
-            return 0
-
-    deadline = time.time() + 60
-    while done() < 10 and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.005)
-    assert proc.poll() is None, "the run ended before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert zarr.open_group(str(out), mode="r").attrs["complete"] is False
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    ga, gb = zarr.open_group(str(ref), mode="r"), zarr.open_group(str(out), mode="r")
-    for k in ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost", "face_flag",
-              "face_centre_cost"):
-        assert np.asarray(ga[k][...]).tobytes() == np.asarray(gb[k][...]).tobytes(), k
+    sigkill_then_resume(text, tmp_path, env, workers=2, after=10,
+                        arrays=("T_s0", "T_s1", "p", "cost", "flag", "centre_cost",
+                                "face_flag", "face_centre_cost"))
 
 
 def test_readable_by_xarray(speed_table):

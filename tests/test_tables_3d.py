@@ -130,41 +130,12 @@ def test_flag_rule_recomputed_independently(table_3d):
 
 
 def test_sigkill_then_resume_of_a_3d_table_is_bit_identical(tmp_path, env):
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
+    from _resume import sigkill_then_resume
 
     text = table_3d_toml(True).replace("chunks = [4, 5, 4, 4, 3]", "chunks = [2, 3, 2, 3, 3]")
-    cfg_path = tmp_path / "c.toml"
-    cfg_path.write_text(text)
-    ref = tmp_path / "ref.zarr"
-    generate(parse_config(tomllib.loads(text)), ref, workers=1, progress=False)
-    out = tmp_path / "t.zarr"
-    cmd = [sys.executable, "-m", "lutgen.cli", "generate", str(cfg_path), "--out", str(out),
-           "--workers", "1"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
-
-    def done() -> int:
-        try:
-            return int((np.asarray(zarr.open_group(str(out), mode="r")["done"][...]) == 1).sum())
-        except Exception:
-            return 0
-
-    deadline = time.time() + 90
-    while done() < 20 and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.005)
-    assert proc.poll() is None, "the run ended before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert zarr.open_group(str(out), mode="r").attrs["complete"] is False
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    ga, gb = zarr.open_group(str(ref), mode="r"), zarr.open_group(str(out), mode="r")
-    for k in (*FIELDS, "cost", "flag", "centre_cost", "face_flag", "face_centre_cost"):
-        assert np.asarray(ga[k][...]).tobytes() == np.asarray(gb[k][...]).tobytes(), k
+    sigkill_then_resume(text, tmp_path, env, workers=1, after=20,
+                        arrays=(*FIELDS, "cost", "flag", "centre_cost", "face_flag",
+                                "face_centre_cost"))
 
 
 # --- the policy ---------------------------------------------------------------------
