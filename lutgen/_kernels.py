@@ -112,7 +112,8 @@ def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
     out[3] = plan_cost(x, xd, T0, T1, p, prm)
 
 
-@njit(cache=CACHE)
+# nogil: a batch split over threads (lutserve's Policy) runs in parallel
+@njit(cache=CACHE, nogil=True)
 def solve_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
                        holistic: bool, out: np.ndarray) -> None:
     """Solve every row of ``states``; ``out`` has shape (n, 4); ``prms`` has
@@ -169,7 +170,7 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
     out[4] = plan_cost_3d(st, T0, T1, px, py, prm)
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, nogil=True)
 def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
                           holistic: bool, out: np.ndarray) -> None:
     """Solve every (right-stance) row of ``states`` (shape (n, 4)); ``out``

@@ -9,10 +9,21 @@ See ``docs/policy.md`` and ``docs/http.md``.
 from lutgen import TableError
 
 from ._app import create_app
-from ._policy import LiveMode, Policy, PolicyPlan, PolicyPlan3D, PolicyPlans, PolicyPlans3D
+from ._policy import (
+    REASON_CODES,
+    SOURCE_CODES,
+    LiveMode,
+    Policy,
+    PolicyPlan,
+    PolicyPlan3D,
+    PolicyPlans,
+    PolicyPlans3D,
+)
 from ._table import Table, open_table
 
 __all__ = [
+    "REASON_CODES",
+    "SOURCE_CODES",
     "LiveMode",
     "Policy",
     "PolicyPlan",

@@ -11,17 +11,22 @@ cell's flag is clear.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
 
 from lutgen import Flag, InputError
 
-__all__ = ["REASON_CODES", "Grid", "interp_batch", "interp_point"]
+__all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Grid", "for_slices",
+           "interp_batch", "interp_point"]
 
-# Reason codes, in the documented order of precedence.
+#: Reason codes (``PolicyPlans.reason_code``), in the documented order of precedence.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
                 "elapsed_bound")
+#: Source codes (``PolicyPlans.source_code``).
+SOURCE_CODES = ("table", "live")
 OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND = range(6)
 # plain ints: the compiled kernel takes module globals as constants
 _BIT_CRITICAL_LINE = int(Flag.CRITICAL_LINE)
@@ -103,7 +108,8 @@ class Grid:
         code; see :meth:`query`."""
         return interp_point(q, lo0, self.fmeta, self.imeta, self.values, self.flags)
 
-    def query(self, pts: np.ndarray, lo0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def query(self, pts: np.ndarray, lo0: np.ndarray, pool: ThreadPoolExecutor | None = None,
+              threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """Interpolated fields (shape ``(n, F)``) and reason codes for ``pts``
         of shape ``(n, N)``.
 
@@ -115,8 +121,35 @@ class Grid:
         n = pts.shape[0]
         out = np.empty((n, self.nfields))
         reason = np.empty(n, dtype=np.int8)
-        interp_batch(pts, lo0, self.fmeta, self.imeta, self.values, self.flags, out, reason)
+
+        def rows(sl: slice) -> None:
+            interp_batch(pts[sl], lo0[sl], self.fmeta, self.imeta, self.values, self.flags,
+                         out[sl], reason[sl])
+
+        for_slices(rows, n, pool, threads)
         return out, reason
+
+
+# Fewest rows a thread takes: below it, the thread hop costs more than it saves.
+MIN_ROWS_PER_THREAD = 8192
+
+
+def for_slices(fn: Callable[[slice], None], n: int, pool: ThreadPoolExecutor | None,
+               threads: int, min_rows: int = MIN_ROWS_PER_THREAD) -> None:
+    """``fn`` on contiguous slices covering ``range(n)``: up to ``threads``
+    of them on ``pool`` (at least ``min_rows`` rows each), or one slice
+    without a pool. Each row is computed alone, so the result does not
+    depend on the split."""
+    k = 1 if pool is None else min(threads, n // min_rows)
+    if k <= 1:
+        fn(slice(0, n))
+        return
+    edges = np.linspace(0, n, k + 1).astype(int)
+    assert pool is not None
+    futures = [pool.submit(fn, slice(int(a), int(b)))
+               for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    for f in futures:
+        f.result()
 
 
 def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
@@ -207,7 +240,8 @@ def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untype
     return _interp(q, lo0, fmeta, imeta, values, flags, np.empty(1 << len(q)))
 
 
-@njit(cache=True)
+# nogil: the policy splits a large batch over threads
+@njit(cache=True, nogil=True)
 def interp_batch(pts, lo0, fmeta, imeta, values, flags, out, reason):  # type: ignore[no-untyped-def]
     """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (``(n, F)``) and ``reason``."""
     four = values.shape[1] == 4

@@ -23,7 +23,10 @@ for the lookup, ``p_y`` negated in the answer.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
@@ -51,10 +54,11 @@ from lutgen import (
     solve_sequential_batch,
 )
 
-from ._interp import OK, OUT_OF_DOMAIN, REASON_CODES, Grid
+from ._interp import OK, OUT_OF_DOMAIN, REASON_CODES, SOURCE_CODES, Grid, for_slices
 from ._table import Table, open_table
 
-__all__ = ["LiveMode", "Policy", "PolicyPlan", "PolicyPlan3D", "PolicyPlans", "PolicyPlans3D"]
+__all__ = ["REASON_CODES", "SOURCE_CODES", "LiveMode", "Policy", "PolicyPlan", "PolicyPlan3D",
+           "PolicyPlans", "PolicyPlans3D"]
 
 # An interpolated T_s0 this close below an interpolated bound is rounding
 # (see lutserve._interp.Grid) [s]
@@ -109,45 +113,73 @@ class PolicyPlan3D(NamedTuple):
     reason: str
 
 
+class _Codes:
+    """The string views of a batch's ``source_code`` and ``reason_code``,
+    built on first use: the table path allocates only the numeric arrays."""
+
+    source_code: NDArray[np.uint8]
+    reason_code: NDArray[np.uint8]
+
+    @cached_property
+    def source(self) -> NDArray[np.str_]:
+        """``"table"`` or ``"live"`` per state (from ``source_code``)."""
+        return np.asarray(SOURCE_CODES)[self.source_code]
+
+    @cached_property
+    def reason(self) -> NDArray[np.str_]:
+        """Why each state went live, ``""`` for table answers (from ``reason_code``)."""
+        return np.asarray(REASON_CODES)[self.reason_code]
+
+    def __len__(self) -> int:
+        return int(self.source_code.shape[0])
+
+
 @dataclass(frozen=True)
-class PolicyPlans3D:
+class PolicyPlans3D(_Codes):
     """The policy's answers for many states of a 3-D table; arrays of shape ``(n,)``.
 
     Attributes
     ----------
     T_s0, T_s1, p_x, p_y : ndarray of float
+    source_code : ndarray of uint8
+        0 table, 1 live (:data:`SOURCE_CODES`).
+    reason_code : ndarray of uint8
+        0 none, 1 out_of_domain, 2 critical_line, 3 foothold_bound,
+        4 flagged_cell, 5 elapsed_bound (:data:`REASON_CODES`).
     source, reason : ndarray of str
+        The same as strings, built when first asked for.
     """
 
     T_s0: NDArray[np.float64]
     T_s1: NDArray[np.float64]
     p_x: NDArray[np.float64]
     p_y: NDArray[np.float64]
-    source: NDArray[np.str_]
-    reason: NDArray[np.str_]
-
-    def __len__(self) -> int:
-        return int(self.T_s0.shape[0])
+    source_code: NDArray[np.uint8]
+    reason_code: NDArray[np.uint8]
 
 
 @dataclass(frozen=True)
-class PolicyPlans:
+class PolicyPlans(_Codes):
     """The policy's answers for many states; arrays of shape ``(n,)``.
 
     Attributes
     ----------
     T_s0, T_s1, p : ndarray of float
+    source_code : ndarray of uint8
+        0 table, 1 live (:data:`SOURCE_CODES`).
+    reason_code : ndarray of uint8
+        0 none, 1 out_of_domain, 2 critical_line, 3 foothold_bound,
+        4 flagged_cell, 5 elapsed_bound (:data:`REASON_CODES`): the reasons
+        in their order of precedence.
     source, reason : ndarray of str
+        The same as strings, built when first asked for.
     """
 
     T_s0: NDArray[np.float64]
     T_s1: NDArray[np.float64]
     p: NDArray[np.float64]
-    source: NDArray[np.str_]
-    reason: NDArray[np.str_]
-
-    def __len__(self) -> int:
-        return int(self.T_s0.shape[0])
+    source_code: NDArray[np.uint8]
+    reason_code: NDArray[np.uint8]
 
 
 class Policy:
@@ -183,8 +215,14 @@ class Policy:
     :class:`lutgen.InputError` naming the rows. There is no extrapolation.
     """
 
-    def __init__(self, table: Table, live: LiveMode = "sequential") -> None:
+    def __init__(self, table: Table, live: LiveMode = "sequential", *,
+                 threads: int | None = None) -> None:
         _check_live(live)
+        self.threads = _check_threads(threads)
+        # batches split over this many threads (the kernels release the
+        # GIL); shared by every caller: ThreadPoolExecutor is thread-safe
+        self._pool = (ThreadPoolExecutor(self.threads, thread_name_prefix="lutserve-batch")
+                      if self.threads > 1 else None)
         self.table = table
         self.live: LiveMode = live
         self.params: LipParams = table.params
@@ -215,18 +253,24 @@ class Policy:
         self._solve, self._solve_batch = solvers.get(live or "", (None, None))
 
     @classmethod
-    def open(cls, path: str | Path, live: LiveMode = "sequential") -> Policy:
+    def open(cls, path: str | Path, live: LiveMode = "sequential", *,
+             threads: int | None = None) -> Policy:
         """Open a table, 2-D or 3-D, read-only (it is loaded into memory once).
+
+        ``threads`` is how many threads :meth:`query_batch` uses, for the
+        table path and for the live solves in a batch (default: the
+        machine's cores; 1: none). The answers do not depend on it.
 
         Raises
         ------
         lutgen.TableError
             Missing, incomplete, unknown-schema or damaged table.
         lutgen.InputError
-            Unknown ``live`` mode.
+            Unknown ``live`` mode, or ``threads`` not an integer >= 1.
         """
         _check_live(live)  # before reading the table
-        return cls(open_table(path), live=live)
+        _check_threads(threads)
+        return cls(open_table(path), live=live, threads=threads)
 
     # -- queries -----------------------------------------------------------
 
@@ -373,7 +417,7 @@ class Policy:
             cols.append((np.full(n, self.params.v_d) if v is None else v)[:, None])
         pts = arr if len(cols) == 1 else np.ascontiguousarray(np.hstack(cols))
         if self._face is None:
-            out, reason = self._grid.query(pts, lo0)
+            out, reason = self._grid.query(pts, lo0, self._pool, self.threads)
         else:
             on_face = lo0 <= 0.0  # no t_elapsed, or one >= T_min
             out = np.empty((n, self._grid.nfields))
@@ -382,7 +426,8 @@ class Policy:
                     (on_face, self._face, np.delete(pts, self._t_axis, axis=1)),
                     (~on_face, self._grid, pts)):
                 if sel.any():
-                    o, r = grid.query(np.ascontiguousarray(p_sel[sel]), lo0[sel])
+                    o, r = grid.query(np.ascontiguousarray(p_sel[sel]), lo0[sel], self._pool,
+                                      self.threads)
                     out[sel], reason[sel] = o, r
         if v is not None and not self._has_v:
             off = v != self.params.v_d
@@ -403,23 +448,30 @@ class Policy:
             if t_elapsed is not None:
                 te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
             v_rows = None if v is None else v[rows]
-            # 3-D: the mirrored rows as right stances, the same plans as
-            # solving the left stances themselves (negation is exact)
-            s = self._solve_batch(arr[rows], self.params, te_rows, v_d=v_rows)
-            out[rows, 0], out[rows, 1] = s.T_s0, s.T_s1
-            if self.is_3d:
-                out[rows, 2], out[rows, 3] = s.p_x, s.p_y
-            else:
-                out[rows, 2] = s.p
-        codes = np.where(live, reason, OK)
-        source = np.where(live, "live", "table")
-        reasons = np.asarray(REASON_CODES)[codes]
+            solve = self._solve_batch
+
+            def solve_rows(sl: slice) -> None:
+                # 3-D: the mirrored rows as right stances, the same plans as
+                # solving the left stances themselves (negation is exact)
+                r = rows[sl]
+                s = solve(arr[r], self.params, None if te_rows is None else te_rows[sl],
+                          v_d=None if v_rows is None else v_rows[sl])
+                out[r, 0], out[r, 1] = s.T_s0, s.T_s1
+                if self.is_3d:
+                    out[r, 2], out[r, 3] = s.p_x, s.p_y
+                else:
+                    out[r, 2] = s.p
+
+            # a live solve costs a hundred table answers: split them finer
+            for_slices(solve_rows, rows.size, self._pool, self.threads, min_rows=64)
+        source_code = live.view(np.uint8)
+        reason_code = np.where(live, reason, OK).astype(np.uint8)
         if self.is_3d:
             return PolicyPlans3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(),
                                  p_x=out[:, 2].copy(), p_y=out[:, 3] * sign,
-                                 source=source, reason=reasons)
+                                 source_code=source_code, reason_code=reason_code)
         return PolicyPlans(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(),
-                           source=source, reason=reasons)
+                           source_code=source_code, reason_code=reason_code)
 
     # -- description -------------------------------------------------------
 
@@ -450,6 +502,16 @@ class Policy:
             "provenance": a.get("provenance"),
             "lutgen_version": a.get("lutgen_version"),
         }
+
+
+def _check_threads(threads: Any) -> int:
+    """``threads`` as an integer >= 1 (None: the machine's cores)."""
+    if threads is None:
+        return os.cpu_count() or 1
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise InputError(f"threads must be an integer >= 1 or None (the machine's cores), "
+                         f"got {threads!r}")
+    return threads
 
 
 def _stance_sign(stance: Any) -> float:

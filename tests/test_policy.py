@@ -261,3 +261,47 @@ def test_evaluate_rejects_too_few_samples(policy):
 
     with pytest.raises(ValueError, match="samples must be >= 2"):
         evaluate(policy.table, samples=1)
+
+
+def test_batch_reasons_are_small_integer_codes(paper_small_table):
+    from lutserve import REASON_CODES, SOURCE_CODES
+
+    pol = Policy.open(paper_small_table)
+    rng = np.random.default_rng(11)
+    st = np.column_stack([rng.uniform(-0.6, 0.6, 3000), rng.uniform(-2.2, 2.2, 3000)])
+    b = pol.query_batch(st, rng.uniform(0, 0.8, 3000))
+    assert b.source_code.dtype == np.uint8 and b.reason_code.dtype == np.uint8
+    assert SOURCE_CODES == ("table", "live")
+    assert REASON_CODES == ("", "out_of_domain", "critical_line", "foothold_bound",
+                            "flagged_cell", "elapsed_bound")
+    assert b.source.tolist() == [SOURCE_CODES[c] for c in b.source_code]
+    assert b.reason.tolist() == [REASON_CODES[c] for c in b.reason_code]
+    assert set(b.reason_code.tolist()) >= {0, 1, 2, 5}
+    assert np.array_equal(b.source_code == 1, b.reason_code != 0)
+    assert b.source is b.source  # built once
+
+
+@pytest.mark.parametrize("table", ["paper_small_table", "table_3d"])
+def test_answers_do_not_depend_on_the_thread_count(table, request):
+    path = request.getfixturevalue(table)
+    one = Policy.open(path, threads=1)
+    dims = one.state_dims
+    lo = np.array([-0.6, -2.2, -0.3, -1.3][:dims])
+    rng = np.random.default_rng(12)
+    n = 40_000  # several threads' worth of rows, with live solves among them
+    st = rng.uniform(lo, -lo, (n, dims))
+    te = rng.uniform(0, 0.8, n)
+    ref = one.query_batch(st, te)
+    fields = ("T_s0", "T_s1", "p_x", "p_y") if dims == 4 else ("T_s0", "T_s1", "p")
+    for threads in (2, 3, 7):
+        got = Policy(one.table, threads=threads).query_batch(st, te)
+        for f in fields:
+            assert getattr(got, f).tobytes() == getattr(ref, f).tobytes(), (threads, f)
+        assert np.array_equal(got.reason_code, ref.reason_code)
+    assert (ref.source_code == 1).sum() > 100
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"])
+def test_bad_thread_counts(paper_small_table, threads):
+    with pytest.raises(ValueError, match="threads must be an integer >= 1"):
+        Policy.open(paper_small_table, threads=threads)
