@@ -69,6 +69,46 @@ def _wrk(url: str, body: str, duration: int, connections: int, tmp: Path) -> dic
     return {"rps": rps, "requests": total, "p50_ms": p50, "p99_ms": p99, "errors": errors}
 
 
+def _end_to_end(base: str, pol: Policy, n: int) -> dict[str, float]:
+    """One batch of ``n`` states as JSON and as .npy, timed as a client sees
+    it (encoding, the request, decoding the answer); the answers compared."""
+    import io
+
+    rng = np.random.default_rng(5)
+    axes = pol.table.axes[:pol.state_dims]
+    st = rng.uniform([a[0] for a in axes], [a[-1] for a in axes], (n, pol.state_dims))
+    url = base + "/v1/query/batch"
+    fields = ("T_s0", "T_s1", "p_x", "p_y") if pol.is_3d else ("T_s0", "T_s1", "p")
+
+    def as_json() -> np.ndarray:
+        req = urllib.request.Request(url, data=json.dumps({"states": st.tolist()}).encode(),
+                                     headers={"Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=60) as r:
+            a = json.loads(r.read())
+        return np.column_stack([a[k] for k in fields])
+
+    def as_npy() -> np.ndarray:
+        buf = io.BytesIO()
+        np.save(buf, st, allow_pickle=False)
+        req = urllib.request.Request(url, data=buf.getvalue(),
+                                     headers={"Content-Type": "application/x-npy"})
+        with urllib.request.urlopen(req, timeout=60) as r:
+            a = np.load(io.BytesIO(r.read()), allow_pickle=False)
+        return np.column_stack([a[k] for k in fields])
+
+    out = {}
+    answers = {}
+    for name, fn in (("json", as_json), ("npy", as_npy)):
+        best = float("inf")
+        for _ in range(5):
+            t = time.perf_counter()
+            answers[name] = fn()
+            best = min(best, time.perf_counter() - t)
+        out[f"{name}_ms"] = best * 1e3
+    assert answers["json"].tobytes() == answers["npy"].tobytes(), "binary != JSON answers"
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -134,6 +174,7 @@ def main() -> None:
                 # one batch at a time: the latency of a batch, not of a queue
                 conns = args.connections if path == "/v1/query" else 1
                 results[name] = _wrk(base + path, text, args.duration, conns, Path(tmp))
+        big = _end_to_end(base, pol, 100_000)
     finally:
         server.terminate()
         server.wait(timeout=20)
@@ -148,6 +189,9 @@ def main() -> None:
     for name, r in results.items():
         print(f"{name:32s} {r['rps']:9.0f} {r['p50_ms']:8.2f} {r['p99_ms']:8.2f} "
               f"{r['requests']:9d} {r['errors']:7d}")
+    print(f"one batch of 100,000 uniform states, end to end (encode, POST, decode; best of 5): "
+          f"JSON {big['json_ms']:.1f} ms, binary .npy {big['npy_ms']:.1f} ms "
+          f"({big['json_ms'] / big['npy_ms']:.1f}x), the same answers")
 
 
 if __name__ == "__main__":

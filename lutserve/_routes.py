@@ -26,6 +26,7 @@ from ._models import (
     QueryResponse3D,
     error_list,
 )
+from ._npy import NPY, NpyError, decode_batch, encode_plans
 from ._policy import Policy
 
 __all__ = ["build_router"]
@@ -41,6 +42,20 @@ def _json(data: dict[str, Any]) -> Response:
 def _body_schema(model: type[BaseModel]) -> dict[str, Any]:
     return {"requestBody": {"required": True, "content": {"application/json": {
         "schema": {"$ref": f"#/components/schemas/{model.__name__}"}}}}}
+
+
+def _batch_body_schema() -> dict[str, Any]:
+    """The batch's two request forms: JSON, and the binary .npy form
+    (lutserve/_npy.py; docs/http.md)."""
+    out = _body_schema(BatchRequest)
+    out["requestBody"]["content"][NPY] = {
+        "schema": {"type": "string", "format": "binary",
+                   "description": "a .npy array: float64 (n, 2) or (n, 4) states, or a "
+                   "structured (n,) array with float64 fields x, xdot[, y, ydot][, t_elapsed]"
+                   "[, v_d] and uint8 stance (0 right, 1 left). Answered in .npy: a "
+                   "structured (n,) array of the plan's float64 fields and uint8 "
+                   "source_code, reason_code"}}
+    return out
 
 
 def _unprocessable(detail: Any) -> JSONResponse:
@@ -122,9 +137,15 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
     @router.post("/v1/query/batch", response_model=BatchResponse | BatchResponse3D,
                  summary=f"plans for up to {max_batch} states (2-D table: [x, xdot] rows; "
                  "3-D table: [x, xdot, y, ydot] rows)",
-                 openapi_extra=_body_schema(BatchRequest),
+                 openapi_extra=_batch_body_schema(),
                  responses={**post_errors,
-                            422: {"description": "a body that is not valid states, more "
+                            200: {"content": {NPY: {"schema": {
+                                "type": "string", "format": "binary",
+                                "description": "with a .npy request or Accept: "
+                                "application/x-npy: a structured (n,) array of the plan's "
+                                "float64 fields and uint8 source_code, reason_code"}}}},
+                            422: {"description": "a body that is not valid states (JSON, or "
+                                  "a .npy array of another dtype or shape), more "
                                   f"than {max_batch} states, rows of mixed length or of the "
                                   "other kind of table (the message names the table's kind), a "
                                   "t_elapsed, v_d or stance list whose length is not the "
@@ -132,45 +153,61 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
                                   "live=none"}})
     async def query_batch(request: Request,
                           pol: Annotated[Policy, Depends(_ready)]) -> Response:
-        try:
-            req = BatchRequest.model_validate_json(await request.body())
-        except ValidationError as exc:
-            return _unprocessable(error_list(exc))
-        n = len(req.states)
         limit = request.app.state.max_batch
-        if n > limit:
-            return _unprocessable(f"at most {limit} states per batch, got {n}")
-        for name in ("t_elapsed", "v_d", "stance"):
-            value = getattr(req, name)
-            if isinstance(value, list) and len(value) != n:
-                return _unprocessable(f"{name} has {len(value)} entries for {n} states; give "
-                                      "one per state, one value, or null")
-        width = len(req.states[0])
-        if any(len(row) != width for row in req.states):
-            return _unprocessable("states: rows of mixed length; all [x, xdot] (2-D table) "
-                                  "or all [x, xdot, y, ydot] (3-D table)")
+        body = await request.body()
+        binary_in = request.headers.get("content-type", "").split(";")[0].strip() == NPY
+        binary_out = binary_in or NPY in request.headers.get("accept", "")
         kind = "a 3-D table (x, xdot, y, ydot)" if pol.is_3d else "a 2-D table (x, xdot)"
-        if width != pol.state_dims:
-            return _unprocessable(f"this is {kind}: states must be rows of "
-                                  f"{pol.state_dims} numbers, got {width}")
-        if req.stance is not None and not pol.is_3d:
-            return _unprocessable(f"this is {kind}: it takes no stance; stance is for 3-D "
-                                  "tables")
-        states = np.asarray(req.states, dtype=np.float64)
-        t_el: Any = req.t_elapsed
-        v_d: Any = req.v_d
-        kwargs: dict[str, Any] = {"v_d": v_d}
-        if req.stance is not None:
-            kwargs["stance"] = req.stance
+        kwargs: dict[str, Any] = {}
+        if binary_in:
+            try:
+                batch = decode_batch(body, pol.state_dims, limit)
+            except NpyError as exc:
+                return _unprocessable(str(exc))
+            states = batch.states
+            t_el: Any = batch.t_elapsed
+            kwargs["v_d"] = batch.v_d
+            if batch.stance is not None:
+                kwargs["stance"] = np.where(batch.stance == 1, "left", "right")
+        else:
+            try:
+                req = BatchRequest.model_validate_json(body)
+            except ValidationError as exc:
+                return _unprocessable(error_list(exc))
+            n = len(req.states)
+            if n > limit:
+                return _unprocessable(f"at most {limit} states per batch, got {n}")
+            for name in ("t_elapsed", "v_d", "stance"):
+                value = getattr(req, name)
+                if isinstance(value, list) and len(value) != n:
+                    return _unprocessable(f"{name} has {len(value)} entries for {n} states; "
+                                          "give one per state, one value, or null")
+            width = len(req.states[0])
+            if any(len(row) != width for row in req.states):
+                return _unprocessable("states: rows of mixed length; all [x, xdot] (2-D "
+                                      "table) or all [x, xdot, y, ydot] (3-D table)")
+            if width != pol.state_dims:
+                return _unprocessable(f"this is {kind}: states must be rows of "
+                                      f"{pol.state_dims} numbers, got {width}")
+            if req.stance is not None and not pol.is_3d:
+                return _unprocessable(f"this is {kind}: it takes no stance; stance is for "
+                                      "3-D tables")
+            states = np.asarray(req.states, dtype=np.float64)
+            t_el = req.t_elapsed
+            kwargs["v_d"] = req.v_d
+            if req.stance is not None:
+                kwargs["stance"] = req.stance
         try:
             # live solves can take milliseconds here: off the event loop
             plans = await run_in_threadpool(partial(pol.query_batch, states, t_el, **kwargs))
         except ValueError as exc:
             return _unprocessable(str(exc))
         fields = ("T_s0", "T_s1", "p_x", "p_y") if pol.is_3d else ("T_s0", "T_s1", "p")
-        body: dict[str, Any] = {k: getattr(plans, k) for k in fields}
-        body["source"] = plans.source.tolist()
-        body["reason"] = plans.reason.tolist()
-        return _json(body)
+        if binary_out:
+            return Response(encode_plans(plans, fields), media_type=NPY)
+        out: dict[str, Any] = {k: getattr(plans, k) for k in fields}
+        out["source"] = plans.source.tolist()
+        out["reason"] = plans.reason.tolist()
+        return _json(out)
 
     return router

@@ -1,0 +1,130 @@
+"""The binary form of ``/v1/query/batch``: NumPy's ``.npy`` format
+(``application/x-npy``), read without pickle and validated as strictly as
+the JSON form.
+
+A request body is one ``.npy`` array, either
+
+- float64 of shape ``(n, 2)`` (``x, xdot``) or ``(n, 4)`` (``x, xdot, y,
+  ydot``): the states alone; or
+- a structured array of shape ``(n,)`` whose fields are ``x``, ``xdot``
+  (and ``y``, ``ydot`` for a 3-D table), each float64, and optionally
+  ``t_elapsed`` and ``v_d`` (float64, one per state) and ``stance`` (uint8,
+  0 right, 1 left; 3-D tables).
+
+The answer (``Accept: application/x-npy``, or whenever the request was
+binary) is a structured ``.npy`` array of shape ``(n,)`` with float64
+fields ``T_s0, T_s1, p`` (3-D: ``T_s0, T_s1, p_x, p_y``) and uint8
+``source_code``, ``reason_code`` (``lutserve.SOURCE_CODES``,
+``lutserve.REASON_CODES``).
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["NPY", "NpyBatch", "NpyError", "decode_batch", "encode_plans"]
+
+NPY = "application/x-npy"
+_STATE = ("x", "xdot", "y", "ydot")
+_OPTIONAL = {"t_elapsed": np.dtype("<f8"), "v_d": np.dtype("<f8"), "stance": np.dtype("u1")}
+# The largest .npy header we read (NumPy writes 128 bytes or a few more).
+_MAX_HEADER = 4096
+
+
+class NpyError(ValueError):
+    """A binary batch that is not valid; the message says what to send."""
+
+
+@dataclass(frozen=True)
+class NpyBatch:
+    """A decoded binary batch: states ``(n, dims)`` and the optional columns."""
+
+    states: np.ndarray
+    t_elapsed: np.ndarray | None
+    v_d: np.ndarray | None
+    stance: np.ndarray | None
+
+
+def decode_batch(body: bytes, dims: int, max_batch: int) -> NpyBatch:
+    """Read and check a binary batch for a table of ``dims`` state columns.
+
+    Raises
+    ------
+    NpyError
+        Not an ``.npy`` array, a pickled one, a dtype or shape other than the
+        documented ones, the other table kind's columns, more than
+        ``max_batch`` states, or non-finite numbers.
+    """
+    kind = "a 3-D table (x, xdot, y, ydot)" if dims == 4 else "a 2-D table (x, xdot)"
+    if not body.startswith(b"\x93NUMPY"):
+        raise NpyError("the body is not a .npy array (numpy.save writes one)")
+    try:
+        arr = np.load(io.BytesIO(body), allow_pickle=False, max_header_size=_MAX_HEADER)
+    except (ValueError, OSError, EOFError) as exc:
+        raise NpyError(f"the body is not a readable .npy array: {exc}") from None
+    if not isinstance(arr, np.ndarray):
+        raise NpyError("the body must hold one array")
+    if arr.dtype.names is None:
+        if arr.dtype != np.dtype("<f8") or arr.ndim != 2 or arr.shape[1] not in (2, 4):
+            raise NpyError(f"a plain array must be float64 of shape (n, 2) or (n, 4), got "
+                           f"{arr.dtype} {arr.shape}")
+        if arr.shape[1] != dims:
+            raise NpyError(f"this is {kind}: states must have {dims} columns, got "
+                           f"{arr.shape[1]}")
+        states, extra = arr, {}
+    else:
+        if arr.ndim != 1:
+            raise NpyError(f"a structured array must have shape (n,), got {arr.shape}")
+        names = set(arr.dtype.names)
+        need = set(_STATE[:dims])
+        allowed = need | set(_OPTIONAL) - ({"stance"} if dims == 2 else set())
+        if not need <= names:
+            raise NpyError(f"this is {kind}: the fields must include "
+                           f"{', '.join(_STATE[:dims])}; missing "
+                           f"{', '.join(sorted(need - names))}")
+        if names - allowed:
+            raise NpyError(f"unknown fields {sorted(names - allowed)} for {kind}; allowed: "
+                           f"{', '.join(sorted(allowed))}")
+        for name in names:
+            want = _OPTIONAL.get(name, np.dtype("<f8"))
+            if arr.dtype[name] != want:
+                raise NpyError(f"field {name} must be {want}, got {arr.dtype[name]}")
+        states = np.column_stack([arr[n] for n in _STATE[:dims]]) if arr.size else \
+            np.empty((0, dims))
+        extra = {n: np.ascontiguousarray(arr[n]) for n in _OPTIONAL if n in names}
+    n = states.shape[0]
+    if not 1 <= n <= max_batch:
+        raise NpyError(f"a batch holds 1 to {max_batch} states, got {n}")
+    for name, col in (("states", states), ("t_elapsed", extra.get("t_elapsed")),
+                      ("v_d", extra.get("v_d"))):
+        if col is not None and not np.isfinite(col).all():
+            rows = np.flatnonzero(~np.isfinite(col).reshape(n, -1).all(axis=1))[:10]
+            raise NpyError(f"{name} must be finite; bad rows: {rows.tolist()}")
+    te = extra.get("t_elapsed")
+    if te is not None and (te < 0).any():
+        raise NpyError(f"t_elapsed must be >= 0; bad rows: {np.flatnonzero(te < 0)[:10].tolist()}")
+    stance = extra.get("stance")
+    if stance is not None and (stance > 1).any():
+        raise NpyError("stance must be 0 (right) or 1 (left); bad rows: "
+                       f"{np.flatnonzero(stance > 1)[:10].tolist()}")
+    return NpyBatch(states=np.ascontiguousarray(states, dtype=np.float64), t_elapsed=te,
+                    v_d=extra.get("v_d"), stance=stance)
+
+
+def encode_plans(plans: Any, fields: tuple[str, ...]) -> bytes:
+    """The plans of a batch as a structured ``.npy`` array (module docstring)."""
+    n = len(plans)
+    dtype = np.dtype([(f, "<f8") for f in fields] + [("source_code", "u1"),
+                                                      ("reason_code", "u1")])
+    out = np.empty(n, dtype=dtype)
+    for f in fields:
+        out[f] = getattr(plans, f)
+    out["source_code"] = plans.source_code
+    out["reason_code"] = plans.reason_code
+    buf = io.BytesIO()
+    np.save(buf, out, allow_pickle=False)
+    return buf.getvalue()
