@@ -17,6 +17,7 @@ against the brute-force optimum of tests/_reference.py (share within 1% +
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -42,6 +43,26 @@ def _best(fn, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
         best = min(best, time.perf_counter() - t)
     return best
 
+
+
+def _interpn(pol: Policy, fixed: list[float]):  # type: ignore[no-untyped-def]
+    """interpn's multilinear interpolation of the table's fields at states
+    (the fixed axes at ``fixed``), or None without interpn."""
+    try:
+        import interpn
+    except ImportError:
+        return None
+    axes = [np.ascontiguousarray(a) for a in pol.table.axes]
+    fields = [np.ascontiguousarray(pol.table.values[..., k]) for k in range(3)]
+
+    def run(q: np.ndarray, threads: int) -> np.ndarray:
+        n = q.shape[0]
+        obs = [np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])]
+        obs += [np.full(n, f) for f in fixed]
+        return np.column_stack([interpn.interpn(obs, axes, v, grid_kind="regular",
+                                                max_threads=threads) for v in fields])
+
+    return run
 
 
 def main() -> None:
@@ -84,6 +105,16 @@ def main() -> None:
     t_q = _best(scalar_policy) / len(safe)
     t_r = _best(lambda: [rgi(row[None, :]) for row in safe[:2000]], 2) / 2000
     t_bp = _best(lambda: plain.query_batch(st)) / len(st)
+    threads = os.cpu_count() or 1
+    plain_1 = Policy(pol.table, live=None, threads=1)
+    plain_all = Policy(pol.table, live=None, threads=threads)
+    t_bp1 = _best(lambda: plain_1.query_batch(st)) / len(st)
+    t_bpa = _best(lambda: plain_all.query_batch(st)) / len(st)
+    inter = _interpn(pol, fixed)
+    if inter is not None:
+        inter(st, 1)
+        t_i1 = _best(lambda: inter(st, 1)) / len(st)
+        t_ia = _best(lambda: inter(st, threads)) / len(st)
     t_bl = _best(lambda: pol.query_batch(st), 1) / len(st)
     t_br = _best(lambda: rgi(st)) / len(st)
     seq_live = Policy(pol.table, live="sequential")
@@ -99,14 +130,27 @@ def main() -> None:
         ("Policy.query, table answer", t_q, t_r),
         ("RGI scalar call", t_r, t_r),
         ("Policy.query_batch, live=None (checks, no live)", t_bp, t_br),
+        ("  the same, threads=1", t_bp1, t_br),
+        (f"  the same, threads={threads}", t_bpa, t_br),
         ("Policy.query_batch, live=sequential (4% live)", t_bl, t_br),
         ("RGI batch call", t_br, t_br),
+        *([("interpn, the 3 fields, 1 thread", t_i1, t_br),
+           (f"interpn, the 3 fields, {threads} threads", t_ia, t_br)] if inter is not None
+          else []),
         ("Policy.query, live sequential", t_ls, t_r),
         ("Policy.query, live holistic", t_lh, t_r),
     ]
     print(f"{'':50s} {'us/query':>9s} {'queries/s':>12s} {'speed-up vs RGI':>16s}")
     for name, t, ref in rows:
         print(f"{name:50s} {t * 1e6:9.3f} {1 / t:12,.0f} {ref / t:15.1f}x")
+    if inter is None:
+        print("(interpn not installed: pip install 'steptiming-lut[bench]')")
+    else:
+        print(f"Policy (every check) against interpn: 1 thread {t_i1 / t_bp1:.2f}x, "
+              f"{threads} threads {t_ia / t_bpa:.2f}x (above 1: the policy is faster)")
+        inside = rgi(st[:20000])
+        print(f"interpn vs RGI on the same arrays: largest difference "
+              f"{float(np.nanmax(np.abs(inter(st[:20000], 1) - inside))):.3g}")
 
     # scores against independent references
     got = np.array([pol.query(a, b)[:3] for a, b in safe])
