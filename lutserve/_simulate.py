@@ -302,7 +302,6 @@ def max_survivable_push(params: LipParams, controller: Controller, onset: float,
                         dt: float = 1e-3, fall_x: float = 1.0) -> float:
     """Largest push magnitude [m/s^2] (bisection to ``a_max / 2**iters``)
     after which the walk does not fall within ``horizon`` seconds."""
-    lo, hi = 0.0, a_max
 
     def survives(a: float) -> bool:
         push = Push(onset, duration, direction * a)
@@ -310,6 +309,13 @@ def max_survivable_push(params: LipParams, controller: Controller, onset: float,
                      tick=tick, dt=dt, fall_x=fall_x)
         return not r.fell
 
+    return largest_survived(survives, a_max, iters)
+
+
+def largest_survived(survives: Callable[[float], bool], a_max: float, iters: int) -> float:
+    """The largest ``a`` in ``[0, a_max]`` with ``survives(a)``, by bisection
+    to ``a_max / 2**iters`` (falls are assumed to grow with ``a``)."""
+    lo, hi = 0.0, a_max
     if survives(hi):
         return hi
     for _ in range(iters):

@@ -31,7 +31,14 @@ import numpy as np
 from lutgen import InputError, LipParams3D, solve_holistic_3d, solve_sequential_3d
 
 from ._policy import Policy
-from ._simulate import _propagate, check_push, check_settings, next_event, pushing
+from ._simulate import (
+    _propagate,
+    check_push,
+    check_settings,
+    largest_survived,
+    next_event,
+    pushing,
+)
 
 __all__ = ["PRESETS_3D", "Controller3D", "Push3D", "SimResult3D", "make_controller_3d",
            "max_survivable_push_3d", "simulate_3d"]
@@ -245,13 +252,4 @@ def max_survivable_push_3d(params: LipParams3D, controller: Controller3D, onset:
                         t_end=onset + duration + horizon, tick=tick, dt=dt)
         return not r.fell
 
-    lo, hi = 0.0, a_max
-    if survives(hi):
-        return hi
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        if survives(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return largest_survived(survives, a_max, iters)
