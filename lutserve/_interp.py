@@ -233,10 +233,72 @@ def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped
     return r0, r1, r2, r3, code
 
 
+@njit(cache=True, inline="always")
+def _axis(qd, nd, off, step, fmeta):  # type: ignore[no-untyped-def]
+    """The cell index along one axis and the position in it, as in
+    :func:`_interp` (``-1`` out of domain)."""
+    first = fmeta[off]
+    if not (first <= qd <= fmeta[off + nd - 1]):
+        return -1, 0.0
+    i = int(math.floor((qd - first) / step))
+    if i > nd - 2:
+        i = nd - 2
+    if i < 0:
+        i = 0
+    if qd < fmeta[off + i] and i > 0:
+        i -= 1
+    elif qd > fmeta[off + i + 1] and i < nd - 2:
+        i += 1
+    a = fmeta[off + i]
+    return i, (qd - a) / (fmeta[off + i + 1] - a)
+
+
+@njit(cache=True, inline="always")
+def _interp2(x, v, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """:func:`_interp` for 2 axes and 3 fields, unrolled: the same products
+    in the same order (``1.0 * a == a``), so the same bits, in a third of
+    the time (the 1 kHz path and the 2-D batches)."""
+    i, t0 = _axis(x, imeta[0], imeta[2], fmeta[0], fmeta)
+    j, t1 = _axis(v, imeta[1], imeta[3], fmeta[1], fmeta)
+    if i < 0 or j < 0:
+        return np.nan, np.nan, np.nan, 0.0, OUT_OF_DOMAIN
+    s0 = imeta[4]
+    s1 = imeta[5]
+    base = i * s0 + j * s1
+    f = flags[i * imeta[6] + j * imeta[7]]
+    code = OK
+    if f & _BIT_CRITICAL_LINE:
+        code = CRITICAL_LINE
+    elif f & _BIT_FOOTHOLD_BOUND:
+        code = FOOTHOLD_BOUND
+    elif f != 0:
+        code = FLAGGED_CELL
+    u0 = 1.0 - t0
+    u1 = 1.0 - t1
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    # corners in the order of _interp: (0, 0), (1, 0), (0, 1), (1, 1)
+    for w, flat in ((u0 * u1, base), (t0 * u1, base + s0), (u0 * t1, base + s1),
+                    (t0 * t1, base + s0 + s1)):
+        if w != 0.0:
+            r0 += w * values[flat, 0]
+            r1 += w * values[flat, 1]
+            r2 += w * values[flat, 2]
+    if code == OK and lo0 >= 0.0 and r0 < lo0:
+        if r0 >= lo0 - fmeta[fmeta.shape[0] - 1]:
+            r0 = lo0  # rounding of an interpolated bound
+        else:
+            code = ELAPSED_BOUND
+    return r0, r1, r2, 0.0, code
+
+
 @njit(cache=True)
 def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
     """One query point (a tuple of N coordinates): ``(f0, f1, f2, f3, code)``,
     the fields ``T_s0, T_s1, p`` (``f3 = 0``) or ``T_s0, T_s1, p_x, p_y``."""
+    if len(q) == 2 and values.shape[1] == 3:
+        return _interp2(q[0], q[1], lo0, fmeta, imeta, values, flags)
     return _interp(q, lo0, fmeta, imeta, values, flags, np.empty(1 << len(q)))
 
 
@@ -245,6 +307,15 @@ def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untype
 def interp_batch(pts, lo0, fmeta, imeta, values, flags, out, reason):  # type: ignore[no-untyped-def]
     """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (``(n, F)``) and ``reason``."""
     four = values.shape[1] == 4
+    if pts.shape[1] == 2 and not four:
+        for r in range(pts.shape[0]):
+            a, b, c, _, code = _interp2(pts[r, 0], pts[r, 1], lo0[r], fmeta, imeta, values,
+                                        flags)
+            out[r, 0] = a
+            out[r, 1] = b
+            out[r, 2] = c
+            reason[r] = code
+        return
     wk = np.empty(1 << pts.shape[1])
     for r in range(pts.shape[0]):
         a, b, c, d, code = _interp(pts[r], lo0[r], fmeta, imeta, values, flags, wk)

@@ -305,3 +305,26 @@ def test_answers_do_not_depend_on_the_thread_count(table, request):
 def test_bad_thread_counts(paper_small_table, threads):
     with pytest.raises(ValueError, match="threads must be an integer >= 1"):
         Policy.open(paper_small_table, threads=threads)
+
+
+def test_the_unrolled_2d_kernel_is_the_general_one_to_the_bit(paper_small_table):
+    from lutserve._interp import _interp, interp_batch, interp_point
+
+    g = Policy.open(paper_small_table)._grid
+    rng = np.random.default_rng(13)
+    x, v = g.axes
+    pts = np.column_stack([rng.uniform(-0.6, 0.6, 3000), rng.uniform(-2.2, 2.2, 3000)])
+    # nodes, edges and the domain's corners, where weights are 0 or 1
+    pts[:200, 0] = rng.choice(x, 200)
+    pts[100:300, 1] = rng.choice(v, 200)
+    pts[300:304] = [[x[0], v[0]], [x[-1], v[-1]], [x[0], v[-1]], [x[-1], v[0]]]
+    lo0 = np.where(rng.random(3000) < 0.5, -1.0, rng.uniform(0, 0.6, 3000))
+    wk = np.empty(4)
+    out = np.empty((3000, 3))
+    reason = np.empty(3000, dtype=np.int8)
+    interp_batch(pts, lo0, g.fmeta, g.imeta, g.values, g.flags, out, reason)
+    for k in range(3000):
+        ref = _interp(pts[k], lo0[k], g.fmeta, g.imeta, g.values, g.flags, wk)
+        one = interp_point((pts[k, 0], pts[k, 1]), lo0[k], g.fmeta, g.imeta, g.values, g.flags)
+        assert np.array(one[:3]).tobytes() == np.array(ref[:3]).tobytes() and one[4] == ref[4]
+        assert out[k].tobytes() == np.array(ref[:3]).tobytes() and reason[k] == ref[4]
