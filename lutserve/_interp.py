@@ -110,8 +110,8 @@ class Grid:
 
     def query(self, pts: np.ndarray, lo0: np.ndarray, pool: ThreadPoolExecutor | None = None,
               threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Interpolated fields (shape ``(n, F)``) and reason codes for ``pts``
-        of shape ``(n, N)``.
+        """Interpolated fields, field-major (shape ``(F, n)``: each field one
+        contiguous row), and reason codes for ``pts`` of shape ``(n, N)``.
 
         ``lo0`` is each row's lower bound on field 0 (``T_s0``), or a negative
         number for none. Rows whose reason is not 0 have their fields set to
@@ -119,12 +119,12 @@ class Grid:
         to NaN where it is not.
         """
         n = pts.shape[0]
-        out = np.empty((n, self.nfields))
+        out = np.empty((self.nfields, n))
         reason = np.empty(n, dtype=np.int8)
 
         def rows(sl: slice) -> None:
             interp_batch(pts[sl], lo0[sl], self.fmeta, self.imeta, self.values, self.flags,
-                         out[sl], reason[sl])
+                         out[:, sl], reason[sl])
 
         for_slices(rows, n, pool, threads)
         return out, reason
@@ -305,23 +305,24 @@ def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untype
 # nogil: the policy splits a large batch over threads
 @njit(cache=True, nogil=True)
 def interp_batch(pts, lo0, fmeta, imeta, values, flags, out, reason):  # type: ignore[no-untyped-def]
-    """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (``(n, F)``) and ``reason``."""
+    """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (field-major, ``(F,
+    n)``) and ``reason``."""
     four = values.shape[1] == 4
     if pts.shape[1] == 2 and not four:
         for r in range(pts.shape[0]):
             a, b, c, _, code = _interp2(pts[r, 0], pts[r, 1], lo0[r], fmeta, imeta, values,
                                         flags)
-            out[r, 0] = a
-            out[r, 1] = b
-            out[r, 2] = c
+            out[0, r] = a
+            out[1, r] = b
+            out[2, r] = c
             reason[r] = code
         return
     wk = np.empty(1 << pts.shape[1])
     for r in range(pts.shape[0]):
         a, b, c, d, code = _interp(pts[r], lo0[r], fmeta, imeta, values, flags, wk)
-        out[r, 0] = a
-        out[r, 1] = b
-        out[r, 2] = c
+        out[0, r] = a
+        out[1, r] = b
+        out[2, r] = c
         if four:
-            out[r, 3] = d
+            out[3, r] = d
         reason[r] = code

@@ -420,7 +420,7 @@ class Policy:
             out, reason = self._grid.query(pts, lo0, self._pool, self.threads)
         else:
             on_face = lo0 <= 0.0  # no t_elapsed, or one >= T_min
-            out = np.empty((n, self._grid.nfields))
+            out = np.empty((self._grid.nfields, n))  # field-major: a row per field
             reason = np.empty(n, dtype=np.int8)
             for sel, grid, p_sel in (
                     (on_face, self._face, np.delete(pts, self._t_axis, axis=1)),
@@ -428,10 +428,10 @@ class Policy:
                 if sel.any():
                     o, r = grid.query(np.ascontiguousarray(p_sel[sel]), lo0[sel], self._pool,
                                       self.threads)
-                    out[sel], reason[sel] = o, r
+                    out[:, sel], reason[sel] = o, r
         if v is not None and not self._has_v:
             off = v != self.params.v_d
-            out[off] = np.nan
+            out[:, off] = np.nan
             reason[off] = OUT_OF_DOMAIN
         live = reason != OK
         if self.live is None:
@@ -456,22 +456,25 @@ class Policy:
                 r = rows[sl]
                 s = solve(arr[r], self.params, None if te_rows is None else te_rows[sl],
                           v_d=None if v_rows is None else v_rows[sl])
-                out[r, 0], out[r, 1] = s.T_s0, s.T_s1
+                out[0, r], out[1, r] = s.T_s0, s.T_s1
                 if self.is_3d:
-                    out[r, 2], out[r, 3] = s.p_x, s.p_y
+                    out[2, r], out[3, r] = s.p_x, s.p_y
                 else:
-                    out[r, 2] = s.p
+                    out[2, r] = s.p
 
             # a live solve costs a hundred table answers: split them finer
             for_slices(solve_rows, rows.size, self._pool, self.threads, min_rows=64)
         source_code = live.view(np.uint8)
-        reason_code = np.where(live, reason, OK).astype(np.uint8)
+        # with a live solver every non-zero reason went live: the codes are
+        # the kernel's own, without a pass; without one, all are table answers
+        reason_code = (reason.view(np.uint8) if self.live is not None
+                       else np.zeros(n, dtype=np.uint8))
+        # the rows of the field-major block are the answers, without copies
         if self.is_3d:
-            return PolicyPlans3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(),
-                                 p_x=out[:, 2].copy(), p_y=out[:, 3] * sign,
+            return PolicyPlans3D(T_s0=out[0], T_s1=out[1], p_x=out[2], p_y=out[3] * sign,
                                  source_code=source_code, reason_code=reason_code)
-        return PolicyPlans(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(),
-                           source_code=source_code, reason_code=reason_code)
+        return PolicyPlans(T_s0=out[0], T_s1=out[1], p=out[2], source_code=source_code,
+                           reason_code=reason_code)
 
     # -- description -------------------------------------------------------
 

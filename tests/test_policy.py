@@ -227,10 +227,10 @@ def test_grid_is_exact_on_multilinear_functions_in_3d():
     out, reason = g.query(pts, np.full(200, -1.0))
     x, y, z = pts.T
     assert np.all(reason == 0)
-    np.testing.assert_allclose(out, np.column_stack([1 + x + 2 * y - z, x * y, x * y * z]),
+    np.testing.assert_allclose(out, np.vstack([1 + x + 2 * y - z, x * y, x * y * z]),
                                atol=1e-12)
     a, b, c, _, code = g.query_one(tuple(pts[0]), -1.0)
-    assert (a, b, c) == tuple(out[0]) and code == 0
+    assert (a, b, c) == tuple(out[:, 0]) and code == 0
 
 
 def test_grid_reports_flagged_cells_and_domain():
@@ -320,9 +320,10 @@ def test_the_unrolled_2d_kernel_is_the_general_one_to_the_bit(paper_small_table)
     pts[300:304] = [[x[0], v[0]], [x[-1], v[-1]], [x[0], v[-1]], [x[-1], v[0]]]
     lo0 = np.where(rng.random(3000) < 0.5, -1.0, rng.uniform(0, 0.6, 3000))
     wk = np.empty(4)
-    out = np.empty((3000, 3))
+    out = np.empty((3, 3000))
     reason = np.empty(3000, dtype=np.int8)
     interp_batch(pts, lo0, g.fmeta, g.imeta, g.values, g.flags, out, reason)
+    out = out.T
     for k in range(3000):
         ref = _interp(pts[k], lo0[k], g.fmeta, g.imeta, g.values, g.flags, wk)
         one = interp_point((pts[k, 0], pts[k, 1]), lo0[k], g.fmeta, g.imeta, g.values, g.flags)

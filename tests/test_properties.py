@@ -66,7 +66,7 @@ def test_grid_matches_regular_grid_interpolator(grid, fractions, lo0):
         return
     ref = RegularGridInterpolator(tuple(axes), values)(np.array([q]))[0]
     assert [T0, T1, p] == pytest.approx(ref, rel=1e-12, abs=1e-12)
-    assert np.array_equal(batch[0], [T0, T1, p], equal_nan=True)
+    assert np.array_equal(batch[:, 0], [T0, T1, p], equal_nan=True)
     if any(np.isin(v, a) for a, v in zip(axes, q, strict=False)):
         return  # on a cell boundary either neighbour's flag may apply
     cell = tuple(min(int(np.searchsorted(a, v, side="right")) - 1, a.size - 2)
