@@ -119,7 +119,11 @@ class Grid:
         to NaN where it is not.
         """
         n = pts.shape[0]
-        out = np.empty((self.nfields, n))
+        # one column more than needed: every slice handed to the kernel is
+        # then a non-contiguous view, whatever the split over threads, so
+        # that one compiled specialisation (the one Policy.warm loads) serves
+        block = np.empty((self.nfields, n + 1))
+        out = block[:, :n]
         reason = np.empty(n, dtype=np.int8)
 
         def rows(sl: slice) -> None:

@@ -54,7 +54,14 @@ from lutgen import (
     solve_sequential_batch,
 )
 
-from ._interp import OK, OUT_OF_DOMAIN, REASON_CODES, SOURCE_CODES, Grid, for_slices
+from ._interp import (
+    OK,
+    OUT_OF_DOMAIN,
+    REASON_CODES,
+    SOURCE_CODES,
+    Grid,
+    for_slices,
+)
 from ._table import Table, open_table
 
 __all__ = ["REASON_CODES", "SOURCE_CODES", "LiveMode", "Policy", "PolicyPlan", "PolicyPlan3D",
@@ -63,6 +70,9 @@ __all__ = ["REASON_CODES", "SOURCE_CODES", "LiveMode", "Policy", "PolicyPlan", "
 # An interpolated T_s0 this close below an interpolated bound is rounding
 # (see lutserve._interp.Grid) [s]
 _ELAPSED_TOL = 1e-9
+
+# Rounds of every call in Policy.warm.
+_WARM_ROUNDS = 10
 
 LiveMode = Literal["sequential", "holistic"] | None
 _LIVE_MODES = ("sequential", "holistic", None)
@@ -216,7 +226,7 @@ class Policy:
     """
 
     def __init__(self, table: Table, live: LiveMode = "sequential", *,
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, warm: bool = True) -> None:
         _check_live(live)
         self.threads = _check_threads(threads)
         # batches split over this many threads (the kernels release the
@@ -251,15 +261,47 @@ class Policy:
             {"sequential": (solve_sequential, solve_sequential_batch),
              "holistic": (solve_holistic, solve_holistic_batch)})
         self._solve, self._solve_batch = solvers.get(live or "", (None, None))
+        if warm:
+            self.warm()
+
+    def warm(self) -> None:
+        """Call every compiled kernel this policy may use once: numba loads a
+        kernel on its first call (about 0.3 s for the live solves), which a
+        1 kHz loop cannot wait for. :meth:`open` does it unless ``warm=False``;
+        once a process has loaded the kernels it takes microseconds."""
+        axes = self.table.axes
+        # the centre of a cell the table answers (the table path), and a
+        # state outside the grid (the live path)
+        clear = np.flatnonzero(self.table.flag.ravel() == 0)
+        cell = np.unravel_index(int(clear[0]) if clear.size else 0, self.table.flag.shape)
+        inside = [0.5 * (float(a[i]) + float(a[i + 1]))
+                  for a, i in zip(axes[:self.state_dims], cell, strict=False)]
+        outside = [float(a[-1]) + 1.0 for a in axes[:self.state_dims]]
+        stances = ("right", "left") if self.is_3d else ("right",)
+        rows = [inside] if self.live is None else [inside, outside]
+        # each call a few times: the interpreter specialises a function's
+        # code after a few calls, which the first real query should not pay
+        for _ in range(_WARM_ROUNDS):
+            for t_el in (None, 0.5 * self.params.T_min):  # the face and the full grid
+                for st in rows:
+                    for stance in stances:
+                        kw: dict[str, Any] = {}
+                        if self.is_3d:
+                            kw = {"y": st[2], "ydot": st[3], "stance": stance}
+                        self.query(st[0], st[1], t_el, **kw)
+                self.query_batch(np.array(rows), t_el, stance=stances[-1])
 
     @classmethod
     def open(cls, path: str | Path, live: LiveMode = "sequential", *,
-             threads: int | None = None) -> Policy:
+             threads: int | None = None, warm: bool = True) -> Policy:
         """Open a table, 2-D or 3-D, read-only (it is loaded into memory once).
 
         ``threads`` is how many threads :meth:`query_batch` uses, for the
         table path and for the live solves in a batch (default: the
         machine's cores; 1: none). The answers do not depend on it.
+        ``warm`` (default True) calls every kernel the policy may use before
+        returning (:meth:`warm`), so that the first query is as fast as the
+        next ones.
 
         Raises
         ------
@@ -270,7 +312,7 @@ class Policy:
         """
         _check_live(live)  # before reading the table
         _check_threads(threads)
-        return cls(open_table(path), live=live, threads=threads)
+        return cls(open_table(path), live=live, threads=threads, warm=warm)
 
     # -- queries -----------------------------------------------------------
 
