@@ -184,6 +184,6 @@ def generate(
             bar.close()
     if not done_chunks(group).all():
         raise StoreError(f"{path}: some chunks were not written; run the same command again")
-    mark_complete(group)
+    mark_complete(group, path)
     return GenerateSummary(states=int(np.prod(cfg.shape)), chunks=len(all_chunks),
                            computed=len(todo), resumed=resumed, seconds=time.perf_counter() - t0)

@@ -25,6 +25,7 @@ optional ``t_elapsed``, ``v_d``:
 from __future__ import annotations
 
 import datetime as _dt
+import os
 import platform
 import shutil
 import warnings
@@ -42,7 +43,7 @@ from ._schema import AXIS_META, TableConfig, plan_fields
 from ._tile import Tile
 
 __all__ = ["KNOWN_SCHEMAS", "SCHEMA_VERSION", "StoredTable", "array", "create_or_resume",
-           "data_names",
+           "data_names", "recover_root",
            "done_chunks", "mark_complete", "read_attrs", "read_table", "write_tile"]
 
 #: The newest layout version: 2 adds the optional axes ``t_elapsed`` and
@@ -187,6 +188,7 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
     that is not a lutgen table is refused always (and left alone).
     """
     p = Path(path)
+    recover_root(p)
     kind = _classify(p)
     if kind == "foreign":
         raise StoreError(
@@ -319,12 +321,43 @@ def done_chunks(group: zarr.Group) -> np.ndarray:
         return out
 
 
-def mark_complete(group: zarr.Group) -> None:
+# A copy of the root metadata, taken before the last writes of a run rewrite
+# it: a run killed while the root zarr.json is being rewritten leaves this,
+# and the next run puts it back (the table then says incomplete, every
+# chunk done, and is completed again).
+_ROOT_BACKUP = "zarr.json.incomplete"
+
+
+def mark_complete(group: zarr.Group, path: str | Path) -> None:
     """Flag the table complete (the last write of a run) and consolidate its
-    metadata so that readers open it with one request."""
+    metadata so that readers open it with one request; recoverable if killed
+    while the root ``zarr.json`` is rewritten (see :func:`recover_root`)."""
+    root = Path(path) / "zarr.json"
+    backup = Path(path) / _ROOT_BACKUP
+    tmp = backup.with_suffix(".tmp")
+    tmp.write_bytes(root.read_bytes())
+    os.replace(tmp, backup)  # atomic: the backup is whole or absent
     group.attrs["complete"] = True
     with warnings.catch_warnings():
         # zarr notes that consolidated metadata is an extension of v3; readers
         # that do not know it read the plain metadata
         warnings.simplefilter("ignore", UserWarning)
         zarr.consolidate_metadata(group.store)
+    backup.unlink()
+
+
+def recover_root(path: str | Path) -> bool:
+    """Put back the root metadata a run killed during :func:`mark_complete`
+    left torn; returns whether it did. A root ``zarr.json`` that reads as a
+    table is left as it is (the backup is then stale and removed)."""
+    p = Path(path)
+    backup = p / _ROOT_BACKUP
+    if not backup.is_file():
+        return False
+    try:
+        read_attrs(p)
+        backup.unlink()
+        return False
+    except TableError:
+        os.replace(backup, p / "zarr.json")
+        return True

@@ -11,7 +11,15 @@ import pytest
 import zarr
 from _reference import brute_holistic, holistic_cost
 
-from lutgen import LipParams, StoreError, generate, load_config, solve_holistic_batch
+from lutgen import (
+    LipParams,
+    StoreError,
+    TableError,
+    generate,
+    load_config,
+    read_table,
+    solve_holistic_batch,
+)
 from lutgen.cli import main
 
 ARRAYS = ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost")
@@ -224,3 +232,39 @@ def test_read_table_names_a_missing_array(small_config, tmp_path):
     with pytest.raises(TableError, match="damaged"):
         read_table(out, ("T_s0", "no_such_array"))
     assert read_table(out).arrays.keys() == {"x", "xdot", "T_s0", "T_s1", "p", "cost", "flag"}
+
+
+def test_a_kill_while_the_root_metadata_is_rewritten_is_recovered(small_config, tmp_path,
+                                                                   monkeypatch):
+    """The last writes of a run rewrite the root zarr.json (complete, then
+    consolidated). A kill in the middle leaves it torn: the next run puts
+    the copy taken before back and completes the table, bit for bit."""
+    from lutgen import _store
+
+    cfg = load_config(small_config())
+    ref, out = tmp_path / "ref.zarr", tmp_path / "t.zarr"
+    generate(cfg, ref, workers=1, progress=False)
+
+    class Killed(BaseException):
+        pass
+
+    def torn(store):  # the kill: half of the file written, then nothing
+        root = out / "zarr.json"
+        root.write_bytes(root.read_bytes()[: root.stat().st_size // 2])
+        raise Killed
+
+    monkeypatch.setattr(_store.zarr, "consolidate_metadata", torn)
+    with pytest.raises(Killed):
+        generate(cfg, out, workers=1, progress=False)
+    monkeypatch.undo()
+    with pytest.raises(TableError):
+        read_table(out)  # torn: not a table a reader would trust
+    assert (out / "zarr.json.incomplete").is_file()
+    s = generate(cfg, out, workers=1, progress=False)
+    assert s.computed == 0 and s.resumed == s.chunks  # only the completion was redone
+    assert not (out / "zarr.json.incomplete").exists()
+    ga, gb = zarr.open_group(str(ref), mode="r"), zarr.open_group(str(out), mode="r")
+    assert gb.attrs["complete"] is True
+    for k in ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost"):
+        assert np.asarray(ga[k][...]).tobytes() == np.asarray(gb[k][...]).tobytes(), k
+    assert read_table(out).complete
