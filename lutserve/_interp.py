@@ -164,83 +164,10 @@ def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped-def]
-    """Interpolate the 3 or 4 fields of ``values`` at ``q``: ``(f0, f1, f2,
-    f3, code)`` (``f3 = 0`` for 3 fields); scalars, so that a 1 kHz query
-    allocates only the scratch ``wk`` (the ``2**N`` corner weights)."""
-    N = len(q)
-    four = values.shape[1] == 4
-    base = 0
-    cbase = 0
-    r0 = 0.0
-    r1 = 0.0
-    r2 = 0.0
-    r3 = 0.0
-    wk[0] = 1.0
-    for d in range(N):
-        qd = q[d]
-        nd = imeta[d]
-        off = imeta[N + d]
-        first = fmeta[off]
-        last = fmeta[off + nd - 1]
-        if not (first <= qd <= last):
-            return np.nan, np.nan, np.nan, np.nan if four else 0.0, OUT_OF_DOMAIN
-        i = int(math.floor((qd - first) / fmeta[d]))
-        if i > nd - 2:
-            i = nd - 2
-        if i < 0:
-            i = 0
-        # the uniform guess can be one off by rounding; the stored
-        # coordinates decide
-        if qd < fmeta[off + i] and i > 0:
-            i -= 1
-        elif qd > fmeta[off + i + 1] and i < nd - 2:
-            i += 1
-        a = fmeta[off + i]
-        t = (qd - a) / (fmeta[off + i + 1] - a)
-        base += i * imeta[2 * N + d]
-        cbase += i * imeta[3 * N + d]
-        # corner c's weight is the product over d, in axis order, of t_d
-        # (bit d of c set) or 1 - t_d: built by doubling, 2^N products
-        # instead of N 2^N, each the same product in the same order
-        h = 1 << d
-        u = 1.0 - t
-        for j in range(h):
-            wj = wk[j]
-            wk[j + h] = wj * t
-            wk[j] = wj * u
-    f = flags[cbase]
-    code = OK
-    if f & _BIT_CRITICAL_LINE:
-        code = CRITICAL_LINE
-    elif f & _BIT_FOOTHOLD_BOUND:
-        code = FOOTHOLD_BOUND
-    elif f != 0:
-        code = FLAGGED_CELL
-    for c in range(1 << N):
-        w = wk[c]
-        if w != 0.0:
-            flat = base
-            for d in range(N):
-                if (c >> d) & 1:
-                    flat += imeta[2 * N + d]
-            r0 += w * values[flat, 0]
-            r1 += w * values[flat, 1]
-            r2 += w * values[flat, 2]
-            if four:
-                r3 += w * values[flat, 3]
-    if code == OK and lo0 >= 0.0 and r0 < lo0:
-        if r0 >= lo0 - fmeta[fmeta.shape[0] - 1]:
-            r0 = lo0  # rounding of an interpolated bound
-        else:
-            code = ELAPSED_BOUND
-    return r0, r1, r2, r3, code
-
-
-@njit(cache=True, inline="always")
 def _axis(qd, nd, off, step, fmeta):  # type: ignore[no-untyped-def]
-    """The cell index along one axis and the position in it, as in
-    :func:`_interp` (``-1`` out of domain)."""
+    """The cell index along one axis and the position in it (``-1`` out of
+    domain). The uniform guess can be one off by rounding; the stored
+    coordinates decide."""
     first = fmeta[off]
     if not (first <= qd <= fmeta[off + nd - 1]):
         return -1, 0.0
@@ -258,6 +185,74 @@ def _axis(qd, nd, off, step, fmeta):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
+def _cell_code(f):  # type: ignore[no-untyped-def]
+    """The reason code of a cell's flag bits, in the order of precedence."""
+    if f & _BIT_CRITICAL_LINE:
+        return CRITICAL_LINE
+    if f & _BIT_FOOTHOLD_BOUND:
+        return FOOTHOLD_BOUND
+    if f != 0:
+        return FLAGGED_CELL
+    return OK
+
+
+@njit(cache=True, inline="always")
+def _elapsed(r0, code, lo0, tol):  # type: ignore[no-untyped-def]
+    """The elapsed-time bound on an interpolated ``T_s0``: ``(T_s0, code)``."""
+    if code == OK and lo0 >= 0.0 and r0 < lo0:
+        if r0 >= lo0 - tol:
+            return lo0, code  # rounding of an interpolated bound
+        return r0, ELAPSED_BOUND
+    return r0, code
+
+
+@njit(cache=True, inline="always")
+def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped-def]
+    """Interpolate the 3 or 4 fields of ``values`` at ``q``: ``(f0, f1, f2,
+    f3, code)`` (``f3 = 0`` for 3 fields); scalars, so that a 1 kHz query
+    allocates only the scratch ``wk`` (the ``2**N`` corner weights)."""
+    N = len(q)
+    four = values.shape[1] == 4
+    base = 0
+    cbase = 0
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    r3 = 0.0
+    wk[0] = 1.0
+    for d in range(N):
+        i, t = _axis(q[d], imeta[d], imeta[N + d], fmeta[d], fmeta)
+        if i < 0:
+            return np.nan, np.nan, np.nan, np.nan if four else 0.0, OUT_OF_DOMAIN
+        base += i * imeta[2 * N + d]
+        cbase += i * imeta[3 * N + d]
+        # corner c's weight is the product over d, in axis order, of t_d
+        # (bit d of c set) or 1 - t_d: built by doubling, 2^N products
+        # instead of N 2^N, each the same product in the same order
+        h = 1 << d
+        u = 1.0 - t
+        for j in range(h):
+            wj = wk[j]
+            wk[j + h] = wj * t
+            wk[j] = wj * u
+    code = _cell_code(flags[cbase])
+    for c in range(1 << N):
+        w = wk[c]
+        if w != 0.0:
+            flat = base
+            for d in range(N):
+                if (c >> d) & 1:
+                    flat += imeta[2 * N + d]
+            r0 += w * values[flat, 0]
+            r1 += w * values[flat, 1]
+            r2 += w * values[flat, 2]
+            if four:
+                r3 += w * values[flat, 3]
+    r0, code = _elapsed(r0, code, lo0, fmeta[fmeta.shape[0] - 1])
+    return r0, r1, r2, r3, code
+
+
+@njit(cache=True, inline="always")
 def _interp2(x, v, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
     """:func:`_interp` for 2 axes and 3 fields, unrolled: the same products
     in the same order (``1.0 * a == a``), so the same bits, in a third of
@@ -269,14 +264,7 @@ def _interp2(x, v, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped
     s0 = imeta[4]
     s1 = imeta[5]
     base = i * s0 + j * s1
-    f = flags[i * imeta[6] + j * imeta[7]]
-    code = OK
-    if f & _BIT_CRITICAL_LINE:
-        code = CRITICAL_LINE
-    elif f & _BIT_FOOTHOLD_BOUND:
-        code = FOOTHOLD_BOUND
-    elif f != 0:
-        code = FLAGGED_CELL
+    code = _cell_code(flags[i * imeta[6] + j * imeta[7]])
     u0 = 1.0 - t0
     u1 = 1.0 - t1
     r0 = 0.0
@@ -289,11 +277,7 @@ def _interp2(x, v, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped
             r0 += w * values[flat, 0]
             r1 += w * values[flat, 1]
             r2 += w * values[flat, 2]
-    if code == OK and lo0 >= 0.0 and r0 < lo0:
-        if r0 >= lo0 - fmeta[fmeta.shape[0] - 1]:
-            r0 = lo0  # rounding of an interpolated bound
-        else:
-            code = ELAPSED_BOUND
+    r0, code = _elapsed(r0, code, lo0, fmeta[fmeta.shape[0] - 1])
     return r0, r1, r2, 0.0, code
 
 
