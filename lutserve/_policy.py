@@ -228,6 +228,8 @@ class Policy:
     def __init__(self, table: Table, live: LiveMode = "sequential", *,
                  threads: int | None = None, warm: bool = True) -> None:
         _check_live(live)
+        if not isinstance(warm, bool):
+            raise InputError(f"warm must be True or False, got {warm!r}")
         self.threads = _check_threads(threads)
         # batches split over this many threads (the kernels release the
         # GIL); shared by every caller: ThreadPoolExecutor is thread-safe

@@ -54,3 +54,6 @@ def test_opting_out_of_the_warm_up(paper_small_table):
     assert p.query(-0.26, 1.0).source in ("table", "live")
     with pytest.raises(TypeError):
         Policy.open(paper_small_table, warm=False, warmth=1)  # type: ignore[call-arg]
+    for bad in ("no", 0, None):
+        with pytest.raises(ValueError, match="warm must be True or False"):
+            Policy.open(paper_small_table, warm=bad)
