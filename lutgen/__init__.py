@@ -17,10 +17,11 @@ from ._errors import (
     StoreError,
     TableError,
 )
+from ._export import ExportSummary, export_table
 from ._flags import REGRET_ABS, REGRET_REL, Flag
 from ._generate import GenerateSummary, generate
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
-from ._schema import AXIS_META, GridAxis, TableConfig, parse_config
+from ._schema import AXIS_META, ELAPSED_TOL, GridAxis, TableConfig, parse_config
 from ._solve import (
     Plan,
     PlanBatch,
@@ -54,6 +55,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "AXIS_META",
+    "ELAPSED_TOL",
     "KNOWN_SCHEMAS",
     "PARAM_FIELDS",
     "PARAM_FIELDS_3D",
@@ -62,6 +64,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "ClusterError",
     "ConfigError",
+    "ExportSummary",
     "Flag",
     "GenerateSummary",
     "GridAxis",
@@ -89,6 +92,7 @@ __all__ = [
     "as_v_d",
     "config_names",
     "config_text",
+    "export_table",
     "generate",
     "load_config",
     "parse_config",

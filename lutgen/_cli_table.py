@@ -1,4 +1,4 @@
-"""Table sub-commands of ``lutgen``: config, generate, info and plot."""
+"""Table sub-commands of ``lutgen``: config, generate, info, plot and export."""
 
 from __future__ import annotations
 
@@ -86,6 +86,16 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from ._export import export_table
+
+    summary = export_table(args.table, args.out)
+    print(summary.line())
+    print(f"build: cc -std=c99 -O2 -ffp-contract=off -c {summary.files[1]} "
+          "(link with -lm); see docs/export.md")
+    return 0
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register the table commands on the ``lutgen`` parser."""
     c = sub.add_parser(
@@ -135,4 +145,21 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("table", metavar="PATH.zarr")
     pl.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG files")
     pl.set_defaults(func=_cmd_plot)
+
+    ex = sub.add_parser(
+        "export", help="a C99 library over a table, for embedded controllers",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write DIR/steptiming.h, DIR/steptiming.c and DIR/table.bin: the policy "
+        "of lutserve's\nPolicy(live='sequential') in C99 (libm only, no allocation after "
+        "st_open),\nand the table's arrays, flags, axes and parameters in a checksummed "
+        "file that\nst_open validates. Any complete table (2-D or 3-D, with any axes).\n\n"
+        "  st_table *t = st_open(\"DIR/table.bin\");\n"
+        "  st_plan plan; double s[2] = {0.04, -0.12};\n"
+        "  st_query(t, s, /*t_elapsed*/ 0.1, /*v_d*/ NAN, /*stance*/ 0, &plan);\n\n"
+        "docs/export.md has the API, the file format and a complete example.")
+    ex.add_argument("table", metavar="TABLE.zarr", help="a complete table")
+    ex.add_argument("--out", required=True, metavar="DIR",
+                    help="folder for the three files (created if missing; existing files "
+                    "of those names are replaced)")
+    ex.set_defaults(func=_cmd_export)
 

@@ -16,8 +16,8 @@ import numpy as np
 from ._errors import ConfigError, ParameterError
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 
-__all__ = ["AXIS_META", "STATE_AXES_3D", "ConfigError", "GridAxis", "TableConfig", "parse_config",
-           "plan_fields"]
+__all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "ConfigError", "GridAxis", "TableConfig",
+           "parse_config", "plan_fields"]
 
 #: The grid axes a config may have, in array order, with their units and
 #: meaning (stored with the coordinates).
@@ -38,6 +38,11 @@ STATE_AXES_3D = ("x", "xdot", "y", "ydot")
 # phase and speed axes, which are whole)
 _CHUNK_2D = 64
 _CHUNK_3D = 12
+#: An interpolated ``T_s0`` this close below the interpolated elapsed-time
+#: bound is rounding, answered at the bound, on a table with a ``t_elapsed``
+#: axis (every node meets its own bound and the bound is linear in
+#: ``t_elapsed``) [s]: the policy's rule, also written into exported tables.
+ELAPSED_TOL = 1e-9
 # Most grid points of a table (memory of the policy that loads it: 24 bytes
 # of plan per point).
 MAX_POINTS = 50_000_000

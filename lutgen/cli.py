@@ -24,6 +24,7 @@ Step timing and foot placement for dynamic walking (Linear Inverted Pendulum).
   lutgen generate CONFIG --out T build a policy table (a zarr store)
   lutgen info TABLE              parameters, grid, status and provenance
   lutgen plot TABLE --out DIR    state-space maps of a table
+  lutgen export TABLE --out DIR  a C99 library over a table (embedded controllers)
 
 Run 'lutgen COMMAND --help' for the options of each command.
 """

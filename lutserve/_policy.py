@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lutgen import (
     AXIS_META,
+    ELAPSED_TOL,
     InputError,
     LipParams,
     Stances,
@@ -66,10 +67,6 @@ from ._table import Table, open_table
 
 __all__ = ["REASON_CODES", "SOURCE_CODES", "LiveMode", "Policy", "PolicyPlan", "PolicyPlan3D",
            "PolicyPlans", "PolicyPlans3D"]
-
-# An interpolated T_s0 this close below an interpolated bound is rounding
-# (see lutserve._interp.Grid) [s]
-_ELAPSED_TOL = 1e-9
 
 # Rounds of every call in Policy.warm.
 _WARM_ROUNDS = 10
@@ -247,7 +244,7 @@ class Policy:
         self._has_v = "v_d" in names
         self._extra = len(names) - self.state_dims
         self._grid = Grid(table.axes, table.values, table.flag,
-                          elapsed_tol=_ELAPSED_TOL if self._has_t else 0.0)
+                          elapsed_tol=ELAPSED_TOL if self._has_t else 0.0)
         # queries at t_elapsed >= T_min (or none) lie on the face t = T_min:
         # answered from it, with its own flags, when the axis ends there
         self._face: Grid | None = None

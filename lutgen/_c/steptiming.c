@@ -1,0 +1,928 @@
+/*
+ * steptiming.c: the step-timing policy of a lutgen table (see steptiming.h).
+ *
+ * A port of lutserve's Policy(live="sequential") and of lutgen's sequential
+ * solvers: the same cell, the same reason order, the same floating-point
+ * operations in the same order, so that an answer equals Policy's to the
+ * last bit when both use the same libm and neither contracts a * b + c into
+ * a fused multiply-add (compile with -ffp-contract=off where the target has
+ * FMA; the difference is otherwise a few ulps).
+ *
+ * C99 and libm. No allocation after st_open, no global but the thread-local
+ * error string.
+ */
+#include "steptiming.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#if defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L && !defined(__STDC_NO_THREADS__)
+#define ST_TLS _Thread_local
+#elif defined(__GNUC__) || defined(__clang__)
+#define ST_TLS __thread
+#elif defined(_MSC_VER)
+#define ST_TLS __declspec(thread)
+#else
+#error "steptiming.c needs thread-local storage for st_error"
+#endif
+
+static ST_TLS char st_err[256];
+
+static void fail(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(st_err, sizeof st_err, fmt, ap);
+    va_end(ap);
+}
+
+const char *st_error(void) { return st_err; }
+
+/* --- the packed parameters (lutgen.LipParams.as_array, LipParams3D) -------- */
+
+enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD,
+       YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, N_PARAMS_3D };
+#define N_PARAMS_2D 13
+#define MAX_AXES 6
+#define HEADER_SIZE 168
+/* Largest deviation of a coordinate from its uniform position, in steps,
+ * for which the cell guess (then one correction) is exact (lutserve._interp). */
+#define UNIFORM_TOL 1e-6
+/* sequential solve: T_s1 grid points, and candidate minima refined by Brent */
+#define N_SEQ_GRID 57
+#define N_REFINE 3
+#define XTOL 1e-11
+
+/* --- the table ---------------------------------------------------------- */
+
+typedef struct {
+    int ndim;
+    size_t n[MAX_AXES];
+    const double *ax[MAX_AXES];
+    double step[MAX_AXES];
+    size_t ps[MAX_AXES]; /* point strides */
+    size_t cs[MAX_AXES]; /* cell strides */
+    const double *values; /* nfields per point */
+    const unsigned char *flags;
+    double tol; /* elapsed_tol */
+} st_grid;
+
+struct st_table {
+    unsigned char *buf;
+    int state_dims, nfields, has_t, has_v, has_face, naxes;
+    double prm[N_PARAMS_3D];
+    st_grid grid, face;
+    char hash[65];
+};
+
+int st_state_dims(const st_table *t) { return t ? t->state_dims : 0; }
+
+const char *st_table_hash(const st_table *t) { return t ? t->hash : ""; }
+
+void st_close(st_table *t)
+{
+    if (t) {
+        free(t->buf);
+        free(t);
+    }
+}
+
+/* --- reading and validating table.bin ------------------------------------ */
+
+static uint32_t rd32(const unsigned char *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+static uint64_t rd64(const unsigned char *p) { return (uint64_t)rd32(p) | (uint64_t)rd32(p + 4) << 32; }
+
+static double rdf64(const unsigned char *p)
+{
+    uint64_t u = rd64(p);
+    double d;
+    memcpy(&d, &u, sizeof d);
+    return d;
+}
+
+/* CRC-32 (ISO-HDLC, as zlib's crc32), table built on the stack */
+static uint32_t crc32_of(const unsigned char *p, size_t n)
+{
+    uint32_t table[256], c = 0xFFFFFFFFu;
+    size_t i;
+    int k;
+    for (i = 0; i < 256; i++) {
+        uint32_t r = (uint32_t)i;
+        for (k = 0; k < 8; k++)
+            r = (r & 1u) ? 0xEDB88320u ^ (r >> 1) : r >> 1;
+        table[i] = r;
+    }
+    for (i = 0; i < n; i++)
+        c = table[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
+    return c ^ 0xFFFFFFFFu;
+}
+
+static int host_is_little_endian(void)
+{
+    const uint16_t one = 1;
+    unsigned char b;
+    memcpy(&b, &one, 1);
+    return b == 1;
+}
+
+/* a += b * c in size_t, 0 on overflow */
+static int add_mul(size_t *a, size_t b, size_t c)
+{
+    if (c != 0 && b > (SIZE_MAX - *a) / c)
+        return 0;
+    *a += b * c;
+    return 1;
+}
+
+static size_t pad8(size_t n) { return (n + 7u) & ~(size_t)7u; }
+
+/* the sections of one grid: coordinates are shared, values and flags own */
+static int grid_bytes(const size_t *n, int ndim, int nf, size_t *vbytes, size_t *fbytes)
+{
+    size_t pts = 1, cells = 1;
+    int d;
+    for (d = 0; d < ndim; d++) {
+        if (pts > SIZE_MAX / n[d])
+            return 0;
+        pts *= n[d];
+        cells *= n[d] - 1;
+    }
+    *vbytes = 0;
+    if (!add_mul(vbytes, pts, (size_t)nf * 8u))
+        return 0;
+    *fbytes = pad8(cells);
+    return *fbytes >= cells;
+}
+
+static void grid_strides(st_grid *g, int nf)
+{
+    int d;
+    size_t p = 1, c = 1;
+    (void)nf;
+    for (d = g->ndim - 1; d >= 0; d--) {
+        g->ps[d] = p;
+        g->cs[d] = c;
+        p *= g->n[d];
+        c *= g->n[d] - 1;
+    }
+}
+
+static int check_axis(const double *a, size_t n, int d, double *step)
+{
+    size_t i;
+    double dev = 0.0;
+    for (i = 0; i < n; i++) {
+        if (!isfinite(a[i])) {
+            fail("table.bin: axis %d has a non-finite coordinate", d);
+            return 0;
+        }
+        if (i > 0 && !(a[i] > a[i - 1])) {
+            fail("table.bin: axis %d is not increasing", d);
+            return 0;
+        }
+    }
+    *step = (a[n - 1] - a[0]) / (double)(n - 1);
+    for (i = 0; i < n; i++) {
+        double e = fabs(a[i] - (a[0] + *step * (double)i)) / *step;
+        if (e > dev)
+            dev = e;
+    }
+    if (!(dev <= UNIFORM_TOL)) {
+        fail("table.bin: axis %d is not uniformly spaced", d);
+        return 0;
+    }
+    return 1;
+}
+
+static int all_finite(const double *v, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+static unsigned char *read_file(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    unsigned char *buf;
+    long end;
+    if (!f) {
+        fail("cannot open %s", path);
+        return NULL;
+    }
+    if (fseek(f, 0, SEEK_END) != 0 || (end = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
+        fail("cannot read %s (not a regular file?)", path);
+        fclose(f);
+        return NULL;
+    }
+    *size = (size_t)end;
+    buf = (unsigned char *)malloc(*size ? *size : 1);
+    if (!buf) {
+        fail("out of memory reading %s (%lu bytes)", path, (unsigned long)*size);
+        fclose(f);
+        return NULL;
+    }
+    if (fread(buf, 1, *size, f) != *size) {
+        fail("cannot read %s", path);
+        free(buf);
+        fclose(f);
+        return NULL;
+    }
+    fclose(f);
+    return buf;
+}
+
+/* the whole file read, its structure checked; 0 and st_err set otherwise */
+static int parse(st_table *t, const unsigned char *b, size_t size)
+{
+    static const unsigned char magic[8] = {0x89, 'S', 'T', 'L', '\r', '\n', 0x1a, '\n'};
+    size_t n[MAX_AXES], off, need, vbytes, fbytes, fvbytes = 0, ffbytes = 0, coords = 0;
+    uint32_t version, nparams;
+    int d, k;
+    if (size < HEADER_SIZE) {
+        fail("table.bin: truncated (%lu bytes, the header alone is %d)", (unsigned long)size,
+             HEADER_SIZE);
+        return 0;
+    }
+    if (memcmp(b, magic, 8) != 0) {
+        fail("table.bin: not a steptiming table (bad magic number)");
+        return 0;
+    }
+    version = rd32(b + 8);
+    if (version != ST_FORMAT_VERSION) {
+        fail("table.bin: format version %lu, this library reads %d; export the table again "
+             "with the matching lutgen", (unsigned long)version, ST_FORMAT_VERSION);
+        return 0;
+    }
+    if (rd64(b + 16) != (uint64_t)size) {
+        fail("table.bin: %lu bytes, the header says %llu (truncated or extended)",
+             (unsigned long)size, (unsigned long long)rd64(b + 16));
+        return 0;
+    }
+    if (crc32_of(b + 16, size - 16) != rd32(b + 12)) {
+        fail("table.bin: checksum mismatch (the file is damaged)");
+        return 0;
+    }
+    t->state_dims = (int)rd32(b + 24);
+    t->has_t = (int)rd32(b + 28);
+    t->has_v = (int)rd32(b + 32);
+    t->has_face = (int)rd32(b + 36);
+    t->nfields = (int)rd32(b + 40);
+    nparams = rd32(b + 44);
+    if (!((t->state_dims == 2 && t->nfields == 3 && nparams == N_PARAMS_2D)
+          || (t->state_dims == 4 && t->nfields == 4 && nparams == N_PARAMS_3D))) {
+        fail("table.bin: inconsistent kind (state dims %d, %d fields, %lu parameters)",
+             t->state_dims, t->nfields, (unsigned long)nparams);
+        return 0;
+    }
+    if ((t->has_t | t->has_v | t->has_face) & ~1 || (t->has_face && !t->has_t)) {
+        fail("table.bin: bad axis flags");
+        return 0;
+    }
+    t->naxes = t->state_dims + t->has_t + t->has_v;
+    for (d = 0; d < MAX_AXES; d++) {
+        uint64_t nd = rd64(b + 48 + 8 * d);
+        if (d < t->naxes ? (nd < 2 || nd > (1u << 24)) : nd != 0) {
+            fail("table.bin: bad size of axis %d", d);
+            return 0;
+        }
+        n[d] = (size_t)nd;
+        coords += n[d];
+    }
+    t->grid.tol = rdf64(b + 96);
+    if (!(t->grid.tol >= 0.0 && t->grid.tol < 1e-3)) {
+        fail("table.bin: bad elapsed tolerance");
+        return 0;
+    }
+    memcpy(t->hash, b + 104, 64);
+    t->hash[64] = '\0';
+    for (k = 0; k < 64; k++)
+        if (!((t->hash[k] >= '0' && t->hash[k] <= '9') || (t->hash[k] >= 'a' && t->hash[k] <= 'f')
+              || t->hash[k] == '\0')) {
+            fail("table.bin: bad table hash");
+            return 0;
+        }
+    /* section sizes, overflow-checked, against the file's */
+    if (!grid_bytes(n, t->naxes, t->nfields, &vbytes, &fbytes)) {
+        fail("table.bin: sizes overflow");
+        return 0;
+    }
+    need = HEADER_SIZE;
+    if (!add_mul(&need, nparams + coords, 8) || !add_mul(&need, vbytes, 1)
+        || !add_mul(&need, fbytes, 1)) {
+        fail("table.bin: sizes overflow");
+        return 0;
+    }
+    if (t->has_face) {
+        size_t fn[MAX_AXES];
+        int e = 0;
+        for (d = 0; d < t->naxes; d++)
+            if (d != t->state_dims)
+                fn[e++] = n[d];
+        if (!grid_bytes(fn, t->naxes - 1, t->nfields, &fvbytes, &ffbytes)
+            || !add_mul(&need, fvbytes, 1) || !add_mul(&need, ffbytes, 1)) {
+            fail("table.bin: sizes overflow");
+            return 0;
+        }
+    }
+    if (need != size) {
+        fail("table.bin: %lu bytes, its sections need %lu", (unsigned long)size,
+             (unsigned long)need);
+        return 0;
+    }
+    /* sections; every offset is a multiple of 8 (malloc aligns the buffer) */
+    off = HEADER_SIZE;
+    for (k = 0; k < (int)nparams; k++)
+        t->prm[k] = rdf64(b + off + 8 * (size_t)k);
+    off += 8 * (size_t)nparams;
+    if (!all_finite(t->prm, nparams) || !(t->prm[TC] > 0.0) || !(t->prm[TMIN] >= 0.0)
+        || !(t->prm[TMAX] >= t->prm[TMIN]) || !(t->prm[LMAX] > 0.0)
+        || (nparams == N_PARAMS_3D && !(t->prm[LYMIN] < t->prm[LYMAX]))) {
+        fail("table.bin: bad parameters");
+        return 0;
+    }
+    t->grid.ndim = t->naxes;
+    for (d = 0; d < t->naxes; d++) {
+        t->grid.n[d] = n[d];
+        t->grid.ax[d] = (const double *)(const void *)(b + off);
+        off += 8 * n[d];
+        if (!check_axis(t->grid.ax[d], n[d], d, &t->grid.step[d]))
+            return 0;
+    }
+    grid_strides(&t->grid, t->nfields);
+    t->grid.values = (const double *)(const void *)(b + off);
+    off += vbytes;
+    if (!all_finite(t->grid.values, vbytes / 8)) {
+        fail("table.bin: the table has non-finite values");
+        return 0;
+    }
+    t->grid.flags = b + off;
+    off += fbytes;
+    if (t->has_face) {
+        int e = 0;
+        double tmax = t->grid.ax[t->state_dims][n[t->state_dims] - 1];
+        if (tmax != t->prm[TMIN]) {
+            fail("table.bin: a face table needs the t_elapsed axis to end at T_min");
+            return 0;
+        }
+        t->face.ndim = t->naxes - 1;
+        for (d = 0; d < t->naxes; d++) {
+            if (d == t->state_dims)
+                continue;
+            t->face.n[e] = n[d];
+            t->face.ax[e] = t->grid.ax[d];
+            t->face.step[e] = t->grid.step[d];
+            e++;
+        }
+        grid_strides(&t->face, t->nfields);
+        t->face.values = (const double *)(const void *)(b + off);
+        off += fvbytes;
+        if (!all_finite(t->face.values, fvbytes / 8)) {
+            fail("table.bin: the table has non-finite values");
+            return 0;
+        }
+        t->face.flags = b + off;
+        t->face.tol = 0.0;
+    }
+    return 1;
+}
+
+st_table *st_open(const char *path)
+{
+    st_table *t;
+    size_t size = 0;
+    st_err[0] = '\0';
+    if (!path) {
+        fail("st_open: path is NULL");
+        return NULL;
+    }
+    if (!host_is_little_endian()) {
+        fail("st_open: table.bin is little-endian and this host is not");
+        return NULL;
+    }
+    t = (st_table *)calloc(1, sizeof *t);
+    if (!t) {
+        fail("st_open: out of memory");
+        return NULL;
+    }
+    t->buf = read_file(path, &size);
+    if (!t->buf || !parse(t, t->buf, size)) {
+        char why[sizeof st_err];
+        memcpy(why, st_err, sizeof why);
+        snprintf(st_err, sizeof st_err, "%.100s: %.150s", path, why);
+        st_close(t);
+        return NULL;
+    }
+    return t;
+}
+
+/* --- interpolation (lutserve._interp) ------------------------------------- */
+
+enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND };
+#define BIT_CRITICAL_LINE 1u
+#define BIT_FOOTHOLD_BOUND 2u
+
+/* the cell along one axis, or -1 outside; *frac the position in it */
+static long axis_cell(const st_grid *g, int d, double q, double *frac)
+{
+    const double *a = g->ax[d];
+    long nd = (long)g->n[d], i;
+    double lo;
+    if (!(a[0] <= q && q <= a[nd - 1]))
+        return -1;
+    i = (long)floor((q - a[0]) / g->step[d]);
+    if (i > nd - 2)
+        i = nd - 2;
+    if (i < 0)
+        i = 0;
+    if (q < a[i] && i > 0)
+        i -= 1;
+    else if (q > a[i + 1] && i < nd - 2)
+        i += 1;
+    lo = a[i];
+    *frac = (q - lo) / (a[i + 1] - lo);
+    return i;
+}
+
+static int cell_code(unsigned f)
+{
+    if (f & BIT_CRITICAL_LINE)
+        return CRITICAL_LINE;
+    if (f & BIT_FOOTHOLD_BOUND)
+        return FOOTHOLD_BOUND;
+    return f != 0 ? FLAGGED_CELL : OK;
+}
+
+/* The nf fields at q into r[0..3] (r[3] = 0 for 3 fields); the reason code.
+ * Corner weights by doubling, corners summed in index order: the products
+ * and sums of lutserve._interp._interp, in its order. */
+static int interp(const st_grid *g, int nf, const double *q, double lo0, double *r)
+{
+    double wk[1 << MAX_AXES], r0 = 0.0, r1 = 0.0, r2 = 0.0, r3 = 0.0;
+    size_t base = 0, cbase = 0;
+    int d, c, code, N = g->ndim;
+    wk[0] = 1.0;
+    for (d = 0; d < N; d++) {
+        double t, u;
+        int h = 1 << d, j;
+        long i = axis_cell(g, d, q[d], &t);
+        if (i < 0) {
+            r[0] = r[1] = r[2] = NAN;
+            r[3] = nf == 4 ? NAN : 0.0;
+            return OUT_OF_DOMAIN;
+        }
+        base += (size_t)i * g->ps[d];
+        cbase += (size_t)i * g->cs[d];
+        u = 1.0 - t;
+        for (j = 0; j < h; j++) {
+            double wj = wk[j];
+            wk[j + h] = wj * t;
+            wk[j] = wj * u;
+        }
+    }
+    code = cell_code(g->flags[cbase]);
+    for (c = 0; c < 1 << N; c++) {
+        double w = wk[c];
+        if (w != 0.0) {
+            size_t flat = base;
+            const double *v;
+            for (d = 0; d < N; d++)
+                if ((c >> d) & 1)
+                    flat += g->ps[d];
+            v = g->values + flat * (size_t)nf;
+            r0 += w * v[0];
+            r1 += w * v[1];
+            r2 += w * v[2];
+            if (nf == 4)
+                r3 += w * v[3];
+        }
+    }
+    if (code == OK && lo0 >= 0.0 && r0 < lo0) {
+        if (r0 >= lo0 - g->tol)
+            r0 = lo0; /* rounding of an interpolated bound */
+        else
+            code = ELAPSED_BOUND;
+    }
+    r[0] = r0;
+    r[1] = r1;
+    r[2] = r2;
+    r[3] = r3;
+    return code;
+}
+
+/* --- the sequential solver (lutgen._roots, _lip, _inner, _search) ------- */
+
+static double poly(double c4, double c3, double c2, double c1, double c0, double u)
+{
+    return (((c4 * u + c3) * u + c2) * u + c1) * u + c0;
+}
+
+/* root of a polynomial monotone on [lo, hi] with a sign change there */
+static double root_monotone(double c4, double c3, double c2, double c1, double c0, double lo,
+                            double hi, double flo, double fhi)
+{
+    double sign = flo > 0.0 ? -1.0 : 1.0, a = lo, b = hi, fa = sign * flo, fb = sign * fhi;
+    double u = a - fa * (b - a) / (fb - fa), d4 = 4.0 * c4, d3 = 3.0 * c3, d2 = 2.0 * c2;
+    int it;
+    if (!(a < u && u < b))
+        u = 0.5 * (a + b);
+    for (it = 0; it < 100; it++) {
+        double f = sign * poly(c4, c3, c2, c1, c0, u), df, un;
+        if (f < 0.0)
+            a = u;
+        else if (f > 0.0)
+            b = u;
+        else
+            return u;
+        df = sign * (((d4 * u + d3) * u + d2) * u + c1);
+        un = df != 0.0 ? u - f / df : 0.5 * (a + b);
+        if (!(a < un && un < b))
+            un = 0.5 * (a + b);
+        if (fabs(un - u) <= 1e-13 * un)
+            return un;
+        u = un;
+    }
+    return u;
+}
+
+/* interior local minimisers of P u^2 + Q/u^2 + R u + S/u on (ulo, uhi) */
+static int quartic_minima(double P, double Q, double R, double S, double ulo, double uhi,
+                          double *ua, double *ub)
+{
+    double uc = uhi, b1 = uhi, b2 = uhi, ga, gc, lo, flo;
+    int k = 0, j;
+    *ua = 0.0;
+    *ub = 0.0;
+    if (!(uhi > ulo))
+        return 0;
+    if (P > 0.0) {
+        uc = -R / (4.0 * P);
+        if (!(ulo < uc && uc < uhi))
+            uc = uhi;
+    }
+    ga = poly(0.0, 8.0 * P, 3.0 * R, 0.0, -S, ulo);
+    gc = poly(0.0, 8.0 * P, 3.0 * R, 0.0, -S, uc);
+    if ((ga < 0.0 && 0.0 < gc) || (gc < 0.0 && 0.0 < ga))
+        b1 = root_monotone(0.0, 8.0 * P, 3.0 * R, 0.0, -S, ulo, uc, ga, gc);
+    if (uc < uhi) {
+        double gb = poly(0.0, 8.0 * P, 3.0 * R, 0.0, -S, uhi);
+        if ((gc < 0.0 && 0.0 < gb) || (gb < 0.0 && 0.0 < gc)) {
+            double r = root_monotone(0.0, 8.0 * P, 3.0 * R, 0.0, -S, uc, uhi, gc, gb);
+            if (b1 < uhi)
+                b2 = r;
+            else
+                b1 = r;
+        }
+    }
+    lo = ulo;
+    flo = poly(2.0 * P, R, 0.0, -S, -2.0 * Q, lo);
+    for (j = 0; j < 3; j++) {
+        double hi = j == 0 ? b1 : (j == 1 ? b2 : uhi), fhi;
+        if (hi <= lo)
+            continue;
+        fhi = poly(2.0 * P, R, 0.0, -S, -2.0 * Q, hi);
+        if (flo < 0.0 && 0.0 < fhi) {
+            double r = root_monotone(2.0 * P, R, 0.0, -S, -2.0 * Q, lo, hi, flo, fhi);
+            if (k == 0)
+                *ua = r;
+            else
+                *ub = r;
+            k++;
+        }
+        lo = hi;
+        flo = fhi;
+        if (lo >= uhi)
+            break;
+    }
+    return k;
+}
+
+static double sq(double a) { return a * a; }
+
+static double clip(double p, double lo, double hi)
+{
+    if (p > hi)
+        return hi;
+    if (p < lo)
+        return lo;
+    return p;
+}
+
+/* LIP state after a step with C = cosh(T/T_c), S = sinh(T/T_c) */
+static void propagate(double x, double v, double C, double S, double Tc, double *x1, double *v1)
+{
+    *x1 = C * x + Tc * S * v;
+    *v1 = S * x / Tc + C * v;
+}
+
+/* weighted least-squares foothold, unclipped */
+static double p_ls_to(double v1, double C1, double S1, double wx, double wv, double tx,
+                      double tv, double Tc)
+{
+    double e0 = Tc * S1 * v1 - tx, e1 = C1 * v1 - tv;
+    double D = wx * C1 * C1 + wv * S1 * S1 / (Tc * Tc);
+    return (wx * C1 * e0 + wv * (S1 / Tc) * e1) / D;
+}
+
+static void coeffs_to(double a, double b, double wx, double wv, double tx, double tv, double Tc,
+                      double *P, double *Q, double *R, double *S)
+{
+    double aa = a / Tc, bb = -b / Tc;
+    *P = wx * a * a + wv * aa * aa;
+    *Q = wx * b * b + wv * bb * bb;
+    *R = 2.0 * (wx * a * (-tx) + wv * aa * (-tv));
+    *S = 2.0 * (wx * b * (-tx) + wv * bb * (-tv));
+}
+
+/* first-step error of T_s0 (dims 2: sagittal; 4: both planes) */
+static double stage1_cost(const double *st, int dims, double T0, const double *prm)
+{
+    double Tc = prm[TC], C0 = cosh(T0 / Tc), S0 = sinh(T0 / Tc), x1, v1, y1, w1, J;
+    propagate(st[0], st[1], C0, S0, Tc, &x1, &v1);
+    J = prm[W1X] * sq(x1 - prm[XD]) + prm[W1V] * sq(v1 - prm[VD]);
+    if (dims == 2)
+        return J;
+    propagate(st[2], st[3], C0, S0, Tc, &y1, &w1);
+    return J + prm[W1YX] * sq(y1 - prm[YR]) + prm[W1YV] * sq(w1 - prm[VYR]);
+}
+
+/* exact minimiser over T_s0 in [lo0, T_max] of the first-step error */
+static double stage1_T0(const double *st, int dims, double lo0, const double *prm)
+{
+    double Tc = prm[TC], T_max = prm[TMAX], P, Q, R, S, ua, ub, best, f, best_T0 = lo0;
+    int n, i;
+    coeffs_to(0.5 * (st[0] + Tc * st[1]), 0.5 * (st[0] - Tc * st[1]), prm[W1X], prm[W1V],
+              prm[XD], prm[VD], Tc, &P, &Q, &R, &S);
+    if (dims == 4) {
+        double Py, Qy, Ry, Sy;
+        coeffs_to(0.5 * (st[2] + Tc * st[3]), 0.5 * (st[2] - Tc * st[3]), prm[W1YX], prm[W1YV],
+                  prm[YR], prm[VYR], Tc, &Py, &Qy, &Ry, &Sy);
+        P = P + Py;
+        Q = Q + Qy;
+        R = R + Ry;
+        S = S + Sy;
+    }
+    n = quartic_minima(P, Q, R, S, exp(lo0 / Tc), exp(T_max / Tc), &ua, &ub);
+    best = stage1_cost(st, dims, lo0, prm);
+    f = stage1_cost(st, dims, T_max, prm);
+    if (f < best) {
+        best = f;
+        best_T0 = T_max;
+    }
+    for (i = 0; i < n; i++) {
+        double T0 = fmin(fmax(Tc * log(i == 0 ? ua : ub), lo0), T_max);
+        f = stage1_cost(st, dims, T0, prm);
+        if (f < best) {
+            best = f;
+            best_T0 = T0;
+        }
+    }
+    return best_T0;
+}
+
+/* the sequential footholds for fixed T_s1 (Q / Qy-weighted, clipped) */
+static void seq_footholds(const double *v1, int dims, double C1, double S1, const double *prm,
+                          double *px, double *py)
+{
+    double Tc = prm[TC];
+    *px = clip(p_ls_to(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], Tc), -prm[LMAX],
+               prm[LMAX]);
+    *py = 0.0;
+    if (dims == 4)
+        *py = clip(p_ls_to(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], Tc),
+                   prm[LYMIN], prm[LYMAX]);
+}
+
+/* the stage-2 cost: second-step error(s) with the sequential footholds */
+static double seq_stage2(const double *v1, int dims, double T1, const double *prm)
+{
+    double Tc = prm[TC], C1 = cosh(T1 / Tc), S1 = sinh(T1 / Tc), px, py, x2, v2, y2, w2, J;
+    seq_footholds(v1, dims, C1, S1, prm, &px, &py);
+    propagate(-px, v1[0], C1, S1, Tc, &x2, &v2);
+    J = prm[W2X] * sq(x2 - prm[XD]) + prm[W2V] * sq(v2 - prm[VD]);
+    if (dims == 2)
+        return J;
+    propagate(-py, v1[1], C1, S1, Tc, &y2, &w2);
+    return J + prm[W2YX] * sq(y2 + prm[YR]) + prm[W2YV] * sq(w2 + prm[VYR]);
+}
+
+/* bounded Brent minimisation of the stage-2 cost on [a, b] */
+static double brent(const double *v1, int dims, const double *prm, double a, double b,
+                    double *fout)
+{
+    const double golden = 0.3819660112501051;
+    double xm = a + golden * (b - a), w = xm, v = xm, fx, fw, fv, d = 0.0, e = 0.0;
+    int it;
+    fx = seq_stage2(v1, dims, xm, prm);
+    fw = fx;
+    fv = fx;
+    for (it = 0; it < 200; it++) {
+        double mid = 0.5 * (a + b), tol1 = XTOL + 1e-10 * fabs(xm), tol2 = 2.0 * tol1, u, fu;
+        int use_golden = 1;
+        if (fabs(xm - mid) <= tol2 - 0.5 * (b - a))
+            break;
+        if (fabs(e) > tol1) {
+            double r = (xm - w) * (fx - fv), q = (xm - v) * (fx - fw), pp, etemp;
+            pp = (xm - v) * q - (xm - w) * r;
+            q = 2.0 * (q - r);
+            if (q > 0.0)
+                pp = -pp;
+            q = fabs(q);
+            etemp = e;
+            e = d;
+            if (fabs(pp) < fabs(0.5 * q * etemp) && pp > q * (a - xm) && pp < q * (b - xm)) {
+                d = pp / q;
+                u = xm + d;
+                if (u - a < tol2 || b - u < tol2)
+                    d = mid >= xm ? tol1 : -tol1;
+                use_golden = 0;
+            }
+        }
+        if (use_golden) {
+            e = xm >= mid ? a - xm : b - xm;
+            d = golden * e;
+        }
+        if (fabs(d) >= tol1)
+            u = xm + d;
+        else
+            u = xm + (d > 0 ? tol1 : -tol1);
+        fu = seq_stage2(v1, dims, u, prm);
+        if (fu <= fx) {
+            if (u >= xm)
+                a = xm;
+            else
+                b = xm;
+            v = w;
+            fv = fw;
+            w = xm;
+            fw = fx;
+            xm = u;
+            fx = fu;
+        } else {
+            if (u < xm)
+                a = u;
+            else
+                b = u;
+            if (fu <= fw || w == xm) {
+                v = w;
+                fv = fw;
+                w = u;
+                fw = fu;
+            } else if (fu <= fv || v == xm || v == w) {
+                v = u;
+                fv = fu;
+            }
+        }
+    }
+    *fout = fx;
+    return xm;
+}
+
+/* the stage-2 T_s1: a grid, then Brent on the best grid minima */
+static double search_T1_stage2(const double *v1, int dims, const double *prm)
+{
+    double T_min = prm[TMIN], T_max = prm[TMAX], grid[N_SEQ_GRID], vals[N_SEQ_GRID];
+    double best_T1, best_f;
+    int cand[N_SEQ_GRID], nc = 0, i, j;
+    if (!(T_max > T_min))
+        return T_min;
+    for (i = 0; i < N_SEQ_GRID; i++) {
+        grid[i] = T_min + (T_max - T_min) * (double)i / (double)(N_SEQ_GRID - 1);
+        vals[i] = seq_stage2(v1, dims, grid[i], prm);
+    }
+    for (i = 0; i < N_SEQ_GRID; i++) {
+        double left = i > 0 ? vals[i - 1] : INFINITY;
+        double right = i < N_SEQ_GRID - 1 ? vals[i + 1] : INFINITY;
+        if (vals[i] <= left && vals[i] <= right) {
+            /* insertion by value, stable: the candidates best first */
+            for (j = nc; j > 0 && vals[cand[j - 1]] > vals[i]; j--)
+                cand[j] = cand[j - 1];
+            cand[j] = i;
+            nc++;
+        }
+    }
+    best_T1 = grid[cand[0]];
+    best_f = vals[cand[0]];
+    for (j = 0; j < (nc < N_REFINE ? nc : N_REFINE); j++) {
+        int c = cand[j];
+        double f, T1 = brent(v1, dims, prm, grid[c > 0 ? c - 1 : 0],
+                             grid[c < N_SEQ_GRID - 1 ? c + 1 : N_SEQ_GRID - 1], &f);
+        if (f < best_f) {
+            best_f = f;
+            best_T1 = T1;
+        }
+    }
+    return best_T1;
+}
+
+/* the sequential plan of a (right-stance) state: out = T_s0, T_s1, p_x, p_y */
+static void solve_sequential(const double *st, int dims, double lo0, const double *prm,
+                             double *out)
+{
+    double Tc = prm[TC], T0 = stage1_T0(st, dims, lo0, prm), C0 = cosh(T0 / Tc),
+           S0 = sinh(T0 / Tc), v[2] = {0.0, 0.0}, x1, T1, px, py;
+    propagate(st[0], st[1], C0, S0, Tc, &x1, &v[0]);
+    if (dims == 4)
+        propagate(st[2], st[3], C0, S0, Tc, &x1, &v[1]);
+    T1 = search_T1_stage2(v, dims, prm);
+    seq_footholds(v, dims, cosh(T1 / Tc), sinh(T1 / Tc), prm, &px, &py);
+    out[0] = T0;
+    out[1] = T1;
+    out[2] = px;
+    out[3] = py;
+}
+
+/* --- the policy (lutserve._policy.Policy.query) ---------------------------- */
+
+int st_query(const st_table *t, const double *state, double t_elapsed, double v_d, int stance,
+             st_plan *out)
+{
+    double q[MAX_AXES], r[4], sign = 1.0, lo0, vq;
+    int dims, d, code, own_v;
+    if (!t || !state || !out) {
+        fail("st_query: %s is NULL", !t ? "the table" : (!state ? "state" : "out"));
+        return 1;
+    }
+    dims = t->state_dims;
+    for (d = 0; d < dims; d++)
+        if (!isfinite(state[d])) {
+            fail("st_query: state[%d] is not finite", d);
+            return 1;
+        }
+    if (!isfinite(t_elapsed)) {
+        fail("st_query: t_elapsed must be finite (negative for none)");
+        return 1;
+    }
+    if (isinf(v_d)) {
+        fail("st_query: v_d must be finite (NaN for the table's own)");
+        return 1;
+    }
+    if (stance != 0 && stance != 1) {
+        fail("st_query: stance must be 0 (right) or 1 (left), got %d", stance);
+        return 1;
+    }
+    if (stance == 1 && dims == 2) {
+        fail("st_query: a 2-D table takes stance 0 only");
+        return 1;
+    }
+    if (stance == 1)
+        sign = -1.0;
+    lo0 = t_elapsed < 0.0 ? -1.0 : fmax(t->prm[TMIN] - t_elapsed, 0.0);
+    own_v = isnan(v_d);
+    vq = own_v ? t->prm[VD] : v_d;
+    q[0] = state[0];
+    q[1] = state[1];
+    if (dims == 4) {
+        q[2] = sign * state[2]; /* the mirror image of a left stance */
+        q[3] = sign * state[3];
+    }
+    if (!own_v && !t->has_v && vq != t->prm[VD]) {
+        code = OUT_OF_DOMAIN; /* another speed than the table's single one */
+    } else if (t->naxes == dims) {
+        code = interp(&t->grid, t->nfields, q, lo0, r);
+    } else if (t->has_face && (t_elapsed < 0.0 || lo0 == 0.0)) {
+        q[dims] = vq; /* the face t_elapsed = T_min: the axes but t_elapsed */
+        code = interp(&t->face, t->nfields, q, lo0, r);
+    } else {
+        d = dims;
+        if (t->has_t)
+            q[d++] = t_elapsed < 0.0 ? t->prm[TMIN] : fmin(t_elapsed, t->prm[TMIN]);
+        if (t->has_v)
+            q[d] = vq;
+        code = interp(&t->grid, t->nfields, q, lo0, r);
+    }
+    if (code == OK) {
+        out->T_s0 = r[0];
+        out->T_s1 = r[1];
+        out->p_x = r[2];
+        out->p_y = dims == 4 ? sign * r[3] : 0.0;
+        out->source = ST_SOURCE_TABLE;
+        out->reason = ST_REASON_NONE;
+        return 0;
+    } else {
+        double prm[N_PARAMS_3D], s[4];
+        memcpy(prm, t->prm, sizeof prm);
+        if (!own_v) { /* x_d follows from v_d (eq. Xd), as LipParams computes it */
+            prm[XD] = prm[TC] * tanh(prm[TSD] / (2.0 * prm[TC])) * vq;
+            prm[VD] = vq;
+        }
+        solve_sequential(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, s);
+        out->T_s0 = s[0];
+        out->T_s1 = s[1];
+        out->p_x = s[2];
+        out->p_y = dims == 4 ? sign * s[3] : 0.0;
+        out->source = ST_SOURCE_LIVE;
+        out->reason = code;
+    }
+    return 0;
+}

@@ -1,0 +1,80 @@
+/*
+ * steptiming: the step-timing policy of a lutgen table, in C99.
+ *
+ * Written by `lutgen export TABLE.zarr --out DIR` beside DIR/table.bin (the
+ * table's arrays, flags, axes and parameters); docs/export.md documents the
+ * API, the file format and a complete example. Depends on libm only.
+ *
+ * The rules are those of lutserve's Policy(live="sequential"): interpolate
+ * the table where it is safe, else solve live with the sequential solver,
+ * for the first reason that applies (out_of_domain, critical_line,
+ * foothold_bound, flagged_cell, elapsed_bound).
+ *
+ * Thread safety: an st_table is read-only after st_open; st_query may be
+ * called from any number of threads at once. st_error is per thread.
+ * Memory: st_open allocates the table once; st_query never allocates.
+ */
+#ifndef STEPTIMING_H
+#define STEPTIMING_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* The table.bin format version this library reads. */
+#define ST_FORMAT_VERSION 1
+
+typedef struct st_table st_table;
+
+/* One plan: remaining and next step durations [s], the next foothold
+ * relative to the CoM at touchdown, sagittal and lateral (positive to the
+ * left, whatever the stance) [m]; 2-D tables answer p_y = 0 and p_x = p. */
+typedef struct {
+    double T_s0, T_s1, p_x, p_y;
+    int source; /* ST_SOURCE_* */
+    int reason; /* ST_REASON_* */
+} st_plan;
+
+enum { ST_SOURCE_TABLE = 0, ST_SOURCE_LIVE = 1 };
+
+/* Why a plan was solved live, in the order of precedence. */
+enum {
+    ST_REASON_NONE = 0,
+    ST_REASON_OUT_OF_DOMAIN = 1,
+    ST_REASON_CRITICAL_LINE = 2,
+    ST_REASON_FOOTHOLD_BOUND = 3,
+    ST_REASON_FLAGGED_CELL = 4,
+    ST_REASON_ELAPSED_BOUND = 5
+};
+
+/* Open and validate a table.bin (magic, version, sizes, checksum, values).
+ * NULL on any error; st_error() then says why. */
+st_table *st_open(const char *path);
+
+/* Why the last failed call of this thread failed ("" if none did). */
+const char *st_error(void);
+
+/* 2: states are (x, xdot); 4: (x, xdot, y, ydot). */
+int st_state_dims(const st_table *t);
+
+/* The plan for one state.
+ *   state      st_state_dims(t) numbers: x [m], xdot [m/s] (y [m], ydot [m/s])
+ *   t_elapsed  time already spent in the current step [s]; negative: none
+ *   v_d        speed command [m/s]; NaN: the table's own
+ *   stance     0 right, 1 left (2-D tables: 0 only)
+ * Returns 0, or nonzero for bad input (a NULL pointer, a non-finite state,
+ * t_elapsed or v_d, an unknown stance) with *out untouched. */
+int st_query(const st_table *t, const double *state, double t_elapsed, double v_d,
+             int stance, st_plan *out);
+
+/* Free a table (NULL is allowed). */
+void st_close(st_table *t);
+
+/* The table's content hash (lutgen's table_hash, 64 hex digits). */
+const char *st_table_hash(const st_table *t);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* STEPTIMING_H */

@@ -1,0 +1,199 @@
+"""Export a table for embedded controllers: a C99 library and its data file.
+
+``export_table`` writes ``steptiming.h`` and ``steptiming.c`` (the policy's
+rules and the sequential solvers in C, shipped with this package) and
+``table.bin``, the table in the little-endian format below, which
+``st_open`` validates.
+
+``table.bin``, version 1 (every number little-endian; every section starts
+at a multiple of 8 bytes)::
+
+    offset  size  field
+    0       8     magic 89 53 54 4C 0D 0A 1A 0A ("\\x89STL\\r\\n\\x1a\\n")
+    8       4     u32 format version (1)
+    12      4     u32 CRC-32 (zlib's) of bytes 16 to the end
+    16      8     u64 file size in bytes
+    24      4     u32 state dims: 2 (x, xdot) or 4 (x, xdot, y, ydot)
+    28      4     u32 has a t_elapsed axis (0 or 1)
+    32      4     u32 has a v_d axis (0 or 1)
+    36      4     u32 has the face t_elapsed = T_min (0 or 1)
+    40      4     u32 fields: 3 (T_s0, T_s1, p) or 4 (T_s0, T_s1, p_x, p_y)
+    44      4     u32 parameters: 13 (LipParams) or 23 (LipParams3D)
+    48      48    u64[6] axis sizes: state axes, then t_elapsed, then v_d; 0 unused
+    96      8     f64 elapsed tolerance of the grid [s]
+    104     64    table_hash, ASCII hex
+    168           f64[parameters]  LipParams(3D).as_array()
+                  f64[sum of sizes] the coordinates of every axis, in order
+                  f64[points * fields] values, C order, fields last
+                  u8[cells] flags (lutgen.Flag bits), zero-padded to 8 bytes
+                  with the face: f64[face points * fields] values of the last
+                  t_elapsed node, u8[face cells] its flags, zero-padded
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import tempfile
+import zlib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ._errors import ParameterError, StoreError, TableError
+from ._params import LipParams, LipParams3D
+from ._schema import ELAPSED_TOL
+from ._store import read_table
+
+__all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_table", "table_bytes"]
+
+MAGIC = b"\x89STL\r\n\x1a\n"
+#: The ``table.bin`` version written (``ST_FORMAT_VERSION`` in steptiming.h).
+FORMAT_VERSION = 1
+HEADER_SIZE = 168
+_SOURCES = ("steptiming.h", "steptiming.c")
+_STATE_AXES = {2: ("x", "xdot"), 4: ("x", "xdot", "y", "ydot")}
+
+
+@dataclass(frozen=True)
+class ExportSummary:
+    """What :func:`export_table` wrote.
+
+    Attributes
+    ----------
+    files : tuple of Path
+        ``steptiming.h``, ``steptiming.c``, ``table.bin``.
+    size : int
+        Bytes of ``table.bin``.
+    crc32 : int
+        Its checksum.
+    state_dims : int
+        2 or 4.
+    axes : tuple of str
+        The table's axes.
+    """
+
+    files: tuple[Path, ...]
+    size: int
+    crc32: int
+    state_dims: int
+    axes: tuple[str, ...]
+
+    def line(self) -> str:
+        """A one-line report for the command line."""
+        return (f"exported a {self.state_dims // 2 + 1}-D table over ({', '.join(self.axes)}): "
+                f"{self.files[-1]} ({self.size / 1e6:.1f} MB, crc32 {self.crc32:08x}), "
+                f"{self.files[0].name}, {self.files[1].name}")
+
+
+def _pad(b: bytes) -> bytes:
+    return b + bytes(-len(b) % 8)
+
+
+def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
+    """The ``table.bin`` of a complete table: ``(bytes, state_dims, axes)``.
+
+    Raises
+    ------
+    TableError
+        Missing, incomplete, unknown-schema or damaged table.
+    """
+    t = read_table(path)
+    names = tuple(t.attrs["grid"])
+    three_d = "y" in names
+    dims = 4 if three_d else 2
+    try:
+        params = (LipParams3D if three_d else LipParams).from_dict(t.attrs["params"])
+    except (KeyError, TypeError, ParameterError) as exc:
+        raise TableError(f"{path}: the table is damaged ({exc})") from None
+    has_t, has_v = "t_elapsed" in names, "v_d" in names
+    if names != (*_STATE_AXES[dims], *(("t_elapsed",) if has_t else ()),
+                 *(("v_d",) if has_v else ())):
+        raise TableError(f"{path}: axes {names} are not in the order a table has")
+    fields = ("T_s0", "T_s1", "p_x", "p_y") if three_d else ("T_s0", "T_s1", "p")
+    values = np.stack([t.arrays[f].astype("<f8") for f in fields], axis=-1)
+    if not np.isfinite(values).all():
+        raise TableError(f"{path}: the table has missing values although marked complete")
+    axes = [t.arrays[n].astype("<f8") for n in names]
+    # the policy answers queries without a bound (and t_elapsed >= T_min)
+    # from the face t_elapsed = T_min, with its own flags, when the axis ends there
+    has_face = bool(has_t and "face_flag" in t.arrays and axes[dims][-1] == params.T_min)
+    prm = params.as_array().astype("<f8")
+    body = [prm.tobytes(), *(a.tobytes() for a in axes), values.tobytes(),
+            _pad(t.arrays["flag"].astype(np.uint8).tobytes())]
+    if has_face:
+        body += [np.ascontiguousarray(np.take(values, -1, axis=dims)).tobytes(),
+                 _pad(t.arrays["face_flag"].astype(np.uint8).tobytes())]
+    payload = b"".join(body)
+    sizes = [a.size for a in axes] + [0] * (6 - len(axes))
+    table_hash = str(t.attrs.get("table_hash", "")).encode("ascii")[:64]
+    rest = (struct.pack("<Q5I I 6Q d", HEADER_SIZE + len(payload), dims, int(has_t),
+                        int(has_v), int(has_face), len(fields), prm.size, *sizes,
+                        ELAPSED_TOL if has_t else 0.0)
+            + table_hash.ljust(64, b"\0") + payload)
+    crc = zlib.crc32(rest)
+    data = MAGIC + struct.pack("<II", FORMAT_VERSION, crc) + rest
+    assert len(data) == HEADER_SIZE + len(payload)
+    return data, dims, names
+
+
+def export_table(path: str | Path, out: str | Path) -> ExportSummary:
+    """Write ``steptiming.h``, ``steptiming.c`` and ``table.bin`` for a table.
+
+    Parameters
+    ----------
+    path : path
+        A complete table (``lutgen generate``), 2-D or 3-D, with any axes.
+    out : path
+        The folder to write to (created if missing). Each file is written
+        to a temporary name and renamed, so a crash leaves the old file or
+        the new one, never half of one.
+
+    Returns
+    -------
+    ExportSummary
+
+    Raises
+    ------
+    TableError
+        Missing, incomplete, unknown-schema or damaged table: nothing written.
+    StoreError
+        ``out`` exists and is not a folder, or cannot be written.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise StoreError(f"--out {out} exists and is not a folder")
+    data, dims, names = table_bytes(path)  # before anything is written
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        src = resources.files("lutgen") / "_c"
+        files = []
+        for name in (*_SOURCES, "table.bin"):
+            blob = data if name == "table.bin" else (src / name).read_bytes()
+            fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{name}.")
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    f.write(blob)
+                    f.flush()
+                    os.fsync(f.fileno())
+                os.replace(tmp, out / name)
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                raise
+            files.append(out / name)
+    except OSError as exc:
+        raise StoreError(f"cannot write to {out}: {exc.strerror or exc}") from None
+    return ExportSummary(files=tuple(files), size=len(data), crc32=zlib.crc32(data[16:]),
+                         state_dims=dims, axes=names)
+
+
+def c_sources() -> tuple[Path, Path]:
+    """The installed ``steptiming.h`` and ``steptiming.c`` (for building in place)."""
+    src = resources.files("lutgen") / "_c"
+    h, c = (Path(str(src / n)) for n in _SOURCES)
+    if not (h.is_file() and c.is_file()):
+        raise StoreError("lutgen's C sources are not installed (lutgen/_c)")
+    return h, c
+
