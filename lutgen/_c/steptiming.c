@@ -66,6 +66,7 @@ typedef struct {
     double step[MAX_AXES];
     size_t ps[MAX_AXES]; /* point strides */
     size_t cs[MAX_AXES]; /* cell strides */
+    size_t corner[1 << MAX_AXES]; /* offset of corner c (bit d: + ps[d]) */
     const double *values; /* nfields per point */
     const unsigned char *flags;
     double tol; /* elapsed_tol */
@@ -162,16 +163,21 @@ static int grid_bytes(const size_t *n, int ndim, int nf, size_t *vbytes, size_t 
     return *fbytes >= cells;
 }
 
-static void grid_strides(st_grid *g, int nf)
+static void grid_strides(st_grid *g)
 {
-    int d;
-    size_t p = 1, c = 1;
-    (void)nf;
+    int d, c;
+    size_t p = 1, cc = 1;
     for (d = g->ndim - 1; d >= 0; d--) {
         g->ps[d] = p;
-        g->cs[d] = c;
+        g->cs[d] = cc;
         p *= g->n[d];
-        c *= g->n[d] - 1;
+        cc *= g->n[d] - 1;
+    }
+    for (c = 0; c < 1 << g->ndim; c++) {
+        g->corner[c] = 0;
+        for (d = 0; d < g->ndim; d++)
+            if ((c >> d) & 1)
+                g->corner[c] += g->ps[d];
     }
 }
 
@@ -359,7 +365,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         if (!check_axis(t->grid.ax[d], n[d], d, &t->grid.step[d]))
             return 0;
     }
-    grid_strides(&t->grid, t->nfields);
+    grid_strides(&t->grid);
     t->grid.values = (const double *)(const void *)(b + off);
     off += vbytes;
     if (!all_finite(t->grid.values, vbytes / 8)) {
@@ -384,7 +390,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
             t->face.step[e] = t->grid.step[d];
             e++;
         }
-        grid_strides(&t->face, t->nfields);
+        grid_strides(&t->face);
         t->face.values = (const double *)(const void *)(b + off);
         off += fvbytes;
         if (!all_finite(t->face.values, fvbytes / 8)) {
@@ -440,7 +446,8 @@ static long axis_cell(const st_grid *g, int d, double q, double *frac)
     double lo;
     if (!(a[0] <= q && q <= a[nd - 1]))
         return -1;
-    i = (long)floor((q - a[0]) / g->step[d]);
+    /* q >= a[0], so the quotient is >= 0 and truncation is floor */
+    i = (long)((q - a[0]) / g->step[d]);
     if (i > nd - 2)
         i = nd - 2;
     if (i < 0)
@@ -491,20 +498,28 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
         }
     }
     code = cell_code(g->flags[cbase]);
-    for (c = 0; c < 1 << N; c++) {
-        double w = wk[c];
-        if (w != 0.0) {
-            size_t flat = base;
-            const double *v;
-            for (d = 0; d < N; d++)
-                if ((c >> d) & 1)
-                    flat += g->ps[d];
-            v = g->values + flat * (size_t)nf;
-            r0 += w * v[0];
-            r1 += w * v[1];
-            r2 += w * v[2];
-            if (nf == 4)
+    if (nf == 4) {
+        const double *v0 = g->values + base * 4u;
+        for (c = 0; c < 1 << N; c++) {
+            double w = wk[c];
+            if (w != 0.0) {
+                const double *v = v0 + g->corner[c] * 4u;
+                r0 += w * v[0];
+                r1 += w * v[1];
+                r2 += w * v[2];
                 r3 += w * v[3];
+            }
+        }
+    } else {
+        const double *v0 = g->values + base * 3u;
+        for (c = 0; c < 1 << N; c++) {
+            double w = wk[c];
+            if (w != 0.0) {
+                const double *v = v0 + g->corner[c] * 3u;
+                r0 += w * v[0];
+                r1 += w * v[1];
+                r2 += w * v[2];
+            }
         }
     }
     if (code == OK && lo0 >= 0.0 && r0 < lo0) {
@@ -517,6 +532,52 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
     r[1] = r1;
     r[2] = r2;
     r[3] = r3;
+    return code;
+}
+
+/* interp for 2 axes and 3 fields, unrolled: the same products and sums in
+ * the same order (1.0 * a == a), so the same bits (lutserve._interp._interp2);
+ * the 1 kHz path of (x, xdot) tables */
+static int interp2(const st_grid *g, const double *q, double lo0, double *r)
+{
+    double t0, t1, u0, u1, w[4], r0 = 0.0, r1 = 0.0, r2 = 0.0;
+    long i = axis_cell(g, 0, q[0], &t0), j = axis_cell(g, 1, q[1], &t1);
+    size_t s0 = g->ps[0], base, flat[4];
+    int c, code;
+    if (i < 0 || j < 0) {
+        r[0] = r[1] = r[2] = NAN;
+        r[3] = 0.0;
+        return OUT_OF_DOMAIN;
+    }
+    base = (size_t)i * s0 + (size_t)j;
+    code = cell_code(g->flags[(size_t)i * g->cs[0] + (size_t)j]);
+    u0 = 1.0 - t0;
+    u1 = 1.0 - t1;
+    w[0] = u0 * u1;
+    w[1] = t0 * u1;
+    w[2] = u0 * t1;
+    w[3] = t0 * t1;
+    flat[0] = base;
+    flat[1] = base + s0;
+    flat[2] = base + 1;
+    flat[3] = base + s0 + 1;
+    for (c = 0; c < 4; c++)
+        if (w[c] != 0.0) {
+            const double *v = g->values + flat[c] * 3u;
+            r0 += w[c] * v[0];
+            r1 += w[c] * v[1];
+            r2 += w[c] * v[2];
+        }
+    if (code == OK && lo0 >= 0.0 && r0 < lo0) {
+        if (r0 >= lo0 - g->tol)
+            r0 = lo0;
+        else
+            code = ELAPSED_BOUND;
+    }
+    r[0] = r0;
+    r[1] = r1;
+    r[2] = r2;
+    r[3] = 0.0;
     return code;
 }
 
@@ -888,6 +949,8 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
     }
     if (!own_v && !t->has_v && vq != t->prm[VD]) {
         code = OUT_OF_DOMAIN; /* another speed than the table's single one */
+    } else if (t->naxes == 2) {
+        code = interp2(&t->grid, q, lo0, r);
     } else if (t->naxes == dims) {
         code = interp(&t->grid, t->nfields, q, lo0, r);
     } else if (t->has_face && (t_elapsed < 0.0 || lo0 == 0.0)) {

@@ -1,0 +1,211 @@
+"""The exported C library (`lutgen export`) against Policy.query and the
+numba sequential kernel, side by side in one run.
+
+Run: python benchmarks/bench_export.py [TABLE ...] [--n N] [--worst M]
+
+For each table (default: tables/paper.zarr and, when built,
+tables/walk3d.zarr): exports it, builds benchmarks/c/bench_export.c with the
+library (``cc -std=c99 -O2 -ffp-contract=off``) and times ``st_query`` in a
+C loop on
+
+- the table path: ``--n`` states the policy answers from the table, in
+  random order (every query a cache miss on a large table) and 100 of them
+  cycled (hot: a control loop stays in a few cells from tick to tick);
+- the live path: ``--n / 10`` states it solves live (sequential), beside
+  the numba sequential kernel on the same states called from a compiled
+  loop (no Python per state);
+- the worst case: ``--worst`` states uniform over the domain and 10% around
+  it, with t_elapsed ~ U(0, T_min) (the table and live paths mixed), each
+  query timed alone.
+
+``Policy.query`` is timed on the same table-path states. Scored against
+independent references: the C table answers against scipy's
+RegularGridInterpolator on the same arrays, the C live answers against the
+numba kernel's plans.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _machine import describe
+from numba import njit
+from scipy.interpolate import RegularGridInterpolator
+
+from lutgen import export_table
+from lutgen._kernels import solve_sequential_3d_kernel, solve_sequential_kernel
+from lutserve import Policy
+
+ROOT = Path(__file__).resolve().parents[1]
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]
+
+
+@njit(cache=True)
+def _numba_2d(states, lo0, prm, out):  # type: ignore[no-untyped-def]
+    for i in range(states.shape[0]):
+        solve_sequential_kernel(states[i, 0], states[i, 1], lo0, prm, out[i])
+
+
+@njit(cache=True)
+def _numba_3d(states, lo0, prm, out):  # type: ignore[no-untyped-def]
+    for i in range(states.shape[0]):
+        solve_sequential_3d_kernel(states[i], lo0, prm, out[i])
+
+
+def _uniform(pol: Policy, n: int, rng: np.random.Generator, margin: float) -> np.ndarray:
+    dom = list(pol.domain.values())[:pol.state_dims]
+    lo = np.array([a for a, _ in dom])
+    span = np.array([b for _, b in dom]) - lo
+    return lo - margin * span + rng.random((n, pol.state_dims)) * (1 + 2 * margin) * span
+
+
+def _rows(states: np.ndarray, te: float | np.ndarray = -1.0) -> np.ndarray:
+    n = states.shape[0]
+    return np.column_stack([states, np.broadcast_to(te, (n,)), np.full(n, np.nan),
+                            np.zeros(n)])
+
+
+class CBench:
+    def __init__(self, folder: Path, build: Path) -> None:
+        self.exe = build / "bench_export"
+        cc = shutil.which("cc") or "cc"
+        subprocess.run([cc, *CFLAGS, f"-I{folder}", str(ROOT / "benchmarks/c/bench_export.c"),
+                        str(folder / "steptiming.c"), "-o", str(self.exe), "-lm"], check=True)
+        self.table = folder / "table.bin"
+        self.build = build
+
+    def run(self, rows: np.ndarray, repeats: int, runs: int = 3) -> tuple[dict[str, float],
+                                                                         np.ndarray]:
+        """The best of ``runs`` runs (each ``repeats`` passes), and the plans."""
+        src, dst = self.build / "states.bin", self.build / "plans.bin"
+        src.write_bytes(np.ascontiguousarray(rows, dtype=np.float64).tobytes())
+        best: dict[str, float] | None = None
+        for _ in range(runs):
+            out = subprocess.run([str(self.exe), str(self.table), str(src), str(repeats),
+                                  str(dst)], check=True, capture_output=True, text=True).stdout
+            words = out.split()
+            r = {words[i]: float(words[i + 1]) for i in range(0, len(words) - 1, 2)}
+            if best is None or r["mean_ns"] < best["mean_ns"]:
+                best = {**r, "max_ns": max(r["max_ns"], best["max_ns"] if best else 0.0)}
+            elif best is not None:
+                best["max_ns"] = max(best["max_ns"], r["max_ns"])
+        assert best is not None
+        return best, np.frombuffer(dst.read_bytes()).reshape(-1, 6)
+
+
+def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
+    pol = Policy.open(path)
+    dims = pol.state_dims
+    print(f"\n== {path}: {dims // 2 + 1}-D, axes {', '.join(pol.table.axis_names)}")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        export_table(path, Path(tmp) / "export")
+        print(f"export {time.perf_counter() - t0:.1f} s, table.bin "
+              f"{(Path(tmp) / 'export/table.bin').stat().st_size / 1e6:.1f} MB")
+        cb = CBench(Path(tmp) / "export", Path(tmp))
+
+        # the table path: states the policy interpolates (no t_elapsed, own v_d)
+        cand = _uniform(pol, 4 * n, rng, 0.0)
+        ans = pol.query_batch(cand)
+        table_states = cand[ans.source_code == 0][:n]
+        c_tab, plans = cb.run(_rows(table_states), repeats=20)
+        assert np.all(plans[:, 4] == 0), "a table-path state went live in C"
+        # a control loop queries nearby states tick after tick: its cells stay in cache
+        c_hot, _ = cb.run(_rows(np.tile(table_states[:100], (1000, 1))), repeats=20)
+        axes = pol.table.axes
+        fixed = [pol.params.T_min if a == "t_elapsed" else pol.params.v_d
+                 for a in pol.table.axis_names[dims:]]
+        rgi = RegularGridInterpolator(tuple(axes), pol.table.values)
+        q = np.hstack([table_states, np.broadcast_to(fixed, (len(table_states), len(fixed)))])
+        err = float(np.max(np.abs(rgi(q)[:, :pol.table.values.shape[-1]]
+                                  - plans[:, :pol.table.values.shape[-1]])))
+
+        m = min(20_000, len(table_states))
+        best_py = np.inf
+        query = pol.query
+        for _ in range(3):
+            t0 = time.perf_counter()
+            if dims == 2:
+                for x, v in table_states[:m].tolist():
+                    query(x, v)
+            else:
+                for x, v, y, w in table_states[:m].tolist():
+                    query(x, v, y=y, ydot=w)
+            best_py = min(best_py, (time.perf_counter() - t0) / m)
+        py_ns = best_py * 1e9
+        print(f"table path ({len(table_states)} random states; hot: 100 of them cycled):")
+        print(f"  C st_query, hot   {c_hot['mean_ns']:8.1f} ns/query  (goal <= 50 ns)")
+        print(f"  C st_query, random{c_tab['mean_ns']:8.1f} ns/query  (cache misses over "
+              f"{cb.table.stat().st_size / 1e6:.0f} MB)")
+        print(f"  Policy.query      {py_ns:8.1f} ns/query  -> C is {py_ns / c_hot['mean_ns']:.0f}x"
+              f" (hot) / {py_ns / c_tab['mean_ns']:.0f}x (random) faster (goal >= 30x)")
+        print(f"  C vs scipy RGI on the same arrays: largest difference {err:.2e}")
+
+        # the live path: states the policy solves live
+        cand = _uniform(pol, 8 * max(n // 10, 1), rng, 0.1)
+        ans = pol.query_batch(cand)
+        live_states = np.ascontiguousarray(cand[ans.source_code == 1][:max(n // 10, 1)])
+        c_live, plans = cb.run(_rows(live_states), repeats=3)
+        assert np.all(plans[:, 4] == 1)
+        prm = pol.params.as_array()
+        out = np.empty((len(live_states), 5))
+        kern = _numba_2d if dims == 2 else _numba_3d
+        kern(live_states[:2], 0.0, prm, out[:2])  # compile / load
+        best_nb = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            kern(live_states, 0.0, prm, out)
+            best_nb = min(best_nb, (time.perf_counter() - t0) / len(live_states))
+        nb_ns = best_nb * 1e9
+        cols = [0, 1, 2] + ([3] if dims == 4 else [])
+        lerr = float(np.max(np.abs(out[:, cols] - plans[:, cols])))
+        print(f"live path, {len(live_states)} states (sequential solve):")
+        print(f"  C st_query        {c_live['mean_ns'] / 1e3:8.2f} us/query")
+        print(f"  numba kernel      {nb_ns / 1e3:8.2f} us/solve  -> C/numba = "
+              f"{c_live['mean_ns'] / nb_ns:.2f} (goal <= 1.5)")
+        print(f"  C vs numba plans: largest difference {lerr:.2e}")
+
+        # the worst case over a mixed stream
+        mixed = _uniform(pol, worst, rng, 0.1)
+        te = rng.uniform(0.0, pol.params.T_min, worst)
+        c_mix, plans = cb.run(_rows(mixed, te), repeats=1, runs=1)
+        live_share = float(np.mean(plans[:, 4] == 1))
+        print(f"worst case over {worst} queries (uniform +-10%, t_elapsed ~ U(0, T_min), "
+              f"{100 * live_share:.1f}% live):")
+        print(f"  mean {c_mix['mean_ns'] / 1e3:.2f} us, median {c_mix['median_ns'] / 1e3:.2f} "
+              f"us, p99 {c_mix['p99_ns'] / 1e3:.2f} us, max {c_mix['max_ns'] / 1e3:.1f} us "
+              f"(each timed alone; the clock costs {c_mix['clock_ns']:.0f} ns; the 1 kHz "
+              "loop's budget is 1000 us)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("tables", nargs="*", help="tables to export (default: tables/paper.zarr "
+                    "and tables/walk3d.zarr where built)")
+    ap.add_argument("--n", type=int, default=100_000, help="table-path states (default 100k)")
+    ap.add_argument("--worst", type=int, default=1_000_000,
+                    help="queries of the worst-case pass (default 1M)")
+    args = ap.parse_args()
+    tables = args.tables or [str(p) for p in (ROOT / "tables/paper.zarr",
+                                              ROOT / "tables/walk3d.zarr") if p.exists()]
+    if not tables:
+        sys.exit("no table: build one with 'lutgen generate tables/paper.toml --out "
+                 "tables/paper.zarr'")
+    print(describe())
+    cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout
+    print(f"C compiler: {cc.splitlines()[0]}; flags {' '.join(CFLAGS)}")
+    rng = np.random.default_rng(0)
+    for t in tables:
+        bench(t, args.n, args.worst, rng)
+
+
+if __name__ == "__main__":
+    main()

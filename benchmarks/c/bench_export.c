@@ -1,0 +1,109 @@
+/*
+ * bench_export: time st_query in a C loop (benchmarks/bench_export.py runs it).
+ *
+ *   bench_export TABLE.bin STATES.bin REPEATS [PLANS.bin]
+ *
+ * STATES.bin holds rows of (state..., t_elapsed, v_d, stance) as doubles.
+ * Prints one line: mean ns per query over REPEATS passes of a plain loop,
+ * then the median, 99th percentile and largest single query of one timed
+ * pass (each timed alone: those include the clock's own cost, printed too).
+ * With PLANS.bin, the plans of the timed pass as rows of (T_s0, T_s1, p_x,
+ * p_y, source, reason) doubles, for scoring them.
+ */
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "steptiming.h"
+
+static double now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+static int cmp(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+int main(int argc, char **argv)
+{
+    st_table *t;
+    FILE *f, *fo = NULL;
+    long size, n, i, r, repeats, w;
+    int dims;
+    double *rows, *lap, t0, total, sink = 0.0, clock_ns;
+    st_plan p;
+    if (argc != 4 && argc != 5) {
+        fprintf(stderr, "usage: bench_export TABLE.bin STATES.bin REPEATS [PLANS.bin]\n");
+        return 2;
+    }
+    t = st_open(argv[1]);
+    if (!t) {
+        fprintf(stderr, "%s\n", st_error());
+        return 1;
+    }
+    dims = st_state_dims(t);
+    w = dims + 3;
+    f = fopen(argv[2], "rb");
+    if (!f || fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET))
+        return 1;
+    n = size / (long)(sizeof(double) * (size_t)w);
+    rows = malloc((size_t)size);
+    lap = malloc(sizeof(double) * (size_t)n);
+    if (!rows || !lap || fread(rows, sizeof(double), (size_t)(n * w), f) != (size_t)(n * w))
+        return 1;
+    fclose(f);
+    repeats = atol(argv[3]);
+    if (argc == 5 && !(fo = fopen(argv[4], "wb")))
+        return 1;
+    for (i = 0; i < n; i++) { /* warm the caches once */
+        st_query(t, rows + i * w, rows[i * w + dims], rows[i * w + dims + 1],
+                 (int)rows[i * w + dims + 2], &p);
+        sink += p.T_s0;
+    }
+    t0 = now_ns();
+    for (r = 0; r < repeats; r++)
+        for (i = 0; i < n; i++) {
+            const double *s = rows + i * w;
+            st_query(t, s, s[dims], s[dims + 1], (int)s[dims + 2], &p);
+            sink += p.T_s0;
+        }
+    total = now_ns() - t0;
+    t0 = now_ns();
+    for (i = 0; i < 1000; i++)
+        sink += now_ns() * 0.0;
+    clock_ns = (now_ns() - t0) / 1000.0;
+    for (i = 0; i < n; i++) {
+        const double *s = rows + i * w;
+        double a = now_ns();
+        st_query(t, s, s[dims], s[dims + 1], (int)s[dims + 2], &p);
+        lap[i] = now_ns() - a;
+        sink += p.T_s0;
+        if (fo) {
+            double rec[6];
+            rec[0] = p.T_s0;
+            rec[1] = p.T_s1;
+            rec[2] = p.p_x;
+            rec[3] = p.p_y;
+            rec[4] = p.source;
+            rec[5] = p.reason;
+            if (fwrite(rec, sizeof(double), 6, fo) != 6)
+                return 1;
+        }
+    }
+    if (fo)
+        fclose(fo);
+    qsort(lap, (size_t)n, sizeof(double), cmp);
+    printf("mean_ns %.2f median_ns %.1f p99_ns %.1f max_ns %.1f clock_ns %.1f n %ld sink %g\n",
+           total / (double)(repeats * n), lap[n / 2], lap[(long)(0.99 * (double)n)], lap[n - 1],
+           clock_ns, n, sink);
+    st_close(t);
+    free(rows);
+    free(lap);
+    return 0;
+}

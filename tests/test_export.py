@@ -1,0 +1,392 @@
+"""`lutgen export`: the C99 library over a table, built with the system
+compiler and checked against Policy(live="sequential"), under sanitizers,
+and against damaged files."""
+
+import ctypes
+import math
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zarr
+from _clib import CC, CLib, Plan, compile_c
+
+from lutgen import TableError, export_table
+from lutgen._export import FORMAT_VERSION, HEADER_SIZE, MAGIC
+from lutserve import Policy
+
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
+TESTS_C = Path(__file__).parent / "c"
+TABLES = ["paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d"]
+N_STATES = 100_000
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
+
+
+@pytest.fixture(scope="module")
+def exports(request, tmp_path_factory):
+    """Each test table exported once: name -> (table path, export folder)."""
+    cache: dict[str, tuple[Path, Path]] = {}
+
+    def get(name: str) -> tuple[Path, Path]:
+        if name not in cache:
+            table = request.getfixturevalue(name)
+            out = tmp_path_factory.mktemp("export") / name
+            export_table(table, out)
+            cache[name] = (table, out)
+        return cache[name]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def clib(exports, tmp_path_factory):
+    _, folder = exports("paper_small_table")
+    return CLib(folder, tmp_path_factory.mktemp("build"))
+
+
+@pytest.fixture(scope="module")
+def st_check(exports, tmp_path_factory):
+    """The test driver with the library, under address and UB sanitizers."""
+    _, folder = exports("paper_small_table")
+    exe = tmp_path_factory.mktemp("asan") / "st_check"
+    compile_c([TESTS_C / "st_check.c", folder / "steptiming.c"], exe, f"-I{folder}", *SANITIZE)
+    return exe
+
+
+def _queries(policy: Policy, n: int, seed: int):
+    """``n`` states in and 10% around the domain, in four groups: with and
+    without t_elapsed (over and past the step's T_min), with and without a
+    v_d (on and off the table's speeds); stances mixed on 3-D tables."""
+    rng = np.random.default_rng(seed)
+    dims = policy.state_dims
+    dom = policy.domain
+    names = list(dom)[:dims]
+    lo = np.array([dom[k][0] for k in names])
+    span = np.array([dom[k][1] for k in names]) - lo
+    states = lo - 0.1 * span + rng.random((n, dims)) * 1.2 * span
+    stance = rng.integers(0, 2, n) if dims == 4 else np.zeros(n, dtype=np.int64)
+    T_min, v_own = policy.params.T_min, policy.params.v_d
+    groups = []
+    for k, (with_t, with_v) in enumerate([(False, False), (True, False), (False, True),
+                                          (True, True)]):
+        sl = slice(k * n // 4, (k + 1) * n // 4)
+        m = sl.stop - sl.start
+        te = rng.uniform(0.0, 1.3 * T_min, m) if with_t else None
+        if not with_v:
+            vd = None
+        elif "v_d" in dom:
+            a, b = dom["v_d"]
+            vd = rng.uniform(a - 0.1, b + 0.1, m)
+        else:  # the table's own speed (from the table) or another (live)
+            vd = np.where(rng.random(m) < 0.5, v_own, v_own + 0.2)
+        groups.append((sl, te, vd))
+    return states, stance, groups
+
+
+def _policy_answers(policy: Policy, states, stance, groups):
+    n = states.shape[0]
+    ref = {k: np.empty(n) for k in ("T_s0", "T_s1", "p_x", "p_y")}
+    ref["source"] = np.empty(n, dtype=np.int64)
+    ref["reason"] = np.empty(n, dtype=np.int64)
+    te_c, vd_c = np.full(n, -1.0), np.full(n, np.nan)
+    for sl, te, vd in groups:
+        kw = {"stance": np.where(stance[sl] == 1, "left", "right")} if policy.is_3d else {}
+        r = policy.query_batch(states[sl], te, v_d=vd, **kw)
+        ref["T_s0"][sl], ref["T_s1"][sl] = r.T_s0, r.T_s1
+        ref["p_x"][sl] = r.p_x if policy.is_3d else r.p
+        ref["p_y"][sl] = r.p_y if policy.is_3d else 0.0
+        ref["source"][sl], ref["reason"][sl] = r.source_code, r.reason_code
+        if te is not None:
+            te_c[sl] = te
+        if vd is not None:
+            vd_c[sl] = vd
+    return ref, te_c, vd_c
+
+
+def _compare(c, ref, label: str) -> None:
+    assert np.array_equal(c["source"], ref["source"]), label
+    assert np.array_equal(c["reason"], ref["reason"]), label
+    table = ref["source"] == 0
+    fields = ("T_s0", "T_s1", "p_x", "p_y")
+    for f in fields:
+        # the table path is arithmetic only: the same operations in the same
+        # order give the same bits (the issue asks for 1e-12)
+        assert np.array_equal(c[f][table], ref[f][table]), (label, f)
+        np.testing.assert_allclose(c[f][~table], ref[f][~table], rtol=0, atol=1e-9,
+                                   err_msg=f"{label} {f} live")
+
+
+# --- the answers -------------------------------------------------------------
+
+def test_compiles_cleanly_as_c99_and_c11(exports, tmp_path):
+    _, folder = exports("paper_small_table")
+    for std in ("-std=c99", "-std=c11"):
+        # -Werror in CFLAGS: any warning fails; the std flag given last wins
+        err = compile_c([folder / "steptiming.c"], tmp_path / "st.o", "-c", std, "-Wshadow",
+                        "-Wconversion", "-Wno-sign-conversion")
+        assert err == ""
+
+
+@pytest.mark.parametrize("name", TABLES)
+def test_c_answers_equal_policy(name, exports, clib):
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    t = clib.open(folder / "table.bin")
+    assert t, clib.error()
+    try:
+        assert clib.lib.st_state_dims(t) == policy.state_dims
+        assert clib.lib.st_table_hash(t).decode() == policy.table.attrs["table_hash"]
+        states, stance, groups = _queries(policy, N_STATES, seed=TABLES.index(name))
+        ref, te, vd = _policy_answers(policy, states, stance, groups)
+        c = clib.query_many(t, states, te, vd, stance)
+    finally:
+        clib.lib.st_close(t)
+    _compare(c, ref, name)
+    # every reason occurs, so that each rule was compared
+    seen = set(np.unique(ref["reason"]).tolist())
+    assert {0, 1, 2}.issubset(seen), seen
+
+
+@pytest.mark.parametrize("name", ["speed_table", "phase_table_3d"])
+def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    states, stance, groups = _queries(policy, 20_000, seed=7)
+    ref, te, vd = _policy_answers(policy, states, stance, groups)
+    rows = np.column_stack([states, te, vd, stance.astype(np.float64)])
+    (tmp_path / "in.bin").write_bytes(rows.tobytes())
+    r = subprocess.run([str(st_check), "query", str(folder / "table.bin"),
+                        str(tmp_path / "in.bin"), str(tmp_path / "out.bin")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = np.frombuffer((tmp_path / "out.bin").read_bytes()).reshape(-1, 6)
+    assert out.shape[0] == states.shape[0]
+    c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
+    c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
+    _compare(c, ref, name + " (sanitizers)")
+
+
+# --- bad input -----------------------------------------------------------------
+
+def _query(clib, t, state, te=-1.0, vd=math.nan, stance=0, out=True):
+    plan = Plan(T_s0=7.0, T_s1=7.0, p_x=7.0, p_y=7.0, source=7, reason=7)
+    arr = (ctypes.c_double * len(state))(*state) if state is not None else None
+    rc = clib.lib.st_query(t, arr, te, vd, stance, ctypes.byref(plan) if out else None)
+    return rc, plan
+
+
+@pytest.mark.parametrize("kind", ["paper_small_table", "table_3d"])
+def test_bad_query_input_is_refused_and_out_untouched(kind, exports, clib):
+    _, folder = exports(kind)
+    t = clib.open(folder / "table.bin")
+    dims = clib.lib.st_state_dims(t)
+    good = [0.02, 0.3, 0.05, -0.1][:dims]
+    try:
+        rc, plan = _query(clib, t, good)
+        assert rc == 0 and plan.source in (0, 1)
+        cases = [
+            (dict(state=[math.nan] + good[1:]), "state\\[0\\] is not finite"),
+            (dict(state=good[:-1] + [math.inf]), f"state\\[{dims - 1}\\] is not finite"),
+            (dict(state=good, te=math.nan), "t_elapsed must be finite"),
+            (dict(state=good, te=math.inf), "t_elapsed must be finite"),
+            (dict(state=good, vd=math.inf), "v_d must be finite"),
+            (dict(state=good, vd=-math.inf), "v_d must be finite"),
+            (dict(state=good, stance=2), "stance must be 0"),
+            (dict(state=good, stance=-1), "stance must be 0"),
+            (dict(state=None), "state is NULL"),
+            (dict(state=good, out=False), "out is NULL"),
+        ]
+        if dims == 2:
+            cases.append((dict(state=good, stance=1), "2-D table takes stance 0 only"))
+        for kw, msg in cases:
+            rc, plan = _query(clib, t, **kw)
+            assert rc != 0, kw
+            assert re.search(msg, clib.error()), (kw, clib.error())
+            assert (plan.T_s0, plan.T_s1, plan.p_x, plan.p_y, plan.source,
+                    plan.reason) == (7.0, 7.0, 7.0, 7.0, 7, 7), kw
+        rc, _ = _query(clib, None, good)
+        assert rc != 0 and "table is NULL" in clib.error()
+    finally:
+        clib.lib.st_close(t)
+    clib.lib.st_close(None)  # allowed
+
+
+def test_open_reports_missing_and_unreadable_files(clib, tmp_path):
+    assert not clib.open(tmp_path / "none.bin")
+    assert "cannot open" in clib.error()
+    assert not clib.open(tmp_path)  # a folder
+    assert clib.error()
+    (tmp_path / "empty.bin").write_bytes(b"")
+    assert not clib.open(tmp_path / "empty.bin")
+    assert "truncated" in clib.error()
+    assert not clib.lib.st_open(None)
+    assert "NULL" in clib.error()
+
+
+# --- the file format and damaged files -----------------------------------------
+
+def _header(data: bytes) -> dict:
+    dims, has_t, has_v, has_face, nf, npar = struct.unpack_from("<6I", data, 24)
+    return {"version": struct.unpack_from("<I", data, 8)[0],
+            "crc": struct.unpack_from("<I", data, 12)[0],
+            "size": struct.unpack_from("<Q", data, 16)[0], "dims": dims, "has_t": has_t,
+            "has_v": has_v, "has_face": has_face, "fields": nf, "params": npar,
+            "sizes": struct.unpack_from("<6Q", data, 48),
+            "tol": struct.unpack_from("<d", data, 96)[0]}
+
+
+def test_format_is_as_documented(exports):
+    table, folder = exports("speed_table")
+    data = (folder / "table.bin").read_bytes()
+    assert data[:8] == MAGIC
+    h = _header(data)
+    assert h["version"] == FORMAT_VERSION
+    header = (folder / "steptiming.h").read_text()
+    assert f"#define ST_FORMAT_VERSION {FORMAT_VERSION}" in header
+    assert h["crc"] == zlib.crc32(data[16:]) and h["size"] == len(data)
+    policy = Policy.open(table, warm=False)
+    assert (h["dims"], h["has_t"], h["has_v"], h["has_face"], h["fields"],
+            h["params"]) == (2, 1, 1, 1, 3, 13)
+    assert h["sizes"] == (*(a.size for a in policy.table.axes), 0, 0)
+    assert h["tol"] == 1e-9
+    off = HEADER_SIZE
+    prm = np.frombuffer(data, "<f8", 13, off)
+    assert np.array_equal(prm, policy.params.as_array())
+    off += 13 * 8
+    for ax in policy.table.axes:
+        assert np.array_equal(np.frombuffer(data, "<f8", ax.size, off), ax)
+        off += ax.size * 8
+    n_pts = int(np.prod(h["sizes"][:4]))
+    vals = np.frombuffer(data, "<f8", n_pts * 3, off).reshape(policy.table.values.shape)
+    assert np.array_equal(vals, policy.table.values)
+
+
+def _fix_crc(b: bytearray) -> bytes:
+    struct.pack_into("<I", b, 12, zlib.crc32(bytes(b[16:])))
+    return bytes(b)
+
+
+def _damaged(data: bytes, rng: np.random.Generator) -> list[tuple[str, bytes]]:
+    """Files a crash, a disk or a careless edit makes of a good table.bin:
+    truncations, flipped bits, random bytes, and header fields changed
+    with the checksum made to match (so that the structural checks, not
+    the checksum, must catch them)."""
+    out: list[tuple[str, bytes]] = []
+    n = len(data)
+    for cut in sorted({0, 1, 7, 8, 15, 16, 100, HEADER_SIZE - 1, HEADER_SIZE, n // 2, n - 8,
+                       n - 1, *rng.integers(1, n, 20).tolist()}):
+        out.append((f"truncated at {cut}", data[:cut]))
+    out.append(("extended", data + b"\0" * 8))
+    for pos in rng.integers(0, n, 40).tolist():
+        b = bytearray(data)
+        b[pos] ^= 1 << int(rng.integers(0, 8))
+        out.append((f"bit flip at {pos}", bytes(b)))
+    for k in range(10):
+        out.append((f"random {k}", rng.bytes(int(rng.integers(1, 4 * HEADER_SIZE)))))
+    out.append(("random with magic", MAGIC + rng.bytes(n - 8)))
+    for off, fmt, values in [
+        (8, "<I", [0, 2, 0xFFFFFFFF]),                # version
+        (16, "<Q", [0, n - 1, n + 1, 2**63]),          # file size
+        (24, "<I", [0, 1, 3, 4, 6, 0xFFFFFFFF]),       # state dims
+        (28, "<I", [2, 0xFFFFFFFF]), (32, "<I", [2]), (36, "<I", [2]),
+        (40, "<I", [0, 4, 1000]), (44, "<I", [0, 12, 23, 0xFFFFFFFF]),
+        *[(48 + 8 * d, "<Q", [0, 1, 3, 2**24 + 1, 2**40, 2**63]) for d in range(6)],
+        (96, "<d", [-1.0, math.nan, math.inf, 1.0]),  # elapsed tolerance
+        (104, "<B", [ord("G"), 0xFF]),                  # table hash
+        (HEADER_SIZE, "<d", [0.0, -1.0, math.nan]),     # T_c
+        (HEADER_SIZE + 4 * 8, "<d", [-1.0]),            # T_max < T_min
+    ]:
+        for v in values:
+            b = bytearray(data)
+            struct.pack_into(fmt, b, off, v)
+            if bytes(b) != data:
+                out.append((f"header {off} = {v}", _fix_crc(b)))
+    # contents: an axis out of order, a non-uniform axis, a NaN value
+    h = _header(data)
+    ax0 = HEADER_SIZE + 8 * h["params"]
+    for label, pos, v in [("axis not increasing", ax0 + 8, -10.0),
+                          ("axis not uniform", ax0 + 16, struct.unpack_from("<d", data,
+                                                                            ax0 + 16)[0] + 1e-4),
+                          ("non-finite axis", ax0, math.inf),
+                          ("NaN value", ax0 + 8 * sum(h["sizes"]) + 8, math.nan)]:
+        b = bytearray(data)
+        struct.pack_into("<d", b, pos, v)
+        out.append((label, _fix_crc(b)))
+    return out
+
+
+@pytest.mark.parametrize("name", ["phase_table", "table_3d"])
+def test_damaged_files_are_refused_never_crash(name, exports, st_check, tmp_path):
+    _, folder = exports(name)
+    data = (folder / "table.bin").read_bytes()
+    cases = _damaged(data, np.random.default_rng(3))
+    paths = [folder / "table.bin"]
+    for k, (_, blob) in enumerate(cases):
+        p = tmp_path / f"case{k}.bin"
+        p.write_bytes(blob)
+        paths.append(p)
+    r = subprocess.run([str(st_check), "open", *map(str, paths)], capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr  # a sanitizer report exits non-zero
+    lines = r.stdout.splitlines()
+    assert len(lines) == len(paths)
+    assert lines[0].startswith("OK ")
+    for (label, _), line in zip(cases, lines[1:], strict=True):
+        assert line.startswith("NULL "), (label, line)
+        assert len(line) > len("NULL ") + 10, (label, line)  # says why
+
+
+# --- the command -----------------------------------------------------------------
+
+def test_export_command(paper_small_table, tmp_path, env):
+    out = tmp_path / "st"
+    r = subprocess.run([sys.executable, "-m", "lutgen.cli", "export", str(paper_small_table),
+                        "--out", str(out)], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "table.bin" in r.stdout and "crc32" in r.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["steptiming.c", "steptiming.h",
+                                                     "table.bin"]
+    h = subprocess.run([sys.executable, "-m", "lutgen.cli", "export", "--help"],
+                       capture_output=True, text=True, env=env)
+    assert h.returncode == 0 and "st_open" in h.stdout and "docs/export.md" in h.stdout
+
+
+def test_export_refuses_incomplete_missing_and_bad_out(paper_small_table, tmp_path, env):
+    inc = tmp_path / "inc.zarr"
+    shutil.copytree(paper_small_table, inc)
+    zarr.open_group(str(inc), mode="r+").attrs["complete"] = False
+    zarr.consolidate_metadata(str(inc))
+    out = tmp_path / "out"
+    with pytest.raises(TableError, match="incomplete"):
+        export_table(inc, out)
+    assert not out.exists()  # nothing written
+    with pytest.raises(TableError, match="no such table"):
+        export_table(tmp_path / "none.zarr", out)
+    assert not out.exists()
+    (tmp_path / "file").write_text("x")
+    r = subprocess.run([sys.executable, "-m", "lutgen.cli", "export", str(paper_small_table),
+                        "--out", str(tmp_path / "file")], capture_output=True, text=True,
+                       env=env)
+    assert r.returncode != 0 and "is not a folder" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "lutgen.cli", "export", str(inc), "--out",
+                        str(out)], capture_output=True, text=True, env=env)
+    assert r.returncode != 0 and "incomplete" in r.stderr and not out.exists()
+    r = subprocess.run([sys.executable, "-m", "lutgen.cli", "export", str(paper_small_table)],
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 2 and "--out" in r.stderr
+
+
+def test_reexport_replaces_files_whole(paper_small_table, phase_table, tmp_path):
+    out = tmp_path / "st"
+    export_table(paper_small_table, out)
+    export_table(phase_table, out)
+    data = (out / "table.bin").read_bytes()
+    assert _header(data)["has_t"] == 1
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporaries left
