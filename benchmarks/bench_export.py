@@ -140,6 +140,7 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
                     query(x, v, y=y, ydot=w)
             best_py = min(best_py, (time.perf_counter() - t0) / m)
         py_ns = best_py * 1e9
+        print(f"st_open (read, checksum, validate): {c_tab['open_ms']:.0f} ms")
         print(f"table path ({len(table_states)} random states; hot: 100 of them cycled):")
         print(f"  C st_query, hot   {c_hot['mean_ns']:8.1f} ns/query  (goal <= 50 ns)")
         print(f"  C st_query, random{c_tab['mean_ns']:8.1f} ns/query  (cache misses over "
@@ -180,9 +181,10 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         print(f"worst case over {worst} queries (uniform +-10%, t_elapsed ~ U(0, T_min), "
               f"{100 * live_share:.1f}% live):")
         print(f"  mean {c_mix['mean_ns'] / 1e3:.2f} us, median {c_mix['median_ns'] / 1e3:.2f} "
-              f"us, p99 {c_mix['p99_ns'] / 1e3:.2f} us, max {c_mix['max_ns'] / 1e3:.1f} us "
-              f"(each timed alone; the clock costs {c_mix['clock_ns']:.0f} ns; the 1 kHz "
-              "loop's budget is 1000 us)")
+              f"us, p99 {c_mix['p99_ns'] / 1e3:.2f} us, p99.9 {c_mix['p999_ns'] / 1e3:.2f} us, max "
+              f"{c_mix['max_ns'] / 1e3:.1f} us (each timed alone; the clock costs "
+              f"{c_mix['clock_ns']:.0f} ns; the largest includes the OS preempting the "
+              "process; the 1 kHz loop's budget is 1000 us)")
 
 
 def main() -> None:

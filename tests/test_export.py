@@ -390,3 +390,35 @@ def test_reexport_replaces_files_whole(paper_small_table, phase_table, tmp_path)
     data = (out / "table.bin").read_bytes()
     assert _header(data)["has_t"] == 1
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporaries left
+
+
+def test_docs_example_compiles_and_answers_as_policy(exports, tmp_path):
+    text = (Path(__file__).parents[1] / "docs/export.md").read_text()
+    blocks = re.findall(r"```c\n(.*?)```", text, flags=re.S)
+    example = next(b for b in blocks if "int main" in b)
+    (tmp_path / "example.c").write_text(example)
+    for name in ("paper_small_table", "table_3d"):
+        table, folder = exports(name)
+        exe = tmp_path / f"example_{name}"
+        assert compile_c([tmp_path / "example.c", folder / "steptiming.c"], exe,
+                         f"-I{folder}") == ""
+        r = subprocess.run([str(exe), str(folder / "table.bin")], capture_output=True,
+                           text=True)
+        assert r.returncode == 0, r.stderr
+        words = r.stdout.split()
+        got = {words[i]: words[i + 1] for i in range(0, 10, 2)}
+        policy = Policy.open(table)
+        if policy.is_3d:
+            plan = policy.query(0.04, -0.12, 0.1, y=0.05, ydot=-0.1)
+            p_x, p_y = plan.p_x, plan.p_y
+        else:
+            plan = policy.query(0.04, -0.12, 0.1)
+            p_x, p_y = plan.p, 0.0
+        for k, v in (("T_s0", plan.T_s0), ("T_s1", plan.T_s1), ("p_x", p_x), ("p_y", p_y)):
+            assert float(got[k]) == pytest.approx(v, abs=1e-6), k
+        assert got["source"] == plan.source
+        assert r.stdout.split()[-1] == plan.reason or (plan.reason == ""
+                                                       and words[-1] == plan.source)
+        r = subprocess.run([str(exe), str(tmp_path / "none.bin")], capture_output=True,
+                           text=True)
+        assert r.returncode == 1 and "cannot open" in r.stderr

@@ -4,8 +4,8 @@
  *   bench_export TABLE.bin STATES.bin REPEATS [PLANS.bin]
  *
  * STATES.bin holds rows of (state..., t_elapsed, v_d, stance) as doubles.
- * Prints one line: mean ns per query over REPEATS passes of a plain loop,
- * then the median, 99th percentile and largest single query of one timed
+ * Prints one line: the time st_open took, the mean ns per query over REPEATS passes of a plain loop,
+ * then the median, 99th and 99.9th percentiles and the largest single query of one timed
  * pass (each timed alone: those include the clock's own cost, printed too).
  * With PLANS.bin, the plans of the timed pass as rows of (T_s0, T_s1, p_x,
  * p_y, source, reason) doubles, for scoring them.
@@ -36,13 +36,15 @@ int main(int argc, char **argv)
     FILE *f, *fo = NULL;
     long size, n, i, r, repeats, w;
     int dims;
-    double *rows, *lap, t0, total, sink = 0.0, clock_ns;
+    double *rows, *lap, t0, total, sink = 0.0, clock_ns, open_ms;
     st_plan p;
     if (argc != 4 && argc != 5) {
         fprintf(stderr, "usage: bench_export TABLE.bin STATES.bin REPEATS [PLANS.bin]\n");
         return 2;
     }
+    t0 = now_ns();
     t = st_open(argv[1]);
+    open_ms = (now_ns() - t0) / 1e6;
     if (!t) {
         fprintf(stderr, "%s\n", st_error());
         return 1;
@@ -99,9 +101,10 @@ int main(int argc, char **argv)
     if (fo)
         fclose(fo);
     qsort(lap, (size_t)n, sizeof(double), cmp);
-    printf("mean_ns %.2f median_ns %.1f p99_ns %.1f max_ns %.1f clock_ns %.1f n %ld sink %g\n",
-           total / (double)(repeats * n), lap[n / 2], lap[(long)(0.99 * (double)n)], lap[n - 1],
-           clock_ns, n, sink);
+    printf("open_ms %.1f ", open_ms);
+    printf("mean_ns %.2f median_ns %.1f p99_ns %.1f p999_ns %.1f max_ns %.1f clock_ns %.1f n %ld "
+           "sink %g\n", total / (double)(repeats * n), lap[n / 2], lap[(long)(0.99 * (double)n)],
+           lap[(long)(0.999 * (double)n)], lap[n - 1], clock_ns, n, sink);
     st_close(t);
     free(rows);
     free(lap);
