@@ -5,7 +5,9 @@ Run: python benchmarks/load_http.py [TABLE] [--duration 10] [--connections 16]
 Starts `lutserve serve TABLE` (one worker) on a free loopback port, checks
 each request body once, then drives it with wrk (Debian package `wrk`;
 `apt-get install wrk`) for: single queries answered from the table, single
-queries on the live path, and batches of 10,000 states. Prints requests/s,
+queries on the live path, and batches of 10,000 states; then the single
+table-answer load again against a second server started with --token-file,
+every request carrying the bearer token. Prints requests/s,
 p50/p99 latency and errors. Every load is bounded in time and stops by
 itself; traffic only goes to 127.0.0.1. The answers are checked first
 against an independent reference: the batch's table rows against scipy's
@@ -18,6 +20,7 @@ import argparse
 import json
 import os
 import re
+import secrets
 import shutil
 import socket
 import subprocess
@@ -47,12 +50,14 @@ def _ms(text: str) -> float:
     return value / 1000 if unit == "us" else value * 1000 if unit == "s" else value
 
 
-def _wrk(url: str, body: str, duration: int, connections: int, tmp: Path) -> dict[str, float]:
+def _wrk(url: str, body: str, duration: int, connections: int, tmp: Path,
+         token: str | None = None) -> dict[str, float]:
     script = tmp / "post.lua"
     (tmp / "body.json").write_text(body)
+    auth = f'wrk.headers["Authorization"] = "Bearer {token}"\n' if token else ""
     script.write_text(
         'wrk.method = "POST"\n'
-        'wrk.headers["Content-Type"] = "application/json"\n'
+        'wrk.headers["Content-Type"] = "application/json"\n' + auth +
         f'local f = io.open("{tmp / "body.json"}", "r")\n'
         "wrk.body = f:read(\"*a\")\nf:close()\n")
     out = subprocess.run(["wrk", "-t1", f"-c{connections}", f"-d{duration}s", "--latency",
@@ -109,6 +114,27 @@ def _end_to_end(base: str, pol: Policy, n: int) -> dict[str, float]:
     return out
 
 
+def _start(table: str, *extra: str) -> tuple[subprocess.Popen[bytes], str]:
+    """`lutserve serve TABLE` (one worker) on a free loopback port, once ready."""
+    port = _free_port()
+    server = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", table,
+                               "--port", str(port), "--workers", "1", *extra],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 60
+    while True:
+        try:
+            with urllib.request.urlopen(f"{base}/readyz", timeout=2) as r:
+                if r.status == 200:
+                    return server, base
+        except OSError:
+            pass
+        if time.time() > deadline or server.poll() is not None:
+            server.kill()
+            sys.exit("the server did not become ready")
+        time.sleep(0.2)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -134,24 +160,9 @@ def main() -> None:
                                                         "xdot": live_state[1]}),
         "batch of 10,000 states": ("/v1/query/batch", {"states": batch.tolist()}),
     }
-    port = _free_port()
-    server = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", args.table,
-                               "--port", str(port), "--workers", "1"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
+    server, base = _start(args.table)
     results = {}
     try:
-        deadline = time.time() + 60
-        while True:
-            try:
-                with urllib.request.urlopen(f"{base}/readyz", timeout=2) as r:
-                    if r.status == 200:
-                        break
-            except OSError:
-                pass
-            if time.time() > deadline or server.poll() is not None:
-                sys.exit("the server did not become ready")
-            time.sleep(0.2)
         with tempfile.TemporaryDirectory() as tmp:
             for name, (path, body) in bodies.items():
                 text = json.dumps(body)
@@ -178,6 +189,18 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=20)
+    # the same single-query load against a server that requires a bearer token
+    token = secrets.token_urlsafe(32)
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "token").write_text(token)
+        server, base = _start(args.table, "--token-file", str(Path(tmp) / "token"))
+        try:
+            path, body = bodies["single, table answer"]
+            results["single, table answer, token"] = _wrk(
+                base + path, json.dumps(body), args.duration, args.connections, Path(tmp), token)
+        finally:
+            server.terminate()
+            server.wait(timeout=20)
 
     if args.json:
         print(json.dumps(results, indent=2))
@@ -189,6 +212,9 @@ def main() -> None:
     for name, r in results.items():
         print(f"{name:32s} {r['rps']:9.0f} {r['p50_ms']:8.2f} {r['p99_ms']:8.2f} "
               f"{r['requests']:9d} {r['errors']:7d}")
+    a, b = results["single, table answer"], results["single, table answer, token"]
+    print(f"with a bearer token (--token-file): {b['rps'] / a['rps']:.0%} of the single-query "
+          "rate without (goal >= 90%)")
     print(f"one batch of 100,000 uniform states, end to end (encode, POST, decode; best of 5): "
           f"JSON {big['json_ms']:.1f} ms, binary .npy {big['npy_ms']:.1f} ms "
           f"({big['json_ms'] / big['npy_ms']:.1f}x), the same answers")

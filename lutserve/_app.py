@@ -22,12 +22,12 @@ from fastapi.responses import JSONResponse
 
 from lutgen import InputError, __version__
 
-from ._middleware import BodyLimit
+from ._middleware import BearerAuth, BodyLimit
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._policy import LiveMode, Policy, _check_live
 from ._routes import build_router
 
-__all__ = ["MAX_BATCH", "MAX_BODY_BYTES", "app_from_env", "create_app"]
+__all__ = ["MAX_BATCH", "MAX_BODY_BYTES", "app_from_env", "create_app", "read_token"]
 
 #: Largest request body by default [bytes]; larger ones get 413.
 MAX_BODY_BYTES = 8 * 1024 * 1024
@@ -35,7 +35,7 @@ MAX_BODY_BYTES = 8 * 1024 * 1024
 
 def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential",
                policy: Policy | None = None, max_batch: int = MAX_BATCH,
-               max_body_bytes: int = MAX_BODY_BYTES) -> FastAPI:
+               max_body_bytes: int = MAX_BODY_BYTES, token: str | None = None) -> FastAPI:
     """Build the HTTP app over a table (opened in the lifespan) or a policy.
 
     Parameters
@@ -50,6 +50,10 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         Most states in one batch request (1 to ``MAX_BATCH``).
     max_body_bytes : int
         Largest request body; larger ones get 413.
+    token : str, optional
+        With a token, ``/v1/*`` and ``/metrics`` answer only requests with
+        ``Authorization: Bearer <token>`` (401 otherwise); ``/healthz`` and
+        ``/readyz`` stay open.
 
     Raises
     ------
@@ -65,6 +69,8 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     if isinstance(max_body_bytes, bool) or not isinstance(max_body_bytes, int) or \
             max_body_bytes < 1:
         raise InputError(f"max_body_bytes must be an integer >= 1, got {max_body_bytes!r}")
+    if token is not None:
+        _check_token(token)
     _check_live(live)
 
     @asynccontextmanager
@@ -115,12 +121,58 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
 
     app.openapi = openapi  # type: ignore[method-assign]
     app.add_middleware(BodyLimit, limit=max_body_bytes)
+    if token is not None:  # added last: the outermost, before a body is read
+        app.add_middleware(BearerAuth, token=token)
     return app
+
+
+# Fewest characters of a token (a guessable one protects nothing).
+MIN_TOKEN_CHARS = 16
+
+
+def _check_token(token: object) -> None:
+    if not isinstance(token, str) or len(token) < MIN_TOKEN_CHARS or \
+            any(c.isspace() or not c.isprintable() for c in token):
+        raise InputError(f"the token must be at least {MIN_TOKEN_CHARS} printable characters "
+                         "without spaces (e.g. from 'python -c \"import secrets; "
+                         "print(secrets.token_urlsafe(32))\"')")
+
+
+def read_token(path: str | Path) -> str:
+    """The token in a file (surrounding whitespace stripped): an
+    :class:`lutgen.InputError` that names the file, never the token, if it
+    is missing, unreadable, or not a usable token."""
+    try:
+        token = Path(path).read_text().strip()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the token file {path}: "
+                         f"{getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        _check_token(token)
+    except InputError as exc:
+        raise InputError(f"token file {path}: {exc}") from None
+    return token
 
 
 def app_from_env() -> FastAPI:
     """Factory for ``uvicorn --factory`` (several workers): the table and
-    live mode come from ``LUTSERVE_TABLE`` and ``LUTSERVE_LIVE``."""
+    live mode come from ``LUTSERVE_TABLE`` and ``LUTSERVE_LIVE``, the token
+    from the file ``LUTSERVE_TOKEN_FILE`` or else ``LUTSERVE_TOKEN``."""
     live_env = os.environ.get("LUTSERVE_LIVE", "sequential")
     live: LiveMode = None if live_env == "none" else live_env  # type: ignore[assignment]
-    return create_app(os.environ["LUTSERVE_TABLE"], live=live)
+    return create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env())
+
+
+def token_from_env() -> str | None:
+    """The token of ``LUTSERVE_TOKEN_FILE`` (a path) or ``LUTSERVE_TOKEN``, or None."""
+    path = os.environ.get("LUTSERVE_TOKEN_FILE")
+    if path:
+        return read_token(path)
+    token = os.environ.get("LUTSERVE_TOKEN")
+    if token is None:
+        return None
+    try:
+        _check_token(token.strip())
+    except InputError as exc:
+        raise InputError(f"LUTSERVE_TOKEN: {exc}") from None
+    return token.strip()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
 import os
 import sys
@@ -43,23 +44,44 @@ def _live_list(text: str) -> list[str]:
     return modes
 
 
+def _is_loopback(host: str) -> bool:
+    """Whether binding ``host`` serves this machine only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False  # a host name: it may resolve to anything
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from lutgen import InputError
+
+    from ._app import create_app, read_token, token_from_env
     from ._table import open_table
 
+    # the token before the table: both are checked before anything binds
+    token = read_token(args.token_file) if args.token_file else token_from_env()
+    if token is None and not args.insecure and not _is_loopback(args.host):
+        raise InputError(
+            f"--host {args.host} is not a loopback address and no token is set: anyone who "
+            "reaches the port could query the service. Give --token-file FILE (clients then "
+            "send 'Authorization: Bearer <token>'), or --insecure to serve without one")
     open_table(args.table)  # fail here, with the message, not in a worker
     live = None if args.live == "none" else args.live
     print(f"serving {args.table} on http://{args.host}:{args.port} (live: {args.live}, "
-          f"workers: {args.workers}); API docs at /docs; Ctrl-C stops", flush=True)
+          f"workers: {args.workers}, {'bearer token required' if token else 'no token'}); "
+          "API docs at /docs; Ctrl-C stops", flush=True)
     if args.workers == 1:
-        from ._app import create_app
-
-        uvicorn.run(create_app(args.table, live=live), host=args.host, port=args.port,
-                    log_level=args.log_level)
+        uvicorn.run(create_app(args.table, live=live, token=token), host=args.host,
+                    port=args.port, log_level=args.log_level)
     else:
         os.environ["LUTSERVE_TABLE"] = str(Path(args.table).resolve())
         os.environ["LUTSERVE_LIVE"] = args.live
+        if args.token_file:  # each worker reads the file: the token stays out of the env
+            os.environ["LUTSERVE_TOKEN_FILE"] = str(Path(args.token_file).resolve())
         uvicorn.run("lutserve._app:app_from_env", factory=True, host=args.host,
                     port=args.port, workers=args.workers, log_level=args.log_level)
     return 0
@@ -217,7 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("serve", help="serve a table over HTTP",
                        description="Serve a table over HTTP with uvicorn. Endpoints: GET "
                        "/healthz, /readyz, /v1/table; POST /v1/query, /v1/query/batch; "
-                       "OpenAPI at /docs and /openapi.json.")
+                       "OpenAPI at /docs and /openapi.json. A --host other than loopback "
+                       "needs --token-file (or LUTSERVE_TOKEN), or --insecure.")
     s.add_argument("table", metavar="PATH.zarr")
     s.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback)")
     s.add_argument("--port", type=_port, default=8000, help="port (default 8000)")
@@ -225,6 +248,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--live", choices=["sequential", "holistic", "none"], default="sequential",
                    help="live solver where the table cannot be trusted (default sequential; "
                    "none: plain interpolation, out-of-domain is a 422)")
+    s.add_argument("--token-file", default=None, metavar="FILE",
+                   help="require 'Authorization: Bearer <token>' on /v1/* and /metrics, the "
+                   "token being this file's content (at least 16 characters; /healthz and "
+                   "/readyz stay open). Without it the token comes from the environment "
+                   "variable LUTSERVE_TOKEN, if set")
+    s.add_argument("--insecure", action="store_true",
+                   help="allow a non-loopback --host without a token (anyone who reaches "
+                   "the port can query)")
     s.add_argument("--log-level", default="warning",
                    choices=["critical", "error", "warning", "info", "debug"])
     s.set_defaults(func=_cmd_serve)
