@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
+import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -25,6 +27,7 @@ from lutgen import InputError, __version__
 from ._middleware import BearerAuth, BodyLimit
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._policy import LiveMode, Policy, _check_live
+from ._reload import ServedTable, install_sighup, remove_sighup
 from ._routes import build_router
 
 __all__ = ["MAX_BATCH", "MAX_BODY_BYTES", "app_from_env", "create_app", "read_token"]
@@ -53,7 +56,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     token : str, optional
         With a token, ``/v1/*`` and ``/metrics`` answer only requests with
         ``Authorization: Bearer <token>`` (401 otherwise); ``/healthz`` and
-        ``/readyz`` stay open.
+        ``/readyz`` stay open; ``POST /v1/admin/reload`` exists.
 
     Raises
     ------
@@ -75,17 +78,24 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        t0 = time.perf_counter()
         if policy is not None:
             app.state.policy = policy
         else:
             assert table is not None
             app.state.policy = Policy.open(table, live=live)
+        served = ServedTable(path=str(app.state.policy.table.path), live=app.state.policy.live)
+        served.loaded(app.state.policy, time.perf_counter() - t0)
+        app.state.served = served
+        hup = install_sighup(app)  # SIGHUP re-opens the table (lutserve._reload)
         # Everything alive now (modules, the table) lives as long as the
         # server: moved out of the collector's view, a full collection no
         # longer walks it, which cut the tail latency of batch requests.
         gc.collect()
         gc.freeze()
         yield
+        if hup:
+            remove_sighup()
         app.state.policy = None
 
     app = FastAPI(
@@ -105,7 +115,8 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": error_list(exc)})
 
-    app.include_router(build_router(max_batch=max_batch, max_body_bytes=max_body_bytes))
+    app.include_router(build_router(max_batch=max_batch, max_body_bytes=max_body_bytes,
+                                    admin=token is not None))
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
@@ -158,6 +169,9 @@ def app_from_env() -> FastAPI:
     """Factory for ``uvicorn --factory`` (several workers): the table and
     live mode come from ``LUTSERVE_TABLE`` and ``LUTSERVE_LIVE``, the token
     from the file ``LUTSERVE_TOKEN_FILE`` or else ``LUTSERVE_TOKEN``."""
+    # until the lifespan installs the reload handler, a SIGHUP must not kill
+    # a starting worker (its default action)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     live_env = os.environ.get("LUTSERVE_LIVE", "sequential")
     live: LiveMode = None if live_env == "none" else live_env  # type: ignore[assignment]
     return create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env())

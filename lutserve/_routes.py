@@ -7,6 +7,8 @@ would break the JSON encoder and turn the 422 into a 500).
 
 from __future__ import annotations
 
+import os
+import signal
 from functools import partial
 from typing import Annotated, Any
 
@@ -28,6 +30,7 @@ from ._models import (
 )
 from ._npy import NPY, NpyError, decode_batch, encode_plans
 from ._policy import Policy
+from ._reload import reload_table, supervised
 
 __all__ = ["build_router"]
 
@@ -77,7 +80,7 @@ async def _ready(request: Request) -> Policy:
     return pol
 
 
-def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
+def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) -> APIRouter:
     """The endpoints; the limits only go into their documentation (the
     handlers read them from ``app.state``)."""
     router = APIRouter()
@@ -90,12 +93,34 @@ def build_router(*, max_batch: int, max_body_bytes: int) -> APIRouter:
     async def healthz() -> dict[str, str]:
         return {"status": "ok"}
 
-    @router.get("/readyz", summary="200 once the table is loaded, 503 before",
-                responses=not_loaded)
+    @router.get("/readyz", summary="200 once the table is loaded (and its kernels warm), 503 "
+                "before; the table's hash and how its reloads went", responses=not_loaded)
     async def readyz(request: Request) -> JSONResponse:
         if _policy(request) is None:
             return JSONResponse(status_code=503, content={"status": "loading"})
-        return JSONResponse(content={"status": "ready"})
+        return JSONResponse(content={"status": "ready", **request.app.state.served.detail()})
+
+    if admin:
+        @router.post("/v1/admin/reload", summary="re-open the table at the served path (as "
+                     "SIGHUP does); needs the bearer token",
+                     responses={202: {"description": "several workers: the reload was "
+                                      "signalled to all of them; each one's /readyz shows "
+                                      "its result"},
+                                409: {"description": "the new table failed to open: the old "
+                                      "one is still served (the message says why)"}})
+        async def admin_reload(request: Request) -> JSONResponse:
+            if supervised():
+                os.kill(os.getppid(), signal.SIGHUP)  # the supervisor signals every worker
+                return JSONResponse(status_code=202, content={
+                    "status": "signalled", "detail": "every worker re-opens the table; "
+                    "/readyz shows each one's table_hash and reloads"})
+            r = await reload_table(request.app)
+            if not r["ok"]:
+                return JSONResponse(status_code=409, content={
+                    "detail": f"reload failed, still serving table {r['table_hash']}: "
+                    f"{r['error']}"})
+            return JSONResponse(content={"status": "reloaded", "table_hash": r["table_hash"],
+                                         "seconds": r["seconds"]})
 
     @router.get("/v1/table", summary="parameters, grid, schema version, provenance, live mode",
                 responses=not_loaded)

@@ -9,6 +9,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from lutgen.cli import positive_int as _positive_int
 from lutgen.cli import run
@@ -78,13 +79,38 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         uvicorn.run(create_app(args.table, live=live, token=token), host=args.host,
                     port=args.port, log_level=args.log_level)
     else:
-        os.environ["LUTSERVE_TABLE"] = str(Path(args.table).resolve())
+        # absolute, not resolved: a symlink at the path is what a reload re-reads
+        os.environ["LUTSERVE_TABLE"] = str(Path(args.table).absolute())
         os.environ["LUTSERVE_LIVE"] = args.live
         if args.token_file:  # each worker reads the file: the token stays out of the env
             os.environ["LUTSERVE_TOKEN_FILE"] = str(Path(args.token_file).resolve())
-        uvicorn.run("lutserve._app:app_from_env", factory=True, host=args.host,
-                    port=args.port, workers=args.workers, log_level=args.log_level)
+        os.environ["LUTSERVE_SUPERVISED"] = "1"
+        _run_workers(uvicorn.Config("lutserve._app:app_from_env", factory=True, host=args.host,
+                                    port=args.port, workers=args.workers,
+                                    log_level=args.log_level))
     return 0
+
+
+def _run_workers(config: Any) -> None:
+    """uvicorn's worker supervisor, but SIGHUP goes to every worker, which
+    re-opens the table in place (lutserve._reload): uvicorn's own SIGHUP
+    replaces the workers, and a worker that fails to open a broken table
+    would stop the supervisor."""
+    import signal
+
+    from uvicorn.supervisors import Multiprocess
+
+    class Supervisor(Multiprocess):
+        def handle_hup(self) -> None:
+            for p in self.processes:
+                if p.pid is not None and p.exitcode is None:
+                    os.kill(p.pid, signal.SIGHUP)
+
+    sock = config.bind_socket()
+    try:
+        Supervisor(config, sockets=[sock]).run()
+    except KeyboardInterrupt:
+        pass
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
