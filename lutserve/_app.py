@@ -24,6 +24,7 @@ from fastapi.responses import JSONResponse
 
 from lutgen import InputError, __version__
 
+from ._metrics import Metrics, Observe, access_logger
 from ._middleware import BearerAuth, BodyLimit
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._policy import LiveMode, Policy, _check_live
@@ -38,7 +39,8 @@ MAX_BODY_BYTES = 8 * 1024 * 1024
 
 def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential",
                policy: Policy | None = None, max_batch: int = MAX_BATCH,
-               max_body_bytes: int = MAX_BODY_BYTES, token: str | None = None) -> FastAPI:
+               max_body_bytes: int = MAX_BODY_BYTES, token: str | None = None,
+               access_log: bool = False) -> FastAPI:
     """Build the HTTP app over a table (opened in the lifespan) or a policy.
 
     Parameters
@@ -57,6 +59,9 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         With a token, ``/v1/*`` and ``/metrics`` answer only requests with
         ``Authorization: Bearer <token>`` (401 otherwise); ``/healthz`` and
         ``/readyz`` stay open; ``POST /v1/admin/reload`` exists.
+    access_log : bool
+        One JSON line per request on stdout (request id, method, path,
+        status, duration, client).
 
     Raises
     ------
@@ -87,6 +92,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         served = ServedTable(path=str(app.state.policy.table.path), live=app.state.policy.live)
         served.loaded(app.state.policy, time.perf_counter() - t0)
         app.state.served = served
+        metrics.loaded(served.table_hash, served.load_seconds, served.loaded_at)
         hup = install_sighup(app)  # SIGHUP re-opens the table (lutserve._reload)
         # Everything alive now (modules, the table) lives as long as the
         # server: moved out of the collector's view, a full collection no
@@ -110,6 +116,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     )
     app.state.policy = None
     app.state.max_batch = max_batch
+    app.state.metrics = metrics = Metrics()
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -132,8 +139,10 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
 
     app.openapi = openapi  # type: ignore[method-assign]
     app.add_middleware(BodyLimit, limit=max_body_bytes)
-    if token is not None:  # added last: the outermost, before a body is read
+    if token is not None:  # outside the body limit: before a body is read
         app.add_middleware(BearerAuth, token=token)
+    # the outermost: every response gets its id and is counted, 401s too
+    app.add_middleware(Observe, metrics=metrics, log=access_logger() if access_log else None)
     return app
 
 
@@ -174,7 +183,8 @@ def app_from_env() -> FastAPI:
     signal.signal(signal.SIGHUP, signal.SIG_IGN)
     live_env = os.environ.get("LUTSERVE_LIVE", "sequential")
     live: LiveMode = None if live_env == "none" else live_env  # type: ignore[assignment]
-    return create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env())
+    return create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env(),
+                      access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1")
 
 
 def token_from_env() -> str | None:

@@ -19,6 +19,7 @@ from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, ValidationError
 from starlette.concurrency import run_in_threadpool
 
+from ._metrics import CONTENT_TYPE_LATEST
 from ._models import (
     BatchRequest,
     BatchResponse,
@@ -100,6 +101,13 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) ->
             return JSONResponse(status_code=503, content={"status": "loading"})
         return JSONResponse(content={"status": "ready", **request.app.state.served.detail()})
 
+    @router.get("/metrics", summary="Prometheus metrics (text format): requests, latency, "
+                "plans by source and reason, the served table, reloads",
+                response_class=Response,
+                responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
+    async def metrics(request: Request) -> Response:
+        return Response(request.app.state.metrics.render(), media_type=CONTENT_TYPE_LATEST)
+
     if admin:
         @router.post("/v1/admin/reload", summary="re-open the table at the served path (as "
                      "SIGHUP does); needs the bearer token",
@@ -157,6 +165,7 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) ->
                                  ydot=req.ydot, stance=req.stance or "right", v_d=req.v_d)
         except ValueError as exc:
             return _unprocessable(str(exc))
+        request.app.state.metrics.plan(plan.source, plan.reason)
         return _json(plan._asdict())
 
     @router.post("/v1/query/batch", response_model=BatchResponse | BatchResponse3D,
@@ -227,6 +236,7 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) ->
             plans = await run_in_threadpool(partial(pol.query_batch, states, t_el, **kwargs))
         except ValueError as exc:
             return _unprocessable(str(exc))
+        request.app.state.metrics.plan_codes(plans.reason_code)
         fields = ("T_s0", "T_s1", "p_x", "p_y") if pol.is_3d else ("T_s0", "T_s1", "p")
         if binary_out:
             return Response(encode_plans(plans, fields), media_type=NPY)

@@ -6,7 +6,9 @@ import argparse
 import ipaddress
 import json
 import os
+import shutil
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -76,18 +78,32 @@ def _cmd_serve(args: argparse.Namespace) -> int:
           f"workers: {args.workers}, {'bearer token required' if token else 'no token'}); "
           "API docs at /docs; Ctrl-C stops", flush=True)
     if args.workers == 1:
-        uvicorn.run(create_app(args.table, live=live, token=token), host=args.host,
-                    port=args.port, log_level=args.log_level)
+        uvicorn.run(create_app(args.table, live=live, token=token, access_log=args.access_log),
+                    host=args.host, port=args.port, log_level=args.log_level,
+                    access_log=not args.access_log)
     else:
+        if args.access_log:
+            os.environ["LUTSERVE_ACCESS_LOG"] = "1"
+        # the workers' metrics in files that /metrics sums, whichever worker
+        # answers: a fresh folder per run (old files would add old counts)
+        own_dir = None
+        if not os.environ.get("PROMETHEUS_MULTIPROC_DIR"):
+            own_dir = tempfile.mkdtemp(prefix="lutserve-metrics-")
+            os.environ["PROMETHEUS_MULTIPROC_DIR"] = own_dir
         # absolute, not resolved: a symlink at the path is what a reload re-reads
         os.environ["LUTSERVE_TABLE"] = str(Path(args.table).absolute())
         os.environ["LUTSERVE_LIVE"] = args.live
         if args.token_file:  # each worker reads the file: the token stays out of the env
             os.environ["LUTSERVE_TOKEN_FILE"] = str(Path(args.token_file).resolve())
         os.environ["LUTSERVE_SUPERVISED"] = "1"
-        _run_workers(uvicorn.Config("lutserve._app:app_from_env", factory=True, host=args.host,
-                                    port=args.port, workers=args.workers,
-                                    log_level=args.log_level))
+        try:
+            _run_workers(uvicorn.Config("lutserve._app:app_from_env", factory=True,
+                                        host=args.host, port=args.port, workers=args.workers,
+                                        log_level=args.log_level,
+                                        access_log=not args.access_log))
+        finally:
+            if own_dir is not None:
+                shutil.rmtree(own_dir, ignore_errors=True)
     return 0
 
 
@@ -282,6 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--insecure", action="store_true",
                    help="allow a non-loopback --host without a token (anyone who reaches "
                    "the port can query)")
+    s.add_argument("--access-log", action="store_true",
+                   help="one JSON line per request on stdout (request id, method, path, "
+                   "status, duration_ms, client)")
     s.add_argument("--log-level", default="warning",
                    choices=["critical", "error", "warning", "info", "debug"])
     s.set_defaults(func=_cmd_serve)
