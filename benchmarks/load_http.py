@@ -5,9 +5,10 @@ Run: python benchmarks/load_http.py [TABLE] [--duration 10] [--connections 16]
 Starts `lutserve serve TABLE` (one worker) on a free loopback port, checks
 each request body once, then drives it with wrk (Debian package `wrk`;
 `apt-get install wrk`) for: single queries answered from the table, single
-queries on the live path, and batches of 10,000 states; then the single
-table-answer load again against a second server started with --token-file,
-every request carrying the bearer token. Prints requests/s,
+queries on the live path, and batches of 10,000 states (that server with
+--no-metrics and no token); then the single table-answer load again against
+a second server with metrics (the default) and --token-file, every request
+carrying the bearer token. Prints requests/s,
 p50/p99 latency and errors. Every load is bounded in time and stops by
 itself; traffic only goes to 127.0.0.1. The answers are checked first
 against an independent reference: the batch's table rows against scipy's
@@ -160,7 +161,8 @@ def main() -> None:
                                                         "xdot": live_state[1]}),
         "batch of 10,000 states": ("/v1/query/batch", {"states": batch.tolist()}),
     }
-    server, base = _start(args.table)
+    # today's configuration first: no metrics, no token
+    server, base = _start(args.table, "--no-metrics")
     results = {}
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -189,14 +191,15 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=20)
-    # the same single-query load against a server that requires a bearer token
+    # the same single-query load against a server that counts every request
+    # and plan for /metrics and requires a bearer token
     token = secrets.token_urlsafe(32)
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "token").write_text(token)
         server, base = _start(args.table, "--token-file", str(Path(tmp) / "token"))
         try:
             path, body = bodies["single, table answer"]
-            results["single, table answer, token"] = _wrk(
+            results["single, table answer, metrics + token"] = _wrk(
                 base + path, json.dumps(body), args.duration, args.connections, Path(tmp), token)
         finally:
             server.terminate()
@@ -212,9 +215,9 @@ def main() -> None:
     for name, r in results.items():
         print(f"{name:32s} {r['rps']:9.0f} {r['p50_ms']:8.2f} {r['p99_ms']:8.2f} "
               f"{r['requests']:9d} {r['errors']:7d}")
-    a, b = results["single, table answer"], results["single, table answer, token"]
-    print(f"with a bearer token (--token-file): {b['rps'] / a['rps']:.0%} of the single-query "
-          "rate without (goal >= 90%)")
+    a, b = results["single, table answer"], results["single, table answer, metrics + token"]
+    print(f"with /metrics and a bearer token (--token-file): {b['rps'] / a['rps']:.0%} of the "
+          "single-query rate without (--no-metrics, no token; goal >= 90%)")
     print(f"one batch of 100,000 uniform states, end to end (encode, POST, decode; best of 5): "
           f"JSON {big['json_ms']:.1f} ms, binary .npy {big['npy_ms']:.1f} ms "
           f"({big['json_ms'] / big['npy_ms']:.1f}x), the same answers")

@@ -40,7 +40,7 @@ MAX_BODY_BYTES = 8 * 1024 * 1024
 def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential",
                policy: Policy | None = None, max_batch: int = MAX_BATCH,
                max_body_bytes: int = MAX_BODY_BYTES, token: str | None = None,
-               access_log: bool = False) -> FastAPI:
+               access_log: bool = False, metrics: bool = True) -> FastAPI:
     """Build the HTTP app over a table (opened in the lifespan) or a policy.
 
     Parameters
@@ -62,6 +62,9 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     access_log : bool
         One JSON line per request on stdout (request id, method, path,
         status, duration, client).
+    metrics : bool
+        Serve ``/metrics`` and count requests and plans (default); False:
+        no ``/metrics`` (404) and no counting.
 
     Raises
     ------
@@ -92,7 +95,8 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         served = ServedTable(path=str(app.state.policy.table.path), live=app.state.policy.live)
         served.loaded(app.state.policy, time.perf_counter() - t0)
         app.state.served = served
-        metrics.loaded(served.table_hash, served.load_seconds, served.loaded_at)
+        if registry is not None:
+            registry.loaded(served.table_hash, served.load_seconds, served.loaded_at)
         hup = install_sighup(app)  # SIGHUP re-opens the table (lutserve._reload)
         # Everything alive now (modules, the table) lives as long as the
         # server: moved out of the collector's view, a full collection no
@@ -116,14 +120,14 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     )
     app.state.policy = None
     app.state.max_batch = max_batch
-    app.state.metrics = metrics = Metrics()
+    app.state.metrics = registry = Metrics() if metrics else None
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": error_list(exc)})
 
     app.include_router(build_router(max_batch=max_batch, max_body_bytes=max_body_bytes,
-                                    admin=token is not None))
+                                    admin=token is not None, metrics=metrics))
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
@@ -142,7 +146,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     if token is not None:  # outside the body limit: before a body is read
         app.add_middleware(BearerAuth, token=token)
     # the outermost: every response gets its id and is counted, 401s too
-    app.add_middleware(Observe, metrics=metrics, log=access_logger() if access_log else None)
+    app.add_middleware(Observe, metrics=registry, log=access_logger() if access_log else None)
     return app
 
 
@@ -184,7 +188,8 @@ def app_from_env() -> FastAPI:
     live_env = os.environ.get("LUTSERVE_LIVE", "sequential")
     live: LiveMode = None if live_env == "none" else live_env  # type: ignore[assignment]
     return create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env(),
-                      access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1")
+                      access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1",
+                      metrics=os.environ.get("LUTSERVE_METRICS", "1") == "1")
 
 
 def token_from_env() -> str | None:

@@ -139,7 +139,8 @@ class Observe:
     the request and latency metrics, and with ``log`` one JSON line per
     request."""
 
-    def __init__(self, app: Any, metrics: Metrics, log: logging.Logger | None = None) -> None:
+    def __init__(self, app: Any, metrics: Metrics | None,
+                 log: logging.Logger | None = None) -> None:
         self.app = app
         self.metrics = metrics
         self.log = log
@@ -171,8 +172,9 @@ class Observe:
             await self.app(scope, receive, send_with_id)
         finally:
             seconds = time.perf_counter() - t0
-            path = scope["path"] if scope["path"] in PATHS else "other"
-            self.metrics.request(scope["method"], path, status, seconds)
+            if self.metrics is not None:
+                path = scope["path"] if scope["path"] in PATHS else "other"
+                self.metrics.request(scope["method"], path, status, seconds)
             if self.log is not None:
                 client = scope.get("client")
                 self.log.info(orjson.dumps({

@@ -81,7 +81,8 @@ async def _ready(request: Request) -> Policy:
     return pol
 
 
-def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) -> APIRouter:
+def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
+                 metrics: bool = True) -> APIRouter:
     """The endpoints; the limits only go into their documentation (the
     handlers read them from ``app.state``)."""
     router = APIRouter()
@@ -101,12 +102,13 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) ->
             return JSONResponse(status_code=503, content={"status": "loading"})
         return JSONResponse(content={"status": "ready", **request.app.state.served.detail()})
 
-    @router.get("/metrics", summary="Prometheus metrics (text format): requests, latency, "
-                "plans by source and reason, the served table, reloads",
-                response_class=Response,
-                responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
-    async def metrics(request: Request) -> Response:
-        return Response(request.app.state.metrics.render(), media_type=CONTENT_TYPE_LATEST)
+    if metrics:
+        @router.get("/metrics", summary="Prometheus metrics (text format): requests, latency, "
+                    "plans by source and reason, the served table, reloads",
+                    response_class=Response,
+                    responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
+        async def metrics_page(request: Request) -> Response:
+            return Response(request.app.state.metrics.render(), media_type=CONTENT_TYPE_LATEST)
 
     if admin:
         @router.post("/v1/admin/reload", summary="re-open the table at the served path (as "
@@ -165,7 +167,9 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) ->
                                  ydot=req.ydot, stance=req.stance or "right", v_d=req.v_d)
         except ValueError as exc:
             return _unprocessable(str(exc))
-        request.app.state.metrics.plan(plan.source, plan.reason)
+        m = request.app.state.metrics
+        if m is not None:
+            m.plan(plan.source, plan.reason)
         return _json(plan._asdict())
 
     @router.post("/v1/query/batch", response_model=BatchResponse | BatchResponse3D,
@@ -236,7 +240,9 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False) ->
             plans = await run_in_threadpool(partial(pol.query_batch, states, t_el, **kwargs))
         except ValueError as exc:
             return _unprocessable(str(exc))
-        request.app.state.metrics.plan_codes(plans.reason_code)
+        m = request.app.state.metrics
+        if m is not None:
+            m.plan_codes(plans.reason_code)
         fields = ("T_s0", "T_s1", "p_x", "p_y") if pol.is_3d else ("T_s0", "T_s1", "p")
         if binary_out:
             return Response(encode_plans(plans, fields), media_type=NPY)

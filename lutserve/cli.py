@@ -78,12 +78,14 @@ def _cmd_serve(args: argparse.Namespace) -> int:
           f"workers: {args.workers}, {'bearer token required' if token else 'no token'}); "
           "API docs at /docs; Ctrl-C stops", flush=True)
     if args.workers == 1:
-        uvicorn.run(create_app(args.table, live=live, token=token, access_log=args.access_log),
+        uvicorn.run(create_app(args.table, live=live, token=token, access_log=args.access_log,
+                               metrics=not args.no_metrics),
                     host=args.host, port=args.port, log_level=args.log_level,
                     access_log=not args.access_log)
     else:
         if args.access_log:
             os.environ["LUTSERVE_ACCESS_LOG"] = "1"
+        os.environ["LUTSERVE_METRICS"] = "0" if args.no_metrics else "1"
         # the workers' metrics in files that /metrics sums, whichever worker
         # answers: a fresh folder per run (old files would add old counts)
         own_dir = None
@@ -301,6 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--access-log", action="store_true",
                    help="one JSON line per request on stdout (request id, method, path, "
                    "status, duration_ms, client)")
+    s.add_argument("--no-metrics", action="store_true",
+                   help="no /metrics and no counting (by default /metrics serves the "
+                   "Prometheus text format)")
     s.add_argument("--log-level", default="warning",
                    choices=["critical", "error", "warning", "info", "debug"])
     s.set_defaults(func=_cmd_serve)

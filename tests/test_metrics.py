@@ -173,3 +173,10 @@ def test_access_log_takes_no_value(paper_small_table, argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["serve", str(paper_small_table), *argv])
     assert exc.value.code == 2
+
+
+def test_metrics_can_be_turned_off(paper_small_table):
+    with serving(create_app(paper_small_table, metrics=False)) as url:
+        assert httpx.get(f"{url}/metrics").status_code == 404
+        assert httpx.post(f"{url}/v1/query", json={"x": 0.0, "xdot": 0.2}).status_code == 200
+        assert "x-request-id" in httpx.get(f"{url}/healthz").headers
