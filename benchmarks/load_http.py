@@ -6,9 +6,10 @@ Starts `lutserve serve TABLE` (one worker) on a free loopback port, checks
 each request body once, then drives it with wrk (Debian package `wrk`;
 `apt-get install wrk`) for: single queries answered from the table, single
 queries on the live path, and batches of 10,000 states (that server with
---no-metrics and no token); then the single table-answer load again against
-a second server with metrics (the default) and --token-file, every request
-carrying the bearer token. Prints requests/s,
+--no-metrics and no token); then single table answers against two servers
+side by side, one plain and one with metrics (the default) and
+--token-file (every request carrying the bearer token), in alternating
+short rounds. Prints requests/s,
 p50/p99 latency and errors. Every load is bounded in time and stops by
 itself; traffic only goes to 127.0.0.1. The answers are checked first
 against an independent reference: the batch's table rows against scipy's
@@ -23,18 +24,24 @@ import os
 import re
 import secrets
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 import urllib.request
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
+from lutgen import generate, parse_config
 from lutserve import Policy
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _free_port() -> int:
@@ -136,12 +143,123 @@ def _start(table: str, *extra: str) -> tuple[subprocess.Popen[bytes], str]:
         time.sleep(0.2)
 
 
+def _reloads(table: str, other: str, n: int, connections: int, tmp: Path,
+             body: dict[str, float]) -> dict[str, Any]:
+    """``n`` SIGHUP reloads under wrk load, the served symlink swapped
+    between two tables each time: wrk's errors and each reload's latency
+    (SIGHUP to /readyz reporting the new hash)."""
+    link = tmp / "served.zarr"
+    targets = [Path(table).resolve(), Path(other).resolve()]
+    link.symlink_to(targets[0])
+    hashes = [Policy.open(t, warm=False).table.attrs["table_hash"] for t in targets]
+    server, base = _start(str(link))
+    script = tmp / "post.lua"
+    (tmp / "body.json").write_text(json.dumps(body))
+    script.write_text('wrk.method = "POST"\nwrk.headers["Content-Type"] = "application/json"\n'
+                      f'local f = io.open("{tmp / "body.json"}", "r")\n'
+                      'wrk.body = f:read("*a")\nf:close()\n')
+    seconds = 3 + 2 * n
+    wrk = subprocess.Popen(["wrk", "-t1", f"-c{connections}", f"-d{seconds}s", "-s", str(script),
+                            base + "/v1/query"], stdout=subprocess.PIPE, text=True)
+    latencies = []
+    try:
+        time.sleep(1.0)
+        for k in range(n):
+            new = (k + 1) % 2
+            tmp_link = tmp / "served.new"
+            tmp_link.symlink_to(targets[new])
+            os.replace(tmp_link, link)
+            t0 = time.perf_counter()
+            server.send_signal(signal.SIGHUP)
+            while True:
+                with urllib.request.urlopen(f"{base}/readyz", timeout=5) as r:
+                    if json.loads(r.read())["table_hash"] == hashes[new]:
+                        break
+                time.sleep(0.005)
+            latencies.append(time.perf_counter() - t0)
+            time.sleep(0.8)
+        out = wrk.communicate(timeout=seconds + 60)[0]
+    finally:
+        server.terminate()
+        server.wait(timeout=20)
+    non2xx = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
+    sock = re.search(r"Socket errors: connect (\d+), read (\d+), write (\d+), timeout (\d+)",
+                     out)
+    total = int(re.search(r"(\d+) requests in", out).group(1))  # type: ignore[union-attr]
+    errors = (int(non2xx.group(1)) if non2xx else 0) + (
+        sum(int(g) for g in sock.groups()) if sock else 0)
+    return {"latencies": latencies, "requests": total, "errors": errors}
+
+
+def _in_process(pol: Policy, body: dict[str, float], n: int, rounds: int) -> dict[str, float]:
+    """Microseconds of server work per single query: the ASGI app called
+    directly (no sockets, no HTTP parsing, no client), plain and with
+    metrics and a token, in alternating rounds; the best round of each."""
+    import asyncio
+
+    from lutserve import create_app
+
+    token = secrets.token_urlsafe(32)
+    apps = {"plain": (create_app(policy=pol, metrics=False), []),
+            "metrics + token": (create_app(policy=pol, token=token),
+                                [(b"authorization", f"Bearer {token}".encode())])}
+    payload = json.dumps(body).encode()
+
+    async def call(app: Any, extra: list[tuple[bytes, bytes]]) -> int:
+        scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1",
+                 "method": "POST", "scheme": "http", "path": "/v1/query",
+                 "raw_path": b"/v1/query", "query_string": b"", "root_path": "",
+                 "headers": [(b"host", b"bench"), (b"content-type", b"application/json"),
+                             (b"content-length", str(len(payload)).encode()), *extra],
+                 "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 80), "state": {}}
+        sent = False
+        status = 0
+
+        async def receive() -> dict[str, Any]:
+            nonlocal sent
+            if not sent:
+                sent = True
+                return {"type": "http.request", "body": payload, "more_body": False}
+            await asyncio.sleep(3600)
+            return {"type": "http.disconnect"}
+
+        async def send(message: dict[str, Any]) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = message["status"]
+
+        await app(scope, receive, send)
+        return status
+
+    async def run() -> dict[str, float]:
+        best = {k: float("inf") for k in apps}
+        for app, _ in apps.values():
+            await app.router.lifespan_context(app).__aenter__()
+        for _ in range(rounds):
+            for name, (app, extra) in apps.items():
+                for _ in range(100):
+                    assert await call(app, extra) == 200
+                t0 = time.perf_counter()
+                for _ in range(n):
+                    await call(app, extra)
+                best[name] = min(best[name], (time.perf_counter() - t0) / n * 1e6)
+        return best
+
+    return asyncio.run(run())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("table", nargs="?", default="tables/paper.zarr")
     ap.add_argument("--duration", type=int, default=10, help="seconds per load (default 10)")
     ap.add_argument("--connections", type=int, default=16)
+    ap.add_argument("--ab-rounds", type=int, default=6,
+                    help="alternating rounds of the metrics + token comparison (default 6)")
+    ap.add_argument("--ab-seconds", type=int, default=3, help="seconds per round (default 3)")
+    ap.add_argument("--reload-other", default=None, metavar="TABLE2",
+                    help="the table swapped in and out by the reload test (default: "
+                    "tables/paper.toml rebuilt with L_max = 0.45 m into a temporary folder)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if shutil.which("wrk") is None:
@@ -161,7 +279,6 @@ def main() -> None:
                                                         "xdot": live_state[1]}),
         "batch of 10,000 states": ("/v1/query/batch", {"states": batch.tolist()}),
     }
-    # today's configuration first: no metrics, no token
     server, base = _start(args.table, "--no-metrics")
     results = {}
     try:
@@ -191,19 +308,40 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=20)
-    # the same single-query load against a server that counts every request
-    # and plan for /metrics and requires a bearer token
+    # the cost of metrics and a token: a plain server (today's configuration)
+    # and one that counts every request and plan for /metrics and checks a
+    # bearer token, loaded in turn, short rounds alternating, so that the
+    # machine's drift hits both alike; the ratio of the medians
     token = secrets.token_urlsafe(32)
+    path, body = bodies["single, table answer"]
+    ab: dict[str, list[float]] = {"plain": [], "metrics + token": []}
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "token").write_text(token)
-        server, base = _start(args.table, "--token-file", str(Path(tmp) / "token"))
+        plain, plain_url = _start(args.table, "--no-metrics")
+        guarded, guarded_url = _start(args.table, "--token-file", str(Path(tmp) / "token"))
         try:
-            path, body = bodies["single, table answer"]
-            results["single, table answer, metrics + token"] = _wrk(
-                base + path, json.dumps(body), args.duration, args.connections, Path(tmp), token)
+            for _ in range(args.ab_rounds):
+                for name, url, tok in (("plain", plain_url, None),
+                                       ("metrics + token", guarded_url, token)):
+                    r = _wrk(url + path, json.dumps(body), args.ab_seconds, args.connections,
+                             Path(tmp), tok)
+                    assert r["errors"] == 0, (name, r)
+                    ab[name].append(r["rps"])
         finally:
-            server.terminate()
-            server.wait(timeout=20)
+            for srv in (plain, guarded):
+                srv.terminate()
+                srv.wait(timeout=20)
+
+    inproc = _in_process(pol, bodies["single, table answer"][1], 2000, 8)
+    with tempfile.TemporaryDirectory() as tmp:
+        other = args.reload_other
+        if other is None:  # the table rebuilt for another robot: L_max 0.45 m
+            other = str(Path(tmp) / "rebuilt.zarr")
+            raw = tomllib.loads(Path(ROOT / "tables/paper.toml").read_text())
+            raw["params"]["L_max"] = 0.45
+            generate(parse_config(raw), other, progress=False)
+        reload_stats = _reloads(args.table, other, 10, args.connections, Path(tmp),
+                                bodies["single, table answer"][1])
 
     if args.json:
         print(json.dumps(results, indent=2))
@@ -215,9 +353,23 @@ def main() -> None:
     for name, r in results.items():
         print(f"{name:32s} {r['rps']:9.0f} {r['p50_ms']:8.2f} {r['p99_ms']:8.2f} "
               f"{r['requests']:9d} {r['errors']:7d}")
-    a, b = results["single, table answer"], results["single, table answer, metrics + token"]
-    print(f"with /metrics and a bearer token (--token-file): {b['rps'] / a['rps']:.0%} of the "
-          "single-query rate without (--no-metrics, no token; goal >= 90%)")
+    med = {k: float(np.median(v)) for k, v in ab.items()}
+    rounds = [b / a for a, b in zip(ab["plain"], ab["metrics + token"], strict=True)]
+    print(f"single table answers, {args.ab_rounds} alternating rounds of {args.ab_seconds} s: "
+          f"plain (--no-metrics, no token) median {med['plain']:.0f} req/s, metrics + token "
+          f"median {med['metrics + token']:.0f} req/s: {med['metrics + token'] / med['plain']:.0%}"
+          f" (rounds {min(rounds):.0%} to {max(rounds):.0%}; goal >= 90%)")
+    print(f"server work per single query (the ASGI app called directly; best of 8 rounds of "
+          f"2000): plain {inproc['plain']:.1f} us, metrics + token "
+          f"{inproc['metrics + token']:.1f} us (+{inproc['metrics + token'] - inproc['plain']:.1f}"
+          f" us: {inproc['plain'] / inproc['metrics + token']:.0%} of the plain rate)")
+    if reload_stats is not None:
+        lat = np.array(reload_stats["latencies"]) * 1e3
+        print(f"10 reloads (SIGHUP, {args.table} <-> {args.reload_other or 'its rebuild'}) "
+              "under wrk load: "
+              f"{reload_stats['errors']} failed of {reload_stats['requests']} requests; "
+              f"SIGHUP to the new hash on /readyz: median {np.median(lat):.0f} ms, "
+              f"max {lat.max():.0f} ms")
     print(f"one batch of 100,000 uniform states, end to end (encode, POST, decode; best of 5): "
           f"JSON {big['json_ms']:.1f} ms, binary .npy {big['npy_ms']:.1f} ms "
           f"({big['json_ms'] / big['npy_ms']:.1f}x), the same answers")

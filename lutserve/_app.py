@@ -25,7 +25,7 @@ from fastapi.responses import JSONResponse
 from lutgen import InputError, __version__
 
 from ._metrics import Metrics, Observe, access_logger
-from ._middleware import BearerAuth, BodyLimit
+from ._middleware import BodyLimit
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._policy import LiveMode, Policy, _check_live
 from ._reload import ServedTable, install_sighup, remove_sighup
@@ -143,10 +143,10 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
 
     app.openapi = openapi  # type: ignore[method-assign]
     app.add_middleware(BodyLimit, limit=max_body_bytes)
-    if token is not None:  # outside the body limit: before a body is read
-        app.add_middleware(BearerAuth, token=token)
-    # the outermost: every response gets its id and is counted, 401s too
-    app.add_middleware(Observe, metrics=registry, log=access_logger() if access_log else None)
+    # the outermost: every response gets its id and is counted, 401s too,
+    # and the token is checked before a body is read
+    app.add_middleware(Observe, metrics=registry, log=access_logger() if access_log else None,
+                       token=token)
     return app
 
 

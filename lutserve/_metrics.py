@@ -11,12 +11,13 @@ sums them over the workers, whichever worker answers.
 
 from __future__ import annotations
 
+import hmac
+import itertools
 import logging
 import os
 import re
 import sys
 import time
-import uuid
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
 
@@ -34,7 +35,7 @@ from prometheus_client import (
 
 from ._interp import REASON_CODES, SOURCE_CODES
 
-__all__ = ["CONTENT_TYPE_LATEST", "Metrics", "Observe", "access_logger"]
+__all__ = ["CONTENT_TYPE_LATEST", "PROTECTED_PREFIXES", "Metrics", "Observe", "access_logger"]
 
 # Paths that get their own label; anything else (a 404 scan) is "other", so
 # that strangers cannot grow the label set.
@@ -133,17 +134,32 @@ def access_logger() -> logging.Logger:
     return log
 
 
+#: Paths that need the bearer token when one is configured; /healthz and
+#: /readyz stay open for the orchestrator's probes.
+PROTECTED_PREFIXES = ("/v1/", "/metrics")
+_UNAUTHORIZED = orjson.dumps({"detail": "missing or wrong bearer token: send 'Authorization: "
+                              "Bearer <token>' (the token of the server's --token-file)"})
+
+
 class Observe:
     """ASGI middleware, outermost: a request id on every response
-    (``X-Request-ID``: the client's if it is tame, a new one otherwise),
-    the request and latency metrics, and with ``log`` one JSON line per
-    request."""
+    (``X-Request-ID``: the client's if it is tame, else a new 32-digit hex
+    id); with ``token``, requests to :data:`PROTECTED_PREFIXES` need
+    ``Authorization: Bearer <token>``, else 401 (compared in constant time,
+    never logged or echoed); the request and latency metrics; and with
+    ``log`` one JSON line per request. One layer for all of it: each ASGI
+    layer costs every request."""
 
     def __init__(self, app: Any, metrics: Metrics | None,
-                 log: logging.Logger | None = None) -> None:
+                 log: logging.Logger | None = None, token: str | None = None) -> None:
         self.app = app
         self.metrics = metrics
         self.log = log
+        self._token = None if token is None else token.encode()
+        # ids unique per server run: a random prefix and a counter (a fifth
+        # of uuid4's cost on every request)
+        self._prefix = os.urandom(8).hex()
+        self._count = itertools.count()
 
     async def __call__(self, scope: MutableMapping[str, Any],
                        receive: Callable[[], Awaitable[MutableMapping[str, Any]]],
@@ -153,12 +169,14 @@ class Observe:
             return
         t0 = time.perf_counter()
         rid = b""
+        auth = b""
         for name, value in scope.get("headers", ()):
             if name == b"x-request-id":
                 rid = value
-                break
+            elif name == b"authorization":
+                auth = value
         if not _REQUEST_ID.match(rid):
-            rid = uuid.uuid4().hex.encode()
+            rid = f"{self._prefix}{next(self._count):016x}".encode()
         status = 500
 
         async def send_with_id(message: MutableMapping[str, Any]) -> None:
@@ -169,7 +187,15 @@ class Observe:
             await send(message)
 
         try:
-            await self.app(scope, receive, send_with_id)
+            if self._token is None or not scope["path"].startswith(PROTECTED_PREFIXES) or \
+                    self._authorized(auth):
+                await self.app(scope, receive, send_with_id)
+            else:
+                await send_with_id({"type": "http.response.start", "status": 401, "headers": [
+                    (b"content-type", b"application/json"),
+                    (b"www-authenticate", b'Bearer realm="lutserve"'),
+                    (b"content-length", str(len(_UNAUTHORIZED)).encode())]})
+                await send_with_id({"type": "http.response.body", "body": _UNAUTHORIZED})
         finally:
             seconds = time.perf_counter() - t0
             if self.metrics is not None:
@@ -183,3 +209,11 @@ class Observe:
                     "path": scope["path"], "status": status,
                     "duration_ms": round(seconds * 1e3, 3),
                     "client": client[0] if client else None}).decode())
+
+    def _authorized(self, header: bytes) -> bool:
+        assert self._token is not None
+        scheme, _, cred = header.partition(b" ")
+        # compare_digest's time depends on the lengths only, not on where
+        # the bytes differ
+        return scheme.lower() == b"bearer" and bool(cred.strip()) and \
+            hmac.compare_digest(cred.strip(), self._token)

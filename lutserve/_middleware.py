@@ -2,54 +2,11 @@
 
 from __future__ import annotations
 
-import hmac
 import json
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
 
-__all__ = ["PROTECTED_PREFIXES", "BearerAuth", "BodyLimit"]
-
-#: Paths that need the bearer token when one is configured; /healthz and
-#: /readyz stay open for the orchestrator's probes.
-PROTECTED_PREFIXES = ("/v1/", "/metrics")
-
-
-class BearerAuth:
-    """ASGI middleware: requests to :data:`PROTECTED_PREFIXES` need
-    ``Authorization: Bearer <token>``, else 401 (the token compared in
-    constant time, never logged or echoed)."""
-
-    def __init__(self, app: Any, token: str) -> None:
-        self.app = app
-        self._token = token.encode()
-
-    async def __call__(self, scope: MutableMapping[str, Any],
-                       receive: Callable[[], Awaitable[MutableMapping[str, Any]]],
-                       send: Callable[[MutableMapping[str, Any]], Awaitable[None]]) -> None:
-        if scope["type"] != "http" or not scope["path"].startswith(PROTECTED_PREFIXES):
-            await self.app(scope, receive, send)
-            return
-        given = b""
-        for name, value in scope.get("headers", ()):
-            if name == b"authorization":
-                scheme, _, cred = value.partition(b" ")
-                if scheme.lower() == b"bearer":
-                    given = cred.strip()
-                break
-        # compare_digest's time depends on the lengths only, not on where
-        # the bytes differ
-        if given and hmac.compare_digest(given, self._token):
-            await self.app(scope, receive, send)
-            return
-        payload = json.dumps({"detail": "missing or wrong bearer token: send "
-                              "'Authorization: Bearer <token>' (the token of the "
-                              "server's --token-file)"}).encode()
-        await send({"type": "http.response.start", "status": 401,
-                    "headers": [(b"content-type", b"application/json"),
-                                (b"www-authenticate", b'Bearer realm="lutserve"'),
-                                (b"content-length", str(len(payload)).encode())]})
-        await send({"type": "http.response.body", "body": payload})
-
+__all__ = ["BodyLimit"]
 
 class BodyLimit:
     """ASGI middleware: bodies over ``limit`` bytes get 413 before any parsing."""

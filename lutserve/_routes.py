@@ -102,36 +102,6 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
             return JSONResponse(status_code=503, content={"status": "loading"})
         return JSONResponse(content={"status": "ready", **request.app.state.served.detail()})
 
-    if metrics:
-        @router.get("/metrics", summary="Prometheus metrics (text format): requests, latency, "
-                    "plans by source and reason, the served table, reloads",
-                    response_class=Response,
-                    responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
-        async def metrics_page(request: Request) -> Response:
-            return Response(request.app.state.metrics.render(), media_type=CONTENT_TYPE_LATEST)
-
-    if admin:
-        @router.post("/v1/admin/reload", summary="re-open the table at the served path (as "
-                     "SIGHUP does); needs the bearer token",
-                     responses={202: {"description": "several workers: the reload was "
-                                      "signalled to all of them; each one's /readyz shows "
-                                      "its result"},
-                                409: {"description": "the new table failed to open: the old "
-                                      "one is still served (the message says why)"}})
-        async def admin_reload(request: Request) -> JSONResponse:
-            if supervised():
-                os.kill(os.getppid(), signal.SIGHUP)  # the supervisor signals every worker
-                return JSONResponse(status_code=202, content={
-                    "status": "signalled", "detail": "every worker re-opens the table; "
-                    "/readyz shows each one's table_hash and reloads"})
-            r = await reload_table(request.app)
-            if not r["ok"]:
-                return JSONResponse(status_code=409, content={
-                    "detail": f"reload failed, still serving table {r['table_hash']}: "
-                    f"{r['error']}"})
-            return JSONResponse(content={"status": "reloaded", "table_hash": r["table_hash"],
-                                         "seconds": r["seconds"]})
-
     @router.get("/v1/table", summary="parameters, grid, schema version, provenance, live mode",
                 responses=not_loaded)
     async def table_info(pol: Annotated[Policy, Depends(_ready)]) -> JSONResponse:
@@ -250,5 +220,36 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
         out["source"] = plans.source.tolist()
         out["reason"] = plans.reason.tolist()
         return _json(out)
+
+    # after the query routes: a query matches its route first
+    if metrics:
+        @router.get("/metrics", summary="Prometheus metrics (text format): requests, latency, "
+                    "plans by source and reason, the served table, reloads",
+                    response_class=Response,
+                    responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
+        async def metrics_page(request: Request) -> Response:
+            return Response(request.app.state.metrics.render(), media_type=CONTENT_TYPE_LATEST)
+
+    if admin:
+        @router.post("/v1/admin/reload", summary="re-open the table at the served path (as "
+                     "SIGHUP does); needs the bearer token",
+                     responses={202: {"description": "several workers: the reload was "
+                                      "signalled to all of them; each one's /readyz shows "
+                                      "its result"},
+                                409: {"description": "the new table failed to open: the old "
+                                      "one is still served (the message says why)"}})
+        async def admin_reload(request: Request) -> JSONResponse:
+            if supervised():
+                os.kill(os.getppid(), signal.SIGHUP)  # the supervisor signals every worker
+                return JSONResponse(status_code=202, content={
+                    "status": "signalled", "detail": "every worker re-opens the table; "
+                    "/readyz shows each one's table_hash and reloads"})
+            r = await reload_table(request.app)
+            if not r["ok"]:
+                return JSONResponse(status_code=409, content={
+                    "detail": f"reload failed, still serving table {r['table_hash']}: "
+                    f"{r['error']}"})
+            return JSONResponse(content={"status": "reloaded", "table_hash": r["table_hash"],
+                                         "seconds": r["seconds"]})
 
     return router
