@@ -268,3 +268,71 @@ def test_a_kill_while_the_root_metadata_is_rewritten_is_recovered(small_config, 
     for k in ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost"):
         assert np.asarray(ga[k][...]).tobytes() == np.asarray(gb[k][...]).tobytes(), k
     assert read_table(out).complete
+
+
+# A run killed (a real SIGKILL) at each phase of its life; the kill lands at
+# an exact point because the child patches the function there to kill itself.
+_KILL_AT = r"""
+import os, signal, sys
+from lutgen import _generate, _store, generate, load_config
+
+phase = sys.argv[3]
+
+def die():
+    os.kill(os.getpid(), signal.SIGKILL)
+
+def after(fn, when=lambda *a, **k: True):
+    def wrapped(*a, **k):
+        out = fn(*a, **k)
+        if when(*a, **k):
+            die()
+        return out
+    return wrapped
+
+def before(fn):
+    def wrapped(*a, **k):
+        die()
+        return fn(*a, **k)
+    return wrapped
+
+if phase == "store_created":
+    _generate.create_or_resume = after(_generate.create_or_resume)
+elif phase == "first_chunk":
+    _generate.write_tile = after(_generate.write_tile)
+elif phase == "all_chunks":
+    _generate.mark_complete = before(_generate.mark_complete)
+elif phase == "root_backed_up":
+    _store.os.replace = after(os.replace, lambda src, dst: str(dst).endswith(".incomplete"))
+elif phase == "marked_complete":
+    _store.zarr.consolidate_metadata = before(_store.zarr.consolidate_metadata)
+elif phase == "consolidated":
+    _store.zarr.consolidate_metadata = after(_store.zarr.consolidate_metadata)
+generate(load_config(sys.argv[1]), sys.argv[2], workers=1, progress=False)
+"""
+
+
+@pytest.mark.parametrize("phase", ["store_created", "first_chunk", "all_chunks",
+                                   "root_backed_up", "marked_complete", "consolidated"])
+def test_sigkill_at_every_phase_then_resume(phase, small_config, tmp_path, env):
+    cfg_path = small_config()
+    ref = tmp_path / "ref.zarr"
+    generate(load_config(cfg_path), ref, workers=1, progress=False)
+    out = tmp_path / "t.zarr"
+    r = subprocess.run([sys.executable, "-c", _KILL_AT, str(cfg_path), str(out), phase],
+                       env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    # a killed run never leaves a table that reads as whole unless it is
+    try:
+        t = read_table(out)
+    except TableError:
+        pass
+    else:
+        assert phase in ("marked_complete", "consolidated") and t.complete
+        _assert_bit_identical(_arrays(ref), _arrays(out))
+    r = subprocess.run([sys.executable, "-m", "lutgen.cli", "generate", str(cfg_path), "--out",
+                        str(out), "--workers", "1"], env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert read_table(out).complete
+    _assert_bit_identical(_arrays(ref), _arrays(out))
+    assert not (out / "zarr.json.incomplete").exists()
