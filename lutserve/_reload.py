@@ -14,6 +14,7 @@ import asyncio
 import logging
 import os
 import signal
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,6 +24,8 @@ from ._policy import LiveMode, Policy
 __all__ = ["ServedTable", "install_sighup", "reload_table"]
 
 log = logging.getLogger("lutserve")
+# The interpreter's thread switch interval while a reload runs [s].
+_RELOAD_SWITCH_INTERVAL = 0.0005
 
 
 @dataclass
@@ -78,8 +81,9 @@ async def reload_table(app: Any) -> dict[str, Any]:
     served: ServedTable = app.state.served
     async with served.lock:
         t0 = time.perf_counter()
+        old_policy: Policy | None = app.state.policy
         try:
-            new = await asyncio.to_thread(Policy.open, served.path, live=served.live)
+            new = await asyncio.to_thread(_open, served.path, served.live, old_policy)
         except Exception as exc:  # any failure keeps the old table
             served.reloads_failed += 1
             served.last_error = f"{type(exc).__name__}: {exc}"
@@ -102,6 +106,25 @@ async def reload_table(app: Any) -> dict[str, Any]:
         if metrics is not None:
             metrics.reloaded(True, served, old)
         return {"ok": True, "table_hash": served.table_hash, "seconds": seconds}
+
+
+def _open(path: str, live: LiveMode, old: Policy | None) -> Policy:
+    """The new policy, warm: its kernels are the old one's when the table has
+    the same axes (the same compiled specialisations, loaded already), so
+    the warm-up, a third of an idle reload, runs only for another layout."""
+    # zarr reads chunks on its own I/O thread: under load every hand-over
+    # between threads waits for the event loop to yield the interpreter, up
+    # to the switch interval (5 ms) each; shorter while the reload runs
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(min(interval, _RELOAD_SWITCH_INTERVAL))
+    try:
+        new = Policy.open(path, live=live, warm=False)
+        if old is None or (new.table.axis_names, new.table.face_flag is None) != \
+                (old.table.axis_names, old.table.face_flag is None):
+            new.warm()
+    finally:
+        sys.setswitchinterval(interval)
+    return new
 
 
 def install_sighup(app: Any) -> bool:
