@@ -27,6 +27,7 @@ from lutgen import InputError, __version__
 from ._metrics import Metrics, Observe, access_logger
 from ._middleware import BodyLimit
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
+from ._page import SimulateRequest, add_page
 from ._policy import LiveMode, Policy, _check_live
 from ._reload import ServedTable, install_sighup, remove_sighup
 from ._routes import build_router
@@ -117,6 +118,9 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         f"T_s0. Batches hold at most {max_batch} states; bodies at most {max_body_bytes} bytes.",
         version=__version__,
         lifespan=lifespan,
+        # served from local files by lutserve._page: they work offline
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.policy = None
     app.state.max_batch = max_batch
@@ -128,13 +132,14 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
 
     app.include_router(build_router(max_batch=max_batch, max_body_bytes=max_body_bytes,
                                     admin=token is not None, metrics=metrics))
+    add_page(app)
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
             spec = get_openapi(title=app.title, version=app.version, summary=app.summary,
                                description=app.description, routes=app.routes)
             schemas = spec.setdefault("components", {}).setdefault("schemas", {})
-            for model in (QueryRequest, BatchRequest):
+            for model in (QueryRequest, BatchRequest, SimulateRequest):
                 schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
                 schemas.update(schema.pop("$defs", {}))
                 schemas[model.__name__] = schema

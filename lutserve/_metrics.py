@@ -39,8 +39,8 @@ __all__ = ["CONTENT_TYPE_LATEST", "PROTECTED_PREFIXES", "Metrics", "Observe", "a
 
 # Paths that get their own label; anything else (a 404 scan) is "other", so
 # that strangers cannot grow the label set.
-PATHS = ("/healthz", "/readyz", "/metrics", "/v1/table", "/v1/query", "/v1/query/batch",
-         "/v1/admin/reload", "/docs", "/openapi.json")
+PATHS = ("/", "/healthz", "/readyz", "/metrics", "/v1/table", "/v1/query", "/v1/query/batch",
+         "/v1/simulate", "/v1/admin/reload", "/docs", "/redoc", "/openapi.json")
 _BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 10.0)
 # a client's X-Request-ID is kept when it is this tame, replaced otherwise
 _REQUEST_ID = re.compile(rb"^[A-Za-z0-9._:-]{1,128}$")

@@ -6,12 +6,19 @@ cd "$ROOT"
 PY="${PYTHON:-python3}"
 # tests/test_export.py builds the exported C library with the system
 # compiler, also with the address and UB sanitizers (Debian's gcc brings them)
-if ! command -v cc >/dev/null 2>&1; then
+# tests/test_page.py drives a real headless browser: Debian's chromium
+# through its chromedriver
+need=()
+command -v cc >/dev/null 2>&1 || need+=(gcc libc6-dev)
+command -v chromium >/dev/null 2>&1 || need+=(chromium)
+command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
+if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    echo "installing a C compiler (gcc) ..."
-    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gcc libc6-dev >/dev/null
+    echo "installing ${need[*]} (apt-get) ..."
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
   else
-    echo "warning: no C compiler 'cc': the export tests will be skipped (apt-get install gcc)" >&2
+    echo "warning: missing ${need[*]}: the tests that need them will be skipped" \
+         "(apt-get install ${need[*]})" >&2
   fi
 fi
 if [ ! -x .venv/bin/python ]; then

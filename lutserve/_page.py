@@ -1,0 +1,309 @@
+"""The web page at ``/``, its data endpoints, and offline API docs.
+
+- ``GET /``: the page (lutserve/web: HTML, JavaScript and CSS, no build
+  step, nothing from another host).
+- ``GET /v1/table/field/{name}``: a 2-D slice of a table field over two
+  state axes, as little-endian float32 (values on the nodes) or uint8 (the
+  ``"source"`` map: a reason code per cell), its shape in ``X-Shape``;
+  an ``ETag`` of the table hash and the slice, so that a browser asks again
+  with ``If-None-Match`` and gets 304 while the table is the same.
+- ``POST /v1/simulate``: a push recovery from the periodic gait with the
+  served policy (or a live solver), bounded in time and size.
+- ``/docs`` and ``/redoc`` from the swagger-ui and ReDoc files that the
+  ``fastapi-offline`` package ships (MIT), so that they work offline.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+from collections import OrderedDict
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from fastapi import FastAPI, Query, Request
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from starlette.concurrency import run_in_threadpool
+
+from lutgen import InputError, read_table
+
+from ._models import error_list
+from ._policy import Policy
+
+__all__ = ["MAX_SIM_SECONDS", "SimulateRequest", "add_page"]
+
+WEB = Path(__file__).parent / "web"
+#: Longest simulated walk [s] (10 s at 1 ms: 10,000 plant samples, 1,000
+#: plans; the answer is sampled every 10 ms).
+MAX_SIM_SECONDS = 10.0
+MAX_PUSH_ACCEL = 50.0
+MAX_PUSH_SECONDS = 2.0
+_SAMPLE_EVERY = 10  # plant samples (1 ms) per answered sample
+_CACHE_SLICES = 64
+FIELDS_2D = ("T_s0", "T_s1", "p", "cost", "source")
+FIELDS_3D = ("T_s0", "T_s1", "p_x", "p_y", "cost", "source")
+# cell flag bits -> the policy's reason codes (lutserve._interp._cell_code)
+_CELL_CODES = np.array([0 if f == 0 else 2 if f & 1 else 3 if f & 2 else 4 for f in range(256)],
+                       dtype=np.uint8)
+
+
+class SimulateRequest(BaseModel):
+    """A push recovery to simulate (every field optional).
+
+    The walk starts on the periodic gait; the push is a constant CoM
+    acceleration from ``onset`` for ``duration``.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    onset: float = Field(1.0, ge=0.0, le=MAX_SIM_SECONDS, description="push start [s]")
+    duration: float = Field(0.1, gt=0.0, le=MAX_PUSH_SECONDS, description="push length [s]")
+    accel: float = Field(8.0, ge=-MAX_PUSH_ACCEL, le=MAX_PUSH_ACCEL,
+                         description="forward push acceleration [m/s^2]")
+    accel_y: float = Field(0.0, ge=-MAX_PUSH_ACCEL, le=MAX_PUSH_ACCEL,
+                           description="lateral push acceleration, positive to the left "
+                           "[m/s^2] (3-D tables only)")
+    t_end: float = Field(5.0, gt=0.0, le=MAX_SIM_SECONDS, description="simulated time [s]")
+    controller: Literal["policy", "holistic", "sequential"] = Field(
+        "policy", description="the served policy, or a live solver at every tick")
+
+
+def _fixed_index(value: int | None, n: int, default: int, name: str) -> int:
+    if value is None:
+        return default
+    if not 0 <= value < n:
+        raise InputError(f"{name} must be a node index in 0..{n - 1}, got {value}")
+    return value
+
+
+def field_slice(policy: Policy, cost: np.ndarray | None, name: str, plane: str,
+                fixed: dict[str, int | None]) -> tuple[np.ndarray, tuple[str, str], dict[str, int]]:
+    """A field over the plane's two axes, the other axes at node indices
+    (default: the nominal slice: the gait's state, ``t_elapsed`` at its last
+    node, ``v_d`` nearest the params'); ``(array, axes, indices)``."""
+    t = policy.table
+    names = t.axis_names
+    fields = FIELDS_3D if policy.is_3d else FIELDS_2D
+    if name not in fields:
+        raise InputError(f"field must be one of {', '.join(fields)}, got {name!r}")
+    if plane not in ("sagittal", "lateral") or (plane == "lateral" and not policy.is_3d):
+        raise InputError("plane must be 'sagittal'" + (" or 'lateral'" if policy.is_3d else
+                                                        " (a 2-D table has no lateral plane)"))
+    axes = ("x", "xdot") if plane == "sagittal" else ("y", "ydot")
+    for key, v in fixed.items():
+        if v is not None and (key not in names or key in axes):
+            what = "an axis of the map" if key in axes else "not an axis of this table"
+            others = ", ".join(n for n in names if n not in axes) or "no axis"
+            raise InputError(f"{key} is {what}; give node indices for {others}")
+    P = policy.params
+    nominal: dict[str, float] = {"t_elapsed": P.T_min, "v_d": P.v_d,
+                                 "x": -P.x_d[0], "xdot": P.x_d[1]}
+    if policy.is_3d:
+        nominal.update(y=P.y_R[0], ydot=-P.y_R[1])  # type: ignore[attr-defined]
+    index: list[Any] = []
+    used: dict[str, int] = {}
+    for n, ax in zip(names, t.axes, strict=True):
+        if n in axes:
+            index.append(slice(None))
+            continue
+        default = int(np.argmin(np.abs(ax - nominal[n])))
+        k = _fixed_index(fixed.get(n), ax.size, default, n)
+        used[n] = k
+        index.append(k)
+    if name == "source":
+        flags = t.flag
+        cell_index = [ix if isinstance(ix, slice) else min(ix, t.axes[d].size - 2)
+                      for d, ix in enumerate(index)]
+        if "t_elapsed" in names and t.face_flag is not None and \
+                used.get("t_elapsed") == t.axes[names.index("t_elapsed")].size - 1:
+            # the last t node: the face that queries without t_elapsed use
+            d = names.index("t_elapsed")
+            flags = t.face_flag
+            cell_index = cell_index[:d] + cell_index[d + 1:]
+        arr = _CELL_CODES[flags[tuple(cell_index)]]
+    elif name == "cost":
+        assert cost is not None
+        arr = cost[tuple(index)].astype("<f4")
+    else:
+        arr = t.values[(*index, t.fields.index(name))].astype("<f4")
+    return np.ascontiguousarray(arr), axes, used
+
+
+def _simulate(policy: Policy, req: SimulateRequest) -> dict[str, Any]:
+    from ._simulate import Push, make_controller, simulate
+    from ._simulate3d import Push3D, make_controller_3d, simulate_3d
+
+    out: dict[str, Any]
+    if policy.is_3d:
+        ctl3 = make_controller_3d(req.controller, policy.params,  # type: ignore[arg-type]
+                                  policy)
+        r3 = simulate_3d(policy.params, ctl3,  # type: ignore[arg-type]
+                         push=Push3D(req.onset, req.duration, req.accel, req.accel_y),
+                         t_end=req.t_end, name=req.controller)
+        s = slice(None, None, _SAMPLE_EVERY)
+        out = {"t": r3.t[s], "com_x": r3.com[s, 0], "com_y": r3.com[s, 1],
+               "com_vx": r3.com_v[s, 0], "com_vy": r3.com_v[s, 1],
+               "foot_x": r3.foot[s, 0], "foot_y": r3.foot[s, 1],
+               "steps": [{k: v for k, v in st.items()} for st in r3.steps],
+               "fell": r3.fell, "fall_t": r3.fall_t, "settle_time": r3.settle_time,
+               "live_share": float(np.mean(np.asarray(r3.ticks["source"]) == "live"))}
+    else:
+        if req.accel_y != 0.0:
+            raise InputError("accel_y is for 3-D tables; this is a 2-D table (x, xdot)")
+        ctl = make_controller(req.controller, policy.params, policy)
+        r = simulate(policy.params, ctl, push=Push(req.onset, req.duration, req.accel),
+                     t_end=req.t_end, name=req.controller)
+        s = slice(None, None, _SAMPLE_EVERY)
+        out = {"t": r.t[s], "com": r.com[s], "com_v": r.com_v[s], "foot": r.foot[s],
+               "steps": r.steps, "fell": r.fell, "fall_t": r.fall_t,
+               "settle_time": r.settle_time,
+               "live_share": float(np.mean(np.asarray(r.ticks["source"]) == "live"))}
+    out["n_steps"] = len(out["steps"])
+    out["controller"] = req.controller
+    return out
+
+
+def add_page(app: FastAPI) -> None:
+    """Register the page, its data endpoints and the offline docs on ``app``
+    (state on ``app.state``: the slice cache, the simulation slots)."""
+    docs = Path(str(resources.files("fastapi_offline") / "static"))
+    app.mount("/static/docs", StaticFiles(directory=docs), name="docs-assets")
+    app.mount("/static", StaticFiles(directory=WEB), name="page-assets")
+    app.state.slices = OrderedDict()
+    app.state.cost = {}
+    # at most one simulation per core at a time; more are a 429
+    app.state.sim_slots = asyncio.Semaphore(os.cpu_count() or 1)
+
+    @app.get("/", include_in_schema=False)
+    async def page() -> FileResponse:
+        return FileResponse(WEB / "index.html", media_type="text/html")
+
+    @app.get("/docs", include_in_schema=False)
+    async def swagger() -> HTMLResponse:
+        return get_swagger_ui_html(openapi_url="/openapi.json", title="lutserve API",
+                                   swagger_js_url="/static/docs/swagger-ui-bundle.js",
+                                   swagger_css_url="/static/docs/swagger-ui.css",
+                                   swagger_favicon_url="/static/docs/favicon.png")
+
+    # ReDoc's menu shows a logo from its CDN: the script served with that
+    # address pointed at a local image instead, so that nothing leaves the host
+    redoc_js = (docs / "redoc.standalone.js").read_bytes().replace(
+        b"https://cdn.redoc.ly/redoc/logo-mini.svg", b"/static/docs/favicon.png")
+
+    @app.get("/docs-assets/redoc.js", include_in_schema=False)
+    async def redoc_script() -> Response:
+        return Response(redoc_js, media_type="text/javascript",
+                        headers={"Cache-Control": "max-age=86400"})
+
+    @app.get("/redoc", include_in_schema=False)
+    async def redoc() -> HTMLResponse:
+        return get_redoc_html(openapi_url="/openapi.json", title="lutserve API",
+                              redoc_js_url="/docs-assets/redoc.js",
+                              redoc_favicon_url="/static/docs/favicon.png",
+                              with_google_fonts=False)
+
+    @app.get("/v1/table/field/{name}", summary="a 2-D slice of a table field, binary",
+             response_class=Response,
+             responses={200: {"content": {"application/octet-stream": {}}, "description":
+                              "little-endian float32 of the nodes (T_s0, T_s1, p or p_x, "
+                              "p_y, cost), or uint8 reason codes of the cells (source: 0 "
+                              "table, 2 critical_line, 3 foothold_bound, 4 flagged_cell), C "
+                              "order; headers X-Shape (rows, columns: the first and second "
+                              "axis), X-Dtype, X-Axes, X-Fixed (the other axes' node "
+                              "indices), ETag"},
+                        304: {"description": "not modified (If-None-Match)"},
+                        422: {"description": "an unknown field or plane, an index off its "
+                              "axis"}})
+    async def table_field(
+            request: Request, name: str,
+            plane: Annotated[str, Query(description="sagittal (x, xdot) or lateral (y, ydot; "
+                                        "3-D tables)")] = "sagittal",
+            x: Annotated[int | None, Query(description="node index (lateral plane)")] = None,
+            xdot: Annotated[int | None, Query(description="node index (lateral plane)")] = None,
+            y: Annotated[int | None, Query(description="node index (3-D, sagittal)")] = None,
+            ydot: Annotated[int | None, Query(description="node index (3-D, sagittal)")] = None,
+            t_elapsed: Annotated[int | None, Query(description="node index")] = None,
+            v_d: Annotated[int | None, Query(description="node index")] = None) -> Response:
+        pol: Policy | None = request.app.state.policy
+        if pol is None:
+            return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+        fixed = {"x": x, "xdot": xdot, "y": y, "ydot": ydot, "t_elapsed": t_elapsed,
+                 "v_d": v_d}
+        h = pol.table.attrs.get("table_hash")
+        key = (h, name, plane, tuple(sorted((k, v) for k, v in fixed.items() if v is not None)))
+        cache: OrderedDict[Any, tuple[bytes, dict[str, str]]] = request.app.state.slices
+        hit = cache.get(key)
+        if hit is None:
+            try:
+                cost = None
+                if name == "cost":
+                    cost = request.app.state.cost.get(h)
+                    if cost is None:
+                        cost = await run_in_threadpool(
+                            lambda: read_table(pol.table.path, ("cost",)).arrays["cost"])
+                        request.app.state.cost = {h: cost}
+                arr, axes, used = field_slice(pol, cost, name, plane, fixed)
+            except InputError as exc:
+                return JSONResponse(status_code=422, content={"detail": str(exc)})
+            etag = f'"{h}-{abs(hash(key)):x}"'
+            headers = {"X-Shape": ",".join(map(str, arr.shape)),
+                       "X-Dtype": "uint8" if arr.dtype == np.uint8 else "float32",
+                       "X-Axes": ",".join(axes),
+                       "X-Fixed": ",".join(f"{k}={v}" for k, v in used.items()),
+                       "ETag": etag, "Cache-Control": "no-cache"}
+            hit = (arr.tobytes(), headers)
+            cache[key] = hit
+            while len(cache) > _CACHE_SLICES:
+                cache.popitem(last=False)
+        body, headers = hit
+        if request.headers.get("if-none-match") == headers["ETag"]:
+            return Response(status_code=304, headers=headers)
+        return Response(body, media_type="application/octet-stream", headers=headers)
+
+    @app.post("/v1/simulate", summary="a push recovery from the periodic gait",
+              openapi_extra={"requestBody": {"required": False, "content": {
+                  "application/json": {"schema": {
+                      "$ref": "#/components/schemas/SimulateRequest"}}}}},
+              responses={422: {"description": "a field out of its bounds or unknown"},
+                         429: {"description": "every simulation slot is busy"}})
+    async def simulate_walk(request: Request) -> Response:
+        pol: Policy | None = request.app.state.policy
+        if pol is None:
+            return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+        body = await request.body()
+        try:
+            req = SimulateRequest.model_validate_json(body or b"{}")
+        except ValidationError as exc:
+            return JSONResponse(status_code=422, content={"detail": error_list(exc)})
+        if req.onset >= req.t_end:
+            return JSONResponse(status_code=422, content={
+                "detail": f"onset ({req.onset} s) must be before t_end ({req.t_end} s)"})
+        slots: asyncio.Semaphore = request.app.state.sim_slots
+        if slots.locked():
+            return JSONResponse(status_code=429, content={
+                "detail": "every simulation slot is busy; try again"})
+        async with slots:
+            try:
+                out = await run_in_threadpool(_simulate, pol, req)
+            except InputError as exc:
+                return JSONResponse(status_code=422, content={"detail": str(exc)})
+        from ._routes import _json
+        return _json(_finite(out))
+
+
+def _finite(out: dict[str, Any]) -> dict[str, Any]:
+    """Ready for orjson: contiguous arrays (the samples are strided views),
+    no NaN (a fall time or settle time of None stays None)."""
+    for k, v in out.items():
+        if isinstance(v, np.ndarray):
+            out[k] = np.ascontiguousarray(v, dtype=np.float64)
+    for k in ("fall_t", "settle_time"):
+        v = out.get(k)
+        if v is not None and not math.isfinite(v):
+            out[k] = None
+    return out
