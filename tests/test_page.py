@@ -91,6 +91,8 @@ def test_page_loads_offline_and_answers_clicks_as_the_policy(paper_small_table, 
         options = [o.get_attribute("value") for o in
                    driver.find_elements("css selector", "#field option")]
         assert options == ["T_s0", "T_s1", "p", "cost", "source"]
+        for id_ in ("plane", "stance", "accel_y"):  # the 3-D controls
+            assert not driver.find_element("id", id_).is_displayed(), id_
         info = driver.find_element("id", "table-info").text
         assert policy.table.attrs["table_hash"] in info and "provenance" in info
         seen = set()
@@ -170,6 +172,8 @@ def test_3d_page_slices_and_queries(table_3d, driver):
         sliders = [e.get_attribute("id") for e in
                    driver.find_elements("css selector", "#sliders input")]
         assert sliders == ["idx-y", "idx-ydot"]
+        for id_ in ("plane", "stance", "accel_y"):
+            assert driver.find_element("id", id_).is_displayed(), id_
         Select(driver.find_element("id", "stance")).select_by_value("left")
         d = _click(driver, 0.4, 0.6)
         q = policy.query(float(d["x"]), float(d["xdot"]), y=float(d["y"]),
