@@ -187,14 +187,16 @@ def app_from_env() -> FastAPI:
     """Factory for ``uvicorn --factory`` (several workers): the table and
     live mode come from ``LUTSERVE_TABLE`` and ``LUTSERVE_LIVE``, the token
     from the file ``LUTSERVE_TOKEN_FILE`` or else ``LUTSERVE_TOKEN``."""
-    # until the lifespan installs the reload handler, a SIGHUP must not kill
-    # a starting worker (its default action)
-    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     live_env = os.environ.get("LUTSERVE_LIVE", "sequential")
     live: LiveMode = None if live_env == "none" else live_env  # type: ignore[assignment]
-    return create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env(),
-                      access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1",
-                      metrics=os.environ.get("LUTSERVE_METRICS", "1") == "1")
+    app = create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env(),
+                     access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1",
+                     metrics=os.environ.get("LUTSERVE_METRICS", "1") == "1")
+    # a SIGHUP before the lifespan installs the reload handler must neither
+    # kill a starting worker (the default action) nor be lost: noted, and
+    # the lifespan reloads once it is up
+    signal.signal(signal.SIGHUP, lambda *_: setattr(app.state, "hup_pending", True))
+    return app
 
 
 def token_from_env() -> str | None:

@@ -139,6 +139,9 @@ def install_sighup(app: Any) -> bool:
         loop.add_signal_handler(signal.SIGHUP, on_hup)
     except (ValueError, RuntimeError, NotImplementedError, AttributeError):
         return False
+    if getattr(app.state, "hup_pending", False):  # one came while starting
+        app.state.hup_pending = False
+        on_hup()
     return True
 
 

@@ -34,3 +34,36 @@ def serving(app):
     finally:
         server.should_exit = True
         thread.join(timeout=10)
+
+
+def wait_ready(url, proc, timeout=90):
+    """Until ``url/readyz`` is 200; the server's stderr if it exits first."""
+    import httpx
+
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(proc.stderr.read().decode())
+        try:
+            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    proc.kill()
+    raise RuntimeError("not ready")
+
+
+def start_serve(table, env, *extra):
+    """``lutserve serve TABLE --port P EXTRA...`` as a process, once ready:
+    ``(process, url)``."""
+    import subprocess
+    import sys
+
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", str(table),
+                             "--port", str(port), *extra], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    url = f"http://127.0.0.1:{port}"
+    wait_ready(url, proc)
+    return proc, url

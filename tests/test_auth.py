@@ -3,11 +3,10 @@ the refusal to serve a non-loopback host without a token."""
 
 import subprocess
 import sys
-import time
 
 import httpx
 import pytest
-from _server import free_port, serving
+from _server import free_port, serving, wait_ready
 
 from lutgen import InputError
 from lutserve import Policy, create_app
@@ -102,20 +101,6 @@ def test_non_loopback_without_token_is_refused(paper_small_table, tmp_path, caps
     assert "cannot read the token file" in capsys.readouterr().err
 
 
-def _wait(url, proc, timeout=60):
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(proc.stderr.read().decode())
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise RuntimeError("not ready")
-
-
 @pytest.mark.parametrize("workers", [1, 2])
 def test_served_with_token_file(paper_small_table, tmp_path, env, workers):
     f = tmp_path / "token"
@@ -129,7 +114,7 @@ def test_served_with_token_file(paper_small_table, tmp_path, env, workers):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     url = f"http://127.0.0.1:{port}"
     try:
-        _wait(url, proc)
+        wait_ready(url, proc)
         q = {"x": 0.03, "xdot": -0.12}
         for _ in range(4):  # several connections: each worker checks
             with httpx.Client() as c:
@@ -152,7 +137,7 @@ def test_insecure_allows_non_loopback(paper_small_table, env):
                             stderr=subprocess.PIPE)
     url = f"http://127.0.0.1:{port}"
     try:
-        _wait(url, proc)
+        wait_ready(url, proc)
         assert httpx.post(f"{url}/v1/query", json={"x": 0.0, "xdot": 0.1}).status_code == 200
     finally:
         proc.terminate()

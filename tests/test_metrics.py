@@ -2,14 +2,12 @@
 on real servers: counts match the requests sent, one worker and several."""
 
 import json
-import subprocess
-import sys
 import time
 
 import httpx
 import numpy as np
 import pytest
-from _server import free_port, serving
+from _server import serving, start_serve
 from prometheus_client.parser import text_string_to_metric_families
 
 from lutserve import Policy, create_app
@@ -103,29 +101,9 @@ def test_request_ids(paper_small_table):
             assert got != bad and len(got) == 32
 
 
-def _start(table, env, *extra):
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", str(table),
-                             "--port", str(port), *extra], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 90
-    while time.time() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(proc.stderr.read().decode())
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return proc, url
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    proc.kill()
-    raise RuntimeError("not ready")
-
-
 def test_metrics_sum_over_workers(paper_small_table, env):
     e = {k: v for k, v in env.items() if k != "PROMETHEUS_MULTIPROC_DIR"}
-    proc, url = _start(paper_small_table, e, "--workers", "2")
+    proc, url = start_serve(paper_small_table, e, "--workers", "2")
     try:
         n = 60
         pids = set()
@@ -150,7 +128,7 @@ def test_metrics_sum_over_workers(paper_small_table, env):
 
 
 def test_json_access_log(paper_small_table, env):
-    proc, url = _start(paper_small_table, env, "--access-log")
+    proc, url = start_serve(paper_small_table, env, "--access-log")
     try:
         httpx.post(f"{url}/v1/query", json={"x": 0.0, "xdot": 0.2},
                    headers={"X-Request-ID": "robot-7"})

@@ -4,15 +4,13 @@ POST /v1/admin/reload; broken tables keep the old one."""
 import os
 import shutil
 import signal
-import subprocess
-import sys
 import threading
 import time
 
 import httpx
 import pytest
 import zarr
-from _server import free_port, serving
+from _server import serving, start_serve
 from conftest import _build
 
 from lutserve import Policy, create_app
@@ -111,26 +109,6 @@ def test_no_admin_endpoint_without_a_token(paper_small_table):
         assert httpx.post(f"{url}/v1/admin/reload").status_code == 404
 
 
-def _start(table, env, *extra):
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", str(table),
-                             "--port", str(port), *extra], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 90
-    while time.time() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(proc.stderr.read().decode())
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return proc, url
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    proc.kill()
-    raise RuntimeError("not ready")
-
-
 def _wait_hash(url, want, timeout=30, probes=1):
     """Seconds until ``probes`` fresh connections in a row report ``want``."""
     t0 = time.time()
@@ -182,7 +160,7 @@ def test_sighup_under_load_drops_nothing(paper_small_table, other_table, tmp_pat
     link = tmp_path / "served.zarr"
     _swap(link, paper_small_table)
     hashes = {paper_small_table: _hash(paper_small_table), other_table: _hash(other_table)}
-    proc, url = _start(link, env, "--workers", str(workers))
+    proc, url = start_serve(link, env, "--workers", str(workers))
     try:
         with _Load(url) as load:
             latencies = []

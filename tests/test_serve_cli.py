@@ -2,28 +2,13 @@
 
 import subprocess
 import sys
-import time
 
 import httpx
 import pytest
-from _server import free_port
+from _server import free_port, wait_ready
 
 from lutserve import Policy
 from lutserve.cli import main
-
-
-def _wait_ready(url, proc, timeout=60):
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(proc.stderr.read().decode())
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise RuntimeError("not ready")
 
 
 @pytest.mark.parametrize("workers", [1, 2])
@@ -35,7 +20,7 @@ def test_serve_answers_like_the_policy(paper_small_table, env, workers):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     url = f"http://127.0.0.1:{port}"
     try:
-        _wait_ready(url, proc)
+        wait_ready(url, proc)
         assert httpx.get(f"{url}/v1/table").json()["live"] == "holistic"
         got = httpx.post(f"{url}/v1/query", json={"x": 0.03, "xdot": -0.12}).json()
         q = Policy.open(paper_small_table, live="holistic").query(0.03, -0.12)

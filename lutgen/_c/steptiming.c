@@ -470,6 +470,19 @@ static int cell_code(unsigned f)
     return f != 0 ? FLAGGED_CELL : OK;
 }
 
+/* The elapsed-time bound on an interpolated T_s0 (*r0): the code, and *r0
+ * set to the bound when it is below it by rounding only */
+static int elapsed_bound(const st_grid *g, int code, double lo0, double *r0)
+{
+    if (code == OK && lo0 >= 0.0 && *r0 < lo0) {
+        if (*r0 >= lo0 - g->tol)
+            *r0 = lo0; /* rounding of an interpolated bound */
+        else
+            return ELAPSED_BOUND;
+    }
+    return code;
+}
+
 /* The nf fields at q into r[0..3] (r[3] = 0 for 3 fields); the reason code.
  * Corner weights by doubling, corners summed in index order: the products
  * and sums of lutserve._interp._interp, in its order. */
@@ -522,12 +535,7 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
             }
         }
     }
-    if (code == OK && lo0 >= 0.0 && r0 < lo0) {
-        if (r0 >= lo0 - g->tol)
-            r0 = lo0; /* rounding of an interpolated bound */
-        else
-            code = ELAPSED_BOUND;
-    }
+    code = elapsed_bound(g, code, lo0, &r0);
     r[0] = r0;
     r[1] = r1;
     r[2] = r2;
@@ -568,12 +576,7 @@ static int interp2(const st_grid *g, const double *q, double lo0, double *r)
             r1 += w[c] * v[1];
             r2 += w[c] * v[2];
         }
-    if (code == OK && lo0 >= 0.0 && r0 < lo0) {
-        if (r0 >= lo0 - g->tol)
-            r0 = lo0;
-        else
-            code = ELAPSED_BOUND;
-    }
+    code = elapsed_bound(g, code, lo0, &r0);
     r[0] = r0;
     r[1] = r1;
     r[2] = r2;
