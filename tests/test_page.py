@@ -187,6 +187,18 @@ def test_3d_page_slices_and_queries(table_3d, driver):
         q = policy.query(float(d["x"]), float(d["xdot"]), y=float(d["y"]),
                          ydot=float(d["ydot"]), stance="left")
         assert float(d["p_y"]) == q.p_y
+        el = driver.find_element("id", "accel_y")
+        el.clear()
+        el.send_keys("-1")
+        driver.find_element("id", "simulate").click()
+        traj = driver.find_element("id", "trajectory")
+        _wait(driver, lambda dr: traj.get_attribute("data-steps") not in (None, ""))
+        from lutserve._simulate3d import Push3D, make_controller_3d, simulate_3d
+
+        ref = simulate_3d(policy.params, make_controller_3d("policy", policy.params, policy),
+                          push=Push3D(1.0, 0.1, 8.0, -1.0), t_end=5.0)
+        assert int(traj.get_attribute("data-steps")) == len(ref.steps) > 0
+        assert traj.get_attribute("data-fell") == str(ref.fell).lower()
         _all_local(driver, url)
         _no_console_errors(driver)
 

@@ -324,9 +324,13 @@ function drawTrajectory(sim, is3d, push) {
   const top = { x0: left, y0: 8, w, h }, bottom = { x0: left, y0: 18 + h, w, h };
   const t = sim.t;
   if (is3d) {
-    panel(ctx, top, t, [{ y: sim.com_x, colour: "#1f77b4" }, { y: sim.foot_x, colour: "#555", width: 1 },
-                        { y: sim.com_y, colour: "#2ca02c" }, { y: sim.foot_y, colour: "#999", width: 1 }],
-          "CoM x (blue), y (green) and stance foot (grey) [m]", push);
+    const p = panel(ctx, top, t, [{ y: sim.com_x, colour: "#1f77b4" }, { y: sim.foot_x, colour: "#555", width: 1 },
+                                  { y: sim.com_y, colour: "#2ca02c" }, { y: sim.foot_y, colour: "#999", width: 1 }],
+                    "CoM x (blue), y (green) and stance foot (grey) [m]; dots: footholds", push);
+    ctx.fillStyle = "#d62728";
+    for (const s of sim.steps) {
+      for (const f of [s.foot_x, s.foot_y]) { ctx.beginPath(); ctx.arc(p.tx(s.t), p.ty(f), 3, 0, 2 * Math.PI); ctx.fill(); }
+    }
     panel(ctx, bottom, t, [{ y: sim.com_vx, colour: "#1f77b4" }, { y: sim.com_vy, colour: "#2ca02c" }],
           "CoM velocity x, y [m/s]", push);
   } else {
