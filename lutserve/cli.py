@@ -21,7 +21,7 @@ __all__ = ["build_parser", "main"]
 _DESCRIPTION = """\
 The online policy over a lutgen table: interpolate where safe, solve live where not.
 
-  lutserve serve TABLE             HTTP endpoint (POST /v1/query, /v1/query/batch)
+  lutserve serve TABLE             HTTP endpoint and web page (POST /v1/query, /v1/query/batch)
   lutserve evaluate TABLE          accuracy of the policy against the exact optimum
 
 Run 'lutserve COMMAND --help' for the options of each command.
@@ -281,10 +281,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     s = sub.add_parser("serve", help="serve a table over HTTP",
-                       description="Serve a table over HTTP with uvicorn. Endpoints: GET "
-                       "/healthz, /readyz, /v1/table; POST /v1/query, /v1/query/batch; "
-                       "OpenAPI at /docs and /openapi.json. A --host other than loopback "
-                       "needs --token-file (or LUTSERVE_TOKEN), or --insecure.")
+                       description="Serve a table over HTTP with uvicorn: the web page at /, "
+                       "GET /healthz, /readyz, /metrics, /v1/table, /v1/table/field/NAME; "
+                       "POST /v1/query, /v1/query/batch, /v1/simulate; OpenAPI at /docs, "
+                       "/redoc and /openapi.json. SIGHUP re-opens the table at the path "
+                       "without dropping a request (docs/http.md). A --host other than "
+                       "loopback needs --token-file (or LUTSERVE_TOKEN), or --insecure.")
     s.add_argument("table", metavar="PATH.zarr")
     s.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback)")
     s.add_argument("--port", type=_port, default=8000, help="port (default 8000)")
