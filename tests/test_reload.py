@@ -185,3 +185,21 @@ def test_sighup_under_load_drops_nothing(paper_small_table, other_table, tmp_pat
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+def test_admin_reload_with_workers_signals_every_worker(paper_small_table, other_table,
+                                                        tmp_path, env):
+    link = tmp_path / "served.zarr"
+    _swap(link, paper_small_table)
+    token = tmp_path / "token"
+    token.write_text(TOKEN)
+    proc, url = start_serve(link, env, "--workers", "2", "--token-file", str(token))
+    try:
+        _wait_hash(url, _hash(paper_small_table), probes=4)
+        _swap(link, other_table)
+        r = httpx.post(f"{url}/v1/admin/reload", headers=AUTH)
+        assert r.status_code == 202 and r.json()["status"] == "signalled"
+        _wait_hash(url, _hash(other_table), probes=8)  # fresh connections: both workers
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
