@@ -49,13 +49,24 @@ from ._solve3d import (
     solve_sequential_3d,
     solve_sequential_3d_batch,
 )
-from ._store import KNOWN_SCHEMAS, SCHEMA_VERSION, StoredTable, read_table
+from ._store import (
+    FIELDS,
+    FIELDS_3D,
+    KNOWN_SCHEMAS,
+    SCHEMA_VERSION,
+    LoadedTable,
+    StoredTable,
+    load_table,
+    read_table,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "AXIS_META",
     "ELAPSED_TOL",
+    "FIELDS",
+    "FIELDS_3D",
     "KNOWN_SCHEMAS",
     "PARAM_FIELDS",
     "PARAM_FIELDS_3D",
@@ -71,6 +82,7 @@ __all__ = [
     "InputError",
     "LipParams",
     "LipParams3D",
+    "LoadedTable",
     "LutError",
     "MissingDependencyError",
     "ParameterError",
@@ -95,6 +107,7 @@ __all__ = [
     "export_table",
     "generate",
     "load_config",
+    "load_table",
     "parse_config",
     "plan_cost",
     "plan_cost_3d",

@@ -42,10 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._errors import ParameterError, StoreError, TableError
-from ._params import LipParams, LipParams3D
+from ._errors import StoreError, TableError
 from ._schema import ELAPSED_TOL
-from ._store import read_table
+from ._store import load_table
 
 __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_table", "table_bytes"]
 
@@ -100,37 +99,26 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
     TableError
         Missing, incomplete, unknown-schema or damaged table.
     """
-    t = read_table(path)
-    names = tuple(t.attrs["grid"])
-    three_d = "y" in names
-    dims = 4 if three_d else 2
-    try:
-        params = (LipParams3D if three_d else LipParams).from_dict(t.attrs["params"])
-    except (KeyError, TypeError, ParameterError) as exc:
-        raise TableError(f"{path}: the table is damaged ({exc})") from None
+    t = load_table(path)
+    names, params, dims = t.axis_names, t.params, 4 if t.is_3d else 2
     has_t, has_v = "t_elapsed" in names, "v_d" in names
     if names != (*_STATE_AXES[dims], *(("t_elapsed",) if has_t else ()),
                  *(("v_d",) if has_v else ())):
         raise TableError(f"{path}: axes {names} are not in the order a table has")
-    fields = ("T_s0", "T_s1", "p_x", "p_y") if three_d else ("T_s0", "T_s1", "p")
-    values = np.stack([t.arrays[f].astype("<f8") for f in fields], axis=-1)
-    if not np.isfinite(values).all():
-        raise TableError(f"{path}: the table has missing values although marked complete")
-    axes = [t.arrays[n].astype("<f8") for n in names]
-    # the policy answers queries without a bound (and t_elapsed >= T_min)
-    # from the face t_elapsed = T_min, with its own flags, when the axis ends there
-    has_face = bool(has_t and "face_flag" in t.arrays and axes[dims][-1] == params.T_min)
+    values = t.values.astype("<f8", copy=False)
+    axes = [a.astype("<f8", copy=False) for a in t.axes]
+    has_face = t.has_face
     prm = params.as_array().astype("<f8")
     body = [prm.tobytes(), *(a.tobytes() for a in axes), values.tobytes(),
-            _pad(t.arrays["flag"].astype(np.uint8).tobytes())]
-    if has_face:
+            _pad(t.flag.tobytes())]
+    if t.face_flag is not None and has_face:
         body += [np.ascontiguousarray(np.take(values, -1, axis=dims)).tobytes(),
-                 _pad(t.arrays["face_flag"].astype(np.uint8).tobytes())]
+                 _pad(t.face_flag.tobytes())]
     payload = b"".join(body)
     sizes = [a.size for a in axes] + [0] * (6 - len(axes))
     table_hash = str(t.attrs.get("table_hash", "")).encode("ascii")[:64]
     rest = (struct.pack("<Q5I I 6Q d", HEADER_SIZE + len(payload), dims, int(has_t),
-                        int(has_v), int(has_face), len(fields), prm.size, *sizes,
+                        int(has_v), int(has_face), len(t.fields), prm.size, *sizes,
                         ELAPSED_TOL if has_t else 0.0)
             + table_hash.ljust(64, b"\0") + payload)
     crc = zlib.crc32(rest)

@@ -248,12 +248,11 @@ class Policy:
         # queries at t_elapsed >= T_min (or none) lie on the face t = T_min:
         # answered from it, with its own flags, when the axis ends there
         self._face: Grid | None = None
-        if self._has_t and table.face_flag is not None:
+        if table.has_face and table.face_flag is not None:
             d = names.index("t_elapsed")
-            if table.axes[d][-1] == table.params.T_min:
-                self._face = Grid([a for e, a in enumerate(table.axes) if e != d],
-                                  np.take(table.values, -1, axis=d), table.face_flag)
-                self._t_axis = d
+            self._face = Grid([a for e, a in enumerate(table.axes) if e != d],
+                              np.take(table.values, -1, axis=d), table.face_flag)
+            self._t_axis = d
         solvers: dict[str, tuple[Any, Any]] = (
             {"sequential": (solve_sequential_3d, solve_sequential_3d_batch),
              "holistic": (solve_holistic_3d, solve_holistic_3d_batch)} if self.is_3d else
