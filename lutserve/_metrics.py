@@ -79,10 +79,10 @@ class Metrics:
             assert reg is not None
             self.registry = reg
         # label children resolved once: a 1 kHz client pays one increment
-        self._by_code = [[self.plans.labels(SOURCE_CODES[int(r != 0)], REASON_CODES[r])
-                          for r in range(len(REASON_CODES))]]
+        self._by_code = [self.plans.labels(SOURCE_CODES[int(r != 0)], REASON_CODES[r])
+                         for r in range(len(REASON_CODES))]
         self._by_name = {(SOURCE_CODES[int(r != 0)], REASON_CODES[r]): c
-                         for r, c in enumerate(self._by_code[0])}
+                         for r, c in enumerate(self._by_code)}
         self._routes: dict[tuple[str, str, int], Any] = {}
         self._latency = {p: self.latency.labels(p) for p in (*PATHS, "other")}
 
@@ -98,7 +98,7 @@ class Metrics:
         counts = np.bincount(reason_code, minlength=len(REASON_CODES))
         for r, k in enumerate(counts.tolist()):
             if k:
-                self._by_code[0][r].inc(k)
+                self._by_code[r].inc(k)
 
     def request(self, method: str, path: str, status: int, seconds: float) -> None:
         key = (method, path, status)

@@ -32,9 +32,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from lutgen import InputError, read_table
+from lutgen.plotting import nominal_state
 
+from ._interp import _cell_code
 from ._models import error_list
 from ._policy import Policy
+from ._routes import _json
 
 __all__ = ["MAX_SIM_SECONDS", "SimulateRequest", "add_page"]
 
@@ -48,9 +51,9 @@ _SAMPLE_EVERY = 10  # plant samples (1 ms) per answered sample
 _CACHE_SLICES = 64
 FIELDS_2D = ("T_s0", "T_s1", "p", "cost", "source")
 FIELDS_3D = ("T_s0", "T_s1", "p_x", "p_y", "cost", "source")
-# cell flag bits -> the policy's reason codes (lutserve._interp._cell_code)
-_CELL_CODES = np.array([0 if f == 0 else 2 if f & 1 else 3 if f & 2 else 4 for f in range(256)],
-                       dtype=np.uint8)
+# cell flag bits -> the policy's reason codes: the kernel's own rule, called
+# as plain Python (no compilation) for every byte once
+_CELL_CODES = np.array([_cell_code.py_func(f) for f in range(256)], dtype=np.uint8)
 
 
 class SimulateRequest(BaseModel):
@@ -101,10 +104,7 @@ def field_slice(policy: Policy, cost: np.ndarray | None, name: str, plane: str,
             others = ", ".join(n for n in names if n not in axes) or "no axis"
             raise InputError(f"{key} is {what}; give node indices for {others}")
     P = policy.params
-    nominal: dict[str, float] = {"t_elapsed": P.T_min, "v_d": P.v_d,
-                                 "x": -P.x_d[0], "xdot": P.x_d[1]}
-    if policy.is_3d:
-        nominal.update(y=P.y_R[0], ydot=-P.y_R[1])  # type: ignore[attr-defined]
+    nominal = {"t_elapsed": P.T_min, "v_d": P.v_d, **nominal_state(P)}
     index: list[Any] = []
     used: dict[str, int] = {}
     for n, ax in zip(names, t.axes, strict=True):
@@ -292,7 +292,6 @@ def add_page(app: FastAPI) -> None:
                 out = await run_in_threadpool(_simulate, pol, req)
             except InputError as exc:
                 return JSONResponse(status_code=422, content={"detail": str(exc)})
-        from ._routes import _json
         return _json(_finite(out))
 
 
