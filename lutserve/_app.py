@@ -70,8 +70,8 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     Raises
     ------
     lutgen.InputError
-        Both or neither of ``table`` and ``policy``, a bad limit or live mode
-        (checked here, not at start-up).
+        Both or neither of ``table`` and ``policy``, a bad limit, live mode,
+        token or flag (checked here, not at start-up).
     """
     if (table is None) == (policy is None):
         raise InputError("give exactly one of table and policy")
@@ -83,6 +83,9 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         raise InputError(f"max_body_bytes must be an integer >= 1, got {max_body_bytes!r}")
     if token is not None:
         _check_token(token)
+    for name, flag in (("access_log", access_log), ("metrics", metrics)):
+        if not isinstance(flag, bool):
+            raise InputError(f"{name} must be True or False, got {flag!r}")
     _check_live(live)
 
     @asynccontextmanager

@@ -158,3 +158,12 @@ def test_metrics_can_be_turned_off(paper_small_table):
         assert httpx.get(f"{url}/metrics").status_code == 404
         assert httpx.post(f"{url}/v1/query", json={"x": 0.0, "xdot": 0.2}).status_code == 200
         assert "x-request-id" in httpx.get(f"{url}/healthz").headers
+
+
+@pytest.mark.parametrize("kw", [{"metrics": "yes"}, {"metrics": 1}, {"access_log": None},
+                                {"access_log": "true"}])
+def test_create_app_refuses_flags_that_are_not_bools(paper_small_table, kw):
+    from lutgen import InputError
+
+    with pytest.raises(InputError, match="must be True or False"):
+        create_app(paper_small_table, **kw)
