@@ -1,9 +1,10 @@
-"""The machine line every benchmark prints, and a timer."""
+"""The machine line every benchmark prints, a timer, and a free loopback port."""
 
 from __future__ import annotations
 
 import os
 import platform
+import socket
 import time
 from collections.abc import Callable
 from typing import Any
@@ -36,3 +37,10 @@ def timed(fn: Callable[[], Any], repeat: int = 1) -> tuple[Any, float]:
         out = fn()
         best = min(best, time.perf_counter() - t)
     return out, best
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now (for a server a benchmark starts)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

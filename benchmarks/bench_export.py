@@ -83,20 +83,18 @@ class CBench:
 
     def run(self, rows: np.ndarray, repeats: int, runs: int = 3) -> tuple[dict[str, float],
                                                                          np.ndarray]:
-        """The best of ``runs`` runs (each ``repeats`` passes), and the plans."""
+        """The best of ``runs`` runs (each ``repeats`` passes), and the plans of the last."""
         src, dst = self.build / "states.bin", self.build / "plans.bin"
         src.write_bytes(np.ascontiguousarray(rows, dtype=np.float64).tobytes())
-        best: dict[str, float] | None = None
+        results = []
         for _ in range(runs):
             out = subprocess.run([str(self.exe), str(self.table), str(src), str(repeats),
                                   str(dst)], check=True, capture_output=True, text=True).stdout
             words = out.split()
-            r = {words[i]: float(words[i + 1]) for i in range(0, len(words) - 1, 2)}
-            if best is None or r["mean_ns"] < best["mean_ns"]:
-                best = {**r, "max_ns": max(r["max_ns"], best["max_ns"] if best else 0.0)}
-            elif best is not None:
-                best["max_ns"] = max(best["max_ns"], r["max_ns"])
-        assert best is not None
+            results.append({words[i]: float(words[i + 1]) for i in range(0, len(words) - 1, 2)})
+        # the fastest run's figures, and the largest single query of any run
+        best = min(results, key=lambda r: r["mean_ns"])
+        best["max_ns"] = max(r["max_ns"] for r in results)
         return best, np.frombuffer(dst.read_bytes()).reshape(-1, 6)
 
 

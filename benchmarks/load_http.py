@@ -25,7 +25,6 @@ import re
 import secrets
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -36,18 +35,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _machine import free_port
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import generate, parse_config
 from lutserve import Policy
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _ms(text: str) -> float:
@@ -58,8 +52,8 @@ def _ms(text: str) -> float:
     return value / 1000 if unit == "us" else value * 1000 if unit == "s" else value
 
 
-def _wrk(url: str, body: str, duration: int, connections: int, tmp: Path,
-         token: str | None = None) -> dict[str, float]:
+def _wrk_script(tmp: Path, body: str, token: str | None = None) -> Path:
+    """A wrk script that POSTs ``body`` as JSON (with the bearer token)."""
     script = tmp / "post.lua"
     (tmp / "body.json").write_text(body)
     auth = f'wrk.headers["Authorization"] = "Bearer {token}"\n' if token else ""
@@ -68,17 +62,29 @@ def _wrk(url: str, body: str, duration: int, connections: int, tmp: Path,
         'wrk.headers["Content-Type"] = "application/json"\n' + auth +
         f'local f = io.open("{tmp / "body.json"}", "r")\n'
         "wrk.body = f:read(\"*a\")\nf:close()\n")
-    out = subprocess.run(["wrk", "-t1", f"-c{connections}", f"-d{duration}s", "--latency",
-                          "-s", str(script), url], capture_output=True, text=True,
-                         timeout=duration + 60).stdout
-    rps = float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))  # type: ignore[union-attr]
+    return script
+
+
+def _wrk_counts(out: str) -> tuple[int, int]:
+    """Requests and failures (non-2xx responses and socket errors) of a wrk run."""
     total = int(re.search(r"(\d+) requests in", out).group(1))  # type: ignore[union-attr]
-    p50 = _ms(re.search(r"50%\s+(\S+)", out).group(1))  # type: ignore[union-attr]
-    p99 = _ms(re.search(r"99%\s+(\S+)", out).group(1))  # type: ignore[union-attr]
     non2xx = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
     sock = re.search(r"Socket errors: connect (\d+), read (\d+), write (\d+), timeout (\d+)", out)
     errors = (int(non2xx.group(1)) if non2xx else 0) + (
         sum(int(g) for g in sock.groups()) if sock else 0)
+    return total, errors
+
+
+def _wrk(url: str, body: str, duration: int, connections: int, tmp: Path,
+         token: str | None = None) -> dict[str, float]:
+    script = _wrk_script(tmp, body, token)
+    out = subprocess.run(["wrk", "-t1", f"-c{connections}", f"-d{duration}s", "--latency",
+                          "-s", str(script), url], capture_output=True, text=True,
+                         timeout=duration + 60).stdout
+    rps = float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))  # type: ignore[union-attr]
+    p50 = _ms(re.search(r"50%\s+(\S+)", out).group(1))  # type: ignore[union-attr]
+    p99 = _ms(re.search(r"99%\s+(\S+)", out).group(1))  # type: ignore[union-attr]
+    total, errors = _wrk_counts(out)
     return {"rps": rps, "requests": total, "p50_ms": p50, "p99_ms": p99, "errors": errors}
 
 
@@ -124,7 +130,7 @@ def _end_to_end(base: str, pol: Policy, n: int) -> dict[str, float]:
 
 def _start(table: str, *extra: str) -> tuple[subprocess.Popen[bytes], str]:
     """`lutserve serve TABLE` (one worker) on a free loopback port, once ready."""
-    port = _free_port()
+    port = free_port()
     server = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", table,
                                "--port", str(port), "--workers", "1", *extra],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -153,11 +159,7 @@ def _reloads(table: str, other: str, n: int, connections: int, tmp: Path,
     link.symlink_to(targets[0])
     hashes = [Policy.open(t, warm=False).table.attrs["table_hash"] for t in targets]
     server, base = _start(str(link))
-    script = tmp / "post.lua"
-    (tmp / "body.json").write_text(json.dumps(body))
-    script.write_text('wrk.method = "POST"\nwrk.headers["Content-Type"] = "application/json"\n'
-                      f'local f = io.open("{tmp / "body.json"}", "r")\n'
-                      'wrk.body = f:read("*a")\nf:close()\n')
+    script = _wrk_script(tmp, json.dumps(body))
     seconds = 3 + 2 * n
     wrk = subprocess.Popen(["wrk", "-t1", f"-c{connections}", f"-d{seconds}s", "-s", str(script),
                             base + "/v1/query"], stdout=subprocess.PIPE, text=True)
@@ -182,12 +184,7 @@ def _reloads(table: str, other: str, n: int, connections: int, tmp: Path,
     finally:
         server.terminate()
         server.wait(timeout=20)
-    non2xx = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
-    sock = re.search(r"Socket errors: connect (\d+), read (\d+), write (\d+), timeout (\d+)",
-                     out)
-    total = int(re.search(r"(\d+) requests in", out).group(1))  # type: ignore[union-attr]
-    errors = (int(non2xx.group(1)) if non2xx else 0) + (
-        sum(int(g) for g in sock.groups()) if sock else 0)
+    total, errors = _wrk_counts(out)
     return {"latencies": latencies, "requests": total, "errors": errors}
 
 

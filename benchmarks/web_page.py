@@ -11,15 +11,17 @@ the browser cache off, and reports: the first paint of the map (the page's
 navigation) over ``--loads`` cold loads; the time from a click on the map to
 the plan on the page over ``--clicks`` clicks (the query's round trip, as
 the page measures it). Each click's plan is checked against
-``Policy.query`` on the same state, to the last bit. Then a push recovery
-is simulated on the page and the whole page saved as a PNG.
+``Policy.query`` on the same state, to the last bit. The longest walk
+``POST /v1/simulate`` allows (10 s) is timed end to end with the policy and
+the live holistic solver. Then a push recovery is simulated on the page
+and the whole page saved as a PNG.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
-import socket
 import subprocess
 import sys
 import time
@@ -27,17 +29,11 @@ import urllib.request
 from pathlib import Path
 
 import numpy as np
-from _machine import describe
+from _machine import describe, free_port
 
 from lutserve import Policy
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def main() -> None:
@@ -58,7 +54,7 @@ def main() -> None:
     from selenium.webdriver.support.ui import WebDriverWait
 
     pol = Policy.open(args.table)
-    port = _free_port()
+    port = free_port()
     server = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", args.table,
                                "--port", str(port)], stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
@@ -107,6 +103,19 @@ def main() -> None:
                               float(plan.get_attribute("data-xdot")))
                 same += float(plan.get_attribute("data-t_s0")) == q.T_s0 and \
                     float(plan.get_attribute("data-p")) == q.p
+            # the longest walk /v1/simulate allows, over HTTP, per controller
+            sims = {}
+            for ctl in ("policy", "holistic"):
+                body = json.dumps({"t_end": 10.0, "accel": 4.0, "controller": ctl}).encode()
+                best = float("inf")
+                for _ in range(3):
+                    req = urllib.request.Request(f"{url}/v1/simulate", data=body, headers={
+                        "Content-Type": "application/json"})
+                    t0 = time.perf_counter()
+                    with urllib.request.urlopen(req, timeout=60) as r:
+                        answer = json.loads(r.read())
+                    best = min(best, time.perf_counter() - t0)
+                sims[ctl] = (best, answer["n_steps"], len(answer["t"]))
             d.find_element("id", "simulate").click()
             WebDriverWait(d, 60).until(lambda dr: dr.find_element(
                 "id", "trajectory").get_attribute("data-steps") not in (None, ""))
@@ -124,6 +133,9 @@ def main() -> None:
     print(f"click to plan, {args.clicks} clicks: median {np.median(clicks):.1f} ms, max "
           f"{max(clicks):.1f} ms (goal < 100 ms); {same}/{args.clicks} plans equal "
           "Policy.query to the bit")
+    for ctl, (sec, steps, samples) in sims.items():
+        print(f"POST /v1/simulate, a 10 s walk ({steps} steps, {samples} samples), {ctl}: "
+              f"{sec * 1e3:.0f} ms end to end (best of 3)")
     print(f"screenshot: {args.screenshot}")
 
 

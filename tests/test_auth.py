@@ -1,12 +1,10 @@
 """Access control: a bearer token on /v1/* and /metrics, the open probes, and
 the refusal to serve a non-loopback host without a token."""
 
-import subprocess
-import sys
 
 import httpx
 import pytest
-from _server import free_port, serving, wait_ready
+from _server import serving, start_serve
 
 from lutgen import InputError
 from lutserve import Policy, create_app
@@ -105,16 +103,10 @@ def test_non_loopback_without_token_is_refused(paper_small_table, tmp_path, caps
 def test_served_with_token_file(paper_small_table, tmp_path, env, workers):
     f = tmp_path / "token"
     f.write_text(TOKEN + "\n")
-    port = free_port()
     # a non-loopback bind is allowed with a token; queried over loopback
-    proc = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve",
-                             str(paper_small_table), "--host", "0.0.0.0", "--port", str(port),
-                             "--workers", str(workers), "--token-file", str(f),
-                             "--log-level", "info"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
+    proc, url = start_serve(paper_small_table, env, "--host", "0.0.0.0", "--workers",
+                            str(workers), "--token-file", str(f), "--log-level", "info")
     try:
-        wait_ready(url, proc)
         q = {"x": 0.03, "xdot": -0.12}
         for _ in range(4):  # several connections: each worker checks
             with httpx.Client() as c:
@@ -129,15 +121,9 @@ def test_served_with_token_file(paper_small_table, tmp_path, env, workers):
 
 
 def test_insecure_allows_non_loopback(paper_small_table, env):
-    port = free_port()
     e = {k: v for k, v in env.items() if k != "LUTSERVE_TOKEN"}
-    proc = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve",
-                             str(paper_small_table), "--host", "0.0.0.0", "--port", str(port),
-                             "--insecure"], env=e, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
+    proc, url = start_serve(paper_small_table, e, "--host", "0.0.0.0", "--insecure")
     try:
-        wait_ready(url, proc)
         assert httpx.post(f"{url}/v1/query", json={"x": 0.0, "xdot": 0.1}).status_code == 200
     finally:
         proc.terminate()
