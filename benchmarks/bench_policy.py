@@ -46,8 +46,12 @@ def _best(fn, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
 
 
 def _interpn(pol: Policy, fixed: list[float]):  # type: ignore[no-untyped-def]
-    """interpn's multilinear interpolation of the table's fields at states
-    (the fixed axes at ``fixed``), or None without interpn."""
+    """interpn's multilinear interpolation of the table's fields: a function
+    of the states that makes interpn's inputs (one contiguous array per
+    coordinate) and returns a function of the thread count that runs the
+    three calls, one per field (what is timed: interpn at its fastest, its
+    inputs made beforehand and its outputs left as three arrays, as the
+    policy's are). None without interpn."""
     try:
         import interpn
     except ImportError:
@@ -55,14 +59,14 @@ def _interpn(pol: Policy, fixed: list[float]):  # type: ignore[no-untyped-def]
     axes = [np.ascontiguousarray(a) for a in pol.table.axes]
     fields = [np.ascontiguousarray(pol.table.values[..., k]) for k in range(3)]
 
-    def run(q: np.ndarray, threads: int) -> np.ndarray:
+    def prepare(q: np.ndarray):  # type: ignore[no-untyped-def]
         n = q.shape[0]
         obs = [np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])]
         obs += [np.full(n, f) for f in fixed]
-        return np.column_stack([interpn.interpn(obs, axes, v, grid_kind="regular",
-                                                max_threads=threads) for v in fields])
+        return lambda threads: [interpn.interpn(obs, axes, v, grid_kind="regular",
+                                                max_threads=threads) for v in fields]
 
-    return run
+    return prepare
 
 
 def main() -> None:
@@ -111,10 +115,19 @@ def main() -> None:
     t_bp1 = _best(lambda: plain_1.query_batch(st)) / len(st)
     t_bpa = _best(lambda: plain_all.query_batch(st)) / len(st)
     inter = _interpn(pol, fixed)
+    ratios: dict[int, list[float]] = {1: [], threads: []}
     if inter is not None:
-        inter(st, 1)
-        t_i1 = _best(lambda: inter(st, 1)) / len(st)
-        t_ia = _best(lambda: inter(st, threads)) / len(st)
+        run = inter(st)
+        run(1)
+        t_i1 = _best(lambda: run(1)) / len(st)
+        t_ia = _best(lambda: run(threads)) / len(st)
+        # this machine's speed moves within minutes: ratios of back-to-back
+        # pairs, alternating, say more than two bests taken apart
+        for _ in range(5):
+            for k, pol_k in ((1, plain_1), (threads, plain_all)):
+                t_p = _best(lambda p=pol_k: p.query_batch(st), 2)
+                t_n = _best(lambda k=k: run(k), 2)
+                ratios[k].append(t_n / t_p)
     t_bl = _best(lambda: pol.query_batch(st), 1) / len(st)
     t_br = _best(lambda: rgi(st)) / len(st)
     seq_live = Policy(pol.table, live="sequential")
@@ -148,9 +161,12 @@ def main() -> None:
     else:
         print(f"Policy (every check) against interpn: 1 thread {t_i1 / t_bp1:.2f}x, "
               f"{threads} threads {t_ia / t_bpa:.2f}x (above 1: the policy is faster)")
+        for k, r in ratios.items():
+            print(f"  {k} thread(s), 5 back-to-back pairs: median {np.median(r):.2f}x, "
+                  f"range {min(r):.2f}-{max(r):.2f}x")
         inside = rgi(st[:20000])
         print(f"interpn vs RGI on the same arrays: largest difference "
-              f"{float(np.nanmax(np.abs(inter(st[:20000], 1) - inside))):.3g}")
+              f"{float(np.nanmax(np.abs(np.column_stack(inter(st[:20000])(1)) - inside))):.3g}")
 
     # scores against independent references
     got = np.array([pol.query(a, b)[:3] for a, b in safe])

@@ -126,17 +126,21 @@ def T_s0_lower_bound(params: LipParams, t_elapsed: float | None) -> float:
     return max(params.T_min - t, 0.0)
 
 
-def as_states(states: ArrayLike, dims: int = 2) -> NDArray[np.float64]:
+def as_states(states: ArrayLike, dims: int = 2, *, finite: bool = True) -> NDArray[np.float64]:
     """``states`` as a C-contiguous float64 array of shape ``(n, dims)``, or an
-    :class:`InputError` that names the shape or the first non-finite rows."""
+    :class:`InputError` that names the shape or the first non-finite rows.
+
+    ``finite=False`` leaves the finiteness check to the caller (a compiled
+    pass that checks the rows as it reads them), who calls this again with
+    the default to raise the message."""
     try:
         arr = np.asarray(states, dtype=np.float64)
     except (TypeError, ValueError):
         raise InputError(f"states must be an array of numbers of shape (n, {dims})") from None
     if arr.ndim != 2 or arr.shape[1] != dims:
         raise InputError(f"states must have shape (n, {dims}), got {arr.shape}")
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
+    if finite and not np.isfinite(arr).all():
+        bad = ~np.isfinite(arr).all(axis=1)
         rows = np.flatnonzero(bad)[:10].tolist()
         raise InputError(f"states must be finite; non-finite rows: {rows}")
     return np.ascontiguousarray(arr)

@@ -11,16 +11,18 @@ cell's flag is clear.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from lutgen import Flag, InputError
 
-__all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Grid", "for_slices",
-           "interp_batch", "interp_point"]
+__all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
+           "for_slices", "interp_batch", "interp_point"]
 
 #: Reason codes (``PolicyPlans.reason_code``), in the documented order of precedence.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
@@ -91,8 +93,12 @@ class Grid:
         self.fmeta = np.ascontiguousarray(np.concatenate([step, *self.axes,
                                                           [float(elapsed_tol)]]))
         offsets = self.ndim + np.concatenate([[0], np.cumsum(shape)[:-1]])
+        strides = _c_strides(shape)
+        # corner c of a cell (bit d: the far side on axis d) from its first point
+        corners = np.array([sum(int(strides[d]) for d in range(self.ndim) if c >> d & 1)
+                            for c in range(1 << self.ndim)], dtype=np.int64)
         self.imeta = np.ascontiguousarray(np.concatenate(
-            [shape, offsets, _c_strides(shape), _c_strides(shape_c)]).astype(np.int64))
+            [shape, offsets, strides, _c_strides(shape_c), corners]).astype(np.int64))
         if values.shape[-1] not in (3, 4):
             raise InputError("the policy grid holds 3 fields (T_s0, T_s1, p) or 4 (T_s0, "
                              f"T_s1, p_x, p_y), got {values.shape[-1]}")
@@ -108,30 +114,56 @@ class Grid:
         code; see :meth:`query`."""
         return interp_point(q, lo0, self.fmeta, self.imeta, self.values, self.flags)
 
-    def query(self, pts: np.ndarray, lo0: np.ndarray, pool: ThreadPoolExecutor | None = None,
-              threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Interpolated fields, field-major (shape ``(F, n)``: each field one
-        contiguous row), and reason codes for ``pts`` of shape ``(n, N)``.
+    def query(self, pts: np.ndarray, lo0: np.ndarray, sign: np.ndarray | None = None,
+              pool: ThreadPoolExecutor | None = None, threads: int = 1,
+              plain: bool = False) -> Answers:
+        """Interpolated fields and codes for the rows of ``pts`` (shape ``(n,
+        N)``, any float64 layout), in one pass of the compiled kernel.
 
-        ``lo0`` is each row's lower bound on field 0 (``T_s0``), or a negative
-        number for none. Rows whose reason is not 0 have their fields set to
-        the (unsafe) plain interpolation where the point is in the domain and
-        to NaN where it is not.
+        ``lo0`` is each row's lower bound on field 0 (``T_s0``), a negative
+        number for none; ``sign`` each row's stance sign (-1 mirrors ``y,
+        ydot`` and ``p_y`` of a 4-field grid). Both have ``n`` entries or one
+        for all. ``plain``: every code 0. Rows whose reason is not 0 have
+        their fields set to the (unsafe) plain interpolation where the point
+        is in the domain and to NaN where it is not.
         """
         n = pts.shape[0]
+        if sign is None:
+            sign = np.ones(1)  # every row a right stance
         # one column more than needed: every slice handed to the kernel is
         # then a non-contiguous view, whatever the split over threads, so
         # that one compiled specialisation (the one Policy.warm loads) serves
         block = np.empty((self.nfields, n + 1))
         out = block[:, :n]
-        reason = np.empty(n, dtype=np.int8)
+        reason = np.empty(n, dtype=np.uint8)
+        source = np.empty(n, dtype=np.uint8)
+        counts = np.zeros(3, dtype=np.int64)
+        lock = threading.Lock()
 
         def rows(sl: slice) -> None:
-            interp_batch(pts[sl], lo0[sl], self.fmeta, self.imeta, self.values, self.flags,
-                         out[:, sl], reason[sl])
+            got = interp_batch(pts[sl], lo0[sl] if lo0.shape[0] > 1 else lo0,
+                               sign[sl] if sign.shape[0] > 1 else sign, self.fmeta,
+                               self.imeta, self.values, self.flags, out[:, sl], reason[sl],
+                               source[sl], plain)
+            with lock:
+                counts[:] += got
 
         for_slices(rows, n, pool, threads)
-        return out, reason
+        return Answers(out, reason, source, int(counts[0]), int(counts[1]), int(counts[2]))
+
+
+class Answers(NamedTuple):
+    """:meth:`Grid.query`'s answers: ``out`` field-major (shape ``(F, n)``,
+    each field one row), ``reason`` and ``source`` codes (uint8), and the
+    counts of rows that are ``live`` (reason not 0), ``out_of_domain`` and
+    ``non_finite`` (any coordinate)."""
+
+    out: np.ndarray
+    reason: np.ndarray
+    source: np.ndarray
+    live: int
+    out_of_domain: int
+    non_finite: int
 
 
 # Fewest rows a thread takes: below it, the thread hop costs more than it saves.
@@ -171,11 +203,11 @@ def _axis(qd, nd, off, step, fmeta):  # type: ignore[no-untyped-def]
     first = fmeta[off]
     if not (first <= qd <= fmeta[off + nd - 1]):
         return -1, 0.0
-    i = int(math.floor((qd - first) / step))
+    # >= 0 (qd >= first, and subtraction and division round monotonically):
+    # truncation is the floor, and cheaper
+    i = int((qd - first) / step)
     if i > nd - 2:
         i = nd - 2
-    if i < 0:
-        i = 0
     if qd < fmeta[off + i] and i > 0:
         i -= 1
     elif qd > fmeta[off + i + 1] and i < nd - 2:
@@ -207,23 +239,17 @@ def _elapsed(r0, code, lo0, tol):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
-def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped-def]
-    """Interpolate the 3 or 4 fields of ``values`` at ``q``: ``(f0, f1, f2,
-    f3, code)`` (``f3 = 0`` for 3 fields); scalars, so that a 1 kHz query
-    allocates only the scratch ``wk`` (the ``2**N`` corner weights)."""
+def _corners(q, fmeta, imeta, wk):  # type: ignore[no-untyped-def]
+    """The cell of ``q``: its first point's and its flag's flat indices (-1, -1
+    out of domain), and the ``2**N`` corner weights in ``wk``."""
     N = len(q)
-    four = values.shape[1] == 4
     base = 0
     cbase = 0
-    r0 = 0.0
-    r1 = 0.0
-    r2 = 0.0
-    r3 = 0.0
     wk[0] = 1.0
     for d in range(N):
         i, t = _axis(q[d], imeta[d], imeta[N + d], fmeta[d], fmeta)
         if i < 0:
-            return np.nan, np.nan, np.nan, np.nan if four else 0.0, OUT_OF_DOMAIN
+            return -1, -1
         base += i * imeta[2 * N + d]
         cbase += i * imeta[3 * N + d]
         # corner c's weight is the product over d, in axis order, of t_d
@@ -235,14 +261,24 @@ def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped
             wj = wk[j]
             wk[j + h] = wj * t
             wk[j] = wj * u
+    return base, cbase
+
+
+@njit(cache=True, inline="always")
+def _sums(N, base, cbase, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped-def]
+    """The fields at a cell in the domain from its corner weights ``wk``:
+    ``(f0, f1, f2, f3, code)`` (``f3 = 0`` for 3 fields)."""
+    four = values.shape[1] == 4
     code = _cell_code(flags[cbase])
+    coff = 4 * N  # corner c's offset from the cell's first point: imeta[coff + c]
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    r3 = 0.0
     for c in range(1 << N):
         w = wk[c]
-        if w != 0.0:
-            flat = base
-            for d in range(N):
-                if (c >> d) & 1:
-                    flat += imeta[2 * N + d]
+        if w != 0.0:  # a face's far corners: half the loads on a t_elapsed face
+            flat = base + imeta[coff + c]
             r0 += w * values[flat, 0]
             r1 += w * values[flat, 1]
             r2 += w * values[flat, 2]
@@ -253,31 +289,53 @@ def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped
 
 
 @njit(cache=True, inline="always")
+def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped-def]
+    """Interpolate the 3 or 4 fields of ``values`` at ``q``: ``(f0, f1, f2,
+    f3, code)`` (``f3 = 0`` for 3 fields); scalars, so that a 1 kHz query
+    allocates only the scratch ``wk`` (the ``2**N`` corner weights)."""
+    base, cbase = _corners(q, fmeta, imeta, wk)
+    if base < 0:
+        return np.nan, np.nan, np.nan, np.nan if values.shape[1] == 4 else 0.0, OUT_OF_DOMAIN
+    return _sums(len(q), base, cbase, lo0, fmeta, imeta, values, flags, wk)
+
+
+@njit(cache=True, inline="always")
+def _sums2(i, j, t0, t1, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """:func:`_sums` for 2 axes and 3 fields, unrolled: the same products in
+    the same order, so the same bits (the sums start at 0.0 as there, and a
+    zero weight adds ``+-0`` to a sum that is never ``-0``: the values are
+    finite), in a third of the time (the 1 kHz path and the 2-D batches).
+    Written out rather than as a loop over a tuple of corners, which numba
+    compiles three times slower. ``(f0, f1, f2, code)``."""
+    s0 = imeta[4]
+    s1 = imeta[5]
+    a = i * s0 + j * s1
+    b = a + s0
+    c = a + s1
+    d = b + s1
+    code = _cell_code(flags[i * imeta[6] + j * imeta[7]])
+    u0 = 1.0 - t0
+    u1 = 1.0 - t1
+    # corners in the order of _sums: (0, 0), (1, 0), (0, 1), (1, 1)
+    w00 = u0 * u1
+    w10 = t0 * u1
+    w01 = u0 * t1
+    w11 = t0 * t1
+    r0 = 0.0 + w00 * values[a, 0] + w10 * values[b, 0] + w01 * values[c, 0] + w11 * values[d, 0]
+    r1 = 0.0 + w00 * values[a, 1] + w10 * values[b, 1] + w01 * values[c, 1] + w11 * values[d, 1]
+    r2 = 0.0 + w00 * values[a, 2] + w10 * values[b, 2] + w01 * values[c, 2] + w11 * values[d, 2]
+    r0, code = _elapsed(r0, code, lo0, fmeta[fmeta.shape[0] - 1])
+    return r0, r1, r2, code
+
+
+@njit(cache=True, inline="always")
 def _interp2(x, v, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
-    """:func:`_interp` for 2 axes and 3 fields, unrolled: the same products
-    in the same order (``1.0 * a == a``), so the same bits, in a third of
-    the time (the 1 kHz path and the 2-D batches)."""
+    """:func:`_interp` for 2 axes and 3 fields (:func:`_sums2`)."""
     i, t0 = _axis(x, imeta[0], imeta[2], fmeta[0], fmeta)
     j, t1 = _axis(v, imeta[1], imeta[3], fmeta[1], fmeta)
     if i < 0 or j < 0:
         return np.nan, np.nan, np.nan, 0.0, OUT_OF_DOMAIN
-    s0 = imeta[4]
-    s1 = imeta[5]
-    base = i * s0 + j * s1
-    code = _cell_code(flags[i * imeta[6] + j * imeta[7]])
-    u0 = 1.0 - t0
-    u1 = 1.0 - t1
-    r0 = 0.0
-    r1 = 0.0
-    r2 = 0.0
-    # corners in the order of _interp: (0, 0), (1, 0), (0, 1), (1, 1)
-    for w, flat in ((u0 * u1, base), (t0 * u1, base + s0), (u0 * t1, base + s1),
-                    (t0 * t1, base + s0 + s1)):
-        if w != 0.0:
-            r0 += w * values[flat, 0]
-            r1 += w * values[flat, 1]
-            r2 += w * values[flat, 2]
-    r0, code = _elapsed(r0, code, lo0, fmeta[fmeta.shape[0] - 1])
+    r0, r1, r2, code = _sums2(i, j, t0, t1, lo0, fmeta, imeta, values, flags)
     return r0, r1, r2, 0.0, code
 
 
@@ -292,25 +350,87 @@ def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untype
 
 # nogil: the policy splits a large batch over threads
 @njit(cache=True, nogil=True)
-def interp_batch(pts, lo0, fmeta, imeta, values, flags, out, reason):  # type: ignore[no-untyped-def]
+def interp_batch(  # type: ignore[no-untyped-def]
+        pts, lo0, sign, fmeta, imeta, values, flags, out, reason, source, plain):
     """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (field-major, ``(F,
-    n)``) and ``reason``."""
+    n)``), ``reason`` and ``source`` (1 where the reason is not 0), in one
+    pass: ``(live, out_of_domain, non_finite)`` row counts.
+
+    ``lo0`` and ``sign`` have ``n`` entries or one for every row. ``sign``
+    (-1: a left stance) mirrors the columns ``y, ydot`` of a 4-field grid
+    and its ``p_y`` (negation is exact). ``plain``: every code written 0
+    (the counts are still the kernel's)."""
+    n = pts.shape[0]
+    N = pts.shape[1]
     four = values.shape[1] == 4
-    if pts.shape[1] == 2 and not four:
-        for r in range(pts.shape[0]):
-            a, b, c, _, code = _interp2(pts[r, 0], pts[r, 1], lo0[r], fmeta, imeta, values,
-                                        flags)
+    ls = 1 if lo0.shape[0] > 1 else 0
+    ss = 1 if sign.shape[0] > 1 else 0
+    n_live = 0
+    n_out = 0
+    n_bad = 0
+    if N == 2 and not four:
+        # the domain test in the loop itself: an out-of-domain return from
+        # an inlined call makes numba's loop three times slower
+        for r in range(n):
+            x = pts[r, 0]
+            v = pts[r, 1]
+            i, t0 = _axis(x, imeta[0], imeta[2], fmeta[0], fmeta)
+            j, t1 = _axis(v, imeta[1], imeta[3], fmeta[1], fmeta)
+            if i < 0 or j < 0:
+                if not (math.isfinite(x) and math.isfinite(v)):
+                    n_bad += 1
+                n_live += 1
+                n_out += 1
+                out[0, r] = np.nan
+                out[1, r] = np.nan
+                out[2, r] = np.nan
+                reason[r] = OK if plain else OUT_OF_DOMAIN
+                source[r] = not plain
+                continue
+            a, b, c, code = _sums2(i, j, t0, t1, lo0[r * ls], fmeta, imeta, values, flags)
             out[0, r] = a
             out[1, r] = b
             out[2, r] = c
+            if code != OK:
+                n_live += 1
+                if plain:
+                    code = OK
             reason[r] = code
-        return
-    wk = np.empty(1 << pts.shape[1])
-    for r in range(pts.shape[0]):
-        a, b, c, d, code = _interp(pts[r], lo0[r], fmeta, imeta, values, flags, wk)
+            source[r] = code != OK
+        return n_live, n_out, n_bad
+    wk = np.empty(1 << N)
+    qk = np.empty(N)
+    for r in range(n):
+        s = sign[r * ss]
+        for k in range(N):
+            qk[k] = pts[r, k]
+        if four:
+            qk[2] *= s
+            qk[3] *= s
+        base, cbase = _corners(qk, fmeta, imeta, wk)
+        if base < 0:
+            for k in range(N):
+                if not math.isfinite(qk[k]):
+                    n_bad += 1
+                    break
+            n_live += 1
+            n_out += 1
+            for k in range(values.shape[1]):
+                out[k, r] = np.nan
+            reason[r] = OK if plain else OUT_OF_DOMAIN
+            source[r] = not plain
+            continue
+        a, b, c, d, code = _sums(N, base, cbase, lo0[r * ls], fmeta, imeta, values, flags,
+                                 wk)
         out[0, r] = a
         out[1, r] = b
         out[2, r] = c
         if four:
-            out[3, r] = d
+            out[3, r] = d * s
+        if code != OK:
+            n_live += 1
+            if plain:
+                code = OK
         reason[r] = code
+        source[r] = code != OK
+    return n_live, n_out, n_bad

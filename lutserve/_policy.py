@@ -60,6 +60,7 @@ from ._interp import (
     OUT_OF_DOMAIN,
     REASON_CODES,
     SOURCE_CODES,
+    Answers,
     Grid,
     for_slices,
 )
@@ -434,18 +435,92 @@ class Policy:
         if len(shape) == 2 and shape[1] in (2, 4) and shape[1] != dims:
             raise InputError(f"this is {self._kind}: states must have shape (n, {dims}), "
                              f"got {shape}")
-        arr = as_states(states, dims=dims)
+        # finiteness is checked by the kernel as it reads the rows (one pass)
+        arr = as_states(states, dims=dims, finite=False)
         n = arr.shape[0]
         if self.is_3d:
-            sign = as_stances(stance, n)
-            arr = arr.copy()
-            arr[:, 2:] *= sign[:, None]  # the mirror image of left stances
+            # the kernel mirrors left stances (y, ydot and p_y negated)
+            sign = as_stances(stance, 1 if isinstance(stance, str) else n)
         elif not (isinstance(stance, str) and stance == "right"):
             raise InputError(f"this is {self._kind}: it takes no stance; stance is for "
                              "3-D tables")
-        lo0 = (np.full(n, -1.0) if t_elapsed is None
+        else:
+            sign = np.ones(1)
+        lo0 = (np.full(1, -1.0) if t_elapsed is None
                else T_s0_lower_bounds(self.params, t_elapsed, n))
         v = None if v_d is None else as_v_d(v_d, n)
+        plain = self.live is None
+        ans = self._table_answers(arr, t_elapsed, lo0, sign, v, plain)
+        if ans.non_finite:
+            as_states(states, dims=dims)  # raises, naming the rows
+        out, reason, source = ans.out, ans.reason, ans.source
+        n_live, n_out = ans.live, ans.out_of_domain
+        if v is not None and not self._has_v:
+            # another speed than the table's single one: nothing to interpolate
+            off = v != self.params.v_d
+            if off.any():
+                n_live += int(np.count_nonzero(off & (source == 0)))
+                n_out += int(np.count_nonzero(off & (reason != OUT_OF_DOMAIN)))
+                out[:, off] = np.nan
+                if not plain:
+                    reason[off] = OUT_OF_DOMAIN
+                    source[off] = 1
+        if plain:
+            if n_out:
+                codes = self._table_answers(arr, t_elapsed, lo0, sign, v, False).reason
+                if v is not None and not self._has_v:
+                    codes[v != self.params.v_d] = OUT_OF_DOMAIN
+                bad = np.flatnonzero(codes == OUT_OF_DOMAIN)
+                raise InputError(f"rows {bad[:10].tolist()} are outside the table's domain "
+                                 f"{self.domain}; open the policy with a live solver to "
+                                 "answer them")
+        elif n_live:
+            assert self._solve_batch is not None
+            rows = np.flatnonzero(source)
+            st = arr[rows]
+            if self.is_3d:
+                # the mirrored rows as right stances: the same plans as solving
+                # the left stances themselves (negation is exact)
+                st[:, 2:] *= (sign[rows] if sign.shape[0] > 1 else sign)[:, None]
+            te_rows = None
+            if t_elapsed is not None:
+                te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
+            v_rows = None if v is None else v[rows]
+            solve = self._solve_batch
+
+            def solve_rows(sl: slice) -> None:
+                r = rows[sl]
+                s = solve(st[sl], self.params, None if te_rows is None else te_rows[sl],
+                          v_d=None if v_rows is None else v_rows[sl])
+                out[0, r], out[1, r] = s.T_s0, s.T_s1
+                if self.is_3d:
+                    out[2, r], out[3, r] = s.p_x, s.p_y * (sign[r] if sign.shape[0] > 1
+                                                          else sign[0])
+                else:
+                    out[2, r] = s.p
+
+            # a live solve costs a hundred table answers: split them finer
+            for_slices(solve_rows, rows.size, self._pool, self.threads, min_rows=64)
+        # the rows of the field-major block are the answers, without copies
+        if self.is_3d:
+            return PolicyPlans3D(T_s0=out[0], T_s1=out[1], p_x=out[2], p_y=out[3],
+                                 source_code=source, reason_code=reason)
+        return PolicyPlans(T_s0=out[0], T_s1=out[1], p=out[2], source_code=source,
+                           reason_code=reason)
+
+    def _table_answers(self, arr: NDArray[np.float64], t_elapsed: ArrayLike | None,
+                       lo0: NDArray[np.float64], sign: NDArray[np.float64],
+                       v: NDArray[np.float64] | None, plain: bool) -> Answers:
+        """The kernel's answers for the states ``arr`` on the table's axes (and
+        on the ``t_elapsed = T_min`` face for the rows without a bound)."""
+        n = arr.shape[0]
+
+        def on(grid: Grid, p: NDArray[np.float64], lo: NDArray[np.float64],
+               sg: NDArray[np.float64]) -> Answers:
+            return grid.query(p, lo, sg, self._pool, self.threads, plain)
+
+        if self._extra == 0:
+            return on(self._grid, arr, lo0, sign)
         cols = [arr]
         if self._has_t:
             T_min = self.params.T_min
@@ -455,66 +530,25 @@ class Policy:
             cols.append(te[:, None])
         if self._has_v:
             cols.append((np.full(n, self.params.v_d) if v is None else v)[:, None])
-        pts = arr if len(cols) == 1 else np.ascontiguousarray(np.hstack(cols))
+        pts = np.ascontiguousarray(np.hstack(cols))
         if self._face is None:
-            out, reason = self._grid.query(pts, lo0, self._pool, self.threads)
-        else:
-            on_face = lo0 <= 0.0  # no t_elapsed, or one >= T_min
-            out = np.empty((self._grid.nfields, n))  # field-major: a row per field
-            reason = np.empty(n, dtype=np.int8)
-            for sel, grid, p_sel in (
-                    (on_face, self._face, np.delete(pts, self._t_axis, axis=1)),
-                    (~on_face, self._grid, pts)):
-                if sel.any():
-                    o, r = grid.query(np.ascontiguousarray(p_sel[sel]), lo0[sel], self._pool,
-                                      self.threads)
-                    out[:, sel], reason[sel] = o, r
-        if v is not None and not self._has_v:
-            off = v != self.params.v_d
-            out[:, off] = np.nan
-            reason[off] = OUT_OF_DOMAIN
-        live = reason != OK
-        if self.live is None:
-            bad = np.flatnonzero(reason == OUT_OF_DOMAIN)
-            if bad.size:
-                raise InputError(f"rows {bad[:10].tolist()} are outside the table's domain "
-                                 f"{self.domain}; open the policy with a live solver to "
-                                 "answer them")
-            live[:] = False
-        elif live.any():
-            assert self._solve_batch is not None
-            rows = np.flatnonzero(live)
-            te_rows = None
-            if t_elapsed is not None:
-                te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
-            v_rows = None if v is None else v[rows]
-            solve = self._solve_batch
-
-            def solve_rows(sl: slice) -> None:
-                # 3-D: the mirrored rows as right stances, the same plans as
-                # solving the left stances themselves (negation is exact)
-                r = rows[sl]
-                s = solve(arr[r], self.params, None if te_rows is None else te_rows[sl],
-                          v_d=None if v_rows is None else v_rows[sl])
-                out[0, r], out[1, r] = s.T_s0, s.T_s1
-                if self.is_3d:
-                    out[2, r], out[3, r] = s.p_x, s.p_y
-                else:
-                    out[2, r] = s.p
-
-            # a live solve costs a hundred table answers: split them finer
-            for_slices(solve_rows, rows.size, self._pool, self.threads, min_rows=64)
-        source_code = live.view(np.uint8)
-        # with a live solver every non-zero reason went live: the codes are
-        # the kernel's own, without a pass; without one, all are table answers
-        reason_code = (reason.view(np.uint8) if self.live is not None
-                       else np.zeros(n, dtype=np.uint8))
-        # the rows of the field-major block are the answers, without copies
-        if self.is_3d:
-            return PolicyPlans3D(T_s0=out[0], T_s1=out[1], p_x=out[2], p_y=out[3] * sign,
-                                 source_code=source_code, reason_code=reason_code)
-        return PolicyPlans(T_s0=out[0], T_s1=out[1], p=out[2], source_code=source_code,
-                           reason_code=reason_code)
+            return on(self._grid, pts, lo0, sign)
+        if t_elapsed is None:  # every row on the face
+            return on(self._face, np.ascontiguousarray(np.delete(pts, self._t_axis, axis=1)),
+                      lo0, sign)
+        on_face = lo0 <= 0.0  # a t_elapsed >= T_min
+        out = np.empty((self._grid.nfields, n))  # field-major: a row per field
+        reason = np.empty(n, dtype=np.uint8)
+        source = np.empty(n, dtype=np.uint8)
+        counts = [0, 0, 0]
+        for sel, grid, p_sel in ((on_face, self._face, np.delete(pts, self._t_axis, axis=1)),
+                                 (~on_face, self._grid, pts)):
+            if sel.any():
+                a = on(grid, np.ascontiguousarray(p_sel[sel]), lo0[sel],
+                       sign[sel] if sign.shape[0] > 1 else sign)
+                out[:, sel], reason[sel], source[sel] = a.out, a.reason, a.source
+                counts = [c + k for c, k in zip(counts, a[3:], strict=True)]
+        return Answers(out, reason, source, *counts)
 
     # -- description -------------------------------------------------------
 

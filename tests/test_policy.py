@@ -224,7 +224,7 @@ def test_grid_is_exact_on_multilinear_functions_in_3d():
     rng = np.random.default_rng(0)
     pts = np.column_stack([rng.uniform(0, 1, 200), rng.uniform(-1, 1, 200),
                            rng.uniform(2, 3, 200)])
-    out, reason = g.query(pts, np.full(200, -1.0))
+    out, reason = g.query(pts, np.full(200, -1.0))[:2]
     x, y, z = pts.T
     assert np.all(reason == 0)
     np.testing.assert_allclose(out, np.vstack([1 + x + 2 * y - z, x * y, x * y * z]),
@@ -239,8 +239,15 @@ def test_grid_reports_flagged_cells_and_domain():
     flags = np.array([[0, 1], [2, 4]], dtype=np.uint8)
     g = Grid(axes, vals, flags)
     pts = np.array([[0.2, 0.2], [0.2, 0.7], [0.7, 0.2], [0.7, 0.7], [1.2, 0.5], [1.0, 1.0]])
-    _, reason = g.query(pts, np.full(6, -1.0))
-    assert reason.tolist() == [0, 2, 3, 4, 1, 4]
+    ans = g.query(pts, np.full(6, -1.0))
+    assert ans.reason.tolist() == [0, 2, 3, 4, 1, 4]
+    assert ans.source.tolist() == [0, 1, 1, 1, 1, 1]
+    assert (ans.live, ans.out_of_domain, ans.non_finite) == (5, 1, 0)
+    plain = g.query(pts, np.full(6, -1.0), plain=True)
+    assert plain.reason.tolist() == plain.source.tolist() == [0] * 6
+    assert (plain.live, plain.out_of_domain) == (5, 1)
+    nan = g.query(np.array([[0.2, np.nan], [np.inf, 0.2], [0.2, 0.2]]), np.full(1, -1.0))
+    assert nan.non_finite == 2 and nan.reason.tolist() == [1, 1, 0]
 
 
 def test_grid_rejects_inconsistent_shapes():
@@ -321,11 +328,38 @@ def test_the_unrolled_2d_kernel_is_the_general_one_to_the_bit(paper_small_table)
     lo0 = np.where(rng.random(3000) < 0.5, -1.0, rng.uniform(0, 0.6, 3000))
     wk = np.empty(4)
     out = np.empty((3, 3000))
-    reason = np.empty(3000, dtype=np.int8)
-    interp_batch(pts, lo0, g.fmeta, g.imeta, g.values, g.flags, out, reason)
+    reason = np.empty(3000, dtype=np.uint8)
+    source = np.empty(3000, dtype=np.uint8)
+    interp_batch(pts, lo0, np.ones(1), g.fmeta, g.imeta, g.values, g.flags, out, reason,
+                 source, False)
     out = out.T
     for k in range(3000):
         ref = _interp(pts[k], lo0[k], g.fmeta, g.imeta, g.values, g.flags, wk)
         one = interp_point((pts[k, 0], pts[k, 1]), lo0[k], g.fmeta, g.imeta, g.values, g.flags)
         assert np.array(one[:3]).tobytes() == np.array(ref[:3]).tobytes() and one[4] == ref[4]
         assert out[k].tobytes() == np.array(ref[:3]).tobytes() and reason[k] == ref[4]
+
+
+@pytest.mark.parametrize("table", ["paper_small_table", "phase_table", "table_3d",
+                                   "phase_table_3d"])
+def test_batch_names_non_finite_and_out_of_domain_rows_on_every_kernel_path(table, request):
+    # the compiled pass checks finiteness and the domain as it reads the rows;
+    # the messages must name the rows as the Python checks did
+    pol = Policy.open(request.getfixturevalue(table))
+    dims = pol.state_dims
+    st = np.zeros((40, dims))
+    st[:, 1] = 0.3
+    for t_elapsed in (None, np.full(40, 0.2)):
+        for bad in (np.nan, np.inf, -np.inf):
+            s = st.copy()
+            s[7, dims - 1] = bad
+            s[31, 0] = bad
+            with pytest.raises(ValueError, match=r"non-finite rows: \[7, 31\]"):
+                pol.query_batch(s, t_elapsed, stance="left" if dims == 4 else "right")
+        far = st.copy()
+        far[[3, 17], 0] = 50.0
+        with pytest.raises(ValueError, match=r"rows \[3, 17\] are outside"):
+            Policy(pol.table, live=None).query_batch(far, t_elapsed)
+        got = pol.query_batch(far, t_elapsed)
+        assert np.flatnonzero(got.reason_code == 1).tolist() == [3, 17]
+        assert got.source_code[[3, 17]].tolist() == [1, 1]

@@ -58,7 +58,7 @@ def test_grid_matches_regular_grid_interpolator(grid, fractions, lo0):
     g = Grid(axes, values, flags)
     q = tuple(a[0] + f * (a[-1] - a[0]) for a, f in zip(axes, fractions, strict=False))
     T0, T1, p, _, code = g.query_one(q, lo0)
-    batch, codes = g.query(np.array([q]), np.array([lo0]))
+    batch, codes = g.query(np.array([q]), np.array([lo0]))[:2]
     assert codes[0] == code
     inside = all(a[0] <= v <= a[-1] for a, v in zip(axes, q, strict=False))
     if not inside:
