@@ -92,11 +92,11 @@ def main() -> None:
             for _ in range(args.clicks):
                 fx, fy = rng.uniform(0.05, 0.95, 2)
                 px, py = 62 + fx * (w - 74), 12 + (1 - fy) * (h - 56)
-                before = d.find_element("id", "plan").get_attribute("data-ms")
+                before = d.find_element("id", "plan").get_attribute("data-seq")
                 ActionChains(d).move_to_element_with_offset(el, px - w / 2, py - h / 2) \
                     .click().perform()
                 WebDriverWait(d, 30).until(lambda dr, b=before: dr.find_element(
-                    "id", "plan").get_attribute("data-ms") not in (None, "", b))
+                    "id", "plan").get_attribute("data-seq") not in (None, "", b))
                 plan = d.find_element("id", "plan")
                 clicks.append(float(plan.get_attribute("data-ms")))
                 q = pol.query(float(plan.get_attribute("data-x")),

@@ -72,10 +72,10 @@ def _click(driver, fx, fy):
     left, right, top, bottom = 62, 12, 12, 44  # the page's margins (app.js)
     px = left + fx * (w - left - right)
     py = top + (1 - fy) * (h - top - bottom)
-    before = driver.find_element("id", "plan").get_attribute("data-ms")
+    before = driver.find_element("id", "plan").get_attribute("data-seq")
     ActionChains(driver).move_to_element_with_offset(el, px - w / 2, py - h / 2).click() \
         .perform()
-    _wait(driver, lambda d: d.find_element("id", "plan").get_attribute("data-ms") not in
+    _wait(driver, lambda d: d.find_element("id", "plan").get_attribute("data-seq") not in
           (None, "", before))
     plan = driver.find_element("id", "plan")
     return {k: plan.get_attribute(f"data-{k}") for k in

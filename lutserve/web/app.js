@@ -262,6 +262,8 @@ function showPlan(st, plan, ms, is3d) {
   d.t_s0 = String(plan.T_s0); d.t_s1 = String(plan.T_s1);
   if (is3d) { d.p_x = String(plan.p_x); d.p_y = String(plan.p_y); } else { d.p = String(plan.p); }
   d.source = plan.source; d.reason = plan.reason; d.ms = ms.toFixed(2);
+  // one more per plan shown: two plans can take the same time to 0.01 ms
+  S.shown = (S.shown || 0) + 1; d.seq = String(S.shown);
   const state = is3d ? `x ${st.x.toFixed(4)} m, xdot ${st.xdot.toFixed(4)} m/s, ` +
                        `y ${st.y.toFixed(4)} m, ydot ${st.ydot.toFixed(4)} m/s`
                      : `x ${st.x.toFixed(4)} m, xdot ${st.xdot.toFixed(4)} m/s`;
