@@ -454,27 +454,25 @@ class Policy:
         if ans.non_finite:
             as_states(states, dims=dims)  # raises, naming the rows
         out, reason, source = ans.out, ans.reason, ans.source
-        n_live, n_out = ans.live, ans.out_of_domain
-        if v is not None and not self._has_v:
+        off = None
+        if v is not None and not self._has_v and (v != self.params.v_d).any():
             # another speed than the table's single one: nothing to interpolate
             off = v != self.params.v_d
-            if off.any():
-                n_live += int(np.count_nonzero(off & (source == 0)))
-                n_out += int(np.count_nonzero(off & (reason != OUT_OF_DOMAIN)))
-                out[:, off] = np.nan
-                if not plain:
-                    reason[off] = OUT_OF_DOMAIN
-                    source[off] = 1
+            out[:, off] = np.nan
+            if not plain:
+                reason[off] = OUT_OF_DOMAIN
+                source[off] = 1
         if plain:
-            if n_out:
+            if ans.out_of_domain or off is not None:
+                # the plain pass wrote no codes: the rows from a pass that does
                 codes = self._table_answers(arr, t_elapsed, lo0, sign, v, False).reason
-                if v is not None and not self._has_v:
-                    codes[v != self.params.v_d] = OUT_OF_DOMAIN
+                if off is not None:
+                    codes[off] = OUT_OF_DOMAIN
                 bad = np.flatnonzero(codes == OUT_OF_DOMAIN)
                 raise InputError(f"rows {bad[:10].tolist()} are outside the table's domain "
                                  f"{self.domain}; open the policy with a live solver to "
                                  "answer them")
-        elif n_live:
+        elif ans.live or off is not None:
             assert self._solve_batch is not None
             rows = np.flatnonzero(source)
             st = arr[rows]

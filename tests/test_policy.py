@@ -363,3 +363,24 @@ def test_batch_names_non_finite_and_out_of_domain_rows_on_every_kernel_path(tabl
         got = pol.query_batch(far, t_elapsed)
         assert np.flatnonzero(got.reason_code == 1).tolist() == [3, 17]
         assert got.source_code[[3, 17]].tolist() == [1, 1]
+
+
+def test_batch_with_another_speed_than_the_table_names_those_rows(paper_small_table):
+    pol = Policy.open(paper_small_table)
+    rng = np.random.default_rng(14)
+    cand = np.column_stack([rng.uniform(-0.3, 0.3, 200), rng.uniform(-1, 1, 200)])
+    x0, v0 = cand[pol.query_batch(cand).source_code == 0][0]  # a state the table answers
+    st = np.tile([x0, v0], (20, 1))
+    st[11, 0] = 50.0  # out of the grid as well
+    v = np.full(20, pol.params.v_d)
+    v[[2, 5]] = pol.params.v_d + 0.1
+    with pytest.raises(ValueError, match=r"rows \[2, 5, 11\] are outside"):
+        Policy(pol.table, live=None).query_batch(st, v_d=v)
+    got = pol.query_batch(st, v_d=v)
+    assert np.flatnonzero(got.reason_code == 1).tolist() == [2, 5, 11]
+    assert np.flatnonzero(got.source_code).tolist() == [2, 5, 11]
+    ref = pol.query(x0, v0, v_d=float(v[2]))
+    assert (got.T_s0[2], got.T_s1[2], got.p[2]) == (ref.T_s0, ref.T_s1, ref.p)
+    # the table's own speed, given explicitly, is answered from the table
+    same = Policy(pol.table, live=None).query_batch(st[:5], v_d=pol.params.v_d)
+    assert np.all(same.source_code == 0)
