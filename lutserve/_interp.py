@@ -87,7 +87,8 @@ class Grid:
         # Packed so that a compiled call takes few arguments (numba's
         # per-argument dispatch dominates a single query):
         # fmeta = steps, then every axis's coordinates, then elapsed_tol;
-        # imeta = sizes, coordinate offsets, point strides, cell strides.
+        # imeta = sizes, coordinate offsets, point strides, cell strides, then
+        # the 2^N corner offsets of a cell from its first point.
         if not (isinstance(elapsed_tol, (int, float)) and 0.0 <= elapsed_tol < 1e-3):
             raise InputError(f"elapsed_tol must be in [0, 1e-3) s, got {elapsed_tol!r}")
         self.fmeta = np.ascontiguousarray(np.concatenate([step, *self.axes,
