@@ -217,6 +217,22 @@ static int all_finite(const double *v, size_t n)
     return 1;
 }
 
+/* A grid's values (vbytes, all finite) then its cell flags (fbytes) at
+ * b + *off, which moves past both: the full grid's and the face's alike. */
+static int place_values(st_grid *g, const unsigned char *b, size_t *off, size_t vbytes,
+                        size_t fbytes)
+{
+    g->values = (const double *)(const void *)(b + *off);
+    *off += vbytes;
+    if (!all_finite(g->values, vbytes / 8)) {
+        fail("table.bin: the table has non-finite values");
+        return 0;
+    }
+    g->flags = b + *off;
+    *off += fbytes;
+    return 1;
+}
+
 static unsigned char *read_file(const char *path, size_t *size)
 {
     FILE *f = fopen(path, "rb");
@@ -366,14 +382,8 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
             return 0;
     }
     grid_strides(&t->grid);
-    t->grid.values = (const double *)(const void *)(b + off);
-    off += vbytes;
-    if (!all_finite(t->grid.values, vbytes / 8)) {
-        fail("table.bin: the table has non-finite values");
+    if (!place_values(&t->grid, b, &off, vbytes, fbytes))
         return 0;
-    }
-    t->grid.flags = b + off;
-    off += fbytes;
     if (t->has_face) {
         int e = 0;
         double tmax = t->grid.ax[t->state_dims][n[t->state_dims] - 1];
@@ -391,13 +401,8 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
             e++;
         }
         grid_strides(&t->face);
-        t->face.values = (const double *)(const void *)(b + off);
-        off += fvbytes;
-        if (!all_finite(t->face.values, fvbytes / 8)) {
-            fail("table.bin: the table has non-finite values");
+        if (!place_values(&t->face, b, &off, fvbytes, ffbytes))
             return 0;
-        }
-        t->face.flags = b + off;
         t->face.tol = 0.0;
     }
     return 1;
