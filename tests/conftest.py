@@ -47,20 +47,25 @@ def env():
     return e
 
 
-PAPER_SMALL_TOML = """
+def paper_toml(nx: int, nv: int) -> str:
+    """The paper's setup (default params) over its domain on ``nx x nv`` points."""
+    return f"""
 [grid.x]
 min = -0.5
 max = 0.5
-num = 41
+num = {nx}
 
 [grid.xdot]
 min = -2.0
 max = 2.0
-num = 81
+num = {nv}
 
 [store]
 chunks = [16, 16]
 """
+
+
+PAPER_SMALL_TOML = paper_toml(41, 81)
 
 
 def _build(tmp_path_factory, text: str, name: str):

@@ -11,26 +11,13 @@ import httpx
 import pytest
 import zarr
 from _server import serving, start_serve
-from conftest import _build
+from conftest import _build, paper_toml
 
 from lutserve import Policy, create_app
 
 TOKEN = "reload-token-0123456789abcdef"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-OTHER_TOML = """
-[grid.x]
-min = -0.5
-max = 0.5
-num = 31
-
-[grid.xdot]
-min = -2.0
-max = 2.0
-num = 61
-
-[store]
-chunks = [16, 16]
-"""
+OTHER_TOML = paper_toml(31, 61)
 
 
 @pytest.fixture(scope="module")
