@@ -22,7 +22,7 @@ from numba import njit
 from lutgen import Flag, InputError
 
 __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
-           "for_slices", "interp_batch", "interp_point"]
+           "for_slices", "interp_batch", "interp_point", "per_row"]
 
 #: Reason codes (``PolicyPlans.reason_code``), in the documented order of precedence.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
@@ -142,8 +142,7 @@ class Grid:
         lock = threading.Lock()
 
         def rows(sl: slice) -> None:
-            got = interp_batch(pts[sl], lo0[sl] if lo0.shape[0] > 1 else lo0,
-                               sign[sl] if sign.shape[0] > 1 else sign, self.fmeta,
+            got = interp_batch(pts[sl], per_row(lo0, sl), per_row(sign, sl), self.fmeta,
                                self.imeta, self.values, self.flags, out[:, sl], reason[sl],
                                source[sl], plain)
             with lock:
@@ -165,6 +164,13 @@ class Answers(NamedTuple):
     live: int
     out_of_domain: int
     non_finite: int
+
+
+def per_row(a: np.ndarray, rows: slice | np.ndarray) -> np.ndarray:
+    """The entries of ``a`` for ``rows`` (a slice, indices or a mask) when
+    ``a`` has one entry per row; ``a`` itself when it has one for every row
+    (the kernel's convention for ``lo0`` and ``sign``)."""
+    return a[rows] if a.shape[0] > 1 else a
 
 
 # Fewest rows a thread takes: below it, the thread hop costs more than it saves.

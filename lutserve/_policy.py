@@ -63,6 +63,7 @@ from ._interp import (
     Answers,
     Grid,
     for_slices,
+    per_row,
 )
 from ._table import Table, open_table
 
@@ -479,7 +480,7 @@ class Policy:
             if self.is_3d:
                 # the mirrored rows as right stances: the same plans as solving
                 # the left stances themselves (negation is exact)
-                st[:, 2:] *= (sign[rows] if sign.shape[0] > 1 else sign)[:, None]
+                st[:, 2:] *= per_row(sign, rows)[:, None]
             te_rows = None
             if t_elapsed is not None:
                 te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
@@ -492,8 +493,7 @@ class Policy:
                           v_d=None if v_rows is None else v_rows[sl])
                 out[0, r], out[1, r] = s.T_s0, s.T_s1
                 if self.is_3d:
-                    out[2, r], out[3, r] = s.p_x, s.p_y * (sign[r] if sign.shape[0] > 1
-                                                          else sign[0])
+                    out[2, r], out[3, r] = s.p_x, s.p_y * per_row(sign, r)
                 else:
                     out[2, r] = s.p
 
@@ -542,8 +542,7 @@ class Policy:
         for sel, grid, p_sel in ((on_face, self._face, np.delete(pts, self._t_axis, axis=1)),
                                  (~on_face, self._grid, pts)):
             if sel.any():
-                a = on(grid, np.ascontiguousarray(p_sel[sel]), lo0[sel],
-                       sign[sel] if sign.shape[0] > 1 else sign)
+                a = on(grid, np.ascontiguousarray(p_sel[sel]), lo0[sel], per_row(sign, sel))
                 out[:, sel], reason[sel], source[sel] = a.out, a.reason, a.source
                 counts = [c + k for c, k in zip(counts, a[3:], strict=True)]
         return Answers(out, reason, source, *counts)
