@@ -133,6 +133,8 @@ def as_states(states: ArrayLike, dims: int = 2, *, finite: bool = True) -> NDArr
     ``finite=False`` leaves the finiteness check to the caller (a compiled
     pass that checks the rows as it reads them), who calls this again with
     the default to raise the message."""
+    if not isinstance(finite, bool):
+        raise InputError(f"finite must be True or False, got {finite!r}")
     try:
         arr = np.asarray(states, dtype=np.float64)
     except (TypeError, ValueError):

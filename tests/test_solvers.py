@@ -285,3 +285,15 @@ def test_bad_scalar_input(solver, args, kwargs, words):
 def test_bad_batch_input(solver, states, t_el, words):
     with pytest.raises(ValueError, match=words):
         solver(states, None, t_el)
+
+
+@pytest.mark.parametrize("finite", [1, "no", None, np.bool_(True)])
+def test_as_states_refuses_a_finite_flag_that_is_not_a_bool(finite):
+    from lutgen import as_states
+
+    with pytest.raises(ValueError, match="finite must be True or False"):
+        as_states([[0.0, 0.0]], finite=finite)
+    # the check it stands for: False leaves the rows to the caller, True checks them
+    assert as_states([[np.nan, 0.0]], finite=False).shape == (1, 2)
+    with pytest.raises(ValueError, match=r"non-finite rows: \[0\]"):
+        as_states([[np.nan, 0.0]])
