@@ -118,8 +118,10 @@ def _binned(values: np.ndarray, live: np.ndarray,
 
 
 def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
-             modes: tuple[LiveMode, ...] = ("holistic", "sequential", None)) -> list[PolicyScore]:
-    """Score each policy mode on the same random states (see :class:`PolicyScore`)."""
+             modes: tuple[LiveMode, ...] = ("holistic", "sequential", None),
+             time_shift: bool | None = None) -> list[PolicyScore]:
+    """Score each policy mode on the same random states (see :class:`PolicyScore`);
+    ``time_shift`` as in :class:`Policy`."""
     if samples < 2:
         raise InputError(f"samples must be >= 2, got {samples}")
     P = table.params
@@ -141,7 +143,7 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     v_axis = dict(zip(table.axis_names, table.axes, strict=True)).get("v_d")
     scores = []
     for mode in modes:
-        pol = Policy(table, live=mode)
+        pol = Policy(table, live=mode, time_shift=time_shift)
         a = pol.query_batch(states[:half], v_d=va, **sa)
         b = pol.query_batch(states[half:], t_el[half:], v_d=vb, **sb)
         T0 = np.concatenate([a.T_s0, b.T_s0])

@@ -22,7 +22,7 @@ from numba import njit
 from lutgen import Flag, InputError
 
 __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
-           "for_slices", "interp_batch", "interp_point", "per_row"]
+           "for_slices", "interp_batch", "interp_point", "per_row", "shift_point", "shift_rows"]
 
 #: Reason codes (``PolicyPlans.reason_code``), in the documented order of precedence.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
@@ -441,3 +441,37 @@ def interp_batch(  # type: ignore[no-untyped-def]
         reason[r] = code
         source[r] = code != OK
     return n_live, n_out, n_bad
+
+
+def shift_point(state: tuple[float, ...], tau: float, T_c: float) -> tuple[float, ...]:
+    r"""The state ``tau`` seconds later on the same stance foot: each plane's
+    ``(x, xdot)`` propagated by the LIP, :math:`x' = C x + T_c S \dot x`,
+    :math:`\dot x' = S x / T_c + C \dot x` with :math:`C = \cosh(\tau/T_c)`,
+    :math:`S = \sinh(\tau/T_c)` (the same operations as :func:`shift_rows`
+    and the C export, so the same bits)."""
+    C = math.cosh(tau / T_c)
+    S = math.sinh(tau / T_c)
+    out: list[float] = []
+    for k in range(0, len(state), 2):
+        x, v = state[k], state[k + 1]
+        out += [C * x + T_c * S * v, S * x / T_c + C * v]
+    return tuple(out)
+
+
+@njit(cache=True)
+def shift_rows(pts, tau, T_c):  # type: ignore[no-untyped-def]
+    """:func:`shift_point` of every row of ``pts`` (shape ``(n, 2)`` or ``(n,
+    4)``), row ``r`` by ``tau[r]`` (or ``tau[0]`` for all): a new array."""
+    n = pts.shape[0]
+    out = np.empty((n, pts.shape[1]))
+    ts = 1 if tau.shape[0] > 1 else 0
+    for r in range(n):
+        t = tau[r * ts]
+        C = math.cosh(t / T_c)
+        S = math.sinh(t / T_c)
+        for k in range(0, pts.shape[1], 2):
+            x = pts[r, k]
+            v = pts[r, k + 1]
+            out[r, k] = C * x + T_c * S * v
+            out[r, k + 1] = S * x / T_c + C * v
+    return out

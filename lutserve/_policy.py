@@ -16,6 +16,13 @@ A query goes live, for the first reason that applies in this order:
 Otherwise the answer is the multilinear interpolation of the cell's corners,
 ``source = "table"`` and ``reason = ""``.
 
+Before that, with ``time_shift`` (the default on tables with a ``t_elapsed``
+axis and on 3-D tables), a query with an elapsed-time bound
+:math:`\tau = \max(T_{min} - t_{elapsed}, 0) > 0` is looked up at the state
+:math:`\tau` later on the same foot, without a bound; where the table
+answers that state with :math:`\tau + T_{s0}' \le T_{max}`, the plan is
+:math:`(\tau + T_{s0}', T_{s1}', p')`, the same optimum (docs/policy.md).
+
 A 3-D table (axes ``x, xdot, y, ydot``) holds right stances only; a left
 stance is answered from it by the mirror symmetry: ``y``, ``ydot`` negated
 for the lookup, ``p_y`` negated in the answer.
@@ -64,6 +71,8 @@ from ._interp import (
     Grid,
     for_slices,
     per_row,
+    shift_point,
+    shift_rows,
 )
 from ._table import Table, open_table
 
@@ -192,7 +201,7 @@ class PolicyPlans(_Codes):
 
 
 class Policy:
-    """Step-timing policy over a lutgen table, 2-D or 3-D.
+    r"""Step-timing policy over a lutgen table, 2-D or 3-D.
 
     Build one with :meth:`open`. A ``Policy`` is read-only after opening and
     safe to share between threads.
@@ -207,6 +216,22 @@ class Policy:
         ``None``: never solve live, plain interpolation everywhere (the
         baseline); out-of-domain queries are then a ``lutgen.InputError``
         (a ``ValueError``). A 3-D table's live solves are the 3-D solvers.
+    threads : int or None
+        Threads of :meth:`query_batch` (see :meth:`open`).
+    warm : bool
+        Call every kernel once before returning (:meth:`warm`).
+    time_shift : bool or None
+        Answer a query with a bound :math:`\tau = \max(T_{min} -
+        t_{elapsed}, 0) > 0` from the table's plan for the state :math:`\tau`
+        later without a bound, when the table answers that state and
+        :math:`\tau + T_{s0}' \le T_{max}`: the same optimum (the objective
+        depends on ``T_s0`` only through the state at touchdown;
+        docs/policy.md), so neither the phase axis nor a live solve is
+        needed for it. Otherwise the query is answered as without the
+        shift. ``None`` (default): on for tables with a ``t_elapsed`` axis
+        and for 3-D tables, off for 2-D tables without one, whose answers
+        stay those of earlier versions bit for bit. Not used with
+        ``live=None``.
 
     Attributes
     ----------
@@ -215,6 +240,8 @@ class Policy:
         and ``stance`` and answer ``p_x``, ``p_y``.
     state_dims : int
         2 (``x, xdot``) or 4 (``x, xdot, y, ydot``): the columns of a batch.
+    time_shift : bool
+        Whether queries with an elapsed-time bound try the shifted state first.
 
     Notes
     -----
@@ -225,10 +252,14 @@ class Policy:
     """
 
     def __init__(self, table: Table, live: LiveMode = "sequential", *,
-                 threads: int | None = None, warm: bool = True) -> None:
+                 threads: int | None = None, warm: bool = True,
+                 time_shift: bool | None = None) -> None:
         _check_live(live)
         if not isinstance(warm, bool):
             raise InputError(f"warm must be True or False, got {warm!r}")
+        if time_shift is not None and not isinstance(time_shift, bool):
+            raise InputError(f"time_shift must be True, False or None (the table's default), "
+                             f"got {time_shift!r}")
         self.threads = _check_threads(threads)
         # batches split over this many threads (the kernels release the
         # GIL); shared by every caller: ThreadPoolExecutor is thread-safe
@@ -245,6 +276,11 @@ class Policy:
         self._has_t = "t_elapsed" in names
         self._has_v = "v_d" in names
         self._extra = len(names) - self.state_dims
+        # off by default on (x, xdot) tables only: their answers stay those
+        # of the versions before the shift, bit for bit
+        self.time_shift: bool = (self._has_t or self.is_3d) if time_shift is None else time_shift
+        self._T_c = float(self.params.T_c)
+        self._T_max = float(self.params.T_max)
         self._grid = Grid(table.axes, table.values, table.flag,
                           elapsed_tol=ELAPSED_TOL if self._has_t else 0.0)
         # queries at t_elapsed >= T_min (or none) lie on the face t = T_min:
@@ -293,7 +329,8 @@ class Policy:
 
     @classmethod
     def open(cls, path: str | Path, live: LiveMode = "sequential", *,
-             threads: int | None = None, warm: bool = True) -> Policy:
+             threads: int | None = None, warm: bool = True,
+             time_shift: bool | None = None) -> Policy:
         """Open a table, 2-D or 3-D, read-only (it is loaded into memory once).
 
         ``threads`` is how many threads :meth:`query_batch` uses, for the
@@ -301,7 +338,7 @@ class Policy:
         machine's cores; 1: none). The answers do not depend on it.
         ``warm`` (default True) calls every kernel the policy may use before
         returning (:meth:`warm`), so that the first query is as fast as the
-        next ones.
+        next ones. ``time_shift``: see :class:`Policy`.
 
         Raises
         ------
@@ -312,7 +349,11 @@ class Policy:
         """
         _check_live(live)  # before reading the table
         _check_threads(threads)
-        return cls(open_table(path), live=live, threads=threads, warm=warm)
+        if time_shift is not None and not isinstance(time_shift, bool):
+            raise InputError(f"time_shift must be True, False or None (the table's default), "
+                             f"got {time_shift!r}")
+        return cls(open_table(path), live=live, threads=threads, warm=warm,
+                   time_shift=time_shift)
 
     # -- queries -----------------------------------------------------------
 
@@ -384,15 +425,21 @@ class Policy:
             # another speed than the table's single one: nothing to interpolate
             f0 = f1 = f2 = f3 = float("nan")
             code = OUT_OF_DOMAIN
-        elif self._extra == 0:  # (x, xdot) tables: the 1 kHz path, kept short
+        elif self._extra == 0 and not (self.time_shift and lo0 > 0.0):
+            # (x, xdot) tables: the 1 kHz path, kept short
             f0, f1, f2, f3, code = self._grid.query_one(state, lo0)
-        elif self._face is not None and (t_elapsed is None or lo0 == 0.0):
-            pt = state if not self._has_v else (
-                *state, self.params.v_d if vq is None else vq)
-            f0, f1, f2, f3, code = self._face.query_one(pt, lo0)
         else:
-            f0, f1, f2, f3, code = self._grid.query_one(
-                self._point(state, t_elapsed, vq), lo0)
+            code = -1
+            if self.time_shift and lo0 > 0.0 and self.live is not None:
+                # the plan tau = lo0 later without a bound (docs/policy.md)
+                f0, f1, f2, f3, code = self._lookup(
+                    shift_point(state, lo0, self._T_c), None, -1.0, vq)
+                if code == OK and lo0 + f0 <= self._T_max:
+                    f0 = lo0 + f0
+                else:
+                    code = -1
+            if code < 0:
+                f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, vq)
         if code == OK or self.live is None:
             if code == OUT_OF_DOMAIN:
                 raise InputError(f"state {state} is outside the table's domain "
@@ -407,6 +454,18 @@ class Policy:
             return PolicyPlan3D(s3.T_s0, s3.T_s1, s3.p_x, s3.p_y, "live", REASON_CODES[code])
         s = self._solve(xf, vf, self.params, t_elapsed=t_elapsed, v_d=vq)
         return PolicyPlan(s.T_s0, s.T_s1, s.p, "live", REASON_CODES[code])
+
+    def _lookup(self, state: tuple[float, ...], t_elapsed: float | None, lo0: float,
+                v_d: float | None) -> tuple[float, float, float, float, int]:
+        """The table's answer for one (mirrored) state: the fields and the
+        reason code (on the ``t_elapsed = T_min`` face for no bound)."""
+        if self._extra == 0:
+            return self._grid.query_one(state, lo0)
+        if self._face is not None and (t_elapsed is None or lo0 == 0.0):
+            pt = state if not self._has_v else (
+                *state, self.params.v_d if v_d is None else v_d)
+            return self._face.query_one(pt, lo0)
+        return self._grid.query_one(self._point(state, t_elapsed, v_d), lo0)
 
     def _point(self, state: tuple[float, ...], t_elapsed: float | None,
                v_d: float | None) -> tuple[float, ...]:
@@ -455,6 +514,9 @@ class Policy:
         if ans.non_finite:
             as_states(states, dims=dims)  # raises, naming the rows
         out, reason, source = ans.out, ans.reason, ans.source
+        any_live = ans.live > 0
+        if self.time_shift and not plain and t_elapsed is not None:
+            any_live = self._shifted_answers(arr, lo0, sign, v, out, reason, source)
         off = None
         if v is not None and not self._has_v and (v != self.params.v_d).any():
             # another speed than the table's single one: nothing to interpolate
@@ -473,7 +535,7 @@ class Policy:
                 raise InputError(f"rows {bad[:10].tolist()} are outside the table's domain "
                                  f"{self.domain}; open the policy with a live solver to "
                                  "answer them")
-        elif ans.live or off is not None:
+        elif any_live or off is not None:
             assert self._solve_batch is not None
             rows = np.flatnonzero(source)
             st = arr[rows]
@@ -505,6 +567,29 @@ class Policy:
                                  source_code=source, reason_code=reason)
         return PolicyPlans(T_s0=out[0], T_s1=out[1], p=out[2], source_code=source,
                            reason_code=reason)
+
+    def _shifted_answers(self, arr: NDArray[np.float64], lo0: NDArray[np.float64],
+                         sign: NDArray[np.float64], v: NDArray[np.float64] | None,
+                         out: NDArray[np.float64], reason: NDArray[np.uint8],
+                         source: NDArray[np.uint8]) -> bool:
+        """Overwrite the answers of the rows with a bound ``tau = lo0 > 0``
+        that the table answers ``tau`` later without one (docs/policy.md:
+        the same plan, ``T_s0`` longer by ``tau``). Whether any row is live."""
+        rows = np.flatnonzero(lo0 > 0.0) if lo0.shape[0] > 1 else (
+            np.arange(arr.shape[0]) if lo0[0] > 0.0 else np.empty(0, dtype=np.intp))
+        if rows.size:
+            tau = per_row(lo0, rows)
+            a = self._table_answers(shift_rows(arr[rows], tau, self._T_c), None,
+                                    np.full(1, -1.0), per_row(sign, rows),
+                                    None if v is None else v[rows], False)
+            T_s0 = tau + a.out[0]
+            ok = (a.reason == OK) & (T_s0 <= self._T_max)
+            take = rows[ok]
+            out[:, take] = a.out[:, ok]
+            out[0, take] = T_s0[ok]
+            reason[take] = OK
+            source[take] = 0
+        return bool(source.any())
 
     def _table_answers(self, arr: NDArray[np.float64], t_elapsed: ArrayLike | None,
                        lo0: NDArray[np.float64], sign: NDArray[np.float64],
@@ -563,6 +648,7 @@ class Policy:
             "kind": "3d" if self.is_3d else "2d",
             "fields": list(self.table.fields),
             "live": self.live,
+            "time_shift": self.time_shift,
             "schema_version": a["schema_version"],
             "params": a["params"],
             "grid": a["grid"],

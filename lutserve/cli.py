@@ -137,7 +137,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     table = open_table(args.table)
     modes = tuple(None if m == "none" else m for m in args.live)
-    scores = evaluate(table, samples=args.samples, seed=args.seed, modes=modes)
+    shift = {"default": None, "on": True, "off": False}[args.time_shift]
+    scores = evaluate(table, samples=args.samples, seed=args.seed, modes=modes,
+                      time_shift=shift)
     if args.json:
         print(json.dumps([s.to_dict() for s in scores], indent=2))
     else:
@@ -313,10 +315,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_serve)
 
     e = sub.add_parser("evaluate", help="accuracy of the policy against the exact optimum",
-                       description="Sample random states over the table's (x, xdot) domain "
+                       description="Sample random states over the table's state domain "
                        "(half with a random t_elapsed in [0, T_min]; with a v_d axis each with a "
                        "random speed command over it), solve each exactly with the holistic "
-                       "solver, and report per policy: the share within 1%% (+1e-3) of the "
+                       "solver, and report per policy: the share within 1% (+1e-3) of the "
                        "optimal cost (all, and each half), the worst and 99.9th-percentile "
                        "regret, the fallback rates (by t_elapsed and by v_d too) and the bound "
                        "violations.")
@@ -327,6 +329,10 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="MODES", help="comma list of holistic, sequential, none "
                    "(default: all three)")
     e.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    e.add_argument("--time-shift", choices=["default", "on", "off"], default="default",
+                   help="answer queries with a t_elapsed from the plan that much later "
+                   "(Policy's time_shift; default: on for phase and 3-D tables, off for "
+                   "2-D tables without a phase axis)")
     e.add_argument("--map", default=None, metavar="FILE.png",
                    help="also draw where the policy goes live")
     e.add_argument("--json", action="store_true", help="print the figures as JSON")

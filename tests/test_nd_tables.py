@@ -184,13 +184,16 @@ def _rgi(policy):
 
 
 def test_table_answers_are_the_4d_interpolation(speed_policy):
+    # the interpolation along t_elapsed itself: without the time shift,
+    # which answers most of these queries from the face (test_time_shift.py)
+    direct = Policy(speed_policy.table, time_shift=False)
     rgi = _rgi(speed_policy)
     rng = np.random.default_rng(0)
     n_table = 0
     for _ in range(600):
         x, xd = rng.uniform(-0.5, 0.5), rng.uniform(-2, 2)
         te, v = rng.uniform(0, 0.6), rng.uniform(0.6, 1.4)
-        plan = speed_policy.query(x, xd, t_elapsed=te, v_d=v)
+        plan = direct.query(x, xd, t_elapsed=te, v_d=v)
         if plan.source == "table":
             n_table += 1
             assert plan[:3] == pytest.approx(rgi([x, xd, te, v])[0], abs=1e-12)

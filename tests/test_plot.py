@@ -29,12 +29,19 @@ def test_evaluate_command(paper_small_table, tmp_path, capsys):
 
     scores = json.loads(capsys.readouterr().out)
     assert scores[0]["live"] == "holistic" and scores[0]["violations"] == 0
+    # the time shift on a 2-D table: fewer live solves with a t_elapsed
+    assert lutserve_main(["evaluate", str(paper_small_table), "--samples", "200", "--live",
+                          "holistic", "--json", "--time-shift", "on"]) == 0
+    on = json.loads(capsys.readouterr().out)
+    assert on[0]["elapsed_fallback_rate"] < scores[0]["elapsed_fallback_rate"]
+    assert on[0]["fallback_rate"] == scores[0]["fallback_rate"]
 
 
 def test_evaluate_bad_options(paper_small_table, capsys):
     import pytest
 
-    for argv in (["--samples", "0"], ["--live", "greedy"], ["--samples", "x"]):
+    for argv in (["--samples", "0"], ["--live", "greedy"], ["--samples", "x"],
+                 ["--time-shift", "yes"], ["--time-shift"]):
         with pytest.raises(SystemExit) as exc:
             lutserve_main(["evaluate", str(paper_small_table), *argv])
         assert exc.value.code == 2

@@ -913,6 +913,31 @@ static void solve_sequential(const double *st, int dims, double lo0, const doubl
 
 /* --- the policy (lutserve._policy.Policy.query) ---------------------------- */
 
+/* The table's answer for the (mirrored) state q[0..dims): the reason code
+ * and the fields in r (Policy._lookup); q is not changed. */
+static int lookup(const st_table *t, const double *state, double t_elapsed, double lo0,
+                  double vq, double *r)
+{
+    double q[MAX_AXES];
+    int d, dims = t->state_dims;
+    for (d = 0; d < dims; d++)
+        q[d] = state[d];
+    if (t->naxes == 2)
+        return interp2(&t->grid, q, lo0, r);
+    if (t->naxes == dims)
+        return interp(&t->grid, t->nfields, q, lo0, r);
+    if (t->has_face && (t_elapsed < 0.0 || lo0 == 0.0)) {
+        q[dims] = vq; /* the face t_elapsed = T_min: the axes but t_elapsed */
+        return interp(&t->face, t->nfields, q, lo0, r);
+    }
+    d = dims;
+    if (t->has_t)
+        q[d++] = t_elapsed < 0.0 ? t->prm[TMIN] : fmin(t_elapsed, t->prm[TMIN]);
+    if (t->has_v)
+        q[d] = vq;
+    return interp(&t->grid, t->nfields, q, lo0, r);
+}
+
 int st_query(const st_table *t, const double *state, double t_elapsed, double v_d, int stance,
              st_plan *out)
 {
@@ -955,23 +980,23 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
         q[2] = sign * state[2]; /* the mirror image of a left stance */
         q[3] = sign * state[3];
     }
+    code = -1;
     if (!own_v && !t->has_v && vq != t->prm[VD]) {
         code = OUT_OF_DOMAIN; /* another speed than the table's single one */
-    } else if (t->naxes == 2) {
-        code = interp2(&t->grid, q, lo0, r);
-    } else if (t->naxes == dims) {
-        code = interp(&t->grid, t->nfields, q, lo0, r);
-    } else if (t->has_face && (t_elapsed < 0.0 || lo0 == 0.0)) {
-        q[dims] = vq; /* the face t_elapsed = T_min: the axes but t_elapsed */
-        code = interp(&t->face, t->nfields, q, lo0, r);
-    } else {
-        d = dims;
-        if (t->has_t)
-            q[d++] = t_elapsed < 0.0 ? t->prm[TMIN] : fmin(t_elapsed, t->prm[TMIN]);
-        if (t->has_v)
-            q[d] = vq;
-        code = interp(&t->grid, t->nfields, q, lo0, r);
+    } else if (lo0 > 0.0 && (t->has_t || dims == 4)) {
+        /* Policy's default time_shift: the plan tau = lo0 later, without a
+         * bound, T_s0 longer by tau (docs/policy.md) */
+        double qs[MAX_AXES], C = cosh(lo0 / t->prm[TC]), S = sinh(lo0 / t->prm[TC]);
+        for (d = 0; d < dims; d += 2)
+            propagate(q[d], q[d + 1], C, S, t->prm[TC], &qs[d], &qs[d + 1]);
+        code = lookup(t, qs, -1.0, -1.0, vq, r);
+        if (code == OK && lo0 + r[0] <= t->prm[TMAX])
+            r[0] = lo0 + r[0];
+        else
+            code = -1;
     }
+    if (code < 0)
+        code = lookup(t, q, t_elapsed, lo0, vq, r);
     if (code == OK) {
         out->T_s0 = r[0];
         out->T_s1 = r[1];
