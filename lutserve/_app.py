@@ -28,7 +28,7 @@ from ._metrics import Metrics, Observe, access_logger
 from ._middleware import BodyLimit
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._page import SimulateRequest, add_page
-from ._policy import LiveMode, Policy, _check_live
+from ._policy import TIME_SHIFT_CHOICES, LiveMode, Policy, _check_live, _check_time_shift
 from ._reload import ServedTable, install_sighup, remove_sighup
 from ._routes import build_router
 
@@ -41,7 +41,8 @@ MAX_BODY_BYTES = 8 * 1024 * 1024
 def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential",
                policy: Policy | None = None, max_batch: int = MAX_BATCH,
                max_body_bytes: int = MAX_BODY_BYTES, token: str | None = None,
-               access_log: bool = False, metrics: bool = True) -> FastAPI:
+               access_log: bool = False, metrics: bool = True,
+               time_shift: bool | None = None) -> FastAPI:
     """Build the HTTP app over a table (opened in the lifespan) or a policy.
 
     Parameters
@@ -66,6 +67,9 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     metrics : bool
         Serve ``/metrics`` and count requests and plans (default); False:
         no ``/metrics`` (404) and no counting.
+    time_shift : bool or None
+        The policy's ``time_shift`` (with ``table``; :class:`Policy`): None
+        is the table's default.
 
     Raises
     ------
@@ -87,6 +91,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         if not isinstance(flag, bool):
             raise InputError(f"{name} must be True or False, got {flag!r}")
     _check_live(live)
+    _check_time_shift(time_shift)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -95,8 +100,9 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
             app.state.policy = policy
         else:
             assert table is not None
-            app.state.policy = Policy.open(table, live=live)
-        served = ServedTable(path=str(app.state.policy.table.path), live=app.state.policy.live)
+            app.state.policy = Policy.open(table, live=live, time_shift=time_shift)
+        served = ServedTable(path=str(app.state.policy.table.path), live=app.state.policy.live,
+                             time_shift=time_shift if policy is None else policy.time_shift)
         served.loaded(app.state.policy, time.perf_counter() - t0)
         app.state.served = served
         if registry is not None:
@@ -187,12 +193,18 @@ def read_token(path: str | Path) -> str:
 
 
 def app_from_env() -> FastAPI:
-    """Factory for ``uvicorn --factory`` (several workers): the table and
-    live mode come from ``LUTSERVE_TABLE`` and ``LUTSERVE_LIVE``, the token
-    from the file ``LUTSERVE_TOKEN_FILE`` or else ``LUTSERVE_TOKEN``."""
+    """Factory for ``uvicorn --factory`` (several workers): the table, live
+    mode and time shift come from ``LUTSERVE_TABLE``, ``LUTSERVE_LIVE`` and
+    ``LUTSERVE_TIME_SHIFT`` (``default``, ``on`` or ``off``), the token from
+    the file ``LUTSERVE_TOKEN_FILE`` or else ``LUTSERVE_TOKEN``."""
     live_env = os.environ.get("LUTSERVE_LIVE", "sequential")
     live: LiveMode = None if live_env == "none" else live_env  # type: ignore[assignment]
+    shift_env = os.environ.get("LUTSERVE_TIME_SHIFT", "default")
+    if shift_env not in TIME_SHIFT_CHOICES:
+        raise InputError(f"LUTSERVE_TIME_SHIFT must be one of {', '.join(TIME_SHIFT_CHOICES)}, "
+                         f"got {shift_env!r}")
     app = create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env(),
+                     time_shift=TIME_SHIFT_CHOICES[shift_env],
                      access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1",
                      metrics=os.environ.get("LUTSERVE_METRICS", "1") == "1")
     # a SIGHUP before the lifespan installs the reload handler must neither

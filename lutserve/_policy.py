@@ -257,9 +257,7 @@ class Policy:
         _check_live(live)
         if not isinstance(warm, bool):
             raise InputError(f"warm must be True or False, got {warm!r}")
-        if time_shift is not None and not isinstance(time_shift, bool):
-            raise InputError(f"time_shift must be True, False or None (the table's default), "
-                             f"got {time_shift!r}")
+        _check_time_shift(time_shift)
         self.threads = _check_threads(threads)
         # batches split over this many threads (the kernels release the
         # GIL); shared by every caller: ThreadPoolExecutor is thread-safe
@@ -349,9 +347,7 @@ class Policy:
         """
         _check_live(live)  # before reading the table
         _check_threads(threads)
-        if time_shift is not None and not isinstance(time_shift, bool):
-            raise InputError(f"time_shift must be True, False or None (the table's default), "
-                             f"got {time_shift!r}")
+        _check_time_shift(time_shift)
         return cls(open_table(path), live=live, threads=threads, warm=warm,
                    time_shift=time_shift)
 
@@ -680,6 +676,16 @@ def _stance_sign(stance: Any) -> float:
     if stance == "left":
         return -1.0
     raise InputError(f"stance must be 'right' or 'left', got {stance!r}")
+
+
+#: The command line's and the environment's words for ``Policy(time_shift=...)``.
+TIME_SHIFT_CHOICES: dict[str, bool | None] = {"default": None, "on": True, "off": False}
+
+
+def _check_time_shift(time_shift: Any) -> None:
+    if time_shift is not None and not isinstance(time_shift, bool):
+        raise InputError(f"time_shift must be True, False or None (the table's default), "
+                         f"got {time_shift!r}")
 
 
 def _check_live(live: Any) -> None:

@@ -38,6 +38,8 @@ class ServedTable:
         The served path, re-opened on every reload.
     live : {"sequential", "holistic", None}
         The live mode every opened policy gets.
+    time_shift : bool or None
+        The ``time_shift`` every opened policy gets (None: the table's default).
     table_hash : str or None
         The hash of the table being served.
     loaded_at : float
@@ -52,6 +54,7 @@ class ServedTable:
 
     path: str
     live: LiveMode
+    time_shift: bool | None = None
     table_hash: str | None = None
     loaded_at: float = 0.0
     load_seconds: float = 0.0
@@ -83,7 +86,8 @@ async def reload_table(app: Any) -> dict[str, Any]:
         t0 = time.perf_counter()
         old_policy: Policy | None = app.state.policy
         try:
-            new = await asyncio.to_thread(_open, served.path, served.live, old_policy)
+            new = await asyncio.to_thread(_open, served.path, served.live, old_policy,
+                                          served.time_shift)
         except Exception as exc:  # any failure keeps the old table
             served.reloads_failed += 1
             served.last_error = f"{type(exc).__name__}: {exc}"
@@ -108,7 +112,8 @@ async def reload_table(app: Any) -> dict[str, Any]:
         return {"ok": True, "table_hash": served.table_hash, "seconds": seconds}
 
 
-def _open(path: str, live: LiveMode, old: Policy | None) -> Policy:
+def _open(path: str, live: LiveMode, old: Policy | None,
+          time_shift: bool | None = None) -> Policy:
     """The new policy, warm: its kernels are the old one's when the table has
     the same axes (the same compiled specialisations, loaded already), so
     the warm-up, a third of an idle reload, runs only for another layout."""
@@ -118,7 +123,7 @@ def _open(path: str, live: LiveMode, old: Policy | None) -> Policy:
     interval = sys.getswitchinterval()
     sys.setswitchinterval(min(interval, _RELOAD_SWITCH_INTERVAL))
     try:
-        new = Policy.open(path, live=live, warm=False)
+        new = Policy.open(path, live=live, warm=False, time_shift=time_shift)
         if old is None or (new.table.axis_names, new.table.face_flag is None) != \
                 (old.table.axis_names, old.table.face_flag is None):
             new.warm()

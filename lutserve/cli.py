@@ -63,6 +63,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     from lutgen import InputError
 
     from ._app import create_app, read_token, token_from_env
+    from ._policy import TIME_SHIFT_CHOICES
     from ._table import open_table
 
     # the token before the table: both are checked before anything binds
@@ -79,7 +80,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
           "API docs at /docs; Ctrl-C stops", flush=True)
     if args.workers == 1:
         uvicorn.run(create_app(args.table, live=live, token=token, access_log=args.access_log,
-                               metrics=not args.no_metrics),
+                               metrics=not args.no_metrics,
+                               time_shift=TIME_SHIFT_CHOICES[args.time_shift]),
                     host=args.host, port=args.port, log_level=args.log_level,
                     access_log=not args.access_log)
     else:
@@ -95,6 +97,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         # absolute, not resolved: a symlink at the path is what a reload re-reads
         os.environ["LUTSERVE_TABLE"] = str(Path(args.table).absolute())
         os.environ["LUTSERVE_LIVE"] = args.live
+        os.environ["LUTSERVE_TIME_SHIFT"] = args.time_shift
         if args.token_file:  # each worker reads the file: the token stays out of the env
             os.environ["LUTSERVE_TOKEN_FILE"] = str(Path(args.token_file).resolve())
         os.environ["LUTSERVE_SUPERVISED"] = "1"
@@ -137,7 +140,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     table = open_table(args.table)
     modes = tuple(None if m == "none" else m for m in args.live)
-    shift = {"default": None, "on": True, "off": False}[args.time_shift]
+    from ._policy import TIME_SHIFT_CHOICES
+
+    shift = TIME_SHIFT_CHOICES[args.time_shift]
     scores = evaluate(table, samples=args.samples, seed=args.seed, modes=modes,
                       time_shift=shift)
     if args.json:
@@ -296,6 +301,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--live", choices=["sequential", "holistic", "none"], default="sequential",
                    help="live solver where the table cannot be trusted (default sequential; "
                    "none: plain interpolation, out-of-domain is a 422)")
+    s.add_argument("--time-shift", choices=["default", "on", "off"], default="default",
+                   help="answer queries with a t_elapsed from the table's plan that much "
+                   "later (docs/policy.md; default: on for phase and 3-D tables, off for "
+                   "2-D tables without a phase axis)")
     s.add_argument("--token-file", default=None, metavar="FILE",
                    help="require 'Authorization: Bearer <token>' on /v1/* and /metrics, the "
                    "token being this file's content (at least 16 characters; /healthz and "

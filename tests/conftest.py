@@ -174,3 +174,18 @@ def table_3d(tmp_path_factory):
 def phase_table_3d(tmp_path_factory):
     """A complete 3-D table with a t_elapsed axis, 9 x 13 x 7 x 9 x 3."""
     return _build(tmp_path_factory, table_3d_toml(True), "t3d_phase.zarr")
+
+
+def shifted_state(table, t_elapsed=0.3):
+    """``(x, xdot)`` of a 2-D table that goes live with ``t_elapsed`` without
+    the time shift and is answered from the table with it."""
+    import numpy as np
+
+    from lutserve import Policy
+
+    g = np.stack(np.meshgrid(np.linspace(-0.4, 0.4, 41), np.linspace(-1.5, 1.5, 41)),
+                 -1).reshape(-1, 2)
+    on = Policy.open(table, time_shift=True, warm=False).query_batch(g, t_elapsed)
+    off = Policy.open(table, warm=False).query_batch(g, t_elapsed)
+    i = np.flatnonzero((on.source == "table") & (off.source == "live"))[0]
+    return float(g[i, 0]), float(g[i, 1])

@@ -202,6 +202,18 @@ def test_app_factory_arguments():
             create_app("t.zarr", max_body_bytes=bad)
     with pytest.raises(ValueError, match="live must be"):
         create_app("t.zarr", live="fast")
+    for bad in ("on", 1, 0.0):
+        with pytest.raises(ValueError, match="time_shift must be"):
+            create_app("t.zarr", time_shift=bad)
+
+
+def test_time_shift_from_the_environment(paper_small_table, monkeypatch):
+    from lutserve._app import app_from_env
+
+    monkeypatch.setenv("LUTSERVE_TABLE", str(paper_small_table))
+    monkeypatch.setenv("LUTSERVE_TIME_SHIFT", "sometimes")
+    with pytest.raises(ValueError, match="LUTSERVE_TIME_SHIFT must be one of default, on, off"):
+        app_from_env()
 
 
 def test_incomplete_table_fails_at_startup(tmp_path):

@@ -11,7 +11,7 @@ import httpx
 import pytest
 import zarr
 from _server import serving, start_serve
-from conftest import _build, paper_toml
+from conftest import _build, paper_toml, shifted_state
 
 from lutserve import Policy, create_app
 
@@ -89,6 +89,21 @@ def test_admin_reload_swaps_and_broken_tables_keep_the_old(paper_small_table, ot
                               headers=AUTH).json()["T_s0"] == ref.T_s0
         # the admin endpoint needs the token like the rest of /v1
         assert httpx.post(f"{url}/v1/admin/reload").status_code == 401
+
+
+def test_reload_keeps_the_time_shift(paper_small_table, other_table, tmp_path):
+    link = tmp_path / "served.zarr"
+    _swap(link, paper_small_table)
+    with serving(create_app(link, token=TOKEN, time_shift=True)) as url:
+        assert httpx.get(f"{url}/v1/table", headers=AUTH).json()["time_shift"] is True
+        _swap(link, other_table)
+        assert httpx.post(f"{url}/v1/admin/reload", headers=AUTH).status_code == 200
+        assert httpx.get(f"{url}/v1/table", headers=AUTH).json()["time_shift"] is True
+        xs, vs = shifted_state(other_table)
+        q = httpx.post(f"{url}/v1/query", json={"x": xs, "xdot": vs, "t_elapsed": 0.3},
+                       headers=AUTH).json()
+        ref = Policy.open(other_table, time_shift=True).query(xs, vs, 0.3)
+        assert (q["T_s0"], q["source"]) == (ref.T_s0, "table")
 
 
 def test_no_admin_endpoint_without_a_token(paper_small_table):
