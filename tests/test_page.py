@@ -95,6 +95,7 @@ def test_page_loads_offline_and_answers_clicks_as_the_policy(paper_small_table, 
             assert not driver.find_element("id", id_).is_displayed(), id_
         info = driver.find_element("id", "table-info").text
         assert policy.table.attrs["table_hash"] in info and "provenance" in info
+        assert driver.find_element("id", "title").text.endswith("live: sequential, time shift: off")
         seen = set()
         for fx, fy in [(0.3, 0.6), (0.7, 0.2), (0.5, 0.5), (0.1, 0.9), (0.55, 0.45)]:
             d = _click(driver, fx, fy)
@@ -172,6 +173,7 @@ def test_3d_page_slices_and_queries(table_3d, driver):
         sliders = [e.get_attribute("id") for e in
                    driver.find_elements("css selector", "#sliders input")]
         assert sliders == ["idx-y", "idx-ydot"]
+        assert driver.find_element("id", "title").text.endswith("time shift: on")
         for id_ in ("plane", "stance", "accel_y"):
             assert driver.find_element("id", id_).is_displayed(), id_
         Select(driver.find_element("id", "stance")).select_by_value("left")

@@ -51,7 +51,8 @@ function buildControls() {
   for (const a of t.axes) S.axes[a.name] = a;
   const is3d = t.kind === "3d";
   $("title").textContent = `${t.path}: ${is3d ? "3-D" : "2-D"} table over ` +
-    t.axes.map((a) => `${a.name} (${a.num})`).join(", ") + `, live: ${t.live}`;
+    t.axes.map((a) => `${a.name} (${a.num})`).join(", ") + `, live: ${t.live}` +
+    `, time shift: ${t.time_shift ? "on" : "off"}`;
   const fields = is3d ? ["T_s0", "T_s1", "p_x", "p_y", "cost", "source"]
                       : ["T_s0", "T_s1", "p", "cost", "source"];
   $("field").innerHTML = fields.map((f) => `<option value="${f}">${f}</option>`).join("");
