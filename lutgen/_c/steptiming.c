@@ -493,9 +493,10 @@ static int elapsed_bound(const st_grid *g, int code, double lo0, double *r0)
  * and sums of lutserve._interp._interp, in its order. */
 static int interp(const st_grid *g, int nf, const double *q, double lo0, double *r)
 {
-    double wk[1 << MAX_AXES], r0, r1, r2, r3;
+    double wk[1 << MAX_AXES], acc[4] = {0.0, 0.0, 0.0, 0.0};
+    const double *v0;
     size_t base = 0, cbase = 0;
-    int d, c, code, N = g->ndim;
+    int d, c, k, code, N = g->ndim;
     wk[0] = 1.0;
     for (d = 0; d < N; d++) {
         double t, u;
@@ -520,35 +521,23 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
      * +-0 to a sum that starts at +0 and is never -0 (the values are finite,
      * checked at open), so the same bits; without the branch the compiler
      * does the fields of a corner in vector registers (about 15% faster). */
-    {
-        const double *v0 = g->values + base * (size_t)nf;
-        double acc[4] = {0.0, 0.0, 0.0, 0.0};
-        int k;
-        if (nf == 4) {
-            for (c = 0; c < 1 << N; c++) {
-                double w = wk[c];
-                const double *v = v0 + g->corner[c] * 4u;
-                for (k = 0; k < 4; k++)
-                    acc[k] += w * v[k];
-            }
-        } else {
-            for (c = 0; c < 1 << N; c++) {
-                double w = wk[c];
-                const double *v = v0 + g->corner[c] * 3u;
-                for (k = 0; k < 3; k++)
-                    acc[k] += w * v[k];
-            }
+    v0 = g->values + base * (size_t)nf;
+    if (nf == 4) { /* constant trip counts, for the vector registers */
+        for (c = 0; c < 1 << N; c++) {
+            const double *v = v0 + g->corner[c] * 4u;
+            for (k = 0; k < 4; k++)
+                acc[k] += wk[c] * v[k];
         }
-        r0 = acc[0];
-        r1 = acc[1];
-        r2 = acc[2];
-        r3 = acc[3];
+    } else {
+        for (c = 0; c < 1 << N; c++) {
+            const double *v = v0 + g->corner[c] * 3u;
+            for (k = 0; k < 3; k++)
+                acc[k] += wk[c] * v[k];
+        }
     }
-    code = elapsed_bound(g, code, lo0, &r0);
-    r[0] = r0;
-    r[1] = r1;
-    r[2] = r2;
-    r[3] = r3;
+    code = elapsed_bound(g, code, lo0, &acc[0]);
+    for (k = 0; k < 4; k++)
+        r[k] = acc[k];
     return code;
 }
 
