@@ -136,15 +136,13 @@ def _run_workers(config: Any) -> None:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ._evaluate import evaluate
+    from ._policy import TIME_SHIFT_CHOICES
     from ._table import open_table
 
     table = open_table(args.table)
     modes = tuple(None if m == "none" else m for m in args.live)
-    from ._policy import TIME_SHIFT_CHOICES
-
-    shift = TIME_SHIFT_CHOICES[args.time_shift]
     scores = evaluate(table, samples=args.samples, seed=args.seed, modes=modes,
-                      time_shift=shift)
+                      time_shift=TIME_SHIFT_CHOICES[args.time_shift])
     if args.json:
         print(json.dumps([s.to_dict() for s in scores], indent=2))
     else:
@@ -282,6 +280,15 @@ def _simulate_3d(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_time_shift(p: argparse.ArgumentParser) -> None:
+    # the words of lutserve._policy.TIME_SHIFT_CHOICES, written out: --help
+    # should not import the numerics
+    p.add_argument("--time-shift", choices=["default", "on", "off"], default="default",
+                   help="answer queries with a t_elapsed from the table's plan that much "
+                   "later (Policy's time_shift, docs/policy.md; default: on for phase and "
+                   "3-D tables, off for 2-D tables without a phase axis)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lutserve", description=_DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -301,10 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--live", choices=["sequential", "holistic", "none"], default="sequential",
                    help="live solver where the table cannot be trusted (default sequential; "
                    "none: plain interpolation, out-of-domain is a 422)")
-    s.add_argument("--time-shift", choices=["default", "on", "off"], default="default",
-                   help="answer queries with a t_elapsed from the table's plan that much "
-                   "later (docs/policy.md; default: on for phase and 3-D tables, off for "
-                   "2-D tables without a phase axis)")
+    _add_time_shift(s)
     s.add_argument("--token-file", default=None, metavar="FILE",
                    help="require 'Authorization: Bearer <token>' on /v1/* and /metrics, the "
                    "token being this file's content (at least 16 characters; /healthz and "
@@ -338,10 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="MODES", help="comma list of holistic, sequential, none "
                    "(default: all three)")
     e.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    e.add_argument("--time-shift", choices=["default", "on", "off"], default="default",
-                   help="answer queries with a t_elapsed from the plan that much later "
-                   "(Policy's time_shift; default: on for phase and 3-D tables, off for "
-                   "2-D tables without a phase axis)")
+    _add_time_shift(e)
     e.add_argument("--map", default=None, metavar="FILE.png",
                    help="also draw where the policy goes live")
     e.add_argument("--json", action="store_true", help="print the figures as JSON")

@@ -53,3 +53,13 @@ def test_serve_bad_options(paper_small_table, argv, capsys):
 def test_serve_refuses_a_missing_table_before_starting(tmp_path, capsys):
     assert main(["serve", str(tmp_path / "none.zarr")]) == 1
     assert "no such table" in capsys.readouterr().err
+
+
+def test_time_shift_words_are_the_policys():
+    from lutserve._policy import TIME_SHIFT_CHOICES
+    from lutserve.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for name in ("serve", "evaluate"):
+        opt = next(a for a in sub.choices[name]._actions if a.dest == "time_shift")
+        assert list(opt.choices) == list(TIME_SHIFT_CHOICES)
