@@ -443,6 +443,6 @@ def load_table(path: str | Path) -> LoadedTable:
     if not np.isfinite(values).all():
         raise TableError(f"{p}: the table has missing values although marked complete")
     return LoadedTable(path=str(p), params=params, axis_names=names, axes=axes, values=values,
-                 flag=t.arrays["flag"].astype(np.uint8), attrs=t.attrs,
-                 face_flag=(t.arrays["face_flag"].astype(np.uint8) if "face_flag" in t.arrays
-                            else None))
+                       flag=t.arrays["flag"].astype(np.uint8), attrs=t.attrs,
+                       face_flag=(t.arrays["face_flag"].astype(np.uint8)
+                                  if "face_flag" in t.arrays else None))
