@@ -19,7 +19,7 @@ from lutgen import (
     solve_holistic_batch,
 )
 
-from ._policy import LiveMode, Policy
+from ._policy import LiveMode, Policy, _check_time_shift
 from ._table import Table
 
 __all__ = ["PolicyScore", "evaluate", "WITHIN_REL", "WITHIN_ABS"]
@@ -124,6 +124,7 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     ``time_shift`` as in :class:`Policy`."""
     if samples < 2:
         raise InputError(f"samples must be >= 2, got {samples}")
+    _check_time_shift(time_shift)  # before the exact solves
     P = table.params
     states, t_el, v_d, stance = sample_states(table, samples, seed)
     half = samples // 2

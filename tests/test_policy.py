@@ -268,6 +268,8 @@ def test_evaluate_rejects_too_few_samples(policy):
 
     with pytest.raises(ValueError, match="samples must be >= 2"):
         evaluate(policy.table, samples=1)
+    with pytest.raises(ValueError, match="time_shift must be True, False or None"):
+        evaluate(policy.table, samples=100, time_shift="on")
 
 
 def test_batch_reasons_are_small_integer_codes(paper_small_table):
