@@ -153,6 +153,38 @@ def test_c_answers_equal_policy(name, exports, clib):
     assert {0, 1, 2}.issubset(seen), seen
 
 
+@pytest.mark.parametrize("name", TABLES)
+def test_c_answers_on_grid_nodes_equal_policy(name, exports, clib):
+    """States on the grid's nodes and one ulp beside them. A node is in two
+    cells, and the cell decides the flags: C must pick Python's (its cell
+    guess is a multiplication, with Python's division near a node)."""
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    rng = np.random.default_rng(11)
+    n, dims = 20_000, policy.state_dims
+    axes = policy.table.axes
+    idx = np.column_stack([rng.integers(0, len(axes[d]), n) for d in range(dims)])
+    states = np.column_stack([axes[d][idx[:, d]] for d in range(dims)])
+    # a quarter one ulp up, a quarter one ulp down, on every axis at once
+    states[n // 2:3 * n // 4] = np.nextafter(states[n // 2:3 * n // 4], np.inf)
+    states[3 * n // 4:] = np.nextafter(states[3 * n // 4:], -np.inf)
+    stance = rng.integers(0, 2, n) if dims == 4 else np.zeros(n, dtype=np.int64)
+    groups = [(slice(0, n), None, None)]
+    if "t_elapsed" in policy.table.axis_names:  # and on the phase axis's nodes
+        t_ax = axes[policy.table.axis_names.index("t_elapsed")]
+        groups = [(slice(0, n // 2), None, None),
+                  (slice(n // 2, n), t_ax[rng.integers(0, len(t_ax), n - n // 2)], None)]
+    ref, te, vd = _policy_answers(policy, states, stance, groups)
+    t = clib.open(folder / "table.bin")
+    assert t, clib.error()
+    try:
+        c = clib.query_many(t, states, te, vd, stance)
+    finally:
+        clib.lib.st_close(t)
+    _compare(c, ref, name + " (nodes)")
+    assert np.mean(ref["source"] == 0) > 0.1  # and many of them table answers
+
+
 @pytest.mark.parametrize("name", ["speed_table", "phase_table_3d"])
 def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
     table, folder = exports(name)

@@ -64,6 +64,7 @@ typedef struct {
     size_t n[MAX_AXES];
     const double *ax[MAX_AXES];
     double step[MAX_AXES];
+    double inv_step[MAX_AXES]; /* 1 / step: the cell guess by a multiplication */
     size_t ps[MAX_AXES]; /* point strides */
     size_t cs[MAX_AXES]; /* cell strides */
     size_t corner[1 << MAX_AXES]; /* offset of corner c (bit d: + ps[d]) */
@@ -380,6 +381,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         off += 8 * n[d];
         if (!check_axis(t->grid.ax[d], n[d], d, &t->grid.step[d]))
             return 0;
+        t->grid.inv_step[d] = 1.0 / t->grid.step[d];
     }
     grid_strides(&t->grid);
     if (!place_values(&t->grid, b, &off, vbytes, fbytes))
@@ -398,6 +400,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
             t->face.n[e] = n[d];
             t->face.ax[e] = t->grid.ax[d];
             t->face.step[e] = t->grid.step[d];
+            t->face.inv_step[e] = t->grid.inv_step[d];
             e++;
         }
         grid_strides(&t->face);
@@ -444,15 +447,22 @@ enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_B
 #define BIT_FOOTHOLD_BOUND 2u
 
 /* the cell along one axis, or -1 outside; *frac the position in it */
-static long axis_cell(const st_grid *g, int d, double q, double *frac)
+static inline long axis_cell(const st_grid *g, int d, double q, double *frac)
 {
     const double *a = g->ax[d];
     long nd = (long)g->n[d], i;
-    double lo;
+    double lo, g_;
     if (!(a[0] <= q && q <= a[nd - 1]))
         return -1;
-    /* q >= a[0], so the quotient is >= 0 and truncation is floor */
-    i = (long)((q - a[0]) / g->step[d]);
+    /* q >= a[0], so the quotients are >= 0 and truncation is floor. The
+     * guess by a multiplication (a division costs more than the rest of the
+     * search); within 1e-3 of a node by the division of lutserve._interp, so
+     * that a query on a node (which both neighbours contain) gets the cell
+     * Python picks: elsewhere any guess one off ends in the same cell. */
+    g_ = (q - a[0]) * g->inv_step[d];
+    i = (long)g_;
+    if (g_ - (double)i < 1e-3 || g_ - (double)i > 1.0 - 1e-3)
+        i = (long)((q - a[0]) / g->step[d]);
     if (i > nd - 2)
         i = nd - 2;
     if (i < 0)
@@ -913,12 +923,14 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
 {
     double q[MAX_AXES];
     int d, dims = t->state_dims;
+    /* the state as it is where the axes are the state's (a copy of it here
+     * was a libc memcpy call, a fifth of a 3-D table answer) */
+    if (t->naxes == 2)
+        return interp2(&t->grid, state, lo0, r);
+    if (t->naxes == dims)
+        return interp(&t->grid, t->nfields, state, lo0, r);
     for (d = 0; d < dims; d++)
         q[d] = state[d];
-    if (t->naxes == 2)
-        return interp2(&t->grid, q, lo0, r);
-    if (t->naxes == dims)
-        return interp(&t->grid, t->nfields, q, lo0, r);
     if (t->has_face && (t_elapsed < 0.0 || lo0 == 0.0)) {
         q[dims] = vq; /* the face t_elapsed = T_min: the axes but t_elapsed */
         return interp(&t->face, t->nfields, q, lo0, r);
