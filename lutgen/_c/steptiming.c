@@ -507,11 +507,9 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
     const double *v0;
     size_t base = 0, cbase = 0;
     int d, c, k, code, N = g->ndim;
-    wk[0] = 1.0;
+    double tt[MAX_AXES];
     for (d = 0; d < N; d++) {
-        double t, u;
-        int h = 1 << d, j;
-        long i = axis_cell(g, d, q[d], &t);
+        long i = axis_cell(g, d, q[d], &tt[d]);
         if (i < 0) {
             r[0] = r[1] = r[2] = NAN;
             r[3] = nf == 4 ? NAN : 0.0;
@@ -519,11 +517,34 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
         }
         base += (size_t)i * g->ps[d];
         cbase += (size_t)i * g->cs[d];
-        u = 1.0 - t;
-        for (j = 0; j < h; j++) {
-            double wj = wk[j];
-            wk[j + h] = wj * t;
-            wk[j] = wj * u;
+    }
+    if (N == 4) {
+        /* 3-D tables (and 2-D ones with phase and speed axes): the doubling
+         * below written out, the same products in the same order (its first
+         * 1.0 * u0 is u0), in registers rather than a loop over memory */
+        double w2[4], w3[8], u0 = 1.0 - tt[0], u1 = 1.0 - tt[1], u2 = 1.0 - tt[2], u3 = 1.0 - tt[3];
+        w2[0] = u0 * u1;
+        w2[1] = tt[0] * u1;
+        w2[2] = u0 * tt[1];
+        w2[3] = tt[0] * tt[1];
+        for (c = 0; c < 4; c++) {
+            w3[c] = w2[c] * u2;
+            w3[c + 4] = w2[c] * tt[2];
+        }
+        for (c = 0; c < 8; c++) {
+            wk[c] = w3[c] * u3;
+            wk[c + 8] = w3[c] * tt[3];
+        }
+    } else {
+        wk[0] = 1.0;
+        for (d = 0; d < N; d++) {
+            double t = tt[d], u = 1.0 - t;
+            int h = 1 << d, j;
+            for (j = 0; j < h; j++) {
+                double wj = wk[j];
+                wk[j + h] = wj * t;
+                wk[j] = wj * u;
+            }
         }
     }
     code = cell_code(g->flags[cbase]);
