@@ -16,7 +16,8 @@ C loop on
   loop (no Python per state);
 - the worst case: ``--worst`` states uniform over the domain and 10% around
   it, with t_elapsed ~ U(0, T_min) (the table and live paths mixed), each
-  query timed alone.
+  query timed alone; and each query's own cost, the best of it and four
+  more runs of it in a row (a preemption by the OS lands in one of them).
 
 ``Policy.query`` is timed on the same table-path states. Scored against
 independent references: the C table answers against scipy's
@@ -95,6 +96,7 @@ class CBench:
         # the fastest run's figures, and the largest single query of any run
         best = min(results, key=lambda r: r["mean_ns"])
         best["max_ns"] = max(r["max_ns"] for r in results)
+        best["own_max_ns"] = max(r["own_max_ns"] for r in results)
         return best, np.frombuffer(dst.read_bytes()).reshape(-1, 6)
 
 
@@ -183,6 +185,8 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
               f"{c_mix['max_ns'] / 1e3:.1f} us (each timed alone; the clock costs "
               f"{c_mix['clock_ns']:.0f} ns; the largest includes the OS preempting the "
               "process; the 1 kHz loop's budget is 1000 us)")
+        print(f"  each query's own cost (the best of 5 runs of it in a row): p99.9 "
+              f"{c_mix['own_p999_ns'] / 1e3:.2f} us, largest {c_mix['own_max_ns'] / 1e3:.1f} us")
 
 
 def main() -> None:

@@ -4,9 +4,12 @@
  *   bench_export TABLE.bin STATES.bin REPEATS [PLANS.bin]
  *
  * STATES.bin holds rows of (state..., t_elapsed, v_d, stance) as doubles.
- * Prints one line: the time st_open took, the mean ns per query over REPEATS passes of a plain loop,
+ * Prints the time st_open took, the mean ns per query over REPEATS passes of a plain loop,
  * then the median, 99th and 99.9th percentiles and the largest single query of one timed
- * pass (each timed alone: those include the clock's own cost, printed too).
+ * pass (each timed alone: those include the clock's own cost, printed too),
+ * and the 99.9th percentile and the largest of each query's own cost: the
+ * best of it and RETRIES more runs of it right after (what the OS takes
+ * lands in one run, not in all five).
  * With PLANS.bin, the plans of the timed pass as rows of (T_s0, T_s1, p_x,
  * p_y, source, reason) doubles, for scoring them.
  */
@@ -16,6 +19,8 @@
 #include <time.h>
 
 #include "steptiming.h"
+
+#define RETRIES 4
 
 static double now_ns(void)
 {
@@ -36,7 +41,7 @@ int main(int argc, char **argv)
     FILE *f, *fo = NULL;
     long size, n, i, r, repeats, w;
     int dims;
-    double *rows, *lap, t0, total, sink = 0.0, clock_ns, open_ms;
+    double *rows, *lap, *own, t0, total, sink = 0.0, clock_ns, open_ms;
     st_plan p;
     if (argc != 4 && argc != 5) {
         fprintf(stderr, "usage: bench_export TABLE.bin STATES.bin REPEATS [PLANS.bin]\n");
@@ -57,7 +62,8 @@ int main(int argc, char **argv)
     n = size / (long)(sizeof(double) * (size_t)w);
     rows = malloc((size_t)size);
     lap = malloc(sizeof(double) * (size_t)n);
-    if (!rows || !lap || fread(rows, sizeof(double), (size_t)(n * w), f) != (size_t)(n * w))
+    own = malloc(sizeof(double) * (size_t)n);
+    if (!rows || !lap || !own || fread(rows, sizeof(double), (size_t)(n * w), f) != (size_t)(n * w))
         return 1;
     fclose(f);
     repeats = atol(argv[3]);
@@ -82,10 +88,23 @@ int main(int argc, char **argv)
     clock_ns = (now_ns() - t0) / 1000.0;
     for (i = 0; i < n; i++) {
         const double *s = rows + i * w;
-        double a = now_ns();
+        double a = now_ns(), b;
+        int k;
         st_query(t, s, s[dims], s[dims + 1], (int)s[dims + 2], &p);
         lap[i] = now_ns() - a;
         sink += p.T_s0;
+        /* the query's own cost: the best of RETRIES more (a preemption of
+         * the process lands in one of them, not in all) */
+        own[i] = lap[i];
+        for (k = 0; k < RETRIES; k++) {
+            st_plan q;
+            a = now_ns();
+            st_query(t, s, s[dims], s[dims + 1], (int)s[dims + 2], &q);
+            b = now_ns() - a;
+            sink += q.T_s0;
+            if (b < own[i])
+                own[i] = b;
+        }
         if (fo) {
             double rec[6];
             rec[0] = p.T_s0;
@@ -101,12 +120,15 @@ int main(int argc, char **argv)
     if (fo)
         fclose(fo);
     qsort(lap, (size_t)n, sizeof(double), cmp);
+    qsort(own, (size_t)n, sizeof(double), cmp);
     printf("open_ms %.1f ", open_ms);
     printf("mean_ns %.2f median_ns %.1f p99_ns %.1f p999_ns %.1f max_ns %.1f clock_ns %.1f n %ld "
            "sink %g\n", total / (double)(repeats * n), lap[n / 2], lap[(long)(0.99 * (double)n)],
            lap[(long)(0.999 * (double)n)], lap[n - 1], clock_ns, n, sink);
+    printf("own_p999_ns %.1f own_max_ns %.1f\n", own[(long)(0.999 * (double)n)], own[n - 1]);
     st_close(t);
     free(rows);
     free(lap);
+    free(own);
     return 0;
 }
