@@ -62,7 +62,7 @@ from ._lip import (
     plan_cost_batch_kernel,
     propagate,
 )
-from ._search import _search_T1_stage2, search_T1_holistic
+from ._search import same_stage2_grid, search_T1_holistic, search_T1_stage2_on, stage2_grid
 
 __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_states",
            "end_states_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
@@ -99,12 +99,20 @@ def solve_holistic_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
 def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
                             out: np.ndarray) -> None:
     """Sequential plan (paper Alg. 1); writes (T_s0, T_s1, p, cost) to out[0:4]."""
+    _sequential(x, xd, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
+
+
+@njit(cache=CACHE)
+def _sequential(x: float, xd: float, lo0: float, prm: np.ndarray, g: np.ndarray,
+                out: np.ndarray) -> None:
+    """:func:`solve_sequential_kernel` with the stage-2 grid ``g``
+    (:func:`stage2_grid` of ``prm``)."""
     Tc = prm[TC]
     T0 = stage1_T0(x, xd, lo0, prm)
     v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)[1]
     v = np.empty(1)
     v[0] = v1
-    T1 = _search_T1_stage2(v, prm, N_SEQ_GRID)
+    T1 = search_T1_stage2_on(v, prm, g)
     _, p = _seq_stage2(v1, T1, prm)
     out[0] = T0
     out[1] = T1
@@ -119,12 +127,19 @@ def solve_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
     """Solve every row of ``states``; ``out`` has shape (n, 4); ``prms`` has
     one parameter row for all (shape ``(1, 13)``) or one per state."""
     one = prms.shape[0] == 1
+    # the sequential stage-2 grid, computed again only when a row's T_c,
+    # T_min or T_max differ from the ones it was computed for
+    g = stage2_grid(prms[0], N_SEQ_GRID)
+    g_row = 0
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]
         if holistic:
             solve_holistic_kernel(states[i, 0], states[i, 1], lo0[i], prm, out[i])
         else:
-            solve_sequential_kernel(states[i, 0], states[i, 1], lo0[i], prm, out[i])
+            if not same_stage2_grid(prm, prms[g_row]):
+                g = stage2_grid(prm, N_SEQ_GRID)
+                g_row = i
+            _sequential(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
 
 
 # --- 3-D: both planes, one step timing ----------------------------------------
@@ -155,13 +170,21 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
     error, stage 2 ``T_s1`` for both second-step errors with each foothold the
     Q / Qy-weighted clipped least squares; writes (T_s0, T_s1, p_x, p_y,
     cost) to out[0:5]."""
+    _sequential_3d(st, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
+
+
+@njit(cache=CACHE)
+def _sequential_3d(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
+                   out: np.ndarray) -> None:
+    """:func:`solve_sequential_3d_kernel` with the stage-2 grid ``g``
+    (:func:`stage2_grid` of ``prm``)."""
     Tc = prm[TC]
     T0 = stage1_T0_3d(st, lo0, prm)
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
     v = np.empty(2)
     v[0] = propagate(st[0], st[1], C0, S0, Tc)[1]
     v[1] = propagate(st[2], st[3], C0, S0, Tc)[1]
-    T1 = _search_T1_stage2(v, prm, N_SEQ_GRID)
+    T1 = search_T1_stage2_on(v, prm, g)
     px, py = footholds_3d(v[0], v[1], math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm, True)
     out[0] = T0
     out[1] = T1
@@ -176,12 +199,17 @@ def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
     """Solve every (right-stance) row of ``states`` (shape (n, 4)); ``out``
     has shape (n, 5); ``prms`` one parameter row for all or one per state."""
     one = prms.shape[0] == 1
+    g = stage2_grid(prms[0], N_SEQ_GRID)  # as in solve_batch_kernel
+    g_row = 0
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]
         if holistic:
             solve_holistic_3d_kernel(states[i], lo0[i], prm, out[i])
         else:
-            solve_sequential_3d_kernel(states[i], lo0[i], prm, out[i])
+            if not same_stage2_grid(prm, prms[g_row]):
+                g = stage2_grid(prm, N_SEQ_GRID)
+                g_row = i
+            _sequential_3d(states[i], lo0[i], prm, g, out[i])
 
 
 @njit(cache=CACHE)

@@ -211,24 +211,25 @@ def _stage1_cost(x: float, xd: float, T0: float, prm: np.ndarray) -> float:
     return prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
 
 
-@njit(cache=CACHE)
-def _seq_stage2(v1: float, T1: float, prm: np.ndarray) -> tuple[float, float]:
-    """Stage-2 cost |x_2 - x_d|^2_W2 with the Q-weighted clipped foothold."""
-    Tc = prm[TC]
-    C1 = math.cosh(T1 / Tc)
-    S1 = math.sinh(T1 / Tc)
+@njit(cache=CACHE, inline="always")
+def _seq_stage2_cs(v1: float, C1: float, S1: float, prm: np.ndarray) -> tuple[float, float]:
+    """:func:`_seq_stage2` from ``C1 = cosh(T_s1 / T_c)``, ``S1 = sinh(T_s1 / T_c)``."""
     p = _foothold(v1, C1, S1, prm[QX], prm[QV], prm)
-    x2, v2 = propagate(-p, v1, C1, S1, Tc)
+    x2, v2 = propagate(-p, v1, C1, S1, prm[TC])
     return prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2, p
 
 
 @njit(cache=CACHE)
-def _seq_stage2_3d(v1x: float, v1y: float, T1: float, prm: np.ndarray) -> float:
-    """Both planes' second-step errors |x_2 - x_d|^2_W2 + |y_2 - y_L|^2_W2y
-    with the Q / Qy-weighted clipped footholds."""
+def _seq_stage2(v1: float, T1: float, prm: np.ndarray) -> tuple[float, float]:
+    """Stage-2 cost |x_2 - x_d|^2_W2 with the Q-weighted clipped foothold."""
     Tc = prm[TC]
-    C1 = math.cosh(T1 / Tc)
-    S1 = math.sinh(T1 / Tc)
+    return _seq_stage2_cs(v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm)
+
+
+@njit(cache=CACHE, inline="always")
+def _seq_stage2_3d_cs(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray) -> float:
+    """:func:`_seq_stage2_3d` from ``C1 = cosh(T_s1 / T_c)``, ``S1 = sinh(T_s1 / T_c)``."""
+    Tc = prm[TC]
     px, py = footholds_3d(v1x, v1y, C1, S1, prm, True)
     x2, v2 = propagate(-px, v1x, C1, S1, Tc)
     y2, w2 = propagate(-py, v1y, C1, S1, Tc)
@@ -237,9 +238,24 @@ def _seq_stage2_3d(v1x: float, v1y: float, T1: float, prm: np.ndarray) -> float:
 
 
 @njit(cache=CACHE)
+def _seq_stage2_3d(v1x: float, v1y: float, T1: float, prm: np.ndarray) -> float:
+    """Both planes' second-step errors |x_2 - x_d|^2_W2 + |y_2 - y_L|^2_W2y
+    with the Q / Qy-weighted clipped footholds."""
+    Tc = prm[TC]
+    return _seq_stage2_3d_cs(v1x, v1y, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm)
+
+
+@njit(cache=CACHE)
 def seq_stage2_any(v1: np.ndarray, T1: float, prm: np.ndarray) -> float:
     """The sequential stage-2 cost from ``(xdot_1,)`` (2-D) or
     ``(xdot_1, ydot_1)`` (3-D)."""
+    Tc = prm[TC]
+    return seq_stage2_cs_any(v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm)
+
+
+@njit(cache=CACHE, inline="always")
+def seq_stage2_cs_any(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray) -> float:
+    """:func:`seq_stage2_any` from ``C1 = cosh(T_s1 / T_c)``, ``S1 = sinh(T_s1 / T_c)``."""
     if v1.shape[0] == 1:
-        return _seq_stage2(v1[0], T1, prm)[0]
-    return _seq_stage2_3d(v1[0], v1[1], T1, prm)
+        return _seq_stage2_cs(v1[0], C1, S1, prm)[0]
+    return _seq_stage2_3d_cs(v1[0], v1[1], C1, S1, prm)

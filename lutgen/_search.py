@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from ._inner import inner_any, inner_T0_any
-from ._lip import CACHE, TC, TMAX, TMIN, seq_stage2_any
+from ._lip import CACHE, TC, TMAX, TMIN, seq_stage2_any, seq_stage2_cs_any
 
 # Candidate intervals refined per solve, best first.
 N_REFINE = 3
@@ -104,11 +104,38 @@ def _objective_T1(st: np.ndarray, lo0: float, prm: np.ndarray, T1: float,
 
 
 @njit(cache=CACHE)
-def _search_T1_stage2(v1: np.ndarray, prm: np.ndarray, n_grid: int) -> float:
+def stage2_grid(prm: np.ndarray, n_grid: int) -> np.ndarray:
+    """The ``T_s1`` grid of the sequential stage 2 over [T_min, T_max] and
+    the cosh and sinh of ``T_s1 / T_c`` at its points: rows ``(T_s1, C1,
+    S1)``, shape ``(3, n_grid)``. They depend on ``T_c``, ``T_min`` and
+    ``T_max`` alone, so that a batch of solves computes them once."""
+    T_min = prm[TMIN]
+    T_max = prm[TMAX]
+    Tc = prm[TC]
+    g = np.empty((3, n_grid))
+    for i in range(n_grid):
+        T = T_min + (T_max - T_min) * i / (n_grid - 1)
+        g[0, i] = T
+        g[1, i] = math.cosh(T / Tc)
+        g[2, i] = math.sinh(T / Tc)
+    return g
+
+
+@njit(cache=CACHE, inline="always")
+def same_stage2_grid(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the parameter rows ``a`` and ``b`` have the same
+    :func:`stage2_grid`."""
+    return a[TC] == b[TC] and a[TMIN] == b[TMIN] and a[TMAX] == b[TMAX]
+
+
+@njit(cache=CACHE)
+def search_T1_stage2_on(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 over T_s1 in [T_min, T_max] from the
     end-of-step velocities ``v1`` (``(xdot_1,)``, or ``(xdot_1, ydot_1)``):
-    a grid, then Brent on the best grid minima; returns the best T_s1 found
-    (the holistic search has its own, derivative-based one).
+    the grid ``g`` of :func:`stage2_grid` (its cosh and sinh computed once
+    for many solves: the same values as computed here), then Brent on the
+    best grid minima; returns the best T_s1 found (the holistic search has
+    its own, derivative-based one).
 
     Stage 2 is unimodal per the paper; ``tests/test_solvers.py`` checks the
     result against a dense 4001-point grid."""
@@ -116,11 +143,11 @@ def _search_T1_stage2(v1: np.ndarray, prm: np.ndarray, n_grid: int) -> float:
     T_max = prm[TMAX]
     if not T_max > T_min:
         return T_min
-    grid = np.empty(n_grid)
+    n_grid = g.shape[1]
+    grid = g[0]
     vals = np.empty(n_grid)
     for i in range(n_grid):
-        grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
-        vals[i] = seq_stage2_any(v1, grid[i], prm)
+        vals[i] = seq_stage2_cs_any(v1, g[1, i], g[2, i], prm)
     # local minima of the grid sequence, best first
     cand = np.empty(n_grid, dtype=np.int64)
     nc = 0

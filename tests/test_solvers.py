@@ -191,6 +191,45 @@ def test_batch_equals_scalar(holistic):
             (s.T_s0, s.T_s1, s.p, s.cost)
 
 
+@pytest.mark.parametrize("three_d", [False, True])
+def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
+    """The batch kernels compute the sequential stage-2 grid (its cosh and
+    sinh) once and again only when a row's T_c, T_min or T_max change: rows
+    that alternate between parameter sets answer as each solved alone."""
+    from lutgen import LipParams3D
+    from lutgen._kernels import (
+        solve_batch_3d_kernel,
+        solve_batch_kernel,
+        solve_sequential_3d_kernel,
+        solve_sequential_kernel,
+    )
+    rng = np.random.default_rng(21)
+    if three_d:
+        sets = [LipParams3D(), LipParams3D(T_min=0.4, T_max=1.6), LipParams3D(z_c=0.8)]
+        st = np.column_stack([_random_states(rng, 60), rng.uniform(-0.1, 0.3, 60),
+                              rng.uniform(-0.6, 0.6, 60)])
+    else:
+        sets = [PARAM_SETS[0], LipParams(**{**PARAM_SETS[0].to_dict(), "T_min": 0.3,
+                                            "T_max": 1.5, "W1": PARAM_SETS[0].W1,
+                                            "W2": PARAM_SETS[0].W2, "Q": PARAM_SETS[0].Q}),
+                PARAM_SETS[1]]
+        st = _random_states(rng, 60)
+    which = rng.integers(0, 3, 60)
+    which[:4] = [0, 0, 1, 0]  # a change and a change back
+    prms = np.ascontiguousarray([sets[k].as_array() for k in which])
+    lo0 = rng.uniform(0.0, 0.3, 60)
+    width = 5 if three_d else 4
+    out = np.empty((60, width))
+    (solve_batch_3d_kernel if three_d else solve_batch_kernel)(st, lo0, prms, False, out)
+    for i in range(60):
+        ref = np.empty(width)
+        if three_d:
+            solve_sequential_3d_kernel(np.ascontiguousarray(st[i]), lo0[i], prms[i], ref)
+        else:
+            solve_sequential_kernel(st[i, 0], st[i, 1], lo0[i], prms[i], ref)
+        assert np.array_equal(out[i], ref), (i, which[i])
+
+
 @pytest.mark.parametrize("holistic", [True, False])
 def test_v_d_per_state_is_the_params_with_that_v_d(holistic):
     rng = np.random.default_rng(13)
