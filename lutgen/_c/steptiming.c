@@ -79,6 +79,9 @@ struct st_table {
     double prm[N_PARAMS_3D];
     st_grid grid, face;
     char hash[65];
+    /* the sequential stage 2's T_s1 grid and cosh, sinh of T_s1 / T_c there:
+     * they depend on T_c, T_min, T_max alone (not on v_d) */
+    double seq_grid[3][N_SEQ_GRID];
 };
 
 int st_state_dims(const st_table *t) { return t ? t->state_dims : 0; }
@@ -411,6 +414,8 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
     return 1;
 }
 
+static void stage2_grid(const double *prm, double g[3][N_SEQ_GRID]);
+
 st_table *st_open(const char *path)
 {
     st_table *t;
@@ -437,6 +442,7 @@ st_table *st_open(const char *path)
         st_close(t);
         return NULL;
     }
+    stage2_grid(t->prm, t->seq_grid);
     return t;
 }
 
@@ -797,9 +803,10 @@ static void seq_footholds(const double *v1, int dims, double C1, double S1, cons
 }
 
 /* the stage-2 cost: second-step error(s) with the sequential footholds */
-static double seq_stage2(const double *v1, int dims, double T1, const double *prm)
+/* seq_stage2 from C1 = cosh(T1 / Tc), S1 = sinh(T1 / Tc) */
+static double seq_stage2_cs(const double *v1, int dims, double C1, double S1, const double *prm)
 {
-    double Tc = prm[TC], C1 = cosh(T1 / Tc), S1 = sinh(T1 / Tc), px, py, x2, v2, y2, w2, J;
+    double Tc = prm[TC], px, py, x2, v2, y2, w2, J;
     seq_footholds(v1, dims, C1, S1, prm, &px, &py);
     propagate(-px, v1[0], C1, S1, Tc, &x2, &v2);
     J = prm[W2X] * sq(x2 - prm[XD]) + prm[W2V] * sq(v2 - prm[VD]);
@@ -807,6 +814,11 @@ static double seq_stage2(const double *v1, int dims, double T1, const double *pr
         return J;
     propagate(-py, v1[1], C1, S1, Tc, &y2, &w2);
     return J + prm[W2YX] * sq(y2 + prm[YR]) + prm[W2YV] * sq(w2 + prm[VYR]);
+}
+
+static double seq_stage2(const double *v1, int dims, double T1, const double *prm)
+{
+    return seq_stage2_cs(v1, dims, cosh(T1 / prm[TC]), sinh(T1 / prm[TC]), prm);
 }
 
 /* bounded Brent minimisation of the stage-2 cost on [a, b] */
@@ -882,17 +894,29 @@ static double brent(const double *v1, int dims, const double *prm, double a, dou
 }
 
 /* the stage-2 T_s1: a grid, then Brent on the best grid minima */
-static double search_T1_stage2(const double *v1, int dims, const double *prm)
+/* the grid of search_T1_stage2 (lutgen._search.stage2_grid), at st_open */
+static void stage2_grid(const double *prm, double g[3][N_SEQ_GRID])
 {
-    double T_min = prm[TMIN], T_max = prm[TMAX], grid[N_SEQ_GRID], vals[N_SEQ_GRID];
+    int i;
+    for (i = 0; i < N_SEQ_GRID; i++) {
+        double T = prm[TMIN] + (prm[TMAX] - prm[TMIN]) * (double)i / (double)(N_SEQ_GRID - 1);
+        g[0][i] = T;
+        g[1][i] = cosh(T / prm[TC]);
+        g[2][i] = sinh(T / prm[TC]);
+    }
+}
+
+static double search_T1_stage2(const double *v1, int dims, const double *prm,
+                               const double g[3][N_SEQ_GRID])
+{
+    double T_min = prm[TMIN], T_max = prm[TMAX], vals[N_SEQ_GRID];
+    const double *grid = g[0];
     double best_T1, best_f;
     int cand[N_SEQ_GRID], nc = 0, i, j;
     if (!(T_max > T_min))
         return T_min;
-    for (i = 0; i < N_SEQ_GRID; i++) {
-        grid[i] = T_min + (T_max - T_min) * (double)i / (double)(N_SEQ_GRID - 1);
-        vals[i] = seq_stage2(v1, dims, grid[i], prm);
-    }
+    for (i = 0; i < N_SEQ_GRID; i++)
+        vals[i] = seq_stage2_cs(v1, dims, g[1][i], g[2][i], prm);
     for (i = 0; i < N_SEQ_GRID; i++) {
         double left = i > 0 ? vals[i - 1] : INFINITY;
         double right = i < N_SEQ_GRID - 1 ? vals[i + 1] : INFINITY;
@@ -920,14 +944,14 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm)
 
 /* the sequential plan of a (right-stance) state: out = T_s0, T_s1, p_x, p_y */
 static void solve_sequential(const double *st, int dims, double lo0, const double *prm,
-                             double *out)
+                             const double g[3][N_SEQ_GRID], double *out)
 {
     double Tc = prm[TC], T0 = stage1_T0(st, dims, lo0, prm), C0 = cosh(T0 / Tc),
            S0 = sinh(T0 / Tc), v[2] = {0.0, 0.0}, x1, T1, px, py;
     propagate(st[0], st[1], C0, S0, Tc, &x1, &v[0]);
     if (dims == 4)
         propagate(st[2], st[3], C0, S0, Tc, &x1, &v[1]);
-    T1 = search_T1_stage2(v, dims, prm);
+    T1 = search_T1_stage2(v, dims, prm, g);
     seq_footholds(v, dims, cosh(T1 / Tc), sinh(T1 / Tc), prm, &px, &py);
     out[0] = T0;
     out[1] = T1;
@@ -1038,7 +1062,7 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
             prm[XD] = prm[TC] * tanh(prm[TSD] / (2.0 * prm[TC])) * vq;
             prm[VD] = vq;
         }
-        solve_sequential(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, s);
+        solve_sequential(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, t->seq_grid, s);
         out->T_s0 = s[0];
         out->T_s1 = s[1];
         out->p_x = s[2];
