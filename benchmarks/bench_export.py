@@ -37,27 +37,26 @@ from pathlib import Path
 
 import numpy as np
 from _machine import describe
-from numba import njit
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import export_table
-from lutgen._kernels import solve_sequential_3d_kernel, solve_sequential_kernel
+from lutgen._kernels import solve_batch_3d_kernel, solve_batch_kernel
 from lutserve import Policy
 
 ROOT = Path(__file__).resolve().parents[1]
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]
 
 
-@njit(cache=True)
-def _numba_2d(states, lo0, prm, out):  # type: ignore[no-untyped-def]
-    for i in range(states.shape[0]):
-        solve_sequential_kernel(states[i, 0], states[i, 1], lo0, prm, out[i])
-
-
-@njit(cache=True)
-def _numba_3d(states, lo0, prm, out):  # type: ignore[no-untyped-def]
-    for i in range(states.shape[0]):
-        solve_sequential_3d_kernel(states[i], lo0, prm, out[i])
+def _numba(states: np.ndarray, lo0: float, prm: np.ndarray, out: np.ndarray) -> None:
+    """The numba sequential solves of the rows of ``states`` in one compiled
+    loop: the batch kernel Policy runs for live rows (its stage-2 grid
+    computed once per batch, as the C library does at st_open)."""
+    n = states.shape[0]
+    prms = np.ascontiguousarray(prm[None, :])
+    if states.shape[1] == 2:
+        solve_batch_kernel(states, np.full(n, lo0), prms, False, out)
+    else:
+        solve_batch_3d_kernel(states, np.full(n, lo0), prms, False, out)
 
 
 def _uniform(pol: Policy, n: int, rng: np.random.Generator, margin: float) -> np.ndarray:
@@ -156,13 +155,12 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         c_live, plans = cb.run(_rows(live_states), repeats=3)
         assert np.all(plans[:, 4] == 1)
         prm = pol.params.as_array()
-        out = np.empty((len(live_states), 5))
-        kern = _numba_2d if dims == 2 else _numba_3d
-        kern(live_states[:2], 0.0, prm, out[:2])  # compile / load
+        out = np.empty((len(live_states), 4 if dims == 2 else 5))
+        _numba(live_states[:2], 0.0, prm, out[:2])  # compile / load
         best_nb = np.inf
         for _ in range(3):
             t0 = time.perf_counter()
-            kern(live_states, 0.0, prm, out)
+            _numba(live_states, 0.0, prm, out)
             best_nb = min(best_nb, (time.perf_counter() - t0) / len(live_states))
         nb_ns = best_nb * 1e9
         cols = [0, 1, 2] + ([3] if dims == 4 else [])
