@@ -18,7 +18,7 @@ from ._errors import (
     TableError,
 )
 from ._export import ExportSummary, export_table
-from ._flags import REGRET_ABS, REGRET_REL, Flag
+from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
 from ._generate import GenerateSummary, generate
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 from ._schema import AXIS_META, ELAPSED_TOL, GridAxis, TableConfig, parse_config
@@ -70,6 +70,9 @@ __all__ = [
     "KNOWN_SCHEMAS",
     "PARAM_FIELDS",
     "PARAM_FIELDS_3D",
+    "PROBE_ABS",
+    "PROBE_AT",
+    "PROBE_REL",
     "REGRET_ABS",
     "REGRET_REL",
     "SCHEMA_VERSION",

@@ -8,7 +8,8 @@ from __future__ import annotations
 import enum
 from typing import Any
 
-__all__ = ["Flag", "REGRET_ABS", "REGRET_REL", "flag_rule"]
+__all__ = ["Flag", "PROBE_ABS", "PROBE_AT", "PROBE_REL", "REGRET_ABS", "REGRET_REL",
+           "flag_rule"]
 
 
 class Flag(enum.IntFlag):
@@ -33,9 +34,21 @@ REGRET_REL = 0.01
 REGRET_ABS = 1e-3
 
 
-def flag_rule() -> dict[str, Any]:
-    """The rule as stored in a table's attributes (JSON-ready)."""
-    return {
+#: 3-D tables only: a cell whose corners straddle the sagittal critical line
+#: or a change of the active foothold bound keeps that bit only where its
+#: multilinear plan costs more than ``(1 + PROBE_REL) * optimum + PROBE_ABS``
+#: at its centre or at either probe of its main diagonal (``PROBE_AT`` of the
+#: way along every axis). Half the regret rule's tolerance: in 3-D the plan
+#: is steep there but does not jump (docs/table.md, benchmarks/jumps_3d.py).
+PROBE_REL = REGRET_REL / 2
+PROBE_ABS = REGRET_ABS / 2
+PROBE_AT = (0.25, 0.75)
+
+
+def flag_rule(three_d: bool = False) -> dict[str, Any]:
+    """The rule as stored in a table's attributes (JSON-ready); ``three_d``:
+    the rule of a 3-D table (with the probe test of its bits 1 and 2)."""
+    rule: dict[str, Any] = {
         "bits": {f.name.lower(): int(f) for f in Flag if f.name is not None},
         "critical_line": "the cell's corners straddle (or touch) x = -T_c * xdot",
         "foothold_bound": "the corners differ in which foothold bound |p| = L_max is active",
@@ -44,3 +57,12 @@ def flag_rule() -> dict[str, Any]:
         "regret_rel": REGRET_REL,
         "regret_abs": REGRET_ABS,
     }
+    if three_d:
+        rule["probe"] = ("critical_line and foothold_bound are kept only where the multilinear "
+                         f"plan costs more than (1 + {PROBE_REL}) * optimum + {PROBE_ABS} at "
+                         "the cell centre or at the points "
+                         f"{' and '.join(str(f) for f in PROBE_AT)} of the way along every axis")
+        rule["probe_rel"] = PROBE_REL
+        rule["probe_abs"] = PROBE_ABS
+        rule["probe_at"] = list(PROBE_AT)
+    return rule

@@ -203,6 +203,11 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
                 f"{p} was made from a different config (config_hash "
                 f"{str(attrs.get('config_hash'))[:12]}... != {cfg.config_hash()[:12]}...); "
                 "pass --overwrite to replace it, or choose another --out")
+        if attrs.get("flag_rule") != flag_rule(cfg.is_3d):
+            # the flags of its finished chunks were set by another rule
+            raise StoreError(
+                f"{p} was started by a lutgen with another flag rule; pass --overwrite to "
+                "rebuild it, or choose another --out")
         group = zarr.open_group(store=str(p), mode="r+")
         _ensure_arrays(group, cfg)
         return group, True
@@ -218,7 +223,7 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
         "chunks": list(cfg.chunks),
         "config_hash": cfg.config_hash(),
         "table_hash": cfg.table_hash(),
-        "flag_rule": flag_rule(),
+        "flag_rule": flag_rule(cfg.is_3d),
         "complete": False,
         "provenance": {
             "generator": f"lutgen {version}",
@@ -256,7 +261,7 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
         group.create_array("flag", shape=cells, chunks=cfg.chunks, dtype="u1",
                            fill_value=0, dimension_names=cell_dims,
                            attributes={"long_name": "interpolation-safety bits per cell",
-                                       "flag_rule": flag_rule()})
+                                       "flag_rule": flag_rule(cfg.is_3d)})
     if "centre_cost" not in existing:
         group.create_array("centre_cost", shape=cells, chunks=cfg.chunks,
                            dtype="f8", fill_value=np.nan, dimension_names=cell_dims,
@@ -272,7 +277,7 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
                                fill_value=0, dimension_names=fdims,
                                attributes={"long_name": "interpolation-safety bits per cell "
                                            "of the face t_elapsed = t_max",
-                                           "flag_rule": flag_rule()})
+                                           "flag_rule": flag_rule(cfg.is_3d)})
         if "face_centre_cost" not in existing:
             group.create_array("face_centre_cost", shape=fshape, chunks=fchunks, dtype="f8",
                                fill_value=np.nan, dimension_names=fdims,

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ._flags import REGRET_ABS, REGRET_REL, Flag
+from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
 from ._params import LipParams3D
 from ._schema import TableConfig
 from ._solve import plan_cost_batch, solve_holistic_batch
@@ -178,9 +178,52 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     icost = np.empty(states.shape[0])
     for rows, v in _speed_groups(v_d):
         icost[rows] = _plan_costs(cfg, states[rows], [a[rows] for a in interp], v)
-    bad = icost.reshape(centre_cost.shape) > (1 + REGRET_REL) * centre_cost + REGRET_ABS
+    icost = icost.reshape(centre_cost.shape)
+    bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
+    if isinstance(P, LipParams3D):
+        _probe(cfg, names, pts, lo, flag, views, plans, fixed,
+               icost <= (1 + PROBE_REL) * centre_cost + PROBE_ABS)
     return flag, centre_cost
+
+
+def _probe(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray], lo: list[int],
+           flag: np.ndarray, views: list[tuple[slice, ...]], plans: tuple[np.ndarray, ...],
+           fixed: dict[str, float], centre_ok: np.ndarray) -> None:
+    """3-D tables: clear bits 1 and 2 (in place) of the cells whose
+    multilinear plan is within the probe tolerance of the optimum at the
+    centre (``centre_ok``) and at both probes of the main diagonal
+    (:data:`PROBE_AT`)."""
+    lines = (flag & (Flag.CRITICAL_LINE | Flag.FOOTHOLD_BOUND)) != 0
+    cells = np.nonzero(lines & centre_ok)
+    ok = np.ones(cells[0].size, dtype=bool)
+    if not ok.size:
+        return
+    for f in PROBE_AT:
+        # the probe's coordinates, and the corner weights there (corner c:
+        # f on the axes of its set bits, 1 - f on the others)
+        pmesh = {}
+        for d, name in enumerate(names):
+            a = pts[d][lo[d] + cells[d]]
+            pmesh[name] = a + f * (pts[d][lo[d] + cells[d] + 1] - a)
+        for name, value in fixed.items():
+            pmesh[name] = np.full(ok.size, value)
+        interp = []
+        for a in plans:
+            s = np.zeros(ok.size)
+            for c, v in enumerate(views):
+                k = bin(c).count("1")
+                s += f ** k * (1.0 - f) ** (len(names) - k) * a[v][cells]
+            interp.append(s)
+        cost = solve_nodes(cfg, pmesh)[-1]
+        states, _, v_d = _node_columns(cfg, pmesh)
+        icost = np.empty(ok.size)
+        for rows, v in _speed_groups(v_d):
+            icost[rows] = _plan_costs(cfg, states[rows], [a[rows] for a in interp], v)
+        ok &= icost <= (1 + PROBE_REL) * cost + PROBE_ABS
+    keep = np.uint8(~(Flag.CRITICAL_LINE | Flag.FOOTHOLD_BOUND) & 0xFF)
+    sel = tuple(i[ok] for i in cells)
+    flag[sel] &= keep
 
 
 def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:

@@ -20,6 +20,7 @@ from lutgen import (
     read_table,
     solve_holistic_batch,
 )
+from lutgen._flags import flag_rule
 from lutgen.cli import main
 
 ARRAYS = ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost")
@@ -105,6 +106,22 @@ def test_other_config_is_refused_unless_overwrite(small_config, tmp_path):
     assert _arrays(out)["T_s0"].shape == (21, 41)  # untouched
     generate(other, out, workers=1, progress=False, overwrite=True)
     assert _arrays(out)["T_s0"].shape == (11, 41)
+
+
+def test_a_table_started_with_another_flag_rule_is_not_resumed(small_config, tmp_path):
+    out = tmp_path / "t.zarr"
+    cfg = load_config(small_config())
+    generate(cfg, out, workers=1, progress=False)
+    g = zarr.open_group(str(out), mode="r+")
+    rule = dict(g.attrs["flag_rule"])
+    rule["regret_rel"] = 0.5  # as a table of another lutgen would say
+    g.attrs["flag_rule"] = rule
+    before = _arrays(out)
+    with pytest.raises(StoreError, match="another flag rule.*--overwrite"):
+        generate(cfg, out, workers=1, progress=False)
+    _assert_bit_identical(_arrays(out), before)  # untouched
+    generate(cfg, out, workers=1, progress=False, overwrite=True)
+    assert zarr.open_group(str(out), mode="r").attrs["flag_rule"] == flag_rule()
 
 
 def test_a_foreign_directory_is_refused(small_config, tmp_path):

@@ -13,6 +13,9 @@ from conftest import table_3d_toml
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import (
+    PROBE_ABS,
+    PROBE_AT,
+    PROBE_REL,
     REGRET_ABS,
     REGRET_REL,
     Flag,
@@ -24,6 +27,7 @@ from lutgen import (
     solve_holistic_3d_batch,
     solve_sequential_3d,
 )
+from lutgen._flags import flag_rule
 from lutserve import Policy, PolicyPlan3D
 
 FIELDS = ("T_s0", "T_s1", "p_x", "p_y")
@@ -94,14 +98,16 @@ def test_flag_rule_recomputed_independently(table_3d):
     """Bit 1: the cell straddles x = -T_c xdot; bit 2: a corner differs in
     which bound of p_x or of p_y is active; bit 4: the multilinear plan at the
     centre costs more than the regret rule allows (the objective of
-    tests/_reference, not lutgen's)."""
+    tests/_reference, not lutgen's). Bits 1 and 2 are then cleared where the
+    multilinear plan (scipy's interpolator here) is within the probe
+    tolerance at the centre and at both diagonal probes."""
     t, names, axes, P = _load(table_3d)
     flag = read_table(table_3d, ["flag", "centre_cost"]).arrays
+    assert t.attrs["flag_rule"] == flag_rule(True)
     X, V, Y, W = np.meshgrid(*axes, indexing="ij")
     s = np.sign(X + P.T_c * V)
     cs = _corners(s)
     straddle = (np.max(cs, 0) > 0) & (np.min(cs, 0) < 0) | np.any([c == 0 for c in cs], 0)
-    assert np.array_equal(flag["flag"] & Flag.CRITICAL_LINE != 0, straddle)
 
     def side(a, lo, hi):
         return np.where(a >= hi - 1e-9, 1, np.where(a <= lo + 1e-9, -1, 0))
@@ -111,7 +117,6 @@ def test_flag_rule_recomputed_independently(table_3d):
                       (t.arrays["p_y"], P.Ly_min, P.Ly_max)):
         c = _corners(side(a, lo, hi))
         changes |= np.min(c, 0) != np.max(c, 0)
-    assert np.array_equal(flag["flag"] & Flag.FOOTHOLD_BOUND != 0, changes)
     # the regret at the centres, with the reference objective
     plan = [np.mean(_corners(t.arrays[f]), axis=0) for f in FIELDS]
     centre = [0.5 * (a[:-1] + a[1:]) for a in axes]
@@ -122,7 +127,27 @@ def test_flag_rule_recomputed_independently(table_3d):
     got = flag["flag"] & Flag.REGRET != 0
     margin = np.abs(J - ((1 + REGRET_REL) * opt + REGRET_ABS)) > 1e-9
     assert np.array_equal(got[margin], bad[margin])
+    # the probes: the centre, and PROBE_AT of the way along every axis
+    clear = J <= (1 + PROBE_REL) * opt + PROBE_ABS
+    sure = np.abs(J - ((1 + PROBE_REL) * opt + PROBE_ABS)) > 1e-9
+    rgi = [RegularGridInterpolator(axes, t.arrays[f]) for f in FIELDS]
+    lo = np.meshgrid(*[a[:-1] for a in axes], indexing="ij")
+    hi = np.meshgrid(*[a[1:] for a in axes], indexing="ij")
+    for f in PROBE_AT:
+        q = np.column_stack([(a + f * (b - a)).ravel() for a, b in zip(lo, hi, strict=True)])
+        pl = [r(q) for r in rgi]
+        Jp, _, _ = objective_3d([q[:, d] for d in range(4)], pl[0], pl[1], P, pl[2], pl[3])
+        opt_p = solve_holistic_3d_batch(q, P).cost
+        lim = (1 + PROBE_REL) * opt_p + PROBE_ABS
+        clear &= (Jp <= lim).reshape(clear.shape)
+        sure &= (np.abs(Jp - lim) > 1e-9).reshape(sure.shape)
+    cleared = (straddle | changes) & clear
+    bit1, bit2 = (flag["flag"] & b != 0 for b in (Flag.CRITICAL_LINE, Flag.FOOTHOLD_BOUND))
+    assert np.array_equal(bit1[sure], (straddle & ~cleared)[sure])
+    assert np.array_equal(bit2[sure], (changes & ~cleared)[sure])
     assert got.any() and straddle.any() and changes.any()
+    # both outcomes of the probe test occur, so each side was compared
+    assert (cleared & sure).any() and ((straddle | changes) & ~cleared & sure).any()
     # the lateral critical line y = -T_c ydot alone flags nothing
     cl = _corners(np.sign(Y + P.T_c * W))
     lateral = (np.max(cl, 0) > 0) & (np.min(cl, 0) < 0)
