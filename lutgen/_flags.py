@@ -17,7 +17,9 @@ class Flag(enum.IntFlag):
 
     A cell is the box between neighbouring grid points on every axis; the
     policy answers a query from its cell's corners only when no bit is set.
-    The bits are listed in the order the policy reports them.
+    The bits are listed in the order the policy reports them. In a 3-D
+    table bits 1 and 2 are kept only where the probe test fails
+    (:data:`PROBE_REL`).
     """
 
     #: the cell's corners straddle (or touch) the critical line x = -T_c xdot
