@@ -178,12 +178,12 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     icost = np.empty(states.shape[0])
     for rows, v in _speed_groups(v_d):
         icost[rows] = _plan_costs(cfg, states[rows], [a[rows] for a in interp], v)
-    icost = icost.reshape(centre_cost.shape)
-    bad = icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
+    centre_icost = icost.reshape(centre_cost.shape)
+    bad = centre_icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
     if isinstance(P, LipParams3D):
         _probe(cfg, names, pts, lo, flag, views, plans, fixed,
-               icost <= (1 + PROBE_REL) * centre_cost + PROBE_ABS)
+               centre_icost <= (1 + PROBE_REL) * centre_cost + PROBE_ABS)
     return flag, centre_cost
 
 
@@ -211,9 +211,9 @@ def _probe(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray], lo: 
         interp = []
         for a in plans:
             s = np.zeros(ok.size)
-            for c, v in enumerate(views):
+            for c, view in enumerate(views):
                 k = bin(c).count("1")
-                s += f ** k * (1.0 - f) ** (len(names) - k) * a[v][cells]
+                s += f ** k * (1.0 - f) ** (len(names) - k) * a[view][cells]
             interp.append(s)
         cost = solve_nodes(cfg, pmesh)[-1]
         states, _, v_d = _node_columns(cfg, pmesh)
