@@ -61,6 +61,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
                 f = flags[name]
                 shares = ", ".join(f"{k} {100 * np.mean(f & v > 0):.2f}%" for k, v in bits.items())
                 print(f"  {label}: {100 * np.mean(f > 0):.2f}% ({shares})")
+        if "probe" in attrs["flag_rule"]:  # the 3-D rule (docs/table.md)
+            print(f"  flag rule: {attrs['flag_rule']['probe']}")
     prov = attrs.get("provenance", {})
     print("  provenance: " + ", ".join(f"{k} {v}" for k, v in prov.items()))
     print(f"  config_hash: {attrs['config_hash']}")

@@ -211,6 +211,7 @@ def test_cli_generate_info_and_refusal(small_config, tmp_path, capsys):
     assert main(["info", str(out)]) == 0
     text = capsys.readouterr().out
     assert "complete" in text and "grid x: 21 points" in text and "cells flagged" in text
+    assert "flag rule:" not in text  # a 2-D table's rule has no probe test
     import json
 
     assert main(["info", str(out), "--json"]) == 0

@@ -154,6 +154,14 @@ def test_flag_rule_recomputed_independently(table_3d):
     assert (lateral & (flag["flag"] == 0)).any()
 
 
+def test_info_names_the_3d_flag_rule(table_3d, capsys):
+    from lutgen.cli import main
+    assert main(["info", str(table_3d)]) == 0
+    line = [s for s in capsys.readouterr().out.splitlines() if "flag rule:" in s]
+    assert line == [f"  flag rule: {flag_rule(True)['probe']}"]
+    assert "(1 + 0.005) * optimum + 0.0005" in line[0]
+
+
 def test_sigkill_then_resume_of_a_3d_table_is_bit_identical(tmp_path, env):
     from _resume import sigkill_then_resume
 
