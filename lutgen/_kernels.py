@@ -40,6 +40,7 @@ over ``T_s1``), and this module (the solves, scalar and batch). The 2-D and
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -50,6 +51,8 @@ from ._lip import (
     CACHE,
     N_PARAMS_3D,
     TC,
+    TMAX,
+    TMIN,
     VD,
     XD,
     _eval_T,
@@ -69,14 +72,30 @@ __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_stat
            "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel", "search_T1_holistic",
            "solve_3d_one_kernel", "solve_batch_3d_kernel", "solve_batch_kernel",
            "solve_holistic_3d_kernel", "solve_holistic_kernel", "solve_sequential_3d_kernel",
-           "solve_sequential_kernel",
-           "stage1_T0"]
+           "sequential_3d_on", "sequential_on", "solve_sequential_kernel", "stage1_T0",
+           "stage2_grid_of"]
 
 # Outer T_s1 grid of the holistic solve: an 801-point grid finds no better
 # optimum on 60,000 random states (benchmarks/validate_global.py).
 N_T1_GRID = 29
 # T_s1 grid of the sequential stage 2 (a cheap objective; Brent refines).
 N_SEQ_GRID = 57
+
+
+@functools.lru_cache(maxsize=64)
+def _stage2_grid(T_c: float, T_min: float, T_max: float) -> np.ndarray:
+    prm = np.zeros(N_PARAMS_3D)
+    prm[TC], prm[TMIN], prm[TMAX] = T_c, T_min, T_max
+    g = stage2_grid(prm, N_SEQ_GRID)
+    g.flags.writeable = False  # shared by every later solve with these bounds
+    return g
+
+
+def stage2_grid_of(prm: np.ndarray) -> np.ndarray:
+    """:func:`stage2_grid` of a parameter row, computed once per ``(T_c,
+    T_min, T_max)``: a scalar sequential solve then skips its 57 cosh and
+    sinh (the same values, so the same plans)."""
+    return _stage2_grid(float(prm[TC]), float(prm[TMIN]), float(prm[TMAX]))
 
 
 @njit(cache=CACHE)
@@ -99,11 +118,11 @@ def solve_holistic_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
 def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
                             out: np.ndarray) -> None:
     """Sequential plan (paper Alg. 1); writes (T_s0, T_s1, p, cost) to out[0:4]."""
-    _sequential(x, xd, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
+    sequential_on(x, xd, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
 
 
 @njit(cache=CACHE)
-def _sequential(x: float, xd: float, lo0: float, prm: np.ndarray, g: np.ndarray,
+def sequential_on(x: float, xd: float, lo0: float, prm: np.ndarray, g: np.ndarray,
                 out: np.ndarray) -> None:
     """:func:`solve_sequential_kernel` with the stage-2 grid ``g``
     (:func:`stage2_grid` of ``prm``)."""
@@ -139,7 +158,7 @@ def solve_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
             if not same_stage2_grid(prm, prms[g_row]):
                 g = stage2_grid(prm, N_SEQ_GRID)
                 g_row = i
-            _sequential(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
+            sequential_on(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
 
 
 # --- 3-D: both planes, one step timing ----------------------------------------
@@ -170,11 +189,11 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
     error, stage 2 ``T_s1`` for both second-step errors with each foothold the
     Q / Qy-weighted clipped least squares; writes (T_s0, T_s1, p_x, p_y,
     cost) to out[0:5]."""
-    _sequential_3d(st, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
+    sequential_3d_on(st, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
 
 
 @njit(cache=CACHE)
-def _sequential_3d(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
+def sequential_3d_on(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
                    out: np.ndarray) -> None:
     """:func:`solve_sequential_3d_kernel` with the stage-2 grid ``g``
     (:func:`stage2_grid` of ``prm``)."""
@@ -209,7 +228,7 @@ def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
             if not same_stage2_grid(prm, prms[g_row]):
                 g = stage2_grid(prm, N_SEQ_GRID)
                 g_row = i
-            _sequential_3d(states[i], lo0[i], prm, g, out[i])
+            sequential_3d_on(states[i], lo0[i], prm, g, out[i])
 
 
 @njit(cache=CACHE)
@@ -226,14 +245,16 @@ def plan_cost_3d_batch_kernel(states: np.ndarray, plans: np.ndarray, prms: np.nd
 
 @njit(cache=CACHE)
 def solve_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, holistic: bool,
-                        out: np.ndarray) -> None:
+                        g: np.ndarray, out: np.ndarray) -> None:
     """One 3-D plan and its end states in one compiled call (a scalar solve
     pays numba's dispatch once): out[0:5] as the solve kernels, out[5:13]
-    the ends of both steps in both planes (:func:`end_states_3d`)."""
+    the ends of both steps in both planes (:func:`end_states_3d`); ``g``
+    the sequential stage-2 grid (:func:`stage2_grid_of`), unused by the
+    holistic solve."""
     if holistic:
         solve_holistic_3d_kernel(st, lo0, prm, out)
     else:
-        solve_sequential_3d_kernel(st, lo0, prm, out)
+        sequential_3d_on(st, lo0, prm, g, out)
     ends = end_states_3d(st, out[0], out[1], out[2], out[3], prm)
     for i in range(8):
         out[5 + i] = ends[i]

@@ -224,12 +224,14 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
     vf = as_finite("xdot", xdot)
     lo0 = T_s0_lower_bound(params, t_elapsed)
     out = np.empty(4)
-    kernel = _kernels.solve_holistic_kernel if holistic else _kernels.solve_sequential_kernel
     if v_d is None:
         prm = params.as_array()
     else:
         prm = param_rows(params, as_finite("v_d", v_d), 1)[0]
-    kernel(xf, vf, lo0, prm, out)
+    if holistic:
+        _kernels.solve_holistic_kernel(xf, vf, lo0, prm, out)
+    else:
+        _kernels.sequential_on(xf, vf, lo0, prm, _kernels.stage2_grid_of(prm), out)
     T_s0, T_s1, p, cost = (float(v) for v in out)
     x1, v1, x2, v2 = _kernels.end_states(xf, vf, T_s0, T_s1, p, prm)
     return Plan(T_s0=T_s0, T_s1=T_s1, p=p, cost=cost, x_end=(x1, v1), x_next=(x2, v2))

@@ -196,13 +196,14 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
     """The batch kernels compute the sequential stage-2 grid (its cosh and
     sinh) once and again only when a row's T_c, T_min or T_max change: rows
     that alternate between parameter sets answer as each solved alone."""
-    from lutgen import LipParams3D
+    from lutgen import LipParams3D, solve_sequential_3d
     from lutgen._kernels import (
         solve_batch_3d_kernel,
         solve_batch_kernel,
         solve_sequential_3d_kernel,
         solve_sequential_kernel,
     )
+    from lutgen._solve import T_s0_lower_bound
     rng = np.random.default_rng(21)
     if three_d:
         sets = [LipParams3D(), LipParams3D(T_min=0.4, T_max=1.6), LipParams3D(z_c=0.8)]
@@ -217,7 +218,8 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
     which = rng.integers(0, 3, 60)
     which[:4] = [0, 0, 1, 0]  # a change and a change back
     prms = np.ascontiguousarray([sets[k].as_array() for k in which])
-    lo0 = rng.uniform(0.0, 0.3, 60)
+    te = rng.uniform(0.0, 0.6, 60)
+    lo0 = np.array([T_s0_lower_bound(sets[k], t) for k, t in zip(which, te, strict=True)])
     width = 5 if three_d else 4
     out = np.empty((60, width))
     (solve_batch_3d_kernel if three_d else solve_batch_kernel)(st, lo0, prms, False, out)
@@ -228,6 +230,13 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
         else:
             solve_sequential_kernel(st[i, 0], st[i, 1], lo0[i], prms[i], ref)
         assert np.array_equal(out[i], ref), (i, which[i])
+        # and the scalar solves, whose grid is cached per (T_c, T_min, T_max)
+        if three_d:
+            s3 = solve_sequential_3d(*st[i], sets[which[i]], t_elapsed=te[i])
+            assert (s3.T_s0, s3.T_s1, s3.p_x, s3.p_y) == tuple(ref[:4]), i
+        else:
+            s = solve_sequential(st[i, 0], st[i, 1], sets[which[i]], t_elapsed=te[i])
+            assert (s.T_s0, s.T_s1, s.p) == tuple(ref[:3]), i
 
 
 @pytest.mark.parametrize("holistic", [True, False])
