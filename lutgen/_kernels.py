@@ -123,7 +123,7 @@ def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
 
 @njit(cache=CACHE)
 def sequential_on(x: float, xd: float, lo0: float, prm: np.ndarray, g: np.ndarray,
-                out: np.ndarray) -> None:
+                  out: np.ndarray) -> None:
     """:func:`solve_sequential_kernel` with the stage-2 grid ``g``
     (:func:`stage2_grid` of ``prm``)."""
     Tc = prm[TC]
@@ -194,7 +194,7 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
 
 @njit(cache=CACHE)
 def sequential_3d_on(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
-                   out: np.ndarray) -> None:
+                     out: np.ndarray) -> None:
     """:func:`solve_sequential_3d_kernel` with the stage-2 grid ``g``
     (:func:`stage2_grid` of ``prm``)."""
     Tc = prm[TC]
