@@ -72,8 +72,7 @@ __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_stat
            "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel", "search_T1_holistic",
            "solve_3d_one_kernel", "solve_batch_3d_kernel", "solve_batch_kernel",
            "solve_holistic_3d_kernel", "solve_holistic_kernel", "solve_sequential_3d_kernel",
-           "sequential_3d_on", "sequential_on", "solve_sequential_kernel", "stage1_T0",
-           "stage2_grid_of"]
+           "solve_sequential_kernel", "stage1_T0", "stage2_grid", "stage2_grid_of"]
 
 # Outer T_s1 grid of the holistic solve: an 801-point grid finds no better
 # optimum on 60,000 random states (benchmarks/validate_global.py).
@@ -115,17 +114,11 @@ def solve_holistic_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
 
 
 @njit(cache=CACHE)
-def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
+def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray, g: np.ndarray,
                             out: np.ndarray) -> None:
-    """Sequential plan (paper Alg. 1); writes (T_s0, T_s1, p, cost) to out[0:4]."""
-    sequential_on(x, xd, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
-
-
-@njit(cache=CACHE)
-def sequential_on(x: float, xd: float, lo0: float, prm: np.ndarray, g: np.ndarray,
-                  out: np.ndarray) -> None:
-    """:func:`solve_sequential_kernel` with the stage-2 grid ``g``
-    (:func:`stage2_grid` of ``prm``)."""
+    """Sequential plan (paper Alg. 1) with the stage-2 grid ``g``
+    (:func:`stage2_grid` of ``prm``, or :func:`stage2_grid_of`); writes
+    (T_s0, T_s1, p, cost) to out[0:4]."""
     Tc = prm[TC]
     T0 = stage1_T0(x, xd, lo0, prm)
     v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)[1]
@@ -158,7 +151,7 @@ def solve_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
             if not same_stage2_grid(prm, prms[g_row]):
                 g = stage2_grid(prm, N_SEQ_GRID)
                 g_row = i
-            sequential_on(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
+            solve_sequential_kernel(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
 
 
 # --- 3-D: both planes, one step timing ----------------------------------------
@@ -183,20 +176,13 @@ def solve_holistic_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
 
 
 @njit(cache=CACHE)
-def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
+def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
                                out: np.ndarray) -> None:
     """3-D sequential plan: stage 1 ``T_s0`` for both planes' first-step
     error, stage 2 ``T_s1`` for both second-step errors with each foothold the
-    Q / Qy-weighted clipped least squares; writes (T_s0, T_s1, p_x, p_y,
-    cost) to out[0:5]."""
-    sequential_3d_on(st, lo0, prm, stage2_grid(prm, N_SEQ_GRID), out)
-
-
-@njit(cache=CACHE)
-def sequential_3d_on(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
-                     out: np.ndarray) -> None:
-    """:func:`solve_sequential_3d_kernel` with the stage-2 grid ``g``
-    (:func:`stage2_grid` of ``prm``)."""
+    Q / Qy-weighted clipped least squares, with the stage-2 grid ``g`` (as
+    :func:`solve_sequential_kernel`); writes (T_s0, T_s1, p_x, p_y, cost) to
+    out[0:5]."""
     Tc = prm[TC]
     T0 = stage1_T0_3d(st, lo0, prm)
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
@@ -228,7 +214,7 @@ def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
             if not same_stage2_grid(prm, prms[g_row]):
                 g = stage2_grid(prm, N_SEQ_GRID)
                 g_row = i
-            sequential_3d_on(states[i], lo0[i], prm, g, out[i])
+            solve_sequential_3d_kernel(states[i], lo0[i], prm, g, out[i])
 
 
 @njit(cache=CACHE)
@@ -254,7 +240,7 @@ def solve_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, holistic: b
     if holistic:
         solve_holistic_3d_kernel(st, lo0, prm, out)
     else:
-        sequential_3d_on(st, lo0, prm, g, out)
+        solve_sequential_3d_kernel(st, lo0, prm, g, out)
     ends = end_states_3d(st, out[0], out[1], out[2], out[3], prm)
     for i in range(8):
         out[5 + i] = ends[i]

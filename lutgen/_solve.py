@@ -231,7 +231,7 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
     if holistic:
         _kernels.solve_holistic_kernel(xf, vf, lo0, prm, out)
     else:
-        _kernels.sequential_on(xf, vf, lo0, prm, _kernels.stage2_grid_of(prm), out)
+        _kernels.solve_sequential_kernel(xf, vf, lo0, prm, _kernels.stage2_grid_of(prm), out)
     T_s0, T_s1, p, cost = (float(v) for v in out)
     x1, v1, x2, v2 = _kernels.end_states(xf, vf, T_s0, T_s1, p, prm)
     return Plan(T_s0=T_s0, T_s1=T_s1, p=p, cost=cost, x_end=(x1, v1), x_next=(x2, v2))

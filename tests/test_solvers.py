@@ -198,10 +198,12 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
     that alternate between parameter sets answer as each solved alone."""
     from lutgen import LipParams3D, solve_sequential_3d
     from lutgen._kernels import (
+        N_SEQ_GRID,
         solve_batch_3d_kernel,
         solve_batch_kernel,
         solve_sequential_3d_kernel,
         solve_sequential_kernel,
+        stage2_grid,
     )
     from lutgen._solve import T_s0_lower_bound
     rng = np.random.default_rng(21)
@@ -226,9 +228,11 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
     for i in range(60):
         ref = np.empty(width)
         if three_d:
-            solve_sequential_3d_kernel(np.ascontiguousarray(st[i]), lo0[i], prms[i], ref)
+            solve_sequential_3d_kernel(np.ascontiguousarray(st[i]), lo0[i], prms[i],
+                                       stage2_grid(prms[i], N_SEQ_GRID), ref)
         else:
-            solve_sequential_kernel(st[i, 0], st[i, 1], lo0[i], prms[i], ref)
+            solve_sequential_kernel(st[i, 0], st[i, 1], lo0[i], prms[i],
+                                    stage2_grid(prms[i], N_SEQ_GRID), ref)
         assert np.array_equal(out[i], ref), (i, which[i])
         # and the scalar solves, whose grid is cached per (T_c, T_min, T_max)
         if three_d:
