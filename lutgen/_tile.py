@@ -89,14 +89,20 @@ def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarr
     return tuple(a.reshape(mesh["x"].shape) for a in out)
 
 
-def _plan_costs(cfg: TableConfig, states: np.ndarray, plan: list[np.ndarray],
-                v_d: float | None) -> np.ndarray:
-    """The holistic objective of given plans (columns of ``plan`` in the
-    order of :attr:`TableConfig.fields`)."""
-    if isinstance(cfg.params, LipParams3D):
-        return plan_cost_3d_batch(states, plan[0], plan[1], plan[2], plan[3], cfg.params,
-                                  v_d=v_d)
-    return plan_cost_batch(states, plan[0], plan[1], plan[2], cfg.params, v_d=v_d)
+def _plan_costs(cfg: TableConfig, mesh: dict[str, np.ndarray],
+                plan: list[np.ndarray]) -> np.ndarray:
+    """The holistic objective of given plans at the nodes of ``mesh`` (the
+    columns of ``plan`` in the order of :attr:`TableConfig.fields`, one entry
+    per node), each node with its own ``v_d``; flat."""
+    states, _, v_d = _node_columns(cfg, mesh)
+    out = np.empty(states.shape[0])
+    for rows, v in _speed_groups(v_d):
+        st, pl = states[rows], [a[rows] for a in plan]
+        if isinstance(cfg.params, LipParams3D):
+            out[rows] = plan_cost_3d_batch(st, pl[0], pl[1], pl[2], pl[3], cfg.params, v_d=v)
+        else:
+            out[rows] = plan_cost_batch(st, pl[0], pl[1], pl[2], cfg.params, v_d=v)
+    return out
 
 
 def _bound_side(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -173,11 +179,7 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     for name, value in fixed.items():
         cmesh[name] = np.full(cmesh["x"].shape, value)
     centre_cost = solve_nodes(cfg, cmesh)[-1]
-    interp = [mean(a).ravel() for a in plans]
-    states, _, v_d = _node_columns(cfg, cmesh)
-    icost = np.empty(states.shape[0])
-    for rows, v in _speed_groups(v_d):
-        icost[rows] = _plan_costs(cfg, states[rows], [a[rows] for a in interp], v)
+    icost = _plan_costs(cfg, cmesh, [mean(a).ravel() for a in plans])
     centre_icost = icost.reshape(centre_cost.shape)
     bad = centre_icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
@@ -216,11 +218,7 @@ def _probe(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray], lo: 
                 s += f ** k * (1.0 - f) ** (len(names) - k) * a[view][cells]
             interp.append(s)
         cost = solve_nodes(cfg, pmesh)[-1]
-        states, _, v_d = _node_columns(cfg, pmesh)
-        icost = np.empty(ok.size)
-        for rows, v in _speed_groups(v_d):
-            icost[rows] = _plan_costs(cfg, states[rows], [a[rows] for a in interp], v)
-        ok &= icost <= (1 + PROBE_REL) * cost + PROBE_ABS
+        ok &= _plan_costs(cfg, pmesh, interp) <= (1 + PROBE_REL) * cost + PROBE_ABS
     keep = np.uint8(~(Flag.CRITICAL_LINE | Flag.FOOTHOLD_BOUND) & 0xFF)
     sel = tuple(i[ok] for i in cells)
     flag[sel] &= keep
