@@ -571,8 +571,7 @@ class Policy:
         """Overwrite the answers of the rows with a bound ``tau = lo0 > 0``
         that the table answers ``tau`` later without one (docs/policy.md:
         the same plan, ``T_s0`` longer by ``tau``). Whether any row is live."""
-        rows = np.flatnonzero(lo0 > 0.0) if lo0.shape[0] > 1 else (
-            np.arange(arr.shape[0]) if lo0[0] > 0.0 else np.empty(0, dtype=np.intp))
+        rows = np.flatnonzero(np.broadcast_to(lo0 > 0.0, (arr.shape[0],)))
         if rows.size:
             tau = per_row(lo0, rows)
             a = self._table_answers(shift_rows(arr[rows], tau, self._T_c), None,
