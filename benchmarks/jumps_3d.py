@@ -12,6 +12,14 @@ Run: python benchmarks/jumps_3d.py [--states N] [--table T3.zarr]
    grouped by what the cell straddles: how often interpolation is worse than
    1% + 1e-3 in cells that only the lateral critical line crosses, against
    cells with no flag at all, and per flag bit.
+3. With ``--table`` and ``--probes SEED``: the evidence for the 3-D probe
+   test (docs/table.md). 40,000 random states (``SEED``); the cells that
+   straddle ``x = -T_c xdot`` or a change of active foothold bound, found
+   from the corners (the structural bits 1 and 2, whatever the table's
+   stored flags say); for each probe design, the share of those cells whose
+   multilinear plan is within half the regret tolerance at every probe, and
+   how often interpolation misses 1% + 1e-3 at the random state inside a
+   passed and a failed cell (the exact optimum at every point).
 """
 
 from __future__ import annotations
@@ -24,6 +32,8 @@ from _machine import describe
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import (
+    PROBE_ABS,
+    PROBE_REL,
     Flag,
     LipParams,
     LipParams3D,
@@ -105,13 +115,72 @@ def cells(path: str, n: int) -> None:
         print(f"{name:52s} {np.mean(m):6.1%} {np.mean(~ok[m]) if m.any() else 0:6.2%}")
 
 
+def probes(path: str, seed: int, n: int = 40_000) -> None:
+    t = read_table(path)
+    names = list(t.attrs["grid"])
+    if names != ["x", "xdot", "y", "ydot"]:
+        raise SystemExit(f"--probes takes a 3-D table without extra axes, not {names}")
+    P = LipParams3D.from_dict(t.attrs["params"])
+    axes = [t.arrays[k] for k in names]
+    rgi = [RegularGridInterpolator(axes, t.arrays[f]) for f in ("T_s0", "T_s1", "p_x", "p_y")]
+
+    def within(q: np.ndarray, rel: float, ab: float) -> np.ndarray:
+        plan = [r(q) for r in rgi]
+        opt = solve_holistic_3d_batch(q, P).cost
+        return plan_cost_3d_batch(q, *plan, P) <= (1 + rel) * opt + ab
+
+    rng = np.random.default_rng(seed)
+    q = np.column_stack([rng.uniform(a[0], a[-1], n) for a in axes])
+    idx = np.array([np.clip(np.searchsorted(a, q[:, d]) - 1, 0, a.size - 2)
+                    for d, a in enumerate(axes)]).T
+    ok = within(q, 0.01, 1e-3)
+    corners = np.array(list(itertools.product((0, 1), repeat=4)))
+    lo = np.array([[a[i] for a, i in zip(axes, row, strict=True)] for row in idx])
+    hi = np.array([[a[i + 1] for a, i in zip(axes, row, strict=True)] for row in idx])
+    # the structural bits from the corners: the critical line, the active bounds
+    cx = np.array([lo[:, 0] + c[0] * (hi[:, 0] - lo[:, 0]) + P.T_c * (lo[:, 1] + c[1] * (
+        hi[:, 1] - lo[:, 1])) for c in corners])
+    straddle = (cx.max(0) > 0) & (cx.min(0) < 0) | (cx == 0).any(0)
+    sides = []
+    for f, b_lo, b_hi in (("p_x", -P.L_max, P.L_max), ("p_y", P.Ly_min, P.Ly_max)):
+        v = np.array([t.arrays[f][tuple((idx + c).T)] for c in corners])
+        sides.append(np.where(v >= b_hi - 1e-9, 1, np.where(v <= b_lo + 1e-9, -1, 0)))
+    change = np.zeros(n, dtype=bool)
+    for sd in sides:
+        change |= sd.min(0) != sd.max(0)
+    cube = np.array(list(itertools.product((0.25, 0.75), repeat=4)))
+    designs = [("centre", np.full((1, 4), 0.5)),
+               ("centre and the two probes", np.vstack([np.full((1, 4), 0.5), cube[[0, 15]]])),
+               ("the 16 points at 1/4 and 3/4", cube)]
+    print(f"\ntable {path}: {n} random states (seed {seed}); probe test at (1 + {PROBE_REL}) "
+          f"* optimum + {PROBE_ABS}")
+    print(f"{'cells':48s} {'count':>6s} {'pass':>7s} {'bad|pass':>9s} {'bad|fail':>9s}")
+    for label, m in (("bit 1", straddle), ("bit 2 (not 1)", change & ~straddle)):
+        sel = np.flatnonzero(m)
+        for name, pattern in designs:
+            pts = (lo[sel, None, :] + pattern[None] * (hi - lo)[sel, None, :]).reshape(-1, 4)
+            passed = within(pts, PROBE_REL, PROBE_ABS).reshape(sel.size, -1).all(axis=1)
+            bad_p = np.mean(~ok[sel][passed]) if passed.any() else 0.0
+            bad_f = np.mean(~ok[sel][~passed]) if (~passed).any() else 0.0
+            print(f"{label + ', ' + name:48s} {sel.size:6d} {np.mean(passed):6.1%} "
+                  f"{bad_p:8.2%} {bad_f:8.2%}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--states", type=int, default=20_000)
     ap.add_argument("--table", default=None, help="a 3-D table to score by cell")
+    ap.add_argument("--probes", type=int, default=None, metavar="SEED",
+                    help="with --table: score the probe designs on 40,000 states drawn with SEED "
+                         "(and skip parts 1 and 2)")
     args = ap.parse_args()
     print(describe())
+    if args.probes is not None:
+        if not args.table:
+            ap.error("--probes needs --table")
+        probes(args.table, args.probes)
+        return
     lines(args.states)
     if args.table:
         cells(args.table, args.states)
