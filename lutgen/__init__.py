@@ -18,10 +18,20 @@ from ._errors import (
     TableError,
 )
 from ._export import ExportSummary, export_table
-from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
+from ._flags import (
+    ELAPSED_T_STEP,
+    FAR_NUM,
+    FAR_SCALE,
+    PROBE_ABS,
+    PROBE_AT,
+    PROBE_REL,
+    REGRET_ABS,
+    REGRET_REL,
+    Flag,
+)
 from ._generate import GenerateSummary, generate
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
-from ._schema import AXIS_META, ELAPSED_TOL, GridAxis, TableConfig, parse_config
+from ._schema import AXIS_META, ELAPSED_TOL, TOUCHDOWN_NUM, GridAxis, TableConfig, parse_config
 from ._solve import (
     Plan,
     PlanBatch,
@@ -59,6 +69,7 @@ from ._store import (
     load_table,
     read_table,
 )
+from ._touchdown import Touchdown
 
 __version__ = "0.1.0"
 
@@ -70,11 +81,15 @@ __all__ = [
     "KNOWN_SCHEMAS",
     "PARAM_FIELDS",
     "PARAM_FIELDS_3D",
+    "ELAPSED_T_STEP",
+    "FAR_NUM",
+    "FAR_SCALE",
     "PROBE_ABS",
     "PROBE_AT",
     "PROBE_REL",
     "REGRET_ABS",
     "REGRET_REL",
+    "TOUCHDOWN_NUM",
     "SCHEMA_VERSION",
     "ClusterError",
     "ConfigError",
@@ -96,6 +111,7 @@ __all__ = [
     "StoreError",
     "Stances",
     "StoredTable",
+    "Touchdown",
     "T_s0_lower_bound",
     "T_s0_lower_bounds",
     "TableConfig",

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from ._store import read_table
+from ._store import data_names, read_table
 from .cli import positive_int
 
 
@@ -63,6 +63,17 @@ def _cmd_info(args: argparse.Namespace) -> int:
                 print(f"  {label}: {100 * np.mean(f > 0):.2f}% ({shares})")
         if "probe" in attrs["flag_rule"]:  # the 3-D rule (docs/table.md)
             print(f"  flag rule: {attrs['flag_rule']['probe']}")
+        if "touchdown" in attrs:  # answers at the elapsed-time bound (docs/table.md)
+            a = read_table(args.table, ("elapsed_from", "touchdown_xdot", "touchdown_ydot",
+                                        "touchdown_flag")).arrays
+            vx, vy, beta = a["touchdown_xdot"], a["touchdown_ydot"], a["elapsed_from"]
+            print(f"  touchdown table: {vx.size} x {vy.size} points over xdot_1 in "
+                  f"[{vx[0]:.3g}, {vx[-1]:.3g}], ydot_1 in [{vy[0]:.3g}, {vy[-1]:.3g}] m/s, "
+                  f"{100 * np.mean(a['touchdown_flag'] > 0):.2f}% of its cells flagged")
+            cert = np.isfinite(beta)
+            med = f", median elapsed_from {np.median(beta[cert]):.3g} s" if cert.any() else ""
+            print(f"  cells answering at the elapsed-time bound: {100 * np.mean(cert):.2f}%"
+                  f"{med}")
     prov = attrs.get("provenance", {})
     print("  provenance: " + ", ".join(f"{k} {v}" for k, v in prov.items()))
     print(f"  config_hash: {attrs['config_hash']}")
@@ -73,7 +84,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from ._params import LipParams, LipParams3D
     from .plotting import nominal_slice, table_maps
 
-    t = read_table(args.table)
+    names = list(read_table(args.table, ()).attrs["grid"])
+    # the grid's own arrays (a touchdown table is not drawn)
+    t = read_table(args.table, (*names, *data_names(names), "flag",
+                                *(("face_flag",) if "t_elapsed" in names else ())))
     grid = {n: t.arrays.pop(n) for n in t.attrs["grid"]}
     three_d = "y" in grid
     params = (LipParams3D if three_d else LipParams).from_dict(t.attrs["params"])

@@ -8,8 +8,8 @@ from __future__ import annotations
 import enum
 from typing import Any
 
-__all__ = ["Flag", "PROBE_ABS", "PROBE_AT", "PROBE_REL", "REGRET_ABS", "REGRET_REL",
-           "flag_rule"]
+__all__ = ["ELAPSED_T_STEP", "FAR_NUM", "FAR_SCALE", "PROBE_ABS", "PROBE_AT", "PROBE_REL",
+           "REGRET_ABS", "REGRET_REL", "Flag", "flag_rule"]
 
 
 class Flag(enum.IntFlag):
@@ -47,9 +47,18 @@ PROBE_ABS = REGRET_ABS / 2
 PROBE_AT = (0.25, 0.75)
 
 
-def flag_rule(three_d: bool = False) -> dict[str, Any]:
+#: The elapsed-bound certificate of a 3-D table's cells (lutgen._touchdown):
+#: its T_s0 grid's largest step [s], and the far table of V it prices with.
+ELAPSED_T_STEP = 0.01
+FAR_NUM = 801
+FAR_SCALE = 1.0  # [m/s]
+
+
+def flag_rule(three_d: bool = False, touchdown: bool = False) -> dict[str, Any]:
     """The rule as stored in a table's attributes (JSON-ready); ``three_d``:
-    the rule of a 3-D table (with the probe test of its bits 1 and 2)."""
+    the rule of a 3-D table (with the probe test of its bits 1 and 2);
+    ``touchdown``: with the elapsed-bound certificate of its cells and the
+    flags of its touchdown table."""
     rule: dict[str, Any] = {
         "bits": {f.name.lower(): int(f) for f in Flag if f.name is not None},
         "critical_line": "the cell's corners straddle (or touch) x = -T_c * xdot",
@@ -67,4 +76,16 @@ def flag_rule(three_d: bool = False) -> dict[str, Any]:
         rule["probe_rel"] = PROBE_REL
         rule["probe_abs"] = PROBE_ABS
         rule["probe_at"] = list(PROBE_AT)
+    if touchdown:
+        rule["elapsed_from"] = (
+            "a cell answers a query at its elapsed-time bound b (T_s0 = b, the rest from the "
+            "touchdown table) when b >= elapsed_from, the largest over its corners of the "
+            "lowest b0 from which every bound b in [b0, T_min] costs at most "
+            f"(1 + {PROBE_REL}) * the bounded optimum + {PROBE_ABS} (a T_s0 grid of steps "
+            f"<= {ELAPSED_T_STEP} s; V from a {FAR_NUM} x {FAR_NUM} table uniform in "
+            f"asinh(v / {FAR_SCALE} m/s)); a touchdown cell is flagged where its bilinear plan "
+            "fails the probe tolerance at its centre or at the probes")
+        rule["elapsed_t_step"] = ELAPSED_T_STEP
+        rule["far_num"] = FAR_NUM
+        rule["far_scale"] = FAR_SCALE
     return rule

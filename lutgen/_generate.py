@@ -20,10 +20,19 @@ from typing import Any
 import numpy as np
 
 from ._errors import ClusterError, InputError, MissingDependencyError, StoreError
+from ._params import LipParams3D
 from ._schema import TableConfig
 from ._solve import solve_holistic_batch
-from ._store import create_or_resume, done_chunks, mark_complete, write_tile
+from ._store import (
+    create_or_resume,
+    done_chunks,
+    mark_complete,
+    touchdown_written,
+    write_tile,
+    write_touchdown,
+)
 from ._tile import chunk_grid, compute_tile
+from ._touchdown import touchdown_axes, touchdown_table
 
 __all__ = ["GenerateSummary", "generate"]
 
@@ -161,6 +170,12 @@ def generate(
         if client is not None:
             client.close()
         raise
+    if cfg.touchdown is not None and not touchdown_written(group):
+        # once, here, before the chunks: a few seconds on one core
+        assert isinstance(cfg.params, LipParams3D)
+        box = [(a.min, a.max) for a in cfg.axes]
+        write_touchdown(group, touchdown_table(cfg.params, touchdown_axes(
+            cfg.params, box, cfg.touchdown)))
     all_chunks = chunk_grid(cfg)
     done = done_chunks(group)
     todo = [idx for idx in all_chunks if not done[idx]]

@@ -16,8 +16,8 @@ import numpy as np
 from ._errors import ConfigError, ParameterError
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 
-__all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "ConfigError", "GridAxis", "TableConfig",
-           "parse_config", "plan_fields"]
+__all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
+           "GridAxis", "TableConfig", "parse_config", "plan_fields"]
 
 #: The grid axes a config may have, in array order, with their units and
 #: meaning (stored with the coordinates).
@@ -46,6 +46,11 @@ ELAPSED_TOL = 1e-9
 # Most grid points of a table (memory of the policy that loads it: 24 bytes
 # of plan per point).
 MAX_POINTS = 50_000_000
+#: Points per axis of a 3-D table's touchdown table (``[touchdown] num``)
+#: when the config does not say: the end-of-step velocities of the
+#: elapsed-bound answers (docs/table.md).
+TOUCHDOWN_NUM = (801, 801)
+_TOUCHDOWN_MAX = 4001
 
 
 def plan_fields(axis_names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
@@ -87,11 +92,17 @@ class TableConfig:
         ``v_d``.
     chunks : tuple of int
         Chunk shape of the data arrays; one chunk is one unit of work.
+    touchdown : tuple of int or None
+        Points per axis of the touchdown table, which answers queries at
+        their elapsed-time bound (``[touchdown] num``): 3-D tables without
+        ``t_elapsed`` and ``v_d`` axes have one (default
+        :data:`TOUCHDOWN_NUM`), others None.
     """
 
     params: LipParams
     axes: tuple[GridAxis, ...]
     chunks: tuple[int, ...]
+    touchdown: tuple[int, int] | None = None
 
     @property
     def is_3d(self) -> bool:
@@ -133,11 +144,14 @@ class TableConfig:
 
     def to_dict(self) -> dict[str, Any]:
         params = {k: v for k, v in self.params.to_dict().items() if v is not None}
-        return {
+        d: dict[str, Any] = {
             "params": params,
             "grid": {a.name: a.to_dict() for a in self.axes},
             "store": {"chunks": list(self.chunks)},
         }
+        if self.touchdown is not None:  # absent otherwise: the hashes of other tables stay
+            d["touchdown"] = {"num": list(self.touchdown)}
+        return d
 
     def config_hash(self) -> str:
         """Hash of the whole normalised config (a store is resumed only with
@@ -194,7 +208,7 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
     A grid with ``[grid.y]`` and ``[grid.ydot]`` makes a 3-D table, whose
     ``[params]`` take the :class:`LipParams3D` fields.
     """
-    _unknown(data, ("params", "grid", "store"), "")
+    _unknown(data, ("params", "grid", "store", "touchdown"), "")
     # the grid says which kind of table, and so which parameters; the
     # parameters are checked before a missing grid is reported
     grid = _table(data.get("grid", {}), "grid")
@@ -241,7 +255,31 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
         raise ConfigError(f"store.chunks: must be a list of {len(axes)} integers (one per "
                           f"axis: {', '.join(a.name for a in axes)}), got {chunks_raw!r}")
     chunks = tuple(_int(c, "store.chunks", 1) for c in chunks_raw)
-    return TableConfig(params=params, axes=tuple(axes), chunks=chunks)
+    touchdown = _parse_touchdown(data, axes, three_d)
+    return TableConfig(params=params, axes=tuple(axes), chunks=chunks, touchdown=touchdown)
+
+
+def _parse_touchdown(data: dict[str, Any], axes: list[GridAxis],
+                     three_d: bool) -> tuple[int, int] | None:
+    """``[touchdown]``: the touchdown table's size, for 3-D tables on the
+    state axes alone (a phase axis answers the bound itself; a speed axis
+    would need a touchdown table per speed)."""
+    has = three_d and len(axes) == len(STATE_AXES_3D)
+    if "touchdown" not in data:
+        return TOUCHDOWN_NUM if has else None
+    if not has:
+        raise ConfigError("touchdown: only a 3-D table on x, xdot, y, ydot alone has a "
+                          "touchdown table (remove [touchdown])")
+    td = _table(data["touchdown"], "touchdown")
+    _unknown(td, ("num",), "touchdown")
+    raw = td.get("num", list(TOUCHDOWN_NUM))
+    if not isinstance(raw, list) or len(raw) != 2:
+        raise ConfigError(f"touchdown.num: must be a list of 2 integers (xdot_1, ydot_1), got "
+                          f"{raw!r}")
+    num = tuple(_int(n, "touchdown.num", 3) for n in raw)
+    if max(num) > _TOUCHDOWN_MAX:
+        raise ConfigError(f"touchdown.num: must be <= {_TOUCHDOWN_MAX}, got {list(num)}")
+    return num[0], num[1]
 
 
 def _parse_params(raw: dict[str, Any], three_d: bool) -> LipParams:

@@ -14,12 +14,18 @@ optional ``t_elapsed``, ``v_d``:
 - with a ``t_elapsed`` axis, ``face_flag`` and ``face_centre_cost``: the
   same for the cells of the face ``t_elapsed = t_max`` (dims without
   ``t_elapsed_cell``), where queries without a ``t_elapsed`` are answered.
+- 3-D tables on the state axes alone: ``elapsed_from`` (f8 per cell, the
+  lowest elapsed-time bound the cell answers at the bound) and the
+  touchdown table ``touchdown_xdot``, ``touchdown_ydot`` (its axes),
+  ``touchdown_T_s1``, ``touchdown_p_x``, ``touchdown_p_y``,
+  ``touchdown_cost`` (on its points), ``touchdown_flag`` (its cells) and
+  ``touchdown_done`` (written after them); docs/table.md.
 - ``done``: one uint8 per chunk, written after the chunk's data; the
   resume marker.
 - group attributes: ``schema_version`` (1 for ``(x, xdot)`` tables, 2 with
   a phase or speed axis, 3 for 3-D tables), ``lutgen_version``, ``params``,
   ``grid``, ``chunks``, ``config_hash``, ``table_hash``, ``flag_rule``,
-  ``complete``, ``provenance``.
+  ``touchdown`` (its ``num``, where it has one), ``complete``, ``provenance``.
 """
 
 from __future__ import annotations
@@ -42,9 +48,11 @@ from ._flags import flag_rule
 from ._params import LipParams, LipParams3D
 from ._schema import AXIS_META, TableConfig, plan_fields
 from ._tile import Tile
+from ._touchdown import Touchdown
 
-__all__ = ["FIELDS", "FIELDS_3D", "KNOWN_SCHEMAS", "SCHEMA_VERSION", "LoadedTable", "StoredTable",
-           "load_table", "array", "create_or_resume",
+__all__ = ["FIELDS", "FIELDS_3D", "KNOWN_SCHEMAS", "SCHEMA_VERSION", "TOUCHDOWN_ARRAYS",
+           "LoadedTable", "StoredTable", "load_table", "array", "create_or_resume",
+           "touchdown_written", "write_touchdown",
            "data_names", "recover_root",
            "done_chunks", "mark_complete", "read_attrs", "read_table", "write_tile"]
 
@@ -157,7 +165,8 @@ def read_table(path: str | Path, arrays: Sequence[str] | None = None, *,
         if arrays is None:
             grid = list(attrs["grid"])
             arrays = (*grid, *data_names(grid), "flag",
-                      *(("face_flag",) if "t_elapsed" in grid else ()))
+                      *(("face_flag",) if "t_elapsed" in grid else ()),
+                      *(("elapsed_from", *TOUCHDOWN_ARRAYS) if "touchdown" in attrs else ()))
         group = zarr.open_group(store=str(p), mode="r")
         loaded = {name: np.asarray(array(group, name)[...]) for name in arrays}
     except (KeyError, ValueError, TableError) as exc:
@@ -182,6 +191,11 @@ def _classify(p: Path) -> str:
     return "empty" if names <= {"zarr.json"} else "foreign"
 
 
+def _rule(cfg: TableConfig) -> dict[str, Any]:
+    """The flag rule a table of ``cfg`` is built by."""
+    return flag_rule(cfg.is_3d, cfg.touchdown is not None)
+
+
 def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
                      version: str) -> tuple[zarr.Group, bool]:
     """Open the store for writing; returns ``(group, resumed)``.
@@ -203,7 +217,7 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
                 f"{p} was made from a different config (config_hash "
                 f"{str(attrs.get('config_hash'))[:12]}... != {cfg.config_hash()[:12]}...); "
                 "pass --overwrite to replace it, or choose another --out")
-        if attrs.get("flag_rule") != flag_rule(cfg.is_3d):
+        if attrs.get("flag_rule") != _rule(cfg):
             # the flags of its finished chunks were set by another rule
             raise StoreError(
                 f"{p} was started by a lutgen with another flag rule; pass --overwrite to "
@@ -223,7 +237,8 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
         "chunks": list(cfg.chunks),
         "config_hash": cfg.config_hash(),
         "table_hash": cfg.table_hash(),
-        "flag_rule": flag_rule(cfg.is_3d),
+        "flag_rule": _rule(cfg),
+        **({"touchdown": {"num": list(cfg.touchdown)}} if cfg.touchdown is not None else {}),
         "complete": False,
         "provenance": {
             "generator": f"lutgen {version}",
@@ -261,7 +276,7 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
         group.create_array("flag", shape=cells, chunks=cfg.chunks, dtype="u1",
                            fill_value=0, dimension_names=cell_dims,
                            attributes={"long_name": "interpolation-safety bits per cell",
-                                       "flag_rule": flag_rule(cfg.is_3d)})
+                                       "flag_rule": _rule(cfg)})
     if "centre_cost" not in existing:
         group.create_array("centre_cost", shape=cells, chunks=cfg.chunks,
                            dtype="f8", fill_value=np.nan, dimension_names=cell_dims,
@@ -277,17 +292,81 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
                                fill_value=0, dimension_names=fdims,
                                attributes={"long_name": "interpolation-safety bits per cell "
                                            "of the face t_elapsed = t_max",
-                                           "flag_rule": flag_rule(cfg.is_3d)})
+                                           "flag_rule": _rule(cfg)})
         if "face_centre_cost" not in existing:
             group.create_array("face_centre_cost", shape=fshape, chunks=fchunks, dtype="f8",
                                fill_value=np.nan, dimension_names=fdims,
                                attributes={"long_name": "holistic optimum at the centre of "
                                            "each face cell"})
+    if cfg.touchdown is not None:
+        _ensure_touchdown(group, cfg, cells, cell_dims, existing)
     if "done" not in existing:
         group.create_array("done", shape=cfg.chunk_counts, chunks=(1,) * len(shape), dtype="u1",
                            fill_value=0, compressors=None,
                            dimension_names=tuple(f"chunk_{d}" for d in dims),
                            attributes={"long_name": "1 once the chunk's data is written"})
+
+
+#: The touchdown table's arrays (docs/table.md): its two axes, its plan and
+#: cost on their points, its cell flags, and the marker written after them.
+TOUCHDOWN_ARRAYS = ("touchdown_xdot", "touchdown_ydot", "touchdown_T_s1", "touchdown_p_x",
+                    "touchdown_p_y", "touchdown_cost", "touchdown_flag")
+_TD_META = {
+    "touchdown_xdot": ("m/s", "sagittal CoM velocity at the end of the current step"),
+    "touchdown_ydot": ("m/s", "lateral CoM velocity at the end of the current step"),
+    "touchdown_T_s1": ("s", "duration of the next step, optimal from that touchdown"),
+    "touchdown_p_x": ("m", "next sagittal foothold, optimal from that touchdown"),
+    "touchdown_p_y": ("m", "next lateral foothold, optimal from that touchdown"),
+    "touchdown_cost": ("1", "the next step's optimal cost V from that touchdown"),
+}
+
+
+def _ensure_touchdown(group: zarr.Group, cfg: TableConfig, cells: tuple[int, ...],
+                      cell_dims: tuple[str, ...], existing: set[str]) -> None:
+    assert cfg.touchdown is not None
+    if "elapsed_from" not in existing:
+        group.create_array("elapsed_from", shape=cells, chunks=cfg.chunks, dtype="f8",
+                           fill_value=np.nan, dimension_names=cell_dims,
+                           attributes={"units": "s", "long_name": "lowest elapsed-time bound "
+                                       "the cell answers at the bound (inf: none)"})
+    nx, ny = cfg.touchdown
+    for name, shape, dims in (("touchdown_xdot", (nx,), ("touchdown_xdot",)),
+                              ("touchdown_ydot", (ny,), ("touchdown_ydot",)),
+                              *((f, (nx, ny), ("touchdown_xdot", "touchdown_ydot"))
+                                for f in TOUCHDOWN_ARRAYS[2:6])):
+        if name not in existing:
+            units, meaning = _TD_META[name]
+            group.create_array(name, shape=shape, chunks=shape, dtype="f8", fill_value=np.nan,
+                               dimension_names=dims,
+                               attributes={"units": units, "long_name": meaning})
+    if "touchdown_flag" not in existing:
+        group.create_array("touchdown_flag", shape=(nx - 1, ny - 1), chunks=(nx - 1, ny - 1),
+                           dtype="u1", fill_value=0,
+                           dimension_names=("touchdown_xdot_cell", "touchdown_ydot_cell"),
+                           attributes={"long_name": "interpolation-safety bits per touchdown "
+                                       "cell"})
+    if "touchdown_done" not in existing:
+        group.create_array("touchdown_done", shape=(1,), chunks=(1,), dtype="u1", fill_value=0,
+                           compressors=None,
+                           attributes={"long_name": "1 once the touchdown table is written"})
+
+
+def touchdown_written(group: zarr.Group) -> bool:
+    """Whether the touchdown table of the store is whole (its marker)."""
+    try:
+        return bool(np.asarray(array(group, "touchdown_done")[...])[0] == 1)
+    except Exception:  # a marker torn by a kill counts as not written
+        return False
+
+
+def write_touchdown(group: zarr.Group, td: Touchdown) -> None:
+    """Write the touchdown table, then its marker."""
+    array(group, "touchdown_xdot")[...] = td.axes[0]
+    array(group, "touchdown_ydot")[...] = td.axes[1]
+    for k, name in enumerate(TOUCHDOWN_ARRAYS[2:6]):
+        array(group, name)[...] = td.values[..., k]
+    array(group, "touchdown_flag")[...] = td.flag
+    array(group, "touchdown_done")[...] = 1
 
 
 def array(group: zarr.Group, name: str) -> zarr.Array:
@@ -306,6 +385,8 @@ def write_tile(path: str | Path, tile: Tile) -> None:
     if tile.flag.size:
         array(group, "flag")[tile.cells] = tile.flag
         array(group, "centre_cost")[tile.cells] = tile.centre_cost
+    if tile.elapsed_from is not None:
+        array(group, "elapsed_from")[tile.cells] = tile.elapsed_from
     if tile.face is not None and tile.face[1].size:
         cells, fflag, fcost = tile.face
         array(group, "face_flag")[cells] = fflag
@@ -401,6 +482,11 @@ class LoadedTable:
     face_flag : ndarray of uint8 or None
         With a ``t_elapsed`` axis, the flags of the cells of the face
         ``t_elapsed = t_max`` (the axes but ``t_elapsed``); None otherwise.
+    touchdown : Touchdown or None
+        A 3-D table's touchdown table (plan and cost), which
+        answers queries at their elapsed-time bound; None for other tables.
+    elapsed_from : ndarray or None
+        With ``touchdown``: per cell, the lowest bound it answers that way [s].
     """
 
     path: str
@@ -411,6 +497,8 @@ class LoadedTable:
     flag: np.ndarray
     attrs: dict[str, Any]
     face_flag: np.ndarray | None = None
+    touchdown: Touchdown | None = None
+    elapsed_from: np.ndarray | None = None
 
     @property
     def is_3d(self) -> bool:
@@ -447,7 +535,21 @@ def load_table(path: str | Path) -> LoadedTable:
     values = np.stack([t.arrays[f].astype(np.float64) for f in fields], axis=-1)
     if not np.isfinite(values).all():
         raise TableError(f"{p}: the table has missing values although marked complete")
+    td = None
+    beta = None
+    if "elapsed_from" in t.arrays:
+        a = t.arrays
+        td = Touchdown(axes=(a["touchdown_xdot"].astype(np.float64),
+                             a["touchdown_ydot"].astype(np.float64)),
+                       values=np.stack([a[f].astype(np.float64)
+                                        for f in TOUCHDOWN_ARRAYS[2:6]], axis=-1),
+                       flag=a["touchdown_flag"].astype(np.uint8))
+        beta = a["elapsed_from"].astype(np.float64)
+        if not (np.isfinite(td.values).all() and not np.isnan(beta).any()):
+            raise TableError(f"{p}: the table's touchdown data are missing although marked "
+                             "complete")
     return LoadedTable(path=str(p), params=params, axis_names=names, axes=axes, values=values,
                        flag=t.arrays["flag"].astype(np.uint8), attrs=t.attrs,
                        face_flag=(t.arrays["face_flag"].astype(np.uint8)
-                                  if "face_flag" in t.arrays else None))
+                                  if "face_flag" in t.arrays else None),
+                       touchdown=td, elapsed_from=beta)

@@ -18,6 +18,7 @@ from ._params import LipParams3D
 from ._schema import TableConfig
 from ._solve import plan_cost_batch, solve_holistic_batch
 from ._solve3d import plan_cost_3d_batch, solve_holistic_3d_batch
+from ._touchdown import elapsed_from_cells, elapsed_from_nodes
 
 __all__ = ["Tile", "chunk_grid", "compute_tile", "solve_nodes"]
 
@@ -45,6 +46,8 @@ class Tile:
     #: with a t_elapsed axis, in the chunk that holds its last node: the
     #: slices, flags and centre optima of the face t_elapsed = t_max
     face: tuple[tuple[slice, ...], np.ndarray, np.ndarray] | None = None
+    #: with a touchdown table: the cells' elapsed_from [s] (lutgen._touchdown)
+    elapsed_from: np.ndarray | None = None
 
 
 def chunk_grid(cfg: TableConfig) -> list[tuple[int, ...]]:
@@ -261,11 +264,18 @@ def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:
                 {"t_elapsed": float(pts[d][-1])})
             face = (tuple(slice(lo[e], lo[e] + fflag.shape[i]) for i, e in enumerate(sub)),
                     fflag, fcost)
+    elapsed_from = None
+    if cfg.touchdown is not None and flag.size:
+        assert isinstance(cfg.params, LipParams3D)
+        box = tuple((a.min, a.max) for a in cfg.axes)
+        states, _, _ = _node_columns(cfg, mesh)
+        beta = elapsed_from_nodes(cfg.params, box, states, plans[0].ravel(), J.ravel())
+        elapsed_from = elapsed_from_cells(beta.reshape(J.shape), nc)
     own = tuple(slice(0, b - a) for a, b in zip(lo, hi, strict=True))
     data = {f: a[own].copy() for f, a in zip((*cfg.fields, "cost"), (*plans, J), strict=True)}
     return Tile(
         index=tuple(index),
         points=tuple(slice(a, b) for a, b in zip(lo, hi, strict=True)),
         cells=tuple(slice(a, a + k) for a, k in zip(lo, flag.shape, strict=True)),
-        data=data, flag=flag, centre_cost=centre_cost, face=face,
+        data=data, flag=flag, centre_cost=centre_cost, face=face, elapsed_from=elapsed_from,
     )

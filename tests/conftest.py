@@ -154,14 +154,16 @@ num = 9
 {phase}
 [store]
 chunks = [4, 5, 4, 4{phase_chunk}]
-"""
+{touchdown}"""
 
 
 def table_3d_toml(phase: bool) -> str:
-    """A small 3-D table (x, xdot, y, ydot), with a t_elapsed axis with ``phase``."""
+    """A small 3-D table (x, xdot, y, ydot), with a t_elapsed axis with ``phase``;
+    without one, with a small touchdown table (101 x 101)."""
     return TABLE_3D_TOML.format(
         phase="\n[grid.t_elapsed]\nmin = 0.0\nmax = 0.6\nnum = 3\n" if phase else "",
-        phase_chunk=", 3" if phase else "")
+        phase_chunk=", 3" if phase else "",
+        touchdown="" if phase else "\n[touchdown]\nnum = [101, 101]\n")
 
 
 @pytest.fixture(scope="session")

@@ -121,3 +121,62 @@ def test_bad_3d_config_names_the_key(section, key, value, message):
     data.setdefault(section, {})[key] = value
     with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
         parse_config(data)
+
+
+def _flat_3d():
+    import copy
+
+    data = copy.deepcopy(GOOD_3D)
+    del data["grid"]["t_elapsed"]
+    return data
+
+
+def test_a_3d_table_on_the_state_axes_has_a_touchdown_table():
+    from lutgen import TOUCHDOWN_NUM
+
+    cfg = parse_config(_flat_3d())
+    assert cfg.touchdown == TOUCHDOWN_NUM
+    assert cfg.to_dict()["touchdown"] == {"num": list(TOUCHDOWN_NUM)}
+    data = _flat_3d()
+    data["touchdown"] = {"num": [51, 41]}
+    cfg = parse_config(data)
+    assert cfg.touchdown == (51, 41) and parse_config(cfg.to_dict()) == cfg
+    # its size is part of what the values are made of
+    assert cfg.table_hash() != parse_config(_flat_3d()).table_hash()
+    # 2-D tables and phase tables have none, and their dicts (so hashes) say nothing
+    assert parse_config(GOOD_3D).touchdown is None
+    assert "touchdown" not in parse_config(GOOD_3D).to_dict()
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ({"num": [51]}, "touchdown.num: must be a list of 2 integers"),
+        ({"num": 51}, "touchdown.num: must be a list of 2 integers"),
+        ({"num": [51, 2]}, "touchdown.num: must be >= 3"),
+        ({"num": [51, 1.5]}, "touchdown.num: must be an integer"),
+        ({"num": [51, True]}, "touchdown.num: must be an integer"),
+        ({"num": [5001, 51]}, "touchdown.num: must be <= 4001"),
+        ({"nums": [51, 51]}, "touchdown.nums: unknown key"),
+        ("51", "touchdown: must be a table"),
+    ],
+)
+def test_bad_touchdown_config_names_the_key(value, message):
+    data = _flat_3d()
+    data["touchdown"] = value
+    with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
+        parse_config(data)
+
+
+@pytest.mark.parametrize("which", ["2-D", "phase"])
+def test_touchdown_only_on_a_3d_table_of_the_state_axes(which):
+    import copy
+
+    if which == "phase":
+        data = copy.deepcopy(GOOD_3D)
+    else:
+        data = {"grid": {"x": {"min": -0.4, "max": 0.4, "num": 5},
+                         "xdot": {"min": -1, "max": 1, "num": 5}}}
+    data["touchdown"] = {"num": [51, 51]}
+    with pytest.raises(ConfigError, match="touchdown: only a 3-D table on x, xdot, y, ydot"):
+        parse_config(data)

@@ -99,18 +99,23 @@ def test_a_4d_table_on_a_dask_cluster_matches_local(cluster, tmp_path):
         assert np.asarray(gl[k][...]).tobytes() == np.asarray(gr[k][...]).tobytes(), k
 
 
-def test_a_3d_table_on_a_dask_cluster_matches_local(cluster, tmp_path):
+@pytest.mark.parametrize("phase", [True, False], ids=["phase", "touchdown"])
+def test_a_3d_table_on_a_dask_cluster_matches_local(phase, cluster, tmp_path):
+    """With a phase axis; and without one, with the touchdown table and the
+    cells' elapsed_from (each Dask worker prices the certificate itself)."""
     import tomllib
 
     from conftest import table_3d_toml
 
     from lutgen import parse_config
+    from lutgen._store import TOUCHDOWN_ARRAYS
 
-    cfg = parse_config(tomllib.loads(table_3d_toml(True)))
+    cfg = parse_config(tomllib.loads(table_3d_toml(phase)))
     local, remote = tmp_path / "local.zarr", tmp_path / "remote.zarr"
     generate(cfg, local, workers=1, progress=False)
     s = generate(cfg, remote, scheduler=cluster, progress=False)
     assert s.computed == s.chunks > 1
     gl, gr = zarr.open_group(str(local), mode="r"), zarr.open_group(str(remote), mode="r")
-    for k in ("T_s0", "T_s1", "p_x", "p_y", "cost", "flag", "centre_cost", "face_flag"):
+    extra = ("face_flag",) if phase else ("elapsed_from", *TOUCHDOWN_ARRAYS)
+    for k in ("T_s0", "T_s1", "p_x", "p_y", "cost", "flag", "centre_cost", *extra):
         assert np.asarray(gl[k][...]).tobytes() == np.asarray(gr[k][...]).tobytes(), k

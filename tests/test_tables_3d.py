@@ -103,7 +103,7 @@ def test_flag_rule_recomputed_independently(table_3d):
     tolerance at the centre and at both diagonal probes."""
     t, names, axes, P = _load(table_3d)
     flag = read_table(table_3d, ["flag", "centre_cost"]).arrays
-    assert t.attrs["flag_rule"] == flag_rule(True)
+    assert t.attrs["flag_rule"] == flag_rule(True, touchdown=True)
     X, V, Y, W = np.meshgrid(*axes, indexing="ij")
     s = np.sign(X + P.T_c * V)
     cs = _corners(s)
@@ -169,6 +169,18 @@ def test_sigkill_then_resume_of_a_3d_table_is_bit_identical(tmp_path, env):
     sigkill_then_resume(text, tmp_path, env, workers=1, after=20,
                         arrays=(*FIELDS, "cost", "flag", "centre_cost", "face_flag",
                                 "face_centre_cost"))
+
+
+def test_sigkill_then_resume_of_a_table_with_a_touchdown_table_is_bit_identical(tmp_path,
+                                                                                 env):
+    from _resume import sigkill_then_resume
+
+    from lutgen._store import TOUCHDOWN_ARRAYS
+
+    text = table_3d_toml(False).replace("chunks = [4, 5, 4, 4]", "chunks = [2, 3, 2, 3]")
+    sigkill_then_resume(text, tmp_path, env, workers=1, after=20,
+                        arrays=(*FIELDS, "cost", "flag", "centre_cost", "elapsed_from",
+                                *TOUCHDOWN_ARRAYS, "touchdown_done"))
 
 
 # --- the policy ---------------------------------------------------------------------
