@@ -5,12 +5,12 @@ rules and the sequential solvers in C, shipped with this package) and
 ``table.bin``, the table in the little-endian format below, which
 ``st_open`` validates.
 
-``table.bin``, version 1 (every number little-endian; every section starts
+``table.bin``, version 2 (every number little-endian; every section starts
 at a multiple of 8 bytes)::
 
     offset  size  field
     0       8     magic 89 53 54 4C 0D 0A 1A 0A ("\\x89STL\\r\\n\\x1a\\n")
-    8       4     u32 format version (1)
+    8       4     u32 format version (2)
     12      4     u32 CRC-32 (zlib's) of bytes 16 to the end
     16      8     u64 file size in bytes
     24      4     u32 state dims: 2 (x, xdot) or 4 (x, xdot, y, ydot)
@@ -22,12 +22,22 @@ at a multiple of 8 bytes)::
     48      48    u64[6] axis sizes: state axes, then t_elapsed, then v_d; 0 unused
     96      8     f64 elapsed tolerance of the grid [s]
     104     64    table_hash, ASCII hex
-    168           f64[parameters]  LipParams(3D).as_array()
+    168     4     u32 has a touchdown table (0 or 1; 3-D tables on x, xdot, y, ydot)
+    172     4     u32 0 (reserved)
+    176     16    u64[2] touchdown axis sizes (xdot_1, ydot_1); 0 without one
+    192           f64[parameters]  LipParams(3D).as_array()
                   f64[sum of sizes] the coordinates of every axis, in order
                   f64[points * fields] values, C order, fields last
                   u8[cells] flags (lutgen.Flag bits), zero-padded to 8 bytes
                   with the face: f64[face points * fields] values of the last
                   t_elapsed node, u8[face cells] its flags, zero-padded
+                  with a touchdown table: f64[cells] elapsed_from (inf: none),
+                  f64[n_x] and f64[n_y] its axes, f64[n_x * n_y * 3] its
+                  T_s1, p_x, p_y (C order, fields last), u8[its cells] its
+                  flags, zero-padded
+
+Version 1 was the same without the bytes 168 to 191 and the touchdown
+sections.
 """
 
 from __future__ import annotations
@@ -50,8 +60,8 @@ __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_tabl
 
 MAGIC = b"\x89STL\r\n\x1a\n"
 #: The ``table.bin`` version written (``ST_FORMAT_VERSION`` in steptiming.h).
-FORMAT_VERSION = 1
-HEADER_SIZE = 168
+FORMAT_VERSION = 2
+HEADER_SIZE = 192
 _SOURCES = ("steptiming.h", "steptiming.c")
 _STATE_AXES = {2: ("x", "xdot"), 4: ("x", "xdot", "y", "ydot")}
 
@@ -114,13 +124,22 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
     if t.face_flag is not None and has_face:
         body += [np.ascontiguousarray(np.take(values, -1, axis=dims)).tobytes(),
                  _pad(t.face_flag.tobytes())]
+    td_sizes = [0, 0]
+    if t.touchdown is not None and t.elapsed_from is not None:
+        td = t.touchdown
+        td_sizes = [td.axes[0].size, td.axes[1].size]
+        body += [t.elapsed_from.astype("<f8").tobytes(),
+                 *(a.astype("<f8").tobytes() for a in td.axes),
+                 np.ascontiguousarray(td.values[..., :3], dtype="<f8").tobytes(),
+                 _pad(td.flag.astype(np.uint8).tobytes())]
     payload = b"".join(body)
     sizes = [a.size for a in axes] + [0] * (6 - len(axes))
     table_hash = str(t.attrs.get("table_hash", "")).encode("ascii")[:64]
     rest = (struct.pack("<Q5I I 6Q d", HEADER_SIZE + len(payload), dims, int(has_t),
                         int(has_v), int(has_face), len(t.fields), prm.size, *sizes,
                         ELAPSED_TOL if has_t else 0.0)
-            + table_hash.ljust(64, b"\0") + payload)
+            + table_hash.ljust(64, b"\0")
+            + struct.pack("<II2Q", int(td_sizes[0] > 0), 0, *td_sizes) + payload)
     crc = zlib.crc32(rest)
     data = MAGIC + struct.pack("<II", FORMAT_VERSION, crc) + rest
     assert len(data) == HEADER_SIZE + len(payload)

@@ -22,7 +22,8 @@ from numba import njit
 from lutgen import Flag, InputError
 
 __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
-           "for_slices", "interp_batch", "interp_point", "per_row", "shift_point", "shift_rows"]
+           "bound_point", "bound_rows", "for_slices", "interp_batch", "interp_point", "per_row",
+           "shift_point", "shift_rows"]
 
 #: Reason codes (``PolicyPlans.reason_code``), in the documented order of precedence.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
@@ -441,6 +442,60 @@ def interp_batch(  # type: ignore[no-untyped-def]
         reason[r] = code
         source[r] = code != OK
     return n_live, n_out, n_bad
+
+
+@njit(cache=True, inline="always")
+def _at_bound(q0, q1, q2, q3, lo0, fmeta, imeta, beta, T_c,  # type: ignore[no-untyped-def]
+              gf, gi, gv, gflags):
+    """A 3-D query's plan at its elapsed-time bound ``lo0`` (lutgen._touchdown):
+    ``(T_s1, p_x, p_y, ok)`` from the touchdown grid (``gf, gi, gv,
+    gflags``) at the end-of-step velocities, where its cell (in the domain)
+    certifies the bound (``lo0 >= beta[cell]``) and the touchdown cell is
+    clear. The end of the step as :func:`shift_point` computes it."""
+    q = (q0, q1, q2, q3)
+    cbase = 0
+    for d in range(4):
+        i, _ = _axis(q[d], imeta[d], imeta[4 + d], fmeta[d], fmeta)
+        if i < 0:
+            return np.nan, np.nan, np.nan, False
+        cbase += i * imeta[12 + d]
+    if not lo0 >= beta[cbase]:
+        return np.nan, np.nan, np.nan, False
+    C = math.cosh(lo0 / T_c)
+    S = math.sinh(lo0 / T_c)
+    a, b, c, _, code = _interp2(S * q0 / T_c + C * q1, S * q2 / T_c + C * q3, -1.0, gf, gi,
+                                gv, gflags)
+    return a, b, c, code == OK
+
+
+@njit(cache=True)
+def bound_point(q, lo0, fmeta, imeta, beta, T_c, gf, gi, gv,  # type: ignore[no-untyped-def]
+                gflags):
+    """:func:`_at_bound` of one (mirrored) state ``q``, a tuple of 4."""
+    return _at_bound(q[0], q[1], q[2], q[3], lo0, fmeta, imeta, beta, T_c, gf, gi, gv, gflags)
+
+
+@njit(cache=True, nogil=True)
+def bound_rows(pts, rows, lo0, sign, fmeta, imeta, beta, T_c,  # type: ignore[no-untyped-def]
+               gf, gi, gv, gflags, out, reason, source):
+    """:func:`_at_bound` of the rows ``rows`` of ``pts`` (shape ``(n, 4)``,
+    ``sign`` -1 for a left stance): the rows it answers get the plan
+    ``(lo0, T_s1, p_x, sign * p_y)`` in ``out`` (field-major) and codes 0."""
+    ls = 1 if lo0.shape[0] > 1 else 0
+    ss = 1 if sign.shape[0] > 1 else 0
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        s = sign[r * ss]
+        b = lo0[r * ls]
+        a, c, d, ok = _at_bound(pts[r, 0], pts[r, 1], s * pts[r, 2], s * pts[r, 3], b, fmeta,
+                                imeta, beta, T_c, gf, gi, gv, gflags)
+        if ok:
+            out[0, r] = b
+            out[1, r] = a
+            out[2, r] = c
+            out[3, r] = d * s
+            reason[r] = OK
+            source[r] = 0
 
 
 def shift_point(state: tuple[float, ...], tau: float, T_c: float) -> tuple[float, ...]:

@@ -22,6 +22,10 @@ axis and on 3-D tables), a query with an elapsed-time bound
 :math:`\tau` later on the same foot, without a bound; where the table
 answers that state with :math:`\tau + T_{s0}' \le T_{max}`, the plan is
 :math:`(\tau + T_{s0}', T_{s1}', p')`, the same optimum (docs/policy.md).
+After that, a 3-D table with a touchdown table answers a query that would go
+live for ``"elapsed_bound"`` at its bound, :math:`T_{s0} = \tau` and the rest
+from the touchdown table at its end-of-step velocities, where its cell
+certifies that (``elapsed_from``, docs/policy.md).
 
 A 3-D table (axes ``x, xdot, y, ydot``) holds right stances only; a left
 stance is answered from it by the mirror symmetry: ``y``, ``ydot`` negated
@@ -63,12 +67,15 @@ from lutgen import (
 )
 
 from ._interp import (
+    ELAPSED_BOUND,
     OK,
     OUT_OF_DOMAIN,
     REASON_CODES,
     SOURCE_CODES,
     Answers,
     Grid,
+    bound_point,
+    bound_rows,
     for_slices,
     per_row,
     shift_point,
@@ -289,6 +296,13 @@ class Policy:
             self._face = Grid([a for e, a in enumerate(table.axes) if e != d],
                               np.take(table.values, -1, axis=d), table.face_flag)
             self._t_axis = d
+        # a 3-D table's answers at the elapsed-time bound (docs/policy.md)
+        self._td: Grid | None = None
+        if table.touchdown is not None and table.elapsed_from is not None:
+            td = table.touchdown
+            self._td = Grid(list(td.axes), td.values[..., :3], td.flag)
+            self._beta = np.ascontiguousarray(table.elapsed_from.reshape(-1))
+            self._beta.flags.writeable = False
         solvers: dict[str, tuple[Any, Any]] = (
             {"sequential": (solve_sequential_3d, solve_sequential_3d_batch),
              "holistic": (solve_holistic_3d, solve_holistic_3d_batch)} if self.is_3d else
@@ -436,6 +450,13 @@ class Policy:
                     code = -1
             if code < 0:
                 f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, vq)
+        if code == ELAPSED_BOUND and self._td is not None and self.live is not None:
+            g = self._td
+            a, b, c, ok = bound_point(state, lo0, self._grid.fmeta, self._grid.imeta,
+                                      self._beta, self._T_c, g.fmeta, g.imeta, g.values,
+                                      g.flags)
+            if ok:
+                f0, f1, f2, f3, code = lo0, a, b, c, OK
         if code == OK or self.live is None:
             if code == OUT_OF_DOMAIN:
                 raise InputError(f"state {state} is outside the table's domain "
@@ -513,6 +534,14 @@ class Policy:
         any_live = ans.live > 0
         if self.time_shift and not plain and t_elapsed is not None:
             any_live = self._shifted_answers(arr, lo0, sign, v, out, reason, source)
+        if self._td is not None and not plain and t_elapsed is not None and any_live:
+            rows = np.flatnonzero(reason == ELAPSED_BOUND)
+            if rows.size:
+                g = self._td
+                bound_rows(arr, rows, lo0, sign, self._grid.fmeta, self._grid.imeta,
+                           self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags, out,
+                           reason, source)
+                any_live = bool(source.any())
         off = None
         if v is not None and not self._has_v and (v != self.params.v_d).any():
             # another speed than the table's single one: nothing to interpolate
@@ -654,6 +683,8 @@ class Policy:
             "config_hash": a.get("config_hash"),
             "table_hash": a.get("table_hash"),
             "flag_rule": a.get("flag_rule"),
+            # a 3-D table's touchdown table (answers at the elapsed-time bound), or None
+            "touchdown": a.get("touchdown"),
             "provenance": a.get("provenance"),
             "lutgen_version": a.get("lutgen_version"),
         }

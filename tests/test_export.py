@@ -331,6 +331,8 @@ def _damaged(data: bytes, rng: np.random.Generator) -> list[tuple[str, bytes]]:
         *[(48 + 8 * d, "<Q", [0, 1, 3, 2**24 + 1, 2**40, 2**63]) for d in range(6)],
         (96, "<d", [-1.0, math.nan, math.inf, 1.0]),  # elapsed tolerance
         (104, "<B", [ord("G"), 0xFF]),                  # table hash
+        (168, "<I", [0, 1, 2, 0xFFFFFFFF]), (172, "<I", [1]),  # touchdown, reserved
+        *[(176 + 8 * d, "<Q", [0, 1, 3, 2**24 + 1, 2**63]) for d in range(2)],
         (HEADER_SIZE, "<d", [0.0, -1.0, math.nan]),     # T_c
         (HEADER_SIZE + 4 * 8, "<d", [-1.0]),            # T_max < T_min
     ]:
@@ -346,11 +348,31 @@ def _damaged(data: bytes, rng: np.random.Generator) -> list[tuple[str, bytes]]:
                           ("axis not uniform", ax0 + 16, struct.unpack_from("<d", data,
                                                                             ax0 + 16)[0] + 1e-4),
                           ("non-finite axis", ax0, math.inf),
-                          ("NaN value", ax0 + 8 * sum(h["sizes"]) + 8, math.nan)]:
+                          ("NaN value", ax0 + 8 * sum(h["sizes"]) + 8, math.nan),
+                          *_touchdown_damage(data, h, ax0)]:
         b = bytearray(data)
         struct.pack_into("<d", b, pos, v)
         out.append((label, _fix_crc(b)))
     return out
+
+
+def _touchdown_damage(data: bytes, h: dict, ax0: int) -> list[tuple[str, int, float]]:
+    """With a touchdown table: a NaN elapsed_from, a non-uniform touchdown
+    axis, a NaN touchdown value (none without one)."""
+    if struct.unpack_from("<I", data, 168)[0] == 0:
+        return []
+    naxes = sum(1 for s in h["sizes"] if s)
+    pts = int(np.prod([s for s in h["sizes"] if s]))
+    cells = int(np.prod([s - 1 for s in h["sizes"] if s]))
+    assert naxes == 4 and not h["has_face"]
+    beta = ax0 + 8 * sum(h["sizes"]) + 8 * pts * h["fields"] + -(-cells // 8) * 8
+    tx = beta + 8 * cells
+    nx, ny = struct.unpack_from("<2Q", data, 176)
+    tv = tx + 8 * (nx + ny)
+    return [("NaN elapsed_from", beta + 8, math.nan), ("negative elapsed_from", beta, -1.0),
+            ("touchdown axis not uniform", tx + 16,
+             struct.unpack_from("<d", data, tx + 16)[0] + 1e-3),
+            ("NaN touchdown value", tv + 8, math.nan)]
 
 
 @pytest.mark.parametrize("name", ["phase_table", "table_3d"])

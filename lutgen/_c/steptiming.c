@@ -48,7 +48,7 @@ enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD,
        YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, N_PARAMS_3D };
 #define N_PARAMS_2D 13
 #define MAX_AXES 6
-#define HEADER_SIZE 168
+#define HEADER_SIZE 192
 /* Largest deviation of a coordinate from its uniform position, in steps,
  * for which the cell guess (then one correction) is exact (lutserve._interp). */
 #define UNIFORM_TOL 1e-6
@@ -75,9 +75,13 @@ typedef struct {
 
 struct st_table {
     unsigned char *buf;
-    int state_dims, nfields, has_t, has_v, has_face, naxes;
+    int state_dims, nfields, has_t, has_v, has_face, naxes, has_td;
     double prm[N_PARAMS_3D];
     st_grid grid, face;
+    /* with a touchdown table: it (3 fields over the end-of-step velocities)
+     * and the cells' elapsed_from (lutgen._touchdown) */
+    st_grid td;
+    const double *elapsed_from;
     char hash[65];
     /* the sequential stage 2's T_s1 grid and cosh, sinh of T_s1 / T_c there:
      * they depend on T_c, T_min, T_max alone (not on v_d) */
@@ -273,6 +277,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
 {
     static const unsigned char magic[8] = {0x89, 'S', 'T', 'L', '\r', '\n', 0x1a, '\n'};
     size_t n[MAX_AXES], off, need, vbytes, fbytes, fvbytes = 0, ffbytes = 0, coords = 0;
+    size_t tn[2] = {0, 0}, tvbytes = 0, tfbytes = 0, cells = 1;
     uint32_t version, nparams;
     int d, k;
     if (size < HEADER_SIZE) {
@@ -332,6 +337,20 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
     }
     memcpy(t->hash, b + 104, 64);
     t->hash[64] = '\0';
+    t->has_td = (int)rd32(b + 168);
+    if (t->has_td & ~1 || rd32(b + 172) != 0 || (t->has_td && t->naxes != 4)
+        || (t->has_td && t->state_dims != 4)) {
+        fail("table.bin: bad touchdown flags");
+        return 0;
+    }
+    for (d = 0; d < 2; d++) {
+        uint64_t nd = rd64(b + 176 + 8 * d);
+        if (t->has_td ? (nd < 2 || nd > (1u << 24)) : nd != 0) {
+            fail("table.bin: bad size of touchdown axis %d", d);
+            return 0;
+        }
+        tn[d] = (size_t)nd;
+    }
     for (k = 0; k < 64; k++)
         if (!((t->hash[k] >= '0' && t->hash[k] <= '9') || (t->hash[k] >= 'a' && t->hash[k] <= 'f')
               || t->hash[k] == '\0')) {
@@ -357,6 +376,16 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
                 fn[e++] = n[d];
         if (!grid_bytes(fn, t->naxes - 1, t->nfields, &fvbytes, &ffbytes)
             || !add_mul(&need, fvbytes, 1) || !add_mul(&need, ffbytes, 1)) {
+            fail("table.bin: sizes overflow");
+            return 0;
+        }
+    }
+    if (t->has_td) {
+        for (d = 0; d < t->naxes; d++)
+            cells *= n[d] - 1; /* <= the points, which did not overflow */
+        if (!grid_bytes(tn, 2, 3, &tvbytes, &tfbytes) || !add_mul(&need, cells, 8)
+            || !add_mul(&need, tn[0] + tn[1], 8) || !add_mul(&need, tvbytes, 1)
+            || !add_mul(&need, tfbytes, 1)) {
             fail("table.bin: sizes overflow");
             return 0;
         }
@@ -410,6 +439,29 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         if (!place_values(&t->face, b, &off, fvbytes, ffbytes))
             return 0;
         t->face.tol = 0.0;
+    }
+    if (t->has_td) {
+        size_t i;
+        t->elapsed_from = (const double *)(const void *)(b + off);
+        off += 8 * cells;
+        for (i = 0; i < cells; i++)
+            if (!(t->elapsed_from[i] >= 0.0)) { /* +inf (none) passes, NaN does not */
+                fail("table.bin: bad elapsed_from");
+                return 0;
+            }
+        t->td.ndim = 2;
+        for (d = 0; d < 2; d++) {
+            t->td.n[d] = tn[d];
+            t->td.ax[d] = (const double *)(const void *)(b + off);
+            off += 8 * tn[d];
+            if (!check_axis(t->td.ax[d], tn[d], d, &t->td.step[d]))
+                return 0;
+            t->td.inv_step[d] = 1.0 / t->td.step[d];
+        }
+        grid_strides(&t->td);
+        if (!place_values(&t->td, b, &off, tvbytes, tfbytes))
+            return 0;
+        t->td.tol = 0.0;
     }
     return 1;
 }
@@ -988,6 +1040,37 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
     return interp(&t->grid, t->nfields, q, lo0, r);
 }
 
+/* A 3-D query's plan at its elapsed-time bound lo0 (Policy, lutgen._touchdown):
+ * where the cell of q (in the domain) certifies it and the touchdown cell
+ * of the end-of-step velocities is clear, r = (lo0, T_s1, p_x, p_y) from
+ * the touchdown table and OK; else ELAPSED_BOUND, r unchanged. */
+static int at_bound(const st_table *t, const double *q, double lo0, double *r)
+{
+    const st_grid *g = &t->grid;
+    size_t cbase = 0;
+    double frac, v[2], r2[4], C, S, Tc = t->prm[TC];
+    int d;
+    for (d = 0; d < 4; d++) {
+        long i = axis_cell(g, d, q[d], &frac);
+        if (i < 0)
+            return ELAPSED_BOUND;
+        cbase += (size_t)i * g->cs[d];
+    }
+    if (!(lo0 >= t->elapsed_from[cbase]))
+        return ELAPSED_BOUND;
+    C = cosh(lo0 / Tc);
+    S = sinh(lo0 / Tc);
+    v[0] = S * q[0] / Tc + C * q[1];
+    v[1] = S * q[2] / Tc + C * q[3];
+    if (interp2(&t->td, v, -1.0, r2) != OK)
+        return ELAPSED_BOUND;
+    r[0] = lo0;
+    r[1] = r2[0];
+    r[2] = r2[1];
+    r[3] = r2[2];
+    return OK;
+}
+
 int st_query(const st_table *t, const double *state, double t_elapsed, double v_d, int stance,
              st_plan *out)
 {
@@ -1047,6 +1130,8 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
     }
     if (code < 0)
         code = lookup(t, q, t_elapsed, lo0, vq, r);
+    if (code == ELAPSED_BOUND && t->has_td)
+        code = at_bound(t, q, lo0, r);
     if (code == OK) {
         out->T_s0 = r[0];
         out->T_s1 = r[1];

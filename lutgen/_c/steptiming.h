@@ -8,7 +8,9 @@
  * The rules are those of lutserve's Policy(live="sequential"): interpolate
  * the table where it is safe, else solve live with the sequential solver,
  * for the first reason that applies (out_of_domain, critical_line,
- * foothold_bound, flagged_cell, elapsed_bound).
+ * foothold_bound, flagged_cell, elapsed_bound); a 3-D table with a
+ * touchdown table answers a query at its elapsed-time bound from it where
+ * its cell certifies that (docs/policy.md).
  *
  * Thread safety: an st_table is read-only after st_open; st_query may be
  * called from any number of threads at once. st_error is per thread.
@@ -22,7 +24,7 @@ extern "C" {
 #endif
 
 /* The table.bin format version this library reads. */
-#define ST_FORMAT_VERSION 1
+#define ST_FORMAT_VERSION 2
 
 typedef struct st_table st_table;
 
