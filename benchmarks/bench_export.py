@@ -14,6 +14,11 @@ C loop on
 - the live path: ``--n / 10`` states it solves live (sequential), beside
   the numba sequential kernel on the same states called from a compiled
   loop (no Python per state);
+- a walk (3-D tables): the 8,000 queries of a 1 kHz control loop over an
+  8 s walk with the forward push of the paper (simulated with the policy,
+  each tick's state, t_elapsed and stance, in order), replayed; and those
+  of its states the table answers without t_elapsed, in order (the table
+  path with the cells a control loop keeps in cache);
 - the worst case: ``--worst`` states uniform over the domain and 10% around
   it, with t_elapsed ~ U(0, T_min) (the table and live paths mixed), each
   query timed alone; and each query's own cost, the best of it and four
@@ -66,10 +71,30 @@ def _uniform(pol: Policy, n: int, rng: np.random.Generator, margin: float) -> np
     return lo - margin * span + rng.random((n, pol.state_dims)) * (1 + 2 * margin) * span
 
 
-def _rows(states: np.ndarray, te: float | np.ndarray = -1.0) -> np.ndarray:
+def _rows(states: np.ndarray, te: float | np.ndarray = -1.0,
+          stance: float | np.ndarray = 0.0) -> np.ndarray:
     n = states.shape[0]
     return np.column_stack([states, np.broadcast_to(te, (n,)), np.full(n, np.nan),
-                            np.zeros(n)])
+                            np.broadcast_to(stance, (n,))])
+
+
+def _walk_queries(pol: Policy) -> np.ndarray:
+    """The queries of a 1 kHz control loop over an 8 s 3-D walk with the
+    paper's forward push (2.5 m/s^2 at 3.3 s for 0.3 s), the policy in the
+    loop: rows of (x, xdot, y, ydot, t_elapsed, stance 0/1), in order."""
+    from lutserve._simulate3d import Push3D, make_controller_3d, simulate_3d
+
+    ctl = make_controller_3d("policy", pol.params, pol)  # type: ignore[arg-type]
+    rows: list[tuple[float, ...]] = []
+
+    def recording(x: float, v: float, y: float, w: float, te: float, stance: str,
+                  v_d: float | None) -> tuple[float, float, float, float, str, str]:
+        rows.append((x, v, y, w, te, 1.0 if stance == "left" else 0.0))
+        return ctl(x, v, y, w, te, stance, v_d)
+
+    simulate_3d(pol.params, recording, push=Push3D(3.3, 0.3, 2.5, 0.0),  # type: ignore[arg-type]
+                tick=1e-3)
+    return np.array(rows)
 
 
 class CBench:
@@ -170,6 +195,22 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         print(f"  numba kernel      {nb_ns / 1e3:8.2f} us/solve  -> C/numba = "
               f"{c_live['mean_ns'] / nb_ns:.2f} (goal <= 1.5)")
         print(f"  C vs numba plans: largest difference {lerr:.2e}")
+
+        if dims == 4:
+            walk = _walk_queries(pol)
+            c_walk, wplans = cb.run(_rows(walk[:, :4], walk[:, 4], walk[:, 5]), repeats=20)
+            # the walk's states the table answers without t_elapsed, in order
+            side = np.where(walk[:, 5] == 1.0, "left", "right")
+            tab = pol.query_batch(walk[:, :4], stance=side).source_code == 0
+            c_wtab, _ = cb.run(_rows(walk[tab, :4], -1.0, walk[tab, 5]), repeats=20)
+            print(f"a walk: {len(walk)} queries of a 1 kHz loop over 8 s with the paper's "
+                  f"forward push ({100 * np.mean(wplans[:, 4] == 1):.1f}% live):")
+            print(f"  C st_query, the walk's queries  {c_walk['mean_ns']:8.1f} ns/query mean, "
+                  f"median {c_walk['median_ns']:.1f} ns (t_elapsed and stance: time shift, "
+                  "answers at the bound, live solves)")
+            print(f"  C st_query, its {int(tab.sum())} states the table answers without t_elapsed, "
+                  f"in order {c_wtab['mean_ns']:8.1f} ns/query (the table path with the cells "
+                  "a control loop keeps in cache; goal <= 50 ns)")
 
         # the worst case over a mixed stream
         mixed = _uniform(pol, worst, rng, 0.1)
