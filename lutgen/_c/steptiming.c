@@ -225,6 +225,26 @@ static int all_finite(const double *v, size_t n)
     return 1;
 }
 
+/* A grid's ndim axes of sizes n at b + *off, which moves past them:
+ * checked, with their steps and strides (the full grid's and the touchdown
+ * table's alike; the face shares the full grid's). */
+static int place_axes(st_grid *g, int ndim, const size_t *n, const unsigned char *b,
+                      size_t *off)
+{
+    int d;
+    g->ndim = ndim;
+    for (d = 0; d < ndim; d++) {
+        g->n[d] = n[d];
+        g->ax[d] = (const double *)(const void *)(b + *off);
+        *off += 8 * n[d];
+        if (!check_axis(g->ax[d], n[d], d, &g->step[d]))
+            return 0;
+        g->inv_step[d] = 1.0 / g->step[d];
+    }
+    grid_strides(g);
+    return 1;
+}
+
 /* A grid's values (vbytes, all finite) then its cell flags (fbytes) at
  * b + *off, which moves past both: the full grid's and the face's alike. */
 static int place_values(st_grid *g, const unsigned char *b, size_t *off, size_t vbytes,
@@ -406,17 +426,8 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         fail("table.bin: bad parameters");
         return 0;
     }
-    t->grid.ndim = t->naxes;
-    for (d = 0; d < t->naxes; d++) {
-        t->grid.n[d] = n[d];
-        t->grid.ax[d] = (const double *)(const void *)(b + off);
-        off += 8 * n[d];
-        if (!check_axis(t->grid.ax[d], n[d], d, &t->grid.step[d]))
-            return 0;
-        t->grid.inv_step[d] = 1.0 / t->grid.step[d];
-    }
-    grid_strides(&t->grid);
-    if (!place_values(&t->grid, b, &off, vbytes, fbytes))
+    if (!place_axes(&t->grid, t->naxes, n, b, &off)
+        || !place_values(&t->grid, b, &off, vbytes, fbytes))
         return 0;
     if (t->has_face) {
         int e = 0;
@@ -449,17 +460,8 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
                 fail("table.bin: bad elapsed_from");
                 return 0;
             }
-        t->td.ndim = 2;
-        for (d = 0; d < 2; d++) {
-            t->td.n[d] = tn[d];
-            t->td.ax[d] = (const double *)(const void *)(b + off);
-            off += 8 * tn[d];
-            if (!check_axis(t->td.ax[d], tn[d], d, &t->td.step[d]))
-                return 0;
-            t->td.inv_step[d] = 1.0 / t->td.step[d];
-        }
-        grid_strides(&t->td);
-        if (!place_values(&t->td, b, &off, tvbytes, tfbytes))
+        if (!place_axes(&t->td, 2, tn, b, &off)
+            || !place_values(&t->td, b, &off, tvbytes, tfbytes))
             return 0;
         t->td.tol = 0.0;
     }
