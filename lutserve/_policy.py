@@ -330,6 +330,9 @@ class Policy:
         # each call a few times: the interpreter specialises a function's
         # code after a few calls, which the first real query should not pay
         for _ in range(_WARM_ROUNDS):
+            if self._td is not None:
+                # the answers at the elapsed-time bound, whichever rows reach them
+                self._warm_bound(inside)
             for t_el in (None, 0.5 * self.params.T_min):  # the face and the full grid
                 for st in rows:
                     for stance in stances:
@@ -338,6 +341,19 @@ class Policy:
                             kw = {"y": st[2], "ydot": st[3], "stance": stance}
                         self.query(st[0], st[1], t_el, **kw)
                 self.query_batch(np.array(rows), t_el, stance=stances[-1])
+
+    def _warm_bound(self, state: list[float]) -> None:
+        """Call the kernels of the answers at the bound, as queries call them."""
+        g = self._td
+        assert g is not None
+        tau = 0.5 * self.params.T_min
+        bound_point(tuple(state), tau, self._grid.fmeta, self._grid.imeta, self._beta,
+                    self._T_c, g.fmeta, g.imeta, g.values, g.flags)
+        block = np.empty((4, 2))  # field-major with a spare column, as query_batch's
+        bound_rows(np.array([state]), np.zeros(1, dtype=np.int64), np.full(1, tau),
+                   np.ones(1), self._grid.fmeta, self._grid.imeta, self._beta, self._T_c,
+                   g.fmeta, g.imeta, g.values, g.flags, block[:, :1],
+                   np.zeros(1, dtype=np.uint8), np.zeros(1, dtype=np.uint8))
 
     @classmethod
     def open(cls, path: str | Path, live: LiveMode = "sequential", *,
