@@ -74,10 +74,13 @@ def main() -> None:
     pol.query(q0[0], q0[1], y=q0[2], ydot=q0[3], stance=stance[on[0]])
     rgi(right[:1])
 
+    # a control loop's arguments are Python floats and strings: converted
+    # once here, so that the loop times the policy, not numpy's scalars
+    calls = [(*st[i].tolist(), str(stance[i])) for i in on]
+
     def scalar_policy() -> None:
-        for i in on:
-            a, b, c, d = st[i]
-            pol.query(a, b, y=c, ydot=d, stance=stance[i])
+        for a, b, c, d, side in calls:
+            pol.query(a, b, y=c, ydot=d, stance=side)
 
     _, t = timed(scalar_policy, 3)
     t_q = t / on.size

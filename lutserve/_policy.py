@@ -717,6 +717,8 @@ def _check_threads(threads: Any) -> int:
 
 
 def _stance_sign(stance: Any) -> float:
+    if type(stance) is not str and isinstance(stance, str):
+        stance = str(stance)  # numpy's str_ compares through numpy: 0.6 us
     if stance == "right":
         return 1.0
     if stance == "left":

@@ -19,6 +19,7 @@ from lutgen import (
     REGRET_ABS,
     REGRET_REL,
     Flag,
+    InputError,
     LipParams3D,
     generate,
     parse_config,
@@ -343,3 +344,15 @@ def test_evaluate_scores_a_3d_table(table_3d):
     (hol,) = evaluate(open_table(table_3d), samples=600, modes=("holistic",))
     assert hol.violations == 0 and hol.within > 0.97
     assert 0 < hol.fallback_rate < 1
+
+
+def test_numpy_strings_are_stances_too(pol):
+    """A stance taken from a numpy array (numpy.str_) answers as the str;
+    a bad one is refused as a bad str is."""
+    side = np.array(["right", "left", "up"])
+    for k in (0, 1):
+        a = pol.query(0.05, 0.4, y=0.1, ydot=-0.2, stance=side[k])
+        b = pol.query(0.05, 0.4, y=0.1, ydot=-0.2, stance=str(side[k]))
+        assert a == b
+    with pytest.raises(InputError, match="stance must be 'right' or 'left'"):
+        pol.query(0.05, 0.4, y=0.1, ydot=-0.2, stance=side[2])
