@@ -102,8 +102,12 @@ def main() -> None:
     pol.query(*safe[0])
     rgi(safe[:1])
 
+    # a control loop's arguments are Python floats: converted once here, so
+    # that the loop times the policy, not numpy's scalars
+    calls = safe.tolist()
+
     def scalar_policy() -> None:
-        for a, b in safe:
+        for a, b in calls:
             pol.query(a, b)
 
     t_q = _best(scalar_policy) / len(safe)
