@@ -37,15 +37,14 @@ def pol(table_3d):
     return Policy.open(table_3d)
 
 
-def _second_step_brute(v1x, v1y, P, n=4001):
-    """min over T_s1 (a dense grid) and both clipped footholds of the next
-    step's cost from the end-of-step velocities (x_2 from (-p_x, v1x), y_2
-    from (-p_y, v1y), targets x_d and y_L = -y_R), written out here."""
+def _second_step(v1x, v1y, T1, P):
+    """The next step's cost from the end-of-step velocities for durations T1
+    (an array), both footholds the exact clipped least squares: x_2 from
+    (-p_x, v1x), y_2 from (-p_y, v1y), targets x_d and y_L = -y_R. Written
+    out here, not lutgen's."""
     Tc = P.T_c
-    T1 = np.linspace(P.T_min, P.T_max, n)
     C, S = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
-    # both planes share T_s1: each plane's exact clipped least squares per T_s1
-    total = np.zeros(n)
+    total = np.zeros(np.shape(T1))
     for v, (wx, wv), (tx, tv), lo, hi in ((v1x, P.W2, P.x_d, -P.L_max, P.L_max),
                                           (v1y, P.W2y, (-P.y_R[0], -P.y_R[1]), P.Ly_min,
                                            P.Ly_max)):
@@ -54,7 +53,23 @@ def _second_step_brute(v1x, v1y, P, n=4001):
         a2, b2 = -S / Tc, C * v - tv
         p = np.clip(-(wx * a1 * b1 + wv * a2 * b2) / (wx * a1 ** 2 + wv * a2 ** 2), lo, hi)
         total += wx * (a1 * p + b1) ** 2 + wv * (a2 * p + b2) ** 2
-    return float(total.min())
+    return total
+
+
+def _second_step_brute(v1x, v1y, P, n=4001):
+    """min over T_s1 (a dense grid) of :func:`_second_step`."""
+    return float(_second_step(v1x, v1y, np.linspace(P.T_min, P.T_max, n), P).min())
+
+
+def _first_step(st, T0, P):
+    """The first step's error |x_1 - x_d|^2_W1 + |y_1 - y_R|^2_W1y of a
+    right stance after T0, and the end-of-step velocities."""
+    C, S = math.cosh(T0 / P.T_c), math.sinh(T0 / P.T_c)
+    x1, v1x = C * st[0] + P.T_c * S * st[1], S * st[0] / P.T_c + C * st[1]
+    y1, v1y = C * st[2] + P.T_c * S * st[3], S * st[2] / P.T_c + C * st[3]
+    first = (P.W1[0] * (x1 - P.x_d[0]) ** 2 + P.W1[1] * (v1x - P.x_d[1]) ** 2
+             + P.W1y[0] * (y1 - P.y_R[0]) ** 2 + P.W1y[1] * (v1y - P.y_R[1]) ** 2)
+    return first, v1x, v1y
 
 
 def test_touchdown_table_holds_the_second_step_optimum(table):
@@ -72,8 +87,7 @@ def test_touchdown_table_holds_the_second_step_optimum(table):
         assert V >= brute - 1e-4 * max(1.0, brute)  # the grid's resolution
         # the stored plan's own cost is V: from a state whose first step is 0 s long
         st = np.array([0.0, vx, 0.0, vy])
-        first = (P.W1[0] * P.x_d[0] ** 2 + P.W1[1] * (vx - P.x_d[1]) ** 2
-                 + P.W1y[0] * P.y_R[0] ** 2 + P.W1y[1] * (vy - P.y_R[1]) ** 2)
+        first = _first_step(st, 0.0, P)[0]
         assert cost_3d(st, 0.0, T1, px, py, P) - first == pytest.approx(V, rel=1e-9, abs=1e-9)
         assert P.T_min <= T1 <= P.T_max and abs(px) <= P.L_max and P.Ly_min <= py <= P.Ly_max
 
@@ -110,13 +124,7 @@ def test_elapsed_from_certifies_the_bound_at_the_corners(table):
             idx = [c[d] + ((corner >> d) & 1) for d in range(4)]
             st = np.array([axes[d][idx[d]] for d in range(4)])
             for b in {b0, 0.5 * (b0 + P.T_min), P.T_min}:
-                C, S = math.cosh(b / P.T_c), math.sinh(b / P.T_c)
-                v1x = S * st[0] / P.T_c + C * st[1]
-                v1y = S * st[2] / P.T_c + C * st[3]
-                x1 = C * st[0] + P.T_c * S * st[1]
-                y1 = C * st[2] + P.T_c * S * st[3]
-                first = (P.W1[0] * (x1 - P.x_d[0]) ** 2 + P.W1[1] * (v1x - P.x_d[1]) ** 2
-                         + P.W1y[0] * (y1 - P.y_R[0]) ** 2 + P.W1y[1] * (v1y - P.y_R[1]) ** 2)
+                first, v1x, v1y = _first_step(st, b, P)
                 at_bound = first + _second_step_brute(v1x, v1y, P)
                 J = _bounded_optimum(st, b, P)
                 assert at_bound <= (1 + 2 * PROBE_REL) * J + 2 * PROBE_ABS, (st, b, at_bound, J)
@@ -229,30 +237,15 @@ def test_c_answers_at_the_bound_equal_policy(pol, table_3d, tmp_path):
 
 
 def test_objective_of_the_reference_agrees(table):
-    """The reference objective (tests/_reference) and the brute force above
-    describe one problem: a plan's cost splits into the first step's error
-    and the next step's cost from the end-of-step velocities."""
+    """The reference objective (tests/_reference) and the formulas above
+    describe one problem: a plan's cost is the first step's error plus the
+    next step's cost from the end-of-step velocities."""
     P = table.params
     st = np.array([0.1, 0.3, 0.05, -0.2])
     T0, T1 = 0.4, 0.9
-    C, S = math.cosh(T0 / P.T_c), math.sinh(T0 / P.T_c)
-    v1x = S * st[0] / P.T_c + C * st[1]
-    v1y = S * st[2] / P.T_c + C * st[3]
     whole = float(objective_3d(st, np.float64(T0), np.float64(T1), P)[0])
-    x1 = C * st[0] + P.T_c * S * st[1]
-    y1 = C * st[2] + P.T_c * S * st[3]
-    first = (P.W1[0] * (x1 - P.x_d[0]) ** 2 + P.W1[1] * (v1x - P.x_d[1]) ** 2
-             + P.W1y[0] * (y1 - P.y_R[0]) ** 2 + P.W1y[1] * (v1y - P.y_R[1]) ** 2)
-    Tc = P.T_c
-    C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
-    second = 0.0
-    for v, (wx, wv), (tx, tv), lo, hi in ((v1x, P.W2, P.x_d, -P.L_max, P.L_max),
-                                          (v1y, P.W2y, (-P.y_R[0], -P.y_R[1]), P.Ly_min,
-                                           P.Ly_max)):
-        a1, b1 = -C1, Tc * S1 * v - tx
-        a2, b2 = -S1 / Tc, C1 * v - tv
-        p = min(max(-(wx * a1 * b1 + wv * a2 * b2) / (wx * a1 ** 2 + wv * a2 ** 2), lo), hi)
-        second += wx * (a1 * p + b1) ** 2 + wv * (a2 * p + b2) ** 2
+    first, v1x, v1y = _first_step(st, T0, P)
+    second = float(_second_step(v1x, v1y, np.array([T1]), P)[0])
     assert whole == pytest.approx(first + second, rel=1e-12)
 
 
