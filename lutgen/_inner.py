@@ -39,6 +39,7 @@ from ._lip import (
     _stage1_coeffs,
     _stage1_cost,
     coeffs_to,
+    first_step_cost_3d,
     footholds_3d,
     lateral_cost,
     p_ls_to,
@@ -428,8 +429,7 @@ def _stage1_cost_3d(st: np.ndarray, T0: float, prm: np.ndarray) -> float:
     S0 = math.sinh(T0 / Tc)
     x1, v1 = propagate(st[0], st[1], C0, S0, Tc)
     y1, w1 = propagate(st[2], st[3], C0, S0, Tc)
-    return (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
-            + prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2)
+    return first_step_cost_3d(x1, v1, y1, w1, prm)
 
 
 @njit(cache=CACHE)

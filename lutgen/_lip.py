@@ -227,14 +227,29 @@ def _seq_stage2(v1: float, T1: float, prm: np.ndarray) -> tuple[float, float]:
 
 
 @njit(cache=CACHE, inline="always")
-def _seq_stage2_3d_cs(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray) -> float:
-    """:func:`_seq_stage2_3d` from ``C1 = cosh(T_s1 / T_c)``, ``S1 = sinh(T_s1 / T_c)``."""
+def first_step_cost_3d(x1: float, v1: float, y1: float, w1: float, prm: np.ndarray) -> float:
+    """|x_1 - x_d|^2_W1 + |y_1 - y_R|^2_W1y from the end of the current step."""
+    return (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
+            + prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2)
+
+
+@njit(cache=CACHE, inline="always")
+def second_step_cost_3d(v1x: float, v1y: float, C1: float, S1: float, px: float, py: float,
+                        prm: np.ndarray) -> float:
+    """|x_2 - x_d|^2_W2 + |y_2 - y_L|^2_W2y of the next step from the
+    end-of-step velocities, for ``C1, S1`` of ``T_s1`` and given footholds."""
     Tc = prm[TC]
-    px, py = footholds_3d(v1x, v1y, C1, S1, prm, True)
     x2, v2 = propagate(-px, v1x, C1, S1, Tc)
     y2, w2 = propagate(-py, v1y, C1, S1, Tc)
     return (prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2
             + prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2)
+
+
+@njit(cache=CACHE, inline="always")
+def _seq_stage2_3d_cs(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray) -> float:
+    """:func:`_seq_stage2_3d` from ``C1 = cosh(T_s1 / T_c)``, ``S1 = sinh(T_s1 / T_c)``."""
+    px, py = footholds_3d(v1x, v1y, C1, S1, prm, True)
+    return second_step_cost_3d(v1x, v1y, C1, S1, px, py, prm)
 
 
 @njit(cache=CACHE)

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,20 +72,14 @@ from ._lip import (
     QYV,
     QYX,
     TC,
-    VD,
-    VYR,
-    W1V,
-    W1X,
-    W1YV,
-    W1YX,
     W2V,
     W2X,
     W2YV,
     W2YX,
-    XD,
-    YR,
+    first_step_cost_3d,
     footholds_3d,
     propagate,
+    second_step_cost_3d,
 )
 from ._params import LipParams3D
 from ._search import search_T1_stage2_on
@@ -126,15 +121,19 @@ def touchdown_axes(params: LipParams3D, state_box: list[tuple[float, float]],
     reaches after a bound :math:`b \le T_{min}`, symmetric about 0 (per
     plane :math:`|\dot x_1| \le \max|x| S / T_c + \max|\dot x| C` at
     :math:`b = T_{min}`, since both grow with :math:`b`)."""
+    ex, ey = _velocity_edges(params, state_box, params.T_min)
+    return np.linspace(-ex, ex, num[0]), np.linspace(-ey, ey, num[1])
+
+
+def _velocity_edges(params: LipParams3D, box: Sequence[tuple[float, float]],
+                    T: float) -> tuple[float, float]:
+    """Per plane, the largest end-of-step speed a state of the box reaches
+    after ``T``: ``max|x| S / T_c + max|xdot| C`` (``C, S`` of ``T / T_c``)."""
     Tc = params.T_c
-    S, C = math.sinh(params.T_min / Tc), math.cosh(params.T_min / Tc)
-    out = []
-    for k, n in enumerate(num):
-        pos = max(abs(state_box[2 * k][0]), abs(state_box[2 * k][1]))
-        vel = max(abs(state_box[2 * k + 1][0]), abs(state_box[2 * k + 1][1]))
-        edge = pos * S / Tc + vel * C
-        out.append(np.linspace(-edge, edge, n))
-    return out[0], out[1]
+    S, C = math.sinh(T / Tc), math.cosh(T / Tc)
+    edges = [max(abs(box[2 * k][0]), abs(box[2 * k][1])) * S / Tc
+             + max(abs(box[2 * k + 1][0]), abs(box[2 * k + 1][1])) * C for k in range(2)]
+    return edges[0], edges[1]
 
 
 def _holistic_stage2(prm: np.ndarray) -> np.ndarray:
@@ -143,18 +142,6 @@ def _holistic_stage2(prm: np.ndarray) -> np.ndarray:
     p = prm.copy()
     p[QX], p[QV], p[QYX], p[QYV] = p[W2X], p[W2V], p[W2YX], p[W2YV]
     return p
-
-
-@njit(cache=CACHE, inline="always")
-def _second_cost(v1x: float, v1y: float, C1: float, S1: float, px: float, py: float,
-                 prm: np.ndarray) -> float:
-    """|x_2 - x_d|^2_W2 + |y_2 - y_L|^2_W2y of the next step from the
-    end-of-step velocities, for given durations and footholds."""
-    Tc = prm[TC]
-    x2, v2 = propagate(-px, v1x, C1, S1, Tc)
-    y2, w2 = propagate(-py, v1y, C1, S1, Tc)
-    return (prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2
-            + prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2)
 
 
 @njit(cache=CACHE)
@@ -173,7 +160,7 @@ def _solve_points(vx: np.ndarray, vy: np.ndarray, prm: np.ndarray, g: np.ndarray
         out[i, 0] = T1
         out[i, 1] = px
         out[i, 2] = py
-        out[i, 3] = _second_cost(v[0], v[1], C1, S1, px, py, prm)
+        out[i, 3] = second_step_cost_3d(v[0], v[1], C1, S1, px, py, prm)
 
 
 @njit(cache=CACHE)
@@ -184,7 +171,7 @@ def _plan_costs(vx: np.ndarray, vy: np.ndarray, plans: np.ndarray, prm: np.ndarr
     Tc = prm[TC]
     for i in range(vx.shape[0]):
         T1 = plans[i, 0]
-        out[i] = _second_cost(vx[i], vy[i], math.cosh(T1 / Tc), math.sinh(T1 / Tc),
+        out[i] = second_step_cost_3d(vx[i], vy[i], math.cosh(T1 / Tc), math.sinh(T1 / Tc),
                               plans[i, 1], plans[i, 2], prm)
 
 
@@ -258,8 +245,7 @@ def _elapsed_from_kernel(states: np.ndarray, T0: np.ndarray, J: np.ndarray, prm:
         for k in range(K):
             x1, v1 = propagate(x, xd, Cg[k], Sg[k], Tc)
             y1, w1 = propagate(y, yd, Cg[k], Sg[k], Tc)
-            c1[k] = (prm[W1X] * (x1 - prm[XD]) ** 2 + prm[W1V] * (v1 - prm[VD]) ** 2
-                     + prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2)
+            c1[k] = first_step_cost_3d(x1, v1, y1, w1, prm)
             v1s[k] = v1
             w1s[k] = w1
         out[i] = np.inf
@@ -308,14 +294,10 @@ def _far_table(params: LipParams3D, box: tuple[tuple[float, float], ...]
     """The second step's optimal cost V on the far grid: ``(scale, du, nv,
     V)`` (the grid of plane k is ``scale[k] * sinh(du[k] * (i - (n - 1) /
     2))``). Computed once per process and parameters (deterministic)."""
-    Tc = params.T_c
-    S, C = math.sinh(params.T_max / Tc), math.cosh(params.T_max / Tc)
     scale = np.full(2, FAR_SCALE)
     axes = []
-    for k in range(2):
-        pos = max(abs(box[2 * k][0]), abs(box[2 * k][1]))
-        vel = max(abs(box[2 * k + 1][0]), abs(box[2 * k + 1][1]))
-        U = math.asinh((pos * S / Tc + vel * C) / FAR_SCALE)
+    for edge in _velocity_edges(params, box, params.T_max):
+        U = math.asinh(edge / FAR_SCALE)
         axes.append(FAR_SCALE * np.sinh(np.linspace(-U, U, FAR_NUM)))
     du = np.array([2 * math.asinh(a[-1] / FAR_SCALE) / (FAR_NUM - 1) for a in axes])
     prm = _holistic_stage2(params.as_array())
