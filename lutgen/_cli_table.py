@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from ._store import data_names, read_table
+from ._store import grid_arrays, read_table
 from .cli import positive_int
 
 
@@ -85,9 +85,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .plotting import nominal_slice, table_maps
 
     names = list(read_table(args.table, ()).attrs["grid"])
-    # the grid's own arrays (a touchdown table is not drawn)
-    t = read_table(args.table, (*names, *data_names(names), "flag",
-                                *(("face_flag",) if "t_elapsed" in names else ())))
+    t = read_table(args.table, grid_arrays(names))  # a touchdown table is not drawn
     grid = {n: t.arrays.pop(n) for n in t.attrs["grid"]}
     three_d = "y" in grid
     params = (LipParams3D if three_d else LipParams).from_dict(t.attrs["params"])

@@ -53,7 +53,7 @@ from ._touchdown import Touchdown
 __all__ = ["FIELDS", "FIELDS_3D", "KNOWN_SCHEMAS", "SCHEMA_VERSION", "TOUCHDOWN_ARRAYS",
            "LoadedTable", "StoredTable", "load_table", "array", "create_or_resume",
            "touchdown_written", "write_touchdown",
-           "data_names", "recover_root",
+           "data_names", "grid_arrays", "recover_root",
            "done_chunks", "mark_complete", "read_attrs", "read_table", "write_tile"]
 
 #: The newest layout version: 2 adds the optional axes ``t_elapsed`` and
@@ -85,6 +85,14 @@ _DATA = {
 def data_names(axis_names: Sequence[str]) -> tuple[str, ...]:
     """The point arrays of a table with these axes: its plan fields, then ``cost``."""
     return (*plan_fields(tuple(axis_names)), "cost")
+
+
+def grid_arrays(axis_names: Sequence[str]) -> tuple[str, ...]:
+    """The arrays of a table's grid: its coordinates, point arrays, ``flag``
+    and, with a ``t_elapsed`` axis, ``face_flag`` (not the touchdown table)."""
+    names = tuple(axis_names)
+    return (*names, *data_names(names), "flag",
+            *(("face_flag",) if "t_elapsed" in names else ()))
 
 
 def read_attrs(path: str | Path) -> dict[str, Any]:
@@ -164,8 +172,7 @@ def read_table(path: str | Path, arrays: Sequence[str] | None = None, *,
     try:
         if arrays is None:
             grid = list(attrs["grid"])
-            arrays = (*grid, *data_names(grid), "flag",
-                      *(("face_flag",) if "t_elapsed" in grid else ()),
+            arrays = (*grid_arrays(grid),
                       *(("elapsed_from", *TOUCHDOWN_ARRAYS) if "touchdown" in attrs else ()))
         group = zarr.open_group(store=str(p), mode="r")
         loaded = {name: np.asarray(array(group, name)[...]) for name in arrays}
