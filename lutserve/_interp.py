@@ -347,12 +347,105 @@ def _interp2(x, v, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped
     return r0, r1, r2, 0.0, code
 
 
+@njit(cache=True, inline="always")
+def _axis4(qd, nd, off, inv, fmeta):  # type: ignore[no-untyped-def]
+    """:func:`_axis` for a 3-D grid on its four state axes (:func:`_interp4`):
+    the cell guessed by a multiplication by ``inv`` (1 / step), corrected
+    once against the stored coordinates (which decide: a query on a node,
+    in both neighbours, gets the cell of the guess), and the position in it
+    by the same multiplication: steptiming.c's ``cell4``, whose divisions
+    were the longest step of its 1 kHz answer."""
+    first = fmeta[off]
+    if not (first <= qd <= fmeta[off + nd - 1]):
+        return -1, 0.0
+    i = int((qd - first) * inv)  # >= 0: truncation is the floor
+    if i > nd - 2:
+        i = nd - 2
+    if qd < fmeta[off + i]:
+        i -= 1
+    elif qd > fmeta[off + i + 1]:
+        i += 1
+    return i, (qd - fmeta[off + i]) * inv
+
+
+@njit(cache=True, inline="always")
+def _pair4(values, flat, wl, wh):  # type: ignore[no-untyped-def]
+    """The 4 fields of the points ``flat`` and ``flat + 1`` (corners ``c``
+    and ``c + 8`` of a cell, which differ in the last axis), weighted and
+    added."""
+    return (wl * values[flat, 0] + wh * values[flat + 1, 0],
+            wl * values[flat, 1] + wh * values[flat + 1, 1],
+            wl * values[flat, 2] + wh * values[flat + 1, 2],
+            wl * values[flat, 3] + wh * values[flat + 1, 3])
+
+
+@njit(cache=True, inline="always")
+def _cells4(q0, q1, q2, q3, fmeta, imeta):  # type: ignore[no-untyped-def]
+    """The cell of a point of a 3-D grid on its four state axes: the indices
+    ``(i0, i1, i2, i3)`` (``i0 = -1`` out of domain) and the positions."""
+    i0, t0 = _axis4(q0, imeta[0], imeta[4], 1.0 / fmeta[0], fmeta)
+    i1, t1 = _axis4(q1, imeta[1], imeta[5], 1.0 / fmeta[1], fmeta)
+    i2, t2 = _axis4(q2, imeta[2], imeta[6], 1.0 / fmeta[2], fmeta)
+    i3, t3 = _axis4(q3, imeta[3], imeta[7], 1.0 / fmeta[3], fmeta)
+    if i0 < 0 or i1 < 0 or i2 < 0 or i3 < 0:
+        return -1, -1, -1, -1, t0, t1, t2, t3
+    return i0, i1, i2, i3, t0, t1, t2, t3
+
+
+@njit(cache=True, inline="always")
+def _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0, fmeta, imeta, values,  # type: ignore[no-untyped-def]
+           flags):
+    """:func:`_sums` for a 3-D grid on its four state axes (4 fields) at the
+    cell of :func:`_cells4`: the corner weights of :func:`_corners`, and the
+    16 weighted corners summed pairwise, ``(c, c + 8)`` for ``c = 0..7``,
+    then ``((0 + 1) + (2 + 3)) + ((4 + 5) + (6 + 7))``: four additions deep
+    rather than 16, the order of steptiming.c's ``interp4`` (so the same
+    bits). ``(f0, f1, f2, f3, code)``."""
+    base = i0 * imeta[8] + i1 * imeta[9] + i2 * imeta[10] + i3
+    code = _cell_code(flags[i0 * imeta[12] + i1 * imeta[13] + i2 * imeta[14] + i3])
+    u0 = 1.0 - t0
+    u1 = 1.0 - t1
+    u2 = 1.0 - t2
+    u3 = 1.0 - t3
+    w0 = u0 * u1
+    w1 = t0 * u1
+    w2 = u0 * t1
+    w3 = t0 * t1
+    # corner c + 8 is corner c's next point on the last axis (stride 1)
+    a0, a1, a2, a3 = _pair4(values, base, w0 * u2 * u3, w0 * u2 * t3)
+    b0, b1, b2, b3 = _pair4(values, base + imeta[17], w1 * u2 * u3, w1 * u2 * t3)
+    a0, a1, a2, a3 = a0 + b0, a1 + b1, a2 + b2, a3 + b3
+    b0, b1, b2, b3 = _pair4(values, base + imeta[18], w2 * u2 * u3, w2 * u2 * t3)
+    c0, c1, c2, c3 = _pair4(values, base + imeta[19], w3 * u2 * u3, w3 * u2 * t3)
+    a0, a1, a2, a3 = a0 + (b0 + c0), a1 + (b1 + c1), a2 + (b2 + c2), a3 + (b3 + c3)
+    b0, b1, b2, b3 = _pair4(values, base + imeta[20], w0 * t2 * u3, w0 * t2 * t3)
+    c0, c1, c2, c3 = _pair4(values, base + imeta[21], w1 * t2 * u3, w1 * t2 * t3)
+    b0, b1, b2, b3 = b0 + c0, b1 + c1, b2 + c2, b3 + c3
+    c0, c1, c2, c3 = _pair4(values, base + imeta[22], w2 * t2 * u3, w2 * t2 * t3)
+    d0, d1, d2, d3 = _pair4(values, base + imeta[23], w3 * t2 * u3, w3 * t2 * t3)
+    b0, b1, b2, b3 = b0 + (c0 + d0), b1 + (c1 + d1), b2 + (c2 + d2), b3 + (c3 + d3)
+    r0, code = _elapsed(a0 + b0, code, lo0, fmeta[fmeta.shape[0] - 1])
+    return r0, a1 + b1, a2 + b2, a3 + b3, code
+
+
+@njit(cache=True, inline="always")
+def _interp4(q0, q1, q2, q3, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """:func:`_interp` for a 3-D grid on its four state axes (4 fields):
+    :func:`_cells4` then :func:`_sums4`."""
+    i0, i1, i2, i3, t0, t1, t2, t3 = _cells4(q0, q1, q2, q3, fmeta, imeta)
+    if i0 < 0:
+        return np.nan, np.nan, np.nan, np.nan, OUT_OF_DOMAIN
+    return _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0, fmeta, imeta, values, flags)
+
+
 @njit(cache=True)
 def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
     """One query point (a tuple of N coordinates): ``(f0, f1, f2, f3, code)``,
     the fields ``T_s0, T_s1, p`` (``f3 = 0``) or ``T_s0, T_s1, p_x, p_y``."""
     if len(q) == 2 and values.shape[1] == 3:
         return _interp2(q[0], q[1], lo0, fmeta, imeta, values, flags)
+    if len(q) == 4 and values.shape[1] == 4:
+        return _interp4(q[0], q[1], q[2], q[3], lo0, fmeta, imeta, values, flags)
     return _interp(q, lo0, fmeta, imeta, values, flags, np.empty(1 << len(q)))
 
 
@@ -406,6 +499,38 @@ def interp_batch(  # type: ignore[no-untyped-def]
             reason[r] = code
             source[r] = code != OK
         return n_live, n_out, n_bad
+    if N == 4 and four:
+        for r in range(n):
+            s = sign[r * ss]
+            q0 = pts[r, 0]
+            q1 = pts[r, 1]
+            q2 = pts[r, 2] * s
+            q3 = pts[r, 3] * s
+            i0, i1, i2, i3, t0, t1, t2, t3 = _cells4(q0, q1, q2, q3, fmeta, imeta)
+            if i0 < 0:
+                if not (math.isfinite(q0) and math.isfinite(q1) and math.isfinite(q2)
+                        and math.isfinite(q3)):
+                    n_bad += 1
+                n_live += 1
+                n_out += 1
+                for k in range(4):
+                    out[k, r] = np.nan
+                reason[r] = OK if plain else OUT_OF_DOMAIN
+                source[r] = not plain
+                continue
+            a, b, c, d, code = _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0[r * ls], fmeta,
+                                      imeta, values, flags)
+            out[0, r] = a
+            out[1, r] = b
+            out[2, r] = c
+            out[3, r] = d * s
+            if code != OK:
+                n_live += 1
+                if plain:
+                    code = OK
+            reason[r] = code
+            source[r] = code != OK
+        return n_live, n_out, n_bad
     wk = np.empty(1 << N)
     qk = np.empty(N)
     for r in range(n):
@@ -452,13 +577,10 @@ def _at_bound(q0, q1, q2, q3, lo0, fmeta, imeta, beta, T_c,  # type: ignore[no-u
     gflags``) at the end-of-step velocities, where its cell (in the domain)
     certifies the bound (``lo0 >= beta[cell]``) and the touchdown cell is
     clear. The end of the step as :func:`shift_point` computes it."""
-    q = (q0, q1, q2, q3)
-    cbase = 0
-    for d in range(4):
-        i, _ = _axis(q[d], imeta[d], imeta[4 + d], fmeta[d], fmeta)
-        if i < 0:
-            return np.nan, np.nan, np.nan, False
-        cbase += i * imeta[12 + d]
+    i0, i1, i2, i3, _, _, _, _ = _cells4(q0, q1, q2, q3, fmeta, imeta)  # _interp4's cell
+    if i0 < 0:
+        return np.nan, np.nan, np.nan, False
+    cbase = i0 * imeta[12] + i1 * imeta[13] + i2 * imeta[14] + i3
     if not lo0 >= beta[cbase]:
         return np.nan, np.nan, np.nan, False
     C = math.cosh(lo0 / T_c)

@@ -36,9 +36,9 @@ def compile_c(sources: list[Path], out: Path, *extra: str) -> str:
 class CLib:
     """The library of an export folder, loaded through ctypes."""
 
-    def __init__(self, folder: Path, build: Path) -> None:
+    def __init__(self, folder: Path, build: Path, *extra: str) -> None:
         so = build / "libsteptiming.so"
-        self.warnings = compile_c([folder / "steptiming.c"], so, "-shared", "-fPIC")
+        self.warnings = compile_c([folder / "steptiming.c"], so, "-shared", "-fPIC", *extra)
         lib = ctypes.CDLL(str(so))
         lib.st_open.restype = ctypes.c_void_p
         lib.st_open.argtypes = [ctypes.c_char_p]

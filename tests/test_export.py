@@ -153,11 +153,32 @@ def test_c_answers_equal_policy(name, exports, clib):
     assert {0, 1, 2}.issubset(seen), seen
 
 
+@pytest.mark.parametrize("name", ["table_3d", "phase_table_3d"])
+def test_portable_c_answers_equal_policy(name, exports, tmp_path):
+    """steptiming.c sums a 3-D cell's corners in GCC's and Clang's vector
+    registers; -DST_PORTABLE (what other compilers get) does it in plain C.
+    Both give Policy's bits."""
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    lib = CLib(folder, tmp_path, "-DST_PORTABLE")
+    t = lib.open(folder / "table.bin")
+    assert t, lib.error()
+    try:
+        states, stance, groups = _queries(policy, 20_000, seed=3)
+        ref, te, vd = _policy_answers(policy, states, stance, groups)
+        c = lib.query_many(t, states, te, vd, stance)
+    finally:
+        lib.lib.st_close(t)
+    _compare(c, ref, name + " (portable)")
+    assert np.mean(ref["source"] == 0) > 0.1
+
+
 @pytest.mark.parametrize("name", TABLES)
 def test_c_answers_on_grid_nodes_equal_policy(name, exports, clib):
     """States on the grid's nodes and one ulp beside them. A node is in two
     cells, and the cell decides the flags: C must pick Python's (its cell
-    guess is a multiplication, with Python's division near a node)."""
+    guess is a multiplication, with Python's division near a node on 2-D
+    tables; on 4 axes with 4 fields both guess by the multiplication)."""
     table, folder = exports(name)
     policy = Policy.open(table)
     rng = np.random.default_rng(11)

@@ -558,6 +558,134 @@ static int elapsed_bound(const st_grid *g, int code, double lo0, double *r0)
     return code;
 }
 
+/* --- interpolation of 3-D tables (lutserve._interp._interp4) -------------- */
+
+/* One axis of a 3-D table on its four state axes: the cell (-1 outside)
+ * and the position t in it. The guess by a multiplication, then one
+ * correction against the stored coordinates, which decide (a query on a
+ * node, in both neighbours, gets the cell of the guess); t by the same
+ * multiplication: a division is the longest step of a 1 kHz answer. */
+static inline long cell4(const st_grid *g, int d, double q, double *t)
+{
+    const double *a = g->ax[d];
+    long last = (long)g->n[d] - 2, i;
+    double inv = g->inv_step[d];
+    if (!(a[0] <= q && q <= a[last + 1]))
+        return -1;
+    i = (long)((q - a[0]) * inv); /* >= 0: truncation is the floor */
+    if (i > last)
+        i = last;
+    if (q < a[i])
+        i -= 1;
+    else if (q > a[i + 1])
+        i += 1;
+    *t = (q - a[i]) * inv;
+    return i;
+}
+
+/* Two lanes of doubles: the vector registers of GCC and Clang (SSE2, NEON),
+ * else a struct of two; lane k of each operation is the scalar operation on
+ * lane k, so both give the same bits (tests build both). */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(ST_PORTABLE)
+typedef double st_v2 __attribute__((vector_size(16)));
+#define V2_SPLAT(a) ((st_v2){(a), (a)})
+#define V2_LOAD(v, p) memcpy(&(v), (p), 16)
+#define V2_MUL(a, b) ((a) * (b))
+#define V2_ADD(a, b) ((a) + (b))
+#define V2_LANE(v, k) ((v)[k])
+#else
+typedef struct { double l[2]; } st_v2;
+static st_v2 v2_splat(double a) { st_v2 v; v.l[0] = v.l[1] = a; return v; }
+static st_v2 v2_mul(st_v2 a, st_v2 b) { a.l[0] *= b.l[0]; a.l[1] *= b.l[1]; return a; }
+static st_v2 v2_add(st_v2 a, st_v2 b) { a.l[0] += b.l[0]; a.l[1] += b.l[1]; return a; }
+#define V2_SPLAT(a) v2_splat(a)
+#define V2_LOAD(v, p) memcpy((v).l, (p), 16)
+#define V2_MUL(a, b) v2_mul((a), (b))
+#define V2_ADD(a, b) v2_add((a), (b))
+#define V2_LANE(v, k) ((v).l[k])
+#endif
+
+/* interp for a 3-D table on its four state axes (4 fields): the corner
+ * weights of interp, and the 16 weighted corners summed pairwise, (c, c + 8)
+ * for c = 0..7 then ((0 + 1) + (2 + 3)) + ((4 + 5) + (6 + 7)), as
+ * lutserve._interp._sums4 does: four additions deep instead of 16 (the sum
+ * in index order was a third of the answer's time). */
+static int interp4(const st_grid *g, const double *q, double lo0, double *r)
+{
+    double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0, u0, u1, u2, w2[4], w3[8];
+    long i0 = cell4(g, 0, q[0], &t0), i1 = cell4(g, 1, q[1], &t1);
+    long i2 = cell4(g, 2, q[2], &t2), i3 = cell4(g, 3, q[3], &t3);
+    const double *v0;
+    const size_t *o = g->corner;
+    st_v2 U3, T3, xa, ya, xb, yb, xc, yc, xd, yd;
+    int code;
+    if ((i0 | i1 | i2 | i3) < 0) {
+        r[0] = r[1] = r[2] = r[3] = NAN;
+        return OUT_OF_DOMAIN;
+    }
+    v0 = g->values + ((size_t)i0 * g->ps[0] + (size_t)i1 * g->ps[1] + (size_t)i2 * g->ps[2]
+                      + (size_t)i3) * 4u;
+    code = cell_code(g->flags[(size_t)i0 * g->cs[0] + (size_t)i1 * g->cs[1]
+                              + (size_t)i2 * g->cs[2] + (size_t)i3]);
+    u0 = 1.0 - t0;
+    u1 = 1.0 - t1;
+    u2 = 1.0 - t2;
+    U3 = V2_SPLAT(1.0 - t3);
+    T3 = V2_SPLAT(t3);
+    w2[0] = u0 * u1;
+    w2[1] = t0 * u1;
+    w2[2] = u0 * t1;
+    w2[3] = t0 * t1;
+    w3[0] = w2[0] * u2;
+    w3[1] = w2[1] * u2;
+    w3[2] = w2[2] * u2;
+    w3[3] = w2[3] * u2;
+    w3[4] = w2[0] * t2;
+    w3[5] = w2[1] * t2;
+    w3[6] = w2[2] * t2;
+    w3[7] = w2[3] * t2;
+    /* corners c and c + 8 differ in the last axis, adjacent points: their
+     * fields 0, 1 weighted and added into X, fields 2, 3 into Y. Written out
+     * as a macro: a function or a loop over arrays here costs a tenth of
+     * the answer in GCC -O2 (values kept in memory). */
+#define ST_PAIR(c, X, Y)                                                                 \
+    do {                                                                                 \
+        const double *p_ = v0 + o[c] * 4u;                                               \
+        st_v2 w_ = V2_SPLAT(w3[c]), wl_ = V2_MUL(w_, U3), wh_ = V2_MUL(w_, T3), x0_, y0_, \
+              x1_, y1_;                                                                  \
+        V2_LOAD(x0_, p_);                                                                \
+        V2_LOAD(y0_, p_ + 2);                                                            \
+        V2_LOAD(x1_, p_ + 4);                                                            \
+        V2_LOAD(y1_, p_ + 6);                                                            \
+        X = V2_ADD(V2_MUL(wl_, x0_), V2_MUL(wh_, x1_));                                  \
+        Y = V2_ADD(V2_MUL(wl_, y0_), V2_MUL(wh_, y1_));                                  \
+    } while (0)
+    ST_PAIR(0, xa, ya);
+    ST_PAIR(1, xb, yb);
+    xa = V2_ADD(xa, xb);
+    ya = V2_ADD(ya, yb);
+    ST_PAIR(2, xc, yc);
+    ST_PAIR(3, xd, yd);
+    xa = V2_ADD(xa, V2_ADD(xc, xd));
+    ya = V2_ADD(ya, V2_ADD(yc, yd));
+    ST_PAIR(4, xb, yb);
+    ST_PAIR(5, xc, yc);
+    xb = V2_ADD(xb, xc);
+    yb = V2_ADD(yb, yc);
+    ST_PAIR(6, xc, yc);
+    ST_PAIR(7, xd, yd);
+    xb = V2_ADD(xb, V2_ADD(xc, xd));
+    yb = V2_ADD(yb, V2_ADD(yc, yd));
+#undef ST_PAIR
+    xa = V2_ADD(xa, xb);
+    ya = V2_ADD(ya, yb);
+    r[0] = V2_LANE(xa, 0);
+    r[1] = V2_LANE(xa, 1);
+    r[2] = V2_LANE(ya, 0);
+    r[3] = V2_LANE(ya, 1);
+    return elapsed_bound(g, code, lo0, &r[0]);
+}
+
 /* The nf fields at q into r[0..3] (r[3] = 0 for 3 fields); the reason code.
  * Corner weights by doubling, corners summed in index order: the products
  * and sums of lutserve._interp._interp, in its order. */
@@ -568,6 +696,8 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
     size_t base = 0, cbase = 0;
     int d, c, k, code, N = g->ndim;
     double tt[MAX_AXES];
+    if (N == 4 && nf == 4)
+        return interp4(g, q, lo0, r); /* 3-D on the state axes, or a t_elapsed face */
     for (d = 0; d < N; d++) {
         long i = axis_cell(g, d, q[d], &tt[d]);
         if (i < 0) {
@@ -579,7 +709,7 @@ static int interp(const st_grid *g, int nf, const double *q, double lo0, double 
         cbase += (size_t)i * g->cs[d];
     }
     if (N == 4) {
-        /* 3-D tables (and 2-D ones with phase and speed axes): the doubling
+        /* 2-D tables with phase and speed axes (3 fields): the doubling
          * below written out, the same products in the same order (its first
          * 1.0 * u0 is u0), in registers rather than a loop over memory */
         double w2[4], w3[8], u0 = 1.0 - tt[0], u1 = 1.0 - tt[1], u2 = 1.0 - tt[2], u3 = 1.0 - tt[3];
@@ -1053,7 +1183,7 @@ static int at_bound(const st_table *t, const double *q, double lo0, double *r)
     double frac, v[2], r2[4], C, S, Tc = t->prm[TC];
     int d;
     for (d = 0; d < 4; d++) {
-        long i = axis_cell(g, d, q[d], &frac);
+        long i = cell4(g, d, q[d], &frac); /* the cell interp4 took */
         if (i < 0)
             return ELAPSED_BOUND;
         cbase += (size_t)i * g->cs[d];
@@ -1073,11 +1203,42 @@ static int at_bound(const st_table *t, const double *q, double lo0, double *r)
     return OK;
 }
 
+#if defined(__GNUC__) || defined(__clang__)
+#define ST_NOINLINE __attribute__((noinline))
+#else
+#define ST_NOINLINE
+#endif
+
+/* The plan of a query that st_query checked (the policy's rules in full) */
+static ST_NOINLINE int plan(const st_table *t, const double *state, double t_elapsed,
+                            double v_d, int stance, st_plan *out);
+
 int st_query(const st_table *t, const double *state, double t_elapsed, double v_d, int stance,
              st_plan *out)
 {
-    double q[MAX_AXES], r[4], sign = 1.0, lo0, vq;
-    int dims, d, code, own_v;
+    int dims, d;
+    /* A valid query (every check below passes) of a 3-D table on its state
+     * axes, without t_elapsed, at the table's own speed: plan comes to
+     * interp4 at the (mirrored) state. Before the checks and without plan's
+     * frame: both cost a sixth of the answer. */
+    if (t && state && out && t->naxes == 4 && t->state_dims == 4 && t_elapsed < 0.0
+        && isnan(v_d) && (stance == 0 || stance == 1) && isfinite(state[0])
+        && isfinite(state[1]) && isfinite(state[2]) && isfinite(state[3])) {
+        double q[4], r[4], sign = stance == 1 ? -1.0 : 1.0;
+        q[0] = state[0];
+        q[1] = state[1];
+        q[2] = sign * state[2];
+        q[3] = sign * state[3];
+        if (interp4(&t->grid, q, -1.0, r) == OK) {
+            out->T_s0 = r[0];
+            out->T_s1 = r[1];
+            out->p_x = r[2];
+            out->p_y = sign * r[3];
+            out->source = ST_SOURCE_TABLE;
+            out->reason = ST_REASON_NONE;
+            return 0;
+        }
+    }
     if (!t || !state || !out) {
         fail("st_query: %s is NULL", !t ? "the table" : (!state ? "state" : "out"));
         return 1;
@@ -1104,8 +1265,14 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
         fail("st_query: a 2-D table takes stance 0 only");
         return 1;
     }
-    if (stance == 1)
-        sign = -1.0;
+    return plan(t, state, t_elapsed, v_d, stance, out);
+}
+
+static int plan(const st_table *t, const double *state, double t_elapsed, double v_d,
+                int stance, st_plan *out)
+{
+    double q[MAX_AXES], r[4], sign = stance == 1 ? -1.0 : 1.0, lo0, vq;
+    int dims = t->state_dims, d, code, own_v;
     lo0 = t_elapsed < 0.0 ? -1.0 : fmax(t->prm[TMIN] - t_elapsed, 0.0);
     own_v = isnan(v_d);
     vq = own_v ? t->prm[VD] : v_d;
