@@ -10,7 +10,9 @@ C loop on
 
 - the table path: ``--n`` states the policy answers from the table, in
   random order (every query a cache miss on a large table) and 100 of them
-  cycled (hot: a control loop stays in a few cells from tick to tick);
+  cycled (hot: a control loop stays in a few cells from tick to tick), the
+  hot loop again with the library built ``-DST_PORTABLE`` (plain C for the
+  3-D cell sums, what compilers other than GCC and Clang get);
 - the live path: ``--n / 10`` states it solves live (sequential), beside
   the numba sequential kernel on the same states called from a compiled
   loop (no Python per state);
@@ -98,11 +100,12 @@ def _walk_queries(pol: Policy) -> np.ndarray:
 
 
 class CBench:
-    def __init__(self, folder: Path, build: Path) -> None:
-        self.exe = build / "bench_export"
+    def __init__(self, folder: Path, build: Path, *extra: str) -> None:
+        self.exe = build / ("bench_export" + "".join(extra).replace("-", "_"))
         cc = shutil.which("cc") or "cc"
-        subprocess.run([cc, *CFLAGS, f"-I{folder}", str(ROOT / "benchmarks/c/bench_export.c"),
-                        str(folder / "steptiming.c"), "-o", str(self.exe), "-lm"], check=True)
+        subprocess.run([cc, *CFLAGS, *extra, f"-I{folder}",
+                        str(ROOT / "benchmarks/c/bench_export.c"), str(folder / "steptiming.c"),
+                        "-o", str(self.exe), "-lm"], check=True)
         self.table = folder / "table.bin"
         self.build = build
 
@@ -142,7 +145,10 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         c_tab, plans = cb.run(_rows(table_states), repeats=20)
         assert np.all(plans[:, 4] == 0), "a table-path state went live in C"
         # a control loop queries nearby states tick after tick: its cells stay in cache
-        c_hot, _ = cb.run(_rows(np.tile(table_states[:100], (1000, 1))), repeats=20)
+        hot_rows = _rows(np.tile(table_states[:100], (1000, 1)))
+        c_hot, _ = cb.run(hot_rows, repeats=20)
+        # what a compiler without GCC's vector extension gets (3-D cells)
+        c_plain, _ = CBench(Path(tmp) / "export", Path(tmp), "-DST_PORTABLE").run(hot_rows, 20)
         axes = pol.table.axes
         fixed = [pol.params.T_min if a == "t_elapsed" else pol.params.v_d
                  for a in pol.table.axis_names[dims:]]
@@ -167,6 +173,8 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         print(f"st_open (read, checksum, validate): {c_tab['open_ms']:.0f} ms")
         print(f"table path ({len(table_states)} random states; hot: 100 of them cycled):")
         print(f"  C st_query, hot   {c_hot['mean_ns']:8.1f} ns/query  (goal <= 50 ns)")
+        print(f"  the same, plain C {c_plain['mean_ns']:8.1f} ns/query  (-DST_PORTABLE: no "
+              "vector extension)")
         print(f"  C st_query, random{c_tab['mean_ns']:8.1f} ns/query  (cache misses over "
               f"{cb.table.stat().st_size / 1e6:.0f} MB)")
         print(f"  Policy.query      {py_ns:8.1f} ns/query  -> C is {py_ns / c_hot['mean_ns']:.0f}x"
