@@ -14,16 +14,17 @@ import math
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
+import numba
 import numpy as np
 from numba import njit
 
 from lutgen import Flag, InputError
 
 __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
-           "bound_point", "bound_rows", "for_slices", "interp_batch", "interp_point", "per_row",
-           "shift_point", "shift_rows"]
+           "bound_point", "bound_rows", "compiled_for", "for_slices", "interp_batch",
+           "interp_point", "per_row", "shift_point", "shift_rows"]
 
 #: Reason codes (``PolicyPlans.reason_code``), in the documented order of precedence.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
@@ -37,6 +38,8 @@ _BIT_FOOTHOLD_BOUND = int(Flag.FOOTHOLD_BOUND)
 # Largest deviation of a coordinate from its uniform position, in steps, for
 # which the kernel's guess of the cell (then one correction) is exact.
 _UNIFORM_TOL = 1e-6
+# an index the kernels know is >= 0: unsigned, numba adds no negative-index fix
+_U = np.uint64
 
 
 class Grid:
@@ -87,14 +90,16 @@ class Grid:
         step = [(a[-1] - a[0]) / (a.size - 1) for a in axes]
         # Packed so that a compiled call takes few arguments (numba's
         # per-argument dispatch dominates a single query):
-        # fmeta = steps, then every axis's coordinates, then elapsed_tol;
+        # fmeta = steps, their reciprocals, then every axis's coordinates,
+        # then elapsed_tol;
         # imeta = sizes, coordinate offsets, point strides, cell strides, then
         # the 2^N corner offsets of a cell from its first point.
         if not (isinstance(elapsed_tol, (int, float)) and 0.0 <= elapsed_tol < 1e-3):
             raise InputError(f"elapsed_tol must be in [0, 1e-3) s, got {elapsed_tol!r}")
-        self.fmeta = np.ascontiguousarray(np.concatenate([step, *self.axes,
+        inv = [1.0 / h for h in step]
+        self.fmeta = np.ascontiguousarray(np.concatenate([step, inv, *self.axes,
                                                           [float(elapsed_tol)]]))
-        offsets = self.ndim + np.concatenate([[0], np.cumsum(shape)[:-1]])
+        offsets = 2 * self.ndim + np.concatenate([[0], np.cumsum(shape)[:-1]])
         strides = _c_strides(shape)
         # corner c of a cell (bit d: the far side on axis d) from its first point
         corners = np.array([sum(int(strides[d]) for d in range(self.ndim) if c >> d & 1)
@@ -109,12 +114,19 @@ class Grid:
         self.flags = np.ascontiguousarray(cell_flags.reshape(-1), dtype=np.uint8)
         for arr in (self.fmeta, self.imeta, self.values, self.flags):
             arr.flags.writeable = False  # shared between threads, never written
+        self._one: Callable[..., Any] | None = None  # interp_point for this grid's types
 
     def query_one(self, q: tuple[float, ...], lo0: float) -> tuple[float, float, float,
                                                                   float, int]:
-        """One point: the 3 or 4 fields (a fourth 0 for 3), then the reason
-        code; see :meth:`query`."""
-        return interp_point(q, lo0, self.fmeta, self.imeta, self.values, self.flags)
+        """One point ``q``, a tuple of ``ndim`` floats: the 3 or 4 fields (a
+        fourth 0 for 3), then the reason code; see :meth:`query`."""
+        fn = self._one
+        if fn is None:
+            # for a tuple of floats and a float: a call converts numbers to
+            # those (never the reverse, which would truncate)
+            fn = self._one = compiled_for(interp_point, (0.0,) * self.ndim, -1.0, self.fmeta,
+                                          self.imeta, self.values, self.flags)
+        return fn(q, lo0, self.fmeta, self.imeta, self.values, self.flags)
 
     def query(self, pts: np.ndarray, lo0: np.ndarray, sign: np.ndarray | None = None,
               pool: ThreadPoolExecutor | None = None, threads: int = 1,
@@ -167,6 +179,22 @@ class Answers(NamedTuple):
     non_finite: int
 
 
+def compiled_for(kernel: Any, *args: Any) -> Callable[..., Any]:
+    """The compiled function of the numba ``kernel`` for the types of
+    ``args`` (compiled or loaded by calling it with them), called without
+    numba's dispatch: a call then skips typing every argument, half of a
+    scalar query's microsecond. A call converts its arguments to those
+    types (a float from any number; a tuple of another length, or an array
+    of another dtype or layout, is refused), so callers pass the same
+    arrays and numbers only. The kernel itself where numba
+    keeps its compiled functions otherwise."""
+    kernel(*args)
+    try:
+        return kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+    except (AttributeError, KeyError):
+        return kernel
+
+
 def per_row(a: np.ndarray, rows: slice | np.ndarray) -> np.ndarray:
     """The entries of ``a`` for ``rows`` (a slice, indices or a mask) when
     ``a`` has one entry per row; ``a`` itself when it has one for every row
@@ -204,24 +232,41 @@ def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _axis(qd, nd, off, step, fmeta):  # type: ignore[no-untyped-def]
+def _axis_at(qd, first, last, n2, off, step, inv, fmeta):  # type: ignore[no-untyped-def]
     """The cell index along one axis and the position in it (``-1`` out of
-    domain). The uniform guess can be one off by rounding; the stored
-    coordinates decide."""
-    first = fmeta[off]
-    if not (first <= qd <= fmeta[off + nd - 1]):
+    domain): the axis's coordinates from ``fmeta[off]``, its first and last
+    ``first, last``, its last cell ``n2`` (points - 2), ``step`` and ``inv =
+    1 / step`` (arguments, so that a batch loop loads them once). The
+    uniform guess can be one off by rounding; the stored coordinates
+    decide."""
+    if not (first <= qd <= last):
         return -1, 0.0
-    # >= 0 (qd >= first, and subtraction and division round monotonically):
-    # truncation is the floor, and cheaper
-    i = int((qd - first) / step)
-    if i > nd - 2:
-        i = nd - 2
-    if qd < fmeta[off + i] and i > 0:
+    # >= 0 (qd >= first, and subtraction, multiplication and division round
+    # monotonically): truncation is the floor, and cheaper. The guess by a
+    # multiplication by 1 / step (a division costs more than the rest of the
+    # search); within 1e-3 of a node by the division (the guess of this
+    # kernel's first version), so that a query on a node, which both
+    # neighbours contain, keeps the cell it had: elsewhere a guess one off
+    # ends in the same cell (steptiming.c's axis_cell, the same rule).
+    g = (qd - first) * inv
+    i = int(g)
+    if g - i < 1e-3 or g - i > 1.0 - 1e-3:
+        i = int((qd - first) / step)
+    if i > n2:
+        i = n2
+    # unsigned indices (they are >= 0): numba skips its negative-index fix
+    if qd < fmeta[_U(off + i)] and i > 0:
         i -= 1
-    elif qd > fmeta[off + i + 1] and i < nd - 2:
+    elif qd > fmeta[_U(off + i + 1)] and i < n2:
         i += 1
-    a = fmeta[off + i]
-    return i, (qd - a) / (fmeta[off + i + 1] - a)
+    a = fmeta[_U(off + i)]
+    return i, (qd - a) / (fmeta[_U(off + i + 1)] - a)
+
+
+@njit(cache=True, inline="always")
+def _axis(qd, nd, off, step, inv, fmeta):  # type: ignore[no-untyped-def]
+    """:func:`_axis_at` of the axis with ``nd`` points from ``fmeta[off]``."""
+    return _axis_at(qd, fmeta[off], fmeta[off + nd - 1], nd - 2, off, step, inv, fmeta)
 
 
 @njit(cache=True, inline="always")
@@ -255,7 +300,7 @@ def _corners(q, fmeta, imeta, wk):  # type: ignore[no-untyped-def]
     cbase = 0
     wk[0] = 1.0
     for d in range(N):
-        i, t = _axis(q[d], imeta[d], imeta[N + d], fmeta[d], fmeta)
+        i, t = _axis(q[d], imeta[d], imeta[N + d], fmeta[d], fmeta[N + d], fmeta)
         if i < 0:
             return -1, -1
         base += i * imeta[2 * N + d]
@@ -308,20 +353,21 @@ def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped
 
 
 @njit(cache=True, inline="always")
-def _sums2(i, j, t0, t1, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+def _sums2_at(i, j, t0, t1, lo0, s0, s1, c0, c1, tol, values,  # type: ignore[no-untyped-def]
+              flags):
     """:func:`_sums` for 2 axes and 3 fields, unrolled: the same products in
     the same order, so the same bits (the sums start at 0.0 as there, and a
     zero weight adds ``+-0`` to a sum that is never ``-0``: the values are
     finite), in a third of the time (the 1 kHz path and the 2-D batches).
     Written out rather than as a loop over a tuple of corners, which numba
-    compiles three times slower. ``(f0, f1, f2, code)``."""
-    s0 = imeta[4]
-    s1 = imeta[5]
-    a = i * s0 + j * s1
-    b = a + s0
-    c = a + s1
-    d = b + s1
-    code = _cell_code(flags[i * imeta[6] + j * imeta[7]])
+    compiles three times slower. The point strides ``s0, s1``, the cell
+    strides ``c0, c1`` and ``elapsed_tol`` as arguments (a batch loop loads
+    them once). ``(f0, f1, f2, code)``."""
+    a = _U(i * s0 + j * s1)
+    b = a + _U(s0)
+    c = a + _U(s1)
+    d = b + _U(s1)
+    code = _cell_code(flags[_U(i * c0 + j * c1)])
     u0 = 1.0 - t0
     u1 = 1.0 - t1
     # corners in the order of _sums: (0, 0), (1, 0), (0, 1), (1, 1)
@@ -332,15 +378,22 @@ def _sums2(i, j, t0, t1, lo0, fmeta, imeta, values, flags):  # type: ignore[no-u
     r0 = 0.0 + w00 * values[a, 0] + w10 * values[b, 0] + w01 * values[c, 0] + w11 * values[d, 0]
     r1 = 0.0 + w00 * values[a, 1] + w10 * values[b, 1] + w01 * values[c, 1] + w11 * values[d, 1]
     r2 = 0.0 + w00 * values[a, 2] + w10 * values[b, 2] + w01 * values[c, 2] + w11 * values[d, 2]
-    r0, code = _elapsed(r0, code, lo0, fmeta[fmeta.shape[0] - 1])
+    r0, code = _elapsed(r0, code, lo0, tol)
     return r0, r1, r2, code
+
+
+@njit(cache=True, inline="always")
+def _sums2(i, j, t0, t1, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """:func:`_sums2_at` with the strides from ``imeta``."""
+    return _sums2_at(i, j, t0, t1, lo0, imeta[4], imeta[5], imeta[6], imeta[7],
+                     fmeta[fmeta.shape[0] - 1], values, flags)
 
 
 @njit(cache=True, inline="always")
 def _interp2(x, v, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
     """:func:`_interp` for 2 axes and 3 fields (:func:`_sums2`)."""
-    i, t0 = _axis(x, imeta[0], imeta[2], fmeta[0], fmeta)
-    j, t1 = _axis(v, imeta[1], imeta[3], fmeta[1], fmeta)
+    i, t0 = _axis(x, imeta[0], imeta[2], fmeta[0], fmeta[2], fmeta)
+    j, t1 = _axis(v, imeta[1], imeta[3], fmeta[1], fmeta[3], fmeta)
     if i < 0 or j < 0:
         return np.nan, np.nan, np.nan, 0.0, OUT_OF_DOMAIN
     r0, r1, r2, code = _sums2(i, j, t0, t1, lo0, fmeta, imeta, values, flags)
@@ -361,11 +414,11 @@ def _axis4(qd, nd, off, inv, fmeta):  # type: ignore[no-untyped-def]
     i = int((qd - first) * inv)  # >= 0: truncation is the floor
     if i > nd - 2:
         i = nd - 2
-    if qd < fmeta[off + i]:
+    if qd < fmeta[_U(off + i)]:
         i -= 1
-    elif qd > fmeta[off + i + 1]:
+    elif qd > fmeta[_U(off + i + 1)]:
         i += 1
-    return i, (qd - fmeta[off + i]) * inv
+    return i, (qd - fmeta[_U(off + i)]) * inv
 
 
 @njit(cache=True, inline="always")
@@ -373,20 +426,22 @@ def _pair4(values, flat, wl, wh):  # type: ignore[no-untyped-def]
     """The 4 fields of the points ``flat`` and ``flat + 1`` (corners ``c``
     and ``c + 8`` of a cell, which differ in the last axis), weighted and
     added."""
-    return (wl * values[flat, 0] + wh * values[flat + 1, 0],
-            wl * values[flat, 1] + wh * values[flat + 1, 1],
-            wl * values[flat, 2] + wh * values[flat + 1, 2],
-            wl * values[flat, 3] + wh * values[flat + 1, 3])
+    f = _U(flat)
+    g = f + _U(1)
+    return (wl * values[f, 0] + wh * values[g, 0],
+            wl * values[f, 1] + wh * values[g, 1],
+            wl * values[f, 2] + wh * values[g, 2],
+            wl * values[f, 3] + wh * values[g, 3])
 
 
 @njit(cache=True, inline="always")
 def _cells4(q0, q1, q2, q3, fmeta, imeta):  # type: ignore[no-untyped-def]
     """The cell of a point of a 3-D grid on its four state axes: the indices
     ``(i0, i1, i2, i3)`` (``i0 = -1`` out of domain) and the positions."""
-    i0, t0 = _axis4(q0, imeta[0], imeta[4], 1.0 / fmeta[0], fmeta)
-    i1, t1 = _axis4(q1, imeta[1], imeta[5], 1.0 / fmeta[1], fmeta)
-    i2, t2 = _axis4(q2, imeta[2], imeta[6], 1.0 / fmeta[2], fmeta)
-    i3, t3 = _axis4(q3, imeta[3], imeta[7], 1.0 / fmeta[3], fmeta)
+    i0, t0 = _axis4(q0, imeta[0], imeta[4], fmeta[4], fmeta)
+    i1, t1 = _axis4(q1, imeta[1], imeta[5], fmeta[5], fmeta)
+    i2, t2 = _axis4(q2, imeta[2], imeta[6], fmeta[6], fmeta)
+    i3, t3 = _axis4(q3, imeta[3], imeta[7], fmeta[7], fmeta)
     if i0 < 0 or i1 < 0 or i2 < 0 or i3 < 0:
         return -1, -1, -1, -1, t0, t1, t2, t3
     return i0, i1, i2, i3, t0, t1, t2, t3
@@ -402,7 +457,7 @@ def _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0, fmeta, imeta, values,  # type: i
     rather than 16, the order of steptiming.c's ``interp4`` (so the same
     bits). ``(f0, f1, f2, f3, code)``."""
     base = i0 * imeta[8] + i1 * imeta[9] + i2 * imeta[10] + i3
-    code = _cell_code(flags[i0 * imeta[12] + i1 * imeta[13] + i2 * imeta[14] + i3])
+    code = _cell_code(flags[_U(i0 * imeta[12] + i1 * imeta[13] + i2 * imeta[14] + i3)])
     u0 = 1.0 - t0
     u1 = 1.0 - t1
     u2 = 1.0 - t2
@@ -449,8 +504,10 @@ def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untype
     return _interp(q, lo0, fmeta, imeta, values, flags, np.empty(1 << len(q)))
 
 
-# nogil: the policy splits a large batch over threads
-@njit(cache=True, nogil=True)
+# nogil: the policy splits a large batch over threads; error_model numpy: no
+# test for a zero divisor (steps and cell widths are > 0), which numba's
+# default raises on, in the loop
+@njit(cache=True, nogil=True, error_model="numpy")
 def interp_batch(  # type: ignore[no-untyped-def]
         pts, lo0, sign, fmeta, imeta, values, flags, out, reason, source, plain):
     """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (field-major, ``(F,
@@ -470,13 +527,32 @@ def interp_batch(  # type: ignore[no-untyped-def]
     n_out = 0
     n_bad = 0
     if N == 2 and not four:
+        # the grid's constants loaded once: the loop stores to out, which
+        # LLVM cannot tell apart from fmeta and imeta, and would reload them
+        off0 = imeta[2]
+        off1 = imeta[3]
+        first0 = fmeta[off0]
+        last0 = fmeta[off0 + imeta[0] - 1]
+        first1 = fmeta[off1]
+        last1 = fmeta[off1 + imeta[1] - 1]
+        n20 = imeta[0] - 2
+        n21 = imeta[1] - 2
+        step0 = fmeta[0]
+        step1 = fmeta[1]
+        inv0 = fmeta[2]
+        inv1 = fmeta[3]
+        s0 = imeta[4]
+        s1 = imeta[5]
+        c0 = imeta[6]
+        c1 = imeta[7]
+        tol = fmeta[fmeta.shape[0] - 1]
         # the domain test in the loop itself: an out-of-domain return from
         # an inlined call makes numba's loop three times slower
         for r in range(n):
             x = pts[r, 0]
             v = pts[r, 1]
-            i, t0 = _axis(x, imeta[0], imeta[2], fmeta[0], fmeta)
-            j, t1 = _axis(v, imeta[1], imeta[3], fmeta[1], fmeta)
+            i, t0 = _axis_at(x, first0, last0, n20, off0, step0, inv0, fmeta)
+            j, t1 = _axis_at(v, first1, last1, n21, off1, step1, inv1, fmeta)
             if i < 0 or j < 0:
                 if not (math.isfinite(x) and math.isfinite(v)):
                     n_bad += 1
@@ -488,7 +564,8 @@ def interp_batch(  # type: ignore[no-untyped-def]
                 reason[r] = OK if plain else OUT_OF_DOMAIN
                 source[r] = not plain
                 continue
-            a, b, c, code = _sums2(i, j, t0, t1, lo0[r * ls], fmeta, imeta, values, flags)
+            a, b, c, code = _sums2_at(i, j, t0, t1, lo0[r * ls], s0, s1, c0, c1, tol, values,
+                                      flags)
             out[0, r] = a
             out[1, r] = b
             out[2, r] = c

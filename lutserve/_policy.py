@@ -93,6 +93,9 @@ LiveMode = Literal["sequential", "holistic"] | None
 _LIVE_MODES = ("sequential", "holistic", None)
 
 
+_new_tuple = tuple.__new__
+
+
 class PolicyPlan(NamedTuple):
     """The policy's answer for one state (immutable; a named tuple, which is
     several times cheaper to build than a frozen dataclass in a 1 kHz loop).
@@ -478,9 +481,11 @@ class Policy:
                 raise InputError(f"state {state} is outside the table's domain "
                                  f"{self.domain}; open the policy with a live solver to "
                                  "answer it")
+            # tuple.__new__: the named tuple's own __new__ is a Python
+            # function, a fifth of a table answer
             if self.is_3d:
-                return PolicyPlan3D(f0, f1, f2, sign * f3, "table", "")
-            return PolicyPlan(f0, f1, f2, "table", "")
+                return _new_tuple(PolicyPlan3D, (f0, f1, f2, sign * f3, "table", ""))
+            return _new_tuple(PolicyPlan, (f0, f1, f2, "table", ""))
         assert self._solve is not None
         if self.is_3d:
             s3 = self._solve(xf, vf, yf, wf, self.params, t_elapsed, stance, v_d=vq)

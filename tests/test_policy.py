@@ -342,6 +342,31 @@ def test_the_unrolled_2d_kernel_is_the_general_one_to_the_bit(paper_small_table)
         assert out[k].tobytes() == np.array(ref[:3]).tobytes() and reason[k] == ref[4]
 
 
+@pytest.mark.parametrize("table", ["paper_small_table", "table_3d"])
+def test_query_one_without_numbas_dispatch_is_the_kernel(table, request):
+    """Grid.query_one calls interp_point's compiled function directly
+    (compiled_for): the same answers as through numba's dispatcher, numbers
+    converted to floats, a point of another length refused."""
+    from lutserve._interp import interp_point
+
+    g = Policy.open(request.getfixturevalue(table))._grid
+    rng = np.random.default_rng(5)
+    lo = np.array([a[0] for a in g.axes])
+    span = np.array([a[-1] for a in g.axes]) - lo
+    pts = lo - 0.1 * span + rng.random((2000, g.ndim)) * 1.2 * span
+    for k in range(len(pts)):
+        q = tuple(float(c) for c in pts[k])
+        lo0 = -1.0 if k % 2 else 0.3
+        got = g.query_one(q, lo0)
+        ref = interp_point(q, lo0, g.fmeta, g.imeta, g.values, g.flags)
+        assert np.array(got).tobytes() == np.array(ref).tobytes()  # NaN out of the domain
+    assert g._one is not interp_point  # the compiled function, not the dispatcher
+    ints = (0,) * g.ndim
+    assert g.query_one(ints, -1) == g.query_one((0.0,) * g.ndim, -1.0)
+    with pytest.raises(ValueError, match="size mismatch"):
+        g.query_one((0.0,) * (g.ndim + 1), -1.0)
+
+
 @pytest.mark.parametrize("table", ["paper_small_table", "phase_table", "table_3d",
                                    "phase_table_3d"])
 def test_batch_names_non_finite_and_out_of_domain_rows_on_every_kernel_path(table, request):
