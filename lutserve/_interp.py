@@ -186,8 +186,8 @@ def compiled_for(kernel: Any, *args: Any) -> Callable[..., Any]:
     scalar query's microsecond. A call converts its arguments to those
     types (a float from any number; a tuple of another length, or an array
     of another dtype or layout, is refused), so callers pass the same
-    arrays and numbers only. The kernel itself where numba
-    keeps its compiled functions otherwise."""
+    arrays and numbers only. The kernel itself where numba keeps its
+    compiled functions otherwise."""
     kernel(*args)
     try:
         return kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
