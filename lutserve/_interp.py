@@ -406,8 +406,8 @@ def _axis4(qd, nd, off, inv, fmeta):  # type: ignore[no-untyped-def]
     the cell guessed by a multiplication by ``inv`` (1 / step), corrected
     once against the stored coordinates (which decide: a query on a node,
     in both neighbours, gets the cell of the guess), and the position in it
-    by the same multiplication: steptiming.c's ``cell4``, whose divisions
-    were the longest step of its 1 kHz answer."""
+    by the same multiplication: steptiming.c's ``cell4``, where the
+    divisions were a tenth of its 1 kHz answer."""
     first = fmeta[off]
     if not (first <= qd <= fmeta[off + nd - 1]):
         return -1, 0.0
@@ -504,6 +504,28 @@ def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untype
     return _interp(q, lo0, fmeta, imeta, values, flags, np.empty(1 << len(q)))
 
 
+@njit(cache=True, inline="always")
+def _row_outside(out, reason, source, r, plain):  # type: ignore[no-untyped-def]
+    """Row ``r`` of :func:`interp_batch` out of the domain: NaN fields, its
+    codes (0 when ``plain``)."""
+    for k in range(out.shape[0]):
+        out[k, r] = np.nan
+    reason[r] = OK if plain else OUT_OF_DOMAIN
+    source[r] = not plain
+
+
+@njit(cache=True, inline="always")
+def _row_codes(reason, source, r, code, plain):  # type: ignore[no-untyped-def]
+    """Row ``r``'s codes from its reason ``code`` (0 when ``plain``); 1 if it
+    goes live, else 0 (counted when ``plain`` too)."""
+    live = code != OK
+    if plain:
+        code = OK
+    reason[r] = code
+    source[r] = code != OK
+    return 1 if live else 0
+
+
 # nogil: the policy splits a large batch over threads; error_model numpy: no
 # test for a zero divisor (steps and cell widths are > 0), which numba's
 # default raises on, in the loop
@@ -558,23 +580,14 @@ def interp_batch(  # type: ignore[no-untyped-def]
                     n_bad += 1
                 n_live += 1
                 n_out += 1
-                out[0, r] = np.nan
-                out[1, r] = np.nan
-                out[2, r] = np.nan
-                reason[r] = OK if plain else OUT_OF_DOMAIN
-                source[r] = not plain
+                _row_outside(out, reason, source, r, plain)
                 continue
             a, b, c, code = _sums2_at(i, j, t0, t1, lo0[r * ls], s0, s1, c0, c1, tol, values,
                                       flags)
             out[0, r] = a
             out[1, r] = b
             out[2, r] = c
-            if code != OK:
-                n_live += 1
-                if plain:
-                    code = OK
-            reason[r] = code
-            source[r] = code != OK
+            n_live += _row_codes(reason, source, r, code, plain)
         return n_live, n_out, n_bad
     if N == 4 and four:
         for r in range(n):
@@ -590,10 +603,7 @@ def interp_batch(  # type: ignore[no-untyped-def]
                     n_bad += 1
                 n_live += 1
                 n_out += 1
-                for k in range(4):
-                    out[k, r] = np.nan
-                reason[r] = OK if plain else OUT_OF_DOMAIN
-                source[r] = not plain
+                _row_outside(out, reason, source, r, plain)
                 continue
             a, b, c, d, code = _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0[r * ls], fmeta,
                                       imeta, values, flags)
@@ -601,12 +611,7 @@ def interp_batch(  # type: ignore[no-untyped-def]
             out[1, r] = b
             out[2, r] = c
             out[3, r] = d * s
-            if code != OK:
-                n_live += 1
-                if plain:
-                    code = OK
-            reason[r] = code
-            source[r] = code != OK
+            n_live += _row_codes(reason, source, r, code, plain)
         return n_live, n_out, n_bad
     wk = np.empty(1 << N)
     qk = np.empty(N)
@@ -625,10 +630,7 @@ def interp_batch(  # type: ignore[no-untyped-def]
                     break
             n_live += 1
             n_out += 1
-            for k in range(values.shape[1]):
-                out[k, r] = np.nan
-            reason[r] = OK if plain else OUT_OF_DOMAIN
-            source[r] = not plain
+            _row_outside(out, reason, source, r, plain)
             continue
         a, b, c, d, code = _sums(N, base, cbase, lo0[r * ls], fmeta, imeta, values, flags,
                                  wk)
@@ -637,12 +639,7 @@ def interp_batch(  # type: ignore[no-untyped-def]
         out[2, r] = c
         if four:
             out[3, r] = d * s
-        if code != OK:
-            n_live += 1
-            if plain:
-                code = OK
-        reason[r] = code
-        source[r] = code != OK
+        n_live += _row_codes(reason, source, r, code, plain)
     return n_live, n_out, n_bad
 
 
