@@ -564,7 +564,7 @@ static int elapsed_bound(const st_grid *g, int code, double lo0, double *r0)
  * and the position t in it. The guess by a multiplication, then one
  * correction against the stored coordinates, which decide (a query on a
  * node, in both neighbours, gets the cell of the guess); t by the same
- * multiplication: a division is the longest step of a 1 kHz answer. */
+ * multiplication: the divisions were a tenth of the answer's time. */
 static inline long cell4(const st_grid *g, int d, double q, double *t)
 {
     const double *a = g->ax[d];
@@ -609,7 +609,7 @@ static st_v2 v2_add(st_v2 a, st_v2 b) { a.l[0] += b.l[0]; a.l[1] += b.l[1]; retu
  * weights of interp, and the 16 weighted corners summed pairwise, (c, c + 8)
  * for c = 0..7 then ((0 + 1) + (2 + 3)) + ((4 + 5) + (6 + 7)), as
  * lutserve._interp._sums4 does: four additions deep instead of 16 (the sum
- * in index order was a third of the answer's time). */
+ * in index order was a quarter of the answer's time). */
 static int interp4(const st_grid *g, const double *q, double lo0, double *r)
 {
     double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0, u0, u1, u2, w2[4], w3[8];
@@ -1220,7 +1220,7 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
     /* A valid query (every check below passes) of a 3-D table on its state
      * axes, without t_elapsed, at the table's own speed: plan comes to
      * interp4 at the (mirrored) state. Before the checks and without plan's
-     * frame: both cost a sixth of the answer. */
+     * frame: both cost a tenth of the answer. */
     if (t && state && out && t->naxes == 4 && t->state_dims == 4 && t_elapsed < 0.0
         && isnan(v_d) && (stance == 0 || stance == 1) && isfinite(state[0])
         && isfinite(state[1]) && isfinite(state[2]) && isfinite(state[3])) {
