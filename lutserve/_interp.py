@@ -353,6 +353,16 @@ def _interp(q, lo0, fmeta, imeta, values, flags, wk):  # type: ignore[no-untyped
 
 
 @njit(cache=True, inline="always")
+def _weights2(t0, t1):  # type: ignore[no-untyped-def]
+    """The weights of the corners (0, 0), (1, 0), (0, 1), (1, 1) of the
+    first two axes at positions ``t0, t1``: the doubling's products of
+    :func:`_corners` (its first ``1.0 * u0`` is ``u0``)."""
+    u0 = 1.0 - t0
+    u1 = 1.0 - t1
+    return u0 * u1, t0 * u1, u0 * t1, t0 * t1
+
+
+@njit(cache=True, inline="always")
 def _sums2_at(i, j, t0, t1, lo0, s0, s1, c0, c1, tol, values,  # type: ignore[no-untyped-def]
               flags):
     """:func:`_sums` for 2 axes and 3 fields, unrolled: the same products in
@@ -368,13 +378,8 @@ def _sums2_at(i, j, t0, t1, lo0, s0, s1, c0, c1, tol, values,  # type: ignore[no
     c = a + _U(s1)
     d = b + _U(s1)
     code = _cell_code(flags[_U(i * c0 + j * c1)])
-    u0 = 1.0 - t0
-    u1 = 1.0 - t1
     # corners in the order of _sums: (0, 0), (1, 0), (0, 1), (1, 1)
-    w00 = u0 * u1
-    w10 = t0 * u1
-    w01 = u0 * t1
-    w11 = t0 * t1
+    w00, w10, w01, w11 = _weights2(t0, t1)
     r0 = 0.0 + w00 * values[a, 0] + w10 * values[b, 0] + w01 * values[c, 0] + w11 * values[d, 0]
     r1 = 0.0 + w00 * values[a, 1] + w10 * values[b, 1] + w01 * values[c, 1] + w11 * values[d, 1]
     r2 = 0.0 + w00 * values[a, 2] + w10 * values[b, 2] + w01 * values[c, 2] + w11 * values[d, 2]
@@ -458,14 +463,9 @@ def _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0, fmeta, imeta, values,  # type: i
     bits). ``(f0, f1, f2, f3, code)``."""
     base = i0 * imeta[8] + i1 * imeta[9] + i2 * imeta[10] + i3
     code = _cell_code(flags[_U(i0 * imeta[12] + i1 * imeta[13] + i2 * imeta[14] + i3)])
-    u0 = 1.0 - t0
-    u1 = 1.0 - t1
     u2 = 1.0 - t2
     u3 = 1.0 - t3
-    w0 = u0 * u1
-    w1 = t0 * u1
-    w2 = u0 * t1
-    w3 = t0 * t1
+    w0, w1, w2, w3 = _weights2(t0, t1)
     # corner c + 8 is corner c's next point on the last axis (stride 1)
     a0, a1, a2, a3 = _pair4(values, base, w0 * u2 * u3, w0 * u2 * t3)
     b0, b1, b2, b3 = _pair4(values, base + imeta[17], w1 * u2 * u3, w1 * u2 * t3)
