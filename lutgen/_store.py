@@ -353,8 +353,9 @@ def _ensure_touchdown(group: zarr.Group, cfg: TableConfig, cells: tuple[int, ...
                            attributes={"long_name": "interpolation-safety bits per touchdown "
                                        "cell"})
     if "touchdown_done" not in existing:
+        # named like every array, so that xarray.open_zarr reads the table
         group.create_array("touchdown_done", shape=(1,), chunks=(1,), dtype="u1", fill_value=0,
-                           compressors=None,
+                           compressors=None, dimension_names=("touchdown_marker",),
                            attributes={"long_name": "1 once the touchdown table is written"})
 
 

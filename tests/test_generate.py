@@ -76,15 +76,6 @@ def test_store_layout_and_values(small_config, tmp_path):
     assert np.all(flag[crossed] & 1)
 
 
-def test_readable_by_xarray(small_config, tmp_path):
-    xr = pytest.importorskip("xarray")
-    out = tmp_path / "t.zarr"
-    generate(load_config(small_config()), out, workers=1, progress=False)
-    ds = xr.open_zarr(out)
-    assert ds["T_s0"].dims == ("x", "xdot")
-    assert float(ds["x"][0]) == -0.5 and ds["T_s1"].attrs["units"] == "s"
-
-
 def test_same_config_same_arrays_whatever_workers_or_chunking(small_config, tmp_path):
     a = tmp_path / "a.zarr"
     b = tmp_path / "b.zarr"

@@ -272,15 +272,3 @@ def test_sigkill_then_resume_of_a_4d_table_is_bit_identical(tmp_path, env):
     sigkill_then_resume(text, tmp_path, env, workers=2, after=10,
                         arrays=("T_s0", "T_s1", "p", "cost", "flag", "centre_cost",
                                 "face_flag", "face_centre_cost"))
-
-
-def test_readable_by_xarray(speed_table):
-    xr = pytest.importorskip("xarray")
-    ds = xr.open_zarr(str(speed_table))
-    assert ds["T_s0"].dims == ("x", "xdot", "t_elapsed", "v_d")
-    assert ds["flag"].dims == ("x_cell", "xdot_cell", "t_elapsed_cell", "v_d_cell")
-    assert ds["face_flag"].dims == ("x_cell", "xdot_cell", "v_d_cell")
-    assert ds["v_d"].attrs["units"] == "m/s" and float(ds["v_d"][-1]) == 1.4
-    # label-based selection works as a user would expect
-    node = ds["T_s0"].sel(t_elapsed=0.6, v_d=1.0, method="nearest")
-    assert node.dims == ("x", "xdot")

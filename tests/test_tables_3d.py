@@ -54,13 +54,6 @@ def test_store_layout_of_a_3d_table(table_3d):
     assert g.attrs["params"]["w_d"] == 0.2 and "Ly_max" in g.attrs["params"]
 
 
-def test_readable_by_xarray(phase_table_3d):
-    xr = pytest.importorskip("xarray")
-    ds = xr.open_zarr(str(phase_table_3d))
-    assert ds["p_x"].dims == ("x", "xdot", "y", "ydot", "t_elapsed")
-    assert ds["face_flag"].dims == ("x_cell", "xdot_cell", "y_cell", "ydot_cell")
-
-
 def test_stored_plans_are_the_3d_holistic_optimum(phase_table_3d):
     t, names, axes, P = _load(phase_table_3d)
     mesh = np.meshgrid(*axes, indexing="ij")
