@@ -157,6 +157,10 @@ def search_T1_stage2_on(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float
         if vals[i] <= left and vals[i] <= right:
             cand[nc] = i
             nc += 1
+    if nc == 0:
+        # every value NaN: a state so far out that the LIP overflows (no
+        # finite state whose values are finite gets here)
+        return T_min
     order = np.argsort(vals[cand[:nc]])
     best_T1 = grid[cand[order[0]]]
     best_f = vals[cand[order[0]]]

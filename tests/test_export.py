@@ -225,6 +225,39 @@ def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
     _compare(c, ref, name + " (sanitizers)")
 
 
+@pytest.mark.parametrize("name", ["paper_small_table", "table_3d"])
+def test_extreme_states_neither_crash_nor_differ(name, exports, st_check, tmp_path):
+    """Finite states so far out that the LIP overflows (inf - inf in the
+    end-of-step velocity, every stage-2 value NaN) once read an empty
+    candidate list in the live solve: a crash in C and in numba alike."""
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    dims = policy.state_dims
+    vals = [0.0, 1e308, -1e308, 5e-324, 1e15, -3.0]
+    grid = np.array(np.meshgrid(*[vals] * dims, indexing="ij")).reshape(dims, -1).T
+    n = grid.shape[0]
+    stance = np.arange(n) % 2 if dims == 4 else np.zeros(n, dtype=np.int64)
+    groups = [(slice(0, n // 2), None, None), (slice(n // 2, n), np.zeros(n - n // 2), None)]
+    ref, te, vd = _policy_answers(policy, grid, stance, groups)
+    rows = np.column_stack([grid, te, vd, stance.astype(np.float64)])
+    (tmp_path / "in.bin").write_bytes(rows.tobytes())
+    r = subprocess.run([str(st_check), "query", str(folder / "table.bin"),
+                        str(tmp_path / "in.bin"), str(tmp_path / "out.bin")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = np.frombuffer((tmp_path / "out.bin").read_bytes()).reshape(-1, 6)
+    assert np.array_equal(out[:, 4], ref["source"]) and np.array_equal(out[:, 5], ref["reason"])
+    P = policy.params
+    for T_s1 in (out[:, 1], ref["T_s1"]):
+        assert ((T_s1 >= P.T_min) & (T_s1 <= P.T_max)).all()
+    # where the cost overflows every plan is as good as another (C's stable
+    # order and numba's argsort may pick different ones): the same plan
+    # where the LIP stays finite
+    sane = (np.abs(grid) <= 1e15).all(axis=1)
+    for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y")):
+        np.testing.assert_allclose(out[sane, i], ref[f][sane], rtol=0, atol=1e-9, err_msg=f)
+
+
 # --- bad input -----------------------------------------------------------------
 
 def _query(clib, t, state, te=-1.0, vd=math.nan, stance=0, out=True):

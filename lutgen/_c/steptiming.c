@@ -1112,6 +1112,8 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm,
             nc++;
         }
     }
+    if (nc == 0) /* every value NaN: the LIP overflowed (search_T1_stage2_on) */
+        return T_min;
     best_T1 = grid[cand[0]];
     best_f = vals[cand[0]];
     for (j = 0; j < (nc < N_REFINE ? nc : N_REFINE); j++) {
