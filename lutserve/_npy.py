@@ -49,6 +49,51 @@ class NpyBatch:
     stance: np.ndarray | None
 
 
+def _read_npy(body: bytes, max_batch: int) -> np.ndarray:
+    """The array of a ``.npy`` body, a view of it (no copy).
+
+    The header alone is parsed first (NumPy's safe parser, no pickle), and the
+    dtype, the shape's size and the body's length are checked against it
+    before anything is allocated: a header that declares a huge shape costs
+    nothing.
+    """
+    if not body.startswith(b"\x93NUMPY"):
+        raise NpyError("the body is not a .npy array (numpy.save writes one)")
+    buf = io.BytesIO(body)
+    try:
+        major, minor = np.lib.format.read_magic(buf)
+        if (major, minor) not in ((1, 0), (2, 0), (3, 0)):
+            raise ValueError(f"unknown .npy version {major}.{minor}")
+        read_header = (np.lib.format.read_array_header_1_0 if major == 1
+                       else np.lib.format.read_array_header_2_0)
+        shape, fortran, dtype = read_header(buf, max_header_size=_MAX_HEADER)
+    except (ValueError, OSError, EOFError, SyntaxError) as exc:
+        raise NpyError(f"the body is not a readable .npy array: {exc}") from None
+    if dtype.hasobject:
+        raise NpyError("the array holds Python objects (a pickle), which are never read; "
+                       "send float64 numbers")
+    if dtype.itemsize == 0:
+        raise NpyError(f"a dtype of zero size ({dtype}) holds no numbers")
+    if not all(isinstance(d, int) and d >= 0 for d in shape) or len(shape) > 2:
+        raise NpyError(f"the header's shape {shape} is not that of a batch: (n, 2), (n, 4) "
+                       "or (n,)")
+    count = 1
+    for d in shape:
+        count *= d
+    # the first axis is the batch: refuse an oversized one before it is read
+    rows = shape[0] if shape else 1
+    if rows > max_batch or count > 4 * max_batch:
+        raise NpyError(f"a batch holds 1 to {max_batch} states, the header declares "
+                       f"shape {shape}")
+    offset = buf.tell()
+    want = offset + count * dtype.itemsize
+    if len(body) != want:
+        raise NpyError(f"the header declares {count} items of {dtype.itemsize} bytes "
+                       f"({want} bytes with the header), the body has {len(body)} bytes")
+    flat = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
+    return flat.reshape(shape[::-1]).T if fortran else flat.reshape(shape)
+
+
 def decode_batch(body: bytes, dims: int, max_batch: int) -> NpyBatch:
     """Read and check a binary batch for a table of ``dims`` state columns.
 
@@ -60,14 +105,7 @@ def decode_batch(body: bytes, dims: int, max_batch: int) -> NpyBatch:
         ``max_batch`` states, or non-finite numbers.
     """
     kind = "a 3-D table (x, xdot, y, ydot)" if dims == 4 else "a 2-D table (x, xdot)"
-    if not body.startswith(b"\x93NUMPY"):
-        raise NpyError("the body is not a .npy array (numpy.save writes one)")
-    try:
-        arr = np.load(io.BytesIO(body), allow_pickle=False, max_header_size=_MAX_HEADER)
-    except (ValueError, OSError, EOFError) as exc:
-        raise NpyError(f"the body is not a readable .npy array: {exc}") from None
-    if not isinstance(arr, np.ndarray):
-        raise NpyError("the body must hold one array")
+    arr = _read_npy(body, max_batch)
     if arr.dtype.names is None:
         if arr.dtype != np.dtype("<f8") or arr.ndim != 2 or arr.shape[1] not in (2, 4):
             raise NpyError(f"a plain array must be float64 of shape (n, 2) or (n, 4), got "

@@ -1,6 +1,7 @@
 """The binary (.npy) form of /v1/query/batch, over a real uvicorn server."""
 
 import io
+import struct
 
 import httpx
 import numpy as np
@@ -48,6 +49,10 @@ def test_plain_states_equal_the_policy_and_the_json_form(servers):
     again = _load(client.post("/v1/query/batch", json={"states": st[:500].tolist()},
                               headers={"accept": NPY}))
     assert again.tobytes() == got[:500].tobytes()
+    # a Fortran-order array (numpy.save of a transposed one) means the same states
+    fortran = _load(client.post("/v1/query/batch", content=_npy(np.asfortranarray(st[:500])),
+                                headers={"content-type": NPY}))
+    assert fortran.tobytes() == got[:500].tobytes()
 
 
 def test_structured_batches_with_per_state_columns(servers):
@@ -76,7 +81,8 @@ def _bad_bodies():
     nan[1, 0] = np.nan
     yield b"", "not a .npy array"
     yield b"\x93NUMPY garbage", "not a readable .npy"
-    yield _npy(ok)[:-8], "not a readable .npy"
+    yield _npy(ok)[:-8], "the body has 168 bytes"
+    yield _npy(ok) + b"\0" * 8, "the body has 184 bytes"
     yield _npy(ok.astype(np.float32)), "float64 of shape"
     yield _npy(np.zeros((3, 3))), "float64 of shape"
     yield _npy(np.zeros(3)), "float64 of shape"
@@ -96,7 +102,16 @@ def _bad_bodies():
         "unknown fields ['stance']"
     obj = io.BytesIO()
     np.save(obj, np.array([{"a": 1}], dtype=object), allow_pickle=True)
-    yield obj.getvalue(), "not a readable .npy"
+    yield obj.getvalue(), "Python objects (a pickle)"
+    # headers that declare more than the body holds are refused before any allocation
+    for shape in ("(99999999999, 2)", "(500000000, 2)", "(2, 99999999999)"):
+        head = ("{'descr': '<f8', 'fortran_order': False, 'shape': " + shape + ", }").encode()
+        head += b" " * (117 - len(head)) + b"\n"
+        yield b"\x93NUMPY\x01\x00" + struct.pack("<H", len(head)) + head + b"\0" * 12, \
+            "the header declares shape"
+    head = b"{'descr': '<f8', 'fortran_order': False, 'shape': (-1, 2), }"
+    yield b"\x93NUMPY\x01\x00" + struct.pack("<H", len(head) + 1) + head + b"\n", \
+        "is not that of a batch"
 
 
 @pytest.mark.parametrize("body, words", list(_bad_bodies()))

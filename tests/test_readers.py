@@ -21,7 +21,8 @@ def _zarr_arrays(path):
 
 def test_xarray_opens_every_kind_with_named_dimensions(table):
     xr = pytest.importorskip("xarray")
-    ds = xr.open_zarr(str(table))
+    # chunks=None: numpy arrays, not dask ones (whose scheduler another test may have set)
+    ds = xr.open_zarr(str(table), chunks=None)
     ref = _zarr_arrays(table)
     assert set(ds.variables) == set(ref), "every array is a variable of the dataset"
     for name, (dims, values) in ref.items():
