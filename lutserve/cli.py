@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import ipaddress
 import json
 import os
 import shutil
+import socket
 import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from lutgen import LutError
 from lutgen.cli import positive_int as _positive_int
 from lutgen.cli import run
 
@@ -75,15 +78,24 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             "send 'Authorization: Bearer <token>'), or --insecure to serve without one")
     open_table(args.table)  # fail here, with the message, not in a worker
     live = None if args.live == "none" else args.live
-    print(f"serving {args.table} on http://{args.host}:{args.port} (live: {args.live}, "
+    # bound before it says it serves: a port in use is one line, not a banner
+    # followed by uvicorn's log
+    sock = _bind(args.host, args.port)
+    print(f"serving {args.table} on http://{args.host}:{sock.getsockname()[1]} (live: {args.live}, "
           f"workers: {args.workers}, {'bearer token required' if token else 'no token'}); "
           "API docs at /docs; Ctrl-C stops", flush=True)
     if args.workers == 1:
-        uvicorn.run(create_app(args.table, live=live, token=token, access_log=args.access_log,
-                               metrics=not args.no_metrics,
-                               time_shift=TIME_SHIFT_CHOICES[args.time_shift]),
-                    host=args.host, port=args.port, log_level=args.log_level,
-                    access_log=not args.access_log)
+        app = create_app(args.table, live=live, token=token, access_log=args.access_log,
+                         metrics=not args.no_metrics,
+                         time_shift=TIME_SHIFT_CHOICES[args.time_shift])
+        config = uvicorn.Config(app, host=args.host, port=args.port, log_level=args.log_level,
+                                access_log=not args.access_log)
+        try:
+            uvicorn.Server(config).run(sockets=[sock])
+        except KeyboardInterrupt:
+            pass
+        finally:
+            sock.close()
     else:
         if args.access_log:
             os.environ["LUTSERVE_ACCESS_LOG"] = "1"
@@ -105,14 +117,43 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             _run_workers(uvicorn.Config("lutserve._app:app_from_env", factory=True,
                                         host=args.host, port=args.port, workers=args.workers,
                                         log_level=args.log_level,
-                                        access_log=not args.access_log))
+                                        access_log=not args.access_log), sock)
         finally:
             if own_dir is not None:
                 shutil.rmtree(own_dir, ignore_errors=True)
     return 0
 
 
-def _run_workers(config: Any) -> None:
+class _BindError(LutError):
+    """The address cannot be served (exit 1: the resource, not the call)."""
+
+
+def _bind(host: str, port: int) -> socket.socket:
+    """A listening TCP socket on ``host:port`` (as uvicorn binds one), or a
+    one-line :class:`LutError` saying why not."""
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise _BindError(f"cannot serve on {host}:{port}: {exc.strerror}; give an address of "
+                         "this machine with --host") from None
+    family, _, _, _, addr = infos[0]
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind(addr)
+        sock.listen(2048)
+    except OSError as exc:
+        sock.close()
+        hint = ("another process serves it; choose another --port" if exc.errno == errno.EADDRINUSE
+                else "give an address of this machine with --host" if exc.errno ==
+                errno.EADDRNOTAVAIL else "choose a port above 1023, or run with the right "
+                "to bind it" if exc.errno == errno.EACCES else "choose another --host or --port")
+        raise _BindError(f"cannot serve on {host}:{port}: {exc.strerror}; {hint}") from None
+    sock.set_inheritable(True)
+    return sock
+
+
+def _run_workers(config: Any, sock: socket.socket) -> None:
     """uvicorn's worker supervisor, but SIGHUP goes to every worker, which
     re-opens the table in place (lutserve._reload): uvicorn's own SIGHUP
     replaces the workers, and a worker that fails to open a broken table
@@ -127,11 +168,12 @@ def _run_workers(config: Any) -> None:
                 if p.pid is not None and p.exitcode is None:
                     os.kill(p.pid, signal.SIGHUP)
 
-    sock = config.bind_socket()
     try:
         Supervisor(config, sockets=[sock]).run()
     except KeyboardInterrupt:
         pass
+    finally:
+        sock.close()
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:

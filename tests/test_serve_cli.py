@@ -63,3 +63,49 @@ def test_time_shift_words_are_the_policys():
     for name in ("serve", "evaluate"):
         opt = next(a for a in sub.choices[name]._actions if a.dest == "time_shift")
         assert list(opt.choices) == list(TIME_SHIFT_CHOICES)
+
+
+def _serve_exits(table, env, *extra):
+    r = subprocess.run([sys.executable, "-m", "lutserve.cli", "serve", str(table), *extra],
+                       env=env, capture_output=True, text=True, timeout=120)
+    return r.returncode, r.stdout, r.stderr
+
+
+def test_a_port_in_use_is_one_line_and_exit_1(paper_small_table, env):
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen(1)
+        port = busy.getsockname()[1]
+        code, out, err = _serve_exits(paper_small_table, env, "--port", str(port))
+    assert code == 1, (out, err)
+    assert "serving" not in out  # it never said it serves
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert f"cannot serve on 127.0.0.1:{port}" in lines[0] and "another --port" in lines[0]
+
+
+@pytest.mark.parametrize("host, words", [("192.0.2.1", "give an address of this machine"),
+                                         ("no-such-host.invalid", "give an address")])
+def test_an_address_it_cannot_bind_is_one_line_and_exit_1(paper_small_table, env, host,
+                                                          words):
+    # 192.0.2.1 (TEST-NET-1) is no address of this machine: bind fails, nothing is sent
+    code, out, err = _serve_exits(paper_small_table, env, "--host", host, "--insecure",
+                                  "--port", str(free_port()))
+    assert code == 1 and "serving" not in out, (out, err)
+    assert len(err.strip().splitlines()) == 1 and words in err, err
+
+
+def test_port_0_serves_on_the_port_it_was_given(paper_small_table, env):
+    proc = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve",
+                             str(paper_small_table), "--port", "0"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        port = int(line.split("http://127.0.0.1:")[1].split()[0])
+        assert port > 0
+        wait_ready(f"http://127.0.0.1:{port}", proc)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
