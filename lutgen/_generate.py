@@ -7,6 +7,7 @@ run resumes where it stopped and ends bit-identical to an uninterrupted one.
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import time
@@ -90,8 +91,14 @@ def _run_local(todo: list[tuple[int, ...]], cfg: TableConfig, path: str,
     # spawn: workers start clean (no inherited threads or locks)
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(_work, cfg, path, idx) for idx in todo]
-        for fut in as_completed(futures):
-            yield fut.result()
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            # a worker's error (a full disk) ends the run: the chunks not yet
+            # started are not computed only to fail
+            for fut in futures:
+                fut.cancel()
 
 
 def _connect(scheduler: str) -> Any:
@@ -150,7 +157,10 @@ def generate(
         Bad ``workers``.
     StoreError
         ``out`` holds another config's table (without ``overwrite``) or
-        something that is not a lutgen table.
+        something that is not a lutgen table; or the store cannot be
+        written (a full disk, a missing, unwritable or read-only folder):
+        the chunks written are kept, and the same call finishes the table
+        once the cause is fixed.
     ClusterError, MissingDependencyError
         The scheduler cannot be reached, or dask.distributed is missing.
     """
@@ -165,11 +175,33 @@ def generate(
     # reach the cluster before touching the store, so a bad address changes nothing
     client = _connect(scheduler) if scheduler else None
     try:
-        group, _ = create_or_resume(path, cfg, overwrite=overwrite, version=version)
-    except BaseException:
+        return _generate(cfg, path, client, workers, overwrite, progress, version, t0)
+    except OSError as exc:
+        # a full disk, a missing or read-only parent, a worker that hit one:
+        # the chunks written so far are marked done and the rest are not, so
+        # the same command finishes the table once the cause is fixed
+        raise StoreError(_os_message(path, exc)) from None
+    finally:
         if client is not None:
             client.close()
-        raise
+
+
+def _os_message(path: str, exc: OSError) -> str:
+    where = f" ({exc.filename})" if exc.filename and str(exc.filename) != path else ""
+    cause = exc.strerror or str(exc) or type(exc).__name__
+    if exc.errno == errno.ENOSPC:
+        todo = "free space on its file system (or choose another --out)"
+    elif exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        todo = "make the folder writable (or choose another --out)"
+    else:
+        todo = "choose an --out in a folder this machine can write"
+    return (f"{path}: cannot write the table: {cause}{where}; {todo}, then run the same "
+            "command again to finish it")
+
+
+def _generate(cfg: TableConfig, path: str, client: Any, workers: int | None, overwrite: bool,
+              progress: bool | None, version: str, t0: float) -> GenerateSummary:
+    group, _ = create_or_resume(path, cfg, overwrite=overwrite, version=version)
     if cfg.touchdown is not None and not touchdown_written(group):
         # once, here, before the chunks: a few seconds on one core
         assert isinstance(cfg.params, LipParams3D)
