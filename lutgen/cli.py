@@ -57,6 +57,13 @@ def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     except LutError as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:
+        # an output the machine cannot write (--out under /proc, a full
+        # disk, a read-only folder): the file and the cause, not a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"{parser.prog}: error: {where}{exc.strerror or exc}; choose an output this "
+              "machine can write", file=sys.stderr)
+        return 1
 
 
 def _finite(text: str) -> float:

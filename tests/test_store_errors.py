@@ -115,3 +115,13 @@ def test_a_folder_without_write_permission_is_one_line(tmp_path, env):
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o555)
     _one_line(_cli(cfg, locked / "t.zarr", env), "Permission denied")
+
+
+@pytest.mark.parametrize("argv", [["lutgen.cli", "plot", "TABLE", "--out", "/proc/x"],
+                                  ["lutserve.cli", "evaluate", "TABLE", "--samples", "50",
+                                   "--map", "/proc/x/map.png"]])
+def test_other_outputs_it_cannot_write_are_one_line(argv, reference, env):
+    argv = [str(reference) if a == "TABLE" else a for a in argv]
+    r = subprocess.run([sys.executable, "-m", *argv], env=env, capture_output=True, text=True,
+                       timeout=600)
+    _one_line(r, "/proc/x", "No such file or directory")
