@@ -23,7 +23,6 @@ import numpy as np
 from ._errors import ClusterError, InputError, MissingDependencyError, StoreError
 from ._params import LipParams3D
 from ._schema import TableConfig
-from ._solve import solve_holistic_batch
 from ._store import (
     create_or_resume,
     done_chunks,
@@ -212,14 +211,25 @@ def _generate(cfg: TableConfig, path: str, client: Any, workers: int | None, ove
     done = done_chunks(group)
     todo = [idx for idx in all_chunks if not done[idx]]
     resumed = len(all_chunks) - len(todo)
+    computed = len(todo)
     if progress is None:
         progress = sys.stderr.isatty()
     bar = _progress(len(all_chunks), resumed, progress)
     n_workers = workers or os.cpu_count() or 1
-    if todo and n_workers > 1 and client is None:
-        # compile the kernels once here, into numba's on-disk cache, so that
-        # the spawned workers load them instead of each compiling its own
-        solve_holistic_batch(np.zeros((1, 2)), cfg.params)
+    if todo:
+        from . import _kernels
+        from ._compile import announce_compile
+
+        announce_compile("the solver kernels", [_kernels.solve_batch_3d_kernel if cfg.is_3d
+                                                else _kernels.solve_batch_kernel])
+    if todo and n_workers > 1 and client is None and len(todo) > 1:
+        # the first chunk here, before the workers start: it compiles every
+        # kernel a chunk uses into numba's on-disk cache once, which the
+        # spawned workers then load instead of each compiling its own
+        _work(cfg, path, todo[0])
+        todo = todo[1:]
+        if bar is not None:
+            bar.update(1)
     runner = (_run_dask(todo, cfg, path, client) if client is not None
               else _run_local(todo, cfg, path, min(n_workers, max(len(todo), 1))))
     try:
@@ -233,4 +243,4 @@ def _generate(cfg: TableConfig, path: str, client: Any, workers: int | None, ove
         raise StoreError(f"{path}: some chunks were not written; run the same command again")
     mark_complete(group, path)
     return GenerateSummary(states=int(np.prod(cfg.shape)), chunks=len(all_chunks),
-                           computed=len(todo), resumed=resumed, seconds=time.perf_counter() - t0)
+                           computed=computed, resumed=resumed, seconds=time.perf_counter() - t0)

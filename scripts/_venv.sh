@@ -1,5 +1,7 @@
 # Sourced by the scripts: create .venv with python3 and install the project
-# with its dev extras, so that a fresh machine with only python3 works.
+# with the extras in EXTRAS (scripts/check: the test tools; scripts/run:
+# none, serving needs none of them), so that a fresh machine with only
+# python3 works.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -8,10 +10,13 @@ PY="${PYTHON:-python3}"
 # compiler, also with the address and UB sanitizers (Debian's gcc brings them)
 # tests/test_page.py drives a real headless browser: Debian's chromium
 # through its chromedriver
+EXTRAS="${EXTRAS-dev}"
 need=()
+if [ -n "$EXTRAS" ]; then  # the tests' system packages; serving needs none
 command -v cc >/dev/null 2>&1 || need+=(gcc libc6-dev)
 command -v chromium >/dev/null 2>&1 || need+=(chromium)
 command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
+fi
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     echo "installing ${need[*]} (apt-get) ..."
@@ -24,13 +29,16 @@ fi
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-stamp=.venv/.installed-$(cat pyproject.toml | sha256sum | cut -c1-16)
-if [ ! -f "$stamp" ]; then
+pyhash=$(sha256sum < pyproject.toml | cut -c1-16)
+stamp=.venv/.installed-$pyhash-$(echo "$EXTRAS" | sha256sum | cut -c1-8)
+# a venv installed with more extras (the tests') serves as well: run does not
+# reinstall what check installed from the same pyproject.toml
+if [ ! -f "$stamp" ] && { [ -n "$EXTRAS" ] || ! ls .venv/.installed-"$pyhash"-* >/dev/null 2>&1; }; then
   echo "installing the project into .venv (first run only) ..."
   # this machine's pip config lists local package folders that may not exist;
   # its warnings about them are noise
   .venv/bin/python -m pip install -q --upgrade pip 2> >(grep -v "^WARNING: Location" >&2)
-  .venv/bin/python -m pip install -q -e ".[dev]" 2> >(grep -v "^WARNING: Location" >&2)
+  .venv/bin/python -m pip install -q -e ".${EXTRAS:+[$EXTRAS]}" 2> >(grep -v "^WARNING: Location" >&2)
   rm -f .venv/.installed-*
   touch "$stamp"
 fi

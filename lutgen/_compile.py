@@ -1,0 +1,38 @@
+"""Saying so when numba is about to compile: on a machine whose on-disk
+cache lacks a kernel, its first call compiles it (tens of seconds for the
+solvers), which a user should not take for a hang."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["announce_compile", "uncached"]
+
+_said: set[str] = set()
+
+
+def uncached(kernels: Iterable[Any]) -> list[str]:
+    """The names of the numba kernels whose on-disk cache has no index yet
+    (their first call compiles them); [] where numba's cache cannot be read."""
+    out = []
+    for k in kernels:
+        try:
+            index = Path(k._cache._cache_file._index_path)
+        except AttributeError:  # another numba's layout: say nothing
+            continue
+        if not index.exists():
+            out.append(k.py_func.__name__)
+    return out
+
+
+def announce_compile(what: str, kernels: Iterable[Any]) -> None:
+    """One line on stderr, once per process and ``what``, if any of
+    ``kernels`` will be compiled on its first call."""
+    if what in _said or not uncached(kernels):
+        return
+    _said.add(what)
+    print(f"compiling {what} for this machine (once: numba keeps them in its cache; "
+          "up to a minute or two) ...", file=sys.stderr, flush=True)
