@@ -436,7 +436,62 @@ def build_parser() -> argparse.ArgumentParser:
                    "for each controller (takes a minute or two)")
     m.add_argument("--no-figures", action="store_true", help="write data files only")
     m.set_defaults(func=_cmd_simulate)
+
+    r = sub.add_parser(
+        "robot", help="a multibody robot in MuJoCo walking with the plan (docs/robot.md)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Walk a Menagerie robot (MuJoCo) from standing with a step-timing plan: "
+        "the table\n(policy), a live holistic solve every tick, or fixed step times, on "
+        "the same whole-body\nlayer (swing-foot retiming, IK with mink, position "
+        "servos, stance switched on contact).\nThe model comes from mujoco-menagerie "
+        "(MENAGERIE_ROOT for a local copy). A fall is\nreported in the JSON, not raised."
+        "\n\n  lutserve robot --robot unitree_g1 --table tables/g1.zarr --seconds 10 "
+        "--json run.json")
+    r.add_argument("--robot", default="unitree_g1",
+                   help="a shipped robot file's name or a path to NAME.toml (default "
+                   "unitree_g1)")
+    r.add_argument("--table", default=None, metavar="T.zarr",
+                   help="a 3-D table built for the robot (its [params] are the robot file's "
+                   "[gait]); required by --controller policy, and the LIP of the others")
+    r.add_argument("--controller", choices=["policy", "holistic", "fixed-timing"],
+                   default="policy", help="the planner (default policy)")
+    r.add_argument("--seconds", type=_positive_float, default=10.0,
+                   help="simulated time [s] (default 10)")
+    r.add_argument("--push", action="append", default=[], metavar="ONSET,DURATION,FX,FY",
+                   help="a force on the pelvis [s, s, N, N], world frame, x forward, y left; "
+                   "repeatable")
+    r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
+    r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
+    r.set_defaults(func=_cmd_robot)
     return parser
+
+
+def _cmd_robot(args: argparse.Namespace) -> int:
+    from lutgen import InputError
+
+    from ._robot import check_table, load_robot, parse_push, simulate_robot
+    from ._table import open_table
+
+    spec = load_robot(args.robot)
+    pushes = tuple(parse_push(p) for p in args.push)
+    if args.table is None:
+        raise InputError("--table T.zarr is required: a 3-D table built for the robot "
+                         "(lutgen generate tables/g1.toml --out tables/g1.zarr)")
+    table = open_table(args.table)
+    check_table(spec, table.params)  # type: ignore[arg-type]
+    policy = None
+    if args.controller == "policy":
+        from ._policy import Policy
+
+        policy = Policy(table)
+    run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
+                         policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed)
+    out = run.summary()
+    text = json.dumps(out, indent=2)
+    if args.json:
+        Path(args.json).write_text(text + "\n")
+    print(text)
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

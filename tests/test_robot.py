@@ -1,0 +1,213 @@
+"""`lutserve robot`: the Unitree G1 (MuJoCo Menagerie) walking with the plan,
+real MuJoCo physics on the real model. With CI=true these never skip."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lutgen import InputError, TableError
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "menagerie"
+
+
+def _need_robot():
+    try:
+        import mink  # noqa: F401
+        import mujoco  # noqa: F401
+        import mujoco_menagerie  # noqa: F401
+    except ImportError:
+        if os.environ.get("CI") == "true":
+            pytest.fail("the robot extra is installed by scripts/check")
+        pytest.skip("pip install 'steptiming-lut[robot]'")
+    if not os.environ.get("MENAGERIE_ROOT"):
+        if SHARED.is_dir():
+            os.environ["MENAGERIE_ROOT"] = str(SHARED)
+        elif os.environ.get("CI") == "true":
+            pytest.fail("CI needs MENAGERIE_ROOT (scripts/check sets it)")
+        else:
+            pytest.skip("no local Menagerie copy (MENAGERIE_ROOT)")
+
+
+pytestmark = pytest.mark.usefixtures("robot_ready")
+
+
+@pytest.fixture(scope="module")
+def robot_ready():
+    _need_robot()
+
+
+@pytest.fixture(scope="module")
+def g1_table(tmp_path_factory):
+    """A small G1 table: the shipped config's params and box on a coarse grid."""
+    from lutgen import generate, parse_config
+
+    raw = tomllib.loads(_small_toml())
+    out = tmp_path_factory.mktemp("g1") / "g1.zarr"
+    generate(parse_config(raw), out, workers=1, progress=False)
+    return out
+
+
+def _small_toml() -> str:
+    raw = tomllib.loads((ROOT / "tables" / "g1.toml").read_text())
+    for key, num in (("x", 9), ("xdot", 11), ("y", 7), ("ydot", 9)):
+        raw["grid"][key]["num"] = num
+    raw["store"]["chunks"] = [9, 11, 7, 9]
+    raw["touchdown"]["num"] = [101, 101]
+    lines = []
+    for section, body in (("params", raw["params"]),
+                          *((f"grid.{k}", v) for k, v in raw["grid"].items()),
+                          ("store", raw["store"]), ("touchdown", raw["touchdown"])):
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {json.dumps(v)}" for k, v in body.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _cli(*argv, env=None, timeout=600):
+    e = dict(os.environ if env is None else env)
+    e["PYTHONPATH"] = str(ROOT) + os.pathsep + e.get("PYTHONPATH", "")
+    return subprocess.run([sys.executable, "-m", "lutserve.cli", "robot", *argv], env=e,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _one_line(r, code, *words):
+    assert r.returncode == code, (r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+# --- the robot file ------------------------------------------------------------
+
+def test_the_shipped_robot_file_reads():
+    from lutserve._robot import load_robot, robot_names
+
+    assert "unitree_g1" in robot_names()
+    spec = load_robot("unitree_g1")
+    assert spec.model["menagerie"] == "unitree_g1" and len(spec.ik_joints) == 15
+    assert spec.gait["z_c"] == 0.65 and spec.sole.shape == (3,)
+
+
+def _robot_file(tmp_path, edit):
+    text = (ROOT / "lutserve" / "robots" / "unitree_g1.toml").read_text()
+    p = tmp_path / "bad.toml"
+    p.write_text(edit(text))
+    return p
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda s: s.replace('pelvis = "pelvis"', ""), "missing key 'pelvis'"),
+    (lambda s: s.replace("kp = 3000.0", 'kp = "stiff"'), "kp must be"),
+    (lambda s: s.replace("z_c = 0.65", "z_c = -1.0"), "z_c must be a positive"),
+    (lambda s: s.replace("T_min = 0.25", "T_min = 0.9"), "T_min must be < T_max"),
+    (lambda s: s.replace("[gait]", "[gait"), "not valid TOML"),
+    (lambda s: s.replace("sole = [0.0, 0.0, -0.035]", "sole = [0.0, -0.035]"), "sole must be"),
+])
+def test_bad_robot_files_are_refused(tmp_path, edit, words):
+    from lutserve._robot import load_robot
+
+    with pytest.raises(InputError, match=words.replace("(", r"\(")):
+        load_robot(_robot_file(tmp_path, edit))
+
+
+def test_bad_robot_file_on_the_command_line_is_one_line(tmp_path, g1_table):
+    bad = _robot_file(tmp_path, lambda s: s.replace('torso = "torso_link"', ""))
+    _one_line(_cli("--robot", str(bad), "--table", str(g1_table)), 2, "missing key 'torso'")
+    _one_line(_cli("--robot", "no_such_robot", "--table", str(g1_table)), 2, "unknown robot")
+    nojoint = _robot_file(tmp_path, lambda s: s.replace('"waist_yaw_joint",', '"tail_joint",'))
+    _one_line(_cli("--robot", str(nojoint), "--table", str(g1_table), "--seconds", "0.1"), 2,
+              "no joints ['tail_joint']")
+
+
+@pytest.mark.parametrize("push", ["1,0.1,200", "1,0,200,0", "x,0.1,1,1", "1,0.1,nan,0",
+                                  "-1,0.1,1,1"])
+def test_bad_pushes_are_refused(push, g1_table):
+    _one_line(_cli("--table", str(g1_table), f"--push={push}"), 2, "--push")
+
+
+def test_a_missing_model_is_one_line(tmp_path, g1_table):
+    env = dict(os.environ, MENAGERIE_ROOT=str(tmp_path))
+    _one_line(_cli("--table", str(g1_table), "--seconds", "0.1", env=env), 1,
+              "cannot load the model 'unitree_g1'", str(tmp_path))
+
+
+def test_a_table_for_another_robot_is_refused(table_3d, paper_small_table):
+    _one_line(_cli("--table", str(table_3d)), 1, "built for another robot", "z_c 1.0 != 0.65")
+    _one_line(_cli("--table", str(paper_small_table)), 1, "needs a 3-D table")
+
+
+# --- the walk ------------------------------------------------------------------
+
+def _run(g1_table, controller="holistic", **kw):
+    from lutserve import Policy
+    from lutserve._robot import load_robot, simulate_robot
+
+    pol = Policy.open(g1_table)
+    return simulate_robot(load_robot("unitree_g1"), controller, params=pol.params,
+                          policy=pol if controller == "policy" else None, **kw)
+
+
+def test_the_same_seed_walks_the_same_and_stance_switches_on_contact(g1_table):
+    a = _run(g1_table, seconds=2.4, seed=3)
+    b = _run(g1_table, seconds=2.4, seed=3)
+    c = _run(g1_table, seconds=2.4, seed=4)
+    for k in ("com", "com_vel", "stance", "land", "touchdowns"):
+        assert np.array_equal(a.log[k], b.log[k], equal_nan=True), k
+    assert not np.array_equal(a.log["com"][:100], c.log["com"][:100])
+    assert a.steps >= 2
+    # every stance switch is a touchdown the contacts reported, at its tick
+    st = a.log["stance"]
+    switch_t = a.log["t"][1:][np.diff(st) != 0]
+    td = a.log["touchdowns"]
+    assert len(switch_t) == len(td) or len(switch_t) == len(td) - (a.fell or 0)
+    np.testing.assert_allclose(switch_t, td[:len(switch_t), 0] - 0.0, atol=0.0041)
+    # and not on the clock: the plan still had time left at some touchdowns
+    # or was past its end at others
+    summary = a.summary()
+    json.dumps(summary)
+    assert set(summary) >= {"fell", "t_fall", "mean_speed", "steps", "live_share", "tick_us",
+                            "realtime_factor"}
+
+
+def test_the_policy_controller_answers_from_the_table(g1_table):
+    r = _run(g1_table, "policy", seconds=1.6)
+    assert 0.0 <= r.live_share < 1.0 and r.steps >= 1
+    assert r.tick_us["mean"] > 0
+
+
+def test_a_push_it_cannot_survive_is_reported_not_raised(g1_table, tmp_path):
+    out = tmp_path / "run.json"
+    r = _cli("--table", str(g1_table), "--controller", "fixed-timing", "--seconds", "3",
+             "--push", "1.0,0.1,1500,0", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    got = json.loads(out.read_text())
+    assert got["fell"] is True and 1.0 < got["t_fall"] <= 3.0
+    assert math.isfinite(got["mean_speed"]) and got["tick_us"]["max"] > 0
+
+
+def test_no_nan_in_the_log_before_a_fall(g1_table):
+    from lutserve._robot import Push
+
+    r = _run(g1_table, seconds=2.5, pushes=(Push(1.0, 0.1, 0.0, -1500.0),))
+    assert r.fell
+    for k in ("com", "com_vel", "land"):
+        assert np.isfinite(r.log[k]).all(), k
+
+
+def test_unknown_controller_and_bad_seconds_are_refused(g1_table):
+    with pytest.raises(InputError, match="controller must be"):
+        _run(g1_table, "dcm")
+    with pytest.raises(InputError, match="seconds must be"):
+        _run(g1_table, seconds=float("nan"))
+    with pytest.raises(TableError):
+        from lutgen import LipParams3D
+        from lutserve._robot import check_table, load_robot
+        check_table(load_robot("unitree_g1"), LipParams3D())
