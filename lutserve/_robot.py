@@ -484,7 +484,6 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     SHIFT = 0.8
     psi = 0.0
     cref = vref = None
-    alpha = 0.1  # how fast the LIP reference is pulled to the measured CoM, per tick
     t = t_step = 0.0
     steps = 0
     fell, t_fall = False, None
@@ -540,16 +539,16 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             phase = t_step / (t_step + T0) if t_step + T0 > 0 else 1.0
             swing_pos[2] = (spec.gait["swing_height"] * math.sin(math.pi * phase) if phase < 1.0
                             else max(swing_pos[2] - 0.3 * dt, -0.01))
-            # the CoM reference: the LIP from its own state, pulled to the
-            # measured one (a stiff robot follows it as the LIP would fall)
+            # the CoM reference: the LIP from the state measured at the
+            # touchdown, over the stance foot. Pulled towards the measured
+            # state every tick instead, it follows the robot rather than the
+            # robot it, and the CoM drifts quasi-statically over the foot
             if cref is None or vref is None:
                 cref, vref = c[:2].copy(), cv[:2].copy()
             r0 = cref - stance_pos[:2]
             nx, ny = _lip(r0[0], vref[0], dt, T_c), _lip(r0[1], vref[1], dt, T_c)
-            cref = stance_pos[:2] + np.array([nx[0], ny[0]]) + 0.0
+            cref = stance_pos[:2] + np.array([nx[0], ny[0]])
             vref = np.array([nx[1], ny[1]])
-            cref = cref + alpha * (c[:2] - cref)
-            vref = vref + alpha * (cv[:2] - vref)
             com_des = np.array([cref[0], cref[1], z_c])
             foot_task[stance].set_target(site_target(stance_pos, psi))
             foot_task[swing].set_target(site_target(swing_pos, 0.5 * psi))
@@ -604,6 +603,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             stance, swing = swing, stance
             set_ankles(stance)
             t_step = 0.0
+            cref = vref = None  # the next step's reference starts at the measured state
         elif t < SHIFT + dt:
             t_step = 0.0
     wall = time.perf_counter() - wall0

@@ -109,7 +109,7 @@ def _robot_file(tmp_path, edit):
     (lambda s: s.replace("z_c = 0.65", "z_c = -1.0"), "z_c must be a positive"),
     (lambda s: s.replace("T_min = 0.25", "T_min = 0.9"), "T_min must be < T_max"),
     (lambda s: s.replace("[gait]", "[gait"), "not valid TOML"),
-    (lambda s: s.replace("sole = [0.0, 0.0, -0.035]", "sole = [0.0, -0.035]"), "sole must be"),
+    (lambda s: s.replace("sole = [0.035, 0.0, -0.035]", "sole = [0.0, -0.035]"), "sole must be"),
 ])
 def test_bad_robot_files_are_refused(tmp_path, edit, words):
     from lutserve._robot import load_robot

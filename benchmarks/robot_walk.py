@@ -1,0 +1,60 @@
+"""How long the Unitree G1 walks from standing, by controller, over seeds.
+
+Real MuJoCo physics on the Menagerie model (MENAGERIE_ROOT for a local
+copy), the same whole-body layer for each planner (lutserve/_robot.py); the
+policy reads tables/g1.zarr (build it once with
+``lutgen generate tables/g1.toml --out tables/g1.zarr``, 45 s on 2 cores).
+
+    .venv/bin/python benchmarks/robot_walk.py [--seconds 10] [--seeds 5]
+
+Prints, per controller: falls, time to the fall (median, range), steps,
+landing error against the plan, the controller's own cost per tick and the
+real-time factor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _machine import describe  # noqa: E402
+
+from lutserve import Policy  # noqa: E402
+from lutserve._robot import CONTROLLERS, check_table, load_robot, simulate_robot  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--table", default="tables/g1.zarr")
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--seeds", type=int, default=5)
+    args = ap.parse_args()
+    spec = load_robot("unitree_g1")
+    pol = Policy.open(args.table)
+    check_table(spec, pol.params)
+    print(describe())
+    print(f"G1 from standing, {args.seconds:g} s, seeds 0..{args.seeds - 1}")
+    print(f"{'controller':13s} {'falls':>6s} {'t_fall median (range) s':>24s} {'steps':>6s} "
+          f"{'landing err cm':>15s} {'tick us mean/p99':>17s} {'rtf':>5s}")
+    for ctrl in CONTROLLERS:
+        runs = [simulate_robot(spec, ctrl, params=pol.params, policy=pol, seconds=args.seconds,
+                               seed=s) for s in range(args.seeds)]
+        t = np.array([r.t_fall if r.fell else r.seconds for r in runs])
+        falls = sum(r.fell for r in runs)
+        err = np.concatenate([np.linalg.norm(r.log["touchdowns"][:, 2:] - r.log["planned"],
+                                             axis=1)[:-1] for r in runs])
+        print(f"{ctrl:13s} {falls:>3d}/{len(runs):<2d} {np.median(t):>10.2f} "
+              f"({t.min():.2f}-{t.max():.2f}) {np.median([r.steps for r in runs]):>6.0f} "
+              f"{100 * np.median(err) if err.size else float('nan'):>15.1f} "
+              f"{np.mean([r.tick_us['mean'] for r in runs]):>8.0f}/"
+              f"{np.mean([r.tick_us['p99'] for r in runs]):<8.0f} "
+              f"{np.mean([r.realtime_factor for r in runs]):>5.2f}")
+
+
+if __name__ == "__main__":
+    main()
