@@ -57,9 +57,9 @@ def g1_table(tmp_path_factory):
 
 def _small_toml() -> str:
     raw = tomllib.loads((ROOT / "tables" / "g1.toml").read_text())
-    for key, num in (("x", 9), ("xdot", 11), ("y", 7), ("ydot", 9)):
+    for key, num in (("x", 13), ("xdot", 19), ("y", 10), ("ydot", 14)):
         raw["grid"][key]["num"] = num
-    raw["store"]["chunks"] = [9, 11, 7, 9]
+    raw["store"]["chunks"] = [13, 19, 10, 14]
     raw["touchdown"]["num"] = [101, 101]
     lines = []
     for section, body in (("params", raw["params"]),
@@ -178,8 +178,8 @@ def test_the_same_seed_walks_the_same_and_stance_switches_on_contact(g1_table):
 
 
 def test_the_policy_controller_answers_from_the_table(g1_table):
-    r = _run(g1_table, "policy", seconds=1.6)
-    assert 0.0 <= r.live_share < 1.0 and r.steps >= 1
+    r = _run(g1_table, "policy", seconds=2.4)
+    assert 0.0 <= r.live_share < 1.0 and r.steps >= 2
     assert r.tick_us["mean"] > 0
 
 
