@@ -9,12 +9,13 @@ import numpy as np
 from lutgen.plotting import live_map as _live_map
 from lutgen.plotting import nominal_slice, pyplot
 
+from ._robot import RobotRun
 from ._simulate import SimResult
 from ._simulate3d import SimResult3D
 from ._table import Table
 
-__all__ = ["live_map", "recoverability_figure", "recoverability_figure_3d", "simulation_figures",
-           "simulation_figures_3d"]
+__all__ = ["live_map", "recoverability_figure", "recoverability_figure_3d", "robot_figure",
+           "simulation_figures", "simulation_figures_3d"]
 
 _COLOURS = {"policy": "#2ca02c", "holistic": "#d62728", "sequential": "#1f77b4"}
 _STYLES = {"policy": "-", "holistic": "-", "sequential": "--"}
@@ -259,3 +260,47 @@ def recoverability_figure_3d(phases: np.ndarray, table: dict[str, dict[str, np.n
     fig.savefig(out)
     plt.close(fig)
     return Path(out)
+
+
+def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
+    """A robot walk (:func:`lutserve._robot.simulate_robot`) in one PNG: the
+    CoM path and the footholds from above, planned (the plan just before
+    each touchdown) against landed; the CoM velocity; and the plan's
+    remaining step time ``T_s0`` with the touchdowns."""
+    plt = pyplot()
+    L = run.log
+    td, planned = L["touchdowns"], L["planned"]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), height_ratios=[1.3, 1, 1])
+    ax = axes[0]
+    ax.plot(L["com"][:, 0], L["com"][:, 1], color="k", lw=1, label="CoM")
+    for side, colour in ((0.0, "#1f77b4"), (1.0, "#d62728")):
+        sel = td[:, 1] == side
+        name = "right" if side == 0 else "left"
+        ax.plot(td[sel, 2], td[sel, 3], "s", color=colour, ms=7, mfc="none",
+                label=f"{name} foot landed")
+        ax.plot(planned[sel, 0], planned[sel, 1], "x", color=colour, ms=6,
+                label=f"{name} foot planned")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7, ncol=3, loc="upper left")
+    outcome = f"fell at {run.t_fall:.2f} s" if run.fell else f"walked {run.seconds:.1f} s"
+    ax.set_title(title or f"{outcome}: {run.steps} steps, {run.mean_speed:.2f} m/s")
+    t = L["t"]
+    axes[1].plot(t, L["com_vel"][:, 0], label="forward")
+    axes[1].plot(t, L["com_vel"][:, 1], label="lateral")
+    axes[1].set_ylabel("CoM velocity [m/s]")
+    axes[1].legend(fontsize=8)
+    axes[2].plot(t, L["T_s0"], color="#2ca02c", label="planned T_s0 (remaining)")
+    axes[2].plot(t, L["T_s1"], color="#9467bd", lw=0.8, label="planned T_s1")
+    for x in td[:, 0]:
+        axes[2].axvline(x, color="0.6", lw=0.6)
+    axes[2].set_ylabel("step time [s]")
+    axes[2].set_xlabel("t [s] (grey: touchdowns)")
+    axes[2].legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

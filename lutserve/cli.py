@@ -462,6 +462,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "repeatable")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
+    r.add_argument("--figures", default=None, metavar="DIR",
+                   help="write DIR/robot_CONTROLLER.png: CoM and footholds from above, "
+                   "planned against landed; CoM velocity; step times (needs matplotlib)")
     r.set_defaults(func=_cmd_robot)
     return parser
 
@@ -487,6 +490,11 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
                          policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed)
     out = run.summary()
+    if args.figures:
+        from ._figures import robot_figure
+
+        out["figure"] = str(robot_figure(run, Path(args.figures) /
+                                         f"robot_{args.controller}.png"))
     text = json.dumps(out, indent=2)
     if args.json:
         Path(args.json).write_text(text + "\n")

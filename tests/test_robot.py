@@ -211,3 +211,12 @@ def test_unknown_controller_and_bad_seconds_are_refused(g1_table):
         from lutgen import LipParams3D
         from lutserve._robot import check_table, load_robot
         check_table(load_robot("unitree_g1"), LipParams3D())
+
+
+def test_figures_are_written(g1_table, tmp_path):
+    pytest.importorskip("matplotlib")
+    r = _cli("--table", str(g1_table), "--seconds", "1.5", "--figures", str(tmp_path / "f"))
+    assert r.returncode == 0, r.stderr
+    png = tmp_path / "f" / "robot_policy.png"
+    assert json.loads(r.stdout)["figure"] == str(png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
