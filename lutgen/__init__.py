@@ -6,6 +6,7 @@ is the package's public surface: ``lutserve`` uses nothing else of it. See
 ``docs/architecture.md``.
 """
 
+from ._compile import announce_compile, live_kernels
 from ._config import config_names, config_text, load_config
 from ._errors import (
     ClusterError,
@@ -52,6 +53,7 @@ from ._solve3d import (
     PlanBatch3D,
     Stances,
     as_stances,
+    footholds_3d,
     plan_cost_3d,
     plan_cost_3d_batch,
     solve_holistic_3d,
@@ -121,10 +123,13 @@ __all__ = [
     "as_stances",
     "as_states",
     "as_v_d",
+    "announce_compile",
     "config_names",
     "config_text",
     "export_table",
+    "footholds_3d",
     "generate",
+    "live_kernels",
     "load_config",
     "load_table",
     "parse_config",

@@ -9,7 +9,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["announce_compile", "uncached"]
+__all__ = ["announce_compile", "live_kernels", "uncached"]
 
 _said: set[str] = set()
 
@@ -36,3 +36,14 @@ def announce_compile(what: str, kernels: Iterable[Any]) -> None:
     _said.add(what)
     print(f"compiling {what} for this machine (once: numba keeps them in its cache; "
           "up to a minute or two) ...", file=sys.stderr, flush=True)
+
+
+def live_kernels(three_d: bool) -> list[Any]:
+    """The compiled solvers a policy's live path calls (scalar and batch),
+    for :func:`announce_compile`."""
+    from . import _kernels
+
+    if three_d:
+        return [_kernels.solve_3d_one_kernel, _kernels.solve_batch_3d_kernel]
+    return [_kernels.solve_sequential_kernel, _kernels.solve_holistic_kernel,
+            _kernels.solve_batch_kernel]

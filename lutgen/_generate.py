@@ -217,11 +217,9 @@ def _generate(cfg: TableConfig, path: str, client: Any, workers: int | None, ove
     bar = _progress(len(all_chunks), resumed, progress)
     n_workers = workers or os.cpu_count() or 1
     if todo:
-        from . import _kernels
-        from ._compile import announce_compile
+        from ._compile import announce_compile, live_kernels
 
-        announce_compile("the solver kernels", [_kernels.solve_batch_3d_kernel if cfg.is_3d
-                                                else _kernels.solve_batch_kernel])
+        announce_compile("the solver kernels", live_kernels(cfg.is_3d)[-1:])
     if todo and n_workers > 1 and client is None and len(todo) > 1:
         # the first chunk here, before the workers start: it compiles every
         # kernel a chunk uses into numba's on-disk cache once, which the

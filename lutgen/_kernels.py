@@ -68,7 +68,7 @@ from ._lip import (
 from ._search import same_stage2_grid, search_T1_holistic, search_T1_stage2_on, stage2_grid
 
 __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_states",
-           "end_states_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
+           "end_states_3d", "footholds_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
            "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel", "search_T1_holistic",
            "solve_3d_one_kernel", "solve_batch_3d_kernel", "solve_batch_kernel",
            "solve_holistic_3d_kernel", "solve_holistic_kernel", "solve_sequential_3d_kernel",

@@ -30,8 +30,8 @@ from ._errors import InputError
 from ._params import LipParams3D
 from ._solve import T_s0_lower_bound, T_s0_lower_bounds, as_finite, as_states, param_rows
 
-__all__ = ["Plan3D", "PlanBatch3D", "Stances", "as_stances", "plan_cost_3d", "plan_cost_3d_batch",
-           "solve_holistic_3d",
+__all__ = ["Plan3D", "PlanBatch3D", "Stances", "as_stances", "footholds_3d", "plan_cost_3d",
+           "plan_cost_3d_batch", "solve_holistic_3d",
            "solve_holistic_3d_batch", "solve_sequential_3d", "solve_sequential_3d_batch"]
 
 _STANCES = ("right", "left")
@@ -235,6 +235,24 @@ def solve_sequential_3d_batch(states: ArrayLike, params: LipParams3D | None = No
                               v_d: ArrayLike | None = None) -> PlanBatch3D:
     """:func:`solve_sequential_3d` for every row of ``states`` (shape ``(n, 4)``)."""
     return _solve_many(False, states, params, t_elapsed, stance, v_d)
+
+
+def footholds_3d(xdot_1: float, ydot_1: float, T_s1: float,
+                 params: LipParams3D | None = None) -> tuple[float, float]:
+    r"""The exact footholds ``(p_x, p_y)`` for a fixed next-step duration
+    ``T_s1`` [s] from the end-of-step velocities ``xdot_1, ydot_1`` [m/s]
+    (right stance; mirror ``ydot_1`` and ``p_y`` for a left one): each
+    plane's second-step error :math:`|x_2 - x_d|^2_{W_2}` (eq. X2) is a
+    convex quadratic in its foothold, so the weighted least squares clipped to
+    :math:`|p_x| \le L_{max}`, :math:`L_{y,min} \le p_y \le L_{y,max}` is
+    the exact optimum. What a fixed-timing stepping controller places."""
+    import math
+
+    P = _params3d(params)
+    T = float(T_s1)
+    C1, S1 = math.cosh(T / P.T_c), math.sinh(T / P.T_c)
+    px, py = _kernels.footholds_3d(float(xdot_1), float(ydot_1), C1, S1, P.as_array(), False)
+    return float(px), float(py)
 
 
 def plan_cost_3d(x: float, xdot: float, y: float, ydot: float, T_s0: float, T_s1: float,

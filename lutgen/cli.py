@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from collections.abc import Sequence
 
@@ -41,11 +42,20 @@ def positive_int(text: str) -> int:
     return value
 
 
+def _drop_unretrieved_os_errors(record: logging.LogRecord) -> bool:
+    """zarr writes a store's files in concurrent asyncio tasks; when one hits
+    a full disk the others' errors are never retrieved, and asyncio logs each
+    with its traceback at exit. The command has already said it in one line."""
+    exc = record.exc_info[1] if record.exc_info else None
+    return not (isinstance(exc, OSError) and "never retrieved" in str(record.msg))
+
+
 def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     """Parse, dispatch to the sub-command, and turn a :class:`lutgen.LutError`
     into a one-line message and its ``exit_code`` (no traceback for a user's
     mistake; anything else is a bug and keeps its traceback)."""
     args = parser.parse_args(argv)
+    logging.getLogger("asyncio").addFilter(_drop_unretrieved_os_errors)
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2

@@ -320,14 +320,11 @@ class Policy:
         kernel on its first call (about 0.3 s for the live solves), which a
         1 kHz loop cannot wait for. :meth:`open` does it unless ``warm=False``;
         once a process has loaded the kernels it takes microseconds."""
-        from lutgen import _kernels
-        from lutgen._compile import announce_compile
+        from lutgen import announce_compile, live_kernels
 
         from . import _interp
 
-        live = ([_kernels.solve_3d_one_kernel, _kernels.solve_batch_3d_kernel] if self.is_3d
-                else [_kernels.solve_sequential_kernel, _kernels.solve_holistic_kernel,
-                      _kernels.solve_batch_kernel]) if self.live else []
+        live = live_kernels(self.is_3d) if self.live else []
         announce_compile("the policy's kernels", [_interp.interp_point, _interp.interp_batch,
                                                   *live])
         axes = self.table.axes

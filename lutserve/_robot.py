@@ -34,7 +34,14 @@ from typing import Any
 
 import numpy as np
 
-from lutgen import InputError, LipParams3D, LutError, TableError, solve_holistic_3d
+from lutgen import (
+    InputError,
+    LipParams3D,
+    LutError,
+    TableError,
+    footholds_3d,
+    solve_holistic_3d,
+)
 
 __all__ = ["CONTROLLERS", "Push", "RobotError", "RobotRun", "RobotSpec", "check_table",
            "load_robot", "parse_push", "robot_names", "simulate_robot"]
@@ -307,14 +314,9 @@ class _Planner:
     """``(T_s0, T_s1, p_x, p_y, live)`` of a CoM state in the stance frame."""
 
     def __init__(self, controller: str, params: LipParams3D, policy: Any) -> None:
-        from lutgen import _lip
         self.kind = controller
         self.P = params
         self.policy = policy
-        self._prm = params.as_array()
-        self._footholds = _lip.footholds_3d
-        C1 = math.cosh(params.T_sd / params.T_c)
-        self._cs1 = (C1, math.sinh(params.T_sd / params.T_c))
 
     def __call__(self, x: float, xd: float, y: float, yd: float, t_el: float,
                  stance: str) -> tuple[float, float, float, float, bool]:
@@ -331,7 +333,7 @@ class _Planner:
         s = 1.0 if stance == "right" else -1.0
         v1x = _lip(x, xd, T0, P.T_c)[1]
         v1y = _lip(s * y, s * yd, T0, P.T_c)[1]
-        px, py = self._footholds(v1x, v1y, self._cs1[0], self._cs1[1], self._prm, False)
+        px, py = footholds_3d(v1x, v1y, P.T_sd, P)
         return T0, P.T_sd, px, s * py, False
 
 

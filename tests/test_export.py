@@ -206,12 +206,9 @@ def test_c_answers_on_grid_nodes_equal_policy(name, exports, clib):
     assert np.mean(ref["source"] == 0) > 0.1  # and many of them table answers
 
 
-@pytest.mark.parametrize("name", ["speed_table", "phase_table_3d"])
-def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
-    table, folder = exports(name)
-    policy = Policy.open(table)
-    states, stance, groups = _queries(policy, 20_000, seed=7)
-    ref, te, vd = _policy_answers(policy, states, stance, groups)
+def _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance) -> np.ndarray:
+    """The C answers of ``states`` from the sanitizer build: rows of
+    ``T_s0, T_s1, p_x, p_y, source, reason``."""
     rows = np.column_stack([states, te, vd, stance.astype(np.float64)])
     (tmp_path / "in.bin").write_bytes(rows.tobytes())
     r = subprocess.run([str(st_check), "query", str(folder / "table.bin"),
@@ -220,6 +217,16 @@ def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
     assert r.returncode == 0, r.stderr
     out = np.frombuffer((tmp_path / "out.bin").read_bytes()).reshape(-1, 6)
     assert out.shape[0] == states.shape[0]
+    return out
+
+
+@pytest.mark.parametrize("name", ["speed_table", "phase_table_3d"])
+def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    states, stance, groups = _queries(policy, 20_000, seed=7)
+    ref, te, vd = _policy_answers(policy, states, stance, groups)
+    out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance)
     c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
     c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
     _compare(c, ref, name + " (sanitizers)")
@@ -239,13 +246,7 @@ def test_extreme_states_neither_crash_nor_differ(name, exports, st_check, tmp_pa
     stance = np.arange(n) % 2 if dims == 4 else np.zeros(n, dtype=np.int64)
     groups = [(slice(0, n // 2), None, None), (slice(n // 2, n), np.zeros(n - n // 2), None)]
     ref, te, vd = _policy_answers(policy, grid, stance, groups)
-    rows = np.column_stack([grid, te, vd, stance.astype(np.float64)])
-    (tmp_path / "in.bin").write_bytes(rows.tobytes())
-    r = subprocess.run([str(st_check), "query", str(folder / "table.bin"),
-                        str(tmp_path / "in.bin"), str(tmp_path / "out.bin")],
-                       capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    out = np.frombuffer((tmp_path / "out.bin").read_bytes()).reshape(-1, 6)
+    out = _sanitized_answers(st_check, folder, tmp_path, grid, te, vd, stance)
     assert np.array_equal(out[:, 4], ref["source"]) and np.array_equal(out[:, 5], ref["reason"])
     P = policy.params
     for T_s1 in (out[:, 1], ref["T_s1"]):

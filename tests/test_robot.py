@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _cli import error_lines
 
 from lutgen import InputError, TableError
 
@@ -79,7 +80,7 @@ def _cli(*argv, env=None, timeout=600):
 
 def _one_line(r, code, *words):
     assert r.returncode == code, (r.stdout, r.stderr)
-    lines = r.stderr.strip().splitlines()
+    lines = error_lines(r.stderr)
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     for w in words:
         assert w in lines[0], lines[0]

@@ -5,6 +5,7 @@ import sys
 
 import httpx
 import pytest
+from _cli import error_lines
 from _server import free_port, wait_ready
 from conftest import shifted_state
 
@@ -81,7 +82,7 @@ def test_a_port_in_use_is_one_line_and_exit_1(paper_small_table, env):
         code, out, err = _serve_exits(paper_small_table, env, "--port", str(port))
     assert code == 1, (out, err)
     assert "serving" not in out  # it never said it serves
-    lines = err.strip().splitlines()
+    lines = error_lines(err)
     assert len(lines) == 1 and "Traceback" not in err, err
     assert f"cannot serve on 127.0.0.1:{port}" in lines[0] and "another --port" in lines[0]
 
@@ -94,7 +95,7 @@ def test_an_address_it_cannot_bind_is_one_line_and_exit_1(paper_small_table, env
     code, out, err = _serve_exits(paper_small_table, env, "--host", host, "--insecure",
                                   "--port", str(free_port()))
     assert code == 1 and "serving" not in out, (out, err)
-    assert len(err.strip().splitlines()) == 1 and words in err, err
+    assert len(error_lines(err)) == 1 and words in err, err
 
 
 def test_port_0_serves_on_the_port_it_was_given(paper_small_table, env):

@@ -49,7 +49,8 @@ def test_generate_by_name_writes_the_same_table_as_the_file(tmp_path, monkeypatc
     (tmp_path / "paper").unlink()
     assert load_config("paper").shape == (201, 401)
     assert main(["generate", "no-such-config", "--out", str(tmp_path / "t.zarr")]) == 2
-    assert "installed config: paper" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "installed config: " in err and "paper," in err.split("installed config: ")[1]
     assert not (tmp_path / "t.zarr").exists()
 
 

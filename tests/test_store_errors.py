@@ -13,6 +13,7 @@ import tomllib
 import numpy as np
 import pytest
 import zarr
+from _cli import error_lines
 from conftest import PAPER_SMALL_TOML
 
 from lutgen import generate, parse_config
@@ -30,7 +31,7 @@ def _cli(cfg, out, env, *extra):
 
 def _one_line(r, *words):
     assert r.returncode == 1, (r.stdout, r.stderr)
-    lines = r.stderr.strip().splitlines()
+    lines = error_lines(r.stderr)
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     for w in words:
         assert w in lines[0], lines[0]
