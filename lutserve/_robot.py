@@ -445,12 +445,20 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     constraints = [mink.DofFreezingTask(m, frozen)] if frozen else []
     limits = [mink.ConfigurationLimit(m)]
 
+    rotations: dict[float, tuple[Any, np.ndarray]] = {}
+
     def yaw_rot(psi: float) -> Any:
-        return mink.SO3.from_rpy_radians(0.0, 0.0, psi)
+        # psi changes only at a touchdown; mink builds an SO3 in ~40 us
+        if psi not in rotations:
+            if len(rotations) > 8:
+                rotations.clear()
+            R = mink.SO3.from_rpy_radians(0.0, 0.0, psi)
+            rotations[psi] = (R, R.as_matrix())
+        return rotations[psi][0]
 
     def site_target(pos: np.ndarray, psi: float) -> Any:
         R = yaw_rot(psi)
-        return mink.SE3.from_rotation_and_translation(R, pos - R.as_matrix() @ sole)
+        return mink.SE3.from_rotation_and_translation(R, pos - rotations[psi][1] @ sole)
 
     def upright(psi: float) -> Any:
         return mink.SE3.from_rotation_and_translation(yaw_rot(psi), np.zeros(3))
