@@ -26,6 +26,8 @@ The online policy over a lutgen table: interpolate where safe, solve live where 
 
   lutserve serve TABLE             HTTP endpoint and web page (POST /v1/query, /v1/query/batch)
   lutserve evaluate TABLE          accuracy of the policy against the exact optimum
+  lutserve simulate                push recovery on the LIP, with figures
+  lutserve robot --table T         the Unitree G1 in MuJoCo walking with the plan
 
 Run 'lutserve COMMAND --help' for the options of each command.
 """
