@@ -43,6 +43,8 @@ from lutgen import (
     solve_holistic_3d,
 )
 
+from ._interp import shift_point
+
 __all__ = ["CONTROLLERS", "Push", "RobotError", "RobotRun", "RobotSpec", "check_table",
            "load_robot", "parse_push", "robot_names", "simulate_robot"]
 
@@ -305,9 +307,9 @@ def _load_model(spec: RobotSpec) -> Any:
         raise RobotError(f"cannot load the model {spec.model['menagerie']!r}: {exc}") from None
 
 
-def _lip(x: float, v: float, t: float, T_c: float) -> tuple[float, float]:
-    C, S = math.cosh(t / T_c), math.sinh(t / T_c)
-    return C * x + T_c * S * v, S * x / T_c + C * v
+def _lip(x: float, v: float, t: float, T_c: float) -> tuple[float, ...]:
+    """One plane's ``(x, xdot)`` ``t`` seconds later on the LIP."""
+    return shift_point((x, v), t, T_c)
 
 
 class _Planner:
@@ -339,7 +341,7 @@ class _Planner:
 
 def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                    policy: Any = None, seconds: float = 10.0, pushes: tuple[Push, ...] = (),
-                   seed: int = 0, v_d: float | None = None) -> RobotRun:
+                   seed: int = 0) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
 
     Parameters
@@ -519,6 +521,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                 foot_task[side].set_target(site_target(pos, 0.0))
             tasks = [com_task, pelvis_task, torso_task, posture]
             cons = [*constraints, foot_task["left"], foot_task["right"]]
+            pelvis_task.set_target(upright(0.0))
+            torso_task.set_target(upright(0.0))
             if t + dt >= SHIFT:
                 set_ankles(stance)
             live = False
@@ -566,9 +570,6 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             torso_task.set_target(upright(0.75 * psi))
             tasks = [com_task, pelvis_task, torso_task, foot_task[swing], posture]
             cons = [*constraints, foot_task[stance]]
-        if t < SHIFT:
-            pelvis_task.set_target(upright(0.0))
-            torso_task.set_target(upright(0.0))
         com_task.set_target(com_des)
         try:
             for _ in range(2):
