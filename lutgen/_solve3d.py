@@ -249,9 +249,12 @@ def footholds_3d(xdot_1: float, ydot_1: float, T_s1: float,
     import math
 
     P = _params3d(params)
-    T = float(T_s1)
+    v1x, v1y = as_finite("xdot_1", xdot_1), as_finite("ydot_1", ydot_1)
+    T = as_finite("T_s1", T_s1)
+    if T <= 0:
+        raise InputError(f"T_s1 must be > 0 [s], got {T}")
     C1, S1 = math.cosh(T / P.T_c), math.sinh(T / P.T_c)
-    px, py = _kernels.footholds_3d(float(xdot_1), float(ydot_1), C1, S1, P.as_array(), False)
+    px, py = _kernels.footholds_3d(v1x, v1y, C1, S1, P.as_array(), False)
     return float(px), float(py)
 
 

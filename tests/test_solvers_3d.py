@@ -7,9 +7,11 @@ from _reference import brute_holistic_3d, cost_3d, objective_3d
 from scipy.optimize import minimize_scalar
 
 from lutgen import (
+    InputError,
     LipParams,
     LipParams3D,
     ParameterError,
+    footholds_3d,
     plan_cost_3d,
     solve_holistic,
     solve_holistic_3d,
@@ -220,3 +222,35 @@ def test_params_3d_round_trip_and_targets():
     assert P.y_R == pytest.approx((P.w_d / 2, P.w_d / (2 * Tc) * np.tanh(P.T_sd / (2 * Tc))))
     with pytest.raises(ParameterError, match="unknown parameter"):
         LipParams3D.from_dict({"w_e": 1.0})
+
+
+def test_fixed_duration_footholds_are_the_brute_force_optimum():
+    """footholds_3d against a dense grid over each foothold of the
+    second-step error |x_2 - x_d|^2_W2 (eq. X2), clipped to the bounds."""
+    P = LipParams3D(W2=(10.0, 1.0), W2y=(3.0, 2.0), Ly_min=0.05, Ly_max=0.3)
+    Tc = P.T_c
+    x_d, v_d = P.x_d
+    y_L, yd_L = -P.y_R[0], -P.y_R[1]
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        v1x, v1y = rng.uniform(-1.5, 2.0), rng.uniform(-1.0, 1.0)
+        T = rng.uniform(P.T_min, P.T_max)
+        C, S = np.cosh(T / Tc), np.sinh(T / Tc)
+        px_grid = np.linspace(-P.L_max, P.L_max, 40001)
+        py_grid = np.linspace(P.Ly_min, P.Ly_max, 40001)
+        ex = P.W2[0] * (-C * px_grid + Tc * S * v1x - x_d) ** 2 + \
+            P.W2[1] * (-S / Tc * px_grid + C * v1x - v_d) ** 2
+        ey = P.W2y[0] * (-C * py_grid + Tc * S * v1y - y_L) ** 2 + \
+            P.W2y[1] * (-S / Tc * py_grid + C * v1y - yd_L) ** 2
+        px, py = footholds_3d(v1x, v1y, T, P)
+        assert abs(px - px_grid[ex.argmin()]) <= 2 * P.L_max / 40000 + 1e-12
+        assert abs(py - py_grid[ey.argmin()]) <= (P.Ly_max - P.Ly_min) / 40000 + 1e-12
+
+
+@pytest.mark.parametrize("args, words", [((float("nan"), 0.1, 0.4), "xdot_1"),
+                                         ((0.2, "left", 0.4), "ydot_1"),
+                                         ((0.2, 0.1, 0.0), "T_s1 must be > 0"),
+                                         ((0.2, 0.1, float("inf")), "T_s1")])
+def test_fixed_duration_footholds_refuse_bad_input(args, words):
+    with pytest.raises(InputError, match=words):
+        footholds_3d(*args)
