@@ -128,6 +128,19 @@ def test_bad_robot_file_on_the_command_line_is_one_line(tmp_path, g1_table):
               "no joints ['tail_joint']")
 
 
+@pytest.mark.parametrize("argv, words", [
+    (["--seconds", "0"], "--seconds"), (["--seconds", "nan"], "--seconds"),
+    (["--controller", "dcm"], "--controller"), (["--seed", "x"], "--seed")])
+def test_bad_options_are_refused(argv, words, g1_table):
+    r = _cli("--table", str(g1_table), *argv)
+    assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_json_it_cannot_write_is_one_line(g1_table):
+    _one_line(_cli("--table", str(g1_table), "--seconds", "0.2", "--json", "/proc/x/run.json"),
+              1, "/proc/x/run.json", "No such file or directory")
+
+
 @pytest.mark.parametrize("push", ["1,0.1,200", "1,0,200,0", "x,0.1,1,1", "1,0.1,nan,0",
                                   "-1,0.1,1,1"])
 def test_bad_pushes_are_refused(push, g1_table):
@@ -169,9 +182,10 @@ def test_the_same_seed_walks_the_same_and_stance_switches_on_contact(g1_table):
     switch_t = a.log["t"][1:][np.diff(st) != 0]
     td = a.log["touchdowns"]
     assert len(switch_t) == len(td) or len(switch_t) == len(td) - (a.fell or 0)
-    np.testing.assert_allclose(switch_t, td[:len(switch_t), 0] - 0.0, atol=0.0041)
-    # and not on the clock: the plan still had time left at some touchdowns
-    # or was past its end at others
+    np.testing.assert_allclose(switch_t, td[:len(switch_t), 0], atol=0.0041)
+    # and not on the clock: at some touchdowns the plan still had time left
+    before = np.searchsorted(a.log["t"], td[:, 0]) - 1
+    assert (a.log["T_s0"][before] > 0.01).any(), a.log["T_s0"][before]
     summary = a.summary()
     json.dumps(summary)
     assert set(summary) >= {"fell", "t_fall", "mean_speed", "steps", "live_share", "tick_us",
