@@ -270,7 +270,7 @@ def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     plt = pyplot()
     L = run.log
     td, planned = L["touchdowns"], L["planned"]
-    fig, axes = plt.subplots(3, 1, figsize=(9, 9), height_ratios=[1.3, 1, 1])
+    fig, axes = plt.subplots(3, 1, figsize=(11, 9), height_ratios=[1.3, 1, 1])
     ax = axes[0]
     ax.plot(L["com"][:, 0], L["com"][:, 1], color="k", lw=1, label="CoM")
     for side, colour in ((0.0, "#1f77b4"), (1.0, "#d62728")):
@@ -283,7 +283,8 @@ def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize=7, ncol=3, loc="upper left")
+    # beside the path, not over it: the footholds fill the whole box
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     outcome = f"fell at {run.t_fall:.2f} s" if run.fell else f"walked {run.seconds:.1f} s"
     ax.set_title(title or f"{outcome}: {run.steps} steps, {run.mean_speed:.2f} m/s")
     t = L["t"]
