@@ -8,14 +8,24 @@ Every control tick (``control_hz``) the controller
 2. asks the planner for ``T_s0, T_s1, p_x, p_y`` (3-D, the stance, the
    time spent in the step);
 3. moves the swing foot on a cubic that lands it at ``c(T_s0) + p`` at
-   ``T_s0`` (retimed every tick), with a vertical bump;
-4. asks IK (mink) for joint angles that put the stance foot where it
-   landed (a constraint), the swing foot on its curve, the CoM on a LIP
-   reference that follows the measured state, at the table's height, the
-   pelvis and torso upright, the rest at the posture; the position servos
-   get those angles;
+   ``T_s0`` (retimed every tick), after lifting it, with a vertical bump
+   that reaches the floor at ``T_s0``;
+4. solves a task-space inverse-dynamics QP (:class:`_WholeBody`) for the
+   joint accelerations, the stance foot's contact forces (friction
+   pyramid, unilateral) and the joint torques (within the motors'
+   limits): the CoM accelerates as the LIP over the stance foot's sole
+   point, ``c_xy'' = (c_xy - p) / T_c**2``, at the table's height; the
+   stance foot does not move, the swing foot follows its curve, the pelvis
+   and torso stay upright, the arms and waist at the posture. The motors
+   get those torques;
 5. switches stance when the swing foot touches the floor (contact), not on
    the clock.
+
+The LIP is imposed, not tracked: the CoM is let fall over the sole point
+exactly as the table's model assumes, and the only feedback on the
+horizontal state is the planner's (the steps). That keeps the plan valid
+for the robot; a kinematic layer (IK to position servos) that tracked a
+LIP reference walked for a median 7 s only (docs/robot.md).
 
 Pure analysis over :class:`lutserve.Policy`: it reads the robot file and the
 Menagerie model and writes nothing (the command writes the JSON).
@@ -45,8 +55,9 @@ from lutgen import (
 
 from ._interp import shift_point
 
-__all__ = ["CONTROLLERS", "Push", "RobotError", "RobotRun", "RobotSpec", "check_table",
-           "load_robot", "parse_push", "robot_names", "simulate_robot"]
+__all__ = ["CONTROLLERS", "PUSH_DIRECTIONS", "Push", "RobotError", "RobotRun", "RobotSpec",
+           "check_table", "load_robot", "parse_push", "push_survival", "robot_names",
+           "simulate_robot", "write_gif"]
 
 #: The planners of :func:`simulate_robot`.
 CONTROLLERS = ("policy", "holistic", "fixed-timing")
@@ -77,13 +88,13 @@ class RobotSpec:
         The sole point below a foot site, in the site's frame [m].
     min_width : float
         The least lateral distance between the feet [m].
-    ik_joints : tuple of str
-        The joints IK moves.
     posture : dict of str to float
-        Start posture [rad], over the model's first keyframe.
-    kp, kp_joints, stance_ankle_kp : float, tuple of str, float
-        Servo stiffness [N m/rad] for the actuators whose names contain one
-        of ``kp_joints``, and for the stance foot's ankle.
+        Start posture [rad], over the model's first keyframe; the posture
+        task's target.
+    torque : dict of str to float
+        Peak torque [N m] of the actuators whose names contain a key.
+    default_torque : float
+        Peak torque [N m] of the others.
     gait : dict of str to float
         ``z_c, T_min, T_max, L_max, Ly_min, Ly_max, w_d`` (the LIP a table
         must be built for), ``swing_height`` [m], ``control_hz`` [Hz].
@@ -94,11 +105,9 @@ class RobotSpec:
     bodies: dict[str, str]
     sole: np.ndarray
     min_width: float
-    ik_joints: tuple[str, ...]
     posture: dict[str, float]
-    kp: float
-    kp_joints: tuple[str, ...]
-    stance_ankle_kp: float
+    torque: dict[str, float]
+    default_torque: float
     gait: dict[str, float] = field(default_factory=dict)
 
 
@@ -156,8 +165,8 @@ def load_robot(robot: str | Path) -> RobotSpec:
     model = _need(raw, "model", where, dict)
     bodies = _need(raw, "bodies", where, dict)
     feet = _need(raw, "feet", where, dict)
-    ik = _need(raw, "ik", where, dict)
-    servo = _need(raw, "servo", where, dict)
+    posture = _need(raw, "posture", where, dict)
+    act = _need(raw, "actuators", where, dict)
     gait = _need(raw, "gait", where, dict)
     m = {k: _need(model, k, f"{where} [model]", str) for k in ("menagerie", "scene", "floor")}
     b = {k: _need(bodies, k, f"{where} [bodies]", str)
@@ -167,14 +176,11 @@ def load_robot(robot: str | Path) -> RobotSpec:
     if len(sole) != 3 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                  for v in sole):
         raise InputError(f"{where} [feet].sole must be 3 numbers [m], got {sole!r}")
-    joints = _need(ik, "joints", f"{where} [ik]", list)
-    if not joints or not all(isinstance(j, str) for j in joints):
-        raise InputError(f"{where} [ik].joints must be a list of joint names")
-    posture = _need(ik, "posture", f"{where} [ik]", dict)
     for k, v in posture.items():
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InputError(f"{where} [ik].posture.{k} must be an angle [rad], got {v!r}")
-    kp_joints = _need(servo, "joints", f"{where} [servo]", list)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"{where} [posture].{k} must be an angle [rad], got {v!r}")
+    torque = _need(act, "torque", f"{where} [actuators]", dict)
+    torque = {k: _positive(torque, k, f"{where} [actuators].torque") for k in torque}
     g = {k: _positive(gait, k, f"{where} [gait]")
          for k in (*_GAIT_PARAMS, "swing_height", "control_hz")}
     g["Ly_min"] = float(_need(gait, "Ly_min", f"{where} [gait]", (int, float)))
@@ -182,10 +188,8 @@ def load_robot(robot: str | Path) -> RobotSpec:
         raise InputError(f"{where} [gait]: T_min must be < T_max")
     return RobotSpec(name=name, model=m, bodies=b, sole=np.array(sole, dtype=float),
                      min_width=_positive(feet, "min_width", f"{where} [feet]"),
-                     ik_joints=tuple(joints), posture={k: float(v) for k, v in posture.items()},
-                     kp=_positive(servo, "kp", f"{where} [servo]"),
-                     kp_joints=tuple(str(j) for j in kp_joints),
-                     stance_ankle_kp=_positive(servo, "stance_ankle_kp", f"{where} [servo]"),
+                     posture={k: float(v) for k, v in posture.items()}, torque=torque,
+                     default_torque=_positive(act, "default_torque", f"{where} [actuators]"),
                      gait=g)
 
 
@@ -255,7 +259,8 @@ class RobotRun:
         Share of the planner's answers solved live (the policy), 1 for the
         holistic controller, 0 for fixed timing.
     tick_us : dict
-        The controller's own cost per tick (plan + swing + IK) [us]:
+        The controller's own cost per tick (kinematics, plan, swing, QP)
+        [us]:
         ``mean``, ``p99``, ``max``.
     realtime_factor : float
         Simulated over wall-clock time.
@@ -265,6 +270,9 @@ class RobotRun:
         landing point, world), ``live``; per touchdown: ``touchdowns`` (m, 4:
         t, side, x, y of the landed foot) and ``planned`` (m, 2, the plan
         just before).
+    frames : list of (float, ndarray)
+        With ``video_fps``: ``(t, RGB image)`` a few seconds around each
+        push (the whole walk without pushes).
     """
 
     fell: bool
@@ -276,6 +284,7 @@ class RobotRun:
     tick_us: dict[str, float]
     realtime_factor: float
     log: dict[str, np.ndarray]
+    frames: list[tuple[float, np.ndarray]] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """The JSON fields of ``lutserve robot --json``."""
@@ -339,9 +348,265 @@ class _Planner:
         return T0, P.T_sd, px, s * py, False
 
 
+# The whole-body layer's gains are task-space PD gains on accelerations
+# [1/s^2] (critically damped); the weights rank the tasks in the QP. They
+# are the robot-independent part of the controller: a task error of 1 cm
+# asks 3-4 m/s^2 of the swing foot, 1 m/s^2 of the CoM height.
+_K_COM_Z = 100.0
+_K_SWING = 400.0
+_K_UPRIGHT = 200.0
+_K_POSTURE = 100.0
+_W_STANCE = 1e3     # the stance foot does not accelerate (its contact holds it)
+_W_COM = 300.0      # the LIP's CoM acceleration: the plan holds only if it does
+_W_SWING = 100.0
+_W_PELVIS = 50.0    # the trunk gives way first: its rotation buffers a push
+_W_TORSO = 25.0
+_W_POSTURE_LEG = 1e-4   # the legs are set by the feet and the CoM
+_W_POSTURE = 1e-3       # arms and waist: at the posture unless needed
+_REG = 1e-6         # on accelerations and forces, so the QP is strictly convex
+_LIFT = 0.08        # [s] the swing foot rises before it moves: a foot dragged
+#                     along the floor pushes the CoM forward, off the LIP
+_SINK = 0.01        # [m] the bump ends this far below the floor at T_s0, so
+#                     the foot touches at the planned time, not after it
+_MIN_LEFT = 0.03    # [s] the cubic never aims to arrive sooner (a late foot
+#                     would be asked for an impulse)
+_FRICTION = 0.8     # share of the floor's friction the QP may use
+
+
+class _WholeBody:
+    """One tick's task-space inverse dynamics on a floating-base MuJoCo
+    model, a QP in ``x = (qdd, f)``:
+
+    * equalities: the floating base's rows of ``M qdd + h = J_c^T f``
+      (``h`` gravity and Coriolis, ``f`` the 3-D forces at the contact
+      points of the feet on the floor);
+    * bounds: ``f_z >= 0`` and ``|f_x|, |f_y| <= mu f_z`` per point; the
+      joint torques ``tau = M_a qdd + h_a - J_c,a^T f`` within the motors'
+      peak torques;
+    * cost: sum of ``w ||J qdd + Jdot qd - a_des||^2`` over the tasks.
+
+    ``solve`` returns ``tau`` [N m], which the motors apply until the next
+    tick.
+    """
+
+    def __init__(self, m: Any, d: Any, spec: RobotSpec, q0: np.ndarray) -> None:
+        import daqp
+        import mujoco
+
+        self.mj, self.daqp, self.m, self.d = mujoco, daqp, m, d
+        nv, nu = m.nv, m.nu
+        self.nv, self.nu = nv, nu
+        dofs = [int(m.jnt_dofadr[m.actuator_trnid[i, 0]]) for i in range(nu)]
+        if dofs != list(range(6, nv)) or m.actuator_trntype.any():
+            raise InputError(f"robot file {spec.name}: the model must have a floating base and "
+                             "one joint actuator per joint, in joint order")
+        self.tau_max = np.array([next((v for k, v in spec.torque.items()
+                                       if k in m.actuator(i).name), spec.default_torque)
+                                 for i in range(nu)])
+        # every actuator becomes a torque source: force = ctrl [N m]
+        m.actuator_gainprm[:] = 0.0
+        m.actuator_gainprm[:, 0] = 1.0
+        m.actuator_biasprm[:] = 0.0
+        m.actuator_ctrlrange[:, 0] = -self.tau_max
+        m.actuator_ctrlrange[:, 1] = self.tau_max
+        m.actuator_ctrllimited[:] = 1
+        leg = ("hip", "knee", "ankle")
+        self.w_posture = np.array([_W_POSTURE_LEG if any(k in m.joint(int(m.dof_jntid[i])).name
+                                                         for k in leg) else _W_POSTURE
+                                   for i in range(6, nv)])
+        self.q0 = q0[7:].copy()
+        self.pelvis = m.body(spec.bodies["pelvis"]).id
+        self.torso = m.body(spec.bodies["torso"]).id
+        self.site = {s: m.site(spec.bodies[f"{s}_foot"]).id for s in ("left", "right")}
+        self.body = {s: m.body(spec.bodies[f"{s}_foot_body"]).id for s in ("left", "right")}
+        floor = m.geom(spec.model["floor"]).id
+        self.geoms = {s: [g for g in range(m.ngeom) if m.geom_bodyid[g] == self.body[s]
+                          and m.geom_contype[g]] for s in self.body}
+        # a foot's contact points: its collision spheres' lowest points,
+        # in the foot body's frame
+        self.points = {s: np.array([m.geom_pos[g] - (0.0, 0.0, m.geom_size[g][0])
+                                    for g in self.geoms[s]]) for s in self.body}
+        if not all(len(v) for v in self.points.values()):
+            raise InputError(f"robot file {spec.name}: the foot bodies have no collision geoms")
+        fr = min(m.geom_friction[floor, 0], *(m.geom_friction[g, 0]
+                                               for s in self.geoms for g in self.geoms[s]))
+        self.mu = _FRICTION * fr
+        self.M = np.zeros((nv, nv))
+        self.jp, self.jr = np.zeros((3, nv)), np.zeros((3, nv))
+        self.jdp, self.jdr = np.zeros((3, nv)), np.zeros((3, nv))
+        self.Jcom = np.zeros((3, nv))
+        self.Jcom_prev: np.ndarray | None = None
+        self.rows: list[np.ndarray] = []
+        self.rhs: list[np.ndarray] = []
+        self.wts: list[float] = []
+
+    def begin(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Kinematics and dynamics of the measured state; the CoM and its
+        velocity [m, m/s]."""
+        mj, m, d = self.mj, self.m, self.d
+        mj.mj_forward(m, d)
+        mj.mj_subtreeVel(m, d)
+        mj.mj_fullM(m, d, self.M)
+        mj.mj_jacSubtreeCom(m, d, self.Jcom, self.pelvis)
+        # d/dt J_com qd by a difference over the tick (MuJoCo has no
+        # subtree-CoM Jacobian derivative)
+        self.dJcom = (np.zeros(3) if self.Jcom_prev is None else
+                      (self.Jcom - self.Jcom_prev) @ d.qvel / dt)
+        self.Jcom_prev = self.Jcom.copy()
+        self.rows, self.rhs, self.wts = [], [], []
+        return d.subtree_com[self.pelvis].copy(), d.subtree_linvel[self.pelvis].copy()
+
+    def _task(self, J: np.ndarray, b: np.ndarray, w: float) -> None:
+        self.rows.append(J)
+        self.rhs.append(b)
+        self.wts.append(w)
+
+    def _site6(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        mj, m, d = self.mj, self.m, self.d
+        mj.mj_jacSite(m, d, self.jp, self.jr, self.site[side])
+        mj.mj_jacDot(m, d, self.jdp, self.jdr, d.site_xpos[self.site[side]], self.body[side])
+        J = np.vstack([self.jp, self.jr])
+        return J, np.concatenate([self.jdp @ d.qvel, self.jdr @ d.qvel])
+
+    @staticmethod
+    def _rot_err(R_des: np.ndarray, R: np.ndarray) -> np.ndarray:
+        # the rotation vector from R to R_des, world frame [rad]
+        E = R_des @ R.T
+        v = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+        s = np.linalg.norm(v)
+        c = 0.5 * (np.trace(E) - 1.0)
+        return v if s < 1e-12 else v * (math.atan2(s, c) / s)
+
+    def com(self, a: np.ndarray) -> None:
+        self._task(self.Jcom, a - self.dJcom, _W_COM)
+
+    def foot_still(self, side: str) -> None:
+        J, dJ = self._site6(side)
+        self._task(J, -dJ, _W_STANCE)
+
+    def foot_to(self, side: str, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+                R_des: np.ndarray) -> None:
+        """The foot site to ``pos`` [m] moving at ``vel``, flat, ``R_des``."""
+        J, dJ = self._site6(side)
+        d, k, kr = self.d, _K_SWING, _K_UPRIGHT
+        v = J @ d.qvel
+        a_lin = acc + k * (pos - d.site_xpos[self.site[side]]) + 2 * math.sqrt(k) * (vel - v[:3])
+        a_ang = (kr * self._rot_err(R_des, d.site_xmat[self.site[side]].reshape(3, 3))
+                 - 2 * math.sqrt(kr) * v[3:])
+        self._task(J, np.concatenate([a_lin, a_ang]) - dJ, _W_SWING)
+
+    def upright(self, R_des: np.ndarray) -> None:
+        """Pelvis and torso to ``R_des``, at rest."""
+        mj, m, d, k = self.mj, self.m, self.d, _K_UPRIGHT
+        for b, w in ((self.pelvis, _W_PELVIS), (self.torso, _W_TORSO)):
+            mj.mj_jacBody(m, d, None, self.jr, b)
+            a = k * self._rot_err(R_des, d.xmat[b].reshape(3, 3)) \
+                - 2 * math.sqrt(k) * (self.jr @ d.qvel)
+            self._task(self.jr.copy(), a, w)
+
+    def solve(self, contact: tuple[str, ...]) -> np.ndarray:
+        """The torques [N m] for the tasks set since :meth:`begin`, the feet
+        in ``contact`` carrying the robot."""
+        mj, m, d, nv, nu = self.mj, self.m, self.d, self.nv, self.nu
+        Jc = []
+        for s in contact:
+            R = d.xmat[self.body[s]].reshape(3, 3)
+            for pt in self.points[s]:
+                J = np.zeros((3, nv))
+                mj.mj_jac(m, d, J, None, d.xpos[self.body[s]] + R @ pt, self.body[s])
+                Jc.append(J)
+        Jc_ = np.vstack(Jc)
+        nf = Jc_.shape[0]
+        nx = nv + nf
+        A = np.vstack(self.rows)
+        W = np.concatenate([np.full(r.shape[0], w)
+                            for r, w in zip(self.rows, self.wts, strict=True)])
+        b = np.concatenate(self.rhs)
+        AW = A.T * W
+        H = np.zeros((nx, nx))
+        H[:nv, :nv] = 2.0 * AW @ A
+        f = np.zeros(nx)
+        f[:nv] = -2.0 * AW @ b
+        # posture: the identity rows of the actuated joints, added in place
+        qd = d.qvel
+        a_post = _K_POSTURE * (self.q0 - d.qpos[7:]) - 2 * math.sqrt(_K_POSTURE) * qd[6:]
+        i = np.arange(6, nv)
+        H[i, i] += 2.0 * self.w_posture
+        f[6:nv] -= 2.0 * self.w_posture * a_post
+        H[np.arange(nx), np.arange(nx)] += _REG
+        h = d.qfrc_bias
+        k = nf // 3
+        C = np.zeros((6 + nu + 5 * k, nx))
+        lo = np.empty(6 + nu + 5 * k)
+        hi = np.empty(6 + nu + 5 * k)
+        C[:6, :nv] = self.M[:6]
+        C[:6, nv:] = -Jc_[:, :6].T
+        lo[:6] = hi[:6] = -h[:6]
+        C[6:6 + nu, :nv] = self.M[6:]
+        C[6:6 + nu, nv:] = -Jc_[:, 6:].T
+        lo[6:6 + nu] = -self.tau_max - h[6:]
+        hi[6:6 + nu] = self.tau_max - h[6:]
+        mu = self.mu
+        for j in range(k):
+            r, o = 6 + nu + 5 * j, nv + 3 * j
+            C[r, o + 2] = 1.0
+            C[r + 1, [o, o + 2]] = (1.0, -mu)
+            C[r + 2, [o, o + 2]] = (-1.0, -mu)
+            C[r + 3, [o + 1, o + 2]] = (1.0, -mu)
+            C[r + 4, [o + 1, o + 2]] = (-1.0, -mu)
+            lo[r], hi[r] = 0.0, 1e9
+            lo[r + 1:r + 5], hi[r + 1:r + 5] = -1e9, 0.0
+        sense = np.zeros(len(lo), dtype=np.int32)
+        sense[:6] = 5
+        x, _, flag, _ = self.daqp.solve(H, f, C, hi, lo, sense)
+        if flag < 1:  # no feasible torques: the best unconstrained ones, clipped
+            x = np.linalg.solve(H, -f)
+        tau = self.M[6:] @ x[:nv] + h[6:] - Jc_[:, 6:].T @ x[nv:]
+        return np.clip(tau, -self.tau_max, self.tau_max)
+
+
+def _renderer(m: Any, size: tuple[int, int]) -> tuple[Any, Any]:
+    """An offscreen renderer and a camera that follows the pelvis."""
+    import mujoco
+
+    try:
+        renderer = mujoco.Renderer(m, int(size[0]), int(size[1]))
+    except Exception as exc:  # noqa: BLE001 - GL errors come from several libraries
+        gl = os.environ.get("MUJOCO_GL", "unset")
+        raise RobotError(f"cannot render offscreen (MUJOCO_GL={gl}): {exc}; set MUJOCO_GL=egl "
+                         "and install EGL (apt-get install libegl1 libgl1-mesa-dri)") from None
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance, cam.azimuth, cam.elevation = 2.6, 135.0, -12.0
+    return renderer, cam
+
+
+def write_gif(frames: list[tuple[float, np.ndarray]], path: str | Path) -> Path:
+    """Frames (:attr:`RobotRun.frames`) as an animated GIF at their own
+    pace (Pillow); a gap between two pushes' windows is kept as one frame."""
+    from PIL import Image
+
+    if not frames:
+        raise InputError("no frames to write (the walk ended before the first one)")
+    ts = [f[0] for f in frames]
+    ms = [max(20, int(round(1000 * min(b - a, 0.2))))
+          for a, b in zip(ts, ts[1:], strict=False)] + [500]
+    imgs = [Image.fromarray(f[1]) for f in frames]
+    out = Path(path)
+    imgs[0].save(out, save_all=True, append_images=imgs[1:], duration=ms, loop=0,
+                 optimize=False)
+    return out
+
+
+def _yaw(psi: float) -> np.ndarray:
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                    policy: Any = None, seconds: float = 10.0, pushes: tuple[Push, ...] = (),
-                   seed: int = 0) -> RobotRun:
+                   seed: int = 0, video_fps: float | None = None,
+                   video_size: tuple[int, int] = (240, 320)) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
 
     Parameters
@@ -360,6 +625,14 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         Forces on the pelvis.
     seed : int
         Seeds the start: joint angles within 0.01 rad of the posture.
+    video_fps : float, optional
+        Render frames offscreen (MuJoCo's renderer: ``MUJOCO_GL=egl`` on a
+        machine without a display) from 1 s before each push to 2 s after
+        it, or over the whole walk without pushes; a camera follows the
+        pelvis. Rendering is left out of ``tick_us`` and
+        ``realtime_factor``.
+    video_size : (int, int)
+        Frame height and width [px].
 
     Returns
     -------
@@ -373,13 +646,12 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         raise InputError("the policy controller needs a table (--table T.zarr)")
     if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= 600):
         raise InputError(f"seconds must be in (0, 600], got {seconds!r}")
-    import mink
     import mujoco
 
     m = _load_model(spec)
     planner = _Planner(controller, params, policy)
     names = {m.joint(i).name for i in range(m.njnt)}
-    missing = [j for j in (*spec.ik_joints, *spec.posture) if j not in names]
+    missing = [j for j in spec.posture if j not in names]
     if missing:
         raise InputError(f"robot file {spec.name}: no joints {missing} in the model")
     for k in ("pelvis", "torso", "left_foot_body", "right_foot_body"):
@@ -388,28 +660,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     for k in ("left_foot", "right_foot"):
         if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, spec.bodies[k]) < 0:
             raise InputError(f"robot file {spec.name}: no site {spec.bodies[k]!r} ([bodies].{k})")
-    # stiffer servos (RobotSpec.kp): the damping ratio is kept, so kv scales
-    # with the square root of kp
-    for i in range(m.nu):
-        if any(k in m.actuator(i).name for k in spec.kp_joints):
-            r = spec.kp / m.actuator_gainprm[i, 0]
-            m.actuator_gainprm[i, 0] *= r
-            m.actuator_biasprm[i, 1] *= r
-            m.actuator_biasprm[i, 2] *= math.sqrt(r)
-    ankles = {s: [i for i in range(m.nu) if m.actuator(i).name.startswith(f"{s}_ankle")]
-              for s in ("left", "right")}
-    stiff = {i: m.actuator_gainprm[i, 0] for s in ankles for i in ankles[s]}
-    soft_r = {i: spec.stance_ankle_kp / stiff[i] for i in stiff}
-    base = {i: (m.actuator_biasprm[i, 1], m.actuator_biasprm[i, 2]) for i in stiff}
-
-    def set_ankles(stance_side: str | None) -> None:
-        for s, ids in ankles.items():
-            for i in ids:
-                r = soft_r[i] if s == stance_side else 1.0
-                m.actuator_gainprm[i, 0] = stiff[i] * r
-                m.actuator_biasprm[i, 1] = base[i][0] * r
-                m.actuator_biasprm[i, 2] = base[i][1] * math.sqrt(r)
-
+    if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, spec.model["floor"]) < 0:
+        raise InputError(f"robot file {spec.name}: no geom {spec.model['floor']!r} ([model].floor)")
     d = mujoco.MjData(m)
     if m.nkey:
         mujoco.mj_resetDataKeyframe(m, d, 0)
@@ -427,43 +679,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
 
     d.qpos[2] -= min(foot_point(s)[2] for s in ("left", "right")) - 0.0005
     mujoco.mj_forward(m, d)
-    q0 = d.qpos.copy()
-    cfg = mink.Configuration(m, q0)
-    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, spec.model["floor"])
-    foot_geoms = {s: {g for g in range(m.ngeom)
-                      if m.geom_bodyid[g] == m.body(spec.bodies[f"{s}_foot_body"]).id}
-                  for s in ("left", "right")}
-    ik_dofs = {int(m.joint(j).dofadr[0]) for j in spec.ik_joints}
-    frozen = [i for i in range(6, m.nv) if i not in ik_dofs]
-    com_task = mink.ComTask(cost=np.array([20.0, 20.0, 5.0]))
-    pelvis_task = mink.FrameTask(spec.bodies["pelvis"], "body", position_cost=0.0,
-                                 orientation_cost=5.0)
-    torso_task = mink.FrameTask(spec.bodies["torso"], "body", position_cost=0.0,
-                                orientation_cost=2.0)
-    foot_task = {s: mink.FrameTask(site[s], "site", position_cost=50.0, orientation_cost=10.0)
-                 for s in ("left", "right")}
-    posture = mink.PostureTask(m, cost=0.05)
-    posture.set_target(q0)
-    constraints = [mink.DofFreezingTask(m, frozen)] if frozen else []
-    limits = [mink.ConfigurationLimit(m)]
-
-    rotations: dict[float, tuple[Any, np.ndarray]] = {}
-
-    def yaw_rot(psi: float) -> Any:
-        # psi changes only at a touchdown; mink builds an SO3 in ~40 us
-        if psi not in rotations:
-            if len(rotations) > 8:
-                rotations.clear()
-            R = mink.SO3.from_rpy_radians(0.0, 0.0, psi)
-            rotations[psi] = (R, R.as_matrix())
-        return rotations[psi][0]
-
-    def site_target(pos: np.ndarray, psi: float) -> Any:
-        R = yaw_rot(psi)
-        return mink.SE3.from_rotation_and_translation(R, pos - rotations[psi][1] @ sole)
-
-    def upright(psi: float) -> Any:
-        return mink.SE3.from_rotation_and_translation(yaw_rot(psi), np.zeros(3))
+    wb = _WholeBody(m, d, spec, d.qpos.copy())
+    floor = m.geom(spec.model["floor"]).id
+    foot_geoms = {s: set(wb.geoms[s]) for s in wb.geoms}
 
     def touching(side: str) -> bool:
         for i in range(d.ncon):
@@ -482,20 +700,21 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     dt = n_sub * m.opt.timestep
     T_c = params.T_c
     z_c = params.z_c
-    pelvis_id = m.body(spec.bodies["pelvis"]).id
+    H_swing = spec.gait["swing_height"]
+    pelvis_id = wb.pelvis
     z_fall = 0.6 * d.qpos[2]
     stance, swing = "right", "left"
     stance_pos = foot_point("right")
     stance_pos[2] = 0.0
-    swing_start = foot_point("left")
-    swing_start[2] = 0.0
-    swing_pos, swing_vel = swing_start.copy(), np.zeros(3)
-    mujoco.mj_subtreeVel(m, d)
-    com0 = d.subtree_com[1].copy()
-    shift_to = stance_pos + np.array([0.0, 0.04, 0.0])
+    swing_pos = foot_point("left")
+    swing_vel = np.zeros(3)
+    com0 = d.subtree_com[pelvis_id].copy()
+    # the weight shift: the CoM over the right foot, 2 cm in from its sole
+    # point, on a quintic, to the table's height
+    shift_to = stance_pos + np.array([0.0, 0.02, 0.0]) - com0
+    shift_to[2] = 0.0
     SHIFT = 0.8
     psi = 0.0
-    cref = vref = None
     t = t_step = 0.0
     steps = 0
     fell, t_fall = False, None
@@ -505,31 +724,55 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     touchdowns: list[tuple[float, float, float, float]] = []
     planned: list[np.ndarray] = []
     ticks = np.empty(n_ticks)
-    land = swing_start[:2].copy()
+    land = swing_pos[:2].copy()
+    w2 = 1.0 / T_c**2
+    kz = _K_COM_Z
+    frames: list[tuple[float, np.ndarray]] = []
+    camera: Any = None
+    renderer: Any = None
+    frame_dt = 0.0
+    render_s = next_frame = 0.0
+    plain = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+             mujoco.mjtRndFlag.mjRND_SKYBOX)
+    windows: list[tuple[float, float]] = []
+    if video_fps is not None:
+        if not (math.isfinite(video_fps) and 0 < video_fps <= 100):
+            raise InputError(f"video_fps must be in (0, 100], got {video_fps!r}")
+        renderer, camera = _renderer(m, video_size)
+        frame_dt = 1.0 / video_fps
+        windows = ([(p.onset - 1.0, p.onset + p.duration + 2.0) for p in pushes]
+                   or [(0.0, seconds)])
     wall0 = time.perf_counter()
     for tick in range(n_ticks):
-        mujoco.mj_subtreeVel(m, d)
-        c = d.subtree_com[1].copy()
-        cv = d.subtree_linvel[1].copy()
+        if renderer is not None and t >= next_frame - 1e-9 and \
+                any(a <= t <= b for a, b in windows):
+            r0 = time.perf_counter()
+            camera.lookat[:] = d.xpos[pelvis_id]
+            renderer.update_scene(d, camera)
+            for flag in plain:  # software GL: shadows and reflections double the cost
+                renderer.scene.flags[flag] = 0
+            frames.append((t, renderer.render().copy()))
+            next_frame = t + frame_dt
+            render_s += time.perf_counter() - r0
         tick0 = time.perf_counter()
-        cfg.update(d.qpos)
+        c, cv = wb.begin(dt)
         if t < SHIFT:  # weight over the right foot, both feet down
             s = t / SHIFT
-            com_des = com0 + (shift_to - com0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
-            com_des[2] = com0[2] + (z_c - com0[2]) * min(t / 0.4, 1.0)
-            for side, pos in ((stance, stance_pos), (swing, swing_start)):
-                foot_task[side].set_target(site_target(pos, 0.0))
-            tasks = [com_task, pelvis_task, torso_task, posture]
-            cons = [*constraints, foot_task["left"], foot_task["right"]]
-            pelvis_task.set_target(upright(0.0))
-            torso_task.set_target(upright(0.0))
-            if t + dt >= SHIFT:
-                set_ankles(stance)
+            sh = 10 * s**3 - 15 * s**4 + 6 * s**5
+            dsh = (30 * s**2 - 60 * s**3 + 30 * s**4) / SHIFT
+            ddsh = (60 * s - 180 * s**2 + 120 * s**3) / SHIFT**2
+            c_ref = com0 + shift_to * sh
+            c_ref[2] = z_c
+            a_com = shift_to * ddsh + kz * (c_ref - c) + 2 * math.sqrt(kz) * (shift_to * dsh - cv)
+            wb.com(a_com)
+            wb.foot_still("left")
+            wb.foot_still("right")
+            wb.upright(_yaw(0.0))
+            contact: tuple[str, ...] = ("left", "right")
             live = False
             T0 = T1 = math.nan
         else:
-            ch, sh = math.cos(psi), math.sin(psi)
-            R = np.array([[ch, -sh, 0.0], [sh, ch, 0.0], [0.0, 0.0, 1.0]])
+            R = _yaw(psi)
             rel = R.T @ (c - stance_pos)
             vh = R.T @ cv
             T0, T1, px, py, live = planner(float(rel[0]), float(vh[0]), float(rel[1]),
@@ -542,44 +785,34 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                 lh[1] = side_sign * spec.min_width
             target = stance_pos + R @ lh
             land = target[:2].copy()
-            rem = max(T0, dt)
-            for a in range(2):  # a cubic from the swing foot's state to the target at T0
-                p0, v0, p1 = swing_pos[a], swing_vel[a], target[a]
-                a2 = (3 * (p1 - p0) - 2 * v0 * rem) / rem**2
-                a3 = (-2 * (p1 - p0) + v0 * rem) / rem**3
+            acc = np.zeros(3)
+            if t_step >= _LIFT:
+                rem = max(T0, _MIN_LEFT)
                 h = min(dt, rem)
-                swing_pos[a] = p0 + v0 * h + a2 * h**2 + a3 * h**3
-                swing_vel[a] = v0 + 2 * a2 * h + 3 * a3 * h**2
-            phase = t_step / (t_step + T0) if t_step + T0 > 0 else 1.0
-            swing_pos[2] = (spec.gait["swing_height"] * math.sin(math.pi * phase) if phase < 1.0
-                            else max(swing_pos[2] - 0.3 * dt, -0.01))
-            # the CoM reference: the LIP from the state measured at the
-            # touchdown, over the stance foot. Pulled towards the measured
-            # state every tick instead, it follows the robot rather than the
-            # robot it, and the CoM drifts quasi-statically over the foot
-            if cref is None or vref is None:
-                cref, vref = c[:2].copy(), cv[:2].copy()
-            r0 = cref - stance_pos[:2]
-            nx, ny = _lip(r0[0], vref[0], dt, T_c), _lip(r0[1], vref[1], dt, T_c)
-            cref = stance_pos[:2] + np.array([nx[0], ny[0]])
-            vref = np.array([nx[1], ny[1]])
-            com_des = np.array([cref[0], cref[1], z_c])
-            foot_task[stance].set_target(site_target(stance_pos, psi))
-            foot_task[swing].set_target(site_target(swing_pos, 0.5 * psi))
-            pelvis_task.set_target(upright(0.75 * psi))
-            torso_task.set_target(upright(0.75 * psi))
-            tasks = [com_task, pelvis_task, torso_task, foot_task[swing], posture]
-            cons = [*constraints, foot_task[stance]]
-        com_task.set_target(com_des)
-        try:
-            for _ in range(2):
-                vel = mink.solve_ik(cfg, tasks, dt, "daqp", damping=1e-3, limits=limits,
-                                    constraints=cons)
-                cfg.integrate_inplace(vel, dt)
-        except mink.exceptions.MinkError:  # no joint angles reach the targets: it falls
-            fell, t_fall = True, t
-            break
-        d.ctrl[:] = cfg.q[7:]
+                for a in range(2):  # a cubic from the reference's state to the target
+                    p0, v0, p1 = swing_pos[a], swing_vel[a], target[a]
+                    a2 = (3 * (p1 - p0) - 2 * v0 * rem) / rem**2
+                    a3 = (-2 * (p1 - p0) + v0 * rem) / rem**3
+                    swing_pos[a] = p0 + v0 * h + a2 * h**2 + a3 * h**3
+                    swing_vel[a] = v0 + 2 * a2 * h + 3 * a3 * h**2
+                    acc[a] = 2 * a2 + 6 * a3 * h
+            T = t_step + T0
+            phase = t_step / T if T > 0 else 1.0
+            if phase < 1.0:
+                swing_pos[2] = H_swing * math.sin(math.pi * phase) - _SINK * phase**2
+                swing_vel[2] = (H_swing * math.pi * math.cos(math.pi * phase)
+                                - 2 * _SINK * phase) / T
+            else:  # late: keep going down until it touches
+                swing_pos[2] = max(swing_pos[2] - 0.3 * dt, -0.03)
+                swing_vel[2] = -0.3
+            # the LIP over the stance foot's sole point, at the table's height
+            wb.com(np.array([w2 * (c[0] - stance_pos[0]), w2 * (c[1] - stance_pos[1]),
+                             kz * (z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]]))
+            wb.foot_still(stance)
+            wb.foot_to(swing, swing_pos - R @ sole, swing_vel, acc, R)
+            wb.upright(_yaw(0.75 * psi))
+            contact = (stance,)
+        d.ctrl[:] = wb.solve(contact)
         ticks[tick] = time.perf_counter() - tick0
         L["t"].append(t)
         L["com"].append(c)
@@ -603,21 +836,21 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             break
         if t >= SHIFT + dt and t_step > 0.5 * params.T_min and touching(swing):
             steps += 1
+            mujoco.mj_kinematics(m, d)
             new = foot_point(swing)
             new[2] = 0.0
             touchdowns.append((t, 0.0 if swing == "right" else 1.0, new[0], new[1]))
             planned.append(land.copy())
-            swing_start = stance_pos.copy()
-            swing_pos, swing_vel = swing_start.copy(), np.zeros(3)
+            swing_pos, swing_vel = foot_point(stance), np.zeros(3)
             stance_pos = new
             psi = foot_yaw(swing)
             stance, swing = swing, stance
-            set_ankles(stance)
             t_step = 0.0
-            cref = vref = None  # the next step's reference starts at the measured state
         elif t < SHIFT + dt:
             t_step = 0.0
-    wall = time.perf_counter() - wall0
+    wall = time.perf_counter() - wall0 - render_s
+    if renderer is not None:
+        renderer.close()
     n = len(L["t"])
     log = {key: np.asarray(v, dtype=float) for key, v in L.items()}
     log["touchdowns"] = np.asarray(touchdowns, dtype=float).reshape(-1, 4)
@@ -634,4 +867,66 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     mean_speed=speed, live_share=live_share,
                     tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
                              "max": float(tk.max())},
-                    realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log)
+                    realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
+                    frames=frames)
+
+
+#: The directions of :func:`push_survival` [deg from forward, towards the
+#: stance foot's side positive]: "outward" pushes the CoM away from the
+#: stance foot, towards the swing side, where the next step must catch it.
+PUSH_DIRECTIONS = {"forward": 0.0, "backward": 180.0, "outward": -90.0, "inward": 90.0,
+                   "forward-outward": -45.0, "forward-inward": 45.0}
+
+
+def push_survival(spec: RobotSpec, controller: str, *, params: LipParams3D, policy: Any = None,
+                  direction: float, phase: float, seed: int = 0, after: float = 3.0,
+                  duration: float = 0.1, hold: float = 3.0, max_impulse: float = 64.0,
+                  tol: float = 1.0) -> tuple[float, float]:
+    """The largest impulse [N s] of a ``duration``-long push on the pelvis
+    that the robot walks through, by bisection.
+
+    The push comes in the first step after ``after`` seconds of the
+    unpushed walk whose stance is the left foot, at ``phase`` (0 at its
+    touchdown, 1 at the next) of that walk's step; ``direction`` is in
+    :data:`PUSH_DIRECTIONS`' convention. A push is survived when the robot
+    has not fallen ``hold`` seconds after it ends. The walk is chaotic
+    enough that survival need not be monotonic in the impulse: this is the
+    bisection's answer to ``tol``, in ``[0, max_impulse]``.
+
+    Returns
+    -------
+    impulse, onset : float
+        [N s], and the push's start [s].
+    """
+    if not (isinstance(phase, (int, float)) and 0.0 <= phase < 1.0):
+        raise InputError(f"phase must be in [0, 1), got {phase!r}")
+    base = simulate_robot(spec, controller, params=params, policy=policy, seconds=after + 3.0,
+                          seed=seed)
+    td = base.log["touchdowns"]
+    # the touchdown that starts a left stance is the left foot's (side 1)
+    k = np.nonzero((td[:, 0] >= after) & (td[:, 1] == 1.0))[0]
+    if base.fell or len(k) == 0 or k[0] + 1 >= len(td):
+        raise InputError(f"{controller} does not walk {after + 3.0:g} s unpushed (seed {seed})")
+    t0, t1 = td[k[0], 0], td[k[0] + 1, 0]
+    onset = float(t0 + phase * (t1 - t0))
+    # the stance foot is the left: its side is +y
+    ang = math.radians(direction)
+    ux, uy = math.cos(ang), math.sin(ang)
+
+    def survives(impulse: float) -> bool:
+        F = impulse / duration
+        r = simulate_robot(spec, controller, params=params, policy=policy,
+                           seconds=onset + duration + hold,
+                           pushes=(Push(onset, duration, F * ux, F * uy),), seed=seed)
+        return not r.fell
+
+    lo, hi = 0.0, max_impulse
+    if survives(hi):
+        return hi, onset
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if survives(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, onset

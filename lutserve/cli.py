@@ -444,9 +444,10 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Walk a Menagerie robot (MuJoCo) from standing with a step-timing plan: "
         "the table\n(policy), a live holistic solve every tick, or fixed step times, on "
-        "the same whole-body\nlayer (swing-foot retiming, IK with mink, position "
-        "servos, stance switched on contact).\nThe model comes from mujoco-menagerie "
-        "(MENAGERIE_ROOT for a local copy). A fall is\nreported in the JSON, not raised."
+        "the same whole-body\nlayer (swing-foot retiming, an inverse-dynamics QP "
+        "that makes the CoM fall as the LIP,\ntorques to the motors, stance switched on "
+        "contact). The model comes from\nmujoco-menagerie (MENAGERIE_ROOT for a local copy). "
+        "A fall is reported in the JSON, not\nraised."
         "\n\n  lutserve robot --robot unitree_g1 --table tables/g1.zarr --seconds 10 "
         "--json run.json")
     r.add_argument("--robot", default="unitree_g1",
@@ -464,6 +465,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "repeatable")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
+    r.add_argument("--video", default=None, metavar="OUT.gif",
+                   help="render offscreen (MUJOCO_GL=egl) 1 s before to 2 s after each push, "
+                   "or the whole walk without pushes, at 25 frames/s, as a GIF")
     r.add_argument("--figures", default=None, metavar="DIR",
                    help="write DIR/robot_CONTROLLER.png: CoM and footholds from above, "
                    "planned against landed; CoM velocity; step times (needs matplotlib)")
@@ -474,11 +478,16 @@ def build_parser() -> argparse.ArgumentParser:
 def _cmd_robot(args: argparse.Namespace) -> int:
     from lutgen import InputError
 
-    from ._robot import check_table, load_robot, parse_push, simulate_robot
+    from ._robot import check_table, load_robot, parse_push, simulate_robot, write_gif
     from ._table import open_table
 
     spec = load_robot(args.robot)
     pushes = tuple(parse_push(p) for p in args.push)
+    if args.video is not None:
+        if not args.video.endswith(".gif"):
+            raise InputError(f"--video writes a GIF: give OUT.gif, got {args.video!r}")
+        # no display here: MuJoCo renders through EGL unless told otherwise
+        os.environ.setdefault("MUJOCO_GL", "egl")
     if args.table is None:
         raise InputError("--table T.zarr is required: a 3-D table built for the robot "
                          "(lutgen generate tables/g1.toml --out tables/g1.zarr)")
@@ -490,8 +499,11 @@ def _cmd_robot(args: argparse.Namespace) -> int:
 
         policy = Policy(table)
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
-                         policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed)
+                         policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed,
+                         video_fps=25.0 if args.video is not None else None)
     out = run.summary()
+    if args.video is not None:
+        out["video"] = str(write_gif(run.frames, args.video))
     if args.figures:
         from ._figures import robot_figure
 

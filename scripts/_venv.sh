@@ -9,13 +9,17 @@ PY="${PYTHON:-python3}"
 # tests/test_export.py builds the exported C library with the system
 # compiler, also with the address and UB sanitizers (Debian's gcc brings them)
 # tests/test_page.py drives a real headless browser: Debian's chromium
-# through its chromedriver
+# through its chromedriver; tests/test_robot.py renders a video with EGL
 EXTRAS="${EXTRAS-dev}"
 need=()
 if [ -n "$EXTRAS" ]; then  # the tests' system packages; serving needs none
 command -v cc >/dev/null 2>&1 || need+=(gcc libc6-dev)
 command -v chromium >/dev/null 2>&1 || need+=(chromium)
 command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
+fi
+# the robot's --video renders offscreen through EGL (Mesa)
+if [[ ",$EXTRAS," == *",robot,"* ]] && ! ldconfig -p 2>/dev/null | grep -q libEGL_mesa; then
+  need+=(libegl1 libegl-mesa0 libgl1-mesa-dri)
 fi
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then

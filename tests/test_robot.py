@@ -21,7 +21,7 @@ SHARED = ROOT.parent / "shared" / "menagerie"
 
 def _need_robot():
     try:
-        import mink  # noqa: F401
+        import daqp  # noqa: F401
         import mujoco  # noqa: F401
         import mujoco_menagerie  # noqa: F401
     except ImportError:
@@ -93,7 +93,8 @@ def test_the_shipped_robot_file_reads():
 
     assert "unitree_g1" in robot_names()
     spec = load_robot("unitree_g1")
-    assert spec.model["menagerie"] == "unitree_g1" and len(spec.ik_joints) == 15
+    assert spec.model["menagerie"] == "unitree_g1" and len(spec.posture) == 6
+    assert spec.torque["knee"] == 139.0 and spec.default_torque == 25.0
     assert spec.gait["z_c"] == 0.65 and spec.sole.shape == (3,)
 
 
@@ -106,7 +107,12 @@ def _robot_file(tmp_path, edit):
 
 @pytest.mark.parametrize("edit, words", [
     (lambda s: s.replace('pelvis = "pelvis"', ""), "missing key 'pelvis'"),
-    (lambda s: s.replace("kp = 3000.0", 'kp = "stiff"'), "kp must be"),
+    (lambda s: s.replace("knee = 139.0", 'knee = "strong"'), "knee must be"),
+    (lambda s: s.replace("default_torque = 25.0", "default_torque = -1.0"),
+     "default_torque must be a positive"),
+    (lambda s: s.replace("left_knee_joint = 0.7", "left_knee_joint = nan"),
+     "left_knee_joint must be an angle"),
+    (lambda s: s.replace("[actuators]", "[motors]"), "missing key 'actuators'"),
     (lambda s: s.replace("z_c = 0.65", "z_c = -1.0"), "z_c must be a positive"),
     (lambda s: s.replace("T_min = 0.25", "T_min = 0.9"), "T_min must be < T_max"),
     (lambda s: s.replace("[gait]", "[gait"), "not valid TOML"),
@@ -123,7 +129,7 @@ def test_bad_robot_file_on_the_command_line_is_one_line(tmp_path, g1_table):
     bad = _robot_file(tmp_path, lambda s: s.replace('torso = "torso_link"', ""))
     _one_line(_cli("--robot", str(bad), "--table", str(g1_table)), 2, "missing key 'torso'")
     _one_line(_cli("--robot", "no_such_robot", "--table", str(g1_table)), 2, "unknown robot")
-    nojoint = _robot_file(tmp_path, lambda s: s.replace('"waist_yaw_joint",', '"tail_joint",'))
+    nojoint = _robot_file(tmp_path, lambda s: s.replace("right_knee_joint =", "tail_joint ="))
     _one_line(_cli("--robot", str(nojoint), "--table", str(g1_table), "--seconds", "0.1"), 2,
               "no joints ['tail_joint']")
 
@@ -235,3 +241,49 @@ def test_figures_are_written(g1_table, tmp_path):
     png = tmp_path / "f" / "robot_policy.png"
     assert json.loads(r.stdout)["figure"] == str(png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_policy_walks_10_s_at_the_tables_speed_landing_on_the_plan(g1_table):
+    r = _run(g1_table, "policy", seconds=10.0, seed=0)
+    assert not r.fell, r.t_fall
+    # 2.5 steps a second at T_sd = 0.4 s, less the 0.8 s weight shift
+    assert r.steps >= 20
+    # the LIP's own mean speed at v_d = 0.3 m/s is 0.25 m/s (2 x_d / T_sd):
+    # within 15% of v_d either way
+    assert 0.85 * 0.3 <= r.mean_speed <= 1.15 * 0.3, r.mean_speed
+    err = np.linalg.norm(r.log["touchdowns"][:, 2:] - r.log["planned"], axis=1)
+    assert err.max() < 0.03, err.max()
+    # the stance foot is where the LIP was told it is: no slip
+    assert np.isfinite(r.log["com"]).all() and r.live_share < 0.5
+
+
+def test_a_video_is_a_gif_of_the_walk(g1_table, tmp_path):
+    out = tmp_path / "walk.gif"
+    r = _cli("--table", str(g1_table), "--controller", "fixed-timing", "--seconds", "0.4",
+             "--video", str(out))
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["video"] == str(out)
+    from PIL import Image
+
+    with Image.open(out) as im:
+        assert im.format == "GIF" and im.size == (320, 240)
+        assert im.n_frames == 10  # 0.4 s at 25 frames/s
+        im.seek(5)
+        # a robot on a floor, not a blank frame
+        assert np.asarray(im.convert("L")).std() > 10
+
+
+def test_a_bad_video_path_is_one_line(g1_table, tmp_path):
+    _one_line(_cli("--table", str(g1_table), "--seconds", "0.2", "--video",
+                   str(tmp_path / "walk.mp4")), 2, "--video writes a GIF")
+
+
+def test_push_survival_refuses_a_bad_phase(g1_table):
+    from lutserve import Policy
+    from lutserve._robot import load_robot, push_survival
+
+    pol = Policy.open(g1_table)
+    for phase in (-0.1, 1.0, float("nan")):
+        with pytest.raises(InputError, match="phase must be"):
+            push_survival(load_robot("unitree_g1"), "policy", params=pol.params, policy=pol,
+                          direction=0.0, phase=phase)

@@ -1,0 +1,130 @@
+"""The largest push each controller walks through on the Unitree G1, by
+direction and by when in the step it comes (bisection on the impulse).
+
+Real MuJoCo physics on the Menagerie model (MENAGERIE_ROOT for a local
+copy), the same whole-body layer for each planner (lutserve/_robot.py); the
+policy reads tables/g1.zarr (``lutgen generate tables/g1.toml --out
+tables/g1.zarr``). 0.1 s pushes on the pelvis in the first left-stance step
+after 3 s of walking, at 20%, 50% and 80% of it; survived = standing 3 s
+after the push. The bisection stops at 1 N s.
+
+    .venv/bin/python benchmarks/robot_push.py [--figure docs/figures/robot/push_polar.png]
+
+Prints the impulse [N s] per controller, direction and onset, then the
+goal ratios of issue 27 (policy / fixed-timing, policy / holistic) per
+direction over the three onsets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _machine import describe  # noqa: E402
+
+from lutserve import Policy  # noqa: E402
+from lutserve._robot import (  # noqa: E402
+    CONTROLLERS,
+    PUSH_DIRECTIONS,
+    check_table,
+    load_robot,
+    push_survival,
+)
+
+PHASES = (0.2, 0.5, 0.8)
+
+
+def _one(job: tuple[str, str, str, float]) -> tuple[str, str, float, float, float]:
+    table, ctrl, direction, phase = job
+    spec = load_robot("unitree_g1")
+    pol = Policy.open(table)
+    imp, onset = push_survival(spec, ctrl, params=pol.params,
+                               policy=pol if ctrl == "policy" else None,
+                               direction=PUSH_DIRECTIONS[direction], phase=phase)
+    return ctrl, direction, phase, imp, onset
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--table", default="tables/g1.zarr")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--figure", default=None, help="write the polar plot here (needs matplotlib)")
+    ap.add_argument("--json", default=None, help="write the impulses here")
+    ap.add_argument("--replot", default=None, metavar="JSON",
+                    help="only redraw --figure from a --json of an earlier run")
+    args = ap.parse_args()
+    if args.replot:
+        rows = json.loads(Path(args.replot).read_text())["impulse_Ns"]
+        _polar({(r["controller"], r["direction"], r["phase"]): r["impulse"] for r in rows},
+               args.figure)
+        return
+    spec = load_robot("unitree_g1")
+    check_table(spec, Policy.open(args.table).params)
+    print(describe())
+    jobs = [(args.table, c, d, p) for c in CONTROLLERS for d in PUSH_DIRECTIONS for p in PHASES]
+    res: dict[tuple[str, str, float], float] = {}
+    with ProcessPoolExecutor(args.workers) as ex:
+        for n, (c, d, p, imp, onset) in enumerate(ex.map(_one, jobs), 1):
+            res[c, d, p] = imp
+            print(f"[{n}/{len(jobs)}] {c:12s} {d:16s} at {p:.0%} of the step "
+                  f"(t = {onset:.3f} s): {imp:5.1f} N s", flush=True)
+    print("\nlargest impulse survived [N s], 0.1 s push; onsets 20% / 50% / 80% of the step")
+    print(f"{'direction':16s} " + " ".join(f"{c:>18s}" for c in CONTROLLERS)
+          + f" {'policy/fixed':>13s} {'policy/holistic':>16s}")
+    for d in PUSH_DIRECTIONS:
+        cells = [" / ".join(f"{res[c, d, p]:4.1f}" for p in PHASES) for c in CONTROLLERS]
+        mean = {c: np.mean([res[c, d, p] for p in PHASES]) for c in CONTROLLERS}
+        r_f = mean["policy"] / mean["fixed-timing"] if mean["fixed-timing"] else float("inf")
+        r_h = mean["policy"] / mean["holistic"] if mean["holistic"] else float("inf")
+        print(f"{d:16s} " + " ".join(f"{x:>18s}" for x in cells) + f" {r_f:13.2f} {r_h:16.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": describe(), "impulse_Ns": [
+            {"controller": c, "direction": d, "phase": p, "impulse": v}
+            for (c, d, p), v in res.items()]}, indent=1) + "\n")
+    if args.figure:
+        _polar(res, args.figure)
+        print(f"figure: {args.figure}")
+
+
+def _polar(res: dict[tuple[str, str, float], float], path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PHASES), subplot_kw={"projection": "polar"},
+                             figsize=(4.0 * len(PHASES), 4.6))
+    names = list(PUSH_DIRECTIONS)
+    # drawn from above, forward up, the stance (left) foot's side to the left
+    ang = np.mod(np.radians([PUSH_DIRECTIONS[d] for d in names]), 2 * np.pi)
+    order = np.argsort(ang)
+    top = max(res.values()) * 1.1 or 1.0
+    for ax, p in zip(axes, PHASES, strict=True):
+        ax.set_theta_zero_location("N")
+        for c, style in zip(CONTROLLERS, ("-o", "--s", ":^"), strict=True):
+            r = np.array([res[c, d, p] for d in names])[order]
+            a = ang[order]
+            ax.plot(np.append(a, a[0]), np.append(r, r[0]), style, label=c, ms=4)
+        ax.set_xticks(ang)
+        ax.set_xticklabels([n.replace("-", "-\n") for n in names], fontsize=7)
+        ax.set_thetalim(0.0, 2 * np.pi)
+        ax.set_ylim(0, top)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.set_title(f"at {p:.0%} of a left stance", fontsize=9, pad=14)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(CONTROLLERS), fontsize=8)
+    fig.suptitle("Unitree G1: largest 0.1 s push on the pelvis walked through [N s]",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == "__main__":
+    main()
