@@ -8,8 +8,9 @@ policy reads tables/g1.zarr (build it once with
     .venv/bin/python benchmarks/robot_walk.py [--seconds 10] [--seeds 5]
 
 Prints, per controller: falls, time to the fall (median, range), steps,
-landing error against the plan, the controller's own cost per tick and the
-real-time factor.
+mean forward speed over the last 5 s (the table's v_d is the end-of-step
+velocity; the LIP's own mean speed is 2 x_d / T_sd), landing error against
+the plan, the controller's own cost per tick and the real-time factor.
 """
 
 from __future__ import annotations
@@ -39,18 +40,23 @@ def main() -> None:
     check_table(spec, pol.params)
     print(describe())
     print(f"G1 from standing, {args.seconds:g} s, seeds 0..{args.seeds - 1}")
+    P = pol.params
+    print(f"table: v_d {P.v_d} m/s, T_sd {P.T_sd} s; the LIP's mean speed "
+          f"2 x_d / T_sd = {2 * P.x_d[0] / P.T_sd:.3f} m/s")
     print(f"{'controller':13s} {'falls':>6s} {'t_fall median (range) s':>24s} {'steps':>6s} "
-          f"{'landing err cm':>15s} {'tick us mean/p99':>17s} {'rtf':>5s}")
+          f"{'speed m/s':>10s} {'landing err cm':>15s} {'tick us mean/p99':>17s} {'rtf':>5s}")
     for ctrl in CONTROLLERS:
         runs = [simulate_robot(spec, ctrl, params=pol.params, policy=pol, seconds=args.seconds,
                                seed=s) for s in range(args.seeds)]
         t = np.array([r.t_fall if r.fell else r.seconds for r in runs])
         falls = sum(r.fell for r in runs)
         err = np.concatenate([np.linalg.norm(r.log["touchdowns"][:, 2:] - r.log["planned"],
-                                             axis=1)[:-1] for r in runs])
+                                             axis=1) for r in runs])
         print(f"{ctrl:13s} {falls:>3d}/{len(runs):<2d} {np.median(t):>10.2f} "
               f"({t.min():.2f}-{t.max():.2f}) {np.median([r.steps for r in runs]):>6.0f} "
-              f"{100 * np.median(err) if err.size else float('nan'):>15.1f} "
+              f"{np.median([r.mean_speed for r in runs]):>10.3f} "
+              f"{100 * np.median(err) if err.size else float('nan'):>7.1f} /"
+              f"{100 * np.max(err) if err.size else float('nan'):>4.1f} "
               f"{np.mean([r.tick_us['mean'] for r in runs]):>8.0f}/"
               f"{np.mean([r.tick_us['p99'] for r in runs]):<8.0f} "
               f"{np.mean([r.realtime_factor for r in runs]):>5.2f}")

@@ -727,6 +727,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     land = swing_pos[:2].copy()
     w2 = 1.0 / T_c**2
     kz = _K_COM_Z
+    # a first call compiles or loads the planner's kernels (up to a second),
+    # which is not the controller's cost per tick
+    planner(0.0, 0.0, 0.0, 0.0, 0.0, "right")
     frames: list[tuple[float, np.ndarray]] = []
     camera: Any = None
     renderer: Any = None

@@ -467,7 +467,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
     r.add_argument("--video", default=None, metavar="OUT.gif",
                    help="render offscreen (MUJOCO_GL=egl) 1 s before to 2 s after each push, "
-                   "or the whole walk without pushes, at 25 frames/s, as a GIF")
+                   "or the whole walk without pushes, as a GIF")
+    r.add_argument("--video-fps", type=_positive_float, default=25.0, metavar="FPS",
+                   help="frames per second of --video (default 25, at most 100)")
     r.add_argument("--figures", default=None, metavar="DIR",
                    help="write DIR/robot_CONTROLLER.png: CoM and footholds from above, "
                    "planned against landed; CoM velocity; step times (needs matplotlib)")
@@ -500,7 +502,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
         policy = Policy(table)
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
                          policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed,
-                         video_fps=25.0 if args.video is not None else None)
+                         video_fps=args.video_fps if args.video is not None else None)
     out = run.summary()
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))

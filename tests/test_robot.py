@@ -287,3 +287,31 @@ def test_push_survival_refuses_a_bad_phase(g1_table):
         with pytest.raises(InputError, match="phase must be"):
             push_survival(load_robot("unitree_g1"), "policy", params=pol.params, policy=pol,
                           direction=0.0, phase=phase)
+
+
+@pytest.mark.parametrize("direction, impulse", [("forward", 26.5), ("outward", 28.0)])
+def test_the_policy_walks_through_a_push_that_fells_fixed_timing(g1_table, direction, impulse):
+    """A 0.1 s push at 20% of a left stance. On this table the policy walks
+    through 25-28 N s forward and 25-31 N s outward; fixed timing falls
+    from 25 N s in both (benchmarks/robot_push.py maps the whole range on
+    tables/g1.zarr)."""
+    from lutserve import Policy
+    from lutserve._robot import PUSH_DIRECTIONS, load_robot, push_survival
+
+    pol = Policy.open(g1_table)
+    got = {}
+    for ctrl in ("policy", "fixed-timing"):
+        # the bisection on [0, impulse] to a tolerance of impulse is one
+        # trial: impulse when the robot walks through it, else 0
+        got[ctrl], _ = push_survival(load_robot("unitree_g1"), ctrl, params=pol.params,
+                                     policy=pol if ctrl == "policy" else None,
+                                     direction=PUSH_DIRECTIONS[direction], phase=0.2,
+                                     max_impulse=impulse, tol=impulse)
+    assert got == {"policy": impulse, "fixed-timing": 0.0}
+
+
+def test_a_bad_video_rate_is_refused(g1_table, tmp_path):
+    r = _cli("--table", str(g1_table), "--video", str(tmp_path / "w.gif"), "--video-fps", "0")
+    assert r.returncode == 2 and "--video-fps" in r.stderr, r.stderr
+    _one_line(_cli("--table", str(g1_table), "--seconds", "0.2", "--video",
+                   str(tmp_path / "w.gif"), "--video-fps", "500"), 2, "video_fps must be")
