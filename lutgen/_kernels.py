@@ -65,7 +65,7 @@ from ._lip import (
     plan_cost_batch_kernel,
     propagate,
 )
-from ._search import same_stage2_grid, search_T1_holistic, search_T1_stage2_on, stage2_grid
+from ._search import same_stage2_grid, search_T1_holistic, search_T1_stage2_fast, stage2_grid
 
 __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_states",
            "end_states_3d", "footholds_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
@@ -124,7 +124,7 @@ def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray, g:
     v1 = propagate(x, xd, math.cosh(T0 / Tc), math.sinh(T0 / Tc), Tc)[1]
     v = np.empty(1)
     v[0] = v1
-    T1 = search_T1_stage2_on(v, prm, g)
+    T1 = search_T1_stage2_fast(v, prm, g)
     _, p = _seq_stage2(v1, T1, prm)
     out[0] = T0
     out[1] = T1
@@ -189,7 +189,7 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, g: n
     v = np.empty(2)
     v[0] = propagate(st[0], st[1], C0, S0, Tc)[1]
     v[1] = propagate(st[2], st[3], C0, S0, Tc)[1]
-    T1 = search_T1_stage2_on(v, prm, g)
+    T1 = search_T1_stage2_fast(v, prm, g)
     px, py = footholds_3d(v[0], v[1], math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm, True)
     out[0] = T0
     out[1] = T1

@@ -260,6 +260,59 @@ def _seq_stage2_3d(v1x: float, v1y: float, T1: float, prm: np.ndarray) -> float:
     return _seq_stage2_3d_cs(v1x, v1y, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm)
 
 
+@njit(cache=CACHE, inline="always")
+def _stage2_plane_d(v1: float, C1: float, S1: float, qx: float, qv: float, tx: float,
+                    tv: float, lo: float, hi: float, wx: float, wv: float,
+                    Tc: float) -> tuple[float, float]:
+    """One plane's stage-2 cost ``wx (x_2 - tx)^2 + wv (xdot_2 - tv)^2`` with
+    the ``(qx, qv)``-weighted foothold clipped to ``[lo, hi]``, and its
+    derivative in ``T_s1`` [1/s]. With ``C' = S / T_c`` and ``S' = C / T_c``
+    the least-squares foothold ``p = N / D`` (:func:`p_ls_to`) has
+    ``p' = (N' - p D') / D``, zero where it is clipped, and
+
+        x_2 = -C p + T_c S v_1,     x_2' = -(S / T_c) p - C p' + C v_1,
+        xdot_2 = -S p / T_c + C v_1,  xdot_2' = -(C / T_c^2) p - (S / T_c) p' + (S / T_c) v_1.
+
+    The C export (``steptiming.c``, ``stage2_plane_d``) computes the same
+    expressions in the same order."""
+    e0 = Tc * S1 * v1 - tx
+    e1 = C1 * v1 - tv
+    D = qx * C1 * C1 + qv * S1 * S1 / (Tc * Tc)
+    p = (qx * C1 * e0 + qv * (S1 / Tc) * e1) / D
+    dp = 0.0
+    if p > hi:
+        p = hi
+    elif p < lo:
+        p = lo
+    else:
+        dN = qx * ((S1 / Tc) * e0 + C1 * C1 * v1) + qv * ((C1 / (Tc * Tc)) * e1
+                                                          + S1 * S1 * v1 / (Tc * Tc))
+        dD = 2.0 * C1 * S1 * (qx / Tc + qv / (Tc * Tc * Tc))
+        dp = (dN - p * dD) / D
+    x2 = -C1 * p + Tc * S1 * v1
+    v2 = -S1 * p / Tc + C1 * v1
+    dx2 = -(S1 / Tc) * p - C1 * dp + C1 * v1
+    dv2 = -(C1 / (Tc * Tc)) * p - (S1 / Tc) * dp + (S1 / Tc) * v1
+    return (wx * (x2 - tx) ** 2 + wv * (v2 - tv) ** 2,
+            2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2)
+
+
+@njit(cache=CACHE, inline="always")
+def seq_stage2_d_cs_any(v1: np.ndarray, C1: float, S1: float,
+                        prm: np.ndarray) -> tuple[float, float]:
+    """The sequential stage-2 cost (:func:`seq_stage2_cs_any`, up to
+    rounding) and its derivative in ``T_s1``, from ``C1 = cosh(T_s1 / T_c)``
+    and ``S1 = sinh(T_s1 / T_c)``."""
+    Tc = prm[TC]
+    J, dJ = _stage2_plane_d(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX],
+                            prm[LMAX], prm[W2X], prm[W2V], Tc)
+    if v1.shape[0] == 1:
+        return J, dJ
+    Jy, dJy = _stage2_plane_d(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR],
+                              prm[LYMIN], prm[LYMAX], prm[W2YX], prm[W2YV], Tc)
+    return J + Jy, dJ + dJy
+
+
 @njit(cache=CACHE)
 def seq_stage2_any(v1: np.ndarray, T1: float, prm: np.ndarray) -> float:
     """The sequential stage-2 cost from ``(xdot_1,)`` (2-D) or

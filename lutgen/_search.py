@@ -13,7 +13,15 @@ import numpy as np
 from numba import njit
 
 from ._inner import inner_any, inner_T0_any
-from ._lip import CACHE, TC, TMAX, TMIN, seq_stage2_any, seq_stage2_cs_any
+from ._lip import (
+    CACHE,
+    TC,
+    TMAX,
+    TMIN,
+    seq_stage2_any,
+    seq_stage2_cs_any,
+    seq_stage2_d_cs_any,
+)
 
 # Candidate intervals refined per solve, best first.
 N_REFINE = 3
@@ -23,16 +31,17 @@ _XTOL = 1e-11
 _JUMP = 0.05
 
 @njit(cache=CACHE)
-def _brent_H(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float,
-             mode: int, v1: np.ndarray) -> tuple[float, float]:
-    """Bounded Brent minimisation of H(T_s1) (mode 0) or the sequential
-    stage-2 cost from the end-of-step velocities ``v1`` (mode 1) on [a, b];
-    returns (T_s1, value)."""
+def _brent_H(st: np.ndarray, lo0: float, prm: np.ndarray, a: float,
+             b: float) -> tuple[float, float]:
+    """Bounded Brent minimisation of H(T_s1) on [a, b]; returns (T_s1, H).
+    :func:`_brent_stage2` is the same loop on the stage-2 cost: one function
+    per objective, so that a sequential solve compiles nothing of the
+    holistic inner problem."""
     golden = 0.3819660112501051
     xm = a + golden * (b - a)
     w = xm
     v = xm
-    fx = _objective_T1(st, lo0, prm, xm, mode, v1)
+    fx = inner_T0_any(st, xm, lo0, prm)[0]
     fw = fx
     fv = fx
     d = 0.0
@@ -67,7 +76,7 @@ def _brent_H(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float,
             u = xm + d
         else:
             u = xm + (tol1 if d > 0 else -tol1)
-        fu = _objective_T1(st, lo0, prm, u, mode, v1)
+        fu = inner_T0_any(st, u, lo0, prm)[0]
         if fu <= fx:
             if u >= xm:
                 a = xm
@@ -96,11 +105,74 @@ def _brent_H(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float,
 
 
 @njit(cache=CACHE)
-def _objective_T1(st: np.ndarray, lo0: float, prm: np.ndarray, T1: float,
-                  mode: int, v1: np.ndarray) -> float:
-    if mode == 0:
-        return inner_T0_any(st, T1, lo0, prm)[0]
-    return seq_stage2_any(v1, T1, prm)
+def _brent_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float) -> tuple[float, float]:
+    """:func:`_brent_H` on the sequential stage-2 cost from the end-of-step
+    velocities ``v1``; returns (T_s1, value)."""
+    golden = 0.3819660112501051
+    xm = a + golden * (b - a)
+    w = xm
+    v = xm
+    fx = seq_stage2_any(v1, xm, prm)
+    fw = fx
+    fv = fx
+    d = 0.0
+    e = 0.0
+    for _ in range(200):
+        mid = 0.5 * (a + b)
+        tol1 = _XTOL + 1e-10 * abs(xm)
+        tol2 = 2.0 * tol1
+        if abs(xm - mid) <= tol2 - 0.5 * (b - a):
+            break
+        use_golden = True
+        if abs(e) > tol1:
+            r = (xm - w) * (fx - fv)
+            q = (xm - v) * (fx - fw)
+            pp = (xm - v) * q - (xm - w) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                pp = -pp
+            q = abs(q)
+            etemp = e
+            e = d
+            if abs(pp) < abs(0.5 * q * etemp) and pp > q * (a - xm) and pp < q * (b - xm):
+                d = pp / q
+                u = xm + d
+                if u - a < tol2 or b - u < tol2:
+                    d = tol1 if mid >= xm else -tol1
+                use_golden = False
+        if use_golden:
+            e = (a - xm) if xm >= mid else (b - xm)
+            d = golden * e
+        if abs(d) >= tol1:
+            u = xm + d
+        else:
+            u = xm + (tol1 if d > 0 else -tol1)
+        fu = seq_stage2_any(v1, u, prm)
+        if fu <= fx:
+            if u >= xm:
+                a = xm
+            else:
+                b = xm
+            v = w
+            fv = fw
+            w = xm
+            fw = fx
+            xm = u
+            fx = fu
+        else:
+            if u < xm:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == xm:
+                v = w
+                fv = fw
+                w = u
+                fw = fu
+            elif fu <= fv or v == xm or v == w:
+                v = u
+                fv = fu
+    return xm, fx
 
 
 @njit(cache=CACHE)
@@ -168,7 +240,97 @@ def search_T1_stage2_on(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float
         i = cand[order[j]]
         a = grid[max(i - 1, 0)]
         b = grid[min(i + 1, n_grid - 1)]
-        T1, f = _brent_H(v1, 0.0, prm, a, b, 1, v1)
+        T1, f = _brent_stage2(v1, prm, a, b)
+        if f < best_f:
+            best_f = f
+            best_T1 = T1
+    return best_T1
+
+
+@njit(cache=CACHE)
+def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float,
+                  gb: float) -> tuple[float, float]:
+    """Root of the stage-2 cost's derivative on [a, b] where it goes from
+    negative (``ga``) to positive (``gb``), by Illinois false position to
+    :data:`_XTOL`; returns (T_s1, cost)."""
+    Tc = prm[TC]
+    side = 0
+    t = a
+    J = np.inf
+    for _ in range(60):
+        t = (a * gb - b * ga) / (gb - ga)
+        if not a < t < b:
+            t = 0.5 * (a + b)
+        J, g = seq_stage2_d_cs_any(v1, math.cosh(t / Tc), math.sinh(t / Tc), prm)
+        if g < 0.0:
+            a, ga = t, g
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        elif g > 0.0:
+            b, gb = t, g
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            break
+        if b - a <= _XTOL:
+            break
+    return t, J
+
+
+@njit(cache=CACHE)
+def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
+    """The sequential stage 2 of a live solve: :func:`search_T1_stage2_on`'s
+    grid and candidates, each refined by false position on the cost's exact
+    derivative (:func:`lutgen._lip.seq_stage2_d_cs_any`) instead of Brent on
+    its values. Near a minimum the values differ by less than their rounding
+    once ``|T_s1 - T*|`` is below ~1e-8 s, so Brent ends on golden steps (~40
+    evaluations); the derivative is linear there and false position reaches
+    1e-11 s in ~6. The grid's derivatives say which side of a grid minimum
+    holds the stationary point; a minimum with no sign change beside it (two
+    stationary points in one grid interval) falls back to Brent.
+
+    The tables' touchdown arrays keep :func:`search_T1_stage2_on`: their bits
+    do not change; the two agree to 1e-9 in cost (tests/test_solvers.py)."""
+    T_min = prm[TMIN]
+    T_max = prm[TMAX]
+    if not T_max > T_min:
+        return T_min
+    n_grid = g.shape[1]
+    grid = g[0]
+    vals = np.empty(n_grid)
+    for i in range(n_grid):
+        vals[i] = seq_stage2_cs_any(v1, g[1, i], g[2, i], prm)
+    cand = np.empty(n_grid, dtype=np.int64)
+    nc = 0
+    for i in range(n_grid):
+        left = vals[i - 1] if i > 0 else np.inf
+        right = vals[i + 1] if i < n_grid - 1 else np.inf
+        if vals[i] <= left and vals[i] <= right:
+            cand[nc] = i
+            nc += 1
+    if nc == 0:  # every value NaN (search_T1_stage2_on)
+        return T_min
+    order = np.argsort(vals[cand[:nc]])
+    best_T1 = grid[cand[order[0]]]
+    best_f = vals[cand[order[0]]]
+    for j in range(min(N_REFINE, nc)):
+        i = cand[order[j]]
+        # the derivative at the grid minimum says on which side of it the
+        # stationary point is; only there and at that neighbour is it needed
+        di = seq_stage2_d_cs_any(v1, g[1, i], g[2, i], prm)[1]
+        if di == 0.0:
+            continue
+        k = i + 1 if di < 0.0 else i - 1
+        if k < 0 or k >= n_grid:  # rising at T_min or falling at T_max: the bound
+            continue
+        dk = seq_stage2_d_cs_any(v1, g[1, k], g[2, k], prm)[1]
+        a, b, ga, gb = (i, k, di, dk) if k > i else (k, i, dk, di)
+        if ga < 0.0 < gb:
+            T1, f = _falsi_stage2(v1, prm, grid[a], grid[b], ga, gb)
+        else:  # no sign change beside it: a kink, or two stationary points
+            T1, f = _brent_stage2(v1, prm, grid[max(i - 1, 0)], grid[min(i + 1, n_grid - 1)])
         if f < best_f:
             best_f = f
             best_T1 = T1
@@ -274,7 +436,7 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int)
         if dH[i] < 0.0 < dH[i + 1]:
             T1, f = _falsi_dH(st, lo0, prm, grid[i], grid[i + 1], dH[i], dH[i + 1])
         else:
-            T1, f = _brent_H(st, lo0, prm, grid[i], grid[i + 1], 0, st)
+            T1, f = _brent_H(st, lo0, prm, grid[i], grid[i + 1])
         if f < best_H:
             best_H = f
             best_T1 = T1

@@ -254,3 +254,71 @@ def test_fixed_duration_footholds_are_the_brute_force_optimum():
 def test_fixed_duration_footholds_refuse_bad_input(args, words):
     with pytest.raises(InputError, match=words):
         footholds_3d(*args)
+
+
+def _stage2_reference(P, v1, w1):
+    """The stage-2 cost of T_s1 from the end-of-step velocities, written
+    out again (not lutgen's): each plane's Q-weighted least-squares foothold
+    clipped to its bounds, the W2-weighted second-step error. ``w1 = None``
+    is the planar problem."""
+    Tc, yR = P.T_c, np.array(P.y_R)
+
+    def f(T1):
+        C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
+        planes = [(v1, P.x_d, P.W2, P.Q_eff, -P.L_max, P.L_max)]
+        if w1 is not None:
+            planes.append((w1, -yR, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max))
+        out = 0.0
+        for d1, t, w2, q, lo, hi in planes:
+            b0, b1 = Tc * S1 * d1 - t[0], C1 * d1 - t[1]
+            p = (q[0] * C1 * b0 + q[1] * S1 / Tc * b1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
+            p = min(max(p, lo), hi)
+            out += w2[0] * (b0 - C1 * p) ** 2 + w2[1] * (b1 - S1 * p / Tc) ** 2
+        return out
+
+    return f
+
+
+def test_the_live_stage_2_is_exact_on_random_robots():
+    """Issue 29's false position on the exact derivative, on 300 random
+    robots (both stances, with and without t_elapsed, planar and 3-D):
+    within 1e-9 relative cost of a 4001-point grid polished by bounded
+    Brent, and of the tables' Brent stage 2 (search_T1_stage2_on), which
+    the touchdown arrays keep."""
+    from lutgen._kernels import N_SEQ_GRID
+    from lutgen._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
+
+    rng = np.random.default_rng(2929)
+    worst = 0.0
+    for k in range(300):
+        P = LipParams3D(z_c=rng.uniform(0.5, 1.2), T_min=rng.uniform(0.1, 0.4),
+                        T_max=rng.uniform(0.5, 1.2), L_max=rng.uniform(0.05, 0.6),
+                        v_d=rng.uniform(0.0, 0.8), T_sd=0.4, W1=tuple(rng.uniform(0.1, 5, 2)),
+                        W2=tuple(rng.uniform(0.1, 5, 2)), Q=tuple(rng.uniform(0.1, 5, 2)),
+                        Ly_min=rng.uniform(0.0, 0.1), Ly_max=rng.uniform(0.12, 0.4),
+                        w_d=rng.uniform(0.1, 0.3))
+        prm = P.as_array()
+        g = stage2_grid(prm, N_SEQ_GRID)
+        st = _random_states(rng, 1)[0]
+        stance = "left" if k % 2 else "right"
+        t_el = rng.uniform(0.0, P.T_min) if k % 4 >= 2 else 0.0
+        s = solve_sequential_3d(*st, P, t_elapsed=t_el, stance=stance)
+        # the solve's end-of-step velocities, in the right-stance frame
+        sign = -1.0 if stance == "left" else 1.0
+        v1, w1 = s.x_end[1], sign * s.y_end[1]
+        for vel, ref in ((np.array([v1, w1]), _stage2_reference(P, v1, w1)),
+                         (np.array([v1]), _stage2_reference(P, v1, None))):
+            ts = np.linspace(P.T_min, P.T_max, 4001)
+            vals = [ref(t) for t in ts]
+            i = int(np.argmin(vals))
+            best = min(vals[i], minimize_scalar(ref, bounds=(ts[max(i - 1, 0)],
+                                                             ts[min(i + 1, 4000)]),
+                                                method="bounded").fun)
+            fast = ref(search_T1_stage2_fast(vel, prm, g))
+            table = ref(search_T1_stage2_on(vel, prm, g))
+            assert fast <= best * (1 + 1e-9) + 1e-14, (k, fast, best)
+            assert fast <= table * (1 + 1e-9) + 1e-14, (k, fast, table)
+            worst = max(worst, (fast - best) / max(best, 1e-300))
+        # the solve's own T_s1 is the fast search's, from the same velocities
+        assert s.T_s1 == search_T1_stage2_fast(np.array([v1, w1]), prm, g)
+    assert worst < 1e-9

@@ -1077,7 +1077,83 @@ static double brent(const double *v1, int dims, const double *prm, double a, dou
     return xm;
 }
 
-/* the stage-2 T_s1: a grid, then Brent on the best grid minima */
+/* one plane's stage-2 cost and its derivative in T_s1
+ * (lutgen._lip._stage2_plane_d: the same expressions in the same order) */
+static void stage2_plane_d(double v1, double C1, double S1, double qx, double qv, double tx,
+                           double tv, double lo, double hi, double wx, double wv, double Tc,
+                           double *J, double *dJ)
+{
+    double e0 = Tc * S1 * v1 - tx, e1 = C1 * v1 - tv;
+    double D = qx * C1 * C1 + qv * S1 * S1 / (Tc * Tc);
+    double p = (qx * C1 * e0 + qv * (S1 / Tc) * e1) / D, dp = 0.0, x2, v2, dx2, dv2;
+    if (p > hi) {
+        p = hi;
+    } else if (p < lo) {
+        p = lo;
+    } else {
+        double dN = qx * ((S1 / Tc) * e0 + C1 * C1 * v1) + qv * ((C1 / (Tc * Tc)) * e1
+                                                                  + S1 * S1 * v1 / (Tc * Tc));
+        double dD = 2.0 * C1 * S1 * (qx / Tc + qv / (Tc * Tc * Tc));
+        dp = (dN - p * dD) / D;
+    }
+    x2 = -C1 * p + Tc * S1 * v1;
+    v2 = -S1 * p / Tc + C1 * v1;
+    dx2 = -(S1 / Tc) * p - C1 * dp + C1 * v1;
+    dv2 = -(C1 / (Tc * Tc)) * p - (S1 / Tc) * dp + (S1 / Tc) * v1;
+    *J = wx * sq(x2 - tx) + wv * sq(v2 - tv);
+    *dJ = 2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2;
+}
+
+/* the stage-2 cost and its derivative (lutgen._lip.seq_stage2_d_cs_any) */
+static void seq_stage2_d_cs(const double *v1, int dims, double C1, double S1, const double *prm,
+                            double *J, double *dJ)
+{
+    double Tc = prm[TC], Jy, dJy;
+    stage2_plane_d(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX],
+                   prm[W2X], prm[W2V], Tc, J, dJ);
+    if (dims == 2)
+        return;
+    stage2_plane_d(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
+                   prm[LYMAX], prm[W2YX], prm[W2YV], Tc, &Jy, &dJy);
+    *J = *J + Jy;
+    *dJ = *dJ + dJy;
+}
+
+/* Illinois false position on the stage-2 derivative on [a, b], ga < 0 < gb
+ * (lutgen._search._falsi_stage2) */
+static double falsi_stage2(const double *v1, int dims, const double *prm, double a, double b,
+                           double ga, double gb, double *fout)
+{
+    double Tc = prm[TC], t = a, J = INFINITY, g;
+    int side = 0, it;
+    for (it = 0; it < 60; it++) {
+        t = (a * gb - b * ga) / (gb - ga);
+        if (!(a < t && t < b))
+            t = 0.5 * (a + b);
+        seq_stage2_d_cs(v1, dims, cosh(t / Tc), sinh(t / Tc), prm, &J, &g);
+        if (g < 0.0) {
+            a = t;
+            ga = g;
+            if (side == -1)
+                gb *= 0.5;
+            side = -1;
+        } else if (g > 0.0) {
+            b = t;
+            gb = g;
+            if (side == 1)
+                ga *= 0.5;
+            side = 1;
+        } else {
+            break;
+        }
+        if (b - a <= XTOL)
+            break;
+    }
+    *fout = J;
+    return t;
+}
+
+/* the stage-2 T_s1: a grid, then false position on the best grid minima */
 /* the grid of search_T1_stage2 (lutgen._search.stage2_grid), at st_open */
 static void stage2_grid(const double *prm, double g[3][N_SEQ_GRID])
 {
@@ -1116,10 +1192,27 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm,
         return T_min;
     best_T1 = grid[cand[0]];
     best_f = vals[cand[0]];
+    /* each candidate refined on the side its derivative points to
+     * (lutgen._search.search_T1_stage2_fast) */
     for (j = 0; j < (nc < N_REFINE ? nc : N_REFINE); j++) {
-        int c = cand[j];
-        double f, T1 = brent(v1, dims, prm, grid[c > 0 ? c - 1 : 0],
-                             grid[c < N_SEQ_GRID - 1 ? c + 1 : N_SEQ_GRID - 1], &f);
+        int c = cand[j], k, a, b;
+        double f, T1, Jc, di, dk, ga, gb;
+        seq_stage2_d_cs(v1, dims, g[1][c], g[2][c], prm, &Jc, &di);
+        if (di == 0.0)
+            continue;
+        k = di < 0.0 ? c + 1 : c - 1;
+        if (k < 0 || k >= N_SEQ_GRID) /* rising at T_min or falling at T_max */
+            continue;
+        seq_stage2_d_cs(v1, dims, g[1][k], g[2][k], prm, &Jc, &dk);
+        a = k > c ? c : k;
+        b = k > c ? k : c;
+        ga = k > c ? di : dk;
+        gb = k > c ? dk : di;
+        if (ga < 0.0 && 0.0 < gb)
+            T1 = falsi_stage2(v1, dims, prm, grid[a], grid[b], ga, gb, &f);
+        else /* no sign change beside it: a kink, or two stationary points */
+            T1 = brent(v1, dims, prm, grid[c > 0 ? c - 1 : 0],
+                       grid[c < N_SEQ_GRID - 1 ? c + 1 : N_SEQ_GRID - 1], &f);
         if (f < best_f) {
             best_f = f;
             best_T1 = T1;
