@@ -47,7 +47,7 @@ from _machine import describe
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import export_table
-from lutgen._kernels import solve_batch_3d_kernel, solve_batch_kernel
+from lutgen._kernels import solve_sequential_3d_batch_kernel, solve_sequential_batch_kernel
 from lutserve import Policy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,9 +61,9 @@ def _numba(states: np.ndarray, lo0: float, prm: np.ndarray, out: np.ndarray) -> 
     n = states.shape[0]
     prms = np.ascontiguousarray(prm[None, :])
     if states.shape[1] == 2:
-        solve_batch_kernel(states, np.full(n, lo0), prms, False, out)
+        solve_sequential_batch_kernel(states, np.full(n, lo0), prms, out)
     else:
-        solve_batch_3d_kernel(states, np.full(n, lo0), prms, False, out)
+        solve_sequential_3d_batch_kernel(states, np.full(n, lo0), prms, out)
 
 
 def _uniform(pol: Policy, n: int, rng: np.random.Generator, margin: float) -> np.ndarray:

@@ -38,12 +38,18 @@ def announce_compile(what: str, kernels: Iterable[Any]) -> None:
           "up to a minute or two) ...", file=sys.stderr, flush=True)
 
 
-def live_kernels(three_d: bool) -> list[Any]:
-    """The compiled solvers a policy's live path calls (scalar and batch),
-    for :func:`announce_compile`."""
+def live_kernels(three_d: bool, approach: str = "sequential") -> list[Any]:
+    """The compiled solvers (scalar, then batch) of a live ``approach``
+    (``"sequential"`` or ``"holistic"``), for :func:`announce_compile`."""
     from . import _kernels
 
+    if approach not in ("sequential", "holistic"):
+        raise ValueError(f"approach must be 'sequential' or 'holistic', got {approach!r}")
     if three_d:
-        return [_kernels.solve_3d_one_kernel, _kernels.solve_batch_3d_kernel]
-    return [_kernels.solve_sequential_kernel, _kernels.solve_holistic_kernel,
-            _kernels.solve_batch_kernel]
+        return ([_kernels.solve_holistic_3d_one_kernel, _kernels.solve_holistic_3d_batch_kernel]
+                if approach == "holistic" else
+                [_kernels.solve_sequential_3d_one_kernel,
+                 _kernels.solve_sequential_3d_batch_kernel])
+    return ([_kernels.solve_holistic_kernel, _kernels.solve_holistic_batch_kernel]
+            if approach == "holistic" else
+            [_kernels.solve_sequential_kernel, _kernels.solve_sequential_batch_kernel])

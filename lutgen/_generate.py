@@ -219,7 +219,7 @@ def _generate(cfg: TableConfig, path: str, client: Any, workers: int | None, ove
     if todo:
         from ._compile import announce_compile, live_kernels
 
-        announce_compile("the solver kernels", live_kernels(cfg.is_3d)[-1:])
+        announce_compile("the solver kernels", live_kernels(cfg.is_3d, "holistic")[-1:])
     if todo and n_workers > 1 and client is None and len(todo) > 1:
         # the first chunk here, before the workers start: it compiles every
         # kernel a chunk uses into numba's on-disk cache once, which the

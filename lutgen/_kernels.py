@@ -70,7 +70,9 @@ from ._search import same_stage2_grid, search_T1_holistic, search_T1_stage2_fast
 __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_states",
            "end_states_3d", "footholds_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
            "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel", "search_T1_holistic",
-           "solve_3d_one_kernel", "solve_batch_3d_kernel", "solve_batch_kernel",
+           "solve_holistic_3d_one_kernel", "solve_sequential_3d_one_kernel",
+           "solve_holistic_batch_kernel", "solve_sequential_batch_kernel",
+           "solve_holistic_3d_batch_kernel", "solve_sequential_3d_batch_kernel",
            "solve_holistic_3d_kernel", "solve_holistic_kernel", "solve_sequential_3d_kernel",
            "solve_sequential_kernel", "stage1_T0", "stage2_grid", "stage2_grid_of"]
 
@@ -132,26 +134,37 @@ def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray, g:
     out[3] = plan_cost(x, xd, T0, T1, p, prm)
 
 
-# nogil: a batch split over threads (lutserve's Policy) runs in parallel
+# nogil: a batch split over threads (lutserve's Policy) runs in parallel.
+# One batch kernel per approach: a policy that solves sequentially live
+# compiles nothing of the holistic search (a minute of numba's time).
 @njit(cache=CACHE, nogil=True)
-def solve_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
-                       holistic: bool, out: np.ndarray) -> None:
-    """Solve every row of ``states``; ``out`` has shape (n, 4); ``prms`` has
-    one parameter row for all (shape ``(1, 13)``) or one per state."""
+def solve_holistic_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
+                                out: np.ndarray) -> None:
+    """Holistic plans of every row of ``states``; ``out`` has shape (n, 4);
+    ``prms`` has one parameter row for all (shape ``(1, 13)``) or one per
+    state."""
     one = prms.shape[0] == 1
-    # the sequential stage-2 grid, computed again only when a row's T_c,
-    # T_min or T_max differ from the ones it was computed for
+    for i in range(states.shape[0]):
+        prm = prms[0] if one else prms[i]
+        solve_holistic_kernel(states[i, 0], states[i, 1], lo0[i], prm, out[i])
+
+
+@njit(cache=CACHE, nogil=True)
+def solve_sequential_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
+                                  out: np.ndarray) -> None:
+    """Sequential plans of every row of ``states`` (as
+    :func:`solve_holistic_batch_kernel`)."""
+    one = prms.shape[0] == 1
+    # the stage-2 grid, computed again only when a row's T_c, T_min or
+    # T_max differ from the ones it was computed for
     g = stage2_grid(prms[0], N_SEQ_GRID)
     g_row = 0
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]
-        if holistic:
-            solve_holistic_kernel(states[i, 0], states[i, 1], lo0[i], prm, out[i])
-        else:
-            if not same_stage2_grid(prm, prms[g_row]):
-                g = stage2_grid(prm, N_SEQ_GRID)
-                g_row = i
-            solve_sequential_kernel(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
+        if not same_stage2_grid(prm, prms[g_row]):
+            g = stage2_grid(prm, N_SEQ_GRID)
+            g_row = i
+        solve_sequential_kernel(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
 
 
 # --- 3-D: both planes, one step timing ----------------------------------------
@@ -199,22 +212,31 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, g: n
 
 
 @njit(cache=CACHE, nogil=True)
-def solve_batch_3d_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
-                          holistic: bool, out: np.ndarray) -> None:
-    """Solve every (right-stance) row of ``states`` (shape (n, 4)); ``out``
-    has shape (n, 5); ``prms`` one parameter row for all or one per state."""
+def solve_holistic_3d_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
+                                   out: np.ndarray) -> None:
+    """Holistic plans of every (right-stance) row of ``states`` (shape
+    (n, 4)); ``out`` has shape (n, 5); ``prms`` one parameter row for all or
+    one per state."""
     one = prms.shape[0] == 1
-    g = stage2_grid(prms[0], N_SEQ_GRID)  # as in solve_batch_kernel
+    for i in range(states.shape[0]):
+        prm = prms[0] if one else prms[i]
+        solve_holistic_3d_kernel(states[i], lo0[i], prm, out[i])
+
+
+@njit(cache=CACHE, nogil=True)
+def solve_sequential_3d_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
+                                     out: np.ndarray) -> None:
+    """Sequential plans of every (right-stance) row of ``states`` (as
+    :func:`solve_holistic_3d_batch_kernel`)."""
+    one = prms.shape[0] == 1
+    g = stage2_grid(prms[0], N_SEQ_GRID)  # as in solve_sequential_batch_kernel
     g_row = 0
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]
-        if holistic:
-            solve_holistic_3d_kernel(states[i], lo0[i], prm, out[i])
-        else:
-            if not same_stage2_grid(prm, prms[g_row]):
-                g = stage2_grid(prm, N_SEQ_GRID)
-                g_row = i
-            solve_sequential_3d_kernel(states[i], lo0[i], prm, g, out[i])
+        if not same_stage2_grid(prm, prms[g_row]):
+            g = stage2_grid(prm, N_SEQ_GRID)
+            g_row = i
+        solve_sequential_3d_kernel(states[i], lo0[i], prm, g, out[i])
 
 
 @njit(cache=CACHE)
@@ -229,18 +251,27 @@ def plan_cost_3d_batch_kernel(states: np.ndarray, plans: np.ndarray, prms: np.nd
                               prm)
 
 
-@njit(cache=CACHE)
-def solve_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, holistic: bool,
-                        g: np.ndarray, out: np.ndarray) -> None:
-    """One 3-D plan and its end states in one compiled call (a scalar solve
-    pays numba's dispatch once): out[0:5] as the solve kernels, out[5:13]
-    the ends of both steps in both planes (:func:`end_states_3d`); ``g``
-    the sequential stage-2 grid (:func:`stage2_grid_of`), unused by the
-    holistic solve."""
-    if holistic:
-        solve_holistic_3d_kernel(st, lo0, prm, out)
-    else:
-        solve_sequential_3d_kernel(st, lo0, prm, g, out)
+@njit(cache=CACHE, inline="always")
+def _with_ends_3d(st: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
     ends = end_states_3d(st, out[0], out[1], out[2], out[3], prm)
     for i in range(8):
         out[5 + i] = ends[i]
+
+
+@njit(cache=CACHE)
+def solve_holistic_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
+                                 out: np.ndarray) -> None:
+    """One 3-D holistic plan and its end states in one compiled call (a
+    scalar solve pays numba's dispatch once): out[0:5] as the solve kernels,
+    out[5:13] the ends of both steps in both planes (:func:`end_states_3d`)."""
+    solve_holistic_3d_kernel(st, lo0, prm, out)
+    _with_ends_3d(st, prm, out)
+
+
+@njit(cache=CACHE)
+def solve_sequential_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
+                                   out: np.ndarray) -> None:
+    """:func:`solve_holistic_3d_one_kernel` for the sequential plan, with the
+    stage-2 grid ``g`` (:func:`stage2_grid_of`)."""
+    solve_sequential_3d_kernel(st, lo0, prm, g, out)
+    _with_ends_3d(st, prm, out)

@@ -244,7 +244,8 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
     lo0 = T_s0_lower_bounds(params, t_elapsed, arr.shape[0])
     prms = param_rows(params, v_d, arr.shape[0])
     out = np.empty((arr.shape[0], 4))
-    _kernels.solve_batch_kernel(arr, lo0, prms, holistic, out)
+    (_kernels.solve_holistic_batch_kernel if holistic else
+     _kernels.solve_sequential_batch_kernel)(arr, lo0, prms, out)
     return PlanBatch(
         T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(), cost=out[:, 3].copy()
     )

@@ -139,7 +139,10 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     lo0 = T_s0_lower_bound(P, t_elapsed)
     prm = P.as_array() if v_d is None else param_rows(P, as_finite("v_d", v_d), 1)[0]
     out = np.empty(13)
-    _kernels.solve_3d_one_kernel(st, lo0, prm, holistic, _kernels.stage2_grid_of(prm), out)
+    if holistic:
+        _kernels.solve_holistic_3d_one_kernel(st, lo0, prm, out)
+    else:
+        _kernels.solve_sequential_3d_one_kernel(st, lo0, prm, _kernels.stage2_grid_of(prm), out)
     T0, T1, px, py, J, x1, v1, x2, v2, y1, w1, y2, w2 = out.tolist()
     return Plan3D(T_s0=T0, T_s1=T1, p_x=px, p_y=s * py, cost=J, x_end=(x1, v1),
                   x_next=(x2, v2), y_end=(s * y1, s * w1), y_next=(s * y2, s * w2),
@@ -156,7 +159,8 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
     arr[:, 2:] *= sign[:, None]
     lo0 = T_s0_lower_bounds(P, t_elapsed, n)
     out = np.empty((n, 5))
-    _kernels.solve_batch_3d_kernel(arr, lo0, param_rows(P, v_d, n), holistic, out)
+    (_kernels.solve_holistic_3d_batch_kernel if holistic else
+     _kernels.solve_sequential_3d_batch_kernel)(arr, lo0, param_rows(P, v_d, n), out)
     return PlanBatch3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p_x=out[:, 2].copy(),
                        p_y=out[:, 3] * sign, cost=out[:, 4].copy())
 

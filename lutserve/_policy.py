@@ -324,7 +324,7 @@ class Policy:
 
         from . import _interp
 
-        live = live_kernels(self.is_3d) if self.live else []
+        live = live_kernels(self.is_3d, self.live) if self.live else []
         announce_compile("the policy's kernels", [_interp.interp_point, _interp.interp_batch,
                                                   *live])
         axes = self.table.axes

@@ -199,9 +199,9 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
     from lutgen import LipParams3D, solve_sequential_3d
     from lutgen._kernels import (
         N_SEQ_GRID,
-        solve_batch_3d_kernel,
-        solve_batch_kernel,
+        solve_sequential_3d_batch_kernel,
         solve_sequential_3d_kernel,
+        solve_sequential_batch_kernel,
         solve_sequential_kernel,
         stage2_grid,
     )
@@ -224,7 +224,8 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
     lo0 = np.array([T_s0_lower_bound(sets[k], t) for k, t in zip(which, te, strict=True)])
     width = 5 if three_d else 4
     out = np.empty((60, width))
-    (solve_batch_3d_kernel if three_d else solve_batch_kernel)(st, lo0, prms, False, out)
+    (solve_sequential_3d_batch_kernel if three_d else solve_sequential_batch_kernel)(
+        st, lo0, prms, out)
     for i in range(60):
         ref = np.empty(width)
         if three_d:
