@@ -40,9 +40,9 @@ from lutserve._robot import (  # noqa: E402
 PHASES = (0.2, 0.5, 0.8)
 
 
-def _one(job: tuple[str, str, str, float]) -> tuple[str, str, float, float, float]:
-    table, ctrl, direction, phase = job
-    spec = load_robot("unitree_g1")
+def _one(job: tuple[str, str, str, str, float]) -> tuple[str, str, float, float, float]:
+    robot, table, ctrl, direction, phase = job
+    spec = load_robot(robot)
     pol = Policy.open(table)
     imp, onset = push_survival(spec, ctrl, params=pol.params,
                                policy=pol if ctrl == "policy" else None,
@@ -53,6 +53,8 @@ def _one(job: tuple[str, str, str, float]) -> tuple[str, str, float, float, floa
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--robot", default="unitree_g1",
+                    help="a shipped robot file's name or a path to NAME.toml")
     ap.add_argument("--table", default="tables/g1.zarr")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--figure", default=None, help="write the polar plot here (needs matplotlib)")
@@ -65,10 +67,11 @@ def main() -> None:
         _polar({(r["controller"], r["direction"], r["phase"]): r["impulse"] for r in rows},
                args.figure)
         return
-    spec = load_robot("unitree_g1")
+    spec = load_robot(args.robot)
     check_table(spec, Policy.open(args.table).params)
     print(describe())
-    jobs = [(args.table, c, d, p) for c in CONTROLLERS for d in PUSH_DIRECTIONS for p in PHASES]
+    jobs = [(args.robot, args.table, c, d, p)
+            for c in CONTROLLERS for d in PUSH_DIRECTIONS for p in PHASES]
     res: dict[tuple[str, str, float], float] = {}
     with ProcessPoolExecutor(args.workers) as ex:
         for n, (c, d, p, imp, onset) in enumerate(ex.map(_one, jobs), 1):
