@@ -6,9 +6,11 @@
 See ``docs/policy.md`` and ``docs/http.md``.
 """
 
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
+
 from lutgen import TableError
 
-from ._app import create_app
 from ._policy import (
     REASON_CODES,
     SOURCE_CODES,
@@ -20,6 +22,19 @@ from ._policy import (
     PolicyPlans3D,
 )
 from ._table import Table, open_table
+
+if _TYPE_CHECKING:
+    from ._app import create_app
+
+
+def __getattr__(name: str) -> _Any:
+    # the HTTP shell (FastAPI, pydantic, prometheus: 0.4 s) is imported when
+    # asked for, not by a controller that only wants Policy
+    if name == "create_app":
+        from ._app import create_app
+
+        return create_app
+    raise AttributeError(f"module 'lutserve' has no attribute {name!r}")
 
 __all__ = [
     "REASON_CODES",

@@ -100,3 +100,22 @@ def test_public_modules_declare_all():
 def test_lutgen_never_imports_lutserve():
     for path in (ROOT / "lutgen").glob("*.py"):
         assert not any(n.split(".")[0] == "lutserve" for n in _imports(path)), path.name
+
+
+def test_import_lutserve_loads_no_http_stack():
+    """A controller that imports lutserve for Policy does not pay for the
+    HTTP shell: FastAPI, pydantic and prometheus come with create_app."""
+    import subprocess
+    import sys
+
+    code = ("import sys, lutserve\n"
+            "print(sorted(m for m in ('fastapi', 'pydantic', 'prometheus_client', 'starlette',"
+            " 'uvicorn') if m in sys.modules))\n"
+            "lutserve.create_app\n"
+            "print('fastapi' in sys.modules)\n"
+            "try:\n    lutserve.no_such_name\nexcept AttributeError as e:\n    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    assert out[0] == "[]", out
+    assert out[1] == "True"
+    assert "no attribute 'no_such_name'" in out[2]
