@@ -14,6 +14,9 @@ import zarr
 
 from lutgen import ClusterError, generate, load_config
 
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = pytest.mark.slow
+
 distributed = pytest.importorskip("distributed")
 
 

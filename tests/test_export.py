@@ -21,7 +21,8 @@ from lutgen import TableError, export_table
 from lutgen._export import FORMAT_VERSION, HEADER_SIZE, MAGIC
 from lutserve import Policy
 
-pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(CC is None, reason="no C compiler")]
 TESTS_C = Path(__file__).parent / "c"
 TABLES = ["paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d"]
 N_STATES = 100_000

@@ -20,6 +20,7 @@ CHECKS = ("not_a_server_error", "status_code_conformance", "content_type_conform
           "response_schema_conformance")
 
 
+@pytest.mark.slow
 def test_schemathesis_finds_no_server_error(paper_small_table, tmp_path, env):
     exe = shutil.which("schemathesis", path=str(Path(sys.executable).parent))
     if exe is None:

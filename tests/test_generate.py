@@ -146,6 +146,7 @@ def _done_count(path):
         return 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_sigkill_then_resume_is_bit_identical(small_config, tmp_path, env, workers):
     cfg_path = small_config(nx=61, nv=121, cx=8, cv=8)
@@ -320,6 +321,7 @@ generate(load_config(sys.argv[1]), sys.argv[2], workers=1, progress=False)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("phase", ["store_created", "first_chunk", "all_chunks",
                                    "root_backed_up", "marked_complete", "consolidated"])
 def test_sigkill_at_every_phase_then_resume(phase, small_config, tmp_path, env):

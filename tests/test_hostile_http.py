@@ -14,6 +14,9 @@ from _server import serving
 
 from lutserve import create_app
 
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = pytest.mark.slow
+
 NPY = "application/x-npy"
 EXTREME = [0.0, -0.0, 1e308, -1e308, 5e-324, -5e-324, 1e-300, 1e15, -1e15, 2.0**53, 3.0,
            -7.5, 0.04, -0.12]

@@ -101,6 +101,7 @@ def test_request_ids(paper_small_table):
             assert got != bad and len(got) == 32
 
 
+@pytest.mark.slow
 def test_metrics_sum_over_workers(paper_small_table, env):
     e = {k: v for k, v in env.items() if k != "PROMETHEUS_MULTIPROC_DIR"}
     proc, url = start_serve(paper_small_table, e, "--workers", "2")

@@ -263,6 +263,7 @@ def test_bad_batch_v_d(speed_policy):
         speed_policy.query_batch([[0, 0], [0, 0]], v_d=[1.0, 1.0, 1.0])
 
 
+@pytest.mark.slow
 def test_sigkill_then_resume_of_a_4d_table_is_bit_identical(tmp_path, env):
     from _resume import sigkill_then_resume
     from conftest import phase_speed_toml

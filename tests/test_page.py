@@ -15,6 +15,9 @@ from _server import serving
 from lutserve import Policy, create_app
 from lutserve._simulate import Push, make_controller, simulate
 
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = pytest.mark.slow
+
 CHROMIUM = shutil.which("chromium")
 CHROMEDRIVER = shutil.which("chromedriver")
 browser = pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER),

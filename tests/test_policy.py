@@ -113,6 +113,7 @@ def test_out_of_domain(policy):
         plain.query_batch([[0.0, 0.0], [0.0, 3.0]])
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(x=st.floats(-0.7, 0.7), xd=st.floats(-2.5, 2.5),
        t_el=st.one_of(st.none(), st.floats(0, 3.0)),

@@ -9,6 +9,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = "from lutgen import solve_sequential; print(solve_sequential(0.1, 0.2).T_s0)"
 

@@ -15,6 +15,9 @@ from conftest import _build, paper_toml, shifted_state
 
 from lutserve import Policy, create_app
 
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = pytest.mark.slow
+
 TOKEN = "reload-token-0123456789abcdef"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 OTHER_TOML = paper_toml(31, 61)

@@ -37,7 +37,8 @@ def _need_robot():
             pytest.skip("no local Menagerie copy (MENAGERIE_ROOT)")
 
 
-pytestmark = pytest.mark.usefixtures("robot_ready")
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("robot_ready")]
 
 
 @pytest.fixture(scope="module")

@@ -12,6 +12,9 @@ from conftest import shifted_state
 from lutserve import Policy
 from lutserve.cli import main
 
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = pytest.mark.slow
+
 
 @pytest.mark.parametrize("workers,shift", [(1, "default"), (2, "on"), (1, "on")])
 def test_serve_answers_like_the_policy(paper_small_table, env, workers, shift):

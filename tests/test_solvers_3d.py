@@ -272,8 +272,8 @@ def _stage2_reference(P, v1, w1):
         for d1, t, w2, q, lo, hi in planes:
             b0, b1 = Tc * S1 * d1 - t[0], C1 * d1 - t[1]
             p = (q[0] * C1 * b0 + q[1] * S1 / Tc * b1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
-            p = min(max(p, lo), hi)
-            out += w2[0] * (b0 - C1 * p) ** 2 + w2[1] * (b1 - S1 * p / Tc) ** 2
+            p = np.clip(p, lo, hi)
+            out = out + w2[0] * (b0 - C1 * p) ** 2 + w2[1] * (b1 - S1 * p / Tc) ** 2
         return out
 
     return f
@@ -309,7 +309,7 @@ def test_the_live_stage_2_is_exact_on_random_robots():
         for vel, ref in ((np.array([v1, w1]), _stage2_reference(P, v1, w1)),
                          (np.array([v1]), _stage2_reference(P, v1, None))):
             ts = np.linspace(P.T_min, P.T_max, 4001)
-            vals = [ref(t) for t in ts]
+            vals = ref(ts)
             i = int(np.argmin(vals))
             best = min(vals[i], minimize_scalar(ref, bounds=(ts[max(i - 1, 0)],
                                                              ts[min(i + 1, 4000)]),

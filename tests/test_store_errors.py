@@ -18,6 +18,9 @@ from conftest import PAPER_SMALL_TOML
 
 from lutgen import generate, parse_config
 
+# slow: deselected by `bash scripts/check --fast`
+pytestmark = pytest.mark.slow
+
 needs_mount = pytest.mark.skipif(
     os.geteuid() != 0 or shutil.which("mount") is None,
     reason="mounting a tmpfs needs root (CI runs as root)")

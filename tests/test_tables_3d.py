@@ -70,6 +70,7 @@ def test_stored_plans_are_the_3d_holistic_optimum(phase_table_3d):
         assert sol.cost[i] <= ref + 1e-9 * (1 + ref), (i, sol.cost[i], ref)
 
 
+@pytest.mark.slow
 def test_the_same_table_whatever_chunking_and_workers(table_3d, tmp_path):
     text = table_3d_toml(False).replace("chunks = [4, 5, 4, 4]", "chunks = [3, 7, 2, 5]")
     out = tmp_path / "b.zarr"
@@ -156,6 +157,7 @@ def test_info_names_the_3d_flag_rule(table_3d, capsys):
     assert "(1 + 0.005) * optimum + 0.0005" in line[0]
 
 
+@pytest.mark.slow
 def test_sigkill_then_resume_of_a_3d_table_is_bit_identical(tmp_path, env):
     from _resume import sigkill_then_resume
 
@@ -165,6 +167,7 @@ def test_sigkill_then_resume_of_a_3d_table_is_bit_identical(tmp_path, env):
                                 "face_centre_cost"))
 
 
+@pytest.mark.slow
 def test_sigkill_then_resume_of_a_table_with_a_touchdown_table_is_bit_identical(tmp_path,
                                                                                  env):
     from _resume import sigkill_then_resume
