@@ -903,6 +903,12 @@ def push_survival(spec: RobotSpec, controller: str, *, params: LipParams3D, poli
     """
     if not (isinstance(phase, (int, float)) and 0.0 <= phase < 1.0):
         raise InputError(f"phase must be in [0, 1), got {phase!r}")
+    if not (isinstance(direction, (int, float)) and math.isfinite(direction)):
+        raise InputError(f"direction must be a finite angle [deg], got {direction!r}")
+    for name, v in (("after", after), ("duration", duration), ("hold", hold),
+                    ("max_impulse", max_impulse), ("tol", tol)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be a positive number, got {v!r}")
     base = simulate_robot(spec, controller, params=params, policy=policy, seconds=after + 3.0,
                           seed=seed)
     td = base.log["touchdowns"]

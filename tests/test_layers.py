@@ -119,3 +119,11 @@ def test_import_lutserve_loads_no_http_stack():
     assert out[0] == "[]", out
     assert out[1] == "True"
     assert "no attribute 'no_such_name'" in out[2]
+
+
+def test_live_kernels_refuses_an_unknown_approach():
+    from lutgen import live_kernels
+
+    assert len(live_kernels(True, "holistic")) == 2 and len(live_kernels(False)) == 2
+    with pytest.raises(ValueError, match="approach must be"):
+        live_kernels(False, "greedy")

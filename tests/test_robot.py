@@ -279,7 +279,7 @@ def test_a_bad_video_path_is_one_line(g1_table, tmp_path):
                    str(tmp_path / "walk.mp4")), 2, "--video writes a GIF")
 
 
-def test_push_survival_refuses_a_bad_phase(g1_table):
+def test_push_survival_refuses_bad_arguments(g1_table):
     from lutserve import Policy
     from lutserve._robot import load_robot, push_survival
 
@@ -288,6 +288,13 @@ def test_push_survival_refuses_a_bad_phase(g1_table):
         with pytest.raises(InputError, match="phase must be"):
             push_survival(load_robot("unitree_g1"), "policy", params=pol.params, policy=pol,
                           direction=0.0, phase=phase)
+    for kw, words in (({"direction": float("nan")}, "direction must be"),
+                      ({"tol": 0.0}, "tol must be"), ({"max_impulse": -1.0}, "max_impulse"),
+                      ({"duration": float("inf")}, "duration must be")):
+        args = {"direction": 0.0, **kw}
+        with pytest.raises(InputError, match=words):
+            push_survival(load_robot("unitree_g1"), "policy", params=pol.params, policy=pol,
+                          phase=0.2, **args)
 
 
 @pytest.mark.parametrize("direction, impulse", [("forward", 26.5), ("outward", 26.5)])
