@@ -436,6 +436,7 @@ class _WholeBody:
         self.jdp, self.jdr = np.zeros((3, nv)), np.zeros((3, nv))
         self.Jcom = np.zeros((3, nv))
         self.Jcom_prev: np.ndarray | None = None
+        self._pyramids: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         self.rows: list[np.ndarray] = []
         self.rhs: list[np.ndarray] = []
         self.wts: list[float] = []
@@ -504,6 +505,30 @@ class _WholeBody:
                 - 2 * math.sqrt(k) * (self.jr @ d.qvel)
             self._task(self.jr.copy(), a, w)
 
+    def _friction(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The rows of ``k`` contact points' friction pyramids (``f_z >= 0``,
+        ``|f_x|, |f_y| <= mu f_z``) over their forces, their bounds, and the
+        QP's constraint senses: the same every tick with as many points, so
+        built once per ``k``."""
+        if k not in self._pyramids:
+            mu = self.mu
+            Cf = np.zeros((5 * k, 3 * k))
+            lof = np.empty(5 * k)
+            hif = np.empty(5 * k)
+            for j in range(k):
+                r, o = 5 * j, 3 * j
+                Cf[r, o + 2] = 1.0
+                Cf[r + 1, [o, o + 2]] = (1.0, -mu)
+                Cf[r + 2, [o, o + 2]] = (-1.0, -mu)
+                Cf[r + 3, [o + 1, o + 2]] = (1.0, -mu)
+                Cf[r + 4, [o + 1, o + 2]] = (-1.0, -mu)
+                lof[r], hif[r] = 0.0, 1e9
+                lof[r + 1:r + 5], hif[r + 1:r + 5] = -1e9, 0.0
+            sense = np.zeros(6 + self.nu + 5 * k, dtype=np.int32)
+            sense[:6] = 5  # the floating base's equations
+            self._pyramids[k] = (Cf, lof, hif, sense)
+        return self._pyramids[k]
+
     def solve(self, contact: tuple[str, ...]) -> np.ndarray:
         """The torques [N m] for the tasks set since :meth:`begin`, the feet
         in ``contact`` carrying the robot."""
@@ -546,18 +571,10 @@ class _WholeBody:
         C[6:6 + nu, nv:] = -Jc_[:, 6:].T
         lo[6:6 + nu] = -self.tau_max - h[6:]
         hi[6:6 + nu] = self.tau_max - h[6:]
-        mu = self.mu
-        for j in range(k):
-            r, o = 6 + nu + 5 * j, nv + 3 * j
-            C[r, o + 2] = 1.0
-            C[r + 1, [o, o + 2]] = (1.0, -mu)
-            C[r + 2, [o, o + 2]] = (-1.0, -mu)
-            C[r + 3, [o + 1, o + 2]] = (1.0, -mu)
-            C[r + 4, [o + 1, o + 2]] = (-1.0, -mu)
-            lo[r], hi[r] = 0.0, 1e9
-            lo[r + 1:r + 5], hi[r + 1:r + 5] = -1e9, 0.0
-        sense = np.zeros(len(lo), dtype=np.int32)
-        sense[:6] = 5
+        Cf, lof, hif, sense = self._friction(k)
+        C[6 + nu:, nv:] = Cf
+        lo[6 + nu:] = lof
+        hi[6 + nu:] = hif
         x, _, flag, _ = self.daqp.solve(H, f, C, hi, lo, sense)
         if flag < 1:  # no feasible torques: the best unconstrained ones, clipped
             x = np.linalg.solve(H, -f)
