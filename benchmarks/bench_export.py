@@ -84,7 +84,7 @@ def _walk_queries(pol: Policy) -> np.ndarray:
     """The queries of a 1 kHz control loop over an 8 s 3-D walk with the
     paper's forward push (2.5 m/s^2 at 3.3 s for 0.3 s), the policy in the
     loop: rows of (x, xdot, y, ydot, t_elapsed, stance 0/1), in order."""
-    from lutserve._simulate3d import Push3D, make_controller_3d, simulate_3d
+    from lutserve.sim._simulate3d import Push3D, make_controller_3d, simulate_3d
 
     ctl = make_controller_3d("policy", pol.params, pol)  # type: ignore[arg-type]
     rows: list[tuple[float, ...]] = []

@@ -1,7 +1,7 @@
 """How long the Unitree G1 walks from standing, by controller, over seeds.
 
 Real MuJoCo physics on the Menagerie model (MENAGERIE_ROOT for a local
-copy), the same whole-body layer for each planner (lutserve/_robot.py); the
+copy), the same whole-body layer for each planner (lutserve/sim/_robot.py); the
 policy reads tables/g1.zarr (build it once with
 ``lutgen generate tables/g1.toml --out tables/g1.zarr``, 45 s on 2 cores).
 
@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _machine import describe  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
-from lutserve._robot import CONTROLLERS, check_table, load_robot, simulate_robot  # noqa: E402
+from lutserve.sim._robot import CONTROLLERS, check_table, load_robot, simulate_robot  # noqa: E402
 
 
 def main() -> None:

@@ -34,8 +34,8 @@ from lutgen import (
     solve_holistic_batch,
 )
 from lutserve import REASON_CODES, Policy, open_table
-from lutserve._evaluate import sample_states
-from lutserve._interp import shift_rows
+from lutserve.policy._interp import shift_rows
+from lutserve.sim._evaluate import sample_states
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ from typing import Any as _Any
 
 from lutgen import TableError
 
-from ._policy import (
+from .policy._policy import (
     REASON_CODES,
     SOURCE_CODES,
     LiveMode,
@@ -21,17 +21,17 @@ from ._policy import (
     PolicyPlans,
     PolicyPlans3D,
 )
-from ._table import Table, open_table
+from .policy._table import Table, open_table
 
 if _TYPE_CHECKING:
-    from ._app import create_app
+    from .server import create_app
 
 
 def __getattr__(name: str) -> _Any:
     # the HTTP shell (FastAPI, pydantic, prometheus: 0.4 s) is imported when
     # asked for, not by a controller that only wants Policy
     if name == "create_app":
-        from ._app import create_app
+        from .server import create_app
 
         return create_app
     raise AttributeError(f"module 'lutserve' has no attribute {name!r}")

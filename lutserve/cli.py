@@ -67,9 +67,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
     from lutgen import InputError
 
-    from ._app import create_app, read_token, token_from_env
-    from ._policy import TIME_SHIFT_CHOICES
-    from ._table import open_table
+    from .policy._policy import TIME_SHIFT_CHOICES
+    from .policy._table import open_table
+    from .server._app import create_app, read_token, token_from_env
 
     # the token before the table: both are checked before anything binds
     token = read_token(args.token_file) if args.token_file else token_from_env()
@@ -116,7 +116,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             os.environ["LUTSERVE_TOKEN_FILE"] = str(Path(args.token_file).resolve())
         os.environ["LUTSERVE_SUPERVISED"] = "1"
         try:
-            _run_workers(uvicorn.Config("lutserve._app:app_from_env", factory=True,
+            _run_workers(uvicorn.Config("lutserve.server._app:app_from_env", factory=True,
                                         host=args.host, port=args.port, workers=args.workers,
                                         log_level=args.log_level,
                                         access_log=not args.access_log), sock)
@@ -157,7 +157,7 @@ def _bind(host: str, port: int) -> socket.socket:
 
 def _run_workers(config: Any, sock: socket.socket) -> None:
     """uvicorn's worker supervisor, but SIGHUP goes to every worker, which
-    re-opens the table in place (lutserve._reload): uvicorn's own SIGHUP
+    re-opens the table in place (lutserve.server._reload): uvicorn's own SIGHUP
     replaces the workers, and a worker that fails to open a broken table
     would stop the supervisor."""
     import signal
@@ -179,9 +179,9 @@ def _run_workers(config: Any, sock: socket.socket) -> None:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from ._evaluate import evaluate
-    from ._policy import TIME_SHIFT_CHOICES
-    from ._table import open_table
+    from .policy._policy import TIME_SHIFT_CHOICES
+    from .policy._table import open_table
+    from .sim._evaluate import evaluate
 
     table = open_table(args.table)
     modes = tuple(None if m == "none" else m for m in args.live)
@@ -217,7 +217,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                                  for a, b, r in s.fallback_by_v_d)
                 print(f"fallback by v_d ({s.live}-live): {by_v}")
     if args.map is not None:
-        from ._figures import live_map
+        from .sim._figures import live_map
 
         for f in live_map(table, args.map):
             print(f"map of where the policy goes live: {f}")
@@ -258,9 +258,9 @@ def _positive_float(text: str) -> float:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from lutgen import InputError, read_table
 
-    from ._simulate import PRESETS, SPEED_PRESETS, Push
-    from ._simulate3d import PRESETS_3D
-    from ._simulation_report import run_simulations
+    from .sim._report import run_simulations
+    from .sim._simulate import PRESETS, SPEED_PRESETS, Push
+    from .sim._simulate3d import PRESETS_3D
 
     # the kind of table decides the model; its attributes say which
     three_d = "y" in read_table(args.table, []).attrs.get("grid", {})
@@ -298,9 +298,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _simulate_3d(args: argparse.Namespace) -> int:
     from lutgen import InputError
 
-    from ._policy import Policy
-    from ._simulate3d import PRESETS_3D, Push3D
-    from ._simulation_report import run_simulations_3d
+    from .policy._policy import Policy
+    from .sim._report import run_simulations_3d
+    from .sim._simulate3d import PRESETS_3D, Push3D
 
     if args.push is not None:
         values = (*args.push, 0.0) if len(args.push) == 3 else args.push
@@ -325,7 +325,7 @@ def _simulate_3d(args: argparse.Namespace) -> int:
 
 
 def _add_time_shift(p: argparse.ArgumentParser) -> None:
-    # the words of lutserve._policy.TIME_SHIFT_CHOICES, written out: --help
+    # the words of lutserve.policy._policy.TIME_SHIFT_CHOICES, written out: --help
     # should not import the numerics
     p.add_argument("--time-shift", choices=["default", "on", "off"], default="default",
                    help="answer queries with a t_elapsed from the table's plan that much "
@@ -480,8 +480,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _cmd_robot(args: argparse.Namespace) -> int:
     from lutgen import InputError
 
-    from ._robot import check_table, load_robot, parse_push, simulate_robot, write_gif
-    from ._table import open_table
+    from .policy._table import open_table
+    from .sim._robot import check_table, load_robot, parse_push, simulate_robot, write_gif
 
     spec = load_robot(args.robot)
     pushes = tuple(parse_push(p) for p in args.push)
@@ -497,7 +497,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     check_table(spec, table.params)  # type: ignore[arg-type]
     policy = None
     if args.controller == "policy":
-        from ._policy import Policy
+        from .policy._policy import Policy
 
         policy = Policy(table)
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
@@ -507,7 +507,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))
     if args.figures:
-        from ._figures import robot_figure
+        from .sim._figures import robot_figure
 
         out["figure"] = str(robot_figure(run, Path(args.figures) /
                                          f"robot_{args.controller}.png"))

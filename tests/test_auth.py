@@ -8,8 +8,8 @@ from _server import serving, start_serve
 
 from lutgen import InputError
 from lutserve import Policy, create_app
-from lutserve._app import read_token, token_from_env
 from lutserve.cli import _is_loopback, main
+from lutserve.server._app import read_token, token_from_env
 
 TOKEN = "s3cret-token-0123456789abcdef"
 

@@ -208,7 +208,7 @@ def test_app_factory_arguments():
 
 
 def test_time_shift_from_the_environment(paper_small_table, monkeypatch):
-    from lutserve._app import app_from_env
+    from lutserve.server._app import app_from_env
 
     monkeypatch.setenv("LUTSERVE_TABLE", str(paper_small_table))
     monkeypatch.setenv("LUTSERVE_TIME_SHIFT", "sometimes")

@@ -13,27 +13,42 @@ ROOT = Path(__file__).resolve().parents[1]
 NUMERICS = ["lutgen/_params.py", "lutgen/_kernels.py", "lutgen/_solve.py", "lutgen/_tile.py",
             "lutgen/_lip.py", "lutgen/_roots.py", "lutgen/_inner.py", "lutgen/_search.py",
             "lutgen/_flags.py", "lutgen/_errors.py",
-            "lutserve/_interp.py", "lutserve/_policy.py", "lutserve/_evaluate.py",
-            "lutserve/_simulate.py"]
+            "lutserve/policy/_interp.py", "lutserve/policy/_policy.py", "lutserve/sim/_evaluate.py",
+            "lutserve/sim/_simulate.py"]
 IO_MODULES = {"zarr", "fastapi", "starlette", "uvicorn", "matplotlib", "tomllib", "xarray",
               "dask", "distributed", "lutgen._store", "lutgen._config", "lutgen._generate",
-              "lutgen.plotting", "lutserve._table", "lutserve._app", "lutserve._figures",
-              "lutserve._simulation_report", "csv", "json", "shutil"}
+              "lutgen.plotting", "lutserve.policy._table", "lutserve.server._app",
+              "lutserve.sim._figures", "lutserve.sim._report", "csv", "json", "shutil"}
 # Every module of both packages, so that a new one is checked too.
 ALL_MODULES = sorted(str(p.relative_to(ROOT)) for pkg in ("lutgen", "lutserve")
-                     for p in (ROOT / pkg).glob("*.py"))
+                     for p in (ROOT / pkg).rglob("*.py") if "__pycache__" not in p.parts)
+# The layers inside lutserve: the policy knows nothing of the analysis or
+# the HTTP shell, and the analysis nothing of the HTTP shell.
+LUTSERVE_LAYERS = {"lutserve.policy": {"lutserve.sim", "lutserve.server", "lutserve.cli"},
+                   "lutserve.sim": {"lutserve.server", "lutserve.cli"}}
+
+
+def _package(path: Path) -> list[str]:
+    """The dotted package of a module file: lutserve/sim/_robot.py -> lutserve.sim
+    (a file outside the repository counts from its top folder's name)."""
+    try:
+        parts = list(path.relative_to(ROOT).parts[:-1])
+    except ValueError:
+        parts = [path.parent.name]
+    return parts
 
 
 def _imports(path: Path) -> set[str]:
     tree = ast.parse(path.read_text())
-    pkg = path.parent.name
+    pkg = _package(path)
     names = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             names.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = pkg + ("." + node.module if node.module else "")
+                base = ".".join(pkg[: len(pkg) - node.level + 1]
+                                + ([node.module] if node.module else []))
                 names.add(base)
                 names.update(f"{base}.{a.name}" for a in node.names)
             else:
@@ -47,10 +62,10 @@ def test_numerics_do_no_io():
         imported = _imports(ROOT / rel)
         bad = {n for n in imported if n in IO_MODULES or n.split(".")[0] in IO_MODULES}
         # the Table data class may be used anywhere; only Policy.open reads a
-        # store (through lutserve._table.open_table)
-        bad -= {"lutserve._table", "lutserve._table.Table"}
-        if rel == "lutserve/_policy.py":
-            bad -= {"lutserve._table.open_table"}
+        # store (through lutserve.policy._table.open_table)
+        bad -= {"lutserve.policy._table", "lutserve.policy._table.Table"}
+        if rel == "lutserve/policy/_policy.py":
+            bad -= {"lutserve.policy._table.open_table"}
         assert not bad, f"{rel} imports {sorted(bad)}"
 
 
@@ -66,6 +81,23 @@ def test_no_private_import_across_packages(rel):
                 f"{rel} imports the private {name}"
 
 
+@pytest.mark.parametrize("rel", [r for r in ALL_MODULES if r.startswith("lutserve/")])
+def test_lutserve_layers(rel):
+    """lutserve.policy imports neither the analysis (sim) nor the HTTP shell
+    (server); lutserve.sim does not import the HTTP shell."""
+    dotted = ".".join(_package(ROOT / rel))
+    for layer, banned in LUTSERVE_LAYERS.items():
+        if dotted == layer or dotted.startswith(layer + "."):
+            bad = {n for n in _imports(ROOT / rel)
+                   if any(n == b or n.startswith(b + ".") for b in banned)}
+            assert not bad, f"{rel} imports {sorted(bad)}"
+
+
+def test_the_layer_test_resolves_relative_imports():
+    names = _imports(ROOT / "lutserve" / "sim" / "_figures.py")
+    assert "lutserve.sim._robot" in names and "lutserve.policy._table" in names
+
+
 def test_the_layer_test_sees_private_imports(tmp_path):
     bad = tmp_path / "lutserve" / "x.py"
     bad.parent.mkdir()
@@ -73,7 +105,8 @@ def test_the_layer_test_sees_private_imports(tmp_path):
     assert {"lutgen._solve", "lutgen._kernels"} <= _imports(bad)
 
 
-@pytest.mark.parametrize("package", ["lutgen", "lutserve"])
+@pytest.mark.parametrize("package", ["lutgen", "lutserve", "lutserve.policy", "lutserve.sim",
+                                     "lutserve.server"])
 def test_exported_members(package):
     """``__all__`` is exactly the public names, each one importable, and every
     public module-level name of the package is in it."""
@@ -98,7 +131,7 @@ def test_public_modules_declare_all():
 
 
 def test_lutgen_never_imports_lutserve():
-    for path in (ROOT / "lutgen").glob("*.py"):
+    for path in (ROOT / "lutgen").rglob("*.py"):
         assert not any(n.split(".")[0] == "lutserve" for n in _imports(path)), path.name
 
 
@@ -119,6 +152,20 @@ def test_import_lutserve_loads_no_http_stack():
     assert out[0] == "[]", out
     assert out[1] == "True"
     assert "no attribute 'no_such_name'" in out[2]
+
+
+def test_import_lutserve_sim_loads_no_simulator_plotting_or_http():
+    """The analysis package imports MuJoCo and matplotlib when a call needs
+    them, and never the HTTP shell."""
+    import subprocess
+    import sys
+
+    code = ("import sys, lutserve.sim\n"
+            "print(sorted(m for m in ('mujoco', 'matplotlib', 'fastapi', 'PIL')"
+            " if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]", out
 
 
 def test_live_kernels_refuses_an_unknown_approach():

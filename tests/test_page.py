@@ -13,7 +13,7 @@ import pytest
 from _server import serving
 
 from lutserve import Policy, create_app
-from lutserve._simulate import Push, make_controller, simulate
+from lutserve.sim._simulate import Push, make_controller, simulate
 
 # slow: deselected by `bash scripts/check --fast`
 pytestmark = pytest.mark.slow
@@ -198,7 +198,7 @@ def test_3d_page_slices_and_queries(table_3d, driver):
         driver.find_element("id", "simulate").click()
         traj = driver.find_element("id", "trajectory")
         _wait(driver, lambda dr: traj.get_attribute("data-steps") not in (None, ""))
-        from lutserve._simulate3d import Push3D, make_controller_3d, simulate_3d
+        from lutserve.sim._simulate3d import Push3D, make_controller_3d, simulate_3d
 
         ref = simulate_3d(policy.params, make_controller_3d("policy", policy.params, policy),
                           push=Push3D(1.0, 0.1, 8.0, -1.0), t_end=5.0)

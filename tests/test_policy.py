@@ -12,7 +12,7 @@ from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import LipParams, solve_holistic, solve_sequential
 from lutserve import Policy, TableError
-from lutserve._interp import Grid
+from lutserve.policy._interp import Grid
 
 
 @pytest.fixture(scope="module")
@@ -265,7 +265,7 @@ def test_grid_rejects_inconsistent_shapes():
 
 
 def test_evaluate_rejects_too_few_samples(policy):
-    from lutserve._evaluate import evaluate
+    from lutserve.sim._evaluate import evaluate
 
     with pytest.raises(ValueError, match="samples must be >= 2"):
         evaluate(policy.table, samples=1)
@@ -318,7 +318,7 @@ def test_bad_thread_counts(paper_small_table, threads):
 
 
 def test_the_unrolled_2d_kernel_is_the_general_one_to_the_bit(paper_small_table):
-    from lutserve._interp import _interp, interp_batch, interp_point
+    from lutserve.policy._interp import _interp, interp_batch, interp_point
 
     g = Policy.open(paper_small_table)._grid
     rng = np.random.default_rng(13)
@@ -348,7 +348,7 @@ def test_query_one_without_numbas_dispatch_is_the_kernel(table, request):
     """Grid.query_one calls interp_point's compiled function directly
     (compiled_for): the same answers as through numba's dispatcher, numbers
     converted to floats, a point of another length refused."""
-    from lutserve._interp import interp_point
+    from lutserve.policy._interp import interp_point
 
     g = Policy.open(request.getfixturevalue(table))._grid
     rng = np.random.default_rng(5)

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import Flag, LipParams, TableConfig, parse_config
-from lutserve._interp import (
+from lutserve.policy._interp import (
     CRITICAL_LINE,
     ELAPSED_BOUND,
     FLAGGED_CELL,

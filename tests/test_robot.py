@@ -90,7 +90,7 @@ def _one_line(r, code, *words):
 # --- the robot file ------------------------------------------------------------
 
 def test_the_shipped_robot_file_reads():
-    from lutserve._robot import load_robot, robot_names
+    from lutserve.sim._robot import load_robot, robot_names
 
     assert "unitree_g1" in robot_names()
     spec = load_robot("unitree_g1")
@@ -120,7 +120,7 @@ def _robot_file(tmp_path, edit):
     (lambda s: s.replace("sole = [0.035, 0.0, -0.035]", "sole = [0.0, -0.035]"), "sole must be"),
 ])
 def test_bad_robot_files_are_refused(tmp_path, edit, words):
-    from lutserve._robot import load_robot
+    from lutserve.sim._robot import load_robot
 
     with pytest.raises(InputError, match=words.replace("(", r"\(")):
         load_robot(_robot_file(tmp_path, edit))
@@ -169,7 +169,7 @@ def test_a_table_for_another_robot_is_refused(table_3d, paper_small_table):
 
 def _run(g1_table, controller="holistic", **kw):
     from lutserve import Policy
-    from lutserve._robot import load_robot, simulate_robot
+    from lutserve.sim._robot import load_robot, simulate_robot
 
     pol = Policy.open(g1_table)
     return simulate_robot(load_robot("unitree_g1"), controller, params=pol.params,
@@ -216,9 +216,9 @@ def test_a_push_it_cannot_survive_is_reported_not_raised(g1_table, tmp_path):
 
 
 def test_no_nan_in_the_log_before_a_fall(g1_table):
-    from lutserve._robot import Push
+    from lutserve.sim._robot import RobotPush
 
-    r = _run(g1_table, seconds=2.5, pushes=(Push(1.0, 0.1, 0.0, -1500.0),))
+    r = _run(g1_table, seconds=2.5, pushes=(RobotPush(1.0, 0.1, 0.0, -1500.0),))
     assert r.fell
     for k in ("com", "com_vel", "land"):
         assert np.isfinite(r.log[k]).all(), k
@@ -231,7 +231,7 @@ def test_unknown_controller_and_bad_seconds_are_refused(g1_table):
         _run(g1_table, seconds=float("nan"))
     with pytest.raises(TableError):
         from lutgen import LipParams3D
-        from lutserve._robot import check_table, load_robot
+        from lutserve.sim._robot import check_table, load_robot
         check_table(load_robot("unitree_g1"), LipParams3D())
 
 
@@ -281,7 +281,7 @@ def test_a_bad_video_path_is_one_line(g1_table, tmp_path):
 
 def test_push_survival_refuses_bad_arguments(g1_table):
     from lutserve import Policy
-    from lutserve._robot import load_robot, push_survival
+    from lutserve.sim._robot import load_robot, push_survival
 
     pol = Policy.open(g1_table)
     for phase in (-0.1, 1.0, float("nan")):
@@ -304,7 +304,7 @@ def test_the_policy_walks_through_a_push_that_fells_fixed_timing(g1_table, direc
     25 N s in both (benchmarks/robot_push.py maps the whole range on
     tables/g1.zarr)."""
     from lutserve import Policy
-    from lutserve._robot import PUSH_DIRECTIONS, load_robot, push_survival
+    from lutserve.sim._robot import PUSH_DIRECTIONS, load_robot, push_survival
 
     pol = Policy.open(g1_table)
     got = {}

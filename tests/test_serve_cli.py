@@ -60,8 +60,8 @@ def test_serve_refuses_a_missing_table_before_starting(tmp_path, capsys):
 
 
 def test_time_shift_words_are_the_policys():
-    from lutserve._policy import TIME_SHIFT_CHOICES
     from lutserve.cli import build_parser
+    from lutserve.policy._policy import TIME_SHIFT_CHOICES
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     for name in ("serve", "evaluate"):

@@ -9,7 +9,8 @@ from scipy.integrate import solve_ivp
 
 from lutgen import LipParams
 from lutserve import Policy
-from lutserve._simulate import (
+from lutserve.cli import main
+from lutserve.sim._simulate import (
     PRESETS,
     Push,
     _propagate,
@@ -17,7 +18,6 @@ from lutserve._simulate import (
     max_survivable_push,
     simulate,
 )
-from lutserve.cli import main
 
 P = LipParams()
 
@@ -157,7 +157,7 @@ def test_cli_simulate_bad_push_values(paper_small_table, tmp_path, capsys):
 
 @pytest.mark.parametrize("kind", ["policy", "holistic"])
 def test_speed_change_tracks_the_new_speed(kind, speed_table):
-    from lutserve._simulate import SPEED_PRESETS
+    from lutserve.sim._simulate import SPEED_PRESETS
 
     pol = Policy.open(speed_table)
     change = SPEED_PRESETS["speed-change"]
@@ -193,7 +193,7 @@ def test_speed_change_on_a_table_without_a_v_d_axis_says_so(paper_small_table, t
 
 
 def test_bad_speed_change():
-    from lutserve._simulate import SpeedChange
+    from lutserve.sim._simulate import SpeedChange
 
     for bad in ((float("nan"), 0.6, 1.2), (-1.0, 0.6, 1.2), (1.0, "fast", 1.2)):
         with pytest.raises(ValueError, match="speed change"):

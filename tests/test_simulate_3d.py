@@ -7,14 +7,14 @@ import pytest
 
 from lutgen import LipParams3D
 from lutserve import Policy
-from lutserve._simulate3d import (
+from lutserve.cli import main
+from lutserve.sim._simulate3d import (
     PRESETS_3D,
     Push3D,
     make_controller_3d,
     max_survivable_push_3d,
     simulate_3d,
 )
-from lutserve.cli import main
 
 P = LipParams3D()
 

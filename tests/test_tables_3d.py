@@ -334,8 +334,8 @@ def test_without_a_live_solver_out_of_domain_is_an_error(table_3d):
 
 
 def test_evaluate_scores_a_3d_table(table_3d):
-    from lutserve._evaluate import evaluate
-    from lutserve._table import open_table
+    from lutserve.policy._table import open_table
+    from lutserve.sim._evaluate import evaluate
 
     (hol,) = evaluate(open_table(table_3d), samples=600, modes=("holistic",))
     assert hol.violations == 0 and hol.within > 0.97

@@ -28,7 +28,7 @@ from lutgen import (
     solve_holistic_3d,
 )
 from lutserve import Policy
-from lutserve._interp import shift_point, shift_rows
+from lutserve.policy._interp import shift_point, shift_rows
 
 
 def _shift(P, state, te):

@@ -109,7 +109,7 @@ class PolicyPlan(NamedTuple):
     source : str
         ``"table"`` (interpolated) or ``"live"`` (solved for this query).
     reason : str
-        Why it went live (see :mod:`lutserve._policy`); ``""`` for table answers.
+        Why it went live (see :mod:`lutserve.policy._policy`); ``""`` for table answers.
     """
 
     T_s0: float

@@ -1,6 +1,6 @@
 """The web page at ``/``, its data endpoints, and offline API docs.
 
-- ``GET /``: the page (lutserve/web: HTML, JavaScript and CSS, no build
+- ``GET /``: the page (lutserve/server/web: HTML, JavaScript and CSS, no build
   step, nothing from another host).
 - ``GET /v1/table/field/{name}``: a 2-D slice of a table field over two
   state axes, as little-endian float32 (values on the nodes) or uint8 (the
@@ -34,9 +34,9 @@ from starlette.concurrency import run_in_threadpool
 from lutgen import InputError, read_table
 from lutgen.plotting import nominal_state
 
-from ._interp import _cell_code
+from ..policy._interp import _cell_code
+from ..policy._policy import Policy
 from ._models import error_list
-from ._policy import Policy
 from ._routes import _json
 
 __all__ = ["MAX_SIM_SECONDS", "SimulateRequest", "add_page"]
@@ -135,8 +135,8 @@ def field_slice(policy: Policy, cost: np.ndarray | None, name: str, plane: str,
 
 
 def _simulate(policy: Policy, req: SimulateRequest) -> dict[str, Any]:
-    from ._simulate import Push, make_controller, simulate
-    from ._simulate3d import Push3D, make_controller_3d, simulate_3d
+    from ..sim._simulate import Push, make_controller, simulate
+    from ..sim._simulate3d import Push3D, make_controller_3d, simulate_3d
 
     out: dict[str, Any]
     if policy.is_3d:

@@ -53,9 +53,9 @@ from lutgen import (
     solve_holistic_3d,
 )
 
-from ._interp import shift_point
+from ..policy._interp import shift_point
 
-__all__ = ["CONTROLLERS", "PUSH_DIRECTIONS", "Push", "RobotError", "RobotRun", "RobotSpec",
+__all__ = ["CONTROLLERS", "PUSH_DIRECTIONS", "RobotPush", "RobotError", "RobotRun", "RobotSpec",
            "check_table", "load_robot", "parse_push", "push_survival", "robot_names",
            "simulate_robot", "write_gif"]
 
@@ -71,7 +71,7 @@ class RobotError(LutError):
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A robot file (``lutserve/robots/NAME.toml``), checked.
+    """A robot file (``lutserve/sim/robots/NAME.toml``), checked.
 
     Attributes
     ----------
@@ -113,7 +113,7 @@ class RobotSpec:
 
 def robot_names() -> list[str]:
     """The robot files shipped with the package."""
-    return sorted(p.name[:-5] for p in resources.files("lutserve").joinpath("robots").iterdir()
+    return sorted(p.name[:-5] for p in resources.files("lutserve.sim").joinpath("robots").iterdir()
                   if p.name.endswith(".toml"))
 
 
@@ -149,7 +149,7 @@ def load_robot(robot: str | Path) -> RobotSpec:
         if str(robot) not in robot_names():
             raise InputError(f"unknown robot {robot!r}; shipped: {', '.join(robot_names())} "
                              "(or give a robot file NAME.toml)")
-        text = resources.files("lutserve").joinpath("robots", f"{robot}.toml").read_text()
+        text = resources.files("lutserve.sim").joinpath("robots", f"{robot}.toml").read_text()
         name = str(robot)
     else:
         try:
@@ -213,7 +213,7 @@ def check_table(spec: RobotSpec, params: LipParams3D) -> None:
 
 
 @dataclass(frozen=True)
-class Push:
+class RobotPush:
     """A force on the pelvis: from ``onset`` for ``duration`` [s], ``fx``
     forward and ``fy`` to the left [N], in the world frame."""
 
@@ -223,7 +223,7 @@ class Push:
     fy: float
 
 
-def parse_push(text: str) -> Push:
+def parse_push(text: str) -> RobotPush:
     """``ONSET,DURATION,FX,FY`` [s, s, N, N]."""
     parts = text.split(",")
     try:
@@ -235,7 +235,7 @@ def parse_push(text: str) -> Push:
         raise InputError(f"--push takes four finite numbers ONSET,DURATION,FX,FY, got {text!r}")
     if vals[0] < 0 or vals[1] <= 0:
         raise InputError(f"--push: onset must be >= 0 and duration > 0, got {text!r}")
-    return Push(*vals)
+    return RobotPush(*vals)
 
 
 @dataclass
@@ -621,7 +621,7 @@ def _yaw(psi: float) -> np.ndarray:
 
 
 def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
-                   policy: Any = None, seconds: float = 10.0, pushes: tuple[Push, ...] = (),
+                   policy: Any = None, seconds: float = 10.0, pushes: tuple[RobotPush, ...] = (),
                    seed: int = 0, video_fps: float | None = None,
                    video_size: tuple[int, int] = (240, 320)) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
@@ -638,7 +638,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         The LIP (the table's, for the policy).
     seconds : float
         Simulated time [s], 0.8 s of it the weight shift from standing.
-    pushes : tuple of Push
+    pushes : tuple of RobotPush
         Forces on the pelvis.
     seed : int
         Seeds the start: joint angles within 0.01 rad of the posture.
@@ -943,7 +943,7 @@ def push_survival(spec: RobotSpec, controller: str, *, params: LipParams3D, poli
         F = impulse / duration
         r = simulate_robot(spec, controller, params=params, policy=policy,
                            seconds=onset + duration + hold,
-                           pushes=(Push(onset, duration, F * ux, F * uy),), seed=seed)
+                           pushes=(RobotPush(onset, duration, F * ux, F * uy),), seed=seed)
         return not r.fell
 
     lo, hi = 0.0, max_impulse

@@ -1,5 +1,5 @@
 """Run simulations and write their files: CSV trajectories, JSON steps and
-summary, figures. The numerics are in :mod:`lutserve._simulate`."""
+summary, figures. The numerics are in :mod:`lutserve.sim._simulate`."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from lutgen import LipParams, LipParams3D
 
-from ._policy import Policy
+from ..policy._policy import Policy
 from ._simulate import (
     Push,
     SimResult,

@@ -33,7 +33,7 @@ from prometheus_client import (
     multiprocess,
 )
 
-from ._interp import REASON_CODES, SOURCE_CODES
+from ..policy._interp import REASON_CODES, SOURCE_CODES
 
 __all__ = ["CONTENT_TYPE_LATEST", "PROTECTED_PREFIXES", "Metrics", "Observe", "access_logger"]
 

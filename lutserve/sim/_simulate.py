@@ -30,7 +30,7 @@ import numpy as np
 
 from lutgen import InputError, LipParams, solve_holistic, solve_sequential
 
-from ._policy import Policy
+from ..policy._policy import Policy
 
 __all__ = ["PRESETS", "SPEED_PRESETS", "Push", "SimResult", "SpeedChange", "check_push",
            "check_settings",

@@ -19,8 +19,8 @@ from lutgen import (
     solve_holistic_batch,
 )
 
-from ._policy import LiveMode, Policy, _check_time_shift
-from ._table import Table
+from ..policy._policy import LiveMode, Policy, _check_time_shift
+from ..policy._table import Table
 
 __all__ = ["PolicyScore", "evaluate", "WITHIN_REL", "WITHIN_ABS"]
 

@@ -4,7 +4,7 @@ plane, one step timing, the stance foot alternating.
 Pure numerics: no I/O. Each plane follows
 :math:`\ddot q = q / T_c^2 + a_q(t)` relative to the stance foot
 (:math:`q = x` or :math:`y`, :math:`y` positive to the left), propagated
-exactly as in :mod:`lutserve._simulate`. The walk starts from the periodic
+exactly as in :mod:`lutserve.sim._simulate`. The walk starts from the periodic
 gait at the start of a right-stance step, :math:`(x, \dot x) = (-x_d,
 v_d)`, :math:`(y, \dot y) = (y_{R}, -\dot y_{R})`. The controller re-plans
 every tick and at every touchdown from the state relative to the stance
@@ -30,7 +30,7 @@ import numpy as np
 
 from lutgen import InputError, LipParams3D, solve_holistic_3d, solve_sequential_3d
 
-from ._policy import Policy
+from ..policy._policy import Policy
 from ._simulate import (
     _propagate,
     check_push,
@@ -123,7 +123,7 @@ class SimResult3D:
         of the step that ended, ``stance`` that ended, ``vx``, ``vy``, ``y``
         (lateral state at touchdown relative to the old stance foot).
     fell, fall_t, settle_time
-        As in :class:`lutserve._simulate.SimResult` (both planes).
+        As in :class:`lutserve.sim._simulate.SimResult` (both planes).
     """
 
     controller: str

@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from ._policy import LiveMode, Policy
+from ..policy._policy import LiveMode, Policy
 
 __all__ = ["ServedTable", "install_sighup", "reload_table"]
 

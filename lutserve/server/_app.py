@@ -1,9 +1,9 @@
 """The HTTP app factory: a thin FastAPI shell over :class:`lutserve.Policy`.
 
 :func:`create_app` puts the policy on ``app.state`` (loaded once in the
-lifespan; no module globals), the endpoints of :mod:`lutserve._routes`, the
-body-size limit of :mod:`lutserve._middleware` and an OpenAPI schema that
-documents the request models of :mod:`lutserve._models`.
+lifespan; no module globals), the endpoints of :mod:`lutserve.server._routes`, the
+body-size limit of :mod:`lutserve.server._middleware` and an OpenAPI schema that
+documents the request models of :mod:`lutserve.server._models`.
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ from fastapi.responses import JSONResponse
 
 from lutgen import InputError, __version__
 
+from ..policy._policy import TIME_SHIFT_CHOICES, LiveMode, Policy, _check_live, _check_time_shift
 from ._metrics import Metrics, Observe, access_logger
 from ._middleware import BodyLimit
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._page import SimulateRequest, add_page
-from ._policy import TIME_SHIFT_CHOICES, LiveMode, Policy, _check_live, _check_time_shift
 from ._reload import ServedTable, install_sighup, remove_sighup
 from ._routes import build_router
 
@@ -107,7 +107,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         app.state.served = served
         if registry is not None:
             registry.loaded(served.table_hash, served.load_seconds, served.loaded_at)
-        hup = install_sighup(app)  # SIGHUP re-opens the table (lutserve._reload)
+        hup = install_sighup(app)  # SIGHUP re-opens the table (lutserve.server._reload)
         # Everything alive now (modules, the table) lives as long as the
         # server: moved out of the collector's view, a full collection no
         # longer walks it, which cut the tail latency of batch requests.
@@ -127,7 +127,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         f"T_s0. Batches hold at most {max_batch} states; bodies at most {max_body_bytes} bytes.",
         version=__version__,
         lifespan=lifespan,
-        # served from local files by lutserve._page: they work offline
+        # served from local files by lutserve.server._page: they work offline
         docs_url=None,
         redoc_url=None,
     )

@@ -19,6 +19,7 @@ from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, ValidationError
 from starlette.concurrency import run_in_threadpool
 
+from ..policy._policy import Policy
 from ._metrics import CONTENT_TYPE_LATEST
 from ._models import (
     BatchRequest,
@@ -30,7 +31,6 @@ from ._models import (
     error_list,
 )
 from ._npy import NPY, NpyError, decode_batch, encode_plans
-from ._policy import Policy
 from ._reload import reload_table, supervised
 
 __all__ = ["build_router"]
@@ -50,7 +50,7 @@ def _body_schema(model: type[BaseModel]) -> dict[str, Any]:
 
 def _batch_body_schema() -> dict[str, Any]:
     """The batch's two request forms: JSON, and the binary .npy form
-    (lutserve/_npy.py; docs/http.md)."""
+    (lutserve/server/_npy.py; docs/http.md)."""
     out = _body_schema(BatchRequest)
     out["requestBody"]["content"][NPY] = {
         "schema": {"type": "string", "format": "binary",

@@ -1,0 +1,68 @@
+"""Analysis that uses a :class:`lutserve.Policy`, not serving: push-recovery
+simulation on the LIP (planar and 3-D), accuracy against the live optimum,
+a MuJoCo robot walking with the plan, and their figures.
+
+Importing it loads neither MuJoCo nor matplotlib; they are imported by the
+calls that need them (the ``robot`` extra brings MuJoCo).
+"""
+
+from ._evaluate import PolicyScore, evaluate
+from ._robot import (
+    PUSH_DIRECTIONS,
+    RobotError,
+    RobotPush,
+    RobotRun,
+    RobotSpec,
+    load_robot,
+    push_survival,
+    robot_names,
+    simulate_robot,
+    write_gif,
+)
+from ._simulate import (
+    PRESETS,
+    SPEED_PRESETS,
+    Push,
+    SimResult,
+    SpeedChange,
+    make_controller,
+    max_survivable_push,
+    simulate,
+)
+from ._simulate3d import (
+    PRESETS_3D,
+    Push3D,
+    SimResult3D,
+    make_controller_3d,
+    max_survivable_push_3d,
+    simulate_3d,
+)
+
+__all__ = [
+    "PRESETS",
+    "PRESETS_3D",
+    "PUSH_DIRECTIONS",
+    "SPEED_PRESETS",
+    "PolicyScore",
+    "Push",
+    "Push3D",
+    "RobotError",
+    "RobotPush",
+    "RobotRun",
+    "RobotSpec",
+    "SimResult",
+    "SimResult3D",
+    "SpeedChange",
+    "evaluate",
+    "load_robot",
+    "make_controller",
+    "make_controller_3d",
+    "max_survivable_push",
+    "max_survivable_push_3d",
+    "push_survival",
+    "robot_names",
+    "simulate",
+    "simulate_3d",
+    "simulate_robot",
+    "write_gif",
+]
