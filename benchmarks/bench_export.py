@@ -47,7 +47,7 @@ from _machine import describe
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import export_table
-from lutgen._kernels import solve_sequential_3d_batch_kernel, solve_sequential_batch_kernel
+from lutgen.solvers._kernels import solve_sequential_3d_batch_kernel, solve_sequential_batch_kernel
 from lutserve import Policy
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -26,10 +26,10 @@ from numba import njit
 from scipy.optimize import minimize_scalar
 
 from lutgen import LipParams, LipParams3D
-from lutgen._inner import stage1_T0, stage1_T0_3d
-from lutgen._kernels import N_SEQ_GRID
-from lutgen._lip import TC, propagate, seq_stage2_any
-from lutgen._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
+from lutgen.solvers._inner import stage1_T0, stage1_T0_3d
+from lutgen.solvers._kernels import N_SEQ_GRID
+from lutgen.solvers._lip import TC, propagate, seq_stage2_any
+from lutgen.solvers._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
 
 
 @njit(cache=True)

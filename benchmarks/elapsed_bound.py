@@ -1,7 +1,7 @@
 """Where the elapsed-time bound binds, is the bounded optimum on it?
 
 The measurement behind the answers at the bound of 3-D tables
-(docs/table.md, lutgen._touchdown). Uniform right-stance states over a 3-D
+(docs/table.md, lutgen.table._touchdown). Uniform right-stance states over a 3-D
 config's box, each with ``t_elapsed ~ U(0, T_min)``, solved exactly twice
 with the holistic solver: without a bound and with ``T_s0 >= b``, ``b =
 T_min - t_elapsed``. The bound binds where the unbounded ``T_s0 < b``; the

@@ -32,8 +32,6 @@ from _machine import describe
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import (
-    PROBE_ABS,
-    PROBE_REL,
     Flag,
     LipParams,
     LipParams3D,
@@ -42,6 +40,7 @@ from lutgen import (
     solve_holistic_3d_batch,
     solve_holistic_batch,
 )
+from lutgen.table._flags import PROBE_ABS, PROBE_REL
 
 _LO = np.array([-0.45, -1.8, -0.2, -1.2])
 _HI = np.array([0.45, 1.8, 0.45, 1.2])

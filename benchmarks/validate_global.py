@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _reference import brute_holistic, brute_holistic_3d  # noqa: E402
 
 from lutgen import LipParams, LipParams3D, solve_holistic, solve_holistic_3d  # noqa: E402
-from lutgen import _kernels as kernels  # noqa: E402
+from lutgen.solvers import _kernels as kernels  # noqa: E402
 
 
 def _random_params(rng: np.random.Generator) -> LipParams:

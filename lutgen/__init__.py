@@ -6,8 +6,6 @@ is the package's public surface: ``lutserve`` uses nothing else of it. See
 ``docs/architecture.md``.
 """
 
-from ._compile import announce_compile, live_kernels
-from ._config import config_names, config_text, load_config
 from ._errors import (
     ClusterError,
     ConfigError,
@@ -18,22 +16,10 @@ from ._errors import (
     StoreError,
     TableError,
 )
-from ._export import ExportSummary, export_table
-from ._flags import (
-    ELAPSED_T_STEP,
-    FAR_NUM,
-    FAR_SCALE,
-    PROBE_ABS,
-    PROBE_AT,
-    PROBE_REL,
-    REGRET_ABS,
-    REGRET_REL,
-    Flag,
-)
-from ._generate import GenerateSummary, generate
-from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
-from ._schema import AXIS_META, ELAPSED_TOL, TOUCHDOWN_NUM, GridAxis, TableConfig, parse_config
-from ._solve import (
+from .export._export import ExportSummary, export_table
+from .solvers._compile import announce_compile, live_kernels
+from .solvers._params import LipParams, LipParams3D
+from .solvers._solve import (
     Plan,
     PlanBatch,
     T_s0_lower_bound,
@@ -48,7 +34,7 @@ from ._solve import (
     solve_sequential,
     solve_sequential_batch,
 )
-from ._solve3d import (
+from .solvers._solve3d import (
     Plan3D,
     PlanBatch3D,
     Stances,
@@ -61,17 +47,12 @@ from ._solve3d import (
     solve_sequential_3d,
     solve_sequential_3d_batch,
 )
-from ._store import (
-    FIELDS,
-    FIELDS_3D,
-    KNOWN_SCHEMAS,
-    SCHEMA_VERSION,
-    LoadedTable,
-    StoredTable,
-    load_table,
-    read_table,
-)
-from ._touchdown import Touchdown
+from .table._config import config_names, config_text, load_config
+from .table._flags import Flag
+from .table._generate import GenerateSummary, generate
+from .table._schema import AXIS_META, ELAPSED_TOL, GridAxis, TableConfig, parse_config
+from .table._store import FIELDS, FIELDS_3D, LoadedTable, StoredTable, load_table, read_table
+from .table._touchdown import Touchdown
 
 __version__ = "0.1.0"
 
@@ -80,19 +61,6 @@ __all__ = [
     "ELAPSED_TOL",
     "FIELDS",
     "FIELDS_3D",
-    "KNOWN_SCHEMAS",
-    "PARAM_FIELDS",
-    "PARAM_FIELDS_3D",
-    "ELAPSED_T_STEP",
-    "FAR_NUM",
-    "FAR_SCALE",
-    "PROBE_ABS",
-    "PROBE_AT",
-    "PROBE_REL",
-    "REGRET_ABS",
-    "REGRET_REL",
-    "TOUCHDOWN_NUM",
-    "SCHEMA_VERSION",
     "ClusterError",
     "ConfigError",
     "ExportSummary",

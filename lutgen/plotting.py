@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 
 from ._errors import MissingDependencyError
-from ._flags import Flag
-from ._params import LipParams, LipParams3D
-from ._solve import solve_sequential_batch
-from ._solve3d import solve_sequential_3d_batch
+from .solvers._params import LipParams, LipParams3D
+from .solvers._solve import solve_sequential_batch
+from .solvers._solve3d import solve_sequential_3d_batch
+from .table._flags import Flag
 
 __all__ = ["nominal_slice", "nominal_state", "pyplot", "live_map", "table_maps"]
 

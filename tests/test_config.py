@@ -132,7 +132,7 @@ def _flat_3d():
 
 
 def test_a_3d_table_on_the_state_axes_has_a_touchdown_table():
-    from lutgen import TOUCHDOWN_NUM
+    from lutgen.table._schema import TOUCHDOWN_NUM
 
     cfg = parse_config(_flat_3d())
     assert cfg.touchdown == TOUCHDOWN_NUM

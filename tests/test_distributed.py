@@ -111,7 +111,7 @@ def test_a_3d_table_on_a_dask_cluster_matches_local(phase, cluster, tmp_path):
     from conftest import table_3d_toml
 
     from lutgen import parse_config
-    from lutgen._store import TOUCHDOWN_ARRAYS
+    from lutgen.table._store import TOUCHDOWN_ARRAYS
 
     cfg = parse_config(tomllib.loads(table_3d_toml(phase)))
     local, remote = tmp_path / "local.zarr", tmp_path / "remote.zarr"

@@ -18,7 +18,7 @@ import zarr
 from _clib import CC, CLib, Plan, compile_c
 
 from lutgen import TableError, export_table
-from lutgen._export import FORMAT_VERSION, HEADER_SIZE, MAGIC
+from lutgen.export._export import FORMAT_VERSION, HEADER_SIZE, MAGIC
 from lutserve import Policy
 
 # slow: deselected by `bash scripts/check --fast`

@@ -20,8 +20,8 @@ from lutgen import (
     read_table,
     solve_holistic_batch,
 )
-from lutgen._flags import flag_rule
 from lutgen.cli import main
+from lutgen.table._flags import flag_rule
 
 ARRAYS = ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost")
 
@@ -249,7 +249,7 @@ def test_a_kill_while_the_root_metadata_is_rewritten_is_recovered(small_config, 
     """The last writes of a run rewrite the root zarr.json (complete, then
     consolidated). A kill in the middle leaves it torn: the next run puts
     the copy taken before back and completes the table, bit for bit."""
-    from lutgen import _store
+    from lutgen.table import _store
 
     cfg = load_config(small_config())
     ref, out = tmp_path / "ref.zarr", tmp_path / "t.zarr"
@@ -284,7 +284,8 @@ def test_a_kill_while_the_root_metadata_is_rewritten_is_recovered(small_config, 
 # an exact point because the child patches the function there to kill itself.
 _KILL_AT = r"""
 import os, signal, sys
-from lutgen import _generate, _store, generate, load_config
+from lutgen import generate, load_config
+from lutgen.table import _generate, _store
 
 phase = sys.argv[3]
 

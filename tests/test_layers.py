@@ -10,15 +10,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-NUMERICS = ["lutgen/_params.py", "lutgen/_kernels.py", "lutgen/_solve.py", "lutgen/_tile.py",
-            "lutgen/_lip.py", "lutgen/_roots.py", "lutgen/_inner.py", "lutgen/_search.py",
-            "lutgen/_flags.py", "lutgen/_errors.py",
-            "lutserve/policy/_interp.py", "lutserve/policy/_policy.py", "lutserve/sim/_evaluate.py",
-            "lutserve/sim/_simulate.py"]
+# Every solver module, and the numerics elsewhere.
+NUMERICS = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "lutgen" / "solvers").glob("*.py")) + [
+    "lutgen/table/_tile.py", "lutgen/table/_flags.py", "lutgen/_errors.py",
+    "lutserve/policy/_interp.py", "lutserve/policy/_policy.py", "lutserve/sim/_evaluate.py",
+    "lutserve/sim/_simulate.py", "lutserve/sim/_simulate3d.py"]
 IO_MODULES = {"zarr", "fastapi", "starlette", "uvicorn", "matplotlib", "tomllib", "xarray",
-              "dask", "distributed", "lutgen._store", "lutgen._config", "lutgen._generate",
-              "lutgen.plotting", "lutserve.policy._table", "lutserve.server._app",
-              "lutserve.sim._figures", "lutserve.sim._report", "csv", "json", "shutil"}
+              "dask", "distributed", "lutgen.table._store", "lutgen.table._config",
+              "lutgen.table._generate", "lutgen.plotting", "lutserve.policy._table",
+              "lutserve.server._app", "lutserve.sim._figures", "lutserve.sim._report", "csv",
+              "json", "shutil"}
 # Every module of both packages, so that a new one is checked too.
 ALL_MODULES = sorted(str(p.relative_to(ROOT)) for pkg in ("lutgen", "lutserve")
                      for p in (ROOT / pkg).rglob("*.py") if "__pycache__" not in p.parts)
@@ -26,6 +27,12 @@ ALL_MODULES = sorted(str(p.relative_to(ROOT)) for pkg in ("lutgen", "lutserve")
 # the HTTP shell, and the analysis nothing of the HTTP shell.
 LUTSERVE_LAYERS = {"lutserve.policy": {"lutserve.sim", "lutserve.server", "lutserve.cli"},
                    "lutserve.sim": {"lutserve.server", "lutserve.cli"}}
+# The same inside lutgen: the solvers know nothing of the table, the table
+# nothing of the export, and nothing below the command knows the command.
+LUTGEN_LAYERS = {"lutgen.solvers": {"lutgen.table", "lutgen.export", "lutgen.cli",
+                                    "lutgen.plotting"},
+                 "lutgen.table": {"lutgen.export", "lutgen.cli", "lutgen.plotting"},
+                 "lutgen.export": {"lutgen.cli", "lutgen.plotting"}}
 
 
 def _package(path: Path) -> list[str]:
@@ -81,12 +88,13 @@ def test_no_private_import_across_packages(rel):
                 f"{rel} imports the private {name}"
 
 
-@pytest.mark.parametrize("rel", [r for r in ALL_MODULES if r.startswith("lutserve/")])
-def test_lutserve_layers(rel):
+@pytest.mark.parametrize("rel", ALL_MODULES)
+def test_sub_package_layers(rel):
     """lutserve.policy imports neither the analysis (sim) nor the HTTP shell
-    (server); lutserve.sim does not import the HTTP shell."""
+    (server); lutserve.sim does not import the HTTP shell; lutgen's solvers,
+    table and export import only the layers below them."""
     dotted = ".".join(_package(ROOT / rel))
-    for layer, banned in LUTSERVE_LAYERS.items():
+    for layer, banned in (LUTSERVE_LAYERS | LUTGEN_LAYERS).items():
         if dotted == layer or dotted.startswith(layer + "."):
             bad = {n for n in _imports(ROOT / rel)
                    if any(n == b or n.startswith(b + ".") for b in banned)}
@@ -101,12 +109,11 @@ def test_the_layer_test_resolves_relative_imports():
 def test_the_layer_test_sees_private_imports(tmp_path):
     bad = tmp_path / "lutserve" / "x.py"
     bad.parent.mkdir()
-    bad.write_text("from lutgen._solve import as_finite\nimport lutgen._kernels\n")
-    assert {"lutgen._solve", "lutgen._kernels"} <= _imports(bad)
+    bad.write_text("from lutgen.solvers._solve import as_finite\nimport lutgen.solvers._kernels\n")
+    assert {"lutgen.solvers._solve", "lutgen.solvers._kernels"} <= _imports(bad)
 
 
-@pytest.mark.parametrize("package", ["lutgen", "lutserve", "lutserve.policy", "lutserve.sim",
-                                     "lutserve.server"])
+@pytest.mark.parametrize("package", ["lutgen", "lutserve", "lutserve.sim", "lutserve.server"])
 def test_exported_members(package):
     """``__all__`` is exactly the public names, each one importable, and every
     public module-level name of the package is in it."""

@@ -197,7 +197,7 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
     sinh) once and again only when a row's T_c, T_min or T_max change: rows
     that alternate between parameter sets answer as each solved alone."""
     from lutgen import LipParams3D, solve_sequential_3d
-    from lutgen._kernels import (
+    from lutgen.solvers._kernels import (
         N_SEQ_GRID,
         solve_sequential_3d_batch_kernel,
         solve_sequential_3d_kernel,
@@ -205,7 +205,7 @@ def test_batch_kernel_with_rows_of_other_step_bounds(three_d):
         solve_sequential_kernel,
         stage2_grid,
     )
-    from lutgen._solve import T_s0_lower_bound
+    from lutgen.solvers._solve import T_s0_lower_bound
     rng = np.random.default_rng(21)
     if three_d:
         sets = [LipParams3D(), LipParams3D(T_min=0.4, T_max=1.6), LipParams3D(z_c=0.8)]

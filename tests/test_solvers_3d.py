@@ -285,8 +285,8 @@ def test_the_live_stage_2_is_exact_on_random_robots():
     within 1e-9 relative cost of a 4001-point grid polished by bounded
     Brent, and of the tables' Brent stage 2 (search_T1_stage2_on), which
     the touchdown arrays keep."""
-    from lutgen._kernels import N_SEQ_GRID
-    from lutgen._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
+    from lutgen.solvers._kernels import N_SEQ_GRID
+    from lutgen.solvers._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
 
     rng = np.random.default_rng(2929)
     worst = 0.0

@@ -13,11 +13,6 @@ from conftest import table_3d_toml
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import (
-    PROBE_ABS,
-    PROBE_AT,
-    PROBE_REL,
-    REGRET_ABS,
-    REGRET_REL,
     Flag,
     InputError,
     LipParams3D,
@@ -28,7 +23,7 @@ from lutgen import (
     solve_holistic_3d_batch,
     solve_sequential_3d,
 )
-from lutgen._flags import flag_rule
+from lutgen.table._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, flag_rule
 from lutserve import Policy, PolicyPlan3D
 
 FIELDS = ("T_s0", "T_s1", "p_x", "p_y")
@@ -172,7 +167,7 @@ def test_sigkill_then_resume_of_a_table_with_a_touchdown_table_is_bit_identical(
                                                                                  env):
     from _resume import sigkill_then_resume
 
-    from lutgen._store import TOUCHDOWN_ARRAYS
+    from lutgen.table._store import TOUCHDOWN_ARRAYS
 
     text = table_3d_toml(False).replace("chunks = [4, 5, 4, 4]", "chunks = [2, 3, 2, 3]")
     sigkill_then_resume(text, tmp_path, env, workers=1, after=20,

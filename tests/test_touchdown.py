@@ -1,4 +1,4 @@
-"""Answers at the elapsed-time bound of a 3-D table (lutgen._touchdown): the
+"""Answers at the elapsed-time bound of a 3-D table (lutgen.table._touchdown): the
 touchdown table against a brute force, the cells' certificate against the
 exact bounded optimum, the policy's answers against the exact optimum, and
 the same answers in C."""
@@ -12,16 +12,13 @@ import zarr
 from _reference import cost_3d, objective_3d
 
 from lutgen import (
-    PROBE_ABS,
-    PROBE_REL,
-    REGRET_ABS,
-    REGRET_REL,
     TableError,
     export_table,
     load_table,
     solve_holistic_3d_batch,
 )
-from lutgen._store import TOUCHDOWN_ARRAYS
+from lutgen.table._flags import PROBE_ABS, PROBE_REL, REGRET_ABS, REGRET_REL
+from lutgen.table._store import TOUCHDOWN_ARRAYS
 from lutserve import Policy
 
 BOX = np.array([[-0.45, 0.45], [-1.8, 1.8], [-0.2, 0.45], [-1.2, 1.2]])
@@ -255,7 +252,7 @@ def test_touchdown_sections_are_as_documented(table, table_3d, tmp_path):
     and the flags, in that order."""
     import struct
 
-    from lutgen._export import HEADER_SIZE
+    from lutgen.export._export import HEADER_SIZE
 
     export_table(table_3d, tmp_path / "ex")
     data = (tmp_path / "ex" / "table.bin").read_bytes()

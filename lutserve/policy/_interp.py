@@ -646,7 +646,7 @@ def interp_batch(  # type: ignore[no-untyped-def]
 @njit(cache=True, inline="always")
 def _at_bound(q0, q1, q2, q3, lo0, fmeta, imeta, beta, T_c,  # type: ignore[no-untyped-def]
               gf, gi, gv, gflags):
-    """A 3-D query's plan at its elapsed-time bound ``lo0`` (lutgen._touchdown):
+    """A 3-D query's plan at its elapsed-time bound ``lo0`` (lutgen.table._touchdown):
     ``(T_s1, p_x, p_y, ok)`` from the touchdown grid (``gf, gi, gv,
     gflags``) at the end-of-step velocities, where its cell (in the domain)
     certifies the bound (``lo0 >= beta[cell]``) and the touchdown cell is

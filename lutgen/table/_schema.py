@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import ConfigError, ParameterError
-from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
+from .._errors import ConfigError, ParameterError
+from ..solvers._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 
 __all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
            "GridAxis", "TableConfig", "parse_config", "plan_fields"]

@@ -30,10 +30,10 @@ own plane, and with ``T_s1`` and both planes' foothold cases fixed the
 objective is again ``P u^2 + Q/u^2 + R u + S/u + K``; 9 case pairs instead
 of 3.
 
-The kernels are split by role: :mod:`lutgen._roots` (root isolation),
-:mod:`lutgen._lip` (the model: propagation, costs, footholds,
-coefficients), :mod:`lutgen._inner` (the exact ``T_s0`` for a fixed
-``T_s1``, and the sequential stage 1), :mod:`lutgen._search` (the searches
+The kernels are split by role: :mod:`lutgen.solvers._roots` (root isolation),
+:mod:`lutgen.solvers._lip` (the model: propagation, costs, footholds,
+coefficients), :mod:`lutgen.solvers._inner` (the exact ``T_s0`` for a fixed
+``T_s1``, and the sequential stage 1), :mod:`lutgen.solvers._search` (the searches
 over ``T_s1``), and this module (the solves, scalar and batch). The 2-D and
 3-D solves share all of them; the state is an array of 2 or 4 numbers.
 """

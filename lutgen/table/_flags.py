@@ -47,7 +47,7 @@ PROBE_ABS = REGRET_ABS / 2
 PROBE_AT = (0.25, 0.75)
 
 
-#: The elapsed-bound certificate of a 3-D table's cells (lutgen._touchdown):
+#: The elapsed-bound certificate of a 3-D table's cells (lutgen.table._touchdown):
 #: its T_s0 grid's largest step [s], and the far table of V it prices with.
 ELAPSED_T_STEP = 0.01
 FAR_NUM = 801

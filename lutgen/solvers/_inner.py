@@ -1,7 +1,7 @@
 """The exact minimum over ``T_s0`` (and the footholds) for a fixed ``T_s1``:
 the inner problem of the holistic solve, and the sequential stage 1.
 
-Pure numerics: no I/O. See :mod:`lutgen._kernels` for why it is exact.
+Pure numerics: no I/O. See :mod:`lutgen.solvers._kernels` for why it is exact.
 """
 
 from __future__ import annotations

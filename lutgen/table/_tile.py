@@ -13,11 +13,11 @@ from typing import Any
 
 import numpy as np
 
+from ..solvers._params import LipParams3D
+from ..solvers._solve import plan_cost_batch, solve_holistic_batch
+from ..solvers._solve3d import plan_cost_3d_batch, solve_holistic_3d_batch
 from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
-from ._params import LipParams3D
 from ._schema import TableConfig
-from ._solve import plan_cost_batch, solve_holistic_batch
-from ._solve3d import plan_cost_3d_batch, solve_holistic_3d_batch
 from ._touchdown import elapsed_from_cells, elapsed_from_nodes
 
 __all__ = ["Tile", "chunk_grid", "compute_tile", "solve_nodes"]
@@ -46,7 +46,7 @@ class Tile:
     #: with a t_elapsed axis, in the chunk that holds its last node: the
     #: slices, flags and centre optima of the face t_elapsed = t_max
     face: tuple[tuple[slice, ...], np.ndarray, np.ndarray] | None = None
-    #: with a touchdown table: the cells' elapsed_from [s] (lutgen._touchdown)
+    #: with a touchdown table: the cells' elapsed_from [s] (lutgen.table._touchdown)
     elapsed_from: np.ndarray | None = None
 
 

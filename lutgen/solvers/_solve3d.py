@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._errors import InputError
 from . import _kernels
-from ._errors import InputError
 from ._params import LipParams3D
 from ._solve import T_s0_lower_bound, T_s0_lower_bounds, as_finite, as_states, param_rows
 

@@ -43,9 +43,9 @@ from typing import Any
 import numpy as np
 import zarr
 
-from ._errors import ParameterError, StoreError, TableError
+from .._errors import ParameterError, StoreError, TableError
+from ..solvers._params import LipParams, LipParams3D
 from ._flags import flag_rule
-from ._params import LipParams, LipParams3D
 from ._schema import AXIS_META, TableConfig, plan_fields
 from ._tile import Tile
 from ._touchdown import Touchdown

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import ClusterError, InputError, MissingDependencyError, StoreError
-from ._params import LipParams3D
+from .._errors import ClusterError, InputError, MissingDependencyError, StoreError
+from ..solvers._params import LipParams3D
 from ._schema import TableConfig
 from ._store import (
     create_or_resume,
@@ -217,7 +217,7 @@ def _generate(cfg: TableConfig, path: str, client: Any, workers: int | None, ove
     bar = _progress(len(all_chunks), resumed, progress)
     n_workers = workers or os.cpu_count() or 1
     if todo:
-        from ._compile import announce_compile, live_kernels
+        from ..solvers._compile import announce_compile, live_kernels
 
         announce_compile("the solver kernels", live_kernels(cfg.is_3d, "holistic")[-1:])
     if todo and n_workers > 1 and client is None and len(todo) > 1:

@@ -283,7 +283,7 @@ def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float
 def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 of a live solve: :func:`search_T1_stage2_on`'s
     grid and candidates, each refined by false position on the cost's exact
-    derivative (:func:`lutgen._lip.seq_stage2_d_cs_any`) instead of Brent on
+    derivative (:func:`lutgen.solvers._lip.seq_stage2_d_cs_any`) instead of Brent on
     its values. Near a minimum the values differ by less than their rounding
     once ``|T_s1 - T*|`` is below ~1e-8 s, so Brent ends on golden steps (~40
     evaluations); the derivative is linear there and false position reaches

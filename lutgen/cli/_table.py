@@ -8,12 +8,12 @@ import sys
 
 import numpy as np
 
-from ._store import grid_arrays, read_table
-from .cli import positive_int
+from ..table._store import grid_arrays, read_table
+from ._args import positive_int
 
 
 def _cmd_config(args: argparse.Namespace) -> int:
-    from ._config import config_names, config_text
+    from ..table._config import config_names, config_text
 
     if args.name is None:
         for name in config_names():
@@ -24,9 +24,9 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from . import __version__
-    from ._config import load_config
-    from ._generate import generate
+    from .. import __version__
+    from ..table._config import load_config
+    from ..table._generate import generate
 
     cfg = load_config(args.config)  # validated before anything is written
     summary = generate(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
@@ -81,8 +81,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from ._params import LipParams, LipParams3D
-    from .plotting import nominal_slice, table_maps
+    from ..plotting import nominal_slice, table_maps
+    from ..solvers._params import LipParams, LipParams3D
 
     names = list(read_table(args.table, ()).attrs["grid"])
     t = read_table(args.table, grid_arrays(names))  # a touchdown table is not drawn
@@ -101,7 +101,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from ._export import export_table
+    from ..export._export import export_table
 
     summary = export_table(args.table, args.out)
     print(summary.line())

@@ -11,7 +11,7 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
-from ._errors import ParameterError
+from .._errors import ParameterError
 
 __all__ = ["PARAM_FIELDS", "PARAM_FIELDS_3D", "LipParams", "LipParams3D"]
 

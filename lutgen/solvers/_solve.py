@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._errors import InputError
 from . import _kernels
-from ._errors import InputError
 from ._params import LipParams
 
 __all__ = [

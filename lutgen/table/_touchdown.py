@@ -55,17 +55,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ._flags import (
-    ELAPSED_T_STEP,
-    FAR_NUM,
-    FAR_SCALE,
-    PROBE_ABS,
-    PROBE_AT,
-    PROBE_REL,
-    Flag,
-)
-from ._kernels import N_SEQ_GRID, stage2_grid
-from ._lip import (
+from ..solvers._kernels import N_SEQ_GRID, stage2_grid
+from ..solvers._lip import (
     CACHE,
     QV,
     QX,
@@ -81,8 +72,17 @@ from ._lip import (
     propagate,
     second_step_cost_3d,
 )
-from ._params import LipParams3D
-from ._search import search_T1_stage2_on
+from ..solvers._params import LipParams3D
+from ..solvers._search import search_T1_stage2_on
+from ._flags import (
+    ELAPSED_T_STEP,
+    FAR_NUM,
+    FAR_SCALE,
+    PROBE_ABS,
+    PROBE_AT,
+    PROBE_REL,
+    Flag,
+)
 
 __all__ = ["Touchdown", "elapsed_from_cells", "elapsed_from_nodes",
            "touchdown_axes", "touchdown_table"]

@@ -52,9 +52,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._errors import StoreError, TableError
-from ._schema import ELAPSED_TOL
-from ._store import load_table
+from .._errors import StoreError, TableError
+from ..table._schema import ELAPSED_TOL
+from ..table._store import load_table
 
 __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_table", "table_bytes"]
 
@@ -175,7 +175,7 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
     data, dims, names = table_bytes(path)  # before anything is written
     try:
         out.mkdir(parents=True, exist_ok=True)
-        src = resources.files("lutgen") / "_c"
+        src = resources.files("lutgen.export") / "c"
         files = []
         for name in (*_SOURCES, "table.bin"):
             blob = data if name == "table.bin" else (src / name).read_bytes()
@@ -198,9 +198,9 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
 
 def c_sources() -> tuple[Path, Path]:
     """The installed ``steptiming.h`` and ``steptiming.c`` (for building in place)."""
-    src = resources.files("lutgen") / "_c"
+    src = resources.files("lutgen.export") / "c"
     h, c = (Path(str(src / n)) for n in _SOURCES)
     if not (h.is_file() and c.is_file()):
-        raise StoreError("lutgen's C sources are not installed (lutgen/_c)")
+        raise StoreError("lutgen's C sources are not installed (lutgen/export/c)")
     return h, c
 

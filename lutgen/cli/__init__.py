@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
-import sys
 from collections.abc import Sequence
 
-from ._errors import InputError, LutError
-from ._params import LipParams
-from ._solve import solve_holistic, solve_sequential
+from .._errors import InputError
+from ..solvers._params import LipParams
+from ..solvers._solve import solve_holistic, solve_sequential
+from ._args import finite as _finite
+from ._args import positive_int, run
 
 __all__ = ["build_parser", "main", "positive_int", "run"]
 
@@ -31,65 +31,10 @@ Run 'lutgen COMMAND --help' for the options of each command.
 """
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _drop_unretrieved_os_errors(record: logging.LogRecord) -> bool:
-    """zarr writes a store's files in concurrent asyncio tasks; when one hits
-    a full disk the others' errors are never retrieved, and asyncio logs each
-    with its traceback at exit. The command has already said it in one line."""
-    exc = record.exc_info[1] if record.exc_info else None
-    return not (isinstance(exc, OSError) and "never retrieved" in str(record.msg))
-
-
-def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
-    """Parse, dispatch to the sub-command, and turn a :class:`lutgen.LutError`
-    into a one-line message and its ``exit_code`` (no traceback for a user's
-    mistake; anything else is a bug and keeps its traceback)."""
-    args = parser.parse_args(argv)
-    logging.getLogger("asyncio").addFilter(_drop_unretrieved_os_errors)
-    if getattr(args, "func", None) is None:
-        parser.print_help()
-        return 2
-    try:
-        return int(args.func(args))
-    except BrokenPipeError:  # output piped into head and the like
-        sys.stderr.close()
-        return 0
-    except LutError as exc:
-        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except OSError as exc:
-        # an output the machine cannot write (--out under /proc, a full
-        # disk, a read-only folder): the file and the cause, not a traceback
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"{parser.prog}: error: {where}{exc.strerror or exc}; choose an output this "
-              "machine can write", file=sys.stderr)
-        return 1
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
-
-
 def _cmd_solve(args: argparse.Namespace) -> int:
     params = LipParams()
     if args.config is not None:
-        from ._config import load_config
+        from ..table._config import load_config
 
         params = load_config(args.config).params
     if (args.y is None) != (args.ydot is None):
@@ -119,8 +64,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _solve_3d(args: argparse.Namespace, params: LipParams) -> int:
-    from ._params import LipParams3D
-    from ._solve3d import solve_holistic_3d, solve_sequential_3d
+    from ..solvers._params import LipParams3D
+    from ..solvers._solve3d import solve_holistic_3d, solve_sequential_3d
 
     P = LipParams3D.from_dict(params.to_dict())  # the lateral plane's defaults
     stance = args.stance or "right"
@@ -178,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
     p.set_defaults(func=_cmd_solve)
 
-    from ._cli_table import add_commands
+    from ._table import add_commands
 
     add_commands(sub)
     return parser
@@ -186,7 +131,3 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     return run(build_parser(), argv)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""Table configuration files (TOML), validated by :mod:`lutgen._schema`
+"""Table configuration files (TOML), validated by :mod:`lutgen.table._schema`
 before anything is written.
 
 The configs in the repository's ``tables/`` folder are installed with the
@@ -13,7 +13,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from ._errors import ConfigError
+from .._errors import ConfigError
 from ._schema import TableConfig, parse_config
 
 __all__ = ["config_names", "config_text", "load_config"]

@@ -1,0 +1,7 @@
+"""``python -m lutgen.cli``: the ``lutgen`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
