@@ -204,6 +204,96 @@ def _propagate(x: float, v: float, a: float, dt: float, Tc: float) -> tuple[floa
     return c * y + Tc * s * v - a * Tc * Tc, s * y / Tc + c * v
 
 
+#: ``(t, t_elapsed, stance, state) -> (T_s0, p)``: the plan of :func:`walk`'s
+#: controller, ``p`` one foothold per plane (foot minus CoM at touchdown).
+Planner = Callable[[float, float, str, list[list[float]]], tuple[float, tuple[float, ...]]]
+
+
+@dataclass
+class Walk:
+    """The record of :func:`walk`, one entry per plane in each tuple."""
+
+    t: list[float]
+    com: list[tuple[float, ...]]
+    com_v: list[tuple[float, ...]]
+    foot: list[tuple[float, ...]]
+    steps: list[dict[str, Any]]
+    fell: bool
+    fall_t: float | None
+
+
+def walk(state: list[list[float]], T_c: float, planner: Planner, *,
+         accel: Callable[[float], tuple[float, ...]], push: Any, t_end: float, dt: float,
+         tick: float, falls: tuple[float, ...],
+         touchdown: Callable[[float, tuple[float, ...], float, str, list[list[float]]],
+                             dict[str, Any]]) -> Walk:
+    """The walk shared by the planar and the 3-D simulation, any number of
+    planes with one step timing.
+
+    ``state`` is ``[q, qdot]`` per plane relative to the stance foot, which
+    starts at the origin in a right stance; ``accel(t)`` is the push's CoM
+    acceleration per plane on the interval that starts at ``t``; a plane's
+    fall is ``|q| > falls[i]``. ``planner`` is called at the start, every
+    ``tick`` and at every touchdown; ``touchdown(t, new_foot, duration,
+    stance, state)`` makes the record of a step that ends, before the
+    stance switches.
+    """
+    n = len(state)
+    foot = (0.0,) * n
+    t = t_step0 = 0.0
+    stance = "right"
+    T: list[float] = [0.0]
+    C: list[tuple[float, ...]] = [tuple(foot[i] + state[i][0] for i in range(n))]
+    V: list[tuple[float, ...]] = [tuple(q[1] for q in state)]
+    F: list[tuple[float, ...]] = [foot]
+    steps: list[dict[str, Any]] = []
+    fell = False
+    fall_t = None
+
+    def sample() -> None:
+        T.append(t)
+        C.append(tuple(foot[i] + state[i][0] for i in range(n)))
+        V.append(tuple(q[1] for q in state))
+        F.append(foot)
+
+    T_s0, p_plan = planner(t, 0.0, stance, state)
+    t_td = t + T_s0
+    next_tick = tick
+    n_samples = round(t_end / dt)
+    k = 0
+    while k < n_samples:
+        t_sample = (k + 1) * dt
+        t_next = next_event(t, t_sample, t_td, push)
+        if t_next > t:
+            a = accel(t)
+            for i in range(n):
+                state[i][0], state[i][1] = _propagate(state[i][0], state[i][1], a[i],
+                                                      t_next - t, T_c)
+            t = t_next
+        if any(abs(state[i][0]) > falls[i] for i in range(n)):
+            fell, fall_t = True, t
+            sample()
+            break
+        if t >= t_td - 1e-12:
+            new_foot = tuple(foot[i] + state[i][0] + p_plan[i] for i in range(n))
+            steps.append(touchdown(t, new_foot, t - t_step0, stance, state))
+            foot = new_foot
+            for i in range(n):
+                state[i][0] = -p_plan[i]
+            stance = "left" if stance == "right" else "right"
+            t_step0 = t
+            T_s0, p_plan = planner(t, 0.0, stance, state)
+            t_td = t + T_s0
+        if t >= t_sample - 1e-12:
+            k += 1
+            sample()
+            if t >= next_tick - 1e-12:
+                T_s0, p_plan = planner(t, t - t_step0, stance, state)
+                t_td = t + T_s0
+                next_tick += tick
+    return Walk(t=T, com=C, com_v=V, foot=F, steps=steps, fell=fell, fall_t=fall_t)
+
+
 def simulate(params: LipParams, controller: Controller, *, push: Push | None = None,
              t_end: float = 8.0, dt: float = 1e-3, tick: float = 0.01, fall_x: float = 1.0,
              settle_tol: float = 0.01, name: str = "controller",
@@ -215,68 +305,33 @@ def simulate(params: LipParams, controller: Controller, *, push: Push | None = N
     if speed is not None:  # the nominal gait of the first speed (eq. Xd)
         v = speed.v_from
         x = -Tc * math.tanh(params.T_sd / (2.0 * Tc)) * v
-    foot = 0.0
-    t = 0.0
-    t_step0 = 0.0
-    T: list[float] = [0.0]
-    C: list[float] = [foot + x]
-    V: list[float] = [v]
-    F: list[float] = [foot]
     ticks: dict[str, list] = {k: [] for k in ("t", "T_s0", "T_s1", "p", "t_elapsed", "v_d",
                                               "compute_us", "source", "reason")}
-    steps: list[dict[str, float]] = []
-    fell = False
-    fall_t = None
 
-    def plan() -> tuple[float, float]:
-        te = t - t_step0
+    def planner(t: float, te: float, stance: str,
+                state: list[list[float]]) -> tuple[float, tuple[float, ...]]:
         cmd = None if speed is None else speed.v_d(t)
         t0 = time.perf_counter()
-        T0, T1, p, src, why = controller(x, v, te, cmd)
+        T0, T1, p, src, why = controller(state[0][0], state[0][1], te, cmd)
         us = (time.perf_counter() - t0) * 1e6
         for k, val in (("t", t), ("T_s0", T0), ("T_s1", T1), ("p", p), ("t_elapsed", te),
                        ("v_d", params.v_d if cmd is None else cmd), ("compute_us", us),
                        ("source", src), ("reason", why)):
             ticks[k].append(val)
-        return t + T0, p
+        return T0, (p,)
 
-    t_td, p_plan = plan()
-    next_tick = tick
-    n_samples = round(t_end / dt)
-    k = 0
-    while k < n_samples:
-        t_sample = (k + 1) * dt
-        t_next = next_event(t, t_sample, t_td, push)
-        if t_next > t:
-            a = push.accel if push is not None and pushing(push, t) else 0.0
-            x, v = _propagate(x, v, a, t_next - t, Tc)
-            t = t_next
-        if abs(x) > fall_x:
-            fell = True
-            fall_t = t
-            T.append(t)
-            C.append(foot + x)
-            V.append(v)
-            F.append(foot)
-            break
-        if t >= t_td - 1e-12:
-            new_foot = foot + x + p_plan  # p = foot minus CoM at touchdown
-            steps.append({"t": t, "foot": new_foot, "duration": t - t_step0, "v": v})
-            foot = new_foot
-            x = -p_plan
-            t_step0 = t
-            t_td, p_plan = plan()
-        if t >= t_sample - 1e-12:
-            k += 1
-            T.append(t)
-            C.append(foot + x)
-            V.append(v)
-            F.append(foot)
-            if t >= next_tick - 1e-12:
-                t_td, p_plan = plan()
-                next_tick += tick
+    def touchdown(t: float, new_foot: tuple[float, ...], duration: float, stance: str,
+                  state: list[list[float]]) -> dict[str, Any]:
+        return {"t": t, "foot": new_foot[0], "duration": duration, "v": state[0][1]}
+
+    def accel(t: float) -> tuple[float, ...]:
+        return (push.accel if push is not None and pushing(push, t) else 0.0,)
+
+    w = walk([[x, v]], Tc, planner, accel=accel, push=push, t_end=t_end, dt=dt, tick=tick,
+             falls=(fall_x,), touchdown=touchdown)
+    steps = w.steps
     settle = None
-    if not fell and (push is not None or speed is not None):
+    if not w.fell and (push is not None or speed is not None):
         if push is not None:
             end, target, tol = push.onset + push.duration, params.v_d, settle_tol
             if speed is not None:
@@ -284,16 +339,23 @@ def simulate(params: LipParams, controller: Controller, *, push: Push | None = N
         else:
             assert speed is not None
             end, target, tol = speed.at, speed.v_to, settle_tol * abs(speed.v_to)
-        after = [s for s in steps if s["t"] > end]
-        for i in range(len(after)):
-            if all(abs(s["v"] - target) <= tol for s in after[i:]) and len(after) - i >= 2:
-                settle = after[i]["t"] - end
-                break
+        settle = settle_time(steps, end, lambda s: abs(s["v"] - target) <= tol)
     tick_arrays = {k: np.asarray(vals) for k, vals in ticks.items()}
-    return SimResult(controller=name, t=np.asarray(T), com=np.asarray(C), com_v=np.asarray(V),
-                     foot=np.asarray(F), ticks=tick_arrays, steps=steps, fell=fell,
-                     fall_t=fall_t, settle_time=settle, push=push, params=params,
-                     speed=speed)
+    return SimResult(controller=name, t=np.asarray(w.t), com=np.asarray(w.com)[:, 0],
+                     com_v=np.asarray(w.com_v)[:, 0], foot=np.asarray(w.foot)[:, 0],
+                     ticks=tick_arrays, steps=steps, fell=w.fell, fall_t=w.fall_t,
+                     settle_time=settle, push=push, params=params, speed=speed)
+
+
+def settle_time(steps: list[dict[str, Any]], end: float,
+                on_target: Callable[[dict[str, Any]], bool]) -> float | None:
+    """Seconds from ``end`` to the first touchdown after it from which every
+    step (two at least) is ``on_target``; None if there is none."""
+    after = [s for s in steps if float(s["t"]) > end]
+    for i in range(len(after)):
+        if len(after) - i >= 2 and all(on_target(s) for s in after[i:]):
+            return float(after[i]["t"]) - end
+    return None
 
 
 def max_survivable_push(params: LipParams, controller: Controller, onset: float,

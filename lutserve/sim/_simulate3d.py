@@ -25,20 +25,14 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from lutgen import InputError, LipParams3D, solve_holistic_3d, solve_sequential_3d
 
 from ..policy._policy import Policy
-from ._simulate import (
-    _propagate,
-    check_push,
-    check_settings,
-    largest_survived,
-    next_event,
-    pushing,
-)
+from ._simulate import check_push, check_settings, largest_survived, pushing, settle_time, walk
 
 __all__ = ["PRESETS_3D", "Controller3D", "Push3D", "SimResult3D", "make_controller_3d",
            "max_survivable_push_3d", "simulate_3d"]
@@ -151,88 +145,46 @@ def simulate_3d(params: LipParams3D, controller: Controller3D, *, push: Push3D |
     """Simulate a 3-D walk; see the module docstring for the model."""
     check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)
     check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_y)
-    Tc = params.T_c
-    x, v = -params.x_d[0], params.x_d[1]
-    y, w = params.y_R[0], -params.y_R[1]
-    stance = "right"
-    fx = fy = 0.0
-    t = t_step0 = 0.0
-    T: list[float] = [0.0]
-    C: list[tuple[float, float]] = [(x, y)]
-    V: list[tuple[float, float]] = [(v, w)]
-    F: list[tuple[float, float]] = [(0.0, 0.0)]
     keys = ("t", "t_elapsed", "stance", "T_s0", "T_s1", "p_x", "p_y", "source", "reason",
             "compute_us")
     ticks: dict[str, list] = {k: [] for k in keys}
-    steps: list[dict[str, float | str]] = []
-    fell = False
-    fall_t = None
 
-    def plan() -> tuple[float, float, float]:
-        te = t - t_step0
+    def planner(t: float, te: float, stance: str,
+                state: list[list[float]]) -> tuple[float, tuple[float, ...]]:
+        (x, v), (y, w) = state
         t0 = time.perf_counter()
         T0, T1, px, py, src, why = controller(x, v, y, w, te, stance, None)
         us = (time.perf_counter() - t0) * 1e6
         for k, val in zip(keys, (t, te, stance, T0, T1, px, py, src, why, us), strict=True):
             ticks[k].append(val)
-        return t + T0, px, py
+        return T0, (px, py)
 
-    t_td, px_plan, py_plan = plan()
-    next_tick = tick
-    n_samples = round(t_end / dt)
-    k = 0
-    while k < n_samples:
-        t_sample = (k + 1) * dt
-        t_next = next_event(t, t_sample, t_td, push)
-        if t_next > t:
-            ax, ay = (push.ax, push.ay) if push is not None and pushing(push, t) else (0.0, 0.0)
-            x, v = _propagate(x, v, ax, t_next - t, Tc)
-            y, w = _propagate(y, w, ay, t_next - t, Tc)
-            t = t_next
-        if abs(x) > fall_x or abs(y) > fall_y:
-            fell, fall_t = True, t
-            T.append(t)
-            C.append((fx + x, fy + y))
-            V.append((v, w))
-            F.append((fx, fy))
-            break
-        if t >= t_td - 1e-12:
-            nfx, nfy = fx + x + px_plan, fy + y + py_plan
-            steps.append({"t": t, "foot_x": nfx, "foot_y": nfy, "duration": t - t_step0,
-                          "stance": stance, "vx": v, "vy": w, "y": y})
-            fx, fy = nfx, nfy
-            x, y = -px_plan, -py_plan
-            stance = "left" if stance == "right" else "right"
-            t_step0 = t
-            t_td, px_plan, py_plan = plan()
-        if t >= t_sample - 1e-12:
-            k += 1
-            T.append(t)
-            C.append((fx + x, fy + y))
-            V.append((v, w))
-            F.append((fx, fy))
-            if t >= next_tick - 1e-12:
-                t_td, px_plan, py_plan = plan()
-                next_tick += tick
+    def touchdown(t: float, new_foot: tuple[float, ...], duration: float, stance: str,
+                  state: list[list[float]]) -> dict[str, Any]:
+        return {"t": t, "foot_x": new_foot[0], "foot_y": new_foot[1], "duration": duration,
+                "stance": stance, "vx": state[0][1], "vy": state[1][1], "y": state[1][0]}
+
+    def accel(t: float) -> tuple[float, ...]:
+        return (push.ax, push.ay) if push is not None and pushing(push, t) else (0.0, 0.0)
+
+    start = [[-params.x_d[0], params.x_d[1]], [params.y_R[0], -params.y_R[1]]]
+    r = walk(start, params.T_c, planner, accel=accel, push=push, t_end=t_end, dt=dt,
+             tick=tick, falls=(fall_x, fall_y), touchdown=touchdown)
     settle = None
-    if not fell and push is not None:
-        end = push.onset + push.duration
-        after = [s for s in steps if float(s["t"]) > end]
+    if not r.fell and push is not None:
 
-        def on_gait(s: dict[str, float | str]) -> bool:
+        def on_gait(s: dict[str, Any]) -> bool:
             m = 1.0 if s["stance"] == "right" else -1.0  # mirror a left stance
             return (abs(float(s["vx"]) - params.v_d) <= settle_tol
                     and abs(m * float(s["vy"]) - params.y_R[1]) <= settle_tol
                     and abs(m * float(s["y"]) - params.y_R[0]) <= settle_tol)
 
-        for i in range(len(after)):
-            if len(after) - i >= 2 and all(on_gait(s) for s in after[i:]):
-                settle = float(after[i]["t"]) - end
-                break
-    return SimResult3D(controller=name, t=np.asarray(T), com=np.asarray(C),
-                       com_v=np.asarray(V), foot=np.asarray(F),
-                       ticks={k: np.asarray(vals) for k, vals in ticks.items()}, steps=steps,
-                       fell=fell, fall_t=fall_t, settle_time=settle, push=push, params=params)
+        settle = settle_time(r.steps, push.onset + push.duration, on_gait)
+    return SimResult3D(controller=name, t=np.asarray(r.t), com=np.asarray(r.com),
+                       com_v=np.asarray(r.com_v), foot=np.asarray(r.foot),
+                       ticks={k: np.asarray(vals) for k, vals in ticks.items()},
+                       steps=r.steps, fell=r.fell, fall_t=r.fall_t, settle_time=settle,
+                       push=push, params=params)
 
 
 def max_survivable_push_3d(params: LipParams3D, controller: Controller3D, onset: float,
