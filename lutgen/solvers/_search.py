@@ -30,149 +30,102 @@ _XTOL = 1e-11
 # larger than this [s] is taken as a jump between basins.
 _JUMP = 0.05
 
+_GOLDEN = 0.3819660112501051
+# Brent's bounded minimisation, written once and driven by its callers (one
+# per objective, so that a sequential solve compiles nothing of the holistic
+# inner problem): the state is the tuple (a, b, x, w, v, f(x), f(w), f(v), d,
+# e, steps), x the best point so far, the bracket [a, b]; at most 200 steps
+# to _XTOL + 1e-10 |x|.
+
+
+@njit(cache=CACHE)
+def _brent_init(a: float, b: float, fx: float) -> tuple[float, ...]:
+    """The state at the first point ``a + golden (b - a)``, whose value is
+    ``fx``."""
+    xm = a + _GOLDEN * (b - a)
+    return (a, b, xm, xm, xm, fx, fx, fx, 0.0, 0.0, 0.0)
+
+
+@njit(cache=CACHE)
+def _brent_next(s: tuple[float, ...]) -> tuple[tuple[float, ...], float]:
+    """The state and the next point to evaluate, or NaN when converged (or
+    after 200 steps): then ``s[2]`` is the minimiser and ``s[5]`` its value."""
+    a, b, xm, w, v, fx, fw, fv, d, e, n = s
+    mid = 0.5 * (a + b)
+    tol1 = _XTOL + 1e-10 * abs(xm)
+    tol2 = 2.0 * tol1
+    if n >= 200.0 or abs(xm - mid) <= tol2 - 0.5 * (b - a):
+        return s, math.nan
+    use_golden = True
+    if abs(e) > tol1:
+        r = (xm - w) * (fx - fv)
+        q = (xm - v) * (fx - fw)
+        pp = (xm - v) * q - (xm - w) * r
+        q = 2.0 * (q - r)
+        if q > 0.0:
+            pp = -pp
+        q = abs(q)
+        etemp = e
+        e = d
+        if abs(pp) < abs(0.5 * q * etemp) and pp > q * (a - xm) and pp < q * (b - xm):
+            d = pp / q
+            u = xm + d
+            if u - a < tol2 or b - u < tol2:
+                d = tol1 if mid >= xm else -tol1
+            use_golden = False
+    if use_golden:
+        e = (a - xm) if xm >= mid else (b - xm)
+        d = _GOLDEN * e
+    if abs(d) >= tol1:
+        u = xm + d
+    else:
+        u = xm + (tol1 if d > 0 else -tol1)
+    return (a, b, xm, w, v, fx, fw, fv, d, e, n + 1.0), u
+
+
+@njit(cache=CACHE)
+def _brent_take(s: tuple[float, ...], u: float, fu: float) -> tuple[float, ...]:
+    """The state after the value ``fu`` at the point ``u``."""
+    a, b, xm, w, v, fx, fw, fv, d, e, n = s
+    if fu <= fx:
+        if u >= xm:
+            a = xm
+        else:
+            b = xm
+        return (a, b, u, xm, w, fu, fx, fw, d, e, n)
+    if u < xm:
+        a = u
+    else:
+        b = u
+    if fu <= fw or w == xm:
+        return (a, b, xm, u, w, fx, fu, fw, d, e, n)
+    if fu <= fv or v == xm or v == w:
+        return (a, b, xm, w, u, fx, fw, fu, d, e, n)
+    return (a, b, xm, w, v, fx, fw, fv, d, e, n)
+
+
 @njit(cache=CACHE)
 def _brent_H(st: np.ndarray, lo0: float, prm: np.ndarray, a: float,
              b: float) -> tuple[float, float]:
-    """Bounded Brent minimisation of H(T_s1) on [a, b]; returns (T_s1, H).
-    :func:`_brent_stage2` is the same loop on the stage-2 cost: one function
-    per objective, so that a sequential solve compiles nothing of the
-    holistic inner problem."""
-    golden = 0.3819660112501051
-    xm = a + golden * (b - a)
-    w = xm
-    v = xm
-    fx = inner_T0_any(st, xm, lo0, prm)[0]
-    fw = fx
-    fv = fx
-    d = 0.0
-    e = 0.0
-    for _ in range(200):
-        mid = 0.5 * (a + b)
-        tol1 = _XTOL + 1e-10 * abs(xm)
-        tol2 = 2.0 * tol1
-        if abs(xm - mid) <= tol2 - 0.5 * (b - a):
-            break
-        use_golden = True
-        if abs(e) > tol1:
-            r = (xm - w) * (fx - fv)
-            q = (xm - v) * (fx - fw)
-            pp = (xm - v) * q - (xm - w) * r
-            q = 2.0 * (q - r)
-            if q > 0.0:
-                pp = -pp
-            q = abs(q)
-            etemp = e
-            e = d
-            if abs(pp) < abs(0.5 * q * etemp) and pp > q * (a - xm) and pp < q * (b - xm):
-                d = pp / q
-                u = xm + d
-                if u - a < tol2 or b - u < tol2:
-                    d = tol1 if mid >= xm else -tol1
-                use_golden = False
-        if use_golden:
-            e = (a - xm) if xm >= mid else (b - xm)
-            d = golden * e
-        if abs(d) >= tol1:
-            u = xm + d
-        else:
-            u = xm + (tol1 if d > 0 else -tol1)
-        fu = inner_T0_any(st, u, lo0, prm)[0]
-        if fu <= fx:
-            if u >= xm:
-                a = xm
-            else:
-                b = xm
-            v = w
-            fv = fw
-            w = xm
-            fw = fx
-            xm = u
-            fx = fu
-        else:
-            if u < xm:
-                a = u
-            else:
-                b = u
-            if fu <= fw or w == xm:
-                v = w
-                fv = fw
-                w = u
-                fw = fu
-            elif fu <= fv or v == xm or v == w:
-                v = u
-                fv = fu
-    return xm, fx
+    """Bounded Brent minimisation of H(T_s1) on [a, b]; returns (T_s1, H)."""
+    s = _brent_init(a, b, inner_T0_any(st, a + _GOLDEN * (b - a), lo0, prm)[0])
+    while True:
+        s, u = _brent_next(s)
+        if u != u:
+            return s[2], s[5]
+        s = _brent_take(s, u, inner_T0_any(st, u, lo0, prm)[0])
 
 
 @njit(cache=CACHE)
 def _brent_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float) -> tuple[float, float]:
-    """:func:`_brent_H` on the sequential stage-2 cost from the end-of-step
-    velocities ``v1``; returns (T_s1, value)."""
-    golden = 0.3819660112501051
-    xm = a + golden * (b - a)
-    w = xm
-    v = xm
-    fx = seq_stage2_any(v1, xm, prm)
-    fw = fx
-    fv = fx
-    d = 0.0
-    e = 0.0
-    for _ in range(200):
-        mid = 0.5 * (a + b)
-        tol1 = _XTOL + 1e-10 * abs(xm)
-        tol2 = 2.0 * tol1
-        if abs(xm - mid) <= tol2 - 0.5 * (b - a):
-            break
-        use_golden = True
-        if abs(e) > tol1:
-            r = (xm - w) * (fx - fv)
-            q = (xm - v) * (fx - fw)
-            pp = (xm - v) * q - (xm - w) * r
-            q = 2.0 * (q - r)
-            if q > 0.0:
-                pp = -pp
-            q = abs(q)
-            etemp = e
-            e = d
-            if abs(pp) < abs(0.5 * q * etemp) and pp > q * (a - xm) and pp < q * (b - xm):
-                d = pp / q
-                u = xm + d
-                if u - a < tol2 or b - u < tol2:
-                    d = tol1 if mid >= xm else -tol1
-                use_golden = False
-        if use_golden:
-            e = (a - xm) if xm >= mid else (b - xm)
-            d = golden * e
-        if abs(d) >= tol1:
-            u = xm + d
-        else:
-            u = xm + (tol1 if d > 0 else -tol1)
-        fu = seq_stage2_any(v1, u, prm)
-        if fu <= fx:
-            if u >= xm:
-                a = xm
-            else:
-                b = xm
-            v = w
-            fv = fw
-            w = xm
-            fw = fx
-            xm = u
-            fx = fu
-        else:
-            if u < xm:
-                a = u
-            else:
-                b = u
-            if fu <= fw or w == xm:
-                v = w
-                fv = fw
-                w = u
-                fw = fu
-            elif fu <= fv or v == xm or v == w:
-                v = u
-                fv = fu
-    return xm, fx
+    """Bounded Brent minimisation of the sequential stage-2 cost from the
+    end-of-step velocities ``v1`` on [a, b]; returns (T_s1, value)."""
+    s = _brent_init(a, b, seq_stage2_any(v1, a + _GOLDEN * (b - a), prm))
+    while True:
+        s, u = _brent_next(s)
+        if u != u:
+            return s[2], s[5]
+        s = _brent_take(s, u, seq_stage2_any(v1, u, prm))
 
 
 @njit(cache=CACHE)
