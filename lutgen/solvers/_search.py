@@ -38,7 +38,7 @@ _GOLDEN = 0.3819660112501051
 # to _XTOL + 1e-10 |x|.
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def _brent_init(a: float, b: float, fx: float) -> tuple[float, ...]:
     """The state at the first point ``a + golden (b - a)``, whose value is
     ``fx``."""
@@ -46,7 +46,7 @@ def _brent_init(a: float, b: float, fx: float) -> tuple[float, ...]:
     return (a, b, xm, xm, xm, fx, fx, fx, 0.0, 0.0, 0.0)
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def _brent_next(s: tuple[float, ...]) -> tuple[tuple[float, ...], float]:
     """The state and the next point to evaluate, or NaN when converged (or
     after 200 steps): then ``s[2]`` is the minimiser and ``s[5]`` its value."""
@@ -83,7 +83,7 @@ def _brent_next(s: tuple[float, ...]) -> tuple[tuple[float, ...], float]:
     return (a, b, xm, w, v, fx, fw, fv, d, e, n + 1.0), u
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def _brent_take(s: tuple[float, ...], u: float, fu: float) -> tuple[float, ...]:
     """The state after the value ``fu`` at the point ``u``."""
     a, b, xm, w, v, fx, fw, fv, d, e, n = s
