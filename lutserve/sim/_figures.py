@@ -38,6 +38,14 @@ def live_map(table: Table, out: str | Path) -> list[Path]:
     return files
 
 
+def _save(plt, fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
+    """Lay out, write and close a figure; returns its path."""
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def _compute_time_figure(plt, results: list[SimResult] | list[SimResult3D],  # type: ignore[no-untyped-def]
                          out: Path) -> Path:
     """The compute time of every plan of each controller, against time."""
@@ -51,10 +59,7 @@ def _compute_time_figure(plt, results: list[SimResult] | list[SimResult3D],  # t
     ax.set_ylabel("compute time per plan [us]")
     ax.set_title("Computation time per control cycle")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "compute_time.png")
-    plt.close(fig)
-    return out / "compute_time.png"
+    return _save(plt, fig, out / "compute_time.png")
 
 
 def _parameters_figure(plt, results: list[SimResult] | list[SimResult3D],  # type: ignore[no-untyped-def]
@@ -71,10 +76,7 @@ def _parameters_figure(plt, results: list[SimResult] | list[SimResult3D],  # typ
     axes[0].set_title("Walking parameters re-planned every control tick")
     axes[0].legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(out / "walking_parameters.png")
-    plt.close(fig)
-    return out / "walking_parameters.png"
+    return _save(plt, fig, out / "walking_parameters.png")
 
 
 def _push_span(ax, r: SimResult | SimResult3D) -> None:  # type: ignore[no-untyped-def]
@@ -103,10 +105,7 @@ def simulation_figures(results: list[SimResult], out_dir: str | Path) -> list[Pa
     ax.set_ylabel("position [m]")
     ax.set_title("CoM and foothold positions")
     ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    files.append(out / "com_and_footholds.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_save(plt, fig, out / "com_and_footholds.png"))
 
     files.append(_parameters_figure(plt, results, (("T_s0", "s"), ("T_s1", "s"), ("p", "m")),
                                     out))
@@ -122,10 +121,7 @@ def simulation_figures(results: list[SimResult], out_dir: str | Path) -> list[Pa
     ax.set_ylabel("CoM velocity [m/s]")
     ax.set_title("CoM velocity")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    files.append(out / "com_velocity.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_save(plt, fig, out / "com_velocity.png"))
 
     files.append(_compute_time_figure(plt, results, out))
     return files
@@ -145,11 +141,8 @@ def recoverability_figure(phases: np.ndarray, table: dict[str, dict[str, np.ndar
     ax.set_ylabel("largest survivable push [m/s^2]\n(backward negative)")
     ax.set_title(f"Recoverability: pushes of {duration:g} s")
     ax.legend(fontsize=7, ncol=3)
-    fig.tight_layout()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return Path(out)
+    return _save(plt, fig, Path(out))
 
 
 def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> list[Path]:
@@ -190,10 +183,7 @@ def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> li
     ax.set_title("Footsteps seen from above")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
-    files.append(out / "footsteps_top_view.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_save(plt, fig, out / "footsteps_top_view.png"))
 
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), dpi=120, sharex=True)
     for d, (ax, name) in enumerate(zip(axes, ("sagittal x", "lateral y"), strict=True)):
@@ -209,10 +199,7 @@ def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> li
     axes[0].set_title("CoM and foothold positions, both planes")
     axes[0].legend(fontsize=6, loc="upper left")
     axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    files.append(out / "com_and_footholds.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_save(plt, fig, out / "com_and_footholds.png"))
 
     files.append(_parameters_figure(plt, results, (("T_s0", "s"), ("T_s1", "s"), ("p_x", "m"),
                                                    ("p_y", "m")), out))
@@ -228,10 +215,7 @@ def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> li
     axes[0].set_title("CoM velocity, both planes")
     axes[0].legend(fontsize=7)
     axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    files.append(out / "com_velocity.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(_save(plt, fig, out / "com_velocity.png"))
 
     files.append(_compute_time_figure(plt, results, out))
     return files
@@ -255,11 +239,8 @@ def recoverability_figure_3d(phases: np.ndarray, table: dict[str, dict[str, np.n
     np.atleast_1d(axes)[0].legend(fontsize=7)
     fig.suptitle(f"Recoverability in 3-D: pushes of {duration:g} s in a left-stance step "
                  "(outward: to the right, away from the stance foot)", fontsize=9)
-    fig.tight_layout()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return Path(out)
+    return _save(plt, fig, Path(out))
 
 
 def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -75,15 +76,29 @@ def _outcome(s: dict[str, Any], push: Push | Push3D | None,
     return f"recovered, velocity settled {s['settle_time_s']:.2f} s after the push"
 
 
+def _result_lines(summaries: list[dict[str, Any]], push: Push | Push3D | None,
+                  speed: SpeedChange | None = None) -> list[str]:
+    """One line per controller: the outcome, steps, compute time, live share."""
+    return [f"  {s['controller']:10s} {_outcome(s, push, speed)}; {s['steps']} steps; "
+            f"compute per plan mean {s['compute_us_mean']:.1f} us, "
+            f"p99 {s['compute_us_p99']:.1f} us; live {100 * s['live_share']:.1f}%"
+            for s in summaries]
+
+
 def _write(r: SimResult, out: Path) -> None:
     with open(out / f"trajectory_{r.controller}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["t_s", "com_m", "com_v_mps", "stance_foot_m"])
         for row in zip(r.t, r.com, r.com_v, r.foot, strict=True):
             w.writerow([f"{v:.6f}" for v in row])
+    _write_plans(r, out, ["t", "t_elapsed", "v_d", "T_s0", "T_s1", "p", "source", "reason",
+                          "compute_us"])
+
+
+def _write_plans(r: SimResult | SimResult3D, out: Path, keys: list[str]) -> None:
+    """The plans (the tick columns ``keys``) as CSV and the steps as JSON."""
     with open(out / f"plans_{r.controller}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        keys = ["t", "t_elapsed", "v_d", "T_s0", "T_s1", "p", "source", "reason", "compute_us"]
         w.writerow(keys)
         for i in range(r.ticks["t"].size):
             w.writerow([r.ticks[k][i] for k in keys])
@@ -95,22 +110,34 @@ def recoverability_table(params: LipParams, controllers: dict[str, Any], phases:
                          tick: float = 0.01, dt: float = 1e-3, fall_x: float = 1.0
                          ) -> dict[str, dict[str, np.ndarray]]:
     """Largest survivable push per controller, direction and onset phase."""
+
+    def survived(ctl: Any, sign: Any, ph: float) -> float:
+        return max_survivable_push(params, ctl, step_start + ph * params.T_sd, duration, sign,
+                                   a_max=20.0, iters=8, horizon=4.0, tick=tick, dt=dt,
+                                   fall_x=fall_x)
+
+    return _by_direction(controllers, {"forward": 1.0, "backward": -1.0}, phases, survived,
+                         progress)
+
+
+def _by_direction(controllers: dict[str, Any], directions: dict[str, Any], phases: np.ndarray,
+                  survived: Callable[[Any, Any, float], float],
+                  progress: bool) -> dict[str, dict[str, np.ndarray]]:
+    """``survived(controller, direction, phase)`` for every controller,
+    direction and onset phase, with a progress bar on a terminal."""
     bar = None
-    total = len(controllers) * 2 * len(phases)
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=total, desc="recoverability", unit="case", file=sys.stderr)
+        bar = tqdm(total=len(controllers) * len(directions) * len(phases),
+                   desc="recoverability", unit="case", file=sys.stderr)
     table: dict[str, dict[str, np.ndarray]] = {}
     for name, ctl in controllers.items():
         table[name] = {}
-        for direction, sign in (("forward", 1.0), ("backward", -1.0)):
+        for direction, value in directions.items():
             vals = []
             for ph in phases:
-                onset = step_start + ph * params.T_sd
-                vals.append(max_survivable_push(params, ctl, onset, duration, sign,
-                                                a_max=20.0, iters=8, horizon=4.0, tick=tick,
-                                                dt=dt, fall_x=fall_x))
+                vals.append(survived(ctl, value, ph))
                 if bar is not None:
                     bar.update(1)
             table[name][direction] = np.asarray(vals)
@@ -146,11 +173,7 @@ def run_simulations(*, table: str, controllers: list[str], push: Push | None, la
     if speed is not None and "v_d" not in pol.table.axis_names:
         lines.append(f"  note: {table} has no v_d axis: the policy solves every plan at a "
                      "speed other than its own live (build a table with [grid.v_d])")
-    for s in summaries:
-        lines.append(f"  {s['controller']:10s} {_outcome(s, push, speed)}; {s['steps']} steps; "
-                     f"compute per plan mean {s['compute_us_mean']:.1f} us, "
-                     f"p99 {s['compute_us_p99']:.1f} us; "
-                     f"live {100 * s['live_share']:.1f}%")
+    lines += _result_lines(summaries, push, speed)
     report: dict[str, Any] = {"push": None if push is None else vars(push),
                               "speed_change": None if speed is None else vars(speed),
                               "label": label,
@@ -203,27 +226,12 @@ def recoverability_table_3d(params: LipParams3D, controllers: dict[str, Any],
                             ) -> dict[str, dict[str, np.ndarray]]:
     """Largest survivable push per controller, direction
     (:data:`REC_DIRECTIONS_3D`) and onset phase."""
-    bar = None
-    if progress:
-        from tqdm import tqdm
 
-        bar = tqdm(total=len(controllers) * len(REC_DIRECTIONS_3D) * len(phases),
-                   desc="recoverability", unit="case", file=sys.stderr)
-    table: dict[str, dict[str, np.ndarray]] = {}
-    for name, ctl in controllers.items():
-        table[name] = {}
-        for direction, vec in REC_DIRECTIONS_3D.items():
-            vals = []
-            for ph in phases:
-                vals.append(max_survivable_push_3d(params, ctl, step_start + ph * params.T_sd,
-                                                   duration, vec, a_max=20.0, iters=8,
-                                                   horizon=4.0, tick=tick, dt=dt))
-                if bar is not None:
-                    bar.update(1)
-            table[name][direction] = np.asarray(vals)
-    if bar is not None:
-        bar.close()
-    return table
+    def survived(ctl: Any, vec: Any, ph: float) -> float:
+        return max_survivable_push_3d(params, ctl, step_start + ph * params.T_sd, duration, vec,
+                                      a_max=20.0, iters=8, horizon=4.0, tick=tick, dt=dt)
+
+    return _by_direction(controllers, REC_DIRECTIONS_3D, phases, survived, progress)
 
 
 def _write_3d(r: SimResult3D, out: Path) -> None:
@@ -233,14 +241,8 @@ def _write_3d(r: SimResult3D, out: Path) -> None:
                     "foot_y_m"])
         for t, c, v, f in zip(r.t, r.com, r.com_v, r.foot, strict=True):
             w.writerow([f"{t:.6f}", *(f"{a:.6f}" for a in (*c, *v, *f))])
-    with open(out / f"plans_{r.controller}.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        keys = ["t", "t_elapsed", "stance", "T_s0", "T_s1", "p_x", "p_y", "source", "reason",
-                "compute_us"]
-        w.writerow(keys)
-        for i in range(r.ticks["t"].size):
-            w.writerow([r.ticks[k][i] for k in keys])
-    (out / f"steps_{r.controller}.json").write_text(json.dumps(r.steps, indent=1))
+    _write_plans(r, out, ["t", "t_elapsed", "stance", "T_s0", "T_s1", "p_x", "p_y", "source",
+                          "reason", "compute_us"])
 
 
 def run_simulations_3d(*, pol: Policy, table: str, controllers: list[str],
@@ -267,10 +269,7 @@ def run_simulations_3d(*, pol: Policy, table: str, controllers: list[str],
         _write_3d(r, out_dir)
     lines = [f"{label}: {t_end:g} s, 3-D (both planes, stance alternating), control tick "
              f"{tick * 1e3:g} ms, plant step {dt * 1e3:g} ms, table {table}"]
-    for s in summaries:
-        lines.append(f"  {s['controller']:10s} {_outcome(s, push)}; {s['steps']} steps; "
-                     f"compute per plan mean {s['compute_us_mean']:.1f} us, "
-                     f"p99 {s['compute_us_p99']:.1f} us; live {100 * s['live_share']:.1f}%")
+    lines += _result_lines(summaries, push)
     report: dict[str, Any] = {"push": None if push is None else vars(push), "label": label,
                               "t_end": t_end, "tick": tick, "dt": dt, "fall_x": fall_x,
                               "fall_y": fall_y, "params": P.to_dict(), "results": summaries}
