@@ -48,7 +48,7 @@ from .solvers._solve3d import (
     solve_sequential_3d_batch,
 )
 from .table._config import config_names, config_text, load_config
-from .table._flags import Flag
+from .table._flags import REASON_CODES, SOURCE_CODES, Flag
 from .table._generate import GenerateSummary, generate
 from .table._schema import AXIS_META, ELAPSED_TOL, GridAxis, TableConfig, parse_config
 from .table._store import FIELDS, FIELDS_3D, LoadedTable, StoredTable, load_table, read_table
@@ -61,6 +61,8 @@ __all__ = [
     "ELAPSED_TOL",
     "FIELDS",
     "FIELDS_3D",
+    "REASON_CODES",
+    "SOURCE_CODES",
     "ClusterError",
     "ConfigError",
     "ExportSummary",

@@ -55,6 +55,7 @@ import numpy as np
 from .._errors import StoreError, TableError
 from ..table._schema import ELAPSED_TOL
 from ..table._store import load_table
+from ._constants import c_block, h_block, with_block
 
 __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_table", "table_bytes"]
 
@@ -175,10 +176,9 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
     data, dims, names = table_bytes(path)  # before anything is written
     try:
         out.mkdir(parents=True, exist_ok=True)
-        src = resources.files("lutgen.export") / "c"
         files = []
         for name in (*_SOURCES, "table.bin"):
-            blob = data if name == "table.bin" else (src / name).read_bytes()
+            blob = data if name == "table.bin" else source_text(name).encode()
             fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{name}.")
             try:
                 with os.fdopen(fd, "wb") as f:
@@ -194,6 +194,15 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
         raise StoreError(f"cannot write to {out}: {exc.strerror or exc}") from None
     return ExportSummary(files=tuple(files), size=len(data), crc32=zlib.crc32(data[16:]),
                          state_dims=dims, axes=names)
+
+
+def source_text(name: str) -> str:
+    """The installed C source ``name`` (``steptiming.h`` or ``.c``) with its
+    block of constants written from lutgen's definitions
+    (:mod:`lutgen.export._constants`)."""
+    text = (resources.files("lutgen.export") / "c" / name).read_text()
+    block = (h_block(FORMAT_VERSION) if name.endswith(".h") else c_block(HEADER_SIZE))
+    return with_block(text, block)
 
 
 def c_sources() -> tuple[Path, Path]:

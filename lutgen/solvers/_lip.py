@@ -14,13 +14,20 @@ import math
 import numpy as np
 from numba import njit
 
-# Indices into the packed parameter vector (LipParams.as_array).
+# Indices into the packed parameter vector (LipParams.as_array), which is
+# also table.bin's and the C library's layout (lutgen export writes the C
+# enum from PARAM_LAYOUT; tests/test_export.py checks the two agree).
 TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD = range(13)
 # The lateral plane, after the sagittal entries (LipParams3D.as_array): the
 # end of the right-stance step y_R = (YR, VYR) (the next step's target is
 # y_L = -y_R), the foothold bounds, the weights.
 YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV = range(13, 23)
+N_PARAMS_2D = 13
 N_PARAMS_3D = 23
+#: The names of the indices above, in order.
+PARAM_LAYOUT = ("TC", "XD", "VD", "TMIN", "TMAX", "LMAX", "W1X", "W1V", "W2X", "W2V", "QX",
+                "QV", "TSD", "YR", "VYR", "LYMIN", "LYMAX", "W1YX", "W1YV", "W2YX", "W2YV",
+                "QYX", "QYV")
 
 # numba's on-disk cache of the compiled kernels (beside the package)
 CACHE = True

@@ -20,17 +20,13 @@ import numba
 import numpy as np
 from numba import njit
 
-from lutgen import Flag, InputError
+from lutgen import REASON_CODES, SOURCE_CODES, Flag, InputError
 
 __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
            "bound_point", "bound_rows", "compiled_for", "for_slices", "interp_batch",
            "interp_point", "per_row", "shift_point", "shift_rows"]
 
-#: Reason codes (``PolicyPlans.reason_code``), in the documented order of precedence.
-REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
-                "elapsed_bound")
-#: Source codes (``PolicyPlans.source_code``).
-SOURCE_CODES = ("table", "live")
+# the codes of REASON_CODES, as the kernels use them
 OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND = range(6)
 # plain ints: the compiled kernel takes module globals as constants
 _BIT_CRITICAL_LINE = int(Flag.CRITICAL_LINE)

@@ -42,20 +42,27 @@ static void fail(const char *fmt, ...)
 
 const char *st_error(void) { return st_err; }
 
-/* --- the packed parameters (lutgen.LipParams.as_array, LipParams3D) -------- */
+/* --- constants ----------------------------------------------------------- */
 
-enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD,
-       YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, N_PARAMS_3D };
+/* BEGIN written by lutgen export from lutgen's definitions: do not edit */
+/* the packed parameters (lutgen.LipParams.as_array, LipParams3D) */
+enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, YR, VYR, LYMIN,
+       LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, N_PARAMS_3D };
 #define N_PARAMS_2D 13
-#define MAX_AXES 6
 #define HEADER_SIZE 192
-/* Largest deviation of a coordinate from its uniform position, in steps,
- * for which the cell guess (then one correction) is exact (lutserve._interp). */
-#define UNIFORM_TOL 1e-6
-/* sequential solve: T_s1 grid points, and candidate minima refined by Brent */
+/* sequential solve: T_s1 grid points, candidate minima refined, tolerance [s] */
 #define N_SEQ_GRID 57
 #define N_REFINE 3
 #define XTOL 1e-11
+/* why a plan was solved live, in the order of precedence */
+enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND };
+#define BIT_CRITICAL_LINE 1u
+#define BIT_FOOTHOLD_BOUND 2u
+/* END written by lutgen export */
+#define MAX_AXES 6
+/* Largest deviation of a coordinate from its uniform position, in steps,
+ * for which the cell guess (then one correction) is exact (lutserve._interp). */
+#define UNIFORM_TOL 1e-6
 
 /* --- the table ---------------------------------------------------------- */
 
@@ -501,10 +508,6 @@ st_table *st_open(const char *path)
 }
 
 /* --- interpolation (lutserve._interp) ------------------------------------- */
-
-enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND };
-#define BIT_CRITICAL_LINE 1u
-#define BIT_FOOTHOLD_BOUND 2u
 
 /* the cell along one axis, or -1 outside; *frac the position in it */
 static inline long axis_cell(const st_grid *g, int d, double q, double *frac)

@@ -23,8 +23,23 @@
 extern "C" {
 #endif
 
+/* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* The table.bin format version this library reads. */
 #define ST_FORMAT_VERSION 2
+
+/* Where a plan came from. */
+enum { ST_SOURCE_TABLE = 0, ST_SOURCE_LIVE = 1 };
+
+/* Why a plan was solved live, in the order of precedence. */
+enum {
+    ST_REASON_NONE = 0,
+    ST_REASON_OUT_OF_DOMAIN = 1,
+    ST_REASON_CRITICAL_LINE = 2,
+    ST_REASON_FOOTHOLD_BOUND = 3,
+    ST_REASON_FLAGGED_CELL = 4,
+    ST_REASON_ELAPSED_BOUND = 5
+};
+/* END written by lutgen export */
 
 typedef struct st_table st_table;
 
@@ -37,17 +52,6 @@ typedef struct {
     int reason; /* ST_REASON_* */
 } st_plan;
 
-enum { ST_SOURCE_TABLE = 0, ST_SOURCE_LIVE = 1 };
-
-/* Why a plan was solved live, in the order of precedence. */
-enum {
-    ST_REASON_NONE = 0,
-    ST_REASON_OUT_OF_DOMAIN = 1,
-    ST_REASON_CRITICAL_LINE = 2,
-    ST_REASON_FOOTHOLD_BOUND = 3,
-    ST_REASON_FLAGGED_CELL = 4,
-    ST_REASON_ELAPSED_BOUND = 5
-};
 
 /* Open and validate a table.bin (magic, version, sizes, checksum, values).
  * NULL on any error; st_error() then says why. */
