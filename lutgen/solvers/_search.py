@@ -153,6 +153,28 @@ def same_stage2_grid(a: np.ndarray, b: np.ndarray) -> bool:
     return a[TC] == b[TC] and a[TMIN] == b[TMIN] and a[TMAX] == b[TMAX]
 
 
+@njit(cache=CACHE, inline="always")
+def _stage2_minima(v1: np.ndarray, prm: np.ndarray,
+                   g: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """The stage-2 cost on the grid ``g`` and its local minima, best first:
+    ``(values, candidates, count, order)``. No candidate means every value
+    is NaN: a state so far out that the LIP overflows (no finite state whose
+    values are finite gets there)."""
+    n_grid = g.shape[1]
+    vals = np.empty(n_grid)
+    for i in range(n_grid):
+        vals[i] = seq_stage2_cs_any(v1, g[1, i], g[2, i], prm)
+    cand = np.empty(n_grid, dtype=np.int64)
+    nc = 0
+    for i in range(n_grid):
+        left = vals[i - 1] if i > 0 else np.inf
+        right = vals[i + 1] if i < n_grid - 1 else np.inf
+        if vals[i] <= left and vals[i] <= right:
+            cand[nc] = i
+            nc += 1
+    return vals, cand, nc, np.argsort(vals[cand[:nc]])
+
+
 @njit(cache=CACHE)
 def search_T1_stage2_on(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 over T_s1 in [T_min, T_max] from the
@@ -165,28 +187,13 @@ def search_T1_stage2_on(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float
     Stage 2 is unimodal per the paper; ``tests/test_solvers.py`` checks the
     result against a dense 4001-point grid."""
     T_min = prm[TMIN]
-    T_max = prm[TMAX]
-    if not T_max > T_min:
+    if not prm[TMAX] > T_min:
         return T_min
     n_grid = g.shape[1]
     grid = g[0]
-    vals = np.empty(n_grid)
-    for i in range(n_grid):
-        vals[i] = seq_stage2_cs_any(v1, g[1, i], g[2, i], prm)
-    # local minima of the grid sequence, best first
-    cand = np.empty(n_grid, dtype=np.int64)
-    nc = 0
-    for i in range(n_grid):
-        left = vals[i - 1] if i > 0 else np.inf
-        right = vals[i + 1] if i < n_grid - 1 else np.inf
-        if vals[i] <= left and vals[i] <= right:
-            cand[nc] = i
-            nc += 1
+    vals, cand, nc, order = _stage2_minima(v1, prm, g)
     if nc == 0:
-        # every value NaN: a state so far out that the LIP overflows (no
-        # finite state whose values are finite gets here)
         return T_min
-    order = np.argsort(vals[cand[:nc]])
     best_T1 = grid[cand[order[0]]]
     best_f = vals[cand[order[0]]]
     for j in range(min(N_REFINE, nc)):
@@ -247,25 +254,13 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
     The tables' touchdown arrays keep :func:`search_T1_stage2_on`: their bits
     do not change; the two agree to 1e-9 in cost (tests/test_solvers.py)."""
     T_min = prm[TMIN]
-    T_max = prm[TMAX]
-    if not T_max > T_min:
+    if not prm[TMAX] > T_min:
         return T_min
     n_grid = g.shape[1]
     grid = g[0]
-    vals = np.empty(n_grid)
-    for i in range(n_grid):
-        vals[i] = seq_stage2_cs_any(v1, g[1, i], g[2, i], prm)
-    cand = np.empty(n_grid, dtype=np.int64)
-    nc = 0
-    for i in range(n_grid):
-        left = vals[i - 1] if i > 0 else np.inf
-        right = vals[i + 1] if i < n_grid - 1 else np.inf
-        if vals[i] <= left and vals[i] <= right:
-            cand[nc] = i
-            nc += 1
-    if nc == 0:  # every value NaN (search_T1_stage2_on)
+    vals, cand, nc, order = _stage2_minima(v1, prm, g)
+    if nc == 0:
         return T_min
-    order = np.argsort(vals[cand[:nc]])
     best_T1 = grid[cand[order[0]]]
     best_f = vals[cand[order[0]]]
     for j in range(min(N_REFINE, nc)):
