@@ -23,7 +23,9 @@ def test_read_only_install_caches_kernels_in_the_user_cache(tmp_path):
     for name in ("lutgen", "lutserve"):
         shutil.copytree(ROOT / name, pkg / name,
                         ignore=shutil.ignore_patterns("__pycache__"))
-        (pkg / name / "__pycache__").write_text("")  # no folder can be made here
+        for folder in [pkg / name, *(d for d in (pkg / name).rglob("*") if d.is_dir())]:
+            if any(folder.glob("*.py")):  # no cache folder can be made in a package
+                (folder / "__pycache__").write_text("")
     cache = tmp_path / "cache"
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env.update(PYTHONPATH=str(pkg), XDG_CACHE_HOME=str(cache), NUMBA_DEBUG_CACHE="1",

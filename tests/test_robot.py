@@ -100,7 +100,7 @@ def test_the_shipped_robot_file_reads():
 
 
 def _robot_file(tmp_path, edit):
-    text = (ROOT / "lutserve" / "robots" / "unitree_g1.toml").read_text()
+    text = (ROOT / "lutserve" / "sim" / "robots" / "unitree_g1.toml").read_text()
     p = tmp_path / "bad.toml"
     p.write_text(edit(text))
     return p
