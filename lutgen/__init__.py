@@ -47,6 +47,7 @@ from .solvers._solve3d import (
     solve_sequential_3d,
     solve_sequential_3d_batch,
 )
+from .solvers._walker import PLANAR, SPATIAL, WALKERS, Walker, walker_for
 from .table._config import config_names, config_text, load_config
 from .table._flags import REASON_CODES, SOURCE_CODES, Flag
 from .table._generate import GenerateSummary, generate
@@ -61,6 +62,9 @@ __all__ = [
     "ELAPSED_TOL",
     "FIELDS",
     "FIELDS_3D",
+    "PLANAR",
+    "SPATIAL",
+    "WALKERS",
     "REASON_CODES",
     "SOURCE_CODES",
     "ClusterError",
@@ -84,6 +88,7 @@ __all__ = [
     "Stances",
     "StoredTable",
     "Touchdown",
+    "Walker",
     "T_s0_lower_bound",
     "T_s0_lower_bounds",
     "TableConfig",
@@ -116,4 +121,5 @@ __all__ = [
     "solve_sequential_3d",
     "solve_sequential_3d_batch",
     "solve_sequential_batch",
+    "walker_for",
 ]

@@ -64,7 +64,6 @@ MAGIC = b"\x89STL\r\n\x1a\n"
 FORMAT_VERSION = 2
 HEADER_SIZE = 192
 _SOURCES = ("steptiming.h", "steptiming.c")
-_STATE_AXES = {2: ("x", "xdot"), 4: ("x", "xdot", "y", "ydot")}
 
 
 @dataclass(frozen=True)
@@ -111,9 +110,9 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
         Missing, incomplete, unknown-schema or damaged table.
     """
     t = load_table(path)
-    names, params, dims = t.axis_names, t.params, 4 if t.is_3d else 2
+    names, params, dims = t.axis_names, t.params, t.walker.state_dims
     has_t, has_v = "t_elapsed" in names, "v_d" in names
-    if names != (*_STATE_AXES[dims], *(("t_elapsed",) if has_t else ()),
+    if names != (*t.walker.state_axes, *(("t_elapsed",) if has_t else ()),
                  *(("v_d",) if has_v else ())):
         raise TableError(f"{path}: axes {names} are not in the order a table has")
     values = t.values.astype("<f8", copy=False)

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from .._errors import ConfigError, ParameterError
-from ..solvers._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
+from ..solvers._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams
+from ..solvers._walker import PLANAR, SPATIAL, Walker, walker_for
 
 __all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
            "GridAxis", "TableConfig", "parse_config", "plan_fields"]
@@ -32,12 +33,7 @@ AXIS_META: dict[str, tuple[str, str]] = {
 _AXES = tuple(AXIS_META)
 _REQUIRED = ("x", "xdot")
 #: The state axes of a 3-D table, after which the optional axes follow.
-STATE_AXES_3D = ("x", "xdot", "y", "ydot")
-# Default chunk edge along a state axis: 64 x 64 for a 2-D table; 12 on each
-# of the four axes of a 3-D one (about 20,000 states per chunk before the
-# phase and speed axes, which are whole)
-_CHUNK_2D = 64
-_CHUNK_3D = 12
+STATE_AXES_3D = SPATIAL.state_axes
 #: An interpolated ``T_s0`` this close below the interpolated elapsed-time
 #: bound is rounding, answered at the bound, on a table with a ``t_elapsed``
 #: axis (every node meets its own bound and the bound is linear in
@@ -54,9 +50,8 @@ _TOUCHDOWN_MAX = 4001
 
 
 def plan_fields(axis_names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
-    """The plan fields a table with these axes stores: ``T_s0, T_s1, p``, or
-    ``T_s0, T_s1, p_x, p_y`` for a 3-D table (one with ``y``)."""
-    return ("T_s0", "T_s1", "p_x", "p_y") if "y" in axis_names else ("T_s0", "T_s1", "p")
+    """The plan fields a table with these axes stores (its walker's)."""
+    return walker_for(axis_names).fields
 
 
 @dataclass(frozen=True)
@@ -105,20 +100,25 @@ class TableConfig:
     touchdown: tuple[int, int] | None = None
 
     @property
+    def walker(self) -> Walker:
+        """The walker model of the table's kind (planar, or both planes)."""
+        return walker_for(self.axis_names)
+
+    @property
     def is_3d(self) -> bool:
         """Whether the table has both planes (axes ``y``, ``ydot``)."""
-        return "y" in self.axis_names
+        return self.walker.is_3d
 
     @property
     def fields(self) -> tuple[str, ...]:
         """The plan's stored fields: ``T_s0, T_s1, p`` (2-D) or ``T_s0, T_s1,
         p_x, p_y`` (3-D)."""
-        return plan_fields(self.axis_names)
+        return self.walker.fields
 
     @property
     def state_dims(self) -> int:
         """The CoM state's size: 2 (``x, xdot``) or 4 (``x, xdot, y, ydot``)."""
-        return 4 if self.is_3d else 2
+        return self.walker.state_dims
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -218,8 +218,8 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
         other = "ydot" if lateral[0] == "y" else "y"
         raise ConfigError(f"grid.{other}: missing; a 3-D table needs both [grid.y] and "
                           "[grid.ydot] (or neither, for a 2-D table)")
-    three_d = bool(lateral)
-    params = _parse_params(_table(data.get("params", {}), "params"), three_d)
+    walker = SPATIAL if lateral else PLANAR
+    params = _parse_params(_table(data.get("params", {}), "params"), walker)
     if "grid" not in data:
         raise ConfigError("grid: missing; need [grid.x] and [grid.xdot] with min, max, num")
     axes = []
@@ -248,23 +248,22 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
     _unknown(store, ("chunks",), "store")
     # the phase and speed axes are short: whole by default, so that a chunk
     # has no halo along them
-    edge = _CHUNK_3D if three_d else _CHUNK_2D
-    chunks_raw = store.get("chunks", [edge if a.name in STATE_AXES_3D else a.num
+    chunks_raw = store.get("chunks", [walker.chunk if a.name in walker.state_axes else a.num
                                       for a in axes])
     if not isinstance(chunks_raw, list) or len(chunks_raw) != len(axes):
         raise ConfigError(f"store.chunks: must be a list of {len(axes)} integers (one per "
                           f"axis: {', '.join(a.name for a in axes)}), got {chunks_raw!r}")
     chunks = tuple(_int(c, "store.chunks", 1) for c in chunks_raw)
-    touchdown = _parse_touchdown(data, axes, three_d)
+    touchdown = _parse_touchdown(data, axes, walker)
     return TableConfig(params=params, axes=tuple(axes), chunks=chunks, touchdown=touchdown)
 
 
 def _parse_touchdown(data: dict[str, Any], axes: list[GridAxis],
-                     three_d: bool) -> tuple[int, int] | None:
+                     walker: Walker) -> tuple[int, int] | None:
     """``[touchdown]``: the touchdown table's size, for 3-D tables on the
     state axes alone (a phase axis answers the bound itself; a speed axis
     would need a touchdown table per speed)."""
-    has = three_d and len(axes) == len(STATE_AXES_3D)
+    has = walker.is_3d and len(axes) == walker.state_dims
     if "touchdown" not in data:
         return TOUCHDOWN_NUM if has else None
     if not has:
@@ -282,10 +281,11 @@ def _parse_touchdown(data: dict[str, Any], axes: list[GridAxis],
     return num[0], num[1]
 
 
-def _parse_params(raw: dict[str, Any], three_d: bool) -> LipParams:
-    """``[params]`` as :class:`LipParams`, or :class:`LipParams3D` for a 3-D table."""
-    fields = PARAM_FIELDS_3D if three_d else PARAM_FIELDS
-    if not three_d:
+def _parse_params(raw: dict[str, Any], walker: Walker) -> LipParams:
+    """``[params]`` as the walker's parameters (:class:`LipParams`, or
+    :class:`LipParams3D` for a 3-D table)."""
+    fields = walker.param_fields
+    if not walker.is_3d:
         lateral = sorted(set(raw) & (set(PARAM_FIELDS_3D) - set(PARAM_FIELDS)))
         if lateral:
             raise ConfigError(f"params.{lateral[0]}: a lateral parameter, only for a 3-D table "
@@ -300,7 +300,7 @@ def _parse_params(raw: dict[str, Any], three_d: bool) -> LipParams:
         else:
             kwargs[key] = _number(value, f"params.{key}")
     try:
-        return (LipParams3D if three_d else LipParams)(**kwargs)
+        return walker.params(**kwargs)
     except ParameterError as exc:
         raise ConfigError(f"params.{exc.field}: {exc}") from None
 

@@ -44,7 +44,8 @@ import numpy as np
 import zarr
 
 from .._errors import ParameterError, StoreError, TableError
-from ..solvers._params import LipParams, LipParams3D
+from ..solvers._params import LipParams
+from ..solvers._walker import PLANAR, SPATIAL, Walker, walker_for
 from ._flags import flag_rule
 from ._schema import AXIS_META, TableConfig, plan_fields
 from ._tile import Tile
@@ -461,8 +462,8 @@ def recover_root(path: str | Path) -> bool:
 
 #: The fields the policy interpolates, in the order of ``Table.values``: of a
 #: 2-D table, and of a 3-D one.
-FIELDS = ("T_s0", "T_s1", "p")
-FIELDS_3D = ("T_s0", "T_s1", "p_x", "p_y")
+FIELDS = PLANAR.fields
+FIELDS_3D = SPATIAL.fields
 
 
 @dataclass(frozen=True)
@@ -509,14 +510,19 @@ class LoadedTable:
     elapsed_from: np.ndarray | None = None
 
     @property
+    def walker(self) -> Walker:
+        """The walker model of the table's kind (planar, or both planes)."""
+        return walker_for(self.axis_names)
+
+    @property
     def is_3d(self) -> bool:
         """Whether the table has both planes (axes ``y``, ``ydot``)."""
-        return "y" in self.axis_names
+        return self.walker.is_3d
 
     @property
     def fields(self) -> tuple[str, ...]:
         """The names of ``values``' last axis."""
-        return FIELDS_3D if self.is_3d else FIELDS
+        return self.walker.fields
 
     @property
     def has_face(self) -> bool:
@@ -535,12 +541,12 @@ def load_table(path: str | Path) -> LoadedTable:
     t = read_table(p)
     try:
         names = tuple(t.attrs["grid"])
-        params = (LipParams3D if "y" in names else LipParams).from_dict(t.attrs["params"])
+        walker = walker_for(names)
+        params = walker.params.from_dict(t.attrs["params"])
     except (KeyError, TypeError, ParameterError) as exc:
         raise TableError(f"{p}: the table is damaged ({exc})") from None
     axes = [t.arrays[n].astype(np.float64) for n in names]
-    fields = FIELDS_3D if "y" in names else FIELDS
-    values = np.stack([t.arrays[f].astype(np.float64) for f in fields], axis=-1)
+    values = np.stack([t.arrays[f].astype(np.float64) for f in walker.fields], axis=-1)
     if not np.isfinite(values).all():
         raise TableError(f"{p}: the table has missing values although marked complete")
     td = None

@@ -58,8 +58,7 @@ def chunk_grid(cfg: TableConfig) -> list[tuple[int, ...]]:
 def _node_columns(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[
         np.ndarray, np.ndarray | None, np.ndarray | None]:
     """States, t_elapsed and v_d of the nodes of a mesh (None: no such axis)."""
-    names = ("x", "xdot", "y", "ydot") if cfg.is_3d else ("x", "xdot")
-    states = np.column_stack([mesh[n].ravel() for n in names])
+    states = np.column_stack([mesh[n].ravel() for n in cfg.walker.state_axes])
     t_el = mesh["t_elapsed"].ravel() if "t_elapsed" in mesh else None
     v_d = mesh["v_d"].ravel() if "v_d" in mesh else None
     return states, t_el, v_d

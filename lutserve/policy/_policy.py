@@ -56,14 +56,6 @@ from lutgen import (
     as_stances,
     as_states,
     as_v_d,
-    solve_holistic,
-    solve_holistic_3d,
-    solve_holistic_3d_batch,
-    solve_holistic_batch,
-    solve_sequential,
-    solve_sequential_3d,
-    solve_sequential_3d_batch,
-    solve_sequential_batch,
 )
 
 from ._interp import (
@@ -245,6 +237,8 @@ class Policy:
 
     Attributes
     ----------
+    walker : lutgen.Walker
+        The table's walker model (:data:`lutgen.PLANAR` or :data:`lutgen.SPATIAL`).
     is_3d : bool
         Whether the table has both planes: queries then take ``y``, ``ydot``
         and ``stance`` and answer ``p_x``, ``p_y``.
@@ -277,10 +271,10 @@ class Policy:
         self.live: LiveMode = live
         self.params: LipParams = table.params
         names = table.axis_names
-        self.is_3d = table.is_3d
-        self.state_dims = 4 if self.is_3d else 2
-        self._kind = ("a 3-D table (x, xdot, y, ydot)" if self.is_3d
-                      else "a 2-D table (x, xdot)")
+        self.walker = table.walker
+        self.is_3d = self.walker.is_3d
+        self.state_dims = self.walker.state_dims
+        self._kind = self.walker.description
         self._has_t = "t_elapsed" in names
         self._has_v = "v_d" in names
         self._extra = len(names) - self.state_dims
@@ -306,12 +300,10 @@ class Policy:
             self._td = Grid(list(td.axes), td.values[..., :3], td.flag)
             self._beta = np.ascontiguousarray(table.elapsed_from.reshape(-1))
             self._beta.flags.writeable = False
-        solvers: dict[str, tuple[Any, Any]] = (
-            {"sequential": (solve_sequential_3d, solve_sequential_3d_batch),
-             "holistic": (solve_holistic_3d, solve_holistic_3d_batch)} if self.is_3d else
-            {"sequential": (solve_sequential, solve_sequential_batch),
-             "holistic": (solve_holistic, solve_holistic_batch)})
-        self._solve, self._solve_batch = solvers.get(live or "", (None, None))
+        self._solve: Any = None
+        self._solve_batch: Any = None
+        if live is not None:
+            self._solve, self._solve_batch = self.walker.solvers(live)
         if warm:
             self.warm()
 

@@ -49,8 +49,6 @@ MAX_PUSH_ACCEL = 50.0
 MAX_PUSH_SECONDS = 2.0
 _SAMPLE_EVERY = 10  # plant samples (1 ms) per answered sample
 _CACHE_SLICES = 64
-FIELDS_2D = ("T_s0", "T_s1", "p", "cost", "source")
-FIELDS_3D = ("T_s0", "T_s1", "p_x", "p_y", "cost", "source")
 # cell flag bits -> the policy's reason codes: the kernel's own rule, called
 # as plain Python (no compilation) for every byte once
 _CELL_CODES = np.array([_cell_code.py_func(f) for f in range(256)], dtype=np.uint8)
@@ -91,7 +89,7 @@ def field_slice(policy: Policy, cost: np.ndarray | None, name: str, plane: str,
     node, ``v_d`` nearest the params'); ``(array, axes, indices)``."""
     t = policy.table
     names = t.axis_names
-    fields = FIELDS_3D if policy.is_3d else FIELDS_2D
+    fields = (*policy.walker.fields, "cost", "source")
     if name not in fields:
         raise InputError(f"field must be one of {', '.join(fields)}, got {name!r}")
     if plane not in ("sagittal", "lateral") or (plane == "lateral" and not policy.is_3d):

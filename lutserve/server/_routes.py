@@ -165,7 +165,7 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
         body = await request.body()
         binary_in = request.headers.get("content-type", "").split(";")[0].strip() == NPY
         binary_out = binary_in or NPY in request.headers.get("accept", "")
-        kind = "a 3-D table (x, xdot, y, ydot)" if pol.is_3d else "a 2-D table (x, xdot)"
+        kind = pol.walker.description
         kwargs: dict[str, Any] = {}
         if binary_in:
             try:
@@ -213,7 +213,7 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
         m = request.app.state.metrics
         if m is not None:
             m.plan_codes(plans.reason_code)
-        fields = ("T_s0", "T_s1", "p_x", "p_y") if pol.is_3d else ("T_s0", "T_s1", "p")
+        fields = pol.walker.fields
         if binary_out:
             return Response(encode_plans(plans, fields), media_type=NPY)
         out: dict[str, Any] = {k: getattr(plans, k) for k in fields}

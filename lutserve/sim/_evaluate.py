@@ -90,7 +90,7 @@ def sample_states(table: Table, n: int, seed: int) -> tuple[
     stances, None otherwise."""
     rng = np.random.default_rng(seed)
     axes = dict(zip(table.axis_names, table.axes, strict=True))
-    names = ("x", "xdot", "y", "ydot") if table.is_3d else ("x", "xdot")
+    names = table.walker.state_axes
     lo = np.array([axes[k][0] for k in names])
     hi = np.array([axes[k][-1] for k in names])
     states = rng.uniform(lo, hi, size=(n, len(names)))

@@ -1,0 +1,106 @@
+"""The walker models: the planar LIP, and the LIP in both planes with one
+step timing.
+
+What the table, the policy, the export and the HTTP layer need to know
+about a table's kind (its state axes, the plan fields it stores, its
+parameters, its solvers, how a left stance mirrors) is one :class:`Walker`,
+found from the table's axes by :func:`walker_for`, so that they ask the
+model rather than whether the table is 3-D.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
+from ._solve import solve_holistic, solve_holistic_batch, solve_sequential, solve_sequential_batch
+from ._solve3d import (
+    solve_holistic_3d,
+    solve_holistic_3d_batch,
+    solve_sequential_3d,
+    solve_sequential_3d_batch,
+)
+
+__all__ = ["PLANAR", "SPATIAL", "WALKERS", "Walker", "walker_for"]
+
+
+@dataclass(frozen=True)
+class Walker:
+    """One walker model.
+
+    Attributes
+    ----------
+    name : str
+        ``"2d"`` or ``"3d"`` (``/v1/table``'s ``kind``).
+    description : str
+        How a message names a table of this kind.
+    state_axes : tuple of str
+        The CoM state's axes relative to the stance foot, in array order;
+        any phase and speed axes follow them.
+    fields : tuple of str
+        The plan fields a table stores, in the order of ``Table.values``.
+    params : type
+        The parameter class: :class:`LipParams` or :class:`LipParams3D`.
+    param_fields : tuple of str
+        Its fields (a config's ``[params]`` keys).
+    mirrored : tuple of int
+        The state entries negated for a left stance (the lateral plane; a
+        table holds right stances), and ``mirrored_fields`` the plan fields
+        negated back (``p_y``).
+    chunk : int
+        The default chunk edge along a state axis (about 20,000 states a
+        chunk in 3-D).
+    """
+
+    name: str
+    description: str
+    state_axes: tuple[str, ...]
+    fields: tuple[str, ...]
+    params: type[LipParams]
+    param_fields: tuple[str, ...]
+    mirrored: tuple[int, ...]
+    mirrored_fields: tuple[int, ...]
+    chunk: int
+    _solvers: dict[str, tuple[Callable[..., Any], Callable[..., Any]]]
+
+    @property
+    def state_dims(self) -> int:
+        """The CoM state's size: 2 or 4."""
+        return len(self.state_axes)
+
+    @property
+    def is_3d(self) -> bool:
+        """Whether it walks in both planes (queries take ``y``, ``ydot`` and a stance)."""
+        return self.state_dims == 4
+
+    def solvers(self, approach: str) -> tuple[Callable[..., Any], Callable[..., Any]]:
+        """The scalar and the batch solver of ``approach`` (``"holistic"`` or
+        ``"sequential"``)."""
+        if approach not in self._solvers:
+            raise ValueError(f"approach must be 'sequential' or 'holistic', got {approach!r}")
+        return self._solvers[approach]
+
+
+PLANAR = Walker(
+    name="2d", description="a 2-D table (x, xdot)", state_axes=("x", "xdot"),
+    fields=("T_s0", "T_s1", "p"), params=LipParams, param_fields=PARAM_FIELDS,
+    mirrored=(), mirrored_fields=(), chunk=64,
+    _solvers={"holistic": (solve_holistic, solve_holistic_batch),
+              "sequential": (solve_sequential, solve_sequential_batch)})
+SPATIAL = Walker(
+    name="3d", description="a 3-D table (x, xdot, y, ydot)",
+    state_axes=("x", "xdot", "y", "ydot"), fields=("T_s0", "T_s1", "p_x", "p_y"),
+    params=LipParams3D, param_fields=PARAM_FIELDS_3D, mirrored=(2, 3), mirrored_fields=(3,),
+    chunk=12,
+    _solvers={"holistic": (solve_holistic_3d, solve_holistic_3d_batch),
+              "sequential": (solve_sequential_3d, solve_sequential_3d_batch)})
+#: Every walker model.
+WALKERS = (PLANAR, SPATIAL)
+
+
+def walker_for(axis_names: tuple[str, ...] | list[str]) -> Walker:
+    """The walker of a table with these grid axes: :data:`SPATIAL` when they
+    include ``y``, else :data:`PLANAR`."""
+    return SPATIAL if "y" in axis_names else PLANAR

@@ -1,0 +1,67 @@
+"""The walker model of each table kind: what the table stores, what the
+policy takes and answers, and which solvers it runs live, from one place
+(lutgen/solvers/_walker.py)."""
+
+import numpy as np
+import pytest
+import zarr
+
+from lutgen import PLANAR, SPATIAL, WALKERS, LipParams, LipParams3D, load_config, walker_for
+from lutserve import Policy
+
+KINDS = ("paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d")
+
+
+@pytest.fixture(params=KINDS)
+def table(request):
+    return request.getfixturevalue(request.param)
+
+
+def test_each_kind_is_its_walker(table):
+    g = zarr.open_group(str(table), mode="r")
+    names = tuple(g.attrs["grid"])
+    w = walker_for(names)
+    assert names[:w.state_dims] == w.state_axes
+    assert all(f in dict(g.arrays()) for f in w.fields)
+    pol = Policy.open(table, warm=False)
+    assert pol.walker is w and pol.state_dims == w.state_dims and isinstance(pol.params, w.params)
+    # a batch answers the walker's fields, a row per state, in the walker's width
+    lo = [float(a[0]) for a in pol.table.axes[:w.state_dims]]
+    hi = [float(a[-1]) for a in pol.table.axes[:w.state_dims]]
+    states = np.random.default_rng(0).uniform(lo, hi, (50, w.state_dims))
+    plans = pol.query_batch(states)
+    assert all(getattr(plans, f).shape == (50,) for f in w.fields)
+
+
+def test_the_mirror_is_the_walkers(table_3d):
+    """A left stance is the right stance of the state with the walker's
+    mirrored entries negated, and the mirrored fields negated back."""
+    pol = Policy.open(table_3d, warm=False)
+    w = pol.walker
+    s = np.array([0.01, 0.4, 0.05, -0.1])
+    m = s.copy()
+    m[list(w.mirrored)] *= -1
+    left = pol.query(*s[:2], 0.1, y=s[2], ydot=s[3], stance="left")
+    right = pol.query(*m[:2], 0.1, y=m[2], ydot=m[3], stance="right")
+    expect = [getattr(right, f) for f in w.fields]
+    for i in w.mirrored_fields:
+        expect[i] = -expect[i]
+    assert [getattr(left, f) for f in w.fields] == expect
+
+
+def test_a_config_takes_its_walkers_parameters(small_config):
+    cfg = load_config(small_config())
+    assert cfg.walker is PLANAR and type(cfg.params) is LipParams
+    assert SPATIAL.params is LipParams3D and set(PLANAR.param_fields) < set(SPATIAL.param_fields)
+
+
+def test_walkers_and_their_solvers():
+    assert WALKERS == (PLANAR, SPATIAL)
+    assert walker_for(("x", "xdot", "t_elapsed")) is PLANAR
+    assert walker_for(("x", "xdot", "y", "ydot", "v_d")) is SPATIAL
+    one, batch = SPATIAL.solvers("sequential")
+    plan = one(0.0, 0.5, 0.05, -0.1, SPATIAL.params())
+    rows = batch(np.array([[0.0, 0.5, 0.05, -0.1]]), SPATIAL.params())
+    assert (plan.T_s0, plan.p_y) == (rows.T_s0[0], rows.p_y[0])
+    with pytest.raises(ValueError, match="approach must be"):
+        PLANAR.solvers("greedy")
