@@ -161,13 +161,8 @@ class PolicyPlans3D(_Codes):
     Attributes
     ----------
     T_s0, T_s1, p_x, p_y : ndarray of float
-    source_code : ndarray of uint8
-        0 table, 1 live (:data:`SOURCE_CODES`).
-    reason_code : ndarray of uint8
-        0 none, 1 out_of_domain, 2 critical_line, 3 foothold_bound,
-        4 flagged_cell, 5 elapsed_bound (:data:`REASON_CODES`).
-    source, reason : ndarray of str
-        The same as strings, built when first asked for.
+    source_code, reason_code, source, reason
+        As in :class:`PolicyPlans`.
     """
 
     T_s0: NDArray[np.float64]

@@ -32,7 +32,8 @@ from lutgen import InputError, LipParams, solve_holistic, solve_sequential
 
 from ..policy._policy import Policy
 
-__all__ = ["PRESETS", "SPEED_PRESETS", "Push", "SimResult", "SpeedChange", "check_push",
+__all__ = ["PRESETS", "SPEED_PRESETS", "Push", "SimResult", "SpeedChange", "WalkResult",
+           "check_push",
            "check_settings",
            "simulate", "make_controller", "max_survivable_push"]
 
@@ -98,30 +99,35 @@ SPEED_PRESETS = {"speed-change": SpeedChange(4.2, 0.6, 1.2)}
 
 
 @dataclass
-class SimResult:
-    """A simulated walk.
+class WalkResult:
+    """What a simulated walk records, planar or 3-D (:class:`SimResult`,
+    :class:`lutserve.sim.SimResult3D`).
 
     Attributes
     ----------
+    controller : str
+        The controller's name.
     t, com, com_v, foot : ndarray
         Plant samples every ``dt``: time [s], CoM position in the world [m],
-        CoM velocity [m/s], stance foot position in the world [m].
+        CoM velocity [m/s], stance foot position in the world [m] (in 3-D
+        shape ``(n, 2)``: ``x``, ``y``).
     ticks : dict of ndarray
-        One entry per plan: ``t``, ``T_s0``, ``T_s1``, ``p``, ``t_elapsed``,
-        ``compute_us`` (time of the controller call), and ``source`` /
-        ``reason`` (policy controller; ``"live"`` for the solvers).
+        One entry per plan: ``t``, ``t_elapsed``, the plan's fields,
+        ``compute_us`` (time of the controller call), ``source`` and
+        ``reason`` (``"live"`` for the solvers); in 3-D also ``stance``, in
+        2-D ``v_d``.
     steps : list of dict
-        One per touchdown: ``t``, ``foot`` (world), ``duration`` of the step
-        that ended, ``v`` (CoM velocity at touchdown).
+        One per touchdown: ``t``, the new foot (``foot``, or ``foot_x``,
+        ``foot_y``), the ``duration`` of the step that ended and the CoM
+        velocity at touchdown (``v``, or ``vx``, ``vy``, with ``stance`` and
+        the lateral ``y``).
     fell : bool
-        Whether ``|x| > fall_x`` happened; ``fall_t`` when.
+        Whether the CoM left ``fall_x`` (and ``fall_y``) of the stance foot;
+        ``fall_t`` when.
     settle_time : float or None
         Seconds from the end of the push (or from a speed change) to the
-        first touchdown after which every step ends within ``settle_tol`` of
-        the speed command (for a speed change: within ``settle_tol`` times
-        the new speed, a relative tolerance); None if never.
-    speed : SpeedChange or None
-        The speed command's step, if any.
+        first touchdown after which every step ends on the gait (within
+        ``settle_tol``); None if never.
     """
 
     controller: str
@@ -130,17 +136,26 @@ class SimResult:
     com_v: np.ndarray
     foot: np.ndarray
     ticks: dict[str, np.ndarray]
-    steps: list[dict[str, float]]
+    steps: list[dict[str, Any]]
     fell: bool
     fall_t: float | None
     settle_time: float | None
-    push: Push | None
-    params: LipParams = field(repr=False)
-    speed: SpeedChange | None = None
 
     @property
     def recovered(self) -> bool:
+        """Whether it did not fall and settled."""
         return not self.fell and self.settle_time is not None
+
+
+@dataclass
+class SimResult(WalkResult):
+    """A simulated planar walk (:class:`WalkResult`), with its ``push``, its
+    ``params`` and ``speed``, the speed command's step, if any. For a speed
+    change, settled means within ``settle_tol`` times the new speed."""
+
+    push: Push | None
+    params: LipParams = field(repr=False)
+    speed: SpeedChange | None = None
 
 
 Controller = Callable[[float, float, float, float | None],

@@ -32,7 +32,15 @@ import numpy as np
 from lutgen import InputError, LipParams3D, solve_holistic_3d, solve_sequential_3d
 
 from ..policy._policy import Policy
-from ._simulate import check_push, check_settings, largest_survived, pushing, settle_time, walk
+from ._simulate import (
+    WalkResult,
+    check_push,
+    check_settings,
+    largest_survived,
+    pushing,
+    settle_time,
+    walk,
+)
 
 __all__ = ["PRESETS_3D", "Controller3D", "Push3D", "SimResult3D", "make_controller_3d",
            "max_survivable_push_3d", "simulate_3d"]
@@ -98,44 +106,12 @@ def make_controller_3d(kind: str, params: LipParams3D,
 
 
 @dataclass
-class SimResult3D:
-    """A simulated 3-D walk.
+class SimResult3D(WalkResult):
+    """A simulated 3-D walk (:class:`lutserve.sim._simulate.WalkResult`: both
+    planes, the stance alternating), with its ``push`` and ``params``."""
 
-    Attributes
-    ----------
-    t : ndarray
-        Sample times [s] (every ``dt``).
-    com, foot : ndarray, shape ``(n, 2)``
-        CoM and stance-foot positions in the world, ``(x, y)`` [m].
-    com_v : ndarray, shape ``(n, 2)``
-        CoM velocity [m/s].
-    ticks : dict of ndarray
-        One entry per plan: ``t``, ``t_elapsed``, ``stance``, ``T_s0``,
-        ``T_s1``, ``p_x``, ``p_y``, ``source``, ``reason``, ``compute_us``.
-    steps : list of dict
-        One per touchdown: ``t``, ``foot_x``, ``foot_y`` (world), ``duration``
-        of the step that ended, ``stance`` that ended, ``vx``, ``vy``, ``y``
-        (lateral state at touchdown relative to the old stance foot).
-    fell, fall_t, settle_time
-        As in :class:`lutserve.sim._simulate.SimResult` (both planes).
-    """
-
-    controller: str
-    t: np.ndarray
-    com: np.ndarray
-    com_v: np.ndarray
-    foot: np.ndarray
-    ticks: dict[str, np.ndarray]
-    steps: list[dict[str, float | str]]
-    fell: bool
-    fall_t: float | None
-    settle_time: float | None
     push: Push3D | None
     params: LipParams3D = field(repr=False)
-
-    @property
-    def recovered(self) -> bool:
-        return not self.fell and self.settle_time is not None
 
 
 def simulate_3d(params: LipParams3D, controller: Controller3D, *, push: Push3D | None = None,
