@@ -228,22 +228,6 @@ def test_v_d_off_the_axis_or_the_table_is_live_for_that_v_d(speed_policy, phase_
         Policy(phase_policy.table, live=None).query(x, xd, v_d=0.8)
 
 
-@pytest.mark.parametrize("which", ["speed", "phase"])
-def test_batch_equals_scalar_row_by_row(which, speed_policy, phase_policy):
-    pol = speed_policy if which == "speed" else phase_policy
-    rng = np.random.default_rng(2)
-    n = 300
-    states = np.column_stack([rng.uniform(-0.6, 0.6, n), rng.uniform(-2.2, 2.2, n)])
-    te = rng.uniform(0, 1.0, n)
-    v = np.where(rng.random(n) < 0.5, pol.params.v_d, rng.uniform(0.4, 1.6, n))
-    for t_arg, v_arg in ((te, v), (None, None), (0.3, 1.2), (te, None)):
-        b = pol.query_batch(states, t_arg, v_d=v_arg)
-        for i in range(0, n, 3):
-            q = pol.query(*states[i],
-                          t_elapsed=None if t_arg is None else np.broadcast_to(t_arg, n)[i],
-                          v_d=None if v_arg is None else np.broadcast_to(v_arg, n)[i])
-            assert (b.T_s0[i], b.T_s1[i], b.p[i], b.source[i], b.reason[i]) == \
-                (q.T_s0, q.T_s1, q.p, q.source, q.reason), (i, t_arg is None, v_arg is None)
 
 
 @pytest.mark.parametrize("kwargs,words", [

@@ -134,16 +134,6 @@ def test_every_plan_respects_the_bounds(paper_small_table, x, xd, t_el, live):
 _POLICIES: dict = {}
 
 
-def test_batch_equals_scalar_row_by_row(policy):
-    rng = np.random.default_rng(2)
-    states = np.column_stack([rng.uniform(-0.6, 0.6, 300), rng.uniform(-2.2, 2.2, 300)])
-    t_el = rng.uniform(0, 1, 300)
-    b = policy.query_batch(states, t_el)
-    for i in range(300):
-        q = policy.query(*states[i], t_elapsed=t_el[i])
-        assert (b.T_s0[i], b.T_s1[i], b.p[i], b.source[i], b.reason[i]) == \
-            (q.T_s0, q.T_s1, q.p, q.source, q.reason)
-    assert len(policy.query_batch(np.empty((0, 2)))) == 0
 
 
 def test_shared_between_threads(policy):

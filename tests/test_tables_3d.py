@@ -201,27 +201,6 @@ def test_query_answers_a_3d_plan(pol):
     assert pol.describe()["kind"] == "3d" and pol.describe()["fields"] == list(FIELDS)
 
 
-@pytest.mark.parametrize("which", ["flat", "phase"])
-def test_batch_equals_scalar_row_by_row(which, pol, phase_pol):
-    p = pol if which == "flat" else phase_pol
-    st, rng = _states(600, 1)
-    stance = np.where(rng.random(600) < 0.5, "right", "left")
-    te = np.where(rng.random(600) < 0.3, np.nan, rng.uniform(0, 0.9, 600))
-    for t_arg in (None, 0.2, te):
-        if t_arg is te:
-            rows = ~np.isnan(te)
-            b = p.query_batch(st[rows], te[rows], stance=stance[rows])
-            idx = np.flatnonzero(rows)
-        else:
-            b = p.query_batch(st, t_arg, stance=stance)
-            idx = np.arange(600)
-        for j, i in enumerate(idx[::7]):
-            k = j * 7
-            t_i = None if t_arg is None else (t_arg if np.isscalar(t_arg) else te[i])
-            q = p.query(st[i, 0], st[i, 1], t_i, y=st[i, 2], ydot=st[i, 3], stance=stance[i])
-            assert q == (b.T_s0[k], b.T_s1[k], b.p_x[k], b.p_y[k], b.source[k],
-                         b.reason[k]), (i, t_i)
-    assert set(b.source) == {"table", "live"}
 
 
 def test_left_stance_is_the_mirror_of_the_right(pol, phase_pol):

@@ -65,3 +65,39 @@ def test_walkers_and_their_solvers():
     assert (plan.T_s0, plan.p_y) == (rows.T_s0[0], rows.p_y[0])
     with pytest.raises(ValueError, match="approach must be"):
         PLANAR.solvers("greedy")
+
+
+@pytest.mark.parametrize("live", ["sequential", "holistic"])
+def test_batch_equals_scalar_row_by_row(table, live):
+    """Every kind and live solver: row i of query_batch is query of row i, to
+    the bit, with and without t_elapsed and v_d, both stances, 10% around
+    the domain."""
+    pol = Policy.open(table, live=live)
+    w = pol.walker
+    rng = np.random.default_rng(2)
+    n = 300
+    lo = np.array([float(a[0]) for a in pol.table.axes[:w.state_dims]])
+    hi = np.array([float(a[-1]) for a in pol.table.axes[:w.state_dims]])
+    states = rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), (n, w.state_dims))
+    te = rng.uniform(0, 1.2 * pol.params.T_min, n)
+    stance = rng.choice(["right", "left"], n) if w.is_3d else None
+    v = None
+    if "v_d" in pol.table.axis_names:
+        ax = pol.table.axes[pol.table.axis_names.index("v_d")]
+        v = np.where(rng.random(n) < 0.5, pol.params.v_d, rng.uniform(ax[0] - 0.2, ax[-1] + 0.2, n))
+    combos = [(te, v), (None, None), (0.3, None), (te, None)]
+    if v is not None:
+        combos.append((0.3, 1.2))
+    for t_arg, v_arg in combos:
+        side = {} if stance is None else {"stance": stance}
+        b = pol.query_batch(states, t_arg, v_d=v_arg, **side)
+        for i in range(n):
+            t_i = None if t_arg is None else float(np.broadcast_to(t_arg, n)[i])
+            v_i = None if v_arg is None else float(np.broadcast_to(v_arg, n)[i])
+            lateral = {} if stance is None else {"y": states[i, 2], "ydot": states[i, 3],
+                                                 "stance": str(stance[i])}
+            q = pol.query(states[i, 0], states[i, 1], t_i, v_d=v_i, **lateral)
+            got = (*(getattr(b, f)[i] for f in w.fields), b.source[i], b.reason[i])
+            assert got == tuple(q), (i, t_arg is None, v_arg is None)
+        assert set(b.source) == {"table", "live"}  # both paths
+    assert len(pol.query_batch(np.empty((0, w.state_dims)))) == 0
