@@ -76,16 +76,6 @@ def test_store_layout_and_values(small_config, tmp_path):
     assert np.all(flag[crossed] & 1)
 
 
-def test_same_config_same_arrays_whatever_workers_or_chunking(small_config, tmp_path):
-    a = tmp_path / "a.zarr"
-    b = tmp_path / "b.zarr"
-    c = tmp_path / "c.zarr"
-    generate(load_config(small_config()), a, workers=1, progress=False)
-    generate(load_config(small_config()), b, workers=2, progress=False)
-    generate(load_config(small_config(cx=5, cv=13, name="other.toml")), c, workers=2,
-             progress=False)
-    _assert_bit_identical(_arrays(a), _arrays(b))
-    _assert_bit_identical(_arrays(a), _arrays(c))
 
 
 def test_other_config_is_refused_unless_overwrite(small_config, tmp_path):

@@ -151,20 +151,6 @@ def test_the_t_min_face_is_the_2d_table(phase_table, tmp_path):
     assert a.query(0.1, 0.3) == b.query(0.1, 0.3)
 
 
-def test_n_d_tables_are_the_same_whatever_workers_or_chunking(tmp_path):
-    import tomllib
-
-    from conftest import phase_speed_toml
-
-    text = phase_speed_toml(True)
-    a, b = tmp_path / "a.zarr", tmp_path / "b.zarr"
-    generate(parse_config(tomllib.loads(text)), a, workers=1, progress=False)
-    other = text.replace("chunks = [8, 16, 4, 3]", "chunks = [5, 7, 2, 2]")
-    s = generate(parse_config(tomllib.loads(other)), b, workers=2, progress=False)
-    assert s.chunks == 5 * 6 * 2 * 2
-    ga, gb = zarr.open_group(str(a), mode="r"), zarr.open_group(str(b), mode="r")
-    for k in ("T_s0", "T_s1", "p", "cost", "flag", "centre_cost"):
-        assert np.asarray(ga[k][...]).tobytes() == np.asarray(gb[k][...]).tobytes(), k
 
 
 # --- the policy ----------------------------------------------------------------

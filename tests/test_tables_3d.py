@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import tomllib
 
 import numpy as np
 import pytest
@@ -16,8 +15,6 @@ from lutgen import (
     Flag,
     InputError,
     LipParams3D,
-    generate,
-    parse_config,
     read_table,
     solve_holistic_3d,
     solve_holistic_3d_batch,
@@ -65,16 +62,6 @@ def test_stored_plans_are_the_3d_holistic_optimum(phase_table_3d):
         assert sol.cost[i] <= ref + 1e-9 * (1 + ref), (i, sol.cost[i], ref)
 
 
-@pytest.mark.slow
-def test_the_same_table_whatever_chunking_and_workers(table_3d, tmp_path):
-    text = table_3d_toml(False).replace("chunks = [4, 5, 4, 4]", "chunks = [3, 7, 2, 5]")
-    out = tmp_path / "b.zarr"
-    s = generate(parse_config(tomllib.loads(text)), out, workers=2, progress=False)
-    assert s.chunks == 3 * 2 * 4 * 2
-    ga, gb = zarr.open_group(str(table_3d), mode="r"), zarr.open_group(str(out), mode="r")
-    assert ga.attrs["table_hash"] == gb.attrs["table_hash"]
-    for k in (*FIELDS, "cost", "flag", "centre_cost"):
-        assert np.asarray(ga[k][...]).tobytes() == np.asarray(gb[k][...]).tobytes(), k
 
 
 def _corners(a):

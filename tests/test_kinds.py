@@ -1,12 +1,24 @@
-"""The walker model of each table kind: what the table stores, what the
-policy takes and answers, and which solvers it runs live, from one place
-(lutgen/solvers/_walker.py)."""
+"""Properties of every table kind (2-D, phase, speed, 3-D, 3-D phase),
+each written once: the kind's walker model (lutgen/solvers/_walker.py:
+what the table stores, what the policy takes and answers, which solvers it
+runs live), batch equals scalar, and the same table whatever the chunking
+and the workers."""
 
 import numpy as np
 import pytest
 import zarr
 
-from lutgen import PLANAR, SPATIAL, WALKERS, LipParams, LipParams3D, load_config, walker_for
+from lutgen import (
+    PLANAR,
+    SPATIAL,
+    WALKERS,
+    LipParams,
+    LipParams3D,
+    generate,
+    load_config,
+    parse_config,
+    walker_for,
+)
 from lutserve import Policy
 
 KINDS = ("paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d")
@@ -101,3 +113,24 @@ def test_batch_equals_scalar_row_by_row(table, live):
             assert got == tuple(q), (i, t_arg is None, v_arg is None)
         assert set(b.source) == {"table", "live"}  # both paths
     assert len(pol.query_batch(np.empty((0, w.state_dims)))) == 0
+
+
+@pytest.mark.slow
+def test_the_same_table_whatever_chunking_and_workers(table, tmp_path):
+    """The kind's config rebuilt with other chunks on two workers: every
+    array but the chunk markers equal byte for byte."""
+    g = zarr.open_group(str(table), mode="r")
+    a = dict(g.attrs)
+    chunks = [max(1, c - 1) for c in a["chunks"]]
+    assert chunks != a["chunks"]
+    data = {"params": {k: v for k, v in a["params"].items() if v is not None},
+            "grid": a["grid"], "store": {"chunks": chunks},
+            **({"touchdown": a["touchdown"]} if "touchdown" in a else {})}
+    out = tmp_path / "again.zarr"
+    generate(parse_config(data), out, workers=2, progress=False)
+    h = zarr.open_group(str(out), mode="r")
+    assert h.attrs["table_hash"] == a["table_hash"]
+    names = sorted(n for n, _ in g.arrays() if n != "done")
+    assert names == sorted(n for n, _ in h.arrays() if n != "done")
+    for n in names:
+        assert np.asarray(g[n][...]).tobytes() == np.asarray(h[n][...]).tobytes(), n
