@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 from ._solve import solve_holistic, solve_holistic_batch, solve_sequential, solve_sequential_batch
@@ -23,7 +23,7 @@ from ._solve3d import (
     solve_sequential_3d_batch,
 )
 
-__all__ = ["PLANAR", "SPATIAL", "WALKERS", "Walker", "walker_for"]
+__all__ = ["PLANAR", "SPATIAL", "WALKERS", "OfWalker", "Walker", "walker_for"]
 
 
 @dataclass(frozen=True)
@@ -104,3 +104,33 @@ def walker_for(axis_names: tuple[str, ...] | list[str]) -> Walker:
     """The walker of a table with these grid axes: :data:`SPATIAL` when they
     include ``y``, else :data:`PLANAR`."""
     return SPATIAL if "y" in axis_names else PLANAR
+
+
+class OfWalker:
+    """What a table config or a loaded table says of its kind, from its
+    ``axis_names`` (which the class provides)."""
+
+    if TYPE_CHECKING:
+        @property
+        def axis_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def walker(self) -> Walker:
+        """The walker model of the table's kind (planar, or both planes)."""
+        return walker_for(self.axis_names)
+
+    @property
+    def is_3d(self) -> bool:
+        """Whether the table has both planes (axes ``y``, ``ydot``)."""
+        return self.walker.is_3d
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The plan's stored fields: ``T_s0, T_s1, p`` (2-D) or ``T_s0, T_s1,
+        p_x, p_y`` (3-D), the order of ``values``' last axis."""
+        return self.walker.fields
+
+    @property
+    def state_dims(self) -> int:
+        """The CoM state's size: 2 (``x, xdot``) or 4 (``x, xdot, y, ydot``)."""
+        return self.walker.state_dims

@@ -15,7 +15,7 @@ import numpy as np
 
 from .._errors import ConfigError, ParameterError
 from ..solvers._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams
-from ..solvers._walker import PLANAR, SPATIAL, Walker, walker_for
+from ..solvers._walker import PLANAR, SPATIAL, OfWalker, Walker, walker_for
 
 __all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
            "GridAxis", "TableConfig", "parse_config", "plan_fields"]
@@ -72,7 +72,7 @@ class GridAxis:
 
 
 @dataclass(frozen=True)
-class TableConfig:
+class TableConfig(OfWalker):
     """A validated table config.
 
     Attributes
@@ -98,27 +98,6 @@ class TableConfig:
     axes: tuple[GridAxis, ...]
     chunks: tuple[int, ...]
     touchdown: tuple[int, int] | None = None
-
-    @property
-    def walker(self) -> Walker:
-        """The walker model of the table's kind (planar, or both planes)."""
-        return walker_for(self.axis_names)
-
-    @property
-    def is_3d(self) -> bool:
-        """Whether the table has both planes (axes ``y``, ``ydot``)."""
-        return self.walker.is_3d
-
-    @property
-    def fields(self) -> tuple[str, ...]:
-        """The plan's stored fields: ``T_s0, T_s1, p`` (2-D) or ``T_s0, T_s1,
-        p_x, p_y`` (3-D)."""
-        return self.walker.fields
-
-    @property
-    def state_dims(self) -> int:
-        """The CoM state's size: 2 (``x, xdot``) or 4 (``x, xdot, y, ydot``)."""
-        return self.walker.state_dims
 
     @property
     def shape(self) -> tuple[int, ...]:

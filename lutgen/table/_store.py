@@ -45,7 +45,7 @@ import zarr
 
 from .._errors import ParameterError, StoreError, TableError
 from ..solvers._params import LipParams
-from ..solvers._walker import PLANAR, SPATIAL, Walker, walker_for
+from ..solvers._walker import PLANAR, SPATIAL, OfWalker, walker_for
 from ._flags import flag_rule
 from ._schema import AXIS_META, TableConfig, plan_fields
 from ._tile import Tile
@@ -467,7 +467,7 @@ FIELDS_3D = SPATIAL.fields
 
 
 @dataclass(frozen=True)
-class LoadedTable:
+class LoadedTable(OfWalker):
     """A table loaded into memory.
 
     Attributes
@@ -508,21 +508,6 @@ class LoadedTable:
     face_flag: np.ndarray | None = None
     touchdown: Touchdown | None = None
     elapsed_from: np.ndarray | None = None
-
-    @property
-    def walker(self) -> Walker:
-        """The walker model of the table's kind (planar, or both planes)."""
-        return walker_for(self.axis_names)
-
-    @property
-    def is_3d(self) -> bool:
-        """Whether the table has both planes (axes ``y``, ``ydot``)."""
-        return self.walker.is_3d
-
-    @property
-    def fields(self) -> tuple[str, ...]:
-        """The names of ``values``' last axis."""
-        return self.walker.fields
 
     @property
     def has_face(self) -> bool:
