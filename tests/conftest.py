@@ -178,6 +178,16 @@ def phase_table_3d(tmp_path_factory):
     return _build(tmp_path_factory, table_3d_toml(True), "t3d_phase.zarr")
 
 
+#: Every kind of table the generator writes, by fixture name.
+TABLE_KINDS = ("paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d")
+
+
+@pytest.fixture(params=TABLE_KINDS)
+def any_table(request):
+    """Each kind of table in turn (a test of it is written once for all)."""
+    return request.getfixturevalue(request.param)
+
+
 def shifted_state(table, t_elapsed=0.3):
     """``(x, xdot)`` of a 2-D table that goes live with ``t_elapsed`` without
     the time shift and is answered from the table with it."""

@@ -21,12 +21,10 @@ from lutgen import (
 )
 from lutserve import Policy
 
-KINDS = ("paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d")
 
-
-@pytest.fixture(params=KINDS)
-def table(request):
-    return request.getfixturevalue(request.param)
+@pytest.fixture
+def table(any_table):
+    return any_table
 
 
 def test_each_kind_is_its_walker(table):

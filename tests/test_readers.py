@@ -6,12 +6,10 @@ import numpy as np
 import pytest
 import zarr
 
-KINDS = ("paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d")
 
-
-@pytest.fixture(params=KINDS)
-def table(request):
-    return request.getfixturevalue(request.param)
+@pytest.fixture
+def table(any_table):
+    return any_table
 
 
 def _zarr_arrays(path):
