@@ -113,6 +113,31 @@ def test_batch_equals_scalar_row_by_row(table, live):
     assert len(pol.query_batch(np.empty((0, w.state_dims)))) == 0
 
 
+def _config_of(table, chunks):
+    """The config a stored table was built from, with other ``chunks``."""
+    a = dict(zarr.open_group(str(table), mode="r").attrs)
+    return {"params": {k: v for k, v in a["params"].items() if v is not None},
+            "grid": a["grid"], "store": {"chunks": chunks},
+            **({"touchdown": a["touchdown"]} if "touchdown" in a else {})}
+
+
+def _toml(data):
+    """A config as TOML text (what ``lutgen generate`` reads from a file)."""
+    def val(v):
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    lines = []
+    for section, body in data.items():
+        tables = body.items() if section == "grid" else [(None, body)]
+        for sub, spec in tables:
+            lines.append(f"[{section}.{sub}]" if sub else f"[{section}]")
+            lines += [f"{k} = {val(v)}" for k, v in spec.items()]
+            lines.append("")
+    return "\n".join(lines)
+
+
 @pytest.mark.slow
 def test_the_same_table_whatever_chunking_and_workers(table, tmp_path):
     """The kind's config rebuilt with other chunks on two workers: every
@@ -121,14 +146,33 @@ def test_the_same_table_whatever_chunking_and_workers(table, tmp_path):
     a = dict(g.attrs)
     chunks = [max(1, c - 1) for c in a["chunks"]]
     assert chunks != a["chunks"]
-    data = {"params": {k: v for k, v in a["params"].items() if v is not None},
-            "grid": a["grid"], "store": {"chunks": chunks},
-            **({"touchdown": a["touchdown"]} if "touchdown" in a else {})}
     out = tmp_path / "again.zarr"
-    generate(parse_config(data), out, workers=2, progress=False)
+    generate(parse_config(_config_of(table, chunks)), out, workers=2, progress=False)
     h = zarr.open_group(str(out), mode="r")
     assert h.attrs["table_hash"] == a["table_hash"]
     names = sorted(n for n, _ in g.arrays() if n != "done")
     assert names == sorted(n for n, _ in h.arrays() if n != "done")
     for n in names:
         assert np.asarray(g[n][...]).tobytes() == np.asarray(h[n][...]).tobytes(), n
+
+
+@pytest.mark.slow
+def test_sigkill_then_resume_is_bit_identical(table, tmp_path, env):
+    """A real ``lutgen generate`` of the kind's config (in small chunks, so
+    that the kill lands mid-run), killed with SIGKILL, then the same command
+    again: every array equals an uninterrupted build's."""
+    import math
+
+    from _resume import sigkill_then_resume
+
+    g = zarr.open_group(str(table), mode="r")
+    grid = g.attrs["grid"]
+    # small chunks on the state axes, the short axes whole
+    chunks = [max(2, spec["num"] // 6) if name in ("x", "xdot", "y", "ydot") else spec["num"]
+              for name, spec in grid.items()]
+    total = math.prod(math.ceil(spec["num"] / c) for spec, c in zip(grid.values(), chunks,
+                                                                     strict=True))
+    assert total >= 12, total
+    arrays = tuple(n for n, _ in g.arrays() if n != "done")
+    sigkill_then_resume(_toml(_config_of(table, chunks)), tmp_path, env, workers=1,
+                        after=total // 3, arrays=arrays)

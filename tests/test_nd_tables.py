@@ -232,14 +232,3 @@ def test_bad_batch_v_d(speed_policy):
     with pytest.raises(ValueError, match="v_d must be a scalar or have shape"):
         speed_policy.query_batch([[0, 0], [0, 0]], v_d=[1.0, 1.0, 1.0])
 
-
-@pytest.mark.slow
-def test_sigkill_then_resume_of_a_4d_table_is_bit_identical(tmp_path, env):
-    from _resume import sigkill_then_resume
-    from conftest import phase_speed_toml
-
-    text = phase_speed_toml(True).replace("num = 21", "num = 41").replace(
-        "chunks = [8, 16, 4, 3]", "chunks = [4, 8, 2, 3]")
-    sigkill_then_resume(text, tmp_path, env, workers=2, after=10,
-                        arrays=("T_s0", "T_s1", "p", "cost", "flag", "centre_cost",
-                                "face_flag", "face_centre_cost"))

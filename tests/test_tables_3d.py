@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import zarr
 from _reference import brute_holistic_3d, objective_3d
-from conftest import table_3d_toml
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import (
@@ -139,27 +138,8 @@ def test_info_names_the_3d_flag_rule(table_3d, capsys):
     assert "(1 + 0.005) * optimum + 0.0005" in line[0]
 
 
-@pytest.mark.slow
-def test_sigkill_then_resume_of_a_3d_table_is_bit_identical(tmp_path, env):
-    from _resume import sigkill_then_resume
-
-    text = table_3d_toml(True).replace("chunks = [4, 5, 4, 4, 3]", "chunks = [2, 3, 2, 3, 3]")
-    sigkill_then_resume(text, tmp_path, env, workers=1, after=20,
-                        arrays=(*FIELDS, "cost", "flag", "centre_cost", "face_flag",
-                                "face_centre_cost"))
 
 
-@pytest.mark.slow
-def test_sigkill_then_resume_of_a_table_with_a_touchdown_table_is_bit_identical(tmp_path,
-                                                                                 env):
-    from _resume import sigkill_then_resume
-
-    from lutgen.table._store import TOUCHDOWN_ARRAYS
-
-    text = table_3d_toml(False).replace("chunks = [4, 5, 4, 4]", "chunks = [2, 3, 2, 3]")
-    sigkill_then_resume(text, tmp_path, env, workers=1, after=20,
-                        arrays=(*FIELDS, "cost", "flag", "centre_cost", "elapsed_from",
-                                *TOUCHDOWN_ARRAYS, "touchdown_done"))
 
 
 # --- the policy ---------------------------------------------------------------------
