@@ -15,8 +15,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
-from ._solve import solve_holistic, solve_holistic_batch, solve_sequential, solve_sequential_batch
+from ._solve import (
+    plan_cost_batch,
+    solve_holistic,
+    solve_holistic_batch,
+    solve_sequential,
+    solve_sequential_batch,
+)
 from ._solve3d import (
+    plan_cost_3d_batch,
     solve_holistic_3d,
     solve_holistic_3d_batch,
     solve_sequential_3d,
@@ -52,6 +59,9 @@ class Walker:
     chunk : int
         The default chunk edge along a state axis (about 20,000 states a
         chunk in 3-D).
+    cost_batch : callable
+        The holistic objective of given plans,
+        ``cost_batch(states, *fields, params, v_d=...)``.
     """
 
     name: str
@@ -63,6 +73,7 @@ class Walker:
     mirrored: tuple[int, ...]
     mirrored_fields: tuple[int, ...]
     chunk: int
+    cost_batch: Callable[..., Any]
     _solvers: dict[str, tuple[Callable[..., Any], Callable[..., Any]]]
 
     @property
@@ -86,14 +97,14 @@ class Walker:
 PLANAR = Walker(
     name="2d", description="a 2-D table (x, xdot)", state_axes=("x", "xdot"),
     fields=("T_s0", "T_s1", "p"), params=LipParams, param_fields=PARAM_FIELDS,
-    mirrored=(), mirrored_fields=(), chunk=64,
+    mirrored=(), mirrored_fields=(), chunk=64, cost_batch=plan_cost_batch,
     _solvers={"holistic": (solve_holistic, solve_holistic_batch),
               "sequential": (solve_sequential, solve_sequential_batch)})
 SPATIAL = Walker(
     name="3d", description="a 3-D table (x, xdot, y, ydot)",
     state_axes=("x", "xdot", "y", "ydot"), fields=("T_s0", "T_s1", "p_x", "p_y"),
     params=LipParams3D, param_fields=PARAM_FIELDS_3D, mirrored=(2, 3), mirrored_fields=(3,),
-    chunk=12,
+    chunk=12, cost_batch=plan_cost_3d_batch,
     _solvers={"holistic": (solve_holistic_3d, solve_holistic_3d_batch),
               "sequential": (solve_sequential_3d, solve_sequential_3d_batch)})
 #: Every walker model.

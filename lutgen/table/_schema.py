@@ -14,11 +14,11 @@ from typing import Any
 import numpy as np
 
 from .._errors import ConfigError, ParameterError
-from ..solvers._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams
-from ..solvers._walker import PLANAR, SPATIAL, OfWalker, Walker, walker_for
+from ..solvers._params import LipParams
+from ..solvers._walker import PLANAR, SPATIAL, OfWalker, Walker
 
 __all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
-           "GridAxis", "TableConfig", "parse_config", "plan_fields"]
+           "GridAxis", "TableConfig", "parse_config"]
 
 #: The grid axes a config may have, in array order, with their units and
 #: meaning (stored with the coordinates).
@@ -47,11 +47,6 @@ MAX_POINTS = 50_000_000
 #: elapsed-bound answers (docs/table.md).
 TOUCHDOWN_NUM = (801, 801)
 _TOUCHDOWN_MAX = 4001
-
-
-def plan_fields(axis_names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
-    """The plan fields a table with these axes stores (its walker's)."""
-    return walker_for(axis_names).fields
 
 
 @dataclass(frozen=True)
@@ -265,7 +260,7 @@ def _parse_params(raw: dict[str, Any], walker: Walker) -> LipParams:
     :class:`LipParams3D` for a 3-D table)."""
     fields = walker.param_fields
     if not walker.is_3d:
-        lateral = sorted(set(raw) & (set(PARAM_FIELDS_3D) - set(PARAM_FIELDS)))
+        lateral = sorted(set(raw) & (set(SPATIAL.param_fields) - set(walker.param_fields)))
         if lateral:
             raise ConfigError(f"params.{lateral[0]}: a lateral parameter, only for a 3-D table "
                               "(one with [grid.y] and [grid.ydot])")

@@ -47,7 +47,7 @@ from .._errors import ParameterError, StoreError, TableError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, walker_for
 from ._flags import flag_rule
-from ._schema import AXIS_META, TableConfig, plan_fields
+from ._schema import AXIS_META, TableConfig
 from ._tile import Tile
 from ._touchdown import Touchdown
 
@@ -85,7 +85,7 @@ _DATA = {
 
 def data_names(axis_names: Sequence[str]) -> tuple[str, ...]:
     """The point arrays of a table with these axes: its plan fields, then ``cost``."""
-    return (*plan_fields(tuple(axis_names)), "cost")
+    return (*walker_for(tuple(axis_names)).fields, "cost")
 
 
 def grid_arrays(axis_names: Sequence[str]) -> tuple[str, ...]:

@@ -14,8 +14,6 @@ from typing import Any
 import numpy as np
 
 from ..solvers._params import LipParams3D
-from ..solvers._solve import plan_cost_batch, solve_holistic_batch
-from ..solvers._solve3d import plan_cost_3d_batch, solve_holistic_3d_batch
 from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
 from ._schema import TableConfig
 from ._touchdown import elapsed_from_cells, elapsed_from_nodes
@@ -80,14 +78,11 @@ def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarr
     axes; a 3-D table's nodes are right-stance states."""
     states, t_el, v_d = _node_columns(cfg, mesh)
     out = np.empty((len(cfg.fields) + 1, states.shape[0]))
+    solve = cfg.walker.solvers("holistic")[1]
     for rows, v in _speed_groups(v_d):
         te = None if t_el is None else t_el[rows]
-        if isinstance(cfg.params, LipParams3D):
-            s3 = solve_holistic_3d_batch(states[rows], cfg.params, te, v_d=v)
-            out[:, rows] = s3.T_s0, s3.T_s1, s3.p_x, s3.p_y, s3.cost
-        else:
-            sol = solve_holistic_batch(states[rows], cfg.params, te, v_d=v)
-            out[:, rows] = sol.T_s0, sol.T_s1, sol.p, sol.cost
+        sol = solve(states[rows], cfg.params, te, v_d=v)
+        out[:, rows] = [getattr(sol, f) for f in (*cfg.fields, "cost")]
     return tuple(a.reshape(mesh["x"].shape) for a in out)
 
 
@@ -99,11 +94,8 @@ def _plan_costs(cfg: TableConfig, mesh: dict[str, np.ndarray],
     states, _, v_d = _node_columns(cfg, mesh)
     out = np.empty(states.shape[0])
     for rows, v in _speed_groups(v_d):
-        st, pl = states[rows], [a[rows] for a in plan]
-        if isinstance(cfg.params, LipParams3D):
-            out[rows] = plan_cost_3d_batch(st, pl[0], pl[1], pl[2], pl[3], cfg.params, v_d=v)
-        else:
-            out[rows] = plan_cost_batch(st, pl[0], pl[1], pl[2], cfg.params, v_d=v)
+        out[rows] = cfg.walker.cost_batch(states[rows], *(a[rows] for a in plan), cfg.params,
+                                          v_d=v)
     return out
 
 
