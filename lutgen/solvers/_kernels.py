@@ -88,7 +88,8 @@ def _stage2_grid(T_c: float, T_min: float, T_max: float) -> np.ndarray:
     prm = np.zeros(N_PARAMS_3D)
     prm[TC], prm[TMIN], prm[TMAX] = T_c, T_min, T_max
     g = stage2_grid(prm, N_SEQ_GRID)
-    g.flags.writeable = False  # shared by every later solve with these bounds
+    # writable as the batch kernel's own grid, so the scalar and batch
+    # solves share one compiled signature (the solves never write it)
     return g
 
 

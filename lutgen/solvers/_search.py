@@ -153,6 +153,34 @@ def same_stage2_grid(a: np.ndarray, b: np.ndarray) -> bool:
     return a[TC] == b[TC] and a[TMIN] == b[TMIN] and a[TMAX] == b[TMAX]
 
 
+@njit(cache=CACHE)
+def _best_first(keys: np.ndarray, k: int) -> np.ndarray:
+    """The indices of the ``k`` smallest ``keys``, smallest first: the first
+    ``k`` of ``np.argsort(keys)`` (NaN last, ties in index order, as numba's
+    argsort orders fewer than 16 keys), without compiling a sort."""
+    n = keys.shape[0]
+    k = min(k, n)
+    out = np.empty(k, dtype=np.int64)
+    for j in range(k):
+        best = -1
+        for i in range(n):
+            taken = False
+            for m in range(j):
+                if out[m] == i:
+                    taken = True
+            if taken:
+                continue
+            if best < 0:
+                best = i
+            else:
+                a = keys[i]
+                b = keys[best]
+                if a < b or (np.isnan(b) and not np.isnan(a)):
+                    best = i
+        out[j] = best
+    return out
+
+
 @njit(cache=CACHE, inline="always")
 def _stage2_minima(v1: np.ndarray, prm: np.ndarray,
                    g: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
@@ -172,7 +200,7 @@ def _stage2_minima(v1: np.ndarray, prm: np.ndarray,
         if vals[i] <= left and vals[i] <= right:
             cand[nc] = i
             nc += 1
-    return vals, cand, nc, np.argsort(vals[cand[:nc]])
+    return vals, cand, nc, _best_first(vals[cand[:nc]], N_REFINE)
 
 
 @njit(cache=CACHE)
@@ -239,6 +267,14 @@ def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float
     return t, J
 
 
+# not inlined: called a few times a solve, it would otherwise be compiled
+# into each call site, both planes' derivative at each
+@njit(cache=CACHE)
+def _stage2_slope(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray) -> float:
+    """The stage-2 cost's derivative in ``T_s1`` (:func:`seq_stage2_d_cs_any`)."""
+    return seq_stage2_d_cs_any(v1, C1, S1, prm)[1]
+
+
 @njit(cache=CACHE)
 def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 of a live solve: :func:`search_T1_stage2_on`'s
@@ -267,13 +303,13 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
         i = cand[order[j]]
         # the derivative at the grid minimum says on which side of it the
         # stationary point is; only there and at that neighbour is it needed
-        di = seq_stage2_d_cs_any(v1, g[1, i], g[2, i], prm)[1]
+        di = _stage2_slope(v1, g[1, i], g[2, i], prm)
         if di == 0.0:
             continue
         k = i + 1 if di < 0.0 else i - 1
         if k < 0 or k >= n_grid:  # rising at T_min or falling at T_max: the bound
             continue
-        dk = seq_stage2_d_cs_any(v1, g[1, k], g[2, k], prm)[1]
+        dk = _stage2_slope(v1, g[1, k], g[2, k], prm)
         a, b, ga, gb = (i, k, di, dk) if k > i else (k, i, dk, di)
         if ga < 0.0 < gb:
             T1, f = _falsi_stage2(v1, prm, grid[a], grid[b], ga, gb)
@@ -378,7 +414,7 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int)
             cand[nc] = i
             key[nc] = min(H[i], H[i + 1])
             nc += 1
-    order = np.argsort(key[:nc])
+    order = _best_first(key[:nc], N_REFINE)
     for j in range(min(N_REFINE, nc)):
         i = cand[order[j]]
         if dH[i] < 0.0 < dH[i + 1]:
