@@ -307,39 +307,63 @@ def test_bad_thread_counts(paper_small_table, threads):
         Policy.open(paper_small_table, threads=threads)
 
 
-def test_the_unrolled_2d_kernel_is_the_general_one_to_the_bit(paper_small_table):
-    from lutserve.policy._interp import _interp, interp_batch, interp_point
+@pytest.mark.parametrize("table", ["paper_small_table", "table_3d"])
+def test_the_unrolled_kernels_agree_with_the_general_one(table, request):
+    """The planar (2 axes) and 3-D (4 axes) kernels: point and batch answer
+    the same bits, both stances, on nodes, edges, corners and outside. The
+    planar one is the general N-axis kernel to the bit; the 3-D one sums its
+    16 corners in another order (as the C export does, to its bits), so it
+    agrees to rounding, and on a node it may take the cell on the node's
+    other side (the same values; the flags are that cell's), so its codes
+    are the general one's off the nodes."""
+    from lutserve.policy._interp import _interp, interp_batch_n, kernels_for
 
-    g = Policy.open(paper_small_table)._grid
+    g = Policy.open(request.getfixturevalue(table))._grid
+    point, batch = kernels_for(g.ndim, g.nfields)
+    assert batch is not interp_batch_n
     rng = np.random.default_rng(13)
-    x, v = g.axes
-    pts = np.column_stack([rng.uniform(-0.6, 0.6, 3000), rng.uniform(-2.2, 2.2, 3000)])
+    n = 3000
+    lo = np.array([a[0] for a in g.axes])
+    span = np.array([a[-1] for a in g.axes]) - lo
+    pts = lo - 0.1 * span + rng.random((n, g.ndim)) * 1.2 * span
     # nodes, edges and the domain's corners, where weights are 0 or 1
-    pts[:200, 0] = rng.choice(x, 200)
-    pts[100:300, 1] = rng.choice(v, 200)
-    pts[300:304] = [[x[0], v[0]], [x[-1], v[-1]], [x[0], v[-1]], [x[-1], v[0]]]
-    lo0 = np.where(rng.random(3000) < 0.5, -1.0, rng.uniform(0, 0.6, 3000))
-    wk = np.empty(4)
-    out = np.empty((3, 3000))
-    reason = np.empty(3000, dtype=np.uint8)
-    source = np.empty(3000, dtype=np.uint8)
-    interp_batch(pts, lo0, np.ones(1), g.fmeta, g.imeta, g.values, g.flags, out, reason,
-                 source, False)
+    for d, a in enumerate(g.axes):
+        pts[100 * d:100 * d + 200, d] = rng.choice(a, 200)
+    pts[-4:] = [[a[0] if (k >> d) & 1 else a[-1] for d, a in enumerate(g.axes)]
+                for k in range(4)]
+    lo0 = np.where(rng.random(n) < 0.5, -1.0, rng.uniform(0, 0.6, n))
+    sign = np.where(rng.random(n) < 0.5, 1.0, -1.0) if g.nfields == 4 else np.ones(n)
+    out = np.empty((g.nfields, n))
+    reason = np.empty(n, dtype=np.uint8)
+    source = np.empty(n, dtype=np.uint8)
+    batch(pts, lo0, sign, g.fmeta, g.imeta, g.values, g.flags, out, reason, source, False)
     out = out.T
-    for k in range(3000):
-        ref = _interp(pts[k], lo0[k], g.fmeta, g.imeta, g.values, g.flags, wk)
-        one = interp_point((pts[k, 0], pts[k, 1]), lo0[k], g.fmeta, g.imeta, g.values, g.flags)
-        assert np.array(one[:3]).tobytes() == np.array(ref[:3]).tobytes() and one[4] == ref[4]
-        assert out[k].tobytes() == np.array(ref[:3]).tobytes() and reason[k] == ref[4]
+    wk = np.empty(1 << g.ndim)
+    exact = g.ndim == 2
+    for k in range(n):
+        q = pts[k].copy()
+        if g.nfields == 4:
+            q[2:4] *= sign[k]
+        one = np.array(point(tuple(q), lo0[k], g.fmeta, g.imeta, g.values, g.flags))
+        if g.nfields == 4:
+            one[3] *= sign[k]
+        assert out[k].tobytes() == one[:g.nfields].tobytes() and reason[k] == one[4]
+        ref = np.array(_interp(q, lo0[k], g.fmeta, g.imeta, g.values, g.flags, wk))
+        if g.nfields == 4:
+            ref[3] *= sign[k]
+        if exact:
+            assert ref.tobytes() == one.tobytes()
+        else:
+            np.testing.assert_allclose(one[:4], ref[:4], rtol=1e-12, atol=1e-15)
+            on_node = k < 100 * g.ndim + 100 or k >= n - 4
+            assert on_node or ref[4] == one[4]
 
 
 @pytest.mark.parametrize("table", ["paper_small_table", "table_3d"])
 def test_query_one_without_numbas_dispatch_is_the_kernel(table, request):
-    """Grid.query_one calls interp_point's compiled function directly
+    """Grid.query_one calls its point kernel's compiled function directly
     (compiled_for): the same answers as through numba's dispatcher, numbers
     converted to floats, a point of another length refused."""
-    from lutserve.policy._interp import interp_point
-
     g = Policy.open(request.getfixturevalue(table))._grid
     rng = np.random.default_rng(5)
     lo = np.array([a[0] for a in g.axes])
@@ -349,9 +373,9 @@ def test_query_one_without_numbas_dispatch_is_the_kernel(table, request):
         q = tuple(float(c) for c in pts[k])
         lo0 = -1.0 if k % 2 else 0.3
         got = g.query_one(q, lo0)
-        ref = interp_point(q, lo0, g.fmeta, g.imeta, g.values, g.flags)
+        ref = g.point_kernel(q, lo0, g.fmeta, g.imeta, g.values, g.flags)
         assert np.array(got).tobytes() == np.array(ref).tobytes()  # NaN out of the domain
-    assert g._one is not interp_point  # the compiled function, not the dispatcher
+    assert g._one is not g.point_kernel  # the compiled function, not the dispatcher
     ints = (0,) * g.ndim
     assert g.query_one(ints, -1) == g.query_one((0.0,) * g.ndim, -1.0)
     with pytest.raises(ValueError, match="size mismatch"):

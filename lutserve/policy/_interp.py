@@ -23,8 +23,9 @@ from numba import njit
 from lutgen import REASON_CODES, SOURCE_CODES, Flag, InputError
 
 __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
-           "bound_point", "bound_rows", "compiled_for", "for_slices", "interp_batch",
-           "interp_point", "per_row", "shift_point", "shift_rows"]
+           "bound_point", "bound_rows", "compiled_for", "for_slices", "interp_batch2",
+           "interp_batch4", "interp_batch_n", "interp_point2", "interp_point4",
+           "interp_point_n", "kernels_for", "per_row", "shift_point", "shift_rows"]
 
 # the codes of REASON_CODES, as the kernels use them
 OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND = range(6)
@@ -110,7 +111,8 @@ class Grid:
         self.flags = np.ascontiguousarray(cell_flags.reshape(-1), dtype=np.uint8)
         for arr in (self.fmeta, self.imeta, self.values, self.flags):
             arr.flags.writeable = False  # shared between threads, never written
-        self._one: Callable[..., Any] | None = None  # interp_point for this grid's types
+        self.point_kernel, self.batch_kernel = kernels_for(self.ndim, self.nfields)
+        self._one: Callable[..., Any] | None = None  # point_kernel for this grid's types
 
     def query_one(self, q: tuple[float, ...], lo0: float) -> tuple[float, float, float,
                                                                   float, int]:
@@ -120,7 +122,7 @@ class Grid:
         if fn is None:
             # for a tuple of floats and a float: a call converts numbers to
             # those (never the reverse, which would truncate)
-            fn = self._one = compiled_for(interp_point, (0.0,) * self.ndim, -1.0, self.fmeta,
+            fn = self._one = compiled_for(self.point_kernel, (0.0,) * self.ndim, -1.0, self.fmeta,
                                           self.imeta, self.values, self.flags)
         return fn(q, lo0, self.fmeta, self.imeta, self.values, self.flags)
 
@@ -151,7 +153,7 @@ class Grid:
         lock = threading.Lock()
 
         def rows(sl: slice) -> None:
-            got = interp_batch(pts[sl], per_row(lo0, sl), per_row(sign, sl), self.fmeta,
+            got = self.batch_kernel(pts[sl], per_row(lo0, sl), per_row(sign, sl), self.fmeta,
                                self.imeta, self.values, self.flags, out[:, sl], reason[sl],
                                source[sl], plain)
             with lock:
@@ -173,6 +175,17 @@ class Answers(NamedTuple):
     live: int
     out_of_domain: int
     non_finite: int
+
+
+def kernels_for(ndim: int, nfields: int) -> tuple[Any, Any]:
+    """The compiled ``(point, batch)`` kernels of a grid of ``ndim`` axes and
+    ``nfields`` fields: the unrolled planar (2, 3) and 3-D (4, 4) ones, or
+    the general one (the same bits; tests/test_policy.py)."""
+    if (ndim, nfields) == (2, 3):
+        return interp_point2, interp_batch2
+    if (ndim, nfields) == (4, 4):
+        return interp_point4, interp_batch4
+    return interp_point_n, interp_batch_n
 
 
 def compiled_for(kernel: Any, *args: Any) -> Callable[..., Any]:
@@ -489,20 +502,33 @@ def _interp4(q0, q1, q2, q3, lo0, fmeta, imeta, values, flags):  # type: ignore[
     return _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0, fmeta, imeta, values, flags)
 
 
+# One kernel per table kind (the 2-axis planar grid, the 4-axis 3-D grid,
+# any other): a table compiles only its own (kernels_for).
 @njit(cache=True)
-def interp_point(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
-    """One query point (a tuple of N coordinates): ``(f0, f1, f2, f3, code)``,
-    the fields ``T_s0, T_s1, p`` (``f3 = 0``) or ``T_s0, T_s1, p_x, p_y``."""
-    if len(q) == 2 and values.shape[1] == 3:
-        return _interp2(q[0], q[1], lo0, fmeta, imeta, values, flags)
-    if len(q) == 4 and values.shape[1] == 4:
-        return _interp4(q[0], q[1], q[2], q[3], lo0, fmeta, imeta, values, flags)
+def interp_point2(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """One query point (a tuple of 2 coordinates) of a 2-axis grid of 3
+    fields: ``(T_s0, T_s1, p, 0, code)``."""
+    return _interp2(q[0], q[1], lo0, fmeta, imeta, values, flags)
+
+
+@njit(cache=True)
+def interp_point4(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """One query point (a tuple of 4) of a 4-axis grid of 4 fields:
+    ``(T_s0, T_s1, p_x, p_y, code)``."""
+    return _interp4(q[0], q[1], q[2], q[3], lo0, fmeta, imeta, values, flags)
+
+
+@njit(cache=True)
+def interp_point_n(q, lo0, fmeta, imeta, values, flags):  # type: ignore[no-untyped-def]
+    """One query point (a tuple of N coordinates) of any grid:
+    ``(f0, f1, f2, f3, code)``, the fields ``T_s0, T_s1, p`` (``f3 = 0``)
+    or ``T_s0, T_s1, p_x, p_y``."""
     return _interp(q, lo0, fmeta, imeta, values, flags, np.empty(1 << len(q)))
 
 
 @njit(cache=True, inline="always")
 def _row_outside(out, reason, source, r, plain):  # type: ignore[no-untyped-def]
-    """Row ``r`` of :func:`interp_batch` out of the domain: NaN fields, its
+    """Row ``r`` of a batch kernel out of the domain: NaN fields, its
     codes (0 when ``plain``)."""
     for k in range(out.shape[0]):
         out[k, r] = np.nan
@@ -526,89 +552,112 @@ def _row_codes(reason, source, r, code, plain):  # type: ignore[no-untyped-def]
 # test for a zero divisor (steps and cell widths are > 0), which numba's
 # default raises on, in the loop
 @njit(cache=True, nogil=True, error_model="numpy")
-def interp_batch(  # type: ignore[no-untyped-def]
+def interp_batch2(  # type: ignore[no-untyped-def]
         pts, lo0, sign, fmeta, imeta, values, flags, out, reason, source, plain):
-    """Rows of ``pts`` (shape ``(n, N)``) into ``out`` (field-major, ``(F,
-    n)``), ``reason`` and ``source`` (1 where the reason is not 0), in one
-    pass: ``(live, out_of_domain, non_finite)`` row counts.
+    """Rows of ``pts`` (shape ``(n, 2)``) of a 2-axis grid of 3 fields into
+    ``out`` (field-major, ``(3, n)``), ``reason`` and ``source`` (1 where
+    the reason is not 0), in one pass: ``(live, out_of_domain,
+    non_finite)`` row counts.
 
-    ``lo0`` and ``sign`` have ``n`` entries or one for every row. ``sign``
-    (-1: a left stance) mirrors the columns ``y, ydot`` of a 4-field grid
-    and its ``p_y`` (negation is exact). ``plain``: every code written 0
-    (the counts are still the kernel's)."""
+    ``lo0`` and ``sign`` (unused: a planar grid has no lateral columns)
+    have ``n`` entries or one for every row. ``plain``: every code written
+    0 (the counts are still the kernel's)."""
     n = pts.shape[0]
-    N = pts.shape[1]
-    four = values.shape[1] == 4
     ls = 1 if lo0.shape[0] > 1 else 0
-    ss = 1 if sign.shape[0] > 1 else 0
     n_live = 0
     n_out = 0
     n_bad = 0
-    if N == 2 and not four:
-        # the grid's constants loaded once: the loop stores to out, which
-        # LLVM cannot tell apart from fmeta and imeta, and would reload them
-        off0 = imeta[2]
-        off1 = imeta[3]
-        first0 = fmeta[off0]
-        last0 = fmeta[off0 + imeta[0] - 1]
-        first1 = fmeta[off1]
-        last1 = fmeta[off1 + imeta[1] - 1]
-        n20 = imeta[0] - 2
-        n21 = imeta[1] - 2
-        step0 = fmeta[0]
-        step1 = fmeta[1]
-        inv0 = fmeta[2]
-        inv1 = fmeta[3]
-        s0 = imeta[4]
-        s1 = imeta[5]
-        c0 = imeta[6]
-        c1 = imeta[7]
-        tol = fmeta[fmeta.shape[0] - 1]
-        # the domain test in the loop itself: an out-of-domain return from
-        # an inlined call makes numba's loop three times slower
-        for r in range(n):
-            x = pts[r, 0]
-            v = pts[r, 1]
-            i, t0 = _axis_at(x, first0, last0, n20, off0, step0, inv0, fmeta)
-            j, t1 = _axis_at(v, first1, last1, n21, off1, step1, inv1, fmeta)
-            if i < 0 or j < 0:
-                if not (math.isfinite(x) and math.isfinite(v)):
-                    n_bad += 1
-                n_live += 1
-                n_out += 1
-                _row_outside(out, reason, source, r, plain)
-                continue
-            a, b, c, code = _sums2_at(i, j, t0, t1, lo0[r * ls], s0, s1, c0, c1, tol, values,
-                                      flags)
-            out[0, r] = a
-            out[1, r] = b
-            out[2, r] = c
-            n_live += _row_codes(reason, source, r, code, plain)
-        return n_live, n_out, n_bad
-    if N == 4 and four:
-        for r in range(n):
-            s = sign[r * ss]
-            q0 = pts[r, 0]
-            q1 = pts[r, 1]
-            q2 = pts[r, 2] * s
-            q3 = pts[r, 3] * s
-            i0, i1, i2, i3, t0, t1, t2, t3 = _cells4(q0, q1, q2, q3, fmeta, imeta)
-            if i0 < 0:
-                if not (math.isfinite(q0) and math.isfinite(q1) and math.isfinite(q2)
-                        and math.isfinite(q3)):
-                    n_bad += 1
-                n_live += 1
-                n_out += 1
-                _row_outside(out, reason, source, r, plain)
-                continue
-            a, b, c, d, code = _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0[r * ls], fmeta,
-                                      imeta, values, flags)
-            out[0, r] = a
-            out[1, r] = b
-            out[2, r] = c
-            out[3, r] = d * s
-            n_live += _row_codes(reason, source, r, code, plain)
-        return n_live, n_out, n_bad
+    # the grid's constants loaded once: the loop stores to out, which
+    # LLVM cannot tell apart from fmeta and imeta, and would reload them
+    off0 = imeta[2]
+    off1 = imeta[3]
+    first0 = fmeta[off0]
+    last0 = fmeta[off0 + imeta[0] - 1]
+    first1 = fmeta[off1]
+    last1 = fmeta[off1 + imeta[1] - 1]
+    n20 = imeta[0] - 2
+    n21 = imeta[1] - 2
+    step0 = fmeta[0]
+    step1 = fmeta[1]
+    inv0 = fmeta[2]
+    inv1 = fmeta[3]
+    s0 = imeta[4]
+    s1 = imeta[5]
+    c0 = imeta[6]
+    c1 = imeta[7]
+    tol = fmeta[fmeta.shape[0] - 1]
+    # the domain test in the loop itself: an out-of-domain return from
+    # an inlined call makes numba's loop three times slower
+    for r in range(n):
+        x = pts[r, 0]
+        v = pts[r, 1]
+        i, t0 = _axis_at(x, first0, last0, n20, off0, step0, inv0, fmeta)
+        j, t1 = _axis_at(v, first1, last1, n21, off1, step1, inv1, fmeta)
+        if i < 0 or j < 0:
+            if not (math.isfinite(x) and math.isfinite(v)):
+                n_bad += 1
+            n_live += 1
+            n_out += 1
+            _row_outside(out, reason, source, r, plain)
+            continue
+        a, b, c, code = _sums2_at(i, j, t0, t1, lo0[r * ls], s0, s1, c0, c1, tol, values,
+                                  flags)
+        out[0, r] = a
+        out[1, r] = b
+        out[2, r] = c
+        n_live += _row_codes(reason, source, r, code, plain)
+    return n_live, n_out, n_bad
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def interp_batch4(  # type: ignore[no-untyped-def]
+        pts, lo0, sign, fmeta, imeta, values, flags, out, reason, source, plain):
+    """:func:`interp_batch2` for rows of 4 coordinates of a 4-axis grid of 4
+    fields. ``sign`` (-1: a left stance) mirrors the columns ``y, ydot`` and
+    the ``p_y`` answered (negation is exact)."""
+    n = pts.shape[0]
+    ls = 1 if lo0.shape[0] > 1 else 0
+    n_live = 0
+    n_out = 0
+    n_bad = 0
+    ss = 1 if sign.shape[0] > 1 else 0
+    for r in range(n):
+        s = sign[r * ss]
+        q0 = pts[r, 0]
+        q1 = pts[r, 1]
+        q2 = pts[r, 2] * s
+        q3 = pts[r, 3] * s
+        i0, i1, i2, i3, t0, t1, t2, t3 = _cells4(q0, q1, q2, q3, fmeta, imeta)
+        if i0 < 0:
+            if not (math.isfinite(q0) and math.isfinite(q1) and math.isfinite(q2)
+                    and math.isfinite(q3)):
+                n_bad += 1
+            n_live += 1
+            n_out += 1
+            _row_outside(out, reason, source, r, plain)
+            continue
+        a, b, c, d, code = _sums4(i0, i1, i2, i3, t0, t1, t2, t3, lo0[r * ls], fmeta,
+                                  imeta, values, flags)
+        out[0, r] = a
+        out[1, r] = b
+        out[2, r] = c
+        out[3, r] = d * s
+        n_live += _row_codes(reason, source, r, code, plain)
+    return n_live, n_out, n_bad
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def interp_batch_n(  # type: ignore[no-untyped-def]
+        pts, lo0, sign, fmeta, imeta, values, flags, out, reason, source, plain):
+    """:func:`interp_batch4` for any grid (3 or 4 fields, ``N`` axes)."""
+    n = pts.shape[0]
+    ls = 1 if lo0.shape[0] > 1 else 0
+    n_live = 0
+    n_out = 0
+    n_bad = 0
+    N = pts.shape[1]
+    four = values.shape[1] == 4
+    ss = 1 if sign.shape[0] > 1 else 0
     wk = np.empty(1 << N)
     qk = np.empty(N)
     for r in range(n):
@@ -639,7 +688,9 @@ def interp_batch(  # type: ignore[no-untyped-def]
     return n_live, n_out, n_bad
 
 
-@njit(cache=True, inline="always")
+# not inlined: bound_point and bound_rows share one compiled copy (each
+# inlining it took seconds of a first open)
+@njit(cache=True)
 def _at_bound(q0, q1, q2, q3, lo0, fmeta, imeta, beta, T_c,  # type: ignore[no-untyped-def]
               gf, gi, gv, gflags):
     """A 3-D query's plan at its elapsed-time bound ``lo0`` (lutgen.table._touchdown):

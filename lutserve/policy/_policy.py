@@ -309,11 +309,11 @@ class Policy:
         once a process has loaded the kernels it takes microseconds."""
         from lutgen import announce_compile, live_kernels
 
-        from . import _interp
-
         live = live_kernels(self.is_3d, self.live) if self.live else []
-        announce_compile("the policy's kernels", [_interp.interp_point, _interp.interp_batch,
-                                                  *live])
+        table_kernels = [self._grid.point_kernel, self._grid.batch_kernel]
+        if self._td is not None:
+            table_kernels += [bound_point, bound_rows]
+        announce_compile("the policy's kernels", [*table_kernels, *live])
         axes = self.table.axes
         # the centre of a cell the table answers (the table path), and a
         # state outside the grid (the live path)
