@@ -239,8 +239,6 @@ def test_a_kill_while_the_root_metadata_is_rewritten_is_recovered(small_config, 
     """The last writes of a run rewrite the root zarr.json (complete, then
     consolidated). A kill in the middle leaves it torn: the next run puts
     the copy taken before back and completes the table, bit for bit."""
-    from lutgen.table import _store
-
     cfg = load_config(small_config())
     ref, out = tmp_path / "ref.zarr", tmp_path / "t.zarr"
     generate(cfg, ref, workers=1, progress=False)
@@ -253,7 +251,7 @@ def test_a_kill_while_the_root_metadata_is_rewritten_is_recovered(small_config, 
         root.write_bytes(root.read_bytes()[: root.stat().st_size // 2])
         raise Killed
 
-    monkeypatch.setattr(_store.zarr, "consolidate_metadata", torn)
+    monkeypatch.setattr(zarr, "consolidate_metadata", torn)  # _store imports it where used
     with pytest.raises(Killed):
         generate(cfg, out, workers=1, progress=False)
     monkeypatch.undo()
@@ -274,6 +272,7 @@ def test_a_kill_while_the_root_metadata_is_rewritten_is_recovered(small_config, 
 # an exact point because the child patches the function there to kill itself.
 _KILL_AT = r"""
 import os, signal, sys
+import zarr
 from lutgen import generate, load_config
 from lutgen.table import _generate, _store
 
@@ -305,9 +304,9 @@ elif phase == "all_chunks":
 elif phase == "root_backed_up":
     _store.os.replace = after(os.replace, lambda src, dst: str(dst).endswith(".incomplete"))
 elif phase == "marked_complete":
-    _store.zarr.consolidate_metadata = before(_store.zarr.consolidate_metadata)
+    zarr.consolidate_metadata = before(zarr.consolidate_metadata)
 elif phase == "consolidated":
-    _store.zarr.consolidate_metadata = after(_store.zarr.consolidate_metadata)
+    zarr.consolidate_metadata = after(zarr.consolidate_metadata)
 generate(load_config(sys.argv[1]), sys.argv[2], workers=1, progress=False)
 """
 

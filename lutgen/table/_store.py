@@ -38,16 +38,21 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import zarr
 
 from .._errors import ParameterError, StoreError, TableError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, walker_for
 from ._flags import flag_rule
 from ._schema import AXIS_META, TableConfig
+
+# zarr is imported where a store is opened: ``import lutgen``, and the
+# solvers alone (scripts/run compiles them while the rest installs), need
+# only numpy and numba
+if TYPE_CHECKING:
+    import zarr
 from ._tile import Tile
 from ._touchdown import Touchdown
 
@@ -98,6 +103,7 @@ def grid_arrays(axis_names: Sequence[str]) -> tuple[str, ...]:
 
 def read_attrs(path: str | Path) -> dict[str, Any]:
     """Group attributes of a store; :class:`TableError` if it is not a table."""
+    import zarr
     if not Path(path).exists():
         raise TableError(f"{path}: no such table; build one with 'lutgen generate CONFIG "
                          f"--out {path}'")
@@ -160,6 +166,7 @@ def read_table(path: str | Path, arrays: Sequence[str] | None = None, *,
         Missing, not a table, of a schema this version does not know,
         incomplete (with ``complete``), or damaged.
     """
+    import zarr
     p = Path(path)
     attrs = read_attrs(p)
     schema = attrs.get("schema_version")
@@ -211,6 +218,7 @@ def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,
     A table made from another config is refused unless ``overwrite``; a path
     that is not a lutgen table is refused always (and left alone).
     """
+    import zarr
     p = Path(path)
     recover_root(p)
     kind = _classify(p)
@@ -380,6 +388,7 @@ def write_touchdown(group: zarr.Group, td: Touchdown) -> None:
 
 def array(group: zarr.Group, name: str) -> zarr.Array:
     """The array ``name`` of a table group (a typed ``group[name]``)."""
+    import zarr
     node = group[name]
     if not isinstance(node, zarr.Array):
         raise TableError(f"{name} in the store is a group, not an array")
@@ -388,6 +397,7 @@ def array(group: zarr.Group, name: str) -> zarr.Array:
 
 def write_tile(path: str | Path, tile: Tile) -> None:
     """Write one chunk's results, then its done marker (the resume point)."""
+    import zarr
     group = zarr.open_group(store=str(path), mode="r+")
     for name, values in tile.data.items():
         array(group, name)[tile.points] = values
@@ -429,6 +439,7 @@ def mark_complete(group: zarr.Group, path: str | Path) -> None:
     """Flag the table complete (the last write of a run) and consolidate its
     metadata so that readers open it with one request; recoverable if killed
     while the root ``zarr.json`` is rewritten (see :func:`recover_root`)."""
+    import zarr
     root = Path(path) / "zarr.json"
     backup = Path(path) / _ROOT_BACKUP
     tmp = backup.with_suffix(".tmp")
