@@ -17,7 +17,13 @@ from ._errors import (
     TableError,
 )
 from .export._export import ExportSummary, export_table
-from .solvers._compile import announce_compile, live_kernels
+from .solvers._compile import (
+    announce_compile,
+    compile_elsewhere,
+    live_kernels,
+    precompile,
+    uncached,
+)
 from .solvers._params import LipParams, LipParams3D
 from .solvers._solve import (
     Plan,
@@ -99,6 +105,7 @@ __all__ = [
     "as_states",
     "as_v_d",
     "announce_compile",
+    "compile_elsewhere",
     "config_names",
     "config_text",
     "export_table",
@@ -112,6 +119,7 @@ __all__ = [
     "plan_cost_3d",
     "plan_cost_3d_batch",
     "plan_cost_batch",
+    "precompile",
     "read_table",
     "solve_holistic",
     "solve_holistic_3d",
@@ -121,5 +129,6 @@ __all__ = [
     "solve_sequential_3d",
     "solve_sequential_3d_batch",
     "solve_sequential_batch",
+    "uncached",
     "walker_for",
 ]

@@ -57,3 +57,71 @@ def test_opting_out_of_the_warm_up(paper_small_table):
     for bad in ("no", 0, None):
         with pytest.raises(ValueError, match="warm must be True or False"):
             Policy.open(paper_small_table, warm=bad)
+
+
+COMPILES = r"""
+import json, sys
+from numba.core import event
+names = []
+class Count(event.Listener):
+    def on_start(self, e):
+        pass
+    def on_end(self, e):
+        d = e.data.get("dispatcher")
+        names.append(getattr(d, "py_func", d).__name__ if d is not None else "?")
+event.register("numba:compile", Count())
+import lutgen
+from lutserve import Policy
+if sys.argv[1] == "precompile":
+    lutgen.precompile([sys.argv[2]], ["sequential"])
+else:
+    Policy.open(sys.argv[1])
+print(json.dumps(names))
+"""
+
+
+def _compiles(args: list[str], env) -> tuple[list[str], str]:
+    r = subprocess.run([sys.executable, "-c", COMPILES, *args], capture_output=True,
+                       text=True, env=env, timeout=600, check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("table", ["paper_small_table", "table_3d"])
+def test_a_cold_open_compiles_each_kernel_once(table, request, env, tmp_path):
+    """With an empty numba cache, the first open says it compiles (the table's
+    kernels in a second process while this one compiles the live solver's);
+    the cache it leaves serves a second open, which compiles nothing: the
+    two processes compiled exactly the signatures a policy calls."""
+    env = {**env, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    path = str(request.getfixturevalue(table))
+    first, err = _compiles([path], env)
+    assert "compiling the policy's kernels" in err
+    assert any(n.startswith("solve_sequential") for n in first)
+    # the table's kernels came from the other process's cache entries
+    assert not any(n.startswith(("interp_point", "interp_batch")) for n in first), first
+    second, err = _compiles([path], env)
+    assert second == [] and "compiling" not in err
+
+
+@pytest.mark.slow
+def test_precompiled_solvers_leave_an_open_the_table_kernels(paper_small_table, env, tmp_path):
+    """lutgen.precompile (scripts/run calls it while the rest installs)
+    compiles the live solver as Policy calls it: the open then compiles the
+    interpolation kernels only."""
+    env = {**env, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    pre, _ = _compiles(["precompile", "2d"], env)
+    assert "solve_sequential_kernel" in pre
+    opened, _ = _compiles([str(paper_small_table)], env)
+    assert opened and not any(n.startswith("solve_") for n in opened), opened
+
+
+def test_precompile_refuses_unknown_kinds_and_approaches():
+    import lutgen
+
+    with pytest.raises(ValueError, match="unknown walker kind '4d'"):
+        lutgen.precompile(["2d", "4d"])
+    with pytest.raises(ValueError, match="approach must be"):
+        lutgen.precompile(["2d"], ["greedy"])
+    with pytest.raises(ValueError, match="approach must be"):
+        lutgen.PLANAR.compile_solvers(("holistic", "greedy"))

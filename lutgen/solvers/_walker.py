@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
 from ._solve import (
     plan_cost_batch,
@@ -92,6 +94,28 @@ class Walker:
         if approach not in self._solvers:
             raise ValueError(f"approach must be 'sequential' or 'holistic', got {approach!r}")
         return self._solvers[approach]
+
+    def compile_solvers(self, approaches: tuple[str, ...] = ("holistic", "sequential"), *,
+                        cost: bool = True) -> None:
+        """Call the scalar and the batch solver of each of ``approaches``, with
+        and without an elapsed time, and :attr:`cost_batch` (if ``cost``),
+        once each, as the table generator and ``lutserve.Policy`` call them: numba
+        compiles them into its on-disk cache, or loads them from it (see
+        :func:`lutgen.precompile`)."""
+        for approach in approaches:
+            self.solvers(approach)  # a bad approach raises before anything runs
+        P = self.params()
+        states = np.zeros((2, self.state_dims))
+        te = np.full(2, 0.5 * P.T_min)
+        for approach in approaches:
+            one, batch = self.solvers(approach)
+            one(*states[0], P, t_elapsed=None)
+            one(*states[0], P, t_elapsed=0.5 * P.T_min)
+            batch(states, P, None)
+            batch(states, P, te)
+        if cost and approaches:
+            plan = batch(states, P, None)
+            self.cost_batch(states, *(getattr(plan, f) for f in self.fields), P)
 
 
 PLANAR = Walker(

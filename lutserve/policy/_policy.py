@@ -307,13 +307,23 @@ class Policy:
         kernel on its first call (about 0.3 s for the live solves), which a
         1 kHz loop cannot wait for. :meth:`open` does it unless ``warm=False``;
         once a process has loaded the kernels it takes microseconds."""
-        from lutgen import announce_compile, live_kernels
+        from lutgen import announce_compile, compile_elsewhere, live_kernels, uncached
 
         live = live_kernels(self.is_3d, self.live) if self.live else []
         table_kernels = [self._grid.point_kernel, self._grid.batch_kernel]
         if self._td is not None:
             table_kernels += [bound_point, bound_rows]
         announce_compile("the policy's kernels", [*table_kernels, *live])
+        if self.live and uncached(live) and uncached(table_kernels):
+            # both to compile: the table's kernels in another process (a
+            # policy without a live solver warms them), the live solver's
+            # here, at once on two cores; this process then loads the former
+            other = compile_elsewhere(
+                "from lutserve import Policy; Policy.open("
+                f"{str(self.table.path)!r}, live=None, time_shift={self.time_shift!r})")
+            self.walker.compile_solvers((self.live,), cost=False)
+            if other is not None:
+                other.wait()
         axes = self.table.axes
         # the centre of a cell the table answers (the table path), and a
         # state outside the grid (the live path)
