@@ -42,7 +42,27 @@ if [ ! -f "$stamp" ] && { [ -n "$EXTRAS" ] || ! ls .venv/.installed-"$pyhash"-* 
   # this machine's pip config lists local package folders that may not exist;
   # its warnings about them are noise
   .venv/bin/python -m pip install -q --upgrade pip 2> >(grep -v "^WARNING: Location" >&2)
-  .venv/bin/python -m pip install -q -e ".${EXTRAS:+[$EXTRAS]}" 2> >(grep -v "^WARNING: Location" >&2)
+  pre=()
+  if [ -n "${PRECOMPILE:-}" ]; then
+    # numpy and numba first (the versions pyproject.toml asks for), then
+    # the solvers compile in the background while the rest installs: the
+    # solvers need nothing else, and their compile is most of a first
+    # build and open; each kind and approach a process of its own
+    .venv/bin/python -m pip install -q --no-compile $(.venv/bin/python -c "import tomllib
+deps = tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']
+print(' '.join(d for d in deps if d.startswith(('numpy', 'numba'))))") \
+      2> >(grep -v "^WARNING: Location" >&2)
+    for job in $PRECOMPILE; do
+      PYTHONPATH="$ROOT" .venv/bin/python -c \
+        "import lutgen; lutgen.precompile(['${job%:*}'], ['${job#*:}'])" >/dev/null 2>&1 &
+      pre+=($!)
+    done
+  fi
+  # --no-compile: byte-compiling every installed module was half of the
+  # install (34 s of 17); Python compiles the ones it imports on first use
+  .venv/bin/python -m pip install -q --no-compile -e ".${EXTRAS:+[$EXTRAS]}" 2> >(grep -v "^WARNING: Location" >&2)
+  # a failed compile only means the first build or open compiles it
+  for p in "${pre[@]}"; do wait "$p" || true; done
   rm -f .venv/.installed-*
   touch "$stamp"
 fi
