@@ -137,6 +137,23 @@ def test_public_modules_declare_all():
         assert mod.__all__ and all(hasattr(mod, n) for n in mod.__all__)
 
 
+def test_the_solvers_need_only_numpy_and_numba():
+    """scripts/run compiles the solvers while the rest of the project
+    installs: lutgen and the policy's kernels import with every other
+    dependency missing."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "for m in ('zarr', 'scipy', 'tqdm', 'fastapi', 'orjson', 'uvicorn'):\n"
+            "    sys.modules[m] = None  # an import of it fails\n"
+            "import lutgen, lutgen.solvers._kernels, lutserve.policy._interp\n"
+            "print(callable(lutgen.precompile))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT)
+    assert out.returncode == 0 and out.stdout.strip() == "True", out.stderr
+
+
 def test_lutgen_never_imports_lutserve():
     for path in (ROOT / "lutgen").rglob("*.py"):
         assert not any(n.split(".")[0] == "lutserve" for n in _imports(path)), path.name
@@ -144,13 +161,14 @@ def test_lutgen_never_imports_lutserve():
 
 def test_import_lutserve_loads_no_http_stack():
     """A controller that imports lutserve for Policy does not pay for the
-    HTTP shell: FastAPI, pydantic and prometheus come with create_app."""
+    HTTP shell: FastAPI, pydantic and prometheus come with create_app, zarr
+    with the first table opened."""
     import subprocess
     import sys
 
     code = ("import sys, lutserve\n"
             "print(sorted(m for m in ('fastapi', 'pydantic', 'prometheus_client', 'starlette',"
-            " 'uvicorn') if m in sys.modules))\n"
+            " 'uvicorn', 'zarr') if m in sys.modules))\n"
             "lutserve.create_app\n"
             "print('fastapi' in sys.modules)\n"
             "try:\n    lutserve.no_such_name\nexcept AttributeError as e:\n    print(e)\n")
