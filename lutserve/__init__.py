@@ -20,6 +20,7 @@ from .policy._policy import (
     PolicyPlan3D,
     PolicyPlans,
     PolicyPlans3D,
+    precompile,
 )
 from .policy._table import Table, open_table
 
@@ -49,4 +50,5 @@ __all__ = [
     "TableError",
     "create_app",
     "open_table",
+    "precompile",
 ]

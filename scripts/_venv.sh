@@ -45,16 +45,18 @@ if [ ! -f "$stamp" ] && { [ -n "$EXTRAS" ] || ! ls .venv/.installed-"$pyhash"-* 
   pre=()
   if [ -n "${PRECOMPILE:-}" ]; then
     # numpy and numba first (the versions pyproject.toml asks for), then
-    # the solvers compile in the background while the rest installs: the
-    # solvers need nothing else, and their compile is most of a first
-    # build and open; each kind and approach a process of its own
+    # the kernels compile in the background while the rest installs: they
+    # need nothing else, and their compile is most of a first build and
+    # open. Each job PACKAGE:KIND:APPROACH (lutgen: the solvers;
+    # lutserve: a policy's) is a process of its own.
     .venv/bin/python -m pip install -q --no-compile $(.venv/bin/python -c "import tomllib
 deps = tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']
 print(' '.join(d for d in deps if d.startswith(('numpy', 'numba'))))") \
       2> >(grep -v "^WARNING: Location" >&2)
     for job in $PRECOMPILE; do
+      IFS=: read -r pkg kind approach <<< "$job"
       PYTHONPATH="$ROOT" .venv/bin/python -c \
-        "import lutgen; lutgen.precompile(['${job%:*}'], ['${job#*:}'])" >/dev/null 2>&1 &
+        "import $pkg; $pkg.precompile(['$kind'], ['$approach'])" >/dev/null 2>&1 &
       pre+=($!)
     done
   fi

@@ -74,6 +74,9 @@ import lutgen
 from lutserve import Policy
 if sys.argv[1] == "precompile":
     lutgen.precompile([sys.argv[2]], ["sequential"])
+elif sys.argv[1] == "precompile-policy":
+    import lutserve
+    lutserve.precompile([sys.argv[2]], ["sequential"])
 else:
     Policy.open(sys.argv[1])
 print(json.dumps(names))
@@ -105,15 +108,22 @@ def test_a_cold_open_compiles_each_kernel_once(table, request, env, tmp_path):
 
 
 @pytest.mark.slow
-def test_precompiled_solvers_leave_an_open_the_table_kernels(paper_small_table, env, tmp_path):
-    """lutgen.precompile (scripts/run calls it while the rest installs)
-    compiles the live solver as Policy calls it: the open then compiles the
-    interpolation kernels only."""
-    env = {**env, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+def test_precompiled_kernels_leave_an_open_nothing_to_compile(paper_small_table, env,
+                                                              tmp_path):
+    """lutgen.precompile compiles the live solver as Policy calls it (an open
+    then compiles the interpolation kernels only); lutserve.precompile, which
+    scripts/run calls while the rest installs, the table's kernels too,
+    through a stand-in table of the kind (an open then compiles nothing)."""
+    env = {**env, "NUMBA_CACHE_DIR": str(tmp_path / "solvers")}
     pre, _ = _compiles(["precompile", "2d"], env)
     assert "solve_sequential_kernel" in pre
     opened, _ = _compiles([str(paper_small_table)], env)
     assert opened and not any(n.startswith("solve_") for n in opened), opened
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "policy")
+    pre, _ = _compiles(["precompile-policy", "2d"], env)
+    assert "solve_sequential_kernel" in pre and "interp_batch2" in pre
+    opened, err = _compiles([str(paper_small_table)], env)
+    assert opened == [] and "compiling" not in err
 
 
 def test_precompile_refuses_unknown_kinds_and_approaches():
@@ -125,3 +135,9 @@ def test_precompile_refuses_unknown_kinds_and_approaches():
         lutgen.precompile(["2d"], ["greedy"])
     with pytest.raises(ValueError, match="approach must be"):
         lutgen.PLANAR.compile_solvers(("holistic", "greedy"))
+    import lutserve
+
+    with pytest.raises(ValueError, match="unknown walker kind"):
+        lutserve.precompile(["planar"])
+    with pytest.raises(ValueError, match="approach must be"):
+        lutserve.precompile(["2d"], ["none"])

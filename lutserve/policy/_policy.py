@@ -35,6 +35,7 @@ for the lookup, ``p_y`` negated in the answer.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
@@ -76,7 +77,7 @@ from ._interp import (
 from ._table import Table, open_table
 
 __all__ = ["REASON_CODES", "SOURCE_CODES", "LiveMode", "Policy", "PolicyPlan", "PolicyPlan3D",
-           "PolicyPlans", "PolicyPlans3D"]
+           "PolicyPlans", "PolicyPlans3D", "precompile"]
 
 # Rounds of every call in Policy.warm.
 _WARM_ROUNDS = 10
@@ -713,6 +714,39 @@ class Policy:
             "provenance": a.get("provenance"),
             "lutgen_version": a.get("lutgen_version"),
         }
+
+
+def precompile(kinds: Sequence[str] = ("2d", "3d"),
+               live: Sequence[str] = ("sequential",)) -> None:
+    """Compile into numba's on-disk cache what a :class:`Policy` over a table
+    of each of ``kinds`` (``"2d"``, ``"3d"``) on its state axes needs: the
+    live solvers of ``live`` (:func:`lutgen.precompile`) and the table's
+    interpolation kernels, through a stand-in table of that kind (the
+    kernels depend on the kind, not on the values). Opening such a table
+    then compiles nothing, but for a 3-D table's answers at the
+    elapsed-time bound and a phase or speed axis's kernels (a few seconds
+    more). Needs neither zarr nor a table: scripts/run calls it while the
+    rest installs.
+
+    Raises
+    ------
+    ValueError
+        An unknown kind or live approach (before anything is compiled).
+    """
+    from lutgen import WALKERS, LoadedTable
+    from lutgen import precompile as precompile_solvers
+
+    precompile_solvers(kinds, live)  # checks both
+    by_name = {w.name: w for w in WALKERS}
+    for kind in kinds:
+        w = by_name[kind]
+        n = w.state_dims
+        values = np.zeros((3,) * n + (len(w.fields),))
+        values[..., :2] = w.params().T_sd  # T_s0, T_s1; the footholds 0
+        stand_in = LoadedTable(path="", params=w.params(), axis_names=w.state_axes,
+                               axes=[np.linspace(-1.0, 1.0, 3)] * n, values=values,
+                               flag=np.zeros((2,) * n, dtype=np.uint8), attrs={})
+        Policy(stand_in, live=None)
 
 
 def _check_threads(threads: Any) -> int:
