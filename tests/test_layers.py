@@ -131,6 +131,29 @@ def test_exported_members(package):
             assert obj.__doc__, f"{package}.{name} has no docstring"
 
 
+@pytest.mark.parametrize("package", ["lutgen", "lutserve"])
+def test_the_lazy_names_are_the_type_checking_imports(package):
+    """A package's names imported on first use (its ``_LAZY`` map) are
+    exactly those its ``if _TYPE_CHECKING:`` block imports, module by module
+    (what mypy sees is what a user gets), and none of them is imported
+    eagerly as well."""
+    mod = importlib.import_module(package)
+    tree = ast.parse((ROOT / package / "__init__.py").read_text())
+    checked: dict[str, tuple[str, ...]] = {}
+    eager: set[str] = set()
+    for node in tree.body:
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "_TYPE_CHECKING":
+            for imp in node.body:
+                assert isinstance(imp, ast.ImportFrom)
+                checked["." * imp.level + (imp.module or "")] = tuple(a.name for a in imp.names)
+        elif isinstance(node, ast.ImportFrom):
+            eager |= {a.asname or a.name for a in node.names}
+    assert checked == mod._LAZY
+    assert not eager & set(mod._WHERE)
+    assert set(mod.__all__) == (eager | set(mod._WHERE) | {"__version__"}) & set(mod.__all__)
+    assert set(mod._WHERE) <= set(mod.__all__)
+
+
 def test_public_modules_declare_all():
     for name in ("lutgen.cli", "lutgen.plotting", "lutserve.cli"):
         mod = importlib.import_module(name)
@@ -162,13 +185,13 @@ def test_lutgen_never_imports_lutserve():
 def test_import_lutserve_loads_no_http_stack():
     """A controller that imports lutserve for Policy does not pay for the
     HTTP shell: FastAPI, pydantic and prometheus come with create_app, zarr
-    with the first table opened."""
+    with the first table opened, numba with the first name that needs it."""
     import subprocess
     import sys
 
     code = ("import sys, lutserve\n"
             "print(sorted(m for m in ('fastapi', 'pydantic', 'prometheus_client', 'starlette',"
-            " 'uvicorn', 'zarr') if m in sys.modules))\n"
+            " 'uvicorn', 'zarr', 'numba') if m in sys.modules))\n"
             "lutserve.create_app\n"
             "print('fastapi' in sys.modules)\n"
             "try:\n    lutserve.no_such_name\nexcept AttributeError as e:\n    print(e)\n")
