@@ -44,14 +44,14 @@ if [ ! -f "$stamp" ] && { [ -n "$EXTRAS" ] || ! ls .venv/.installed-"$pyhash"-* 
   .venv/bin/python -m pip install -q --upgrade pip 2> >(grep -v "^WARNING: Location" >&2)
   pre=()
   if [ -n "${PRECOMPILE:-}" ]; then
-    # numpy and numba first (the versions pyproject.toml asks for), then
+    # numpy, numba and lazy-loader first (as pyproject.toml asks), then
     # the kernels compile in the background while the rest installs: they
     # need nothing else, and their compile is most of a first build and
     # open. Each job PACKAGE:KIND:APPROACH (lutgen: the solvers;
     # lutserve: a policy's) is a process of its own.
     .venv/bin/python -m pip install -q --no-compile $(.venv/bin/python -c "import tomllib
 deps = tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']
-print(' '.join(d for d in deps if d.startswith(('numpy', 'numba'))))") \
+print(' '.join(d for d in deps if d.startswith(('numpy', 'numba', 'lazy-loader'))))") \
       2> >(grep -v "^WARNING: Location" >&2)
     for job in $PRECOMPILE; do
       IFS=: read -r pkg kind approach <<< "$job"

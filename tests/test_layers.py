@@ -131,29 +131,6 @@ def test_exported_members(package):
             assert obj.__doc__, f"{package}.{name} has no docstring"
 
 
-@pytest.mark.parametrize("package", ["lutgen", "lutserve"])
-def test_the_lazy_names_are_the_type_checking_imports(package):
-    """A package's names imported on first use (its ``_LAZY`` map) are
-    exactly those its ``if _TYPE_CHECKING:`` block imports, module by module
-    (what mypy sees is what a user gets), and none of them is imported
-    eagerly as well."""
-    mod = importlib.import_module(package)
-    tree = ast.parse((ROOT / package / "__init__.py").read_text())
-    checked: dict[str, tuple[str, ...]] = {}
-    eager: set[str] = set()
-    for node in tree.body:
-        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "_TYPE_CHECKING":
-            for imp in node.body:
-                assert isinstance(imp, ast.ImportFrom)
-                checked["." * imp.level + (imp.module or "")] = tuple(a.name for a in imp.names)
-        elif isinstance(node, ast.ImportFrom):
-            eager |= {a.asname or a.name for a in node.names}
-    assert checked == mod._LAZY
-    assert not eager & set(mod._WHERE)
-    assert set(mod.__all__) == (eager | set(mod._WHERE) | {"__version__"}) & set(mod.__all__)
-    assert set(mod._WHERE) <= set(mod.__all__)
-
-
 def test_public_modules_declare_all():
     for name in ("lutgen.cli", "lutgen.plotting", "lutserve.cli"):
         mod = importlib.import_module(name)
@@ -162,8 +139,8 @@ def test_public_modules_declare_all():
 
 def test_the_solvers_need_only_numpy_and_numba():
     """scripts/run compiles the solvers while the rest of the project
-    installs: lutgen and the policy's kernels import with every other
-    dependency missing."""
+    installs: lutgen and the policy's kernels import with every dependency
+    but numpy, numba and lazy-loader missing."""
     import subprocess
     import sys
 
@@ -199,7 +176,7 @@ def test_import_lutserve_loads_no_http_stack():
                          check=True).stdout.splitlines()
     assert out[0] == "[]", out
     assert out[1] == "True"
-    assert "no attribute 'no_such_name'" in out[2]
+    assert "no_such_name" in out[2]  # an AttributeError naming it
 
 
 def test_import_lutserve_sim_loads_no_simulator_plotting_or_http():
