@@ -63,4 +63,6 @@ def test_the_wheel_carries_the_configs(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "lutgen/configs/paper.toml" in names
     assert "lutgen/configs/__init__.py" in names
+    # the packages' name lists, which lazy_loader reads at import
+    assert {"lutgen/__init__.pyi", "lutserve/__init__.pyi"} <= names
     assert not any(".zarr" in n for n in names)
