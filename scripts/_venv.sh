@@ -61,7 +61,7 @@ print(' '.join(d for d in deps if d.startswith(('numpy', 'numba', 'lazy-loader')
     done
   fi
   # --no-compile: byte-compiling every installed module was half of the
-  # install (34 s of 17); Python compiles the ones it imports on first use
+  # install (17 s of 34); Python compiles the ones it imports on first use
   .venv/bin/python -m pip install -q --no-compile -e ".${EXTRAS:+[$EXTRAS]}" 2> >(grep -v "^WARNING: Location" >&2)
   # a failed compile only means the first build or open compiles it
   for p in "${pre[@]}"; do wait "$p" || true; done

@@ -76,9 +76,7 @@ def precompile(kinds: Sequence[str] = ("2d", "3d"),
     bad = [k for k in kinds if k not in by_name]
     if bad:
         raise ValueError(f"unknown walker kind {bad[0]!r}: one of {sorted(by_name)}")
-    for a in approaches:
-        if a not in ("holistic", "sequential"):
-            raise ValueError(f"approach must be 'sequential' or 'holistic', got {a!r}")
+    # compile_solvers refuses a bad approach before it compiles anything
     for k in kinds:
         by_name[k].compile_solvers(tuple(approaches))
 

@@ -111,11 +111,10 @@ class Walker:
             one, batch = self.solvers(approach)
             one(*states[0], P, t_elapsed=None)
             one(*states[0], P, t_elapsed=0.5 * P.T_min)
-            batch(states, P, None)
-            batch(states, P, te)
-        if cost and approaches:
             plan = batch(states, P, None)
-            self.cost_batch(states, *(getattr(plan, f) for f in self.fields), P)
+            batch(states, P, te)
+            if cost:
+                self.cost_batch(states, *(getattr(plan, f) for f in self.fields), P)
 
 
 PLANAR = Walker(

@@ -47,14 +47,14 @@ from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, walker_for
 from ._flags import flag_rule
 from ._schema import AXIS_META, TableConfig
+from ._tile import Tile
+from ._touchdown import Touchdown
 
 # zarr is imported where a store is opened: ``import lutgen``, and the
 # solvers alone (scripts/run compiles them while the rest installs), need
 # only numpy and numba
 if TYPE_CHECKING:
     import zarr
-from ._tile import Tile
-from ._touchdown import Touchdown
 
 __all__ = ["FIELDS", "FIELDS_3D", "KNOWN_SCHEMAS", "SCHEMA_VERSION", "TOUCHDOWN_ARRAYS",
            "LoadedTable", "StoredTable", "load_table", "array", "create_or_resume",
