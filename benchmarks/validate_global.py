@@ -1,17 +1,20 @@
-"""Validation of the holistic solver's global optimality, larger than the tests.
+"""Validation of the holistic solver's global optimality, larger than the
+tests, for both of its searches over T_s1: "fast" (13 points denser towards
+T_min, every solve's default) and "dense" (29 uniform points, the tables').
 
 Run: python benchmarks/validate_global.py [--brute N] [--grid-states N]
 
 1. Against the independent brute force of tests/_reference.py (801 x 801
    grid over (T_s0, T_s1) with the exact foothold, polished by L-BFGS-B) on N
    random states, random robots and weights, half with a random t_elapsed.
-2. Against the same solver with an 801-point T_s1 grid instead of 29 (the
-   only part that rests on a grid) on 12 parameter sets x N states.
+2. Against the same solver with an 801-point uniform T_s1 grid (the only
+   part that rests on a grid) on 12 parameter sets x N states.
 3. The 3-D holistic solver against the 3-D brute force of tests/_reference.py
    (401 x 401 grid with both exact footholds, polished by L-BFGS-B) on
    --brute-3d random states of random robots, both stances, half with a
    random t_elapsed.
-Prints how many states the solver ends worse than the reference by more
+4. As 2, in 3-D, on 12 parameter sets x N/5 states, both stances.
+Prints how many states each search ends worse than the reference by more
 than 1e-9 relative.
 """
 
@@ -39,23 +42,32 @@ def _random_params(rng: np.random.Generator) -> LipParams:
                      W1=tuple(rng.uniform(0.05, 60, 2)), W2=tuple(rng.uniform(0.05, 60, 2)))
 
 
+SEARCHES = (("fast", kernels.N_T1_FAST, True), ("dense", kernels.N_T1_GRID, False))
+
+
 @njit
-def _with_grid(states, lo0, prm, n):  # type: ignore[no-untyped-def]
+def _with_grid(states, lo0, prm, n, fast):  # type: ignore[no-untyped-def]
     out = np.empty(states.shape[0])
     for i in range(states.shape[0]):
-        T1 = kernels.search_T1_holistic(states[i], lo0[i], prm, n)
+        T1 = kernels.search_T1_holistic(states[i], lo0[i], prm, n, fast)[0]
         out[i] = kernels.inner_T0_any(states[i], T1, lo0[i], prm)[0]
     return out
 
 
-def _worse_than_801(st: np.ndarray, P: LipParams, rng: np.random.Generator) -> int:
-    """States (half with a random t_elapsed) whose optimum with the solver's
-    T_s1 grid is worse than with an 801-point one."""
+def _worse_than_801(st: np.ndarray, P: LipParams, rng: np.random.Generator) -> list[int]:
+    """States (half with a random t_elapsed) whose optimum with each
+    search's T_s1 grid is worse than with an 801-point uniform one."""
     n = st.shape[0]
     lo0 = np.where(rng.random(n) < 0.5, 0.0, np.maximum(P.T_min - rng.uniform(0, P.T_max, n), 0))
-    a = _with_grid(st, lo0, P.as_array(), kernels.N_T1_GRID)
-    b = _with_grid(st, lo0, P.as_array(), 801)
-    return int(np.sum(a > b * (1 + 1e-9) + 1e-12))
+    b = _with_grid(st, lo0, P.as_array(), 801, False)
+    return [int(np.sum(_with_grid(st, lo0, P.as_array(), g, fast) > b * (1 + 1e-9) + 1e-12))
+            for _, g, fast in SEARCHES]
+
+
+def _line(what: str, worse: list[int], total: int) -> str:
+    return f"{what}: worse on " + ", ".join(
+        f"{w} of {total} ({name}, {g} points)" for w, (name, g, _) in zip(worse, SEARCHES,
+                                                                         strict=True))
 
 
 def main() -> None:
@@ -68,30 +80,31 @@ def main() -> None:
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
 
-    worse = 0
+    worse = [0, 0]
     for k in range(args.brute):
         P = _random_params(rng) if k % 3 else LipParams()
         x, xd = rng.uniform(-0.6, 0.6), rng.uniform(-2.5, 2.5)
         te = None if k % 2 else float(rng.uniform(0, P.T_max))
         lo0 = 0.0 if te is None else max(P.T_min - te, 0.0)
-        s = solve_holistic(x, xd, P, t_elapsed=te)
         ref = brute_holistic(x, xd, P, lo0, n=801)
-        if s.cost > ref * (1 + 1e-9) + 1e-12:
-            worse += 1
-            print(f"worse than brute force: x={x}, xdot={xd}, t_elapsed={te}, {P}")
-    print(f"brute force: worse on {worse} of {args.brute} states")
+        for j, (name, _, _) in enumerate(SEARCHES):
+            s = solve_holistic(x, xd, P, t_elapsed=te, search=name)
+            if s.cost > ref * (1 + 1e-9) + 1e-12:
+                worse[j] += 1
+                print(f"{name} worse than brute force: x={x}, xdot={xd}, t_elapsed={te}, {P}")
+    print(_line("brute force", worse, args.brute))
 
-    worse = total = 0
+    worse = [0, 0]
+    total = 0
     for k in range(12):
         P = LipParams() if k == 0 else _random_params(rng)
         n = args.grid_states
         st = np.column_stack([rng.uniform(-0.6, 0.6, n), rng.uniform(-2.5, 2.5, n)])
-        worse += _worse_than_801(st, P, rng)
+        worse = [a + b for a, b in zip(worse, _worse_than_801(st, P, rng), strict=True)]
         total += n
-    print(f"{kernels.N_T1_GRID}-point against 801-point T_s1 grid: worse on {worse} of "
-          f"{total} states")
+    print(_line("against an 801-point T_s1 grid", worse, total))
 
-    worse = 0
+    worse = [0, 0]
     for k in range(args.brute_3d):
         P2 = _random_params(rng) if k % 3 else LipParams()
         lo_y = float(rng.uniform(-0.1, 0.1))
@@ -105,14 +118,16 @@ def main() -> None:
         stance = "right" if k % 4 < 2 else "left"
         te = None if k % 2 else float(rng.uniform(0, P.T_max))
         lo0 = 0.0 if te is None else max(P.T_min - te, 0.0)
-        s = solve_holistic_3d(*st, P, t_elapsed=te, stance=stance)
         ref = brute_holistic_3d(st, P, lo0, n=401, stance=stance)
-        if s.cost > ref * (1 + 1e-9) + 1e-12:
-            worse += 1
-            print(f"3-D worse than brute force: {st}, {stance}, t_elapsed={te}, {P}")
-    print(f"3-D brute force: worse on {worse} of {args.brute_3d} states")
+        for j, (name, _, _) in enumerate(SEARCHES):
+            s = solve_holistic_3d(*st, P, t_elapsed=te, stance=stance, search=name)
+            if s.cost > ref * (1 + 1e-9) + 1e-12:
+                worse[j] += 1
+                print(f"3-D {name} worse than brute force: {st}, {stance}, t_elapsed={te}, {P}")
+    print(_line("3-D brute force", worse, args.brute_3d))
 
-    worse = total = 0
+    worse = [0, 0]
+    total = 0
     for k in range(12):
         P = LipParams3D() if k == 0 else LipParams3D(
             W1=tuple(rng.uniform(0.05, 60, 2)), W2=tuple(rng.uniform(0.05, 60, 2)),
@@ -121,10 +136,10 @@ def main() -> None:
         n = args.grid_states // 5
         st = np.column_stack([rng.uniform(-0.6, 0.6, n), rng.uniform(-2.5, 2.5, n),
                               rng.uniform(-0.3, 0.5, n), rng.uniform(-1.5, 1.5, n)])
-        worse += _worse_than_801(st, P, rng)
+        st[::2, 2:] *= -1  # the mirrored rows: a left stance, solved as a right one
+        worse = [a + b for a, b in zip(worse, _worse_than_801(st, P, rng), strict=True)]
         total += n
-    print(f"3-D: {kernels.N_T1_GRID}-point against 801-point T_s1 grid: worse on {worse} of "
-          f"{total} states")
+    print(_line("3-D against an 801-point T_s1 grid", worse, total))
 
 
 if __name__ == "__main__":

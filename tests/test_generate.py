@@ -64,8 +64,9 @@ def test_store_layout_and_values(small_config, tmp_path):
         assert J[i, j] <= ref * (1 + 1e-9) + 1e-12, (i, j)
         assert J[i, j] == pytest.approx(
             holistic_cost(xs[i], vs[j], T0[i, j], T1[i, j], pp[i, j], cfg.params), rel=1e-12)
-    # and bit for bit what the public solver gives for the grid states
-    sol = solve_holistic_batch(np.column_stack([X.ravel(), V.ravel()]), cfg.params)
+    # and bit for bit what the public solver's dense search gives for the grid states
+    sol = solve_holistic_batch(np.column_stack([X.ravel(), V.ravel()]), cfg.params,
+                               search="dense")
     assert np.array_equal(T0.ravel(), sol.T_s0) and np.array_equal(J.ravel(), sol.cost)
     flag = np.asarray(g["flag"][...])
     assert flag.shape == (20, 40)

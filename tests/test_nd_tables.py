@@ -102,7 +102,7 @@ def test_each_node_is_solved_with_its_own_t_elapsed_and_v_d(speed_table):
     P = LipParams.from_dict(t.attrs["params"])
     X, V, TE, VD = np.meshgrid(a["x"], a["xdot"], a["t_elapsed"], a["v_d"], indexing="ij")
     sol = solve_holistic_batch(np.column_stack([X.ravel(), V.ravel()]), P, TE.ravel(),
-                               v_d=VD.ravel())
+                               v_d=VD.ravel(), search="dense")
     assert np.array_equal(a["T_s0"].ravel(), sol.T_s0)
     assert np.array_equal(a["cost"].ravel(), sol.cost)
     # the bound max(T_min - t_elapsed, 0) holds at every node

@@ -106,6 +106,49 @@ def test_holistic_beats_or_equals_sequential_everywhere():
         assert np.all(h.cost <= s.cost * (1 + 1e-9) + 1e-12)
 
 
+def _random_robot(rng):
+    """A robot and weights as benchmarks/validate_global.py draws them."""
+    return LipParams(z_c=rng.uniform(0.5, 1.2), T_sd=rng.uniform(0.4, 1.0),
+                     v_d=rng.uniform(-1, 1.5), T_min=rng.uniform(0.2, 0.6),
+                     T_max=rng.uniform(0.8, 2.5), L_max=rng.uniform(0.2, 0.8),
+                     W1=tuple(rng.uniform(0.05, 60, 2)), W2=tuple(rng.uniform(0.05, 60, 2)))
+
+
+def test_the_fast_search_finds_the_dense_ones_optimum_on_random_robots():
+    """Issue 29's holistic search (13 points denser towards T_min, false
+    position from the Hermite fit) against the tables' (29 uniform points,
+    Illinois): on 200 random robots x 40 states, half with t_elapsed, never
+    worse by 1e-9 relative, and the two optima are the same point where
+    they are the same minimum (T_s1 within 1e-9 s, T_s0 within 1e-7 s)."""
+    rng = np.random.default_rng(2930)
+    same = 0
+    for _ in range(200):
+        P = _random_robot(rng)
+        st = _random_states(rng, 40)
+        te = np.where(rng.random(40) < 0.5, P.T_min, rng.uniform(0, P.T_max, 40))
+        fast = solve_holistic_batch(st, P, te)
+        dense = solve_holistic_batch(st, P, te, search="dense")
+        assert np.all(fast.cost <= dense.cost * (1 + 1e-9) + 1e-12)
+        assert np.all(dense.cost <= fast.cost * (1 + 1e-9) + 1e-12)
+        near = np.abs(fast.T_s1 - dense.T_s1) <= 1e-9
+        assert np.all(np.abs(fast.T_s0 - dense.T_s0)[near] <= 1e-7)
+        same += int(near.sum())
+    # ties between two basins are rare: nearly every state has one optimum
+    assert same >= 0.99 * 200 * 40
+
+
+@pytest.mark.parametrize("search", ["fast", "dense"])
+def test_both_searches_are_global_against_the_brute_force(search):
+    rng = np.random.default_rng(31)
+    for k in range(24):
+        P = _random_robot(rng) if k % 3 else PAPER
+        x, xd = _random_states(rng, 1)[0]
+        t_el = None if k % 2 else float(rng.uniform(0, P.T_max))
+        lo0 = 0.0 if t_el is None else max(P.T_min - t_el, 0.0)
+        s = solve_holistic(x, xd, P, t_elapsed=t_el, search=search)
+        assert s.cost <= brute_holistic(x, xd, P, lo0) * (1 + 1e-9) + 1e-12, (k, P)
+
+
 def test_the_sharp_state():
     """docs/paper.md: a plan 5e-4 worse than the optimum ends the next step at
     xdot = 0.921 instead of 0.915; the global solve must find the 0.915 one."""
@@ -338,6 +381,14 @@ def test_bad_scalar_input(solver, args, kwargs, words):
 def test_bad_batch_input(solver, states, t_el, words):
     with pytest.raises(ValueError, match=words):
         solver(states, None, t_el)
+
+
+@pytest.mark.parametrize("search", ["Fast", "", None, 13, "table"])
+def test_bad_search_is_refused(search):
+    with pytest.raises(ValueError, match="search must be 'fast' or 'dense'"):
+        solve_holistic(0.0, 0.0, search=search)
+    with pytest.raises(ValueError, match="search must be 'fast' or 'dense'"):
+        solve_holistic_batch([[0.0, 0.0]], search=search)
 
 
 @pytest.mark.parametrize("finite", [1, "no", None, np.bool_(True)])

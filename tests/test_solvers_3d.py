@@ -197,6 +197,38 @@ def test_bad_batch_input(states, kwargs, words):
         solve_holistic_3d_batch(states, **kwargs)
 
 
+@pytest.mark.parametrize("search", ["Fast", None, 29])
+def test_bad_search_is_refused(search):
+    with pytest.raises(ValueError, match="search must be 'fast' or 'dense'"):
+        solve_holistic_3d(0.0, 0.0, 0.0, 0.0, search=search)
+    with pytest.raises(ValueError, match="search must be 'fast' or 'dense'"):
+        solve_holistic_3d_batch(np.zeros((1, 4)), search=search)
+
+
+def test_the_fast_3d_search_finds_the_dense_ones_optimum_on_random_robots():
+    """As tests/test_solvers.py's, in 3-D: 150 random robots x 12 states,
+    both stances, half with t_elapsed."""
+    rng = np.random.default_rng(2931)
+    for _ in range(150):
+        lo_y = rng.uniform(-0.1, 0.1)
+        P = LipParams3D(z_c=rng.uniform(0.5, 1.2), T_sd=rng.uniform(0.4, 1.0),
+                        v_d=rng.uniform(-1, 1.5), T_min=rng.uniform(0.2, 0.6),
+                        T_max=rng.uniform(0.8, 2.5), L_max=rng.uniform(0.2, 0.8),
+                        W1=tuple(rng.uniform(0.05, 60, 2)), W2=tuple(rng.uniform(0.05, 60, 2)),
+                        w_d=rng.uniform(0.0, 0.4), Ly_min=lo_y,
+                        Ly_max=lo_y + rng.uniform(0.1, 0.6),
+                        W1y=tuple(rng.uniform(0.05, 60, 2)),
+                        W2y=tuple(rng.uniform(0.05, 60, 2)))
+        st = np.column_stack([rng.uniform(-0.6, 0.6, 12), rng.uniform(-2.5, 2.5, 12),
+                              rng.uniform(-0.3, 0.5, 12), rng.uniform(-1.5, 1.5, 12)])
+        stance = np.where(rng.random(12) < 0.5, "left", "right")
+        te = np.where(rng.random(12) < 0.5, P.T_min, rng.uniform(0, P.T_max, 12))
+        fast = solve_holistic_3d_batch(st, P, te, stance)
+        dense = solve_holistic_3d_batch(st, P, te, stance, search="dense")
+        assert np.all(fast.cost <= dense.cost * (1 + 1e-9) + 1e-12)
+        assert np.all(dense.cost <= fast.cost * (1 + 1e-9) + 1e-12)
+
+
 @pytest.mark.parametrize("kwargs,field", [
     ({"Ly_min": 0.4, "Ly_max": 0.4}, "Ly_min"),
     ({"Ly_min": float("nan")}, "Ly_min"),

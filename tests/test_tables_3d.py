@@ -50,7 +50,7 @@ def test_stored_plans_are_the_3d_holistic_optimum(phase_table_3d):
     mesh = np.meshgrid(*axes, indexing="ij")
     states = np.column_stack([m.ravel() for m in mesh[:4]])
     te = mesh[4].ravel()
-    sol = solve_holistic_3d_batch(states, P, te)
+    sol = solve_holistic_3d_batch(states, P, te, search="dense")
     for f in (*FIELDS, "cost"):
         assert t.arrays[f].ravel().tobytes() == getattr(sol, f).tobytes(), f
     # and the optimum is the global one: an independent brute force on a sample

@@ -67,7 +67,7 @@ from ._lip import (
 )
 from ._search import same_stage2_grid, search_T1_holistic, search_T1_stage2_fast, stage2_grid
 
-__all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_states",
+__all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_FAST", "N_T1_GRID", "TC", "VD", "XD", "end_states",
            "end_states_3d", "footholds_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
            "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel", "search_T1_holistic",
            "solve_holistic_3d_one_kernel", "solve_sequential_3d_one_kernel",
@@ -76,9 +76,13 @@ __all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_GRID", "TC", "VD", "XD", "end_stat
            "solve_holistic_3d_kernel", "solve_holistic_kernel", "solve_sequential_3d_kernel",
            "solve_sequential_kernel", "stage1_T0", "stage2_grid", "stage2_grid_of"]
 
-# Outer T_s1 grid of the holistic solve: an 801-point grid finds no better
-# optimum on 60,000 random states (benchmarks/validate_global.py).
+# Outer T_s1 grid of the holistic solve: uniform with 29 points for the
+# tables (built once, offline: the denser grid's margin is cheap there), 13
+# points denser towards T_min for every other solve (search="fast"); an
+# 801-point grid finds no better optimum on either's validation states
+# (benchmarks/validate_global.py).
 N_T1_GRID = 29
+N_T1_FAST = 13
 # T_s1 grid of the sequential stage 2 (a cheap objective; Brent refines).
 N_SEQ_GRID = 57
 
@@ -100,15 +104,21 @@ def stage2_grid_of(prm: np.ndarray) -> np.ndarray:
     return _stage2_grid(float(prm[TC]), float(prm[TMIN]), float(prm[TMAX]))
 
 
+@njit(cache=CACHE, inline="always")
+def _search(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool) -> tuple[float, float]:
+    """``(T_s1, T_s0)`` of the holistic search: the fast one, or the tables'."""
+    return search_T1_holistic(st, lo0, prm, N_T1_FAST if fast else N_T1_GRID, fast)
+
+
 @njit(cache=CACHE)
-def solve_holistic_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
+def solve_holistic_kernel(x: float, xd: float, lo0: float, prm: np.ndarray, fast: bool,
                           out: np.ndarray) -> None:
-    """Global holistic plan; writes (T_s0, T_s1, p, cost) to out[0:4]."""
+    """Global holistic plan, by the fast search or the tables' (``fast``
+    False); writes (T_s0, T_s1, p, cost) to out[0:4]."""
     st = np.empty(2)
     st[0] = x
     st[1] = xd
-    T1 = search_T1_holistic(st, lo0, prm, N_T1_GRID)
-    T0 = inner_T0(x, xd, T1, lo0, prm)[1]
+    T1, T0 = _search(st, lo0, prm, fast)
     J, p = _eval_T(x, xd, T0, T1, prm)
     out[0] = T0
     out[1] = T1
@@ -140,14 +150,14 @@ def solve_sequential_kernel(x: float, xd: float, lo0: float, prm: np.ndarray, g:
 # compiles nothing of the holistic search (a minute of numba's time).
 @njit(cache=CACHE, nogil=True)
 def solve_holistic_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
-                                out: np.ndarray) -> None:
-    """Holistic plans of every row of ``states``; ``out`` has shape (n, 4);
-    ``prms`` has one parameter row for all (shape ``(1, 13)``) or one per
-    state."""
+                                fast: bool, out: np.ndarray) -> None:
+    """Holistic plans of every row of ``states`` (the search as
+    :func:`solve_holistic_kernel`); ``out`` has shape (n, 4); ``prms`` has
+    one parameter row for all (shape ``(1, 13)``) or one per state."""
     one = prms.shape[0] == 1
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]
-        solve_holistic_kernel(states[i, 0], states[i, 1], lo0[i], prm, out[i])
+        solve_holistic_kernel(states[i, 0], states[i, 1], lo0[i], prm, fast, out[i])
 
 
 @njit(cache=CACHE, nogil=True)
@@ -171,12 +181,12 @@ def solve_sequential_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.
 # --- 3-D: both planes, one step timing ----------------------------------------
 
 @njit(cache=CACHE)
-def solve_holistic_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
+def solve_holistic_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
                              out: np.ndarray) -> None:
-    """Global 3-D holistic plan of a right-stance state ``(x, xdot, y, ydot)``;
-    writes (T_s0, T_s1, p_x, p_y, cost) to out[0:5]."""
-    T1 = search_T1_holistic(st, lo0, prm, N_T1_GRID)
-    T0 = inner_T0_any(st, T1, lo0, prm)[1]
+    """Global 3-D holistic plan of a right-stance state ``(x, xdot, y, ydot)``
+    (the search as :func:`solve_holistic_kernel`); writes (T_s0, T_s1, p_x,
+    p_y, cost) to out[0:5]."""
+    T1, T0 = _search(st, lo0, prm, fast)
     Tc = prm[TC]
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
     v1 = propagate(st[0], st[1], C0, S0, Tc)[1]
@@ -214,14 +224,14 @@ def solve_sequential_3d_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, g: n
 
 @njit(cache=CACHE, nogil=True)
 def solve_holistic_3d_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
-                                   out: np.ndarray) -> None:
+                                   fast: bool, out: np.ndarray) -> None:
     """Holistic plans of every (right-stance) row of ``states`` (shape
-    (n, 4)); ``out`` has shape (n, 5); ``prms`` one parameter row for all or
-    one per state."""
+    (n, 4); the search as :func:`solve_holistic_kernel`); ``out`` has shape
+    (n, 5); ``prms`` one parameter row for all or one per state."""
     one = prms.shape[0] == 1
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]
-        solve_holistic_3d_kernel(states[i], lo0[i], prm, out[i])
+        solve_holistic_3d_kernel(states[i], lo0[i], prm, fast, out[i])
 
 
 @njit(cache=CACHE, nogil=True)
@@ -260,12 +270,12 @@ def _with_ends_3d(st: np.ndarray, prm: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=CACHE)
-def solve_holistic_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray,
+def solve_holistic_3d_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
                                  out: np.ndarray) -> None:
     """One 3-D holistic plan and its end states in one compiled call (a
     scalar solve pays numba's dispatch once): out[0:5] as the solve kernels,
     out[5:13] the ends of both steps in both planes (:func:`end_states_3d`)."""
-    solve_holistic_3d_kernel(st, lo0, prm, out)
+    solve_holistic_3d_kernel(st, lo0, prm, fast, out)
     _with_ends_3d(st, prm, out)
 
 

@@ -26,6 +26,13 @@ from ._lip import (
 # Candidate intervals refined per solve, best first.
 N_REFINE = 3
 _XTOL = 1e-11
+# The fast holistic search's T_s1 grid has its points at the fractions
+# (e^(G s) - 1) / (e^G - 1), s = 0 .. 1 uniform, of [T_min, T_max]: its
+# intervals grow by e^(G / (n - 1)) from T_min on. H has its narrow dips
+# beside T_min (short next steps, footholds at their bounds), where uniform
+# 13- to 21-point grids miss some that this one finds
+# (benchmarks/validate_global.py).
+_GEO = 2.0
 # A change of the inner optimum T_s0 between neighbouring T_s1 grid points
 # larger than this [s] is taken as a jump between basins.
 _JUMP = 0.05
@@ -322,82 +329,118 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
 
 
 @njit(cache=CACHE)
-def _falsi_dH(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float,
-              ga: float, gb: float) -> tuple[float, float]:
-    """Root of dH/dT_s1 on [a, b] where it goes from negative to positive
-    (Illinois false position); returns (T_s1, H)."""
+def _falsi_dH(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float, Ha: float,
+              Hb: float, ga: float, gb: float, fast: bool) -> tuple[float, float, float]:
+    """Root of dH/dT_s1 on [a, b] where it goes from negative (``ga``) to
+    positive (``gb``), ``Ha`` and ``Hb`` the values of H there; returns
+    ``(T_s1, H, T_s0)`` at the last point evaluated.
+
+    Not ``fast`` (the tables' search): Illinois false position until the
+    bracket is within :data:`_XTOL`. ``fast``: the first point is the
+    minimum of the cubic Hermite fit of (H, H') on [a, b]; the end kept
+    twice is scaled by Anderson-Bjorck's ``m = 1 - g_new / g_old``, at
+    least 0.5 (Illinois' factor: at a kink of H, where ``m`` is near 0, a
+    smaller one stalls the steps); and it also stops when the secant's
+    estimate of the distance to the root, ``|g| (b - a) / |g_b - g_a|``, is
+    within :data:`_XTOL` (the scaled ends only make it larger). About 4
+    evaluations instead of 8.
+    """
     side = 0
     t = a
+    if fast:
+        s = _hermite_min(Ha, Hb, ga, gb, b - a)
+        t = a + s * (b - a) if s == s else a
     H = np.inf
-    for _ in range(60):
-        t = (a * gb - b * ga) / (gb - ga)
+    T0 = 0.0
+    for it in range(60):
+        if it > 0 or not fast:
+            t = (a * gb - b * ga) / (gb - ga)
         if not a < t < b:
             t = 0.5 * (a + b)
-        H, _, g = inner_T0_any(st, t, lo0, prm)
+        H, T0, g = inner_T0_any(st, t, lo0, prm)
         if g < 0.0:
-            a, ga = t, g
             if side == -1:
-                gb *= 0.5
+                gb *= max(1.0 - g / ga, 0.5) if fast else 0.5
+            a, ga = t, g
             side = -1
         elif g > 0.0:
-            b, gb = t, g
             if side == 1:
-                ga *= 0.5
+                ga *= max(1.0 - g / gb, 0.5) if fast else 0.5
+            b, gb = t, g
             side = 1
         else:
             break
-        if b - a <= _XTOL:
+        if b - a <= _XTOL or (fast and abs(g) * (b - a) <= _XTOL * abs(gb - ga)):
             break
-    return t, H
+    return t, H, T0
 
 
 @njit(cache=CACHE)
-def _hermite_has_min(H0: float, H1: float, g0: float, g1: float, h: float) -> bool:
-    """Whether the cubic Hermite interpolant of (H, H') on an interval of
-    length h has a local minimum strictly inside it."""
+def _hermite_min(H0: float, H1: float, g0: float, g1: float, h: float) -> float:
+    """Where the cubic Hermite interpolant of (H, H') on an interval of
+    length h has a local minimum strictly inside it, as a fraction of the
+    interval in (0, 1); NaN where it has none (a cubic has at most one)."""
     m0 = g0 * h
     m1 = g1 * h
     A = 6.0 * H0 + 3.0 * m0 - 6.0 * H1 + 3.0 * m1
     B = -6.0 * H0 - 4.0 * m0 + 6.0 * H1 - 2.0 * m1
     C = m0
     if A == 0.0:
-        return B > 0.0 and 0.0 < -C / B < 1.0
+        if B > 0.0 and 0.0 < -C / B < 1.0:
+            return -C / B
+        return math.nan
     disc = B * B - 4.0 * A * C
     if disc < 0.0:
-        return False
+        return math.nan
     sq = math.sqrt(disc)
     for t in ((-B - sq) / (2.0 * A), (-B + sq) / (2.0 * A)):
         if 0.0 < t < 1.0 and 2.0 * A * t + B > 0.0:
-            return True
-    return False
+            return t
+    return math.nan
 
 
 @njit(cache=CACHE)
-def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int) -> float:
-    """Global search of H(T_s1) = min over (T_s0, p) on [T_min, T_max].
+def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int,
+                       fast: bool) -> tuple[float, float]:
+    """Global search of H(T_s1) = min over (T_s0, p) on [T_min, T_max];
+    returns ``(T_s1, T_s0)``, ``T_s0`` the inner optimum at that ``T_s1``.
 
-    H is evaluated with its exact derivative on a grid; every grid interval
-    where dH/dT_s1 turns from negative to positive holds a local minimum and
-    is refined by false position (H's kinks, where the inner optimum jumps,
-    only ever turn the derivative down, so they cannot hide a minimum
-    there). A grid minimum without such a sign change falls back to Brent.
+    H is evaluated with its exact derivative on ``n_grid`` points; every grid
+    interval where dH/dT_s1 turns from negative to positive holds a local
+    minimum and is refined by false position (H's kinks, where the inner
+    optimum jumps, only ever turn the derivative down, so they cannot hide a
+    minimum there). A grid minimum without such a sign change falls back to
+    Brent. Not ``fast`` (the tables' search) the grid is uniform; ``fast``
+    it is denser towards T_min (:data:`_GEO`) and the false position starts
+    from the Hermite fit (:func:`_falsi_dH`).
     """
     T_min = prm[TMIN]
     T_max = prm[TMAX]
     if not T_max > T_min:
-        return T_min
+        return T_min, inner_T0_any(st, T_min, lo0, prm)[1]
     ulo = math.exp(lo0 / prm[TC])
     uhi = math.exp(T_max / prm[TC])
     grid = np.empty(n_grid)
     H = np.empty(n_grid)
     dH = np.empty(n_grid)
     T0 = np.empty(n_grid)
+    # the fast grid's e^(G s) by products of e^(G / (n - 1))
+    r = math.exp(_GEO / (n_grid - 1)) if fast else 1.0
+    den = math.exp(_GEO) - 1.0
+    q = 1.0
     for i in range(n_grid):
-        grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
+        if not fast:
+            grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
+        elif i == n_grid - 1:
+            grid[i] = T_max
+        else:
+            grid[i] = T_min + (T_max - T_min) * (q - 1.0) / den
+            q *= r
         H[i], T0[i], dH[i] = inner_any(st, grid[i], lo0, ulo, uhi, prm)
     ib = np.argmin(H)
     best_T1 = grid[ib]
     best_H = H[ib]
+    best_T0 = T0[ib]
     # candidate intervals, best first
     cand = np.empty(n_grid, dtype=np.int64)
     key = np.empty(n_grid)
@@ -410,7 +453,8 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int)
         # points closer than the grid spacing.
         if (dH[i] < 0.0 and (
             dH[i + 1] > 0.0 or H[i] <= H[i + 1] or abs(T0[i + 1] - T0[i]) > _JUMP
-        )) or _hermite_has_min(H[i], H[i + 1], dH[i], dH[i + 1], grid[i + 1] - grid[i]):
+        )) or not math.isnan(_hermite_min(H[i], H[i + 1], dH[i], dH[i + 1],
+                                          grid[i + 1] - grid[i])):
             cand[nc] = i
             key[nc] = min(H[i], H[i + 1])
             nc += 1
@@ -418,10 +462,13 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int)
     for j in range(min(N_REFINE, nc)):
         i = cand[order[j]]
         if dH[i] < 0.0 < dH[i + 1]:
-            T1, f = _falsi_dH(st, lo0, prm, grid[i], grid[i + 1], dH[i], dH[i + 1])
+            T1, f, t0 = _falsi_dH(st, lo0, prm, grid[i], grid[i + 1], H[i], H[i + 1], dH[i],
+                                  dH[i + 1], fast)
         else:
             T1, f = _brent_H(st, lo0, prm, grid[i], grid[i + 1])
+            t0 = math.nan  # computed only if it is the best
         if f < best_H:
             best_H = f
             best_T1 = T1
-    return best_T1
+            best_T0 = t0 if t0 == t0 else inner_T0_any(st, T1, lo0, prm)[1]
+    return best_T1, best_T0

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -47,7 +47,21 @@ __all__ = [
     "plan_cost_batch",
     "T_s0_lower_bound",
     "T_s0_lower_bounds",
+    "Search",
+    "as_search",
 ]
+
+#: The holistic solvers' search over ``T_s1``: ``"fast"`` (13 grid points
+#: denser towards ``T_min``) or ``"dense"`` (29 uniform points: the tables').
+Search = Literal["fast", "dense"]
+
+
+def as_search(search: Any) -> bool:
+    """Whether ``search`` asks for the fast search (:data:`Search`);
+    :class:`InputError` for anything else."""
+    if search not in ("fast", "dense"):
+        raise InputError(f"search must be 'fast' or 'dense', got {search!r}")
+    return bool(search == "fast")
 
 
 @dataclass(frozen=True)
@@ -218,8 +232,9 @@ def _params(params: LipParams | None) -> LipParams:
 
 
 def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
-               t_elapsed: float | None, v_d: float | None) -> Plan:
+               t_elapsed: float | None, v_d: float | None, search: Search = "fast") -> Plan:
     params = _params(params)
+    fast = as_search(search)
     xf = as_finite("x", x)
     vf = as_finite("xdot", xdot)
     lo0 = T_s0_lower_bound(params, t_elapsed)
@@ -229,7 +244,7 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
     else:
         prm = param_rows(params, as_finite("v_d", v_d), 1)[0]
     if holistic:
-        _kernels.solve_holistic_kernel(xf, vf, lo0, prm, out)
+        _kernels.solve_holistic_kernel(xf, vf, lo0, prm, fast, out)
     else:
         _kernels.solve_sequential_kernel(xf, vf, lo0, prm, _kernels.stage2_grid_of(prm), out)
     T_s0, T_s1, p, cost = (float(v) for v in out)
@@ -238,14 +253,18 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
 
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
-                t_elapsed: ArrayLike | None, v_d: ArrayLike | None) -> PlanBatch:
+                t_elapsed: ArrayLike | None, v_d: ArrayLike | None,
+                search: Search = "fast") -> PlanBatch:
     params = _params(params)
+    fast = as_search(search)
     arr = as_states(states)
     lo0 = T_s0_lower_bounds(params, t_elapsed, arr.shape[0])
     prms = param_rows(params, v_d, arr.shape[0])
     out = np.empty((arr.shape[0], 4))
-    (_kernels.solve_holistic_batch_kernel if holistic else
-     _kernels.solve_sequential_batch_kernel)(arr, lo0, prms, out)
+    if holistic:
+        _kernels.solve_holistic_batch_kernel(arr, lo0, prms, fast, out)
+    else:
+        _kernels.solve_sequential_batch_kernel(arr, lo0, prms, out)
     return PlanBatch(
         T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(), cost=out[:, 3].copy()
     )
@@ -253,7 +272,7 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
 
 def solve_holistic(
     x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None,
-    *, v_d: float | None = None,
+    *, v_d: float | None = None, search: Search = "fast",
 ) -> Plan:
     r"""Global minimiser of the holistic problem (paper eq. holistic_opt).
 
@@ -272,6 +291,12 @@ def solve_holistic(
     v_d : float or None
         Desired end-of-step velocity [m/s] in place of ``params.v_d`` (the
         same plan as with ``LipParams(v_d=...)``, without building one).
+    search : {"fast", "dense"}
+        The search over ``T_s1`` (docs/solvers.md). ``"fast"``: 13 grid
+        points, denser towards ``T_min``, refined from their Hermite fit.
+        ``"dense"``: 29 uniform points and Illinois false position: what
+        ``lutgen generate`` stores at each node, bit for bit. Both end
+        within 1e-9 relative of the same optimum on the validation states.
 
     Returns
     -------
@@ -282,8 +307,8 @@ def solve_holistic(
     Raises
     ------
     ValueError
-        Non-finite ``x``, ``xdot``, ``t_elapsed`` or ``v_d``, or negative
-        ``t_elapsed``.
+        Non-finite ``x``, ``xdot``, ``t_elapsed`` or ``v_d``, negative
+        ``t_elapsed``, or an unknown ``search``.
 
     Examples
     --------
@@ -291,7 +316,7 @@ def solve_holistic(
     >>> round(plan.T_s0, 3), round(plan.T_s1, 3), round(plan.p, 3)
     (1.891, 0.795, 0.266)
     """
-    return _solve_one(True, x, xdot, params, t_elapsed, v_d)
+    return _solve_one(True, x, xdot, params, t_elapsed, v_d, search)
 
 
 def solve_sequential(
@@ -311,16 +336,17 @@ def solve_sequential(
 
 def solve_holistic_batch(
     states: ArrayLike, params: LipParams | None = None, t_elapsed: ArrayLike | None = None,
-    *, v_d: ArrayLike | None = None,
+    *, v_d: ArrayLike | None = None, search: Search = "fast",
 ) -> PlanBatch:
     """:func:`solve_holistic` for every row of ``states`` (shape ``(n, 2)``).
 
     ``t_elapsed`` is ``None``, a scalar, or an array of shape ``(n,)``;
     ``v_d`` is ``None`` (the params' desired velocity), a scalar, or one per
-    state [m/s], each row then solved as with ``LipParams(v_d=...)``.
-    Results equal the scalar solver's to the last bit.
+    state [m/s], each row then solved as with ``LipParams(v_d=...)``;
+    ``search`` as in :func:`solve_holistic`. Results equal the scalar
+    solver's to the last bit.
     """
-    return _solve_many(True, states, params, t_elapsed, v_d)
+    return _solve_many(True, states, params, t_elapsed, v_d, search)
 
 
 def solve_sequential_batch(

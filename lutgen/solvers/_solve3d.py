@@ -28,7 +28,15 @@ from numpy.typing import ArrayLike, NDArray
 from .._errors import InputError
 from . import _kernels
 from ._params import LipParams3D
-from ._solve import T_s0_lower_bound, T_s0_lower_bounds, as_finite, as_states, param_rows
+from ._solve import (
+    Search,
+    T_s0_lower_bound,
+    T_s0_lower_bounds,
+    as_finite,
+    as_search,
+    as_states,
+    param_rows,
+)
 
 __all__ = ["Plan3D", "PlanBatch3D", "Stances", "as_stances", "footholds_3d", "plan_cost_3d",
            "plan_cost_3d_batch", "solve_holistic_3d",
@@ -131,8 +139,9 @@ def as_stances(stance: Stances | ArrayLike, n: int) -> NDArray[np.float64]:
 
 def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
                params: LipParams3D | None, t_elapsed: float | None, stance: str,
-               v_d: float | None) -> Plan3D:
+               v_d: float | None, search: Search = "fast") -> Plan3D:
     P = _params3d(params)
+    fast = as_search(search)
     s = _sign(stance)
     st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
                    s * as_finite("ydot", ydot)])
@@ -140,7 +149,7 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     prm = P.as_array() if v_d is None else param_rows(P, as_finite("v_d", v_d), 1)[0]
     out = np.empty(13)
     if holistic:
-        _kernels.solve_holistic_3d_one_kernel(st, lo0, prm, out)
+        _kernels.solve_holistic_3d_one_kernel(st, lo0, prm, fast, out)
     else:
         _kernels.solve_sequential_3d_one_kernel(st, lo0, prm, _kernels.stage2_grid_of(prm), out)
     T0, T1, px, py, J, x1, v1, x2, v2, y1, w1, y2, w2 = out.tolist()
@@ -151,23 +160,28 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
                 t_elapsed: ArrayLike | None, stance: Stances,
-                v_d: ArrayLike | None) -> PlanBatch3D:
+                v_d: ArrayLike | None, search: Search = "fast") -> PlanBatch3D:
     P = _params3d(params)
+    fast = as_search(search)
     arr = as_states(states, dims=4).copy()
     n = arr.shape[0]
     sign = as_stances(stance, n)
     arr[:, 2:] *= sign[:, None]
     lo0 = T_s0_lower_bounds(P, t_elapsed, n)
     out = np.empty((n, 5))
-    (_kernels.solve_holistic_3d_batch_kernel if holistic else
-     _kernels.solve_sequential_3d_batch_kernel)(arr, lo0, param_rows(P, v_d, n), out)
+    prms = param_rows(P, v_d, n)
+    if holistic:
+        _kernels.solve_holistic_3d_batch_kernel(arr, lo0, prms, fast, out)
+    else:
+        _kernels.solve_sequential_3d_batch_kernel(arr, lo0, prms, out)
     return PlanBatch3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p_x=out[:, 2].copy(),
                        p_y=out[:, 3] * sign, cost=out[:, 4].copy())
 
 
 def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
                       params: LipParams3D | None = None, t_elapsed: float | None = None,
-                      stance: str = "right", *, v_d: float | None = None) -> Plan3D:
+                      stance: str = "right", *, v_d: float | None = None,
+                      search: Search = "fast") -> Plan3D:
     r"""Global minimiser of the 3-D holistic problem (module docstring).
 
     Parameters
@@ -188,6 +202,9 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
     v_d : float or None
         Desired end-of-step sagittal velocity [m/s] in place of
         ``params.v_d`` (as with ``dataclasses.replace(params, v_d=...)``).
+    search : {"fast", "dense"}
+        The search over ``T_s1``, as in :func:`lutgen.solve_holistic`
+        (``"dense"``: the tables').
 
     Returns
     -------
@@ -199,7 +216,7 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
     ------
     InputError
         Non-finite state or ``t_elapsed``, negative ``t_elapsed``, an
-        unknown stance.
+        unknown stance or ``search``.
 
     Examples
     --------
@@ -208,7 +225,7 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
     >>> round(plan.T_s0, 3), round(plan.p_x, 3), round(plan.p_y, 3)
     (0.8, 0.271, 0.1)
     """
-    return _solve_one(True, x, xdot, y, ydot, params, t_elapsed, stance, v_d)
+    return _solve_one(True, x, xdot, y, ydot, params, t_elapsed, stance, v_d, search)
 
 
 def solve_sequential_3d(x: float, xdot: float, y: float, ydot: float,
@@ -225,12 +242,14 @@ def solve_sequential_3d(x: float, xdot: float, y: float, ydot: float,
 def solve_holistic_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
                             t_elapsed: ArrayLike | None = None,
                             stance: Stances = "right", *,
-                            v_d: ArrayLike | None = None) -> PlanBatch3D:
+                            v_d: ArrayLike | None = None,
+                            search: Search = "fast") -> PlanBatch3D:
     """:func:`solve_holistic_3d` for every row of ``states`` (shape ``(n, 4)``:
     ``x, xdot, y, ydot``); ``t_elapsed`` and ``v_d`` None, a scalar or one
-    per state; ``stance`` one string or one per state. Equal to the scalar
-    solver to the last bit."""
-    return _solve_many(True, states, params, t_elapsed, stance, v_d)
+    per state; ``stance`` one string or one per state; ``search`` as in
+    :func:`lutgen.solve_holistic`. Equal to the scalar solver to the last
+    bit."""
+    return _solve_many(True, states, params, t_elapsed, stance, v_d, search)
 
 
 def solve_sequential_3d_batch(states: ArrayLike, params: LipParams3D | None = None,

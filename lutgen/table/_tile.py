@@ -81,7 +81,7 @@ def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarr
     solve = cfg.walker.solvers("holistic")[1]
     for rows, v in _speed_groups(v_d):
         te = None if t_el is None else t_el[rows]
-        sol = solve(states[rows], cfg.params, te, v_d=v)
+        sol = solve(states[rows], cfg.params, te, v_d=v, search="dense")
         out[:, rows] = [getattr(sol, f) for f in (*cfg.fields, "cost")]
     return tuple(a.reshape(mesh["x"].shape) for a in out)
 

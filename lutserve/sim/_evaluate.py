@@ -132,9 +132,9 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     te_exact = np.where(np.isnan(t_el), P.T_min, t_el)
     if isinstance(P, LipParams3D):
         assert stance is not None
-        opt = solve_holistic_3d_batch(states, P, te_exact, stance, v_d=v_d).cost
+        opt = solve_holistic_3d_batch(states, P, te_exact, stance, v_d=v_d, search="dense").cost
     else:
-        opt = solve_holistic_batch(states, P, te_exact, v_d=v_d).cost
+        opt = solve_holistic_batch(states, P, te_exact, v_d=v_d, search="dense").cost
     lo0 = np.where(np.isnan(t_el), 0.0, np.maximum(P.T_min - te_exact, 0.0))
     va = None if v_d is None else v_d[:half]
     vb = None if v_d is None else v_d[half:]
