@@ -178,6 +178,32 @@ def phase_table_3d(tmp_path_factory):
     return _build(tmp_path_factory, table_3d_toml(True), "t3d_phase.zarr")
 
 
+# A foothold weight Q far from W2 and a short reach: the live stage 2 meets
+# clip breakpoints in a tenth (2-D) to a third (3-D) of the live solves.
+OWN_Q_PARAMS = """
+[params]
+L_max = 0.15
+Q = [8.0, 0.3]
+W2 = [1.0, 4.0]
+{lateral}"""
+
+
+@pytest.fixture(scope="session")
+def own_q_table(tmp_path_factory):
+    """A complete 2-D table, 21 x 41, whose Q is not its W2 (OWN_Q_PARAMS)."""
+    return _build(tmp_path_factory, OWN_Q_PARAMS.format(lateral="") + paper_toml(21, 41),
+                  "own_q.zarr")
+
+
+@pytest.fixture(scope="session")
+def own_q_table_3d(tmp_path_factory):
+    """A complete 3-D table, 9 x 13 x 7 x 9, whose Q and Qy are not its W2, W2y."""
+    text = TABLE_3D_TOML.format(phase="", phase_chunk="", touchdown="")
+    text = text.replace("[params]\nw_d = 0.2\n", OWN_Q_PARAMS.format(
+        lateral="w_d = 0.2\nQy = [0.2, 6.0]\n"))
+    return _build(tmp_path_factory, text, "own_q_3d.zarr")
+
+
 #: Every kind of table the generator writes, by fixture name.
 TABLE_KINDS = ("paper_small_table", "phase_table", "speed_table", "table_3d", "phase_table_3d")
 

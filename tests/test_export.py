@@ -233,6 +233,25 @@ def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
     _compare(c, ref, name + " (sanitizers)")
 
 
+@pytest.mark.parametrize("name", ["own_q_table", "own_q_table_3d"])
+def test_c_live_answers_with_their_own_q_equal_policy_to_the_bit(name, exports, st_check,
+                                                                   tmp_path):
+    """A table whose Q is not its W2: a tenth to a third of its live solves
+    meet clip breakpoints in stage 2 and search it piece by piece
+    (lutgen._search._search_pieces); C does the same operations, under the
+    sanitizers, to the bit."""
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    states, stance, groups = _queries(policy, 20_000, seed=11)
+    ref, te, vd = _policy_answers(policy, states, stance, groups)
+    out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance)
+    live = ref["source"] == 1
+    assert live.sum() > 2000
+    assert np.array_equal(out[:, 4].astype(np.int64), ref["source"])
+    for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y")):
+        assert np.array_equal(out[:, i], ref[f]), f
+
+
 @pytest.mark.parametrize("name", ["paper_small_table", "table_3d"])
 def test_extreme_states_neither_crash_nor_differ(name, exports, st_check, tmp_path):
     """Finite states so far out that the LIP overflows (inf - inf in the

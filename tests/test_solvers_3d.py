@@ -354,3 +354,84 @@ def test_the_live_stage_2_is_exact_on_random_robots():
         # the solve's own T_s1 is the fast search's, from the same velocities
         assert s.T_s1 == search_T1_stage2_fast(np.array([v1, w1]), prm, g)
     assert worst < 1e-9
+
+
+# Three narrow dips a 57-point value grid misses by 7-27%: two planar, one 3-D
+# (found by sweeping 120,000 states of such random robots against a
+# 4001-point grid; the weights not listed are the defaults).
+NARROW_DIPS = [
+    (dict(z_c=0.9686777397362272, T_sd=0.9872098806401113, v_d=1.199270289319707,
+          T_min=0.3039625470451697, T_max=1.3478267138924829, L_max=0.0925525231679489,
+          W2=(37.06197746625108, 13.16708890006105), Q=(5.611012879263728, 27.67595716048942)),
+     [-0.2523938371466965]),
+    (dict(z_c=0.700691334984811, T_sd=0.7906318206514414, v_d=1.1482286880189685,
+          T_min=0.1982470417886694, T_max=2.370513854246254, L_max=0.058883105854838746,
+          W2=(48.576285954988194, 6.693878854504017), Q=(31.180678903321123, 37.90279752942345)),
+     [-0.19734053696871978]),
+    (dict(z_c=0.886085771605646, T_sd=0.6298354167511133, v_d=-0.21255613796947387,
+          T_min=0.23376043243735037, T_max=1.8149329033336314, L_max=0.4907083776779144,
+          W2=(2.7213110072533406, 20.268599395448103), Q=(49.95666748819157, 48.614015388200414),
+          w_d=0.38961396184696295, Ly_min=-0.009176253599508244, Ly_max=0.4859312613912189,
+          W2y=(24.14167411964151, 14.059076338241672), Qy=(13.771752113505347, 28.22559540731684)),
+     [-1.5939761132302348, -0.03953633746366769]),
+]
+
+
+def _stage2_optimum(P, ref):
+    """The least of ``ref`` on a 4001-point grid, polished by bounded Brent."""
+    ts = np.linspace(P.T_min, P.T_max, 4001)
+    vals = ref(ts)
+    i = int(np.argmin(vals))
+    return min(vals[i], minimize_scalar(ref, bounds=(ts[max(i - 1, 0)], ts[min(i + 1, 4000)]),
+                                        method="bounded").fun)
+
+
+@pytest.mark.parametrize("kw, vel", NARROW_DIPS)
+def test_the_live_stage_2_finds_a_dip_between_clip_breakpoints(kw, vel):
+    """With a foothold weight Q other than W2 the stage-2 cost has kinks where
+    a foothold meets its bound, and between two of them a dip narrower than
+    the grid can hold the minimum, which the value grid (the touchdown
+    tables' search) misses. The live search finds the breakpoints exactly
+    and searches piece by piece."""
+    from lutgen.solvers._kernels import N_SEQ_GRID
+    from lutgen.solvers._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
+
+    P = LipParams3D(**kw)
+    prm = P.as_array()
+    g = stage2_grid(prm, N_SEQ_GRID)
+    v = np.array(vel)
+    ref = _stage2_reference(P, v[0], v[1] if v.size == 2 else None)
+    best = _stage2_optimum(P, ref)
+    assert ref(search_T1_stage2_on(v, prm, g)) > best * 1.05  # the dip the grid misses
+    assert ref(search_T1_stage2_fast(v, prm, g)) <= best * (1 + 1e-9)
+
+
+def test_the_live_stage_2_is_exact_on_random_robots_with_their_own_q():
+    """Wide random robots (small L_max, Q far from W2), 3,000 states: the
+    live stage 2 is never worse than the independent 4001-point reference
+    polished by bounded Brent by more than 1e-6 relative (below that, the
+    rounding of a small cost near T_max), and most states with a clip
+    breakpoint were searched piece by piece."""
+    from lutgen.solvers._kernels import N_SEQ_GRID
+    from lutgen.solvers._search import _clip_knots, search_T1_stage2_fast, stage2_grid
+
+    rng = np.random.default_rng(164)
+    pieces = 0
+    for k in range(150):
+        P = LipParams3D(z_c=rng.uniform(0.5, 1.2), T_min=rng.uniform(0.1, 0.6),
+                        T_max=rng.uniform(0.7, 2.5), L_max=rng.uniform(0.05, 0.6),
+                        v_d=rng.uniform(-0.5, 1.2), T_sd=rng.uniform(0.3, 1.0),
+                        W2=tuple(rng.uniform(0.1, 50, 2)), Q=tuple(rng.uniform(0.1, 50, 2)),
+                        Ly_min=rng.uniform(-0.1, 0.1), Ly_max=rng.uniform(0.12, 0.5),
+                        w_d=rng.uniform(0.0, 0.4), W2y=tuple(rng.uniform(0.1, 50, 2)),
+                        Qy=tuple(rng.uniform(0.1, 50, 2)))
+        prm = P.as_array()
+        g = stage2_grid(prm, N_SEQ_GRID)
+        for _ in range(20):
+            vel = rng.uniform(-3.0, 3.0, 2)[: 1 + k % 2]
+            ref = _stage2_reference(P, vel[0], vel[1] if k % 2 else None)
+            best = _stage2_optimum(P, ref)
+            live = ref(search_T1_stage2_fast(vel, prm, g))
+            assert live <= best * (1 + 1e-6) + 1e-12, (k, vel, live, best)
+            pieces += _clip_knots(vel, prm, np.empty(16)) > 0
+    assert pieces >= 300, pieces

@@ -268,28 +268,33 @@ def _seq_stage2_3d(v1x: float, v1y: float, T1: float, prm: np.ndarray) -> float:
 
 
 @njit(cache=CACHE, inline="always")
-def _stage2_plane_d(v1: float, C1: float, S1: float, qx: float, qv: float, tx: float,
-                    tv: float, lo: float, hi: float, wx: float, wv: float,
-                    Tc: float) -> tuple[float, float]:
+def _stage2_plane_dc(v1: float, C1: float, S1: float, qx: float, qv: float, tx: float,
+                     tv: float, lo: float, hi: float, wx: float, wv: float, Tc: float,
+                     case: int | np.int64) -> tuple[float, float, int | np.int64]:
     """One plane's stage-2 cost ``wx (x_2 - tx)^2 + wv (xdot_2 - tv)^2`` with
-    the ``(qx, qv)``-weighted foothold clipped to ``[lo, hi]``, and its
-    derivative in ``T_s1`` [1/s]. With ``C' = S / T_c`` and ``S' = C / T_c``
-    the least-squares foothold ``p = N / D`` (:func:`p_ls_to`) has
-    ``p' = (N' - p D') / D``, zero where it is clipped, and
+    the ``(qx, qv)``-weighted foothold clipped to ``[lo, hi]``, its
+    derivative in ``T_s1`` [1/s], and the foothold's case: -1 at ``lo``, 1 at
+    ``hi``, 0 free. ``case`` 2 decides the case from the foothold; -1, 0 or
+    1 imposes it (the one-sided derivative at a clip breakpoint). With ``C'
+    = S / T_c`` and ``S' = C / T_c`` the least-squares foothold ``p = N / D``
+    (:func:`p_ls_to`) has ``p' = (N' - p D') / D``, zero where it is
+    clipped, and
 
         x_2 = -C p + T_c S v_1,     x_2' = -(S / T_c) p - C p' + C v_1,
         xdot_2 = -S p / T_c + C v_1,  xdot_2' = -(C / T_c^2) p - (S / T_c) p' + (S / T_c) v_1.
 
-    The C export (``steptiming.c``, ``stage2_plane_d``) computes the same
+    The C export (``steptiming.c``, ``stage2_plane_dc``) computes the same
     expressions in the same order."""
     e0 = Tc * S1 * v1 - tx
     e1 = C1 * v1 - tv
     D = qx * C1 * C1 + qv * S1 * S1 / (Tc * Tc)
     p = (qx * C1 * e0 + qv * (S1 / Tc) * e1) / D
+    if case == 2:
+        case = 1 if p > hi else (-1 if p < lo else 0)
     dp = 0.0
-    if p > hi:
+    if case == 1:
         p = hi
-    elif p < lo:
+    elif case == -1:
         p = lo
     else:
         dN = qx * ((S1 / Tc) * e0 + C1 * C1 * v1) + qv * ((C1 / (Tc * Tc)) * e1
@@ -301,7 +306,36 @@ def _stage2_plane_d(v1: float, C1: float, S1: float, qx: float, qv: float, tx: f
     dx2 = -(S1 / Tc) * p - C1 * dp + C1 * v1
     dv2 = -(C1 / (Tc * Tc)) * p - (S1 / Tc) * dp + (S1 / Tc) * v1
     return (wx * (x2 - tx) ** 2 + wv * (v2 - tv) ** 2,
-            2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2)
+            2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2, case)
+
+
+@njit(cache=CACHE, inline="always")
+def _stage2_plane_d(v1: float, C1: float, S1: float, qx: float, qv: float, tx: float,
+                    tv: float, lo: float, hi: float, wx: float, wv: float,
+                    Tc: float) -> tuple[float, float]:
+    """:func:`_stage2_plane_dc` with the case decided by the foothold."""
+    J, dJ, _ = _stage2_plane_dc(v1, C1, S1, qx, qv, tx, tv, lo, hi, wx, wv, Tc, 2)
+    return J, dJ
+
+
+# not inlined: called at many sites of the stage-2 searches, each would
+# otherwise compile both planes' expressions again
+@njit(cache=CACHE)
+def seq_stage2_dc_any(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray,
+                      cases: int | np.int64) -> tuple[float, float, int | np.int64]:
+    """:func:`seq_stage2_d_cs_any` with each plane's foothold case imposed, or
+    decided (``cases`` -1); returns ``(J, J', cases)``, the cases coded as
+    ``(c_x + 1) + 3 (c_y + 1)`` (:func:`_stage2_plane_dc`)."""
+    Tc = prm[TC]
+    cx = 2 if cases < 0 else cases % 3 - 1
+    J, dJ, cx = _stage2_plane_dc(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD],
+                                 -prm[LMAX], prm[LMAX], prm[W2X], prm[W2V], Tc, cx)
+    if v1.shape[0] == 1:
+        return J, dJ, cx + 1
+    cy = 2 if cases < 0 else cases // 3 - 1
+    Jy, dJy, cy = _stage2_plane_dc(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR],
+                                   prm[LYMIN], prm[LYMAX], prm[W2YX], prm[W2YV], Tc, cy)
+    return J + Jy, dJ + dJy, (cx + 1) + 3 * (cy + 1)
 
 
 @njit(cache=CACHE, inline="always")

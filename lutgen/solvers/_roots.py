@@ -6,6 +6,9 @@ Pure numerics: no I/O.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 from numba import njit
 
 from ._lip import CACHE
@@ -109,3 +112,59 @@ def _quartic_minima(
         if lo >= uhi:
             break
     return k, ua, ub
+
+
+@njit(cache=CACHE)
+def quartic_roots(c4: float, c3: float, c2: float, c1: float, c0: float, lo: float, hi: float,
+                  out: np.ndarray, n: int | np.int64) -> int | np.int64:
+    """The roots of ``c4 u^4 + c3 u^3 + c2 u^2 + c1 u + c0`` strictly inside
+    (lo, hi), in increasing order, written to ``out[n:]``; returns ``n`` plus
+    their count (at most 4). Isolated as in :func:`_quartic_minima`: the
+    roots of the second derivative (a quadratic, in closed form) split the
+    interval where the first derivative is monotone, its roots where the
+    polynomial is, each piece holding at most one root (bracketed Newton)."""
+    # f'' / 2 = 6 c4 u^2 + 3 c3 u + c2
+    A = 6.0 * c4
+    B = 3.0 * c3
+    s1 = hi
+    s2 = hi
+    if A != 0.0:
+        disc = B * B - 4.0 * A * c2
+        if disc > 0.0:
+            q = -0.5 * (B + math.copysign(math.sqrt(disc), B))
+            r1 = q / A
+            r2 = c2 / q if q != 0.0 else r1
+            s1 = min(r1, r2)
+            s2 = max(r1, r2)
+    elif B != 0.0:
+        s1 = -c2 / B
+    # the pieces where f' is monotone: [lo, s1], [s1, s2], [s2, hi], clipped
+    m = np.empty(4)
+    nm = 0
+    a = lo
+    fa = _poly(0.0, 4.0 * c4, 3.0 * c3, 2.0 * c2, c1, a)
+    for j in range(3):
+        b = s1 if j == 0 else (s2 if j == 1 else hi)
+        b = min(max(b, lo), hi)
+        if b <= a:
+            continue
+        fb = _poly(0.0, 4.0 * c4, 3.0 * c3, 2.0 * c2, c1, b)
+        if (fa < 0.0 < fb) or (fb < 0.0 < fa):
+            m[nm] = _root_monotone(0.0, 4.0 * c4, 3.0 * c3, 2.0 * c2, c1, a, b, fa, fb)
+            nm += 1
+        a = b
+        fa = fb
+    # the pieces where f is monotone, split at the roots of f'
+    a = lo
+    fa = _poly(c4, c3, c2, c1, c0, a)
+    for j in range(nm + 1):
+        b = m[j] if j < nm else hi
+        if b <= a:
+            continue
+        fb = _poly(c4, c3, c2, c1, c0, b)
+        if (fa < 0.0 < fb) or (fb < 0.0 < fa):
+            out[n] = _root_monotone(c4, c3, c2, c1, c0, a, b, fa, fb)
+            n += 1
+        a = b
+        fa = fb
+    return n

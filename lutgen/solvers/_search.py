@@ -15,13 +15,30 @@ from numba import njit
 from ._inner import inner_any, inner_T0_any
 from ._lip import (
     CACHE,
+    LMAX,
+    LYMAX,
+    LYMIN,
+    QV,
+    QX,
+    QYV,
+    QYX,
     TC,
     TMAX,
     TMIN,
+    VD,
+    VYR,
+    W2V,
+    W2X,
+    W2YV,
+    W2YX,
+    XD,
+    YR,
     seq_stage2_any,
     seq_stage2_cs_any,
     seq_stage2_d_cs_any,
+    seq_stage2_dc_any,
 )
+from ._roots import quartic_roots
 
 # Candidate intervals refined per solve, best first.
 N_REFINE = 3
@@ -33,6 +50,9 @@ _XTOL = 1e-11
 # 13- to 21-point grids miss some that this one finds
 # (benchmarks/validate_global.py).
 _GEO = 2.0
+# The kernels pass some integers as np.int64: numba types a literal int as a
+# type of its own and would compile the callee once more for it.
+Int = int | np.int64
 # A change of the inner optimum T_s0 between neighbouring T_s1 grid points
 # larger than this [s] is taken as a jump between basins.
 _JUMP = 0.05
@@ -124,15 +144,27 @@ def _brent_H(st: np.ndarray, lo0: float, prm: np.ndarray, a: float,
 
 
 @njit(cache=CACHE)
-def _brent_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float) -> tuple[float, float]:
+def _brent_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float,
+                  cases: Int) -> tuple[float, float]:
     """Bounded Brent minimisation of the sequential stage-2 cost from the
-    end-of-step velocities ``v1`` on [a, b]; returns (T_s1, value)."""
-    s = _brent_init(a, b, seq_stage2_any(v1, a + _GOLDEN * (b - a), prm))
+    end-of-step velocities ``v1`` on [a, b], the footholds' cases decided
+    (``cases`` -1) or imposed (:func:`lutgen.solvers._lip.seq_stage2_dc_any`);
+    returns (T_s1, value)."""
+    s = _brent_init(a, b, _stage2_value(v1, a + _GOLDEN * (b - a), prm, cases))
     while True:
         s, u = _brent_next(s)
         if u != u:
             return s[2], s[5]
-        s = _brent_take(s, u, seq_stage2_any(v1, u, prm))
+        s = _brent_take(s, u, _stage2_value(v1, u, prm, cases))
+
+
+@njit(cache=CACHE, inline="always")
+def _stage2_value(v1: np.ndarray, T1: float, prm: np.ndarray, cases: Int) -> float:
+    """The stage-2 cost at ``T1``: :func:`seq_stage2_any`, or with the cases imposed."""
+    if cases < 0:
+        return seq_stage2_any(v1, T1, prm)
+    Tc = prm[TC]
+    return seq_stage2_dc_any(v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm, cases)[0]
 
 
 @njit(cache=CACHE)
@@ -235,7 +267,7 @@ def search_T1_stage2_on(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float
         i = cand[order[j]]
         a = grid[max(i - 1, 0)]
         b = grid[min(i + 1, n_grid - 1)]
-        T1, f = _brent_stage2(v1, prm, a, b)
+        T1, f = _brent_stage2(v1, prm, a, b, np.int64(-1))
         if f < best_f:
             best_f = f
             best_T1 = T1
@@ -244,10 +276,12 @@ def search_T1_stage2_on(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float
 
 @njit(cache=CACHE)
 def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float,
-                  gb: float) -> tuple[float, float]:
+                  gb: float, cases: Int) -> tuple[float, float]:
     """Root of the stage-2 cost's derivative on [a, b] where it goes from
     negative (``ga``) to positive (``gb``), by Illinois false position to
-    :data:`_XTOL`; returns (T_s1, cost)."""
+    :data:`_XTOL`, the footholds' cases decided (``cases`` -1) or imposed
+    (the cost of one piece between clip breakpoints, smooth up to its
+    ends); returns (T_s1, cost)."""
     Tc = prm[TC]
     side = 0
     t = a
@@ -256,7 +290,7 @@ def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float
         t = (a * gb - b * ga) / (gb - ga)
         if not a < t < b:
             t = 0.5 * (a + b)
-        J, g = seq_stage2_d_cs_any(v1, math.cosh(t / Tc), math.sinh(t / Tc), prm)
+        J, g, _c = seq_stage2_dc_any(v1, math.cosh(t / Tc), math.sinh(t / Tc), prm, cases)
         if g < 0.0:
             a, ga = t, g
             if side == -1:
@@ -282,6 +316,146 @@ def _stage2_slope(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray) -> floa
     return seq_stage2_d_cs_any(v1, C1, S1, prm)[1]
 
 
+@njit(cache=CACHE, inline="always")
+def _q_differs(v1: np.ndarray, prm: np.ndarray) -> bool:
+    """Whether a plane's foothold weight ``Q`` differs from its cost's ``W2``."""
+    if prm[QX] != prm[W2X] or prm[QV] != prm[W2V]:
+        return True
+    return v1.shape[0] == 2 and (prm[QYX] != prm[W2YX] or prm[QYV] != prm[W2YV])
+
+
+@njit(cache=CACHE)
+def _plane_knots(v1: float, qx: float, qv: float, tx: float, tv: float, lo: float, hi: float,
+                 Tc: float, ulo: float, uhi: float, out: np.ndarray, n: Int) -> Int:
+    """The ``u = exp(T_s1 / T_c)`` in (ulo, uhi) where one plane's
+    least-squares foothold ``N / D`` (:func:`lutgen.solvers._lip.p_ls_to`)
+    equals ``lo`` or ``hi``. With ``C = (u + 1/u) / 2``, ``S = (u - 1/u) / 2``,
+    ``4 u^2 (N - b D)`` is the quartic ``(al - b k) u^4 - 2 (qx tx + be) u^3
+    - 2 b (qx - ga) u^2 + 2 (be - qx tx) u - al - b k`` with ``al = v1 (qx
+    T_c + qv / T_c)``, ``be = qv tv / T_c``, ``ga = qv / T_c^2``, ``k = qx +
+    ga``."""
+    al = v1 * (qx * Tc + qv / Tc)
+    be = qv * tv / Tc
+    ga = qv / (Tc * Tc)
+    k = qx + ga
+    for b in (lo, hi):
+        n = quartic_roots(al - b * k, -2.0 * (qx * tx + be), -2.0 * b * (qx - ga),
+                          2.0 * (be - qx * tx), -al - b * k, ulo, uhi, out, n)
+    return n
+
+
+@njit(cache=CACHE)
+def _clip_knots(v1: np.ndarray, prm: np.ndarray, out: np.ndarray) -> Int:
+    """The ``T_s1`` in (T_min, T_max) where a plane's foothold meets a bound
+    (every plane with ``Q`` other than ``W2``), sorted, in ``out``; returns
+    their count (at most 16)."""
+    Tc = prm[TC]
+    ulo = math.exp(prm[TMIN] / Tc)
+    uhi = math.exp(prm[TMAX] / Tc)
+    n: Int = np.int64(0)  # not a literal 0: quartic_roots compiles once
+    if prm[QX] != prm[W2X] or prm[QV] != prm[W2V]:
+        n = _plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX], Tc,
+                         ulo, uhi, out, n)
+    if v1.shape[0] == 2 and (prm[QYX] != prm[W2YX] or prm[QYV] != prm[W2YV]):
+        n = _plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
+                         prm[LYMAX], Tc, ulo, uhi, out, n)
+    for i in range(n):
+        out[i] = Tc * math.log(out[i])
+    for i in range(1, n):  # insertion sort: a few
+        x = out[i]
+        j = i - 1
+        while j >= 0 and out[j] > x:
+            out[j + 1] = out[j]
+            j -= 1
+        out[j + 1] = x
+    return n
+
+
+@njit(cache=CACHE)
+def _search_pieces(v1: np.ndarray, prm: np.ndarray, g: np.ndarray, kn: np.ndarray,
+                   nk: Int) -> float:
+    """The stage 2 with clip breakpoints ``kn[:nk]`` (sorted, inside the
+    grid's span): the grid points and the breakpoints in order, each with
+    its cost and the cost's slope from the left and from the right (the
+    same but at a breakpoint, where each side takes the cases of the
+    footholds on its piece); every interval whose slopes turn from negative
+    to positive is refined by false position, one whose Hermite fit dips
+    inside by Brent, each with its piece's cases, the best
+    :data:`N_REFINE` first; the least cost found wins (a breakpoint
+    included: the minimum can sit on a kink)."""
+    Tc = prm[TC]
+    # np.int64: a literal -1 would compile the callees once more for its type
+    auto = np.int64(-1)
+    n_grid = g.shape[1]
+    m_max = n_grid + nk
+    T = np.empty(m_max)
+    J = np.empty(m_max)
+    gl = np.empty(m_max)
+    gr = np.empty(m_max)
+    cs = np.empty(m_max, dtype=np.int64)  # the cases of the interval right of each point
+    knot = np.zeros(m_max, dtype=np.bool_)
+    m = 0
+    k = 0
+    for i in range(n_grid):
+        while k < nk and kn[k] < g[0, i]:
+            if m > 0 and kn[k] > T[m - 1]:  # inside the grid's span; twice is once
+                T[m] = kn[k]
+                knot[m] = True
+                m += 1
+            k += 1
+        while k < nk and kn[k] == g[0, i]:
+            k += 1
+        J[m], gl[m], cs[m] = seq_stage2_dc_any(v1, g[1, i], g[2, i], prm, auto)
+        gr[m] = gl[m]
+        T[m] = g[0, i]
+        m += 1
+    for i in range(1, m - 1):
+        if not knot[i]:
+            continue
+        # each side's cases: its grid neighbour's, or at the middle of the piece
+        if knot[i - 1]:
+            t = 0.5 * (T[i - 1] + T[i])
+            left = seq_stage2_dc_any(v1, math.cosh(t / Tc), math.sinh(t / Tc), prm, auto)[2]
+        else:
+            left = cs[i - 1]
+        if knot[i + 1]:
+            t = 0.5 * (T[i] + T[i + 1])
+            right = seq_stage2_dc_any(v1, math.cosh(t / Tc), math.sinh(t / Tc), prm, auto)[2]
+        else:
+            right = cs[i + 1]
+        C1 = math.cosh(T[i] / Tc)
+        S1 = math.sinh(T[i] / Tc)
+        J[i], gl[i], _c = seq_stage2_dc_any(v1, C1, S1, prm, left)
+        gr[i] = seq_stage2_dc_any(v1, C1, S1, prm, right)[1]
+        cs[i] = right
+    best_T1 = T[0]
+    best_f = J[0]
+    for i in range(1, m):
+        if J[i] < best_f:
+            best_f = J[i]
+            best_T1 = T[i]
+    cand = np.empty(m, dtype=np.int64)
+    key = np.empty(m)
+    nc = 0
+    for i in range(m - 1):
+        if (gr[i] < 0.0 < gl[i + 1]) or not math.isnan(
+                _hermite_min(J[i], J[i + 1], gr[i], gl[i + 1], T[i + 1] - T[i])):
+            cand[nc] = i
+            key[nc] = min(J[i], J[i + 1])
+            nc += 1
+    order = _best_first(key[:nc], N_REFINE)
+    for j in range(min(N_REFINE, nc)):
+        i = cand[order[j]]
+        if gr[i] < 0.0 < gl[i + 1]:
+            T1, f = _falsi_stage2(v1, prm, T[i], T[i + 1], gr[i], gl[i + 1], cs[i])
+        else:
+            T1, f = _brent_stage2(v1, prm, T[i], T[i + 1], cs[i])
+        if f < best_f:
+            best_f = f
+            best_T1 = T1
+    return best_T1
+
+
 @njit(cache=CACHE)
 def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 of a live solve: :func:`search_T1_stage2_on`'s
@@ -294,11 +468,24 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
     holds the stationary point; a minimum with no sign change beside it (two
     stationary points in one grid interval) falls back to Brent.
 
+    With a foothold weight ``Q`` other than ``W2`` in a plane, the cost has
+    kinks where that plane's foothold meets a bound, and between two of them
+    a dip narrower than the grid can hold the minimum. Those breakpoints are
+    found exactly (:func:`_clip_knots`) and the search is then made piece by
+    piece (:func:`_search_pieces`). With ``Q = W2`` the clipped foothold is
+    the exact minimiser in the cost's own norm, so the cost is
+    continuously differentiable (Danskin) and has no such dips.
+
     The tables' touchdown arrays keep :func:`search_T1_stage2_on`: their bits
     do not change; the two agree to 1e-9 in cost (tests/test_solvers.py)."""
     T_min = prm[TMIN]
     if not prm[TMAX] > T_min:
         return T_min
+    if _q_differs(v1, prm):
+        kn = np.empty(16)
+        nk = _clip_knots(v1, prm, kn)
+        if nk:
+            return _search_pieces(v1, prm, g, kn, nk)
     n_grid = g.shape[1]
     grid = g[0]
     vals, cand, nc, order = _stage2_minima(v1, prm, g)
@@ -319,9 +506,10 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
         dk = _stage2_slope(v1, g[1, k], g[2, k], prm)
         a, b, ga, gb = (i, k, di, dk) if k > i else (k, i, dk, di)
         if ga < 0.0 < gb:
-            T1, f = _falsi_stage2(v1, prm, grid[a], grid[b], ga, gb)
+            T1, f = _falsi_stage2(v1, prm, grid[a], grid[b], ga, gb, np.int64(-1))
         else:  # no sign change beside it: a kink, or two stationary points
-            T1, f = _brent_stage2(v1, prm, grid[max(i - 1, 0)], grid[min(i + 1, n_grid - 1)])
+            T1, f = _brent_stage2(v1, prm, grid[max(i - 1, 0)], grid[min(i + 1, n_grid - 1)],
+                                  np.int64(-1))
         if f < best_f:
             best_f = f
             best_T1 = T1

@@ -1008,14 +1008,28 @@ static double seq_stage2(const double *v1, int dims, double T1, const double *pr
     return seq_stage2_cs(v1, dims, cosh(T1 / prm[TC]), sinh(T1 / prm[TC]), prm);
 }
 
+static int seq_stage2_dc(const double *v1, int dims, double C1, double S1, const double *prm,
+                         int cases, double *J, double *dJ);
+
+/* the stage-2 cost at T1, the footholds' cases decided (cases -1) or imposed
+ * (lutgen._search._stage2_value) */
+static double stage2_value(const double *v1, int dims, double T1, const double *prm, int cases)
+{
+    double J, dJ;
+    if (cases < 0)
+        return seq_stage2(v1, dims, T1, prm);
+    (void)seq_stage2_dc(v1, dims, cosh(T1 / prm[TC]), sinh(T1 / prm[TC]), prm, cases, &J, &dJ);
+    return J;
+}
+
 /* bounded Brent minimisation of the stage-2 cost on [a, b] */
 static double brent(const double *v1, int dims, const double *prm, double a, double b,
-                    double *fout)
+                    int cases, double *fout)
 {
     const double golden = 0.3819660112501051;
     double xm = a + golden * (b - a), w = xm, v = xm, fx, fw, fv, d = 0.0, e = 0.0;
     int it;
-    fx = seq_stage2(v1, dims, xm, prm);
+    fx = stage2_value(v1, dims, xm, prm, cases);
     fw = fx;
     fv = fx;
     for (it = 0; it < 200; it++) {
@@ -1048,7 +1062,7 @@ static double brent(const double *v1, int dims, const double *prm, double a, dou
             u = xm + d;
         else
             u = xm + (d > 0 ? tol1 : -tol1);
-        fu = seq_stage2(v1, dims, u, prm);
+        fu = stage2_value(v1, dims, u, prm, cases);
         if (fu <= fx) {
             if (u >= xm)
                 a = xm;
@@ -1080,18 +1094,21 @@ static double brent(const double *v1, int dims, const double *prm, double a, dou
     return xm;
 }
 
-/* one plane's stage-2 cost and its derivative in T_s1
- * (lutgen._lip._stage2_plane_d: the same expressions in the same order) */
-static void stage2_plane_d(double v1, double C1, double S1, double qx, double qv, double tx,
+/* one plane's stage-2 cost, its derivative in T_s1 and the foothold's case
+ * (-1 at lo, 1 at hi, 0 free; c = 2 decides it, else it is imposed)
+ * (lutgen._lip._stage2_plane_dc: the same expressions in the same order) */
+static int stage2_plane_dc(double v1, double C1, double S1, double qx, double qv, double tx,
                            double tv, double lo, double hi, double wx, double wv, double Tc,
-                           double *J, double *dJ)
+                           int c, double *J, double *dJ)
 {
     double e0 = Tc * S1 * v1 - tx, e1 = C1 * v1 - tv;
     double D = qx * C1 * C1 + qv * S1 * S1 / (Tc * Tc);
     double p = (qx * C1 * e0 + qv * (S1 / Tc) * e1) / D, dp = 0.0, x2, v2, dx2, dv2;
-    if (p > hi) {
+    if (c == 2)
+        c = p > hi ? 1 : (p < lo ? -1 : 0);
+    if (c == 1) {
         p = hi;
-    } else if (p < lo) {
+    } else if (c == -1) {
         p = lo;
     } else {
         double dN = qx * ((S1 / Tc) * e0 + C1 * C1 * v1) + qv * ((C1 / (Tc * Tc)) * e1
@@ -1105,27 +1122,33 @@ static void stage2_plane_d(double v1, double C1, double S1, double qx, double qv
     dv2 = -(C1 / (Tc * Tc)) * p - (S1 / Tc) * dp + (S1 / Tc) * v1;
     *J = wx * sq(x2 - tx) + wv * sq(v2 - tv);
     *dJ = 2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2;
+    return c;
 }
 
-/* the stage-2 cost and its derivative (lutgen._lip.seq_stage2_d_cs_any) */
-static void seq_stage2_d_cs(const double *v1, int dims, double C1, double S1, const double *prm,
-                            double *J, double *dJ)
+/* the stage-2 cost and its derivative, the footholds' cases decided (cases -1)
+ * or imposed, coded (c_x + 1) + 3 (c_y + 1); returns the cases
+ * (lutgen._lip.seq_stage2_dc_any) */
+static int seq_stage2_dc(const double *v1, int dims, double C1, double S1, const double *prm,
+                         int cases, double *J, double *dJ)
 {
     double Tc = prm[TC], Jy, dJy;
-    stage2_plane_d(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX],
-                   prm[W2X], prm[W2V], Tc, J, dJ);
+    int cx = cases < 0 ? 2 : cases % 3 - 1, cy;
+    cx = stage2_plane_dc(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX],
+                         prm[LMAX], prm[W2X], prm[W2V], Tc, cx, J, dJ);
     if (dims == 2)
-        return;
-    stage2_plane_d(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
-                   prm[LYMAX], prm[W2YX], prm[W2YV], Tc, &Jy, &dJy);
+        return cx + 1;
+    cy = cases < 0 ? 2 : cases / 3 - 1;
+    cy = stage2_plane_dc(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
+                         prm[LYMAX], prm[W2YX], prm[W2YV], Tc, cy, &Jy, &dJy);
     *J = *J + Jy;
     *dJ = *dJ + dJy;
+    return (cx + 1) + 3 * (cy + 1);
 }
 
 /* Illinois false position on the stage-2 derivative on [a, b], ga < 0 < gb
  * (lutgen._search._falsi_stage2) */
 static double falsi_stage2(const double *v1, int dims, const double *prm, double a, double b,
-                           double ga, double gb, double *fout)
+                           double ga, double gb, int cases, double *fout)
 {
     double Tc = prm[TC], t = a, J = INFINITY, g;
     int side = 0, it;
@@ -1133,7 +1156,7 @@ static double falsi_stage2(const double *v1, int dims, const double *prm, double
         t = (a * gb - b * ga) / (gb - ga);
         if (!(a < t && t < b))
             t = 0.5 * (a + b);
-        seq_stage2_d_cs(v1, dims, cosh(t / Tc), sinh(t / Tc), prm, &J, &g);
+        (void)seq_stage2_dc(v1, dims, cosh(t / Tc), sinh(t / Tc), prm, cases, &J, &g);
         if (g < 0.0) {
             a = t;
             ga = g;
@@ -1169,6 +1192,229 @@ static void stage2_grid(const double *prm, double g[3][N_SEQ_GRID])
     }
 }
 
+/* the roots of c4 u^4 + ... + c0 strictly inside (lo, hi), increasing, written
+ * to out[n..]; returns n plus their count (lutgen._roots.quartic_roots) */
+static int quartic_roots(double c4, double c3, double c2, double c1, double c0, double lo,
+                         double hi, double *out, int n)
+{
+    double A = 6.0 * c4, B = 3.0 * c3, s1 = hi, s2 = hi, m[4], a, b, fa, fb;
+    int nm = 0, j;
+    if (A != 0.0) {
+        double disc = B * B - 4.0 * A * c2;
+        if (disc > 0.0) {
+            double q = -0.5 * (B + copysign(sqrt(disc), B)), r1 = q / A;
+            double r2 = q != 0.0 ? c2 / q : r1;
+            s1 = r2 < r1 ? r2 : r1;
+            s2 = r2 > r1 ? r2 : r1;
+        }
+    } else if (B != 0.0) {
+        s1 = -c2 / B;
+    }
+    a = lo;
+    fa = poly(0.0, 4.0 * c4, 3.0 * c3, 2.0 * c2, c1, a);
+    for (j = 0; j < 3; j++) {
+        b = j == 0 ? s1 : (j == 1 ? s2 : hi);
+        if (lo > b)
+            b = lo;
+        if (hi < b)
+            b = hi;
+        if (b <= a)
+            continue;
+        fb = poly(0.0, 4.0 * c4, 3.0 * c3, 2.0 * c2, c1, b);
+        if ((fa < 0.0 && 0.0 < fb) || (fb < 0.0 && 0.0 < fa))
+            m[nm++] = root_monotone(0.0, 4.0 * c4, 3.0 * c3, 2.0 * c2, c1, a, b, fa, fb);
+        a = b;
+        fa = fb;
+    }
+    a = lo;
+    fa = poly(c4, c3, c2, c1, c0, a);
+    for (j = 0; j <= nm; j++) {
+        b = j < nm ? m[j] : hi;
+        if (b <= a)
+            continue;
+        fb = poly(c4, c3, c2, c1, c0, b);
+        if ((fa < 0.0 && 0.0 < fb) || (fb < 0.0 && 0.0 < fa))
+            out[n++] = root_monotone(c4, c3, c2, c1, c0, a, b, fa, fb);
+        a = b;
+        fa = fb;
+    }
+    return n;
+}
+
+/* the u = exp(T_s1 / T_c) in (ulo, uhi) where one plane's least-squares
+ * foothold meets lo or hi (lutgen._search._plane_knots) */
+static int plane_knots(double v1, double qx, double qv, double tx, double tv, double lo,
+                       double hi, double Tc, double ulo, double uhi, double *out, int n)
+{
+    double al = v1 * (qx * Tc + qv / Tc), be = qv * tv / Tc, ga = qv / (Tc * Tc), k = qx + ga;
+    double bounds[2];
+    int j;
+    bounds[0] = lo;
+    bounds[1] = hi;
+    for (j = 0; j < 2; j++) {
+        double b = bounds[j];
+        n = quartic_roots(al - b * k, -2.0 * (qx * tx + be), -2.0 * b * (qx - ga),
+                          2.0 * (be - qx * tx), -al - b * k, ulo, uhi, out, n);
+    }
+    return n;
+}
+
+/* whether a plane's foothold weight Q differs from its cost's W2 */
+static int q_differs(int dims, const double *prm)
+{
+    if (prm[QX] != prm[W2X] || prm[QV] != prm[W2V])
+        return 1;
+    return dims == 4 && (prm[QYX] != prm[W2YX] || prm[QYV] != prm[W2YV]);
+}
+
+/* the T_s1 in (T_min, T_max) where a plane's foothold meets a bound, sorted
+ * (lutgen._search._clip_knots) */
+static int clip_knots(const double *v1, int dims, const double *prm, double *out)
+{
+    double Tc = prm[TC], ulo = exp(prm[TMIN] / Tc), uhi = exp(prm[TMAX] / Tc);
+    int n = 0, i, j;
+    if (prm[QX] != prm[W2X] || prm[QV] != prm[W2V])
+        n = plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX], Tc,
+                        ulo, uhi, out, n);
+    if (dims == 4 && (prm[QYX] != prm[W2YX] || prm[QYV] != prm[W2YV]))
+        n = plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
+                        prm[LYMAX], Tc, ulo, uhi, out, n);
+    for (i = 0; i < n; i++)
+        out[i] = Tc * log(out[i]);
+    for (i = 1; i < n; i++) {
+        double x = out[i];
+        for (j = i - 1; j >= 0 && out[j] > x; j--)
+            out[j + 1] = out[j];
+        out[j + 1] = x;
+    }
+    return n;
+}
+
+/* where the cubic Hermite fit of (H, H') on an interval of length h has its
+ * interior minimum, as a fraction of it; NaN if none (lutgen._search._hermite_min) */
+static double hermite_min(double H0, double H1, double g0, double g1, double h)
+{
+    double m0 = g0 * h, m1 = g1 * h, A = 6.0 * H0 + 3.0 * m0 - 6.0 * H1 + 3.0 * m1;
+    double B = -6.0 * H0 - 4.0 * m0 + 6.0 * H1 - 2.0 * m1, C = m0, disc, sq_, t[2];
+    int j;
+    if (A == 0.0) {
+        if (B > 0.0 && 0.0 < -C / B && -C / B < 1.0)
+            return -C / B;
+        return NAN;
+    }
+    disc = B * B - 4.0 * A * C;
+    if (disc < 0.0)
+        return NAN;
+    sq_ = sqrt(disc);
+    t[0] = (-B - sq_) / (2.0 * A);
+    t[1] = (-B + sq_) / (2.0 * A);
+    for (j = 0; j < 2; j++)
+        if (0.0 < t[j] && t[j] < 1.0 && 2.0 * A * t[j] + B > 0.0)
+            return t[j];
+    return NAN;
+}
+
+/* the indices of the k smallest keys, smallest first, NaN last, ties in index
+ * order (lutgen._search._best_first) */
+static int best_first(const double *keys, int n, int k, int *out)
+{
+    int j, i, m;
+    if (k > n)
+        k = n;
+    for (j = 0; j < k; j++) {
+        int best = -1;
+        for (i = 0; i < n; i++) {
+            int taken = 0;
+            for (m = 0; m < j; m++)
+                if (out[m] == i)
+                    taken = 1;
+            if (taken)
+                continue;
+            if (best < 0 || keys[i] < keys[best] || (isnan(keys[best]) && !isnan(keys[i])))
+                best = i;
+        }
+        out[j] = best;
+    }
+    return k;
+}
+
+/* the stage 2 with clip breakpoints kn[0..nk) (lutgen._search._search_pieces) */
+static double search_pieces(const double *v1, int dims, const double *prm,
+                            const double g[3][N_SEQ_GRID], const double *kn, int nk)
+{
+    double Tc = prm[TC], T[N_SEQ_GRID + 16], J[N_SEQ_GRID + 16], gl[N_SEQ_GRID + 16];
+    double gr[N_SEQ_GRID + 16], key[N_SEQ_GRID + 16], best_T1, best_f, dummy;
+    int cs[N_SEQ_GRID + 16], knot[N_SEQ_GRID + 16], cand[N_SEQ_GRID + 16];
+    int order[N_REFINE], m = 0, k = 0, i, j, nc = 0, no;
+    for (i = 0; i < N_SEQ_GRID; i++) {
+        for (; k < nk && kn[k] < g[0][i]; k++)
+            if (m > 0 && kn[k] > T[m - 1]) { /* inside the grid's span; twice is once */
+                T[m] = kn[k];
+                knot[m] = 1;
+                m++;
+            }
+        while (k < nk && kn[k] == g[0][i])
+            k++;
+        cs[m] = seq_stage2_dc(v1, dims, g[1][i], g[2][i], prm, -1, &J[m], &gl[m]);
+        gr[m] = gl[m];
+        T[m] = g[0][i];
+        knot[m] = 0;
+        m++;
+    }
+    for (i = 1; i < m - 1; i++) {
+        int left, right;
+        double C1, S1, t;
+        if (!knot[i])
+            continue;
+        if (knot[i - 1]) {
+            t = 0.5 * (T[i - 1] + T[i]);
+            left = seq_stage2_dc(v1, dims, cosh(t / Tc), sinh(t / Tc), prm, -1, &dummy, &dummy);
+        } else {
+            left = cs[i - 1];
+        }
+        if (knot[i + 1]) {
+            t = 0.5 * (T[i] + T[i + 1]);
+            right = seq_stage2_dc(v1, dims, cosh(t / Tc), sinh(t / Tc), prm, -1, &dummy,
+                                  &dummy);
+        } else {
+            right = cs[i + 1];
+        }
+        C1 = cosh(T[i] / Tc);
+        S1 = sinh(T[i] / Tc);
+        (void)seq_stage2_dc(v1, dims, C1, S1, prm, left, &J[i], &gl[i]);
+        (void)seq_stage2_dc(v1, dims, C1, S1, prm, right, &dummy, &gr[i]);
+        cs[i] = right;
+    }
+    best_T1 = T[0];
+    best_f = J[0];
+    for (i = 1; i < m; i++)
+        if (J[i] < best_f) {
+            best_f = J[i];
+            best_T1 = T[i];
+        }
+    for (i = 0; i < m - 1; i++)
+        if ((gr[i] < 0.0 && 0.0 < gl[i + 1])
+            || !isnan(hermite_min(J[i], J[i + 1], gr[i], gl[i + 1], T[i + 1] - T[i]))) {
+            cand[nc] = i;
+            key[nc] = J[i] < J[i + 1] ? J[i] : J[i + 1];
+            nc++;
+        }
+    no = best_first(key, nc, N_REFINE, order);
+    for (j = 0; j < no; j++) {
+        double T1, f;
+        i = cand[order[j]];
+        if (gr[i] < 0.0 && 0.0 < gl[i + 1])
+            T1 = falsi_stage2(v1, dims, prm, T[i], T[i + 1], gr[i], gl[i + 1], cs[i], &f);
+        else
+            T1 = brent(v1, dims, prm, T[i], T[i + 1], cs[i], &f);
+        if (f < best_f) {
+            best_f = f;
+            best_T1 = T1;
+        }
+    }
+    return best_T1;
+}
+
 static double search_T1_stage2(const double *v1, int dims, const double *prm,
                                const double g[3][N_SEQ_GRID])
 {
@@ -1178,6 +1424,12 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm,
     int cand[N_SEQ_GRID], nc = 0, i, j;
     if (!(T_max > T_min))
         return T_min;
+    if (q_differs(dims, prm)) { /* the clip breakpoints, where the cost has kinks */
+        double kn[16];
+        int nk = clip_knots(v1, dims, prm, kn);
+        if (nk)
+            return search_pieces(v1, dims, prm, g, kn, nk);
+    }
     for (i = 0; i < N_SEQ_GRID; i++)
         vals[i] = seq_stage2_cs(v1, dims, g[1][i], g[2][i], prm);
     for (i = 0; i < N_SEQ_GRID; i++) {
@@ -1200,22 +1452,22 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm,
     for (j = 0; j < (nc < N_REFINE ? nc : N_REFINE); j++) {
         int c = cand[j], k, a, b;
         double f, T1, Jc, di, dk, ga, gb;
-        seq_stage2_d_cs(v1, dims, g[1][c], g[2][c], prm, &Jc, &di);
+        (void)seq_stage2_dc(v1, dims, g[1][c], g[2][c], prm, -1, &Jc, &di);
         if (di == 0.0)
             continue;
         k = di < 0.0 ? c + 1 : c - 1;
         if (k < 0 || k >= N_SEQ_GRID) /* rising at T_min or falling at T_max */
             continue;
-        seq_stage2_d_cs(v1, dims, g[1][k], g[2][k], prm, &Jc, &dk);
+        (void)seq_stage2_dc(v1, dims, g[1][k], g[2][k], prm, -1, &Jc, &dk);
         a = k > c ? c : k;
         b = k > c ? k : c;
         ga = k > c ? di : dk;
         gb = k > c ? dk : di;
         if (ga < 0.0 && 0.0 < gb)
-            T1 = falsi_stage2(v1, dims, prm, grid[a], grid[b], ga, gb, &f);
+            T1 = falsi_stage2(v1, dims, prm, grid[a], grid[b], ga, gb, -1, &f);
         else /* no sign change beside it: a kink, or two stationary points */
             T1 = brent(v1, dims, prm, grid[c > 0 ? c - 1 : 0],
-                       grid[c < N_SEQ_GRID - 1 ? c + 1 : N_SEQ_GRID - 1], &f);
+                       grid[c < N_SEQ_GRID - 1 ? c + 1 : N_SEQ_GRID - 1], -1, &f);
         if (f < best_f) {
             best_f = f;
             best_T1 = T1;

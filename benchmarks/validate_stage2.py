@@ -1,0 +1,86 @@
+"""The sequential stage 2 on wide random robots whose foothold weight Q is not
+their W2: the value grid alone (search_T1_stage2_on, the touchdown tables'
+search) against the live search (search_T1_stage2_fast, which finds the clip
+breakpoints exactly and searches piece by piece where there are any).
+
+Run: python benchmarks/validate_stage2.py [--robots N] [--states M] [--seed S]
+
+Robots: z_c, T_sd, v_d, T_min in [0.1, 0.6], T_max in [0.7, 2.5], L_max in
+[0.05, 0.6], the lateral bounds and width, W2, W2y, Q and Qy in [0.1, 50]^2
+drawn at random; alternately planar and 3-D; end-of-step velocities
+uniform in [-3, 3] (and [-2, 2] laterally). Each search's stage-2 cost is
+compared with the best of a 4001-point grid of the cost polished by Brent
+(search_T1_stage2_on on that grid). Prints how many states each search ends
+worse than it by more than 1e-6 and 0.1% relative (+ 1e-12), and its largest
+relative excess where that best cost exceeds 1e-9.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from _machine import describe
+from numba import njit
+
+from lutgen import LipParams3D
+from lutgen.solvers._kernels import N_SEQ_GRID
+from lutgen.solvers._lip import seq_stage2_any
+from lutgen.solvers._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
+
+
+@njit(cache=True)
+def _costs(V, prm, g, fast, out):  # type: ignore[no-untyped-def]
+    for i in range(V.shape[0]):
+        v = V[i]
+        T = search_T1_stage2_fast(v, prm, g) if fast else search_T1_stage2_on(v, prm, g)
+        out[i] = seq_stage2_any(v, T, prm)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--robots", type=int, default=300)
+    ap.add_argument("--states", type=int, default=400, help="states per robot")
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    if args.robots < 1 or args.states < 1:
+        ap.error("--robots and --states must be >= 1")
+    print(describe())
+    rng = np.random.default_rng(args.seed)
+    names = ("value grid (touchdown tables)", "live (clip breakpoints)")
+    worse = {k: [0, 0] for k in names}
+    top = dict.fromkeys(names, 0.0)
+    n = args.states
+    for k in range(args.robots):
+        P = LipParams3D(z_c=rng.uniform(0.5, 1.2), T_min=rng.uniform(0.1, 0.6),
+                        T_max=rng.uniform(0.7, 2.5), L_max=rng.uniform(0.05, 0.6),
+                        v_d=rng.uniform(-0.5, 1.2), T_sd=rng.uniform(0.3, 1.0),
+                        W2=tuple(rng.uniform(0.1, 50, 2)), Q=tuple(rng.uniform(0.1, 50, 2)),
+                        Ly_min=rng.uniform(-0.1, 0.1), Ly_max=rng.uniform(0.12, 0.5),
+                        w_d=rng.uniform(0.0, 0.4), W2y=tuple(rng.uniform(0.1, 50, 2)),
+                        Qy=tuple(rng.uniform(0.1, 50, 2)))
+        prm = P.as_array()
+        V = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-2, 2, n)])
+        V = np.ascontiguousarray(V[:, : 1 + k % 2])
+        ref = np.empty(n)
+        _costs(V, prm, stage2_grid(prm, 4001), False, ref)
+        g = stage2_grid(prm, N_SEQ_GRID)
+        for name, fast in zip(names, (False, True), strict=True):
+            c = np.empty(n)
+            _costs(V, prm, g, fast, c)
+            big = ref > 1e-9  # a relative excess over a cost of ~0 says nothing
+            excess = (c[big] - ref[big]) / ref[big]
+            worse[name][0] += int(np.sum(c > ref * (1 + 1e-6) + 1e-12))
+            worse[name][1] += int(np.sum(c > ref * 1.001 + 1e-12))
+            top[name] = max(top[name], float(np.max(excess, initial=0.0)))
+    total = args.robots * n
+    print(f"{args.robots} random robots x {n} states = {total:,}, against a 4001-point grid "
+          "polished by Brent")
+    for name in names:
+        print(f"{name:30s} worse by > 1e-6 on {worse[name][0]}, by > 0.1% on {worse[name][1]}; "
+              f"largest excess {top[name]:.1e}")
+
+
+if __name__ == "__main__":
+    main()
