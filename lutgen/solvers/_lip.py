@@ -309,23 +309,16 @@ def _stage2_plane_dc(v1: float, C1: float, S1: float, qx: float, qv: float, tx: 
             2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2, case)
 
 
-@njit(cache=CACHE, inline="always")
-def _stage2_plane_d(v1: float, C1: float, S1: float, qx: float, qv: float, tx: float,
-                    tv: float, lo: float, hi: float, wx: float, wv: float,
-                    Tc: float) -> tuple[float, float]:
-    """:func:`_stage2_plane_dc` with the case decided by the foothold."""
-    J, dJ, _ = _stage2_plane_dc(v1, C1, S1, qx, qv, tx, tv, lo, hi, wx, wv, Tc, 2)
-    return J, dJ
-
-
 # not inlined: called at many sites of the stage-2 searches, each would
 # otherwise compile both planes' expressions again
 @njit(cache=CACHE)
 def seq_stage2_dc_any(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray,
                       cases: int | np.int64) -> tuple[float, float, int | np.int64]:
-    """:func:`seq_stage2_d_cs_any` with each plane's foothold case imposed, or
-    decided (``cases`` -1); returns ``(J, J', cases)``, the cases coded as
-    ``(c_x + 1) + 3 (c_y + 1)`` (:func:`_stage2_plane_dc`)."""
+    """The sequential stage-2 cost (:func:`seq_stage2_cs_any`, up to rounding)
+    and its derivative in ``T_s1``, from ``C1 = cosh(T_s1 / T_c)`` and ``S1 =
+    sinh(T_s1 / T_c)``, each plane's foothold case decided (``cases`` -1) or
+    imposed; returns ``(J, J', cases)``, the cases coded as ``(c_x + 1) + 3
+    (c_y + 1)`` (:func:`_stage2_plane_dc`)."""
     Tc = prm[TC]
     cx = 2 if cases < 0 else cases % 3 - 1
     J, dJ, cx = _stage2_plane_dc(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD],
@@ -336,22 +329,6 @@ def seq_stage2_dc_any(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray,
     Jy, dJy, cy = _stage2_plane_dc(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR],
                                    prm[LYMIN], prm[LYMAX], prm[W2YX], prm[W2YV], Tc, cy)
     return J + Jy, dJ + dJy, (cx + 1) + 3 * (cy + 1)
-
-
-@njit(cache=CACHE, inline="always")
-def seq_stage2_d_cs_any(v1: np.ndarray, C1: float, S1: float,
-                        prm: np.ndarray) -> tuple[float, float]:
-    """The sequential stage-2 cost (:func:`seq_stage2_cs_any`, up to
-    rounding) and its derivative in ``T_s1``, from ``C1 = cosh(T_s1 / T_c)``
-    and ``S1 = sinh(T_s1 / T_c)``."""
-    Tc = prm[TC]
-    J, dJ = _stage2_plane_d(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX],
-                            prm[LMAX], prm[W2X], prm[W2V], Tc)
-    if v1.shape[0] == 1:
-        return J, dJ
-    Jy, dJy = _stage2_plane_d(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR],
-                              prm[LYMIN], prm[LYMAX], prm[W2YX], prm[W2YV], Tc)
-    return J + Jy, dJ + dJy
 
 
 @njit(cache=CACHE)

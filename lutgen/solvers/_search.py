@@ -35,7 +35,6 @@ from ._lip import (
     YR,
     seq_stage2_any,
     seq_stage2_cs_any,
-    seq_stage2_d_cs_any,
     seq_stage2_dc_any,
 )
 from ._roots import quartic_roots
@@ -308,14 +307,6 @@ def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float
     return t, J
 
 
-# not inlined: called a few times a solve, it would otherwise be compiled
-# into each call site, both planes' derivative at each
-@njit(cache=CACHE)
-def _stage2_slope(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray) -> float:
-    """The stage-2 cost's derivative in ``T_s1`` (:func:`seq_stage2_d_cs_any`)."""
-    return seq_stage2_d_cs_any(v1, C1, S1, prm)[1]
-
-
 @njit(cache=CACHE, inline="always")
 def _q_differs(v1: np.ndarray, prm: np.ndarray) -> bool:
     """Whether a plane's foothold weight ``Q`` differs from its cost's ``W2``."""
@@ -460,7 +451,7 @@ def _search_pieces(v1: np.ndarray, prm: np.ndarray, g: np.ndarray, kn: np.ndarra
 def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 of a live solve: :func:`search_T1_stage2_on`'s
     grid and candidates, each refined by false position on the cost's exact
-    derivative (:func:`lutgen.solvers._lip.seq_stage2_d_cs_any`) instead of Brent on
+    derivative (:func:`lutgen.solvers._lip.seq_stage2_dc_any`) instead of Brent on
     its values. Near a minimum the values differ by less than their rounding
     once ``|T_s1 - T*|`` is below ~1e-8 s, so Brent ends on golden steps (~40
     evaluations); the derivative is linear there and false position reaches
@@ -486,6 +477,7 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
         nk = _clip_knots(v1, prm, kn)
         if nk:
             return _search_pieces(v1, prm, g, kn, nk)
+    auto = np.int64(-1)  # the cases decided (not a literal: see _search_pieces)
     n_grid = g.shape[1]
     grid = g[0]
     vals, cand, nc, order = _stage2_minima(v1, prm, g)
@@ -497,13 +489,13 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
         i = cand[order[j]]
         # the derivative at the grid minimum says on which side of it the
         # stationary point is; only there and at that neighbour is it needed
-        di = _stage2_slope(v1, g[1, i], g[2, i], prm)
+        di = seq_stage2_dc_any(v1, g[1, i], g[2, i], prm, auto)[1]
         if di == 0.0:
             continue
         k = i + 1 if di < 0.0 else i - 1
         if k < 0 or k >= n_grid:  # rising at T_min or falling at T_max: the bound
             continue
-        dk = _stage2_slope(v1, g[1, k], g[2, k], prm)
+        dk = seq_stage2_dc_any(v1, g[1, k], g[2, k], prm, auto)[1]
         a, b, ga, gb = (i, k, di, dk) if k > i else (k, i, dk, di)
         if ga < 0.0 < gb:
             T1, f = _falsi_stage2(v1, prm, grid[a], grid[b], ga, gb, np.int64(-1))
