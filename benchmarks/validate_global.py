@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -64,6 +67,15 @@ def _worse_than_801(st: np.ndarray, P: LipParams, rng: np.random.Generator) -> l
             for _, g, fast in SEARCHES]
 
 
+def _tally(worse: list[int], ref: float, solve: Callable[..., Any], what: str) -> None:
+    """Count, per search, whether ``solve(search=...)`` ends above the brute
+    force ``ref`` by more than 1e-9 relative (+ 1e-12); say which."""
+    for j, (name, _, _) in enumerate(SEARCHES):
+        if solve(search=name).cost > ref * (1 + 1e-9) + 1e-12:
+            worse[j] += 1
+            print(f"{name} worse than brute force: {what}")
+
+
 def _line(what: str, worse: list[int], total: int) -> str:
     return f"{what}: worse on " + ", ".join(
         f"{w} of {total} ({name}, {g} points)" for w, (name, g, _) in zip(worse, SEARCHES,
@@ -86,12 +98,9 @@ def main() -> None:
         x, xd = rng.uniform(-0.6, 0.6), rng.uniform(-2.5, 2.5)
         te = None if k % 2 else float(rng.uniform(0, P.T_max))
         lo0 = 0.0 if te is None else max(P.T_min - te, 0.0)
-        ref = brute_holistic(x, xd, P, lo0, n=801)
-        for j, (name, _, _) in enumerate(SEARCHES):
-            s = solve_holistic(x, xd, P, t_elapsed=te, search=name)
-            if s.cost > ref * (1 + 1e-9) + 1e-12:
-                worse[j] += 1
-                print(f"{name} worse than brute force: x={x}, xdot={xd}, t_elapsed={te}, {P}")
+        _tally(worse, brute_holistic(x, xd, P, lo0, n=801),
+               partial(solve_holistic, x, xd, P, t_elapsed=te),
+               f"x={x}, xdot={xd}, t_elapsed={te}, {P}")
     print(_line("brute force", worse, args.brute))
 
     worse = [0, 0]
@@ -118,12 +127,9 @@ def main() -> None:
         stance = "right" if k % 4 < 2 else "left"
         te = None if k % 2 else float(rng.uniform(0, P.T_max))
         lo0 = 0.0 if te is None else max(P.T_min - te, 0.0)
-        ref = brute_holistic_3d(st, P, lo0, n=401, stance=stance)
-        for j, (name, _, _) in enumerate(SEARCHES):
-            s = solve_holistic_3d(*st, P, t_elapsed=te, stance=stance, search=name)
-            if s.cost > ref * (1 + 1e-9) + 1e-12:
-                worse[j] += 1
-                print(f"3-D {name} worse than brute force: {st}, {stance}, t_elapsed={te}, {P}")
+        _tally(worse, brute_holistic_3d(st, P, lo0, n=401, stance=stance),
+               partial(solve_holistic_3d, *st, P, t_elapsed=te, stance=stance),
+               f"3-D {st}, {stance}, t_elapsed={te}, {P}")
     print(_line("3-D brute force", worse, args.brute_3d))
 
     worse = [0, 0]
