@@ -45,9 +45,9 @@ _XTOL = 1e-11
 # The fast holistic search's T_s1 grid has its points at the fractions
 # (e^(G s) - 1) / (e^G - 1), s = 0 .. 1 uniform, of [T_min, T_max]: its
 # intervals grow by e^(G / (n - 1)) from T_min on. H has its narrow dips
-# beside T_min (short next steps, footholds at their bounds), where uniform
-# 13- to 21-point grids miss some that this one finds
-# (benchmarks/validate_global.py).
+# beside T_min (short next steps, footholds at their bounds), which a
+# uniform grid this coarse misses (benchmarks/validate_global.py checks
+# this one against an 801-point grid).
 _GEO = 2.0
 # The kernels pass some integers as np.int64: numba types a literal int as a
 # type of its own and would compile the callee once more for it.
@@ -308,10 +308,11 @@ def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float
 
 
 @njit(cache=CACHE, inline="always")
-def _q_differs(v1: np.ndarray, prm: np.ndarray) -> bool:
-    """Whether a plane's foothold weight ``Q`` differs from its cost's ``W2``."""
-    if prm[QX] != prm[W2X] or prm[QV] != prm[W2V]:
-        return True
+def _own_q(v1: np.ndarray, prm: np.ndarray, plane: int) -> bool:
+    """Whether plane 0 (sagittal) or 1 (lateral, 3-D only) weighs its
+    foothold by a ``Q`` other than its cost's ``W2``."""
+    if plane == 0:
+        return prm[QX] != prm[W2X] or prm[QV] != prm[W2V]
     return v1.shape[0] == 2 and (prm[QYX] != prm[W2YX] or prm[QYV] != prm[W2YV])
 
 
@@ -344,10 +345,10 @@ def _clip_knots(v1: np.ndarray, prm: np.ndarray, out: np.ndarray) -> Int:
     ulo = math.exp(prm[TMIN] / Tc)
     uhi = math.exp(prm[TMAX] / Tc)
     n: Int = np.int64(0)  # not a literal 0: quartic_roots compiles once
-    if prm[QX] != prm[W2X] or prm[QV] != prm[W2V]:
+    if _own_q(v1, prm, 0):
         n = _plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX], Tc,
                          ulo, uhi, out, n)
-    if v1.shape[0] == 2 and (prm[QYX] != prm[W2YX] or prm[QYV] != prm[W2YV]):
+    if _own_q(v1, prm, 1):
         n = _plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
                          prm[LYMAX], Tc, ulo, uhi, out, n)
     for i in range(n):
@@ -472,7 +473,7 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
     T_min = prm[TMIN]
     if not prm[TMAX] > T_min:
         return T_min
-    if _q_differs(v1, prm):
+    if _own_q(v1, prm, 0) or _own_q(v1, prm, 1):
         kn = np.empty(16)
         nk = _clip_knots(v1, prm, kn)
         if nk:
@@ -498,10 +499,10 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
         dk = seq_stage2_dc_any(v1, g[1, k], g[2, k], prm, auto)[1]
         a, b, ga, gb = (i, k, di, dk) if k > i else (k, i, dk, di)
         if ga < 0.0 < gb:
-            T1, f = _falsi_stage2(v1, prm, grid[a], grid[b], ga, gb, np.int64(-1))
+            T1, f = _falsi_stage2(v1, prm, grid[a], grid[b], ga, gb, auto)
         else:  # no sign change beside it: a kink, or two stationary points
             T1, f = _brent_stage2(v1, prm, grid[max(i - 1, 0)], grid[min(i + 1, n_grid - 1)],
-                                  np.int64(-1))
+                                  auto)
         if f < best_f:
             best_f = f
             best_T1 = T1
@@ -522,8 +523,7 @@ def _falsi_dH(st: np.ndarray, lo0: float, prm: np.ndarray, a: float, b: float, H
     least 0.5 (Illinois' factor: at a kink of H, where ``m`` is near 0, a
     smaller one stalls the steps); and it also stops when the secant's
     estimate of the distance to the root, ``|g| (b - a) / |g_b - g_a|``, is
-    within :data:`_XTOL` (the scaled ends only make it larger). About 4
-    evaluations instead of 8.
+    within :data:`_XTOL` (the scaled ends only make it larger).
     """
     side = 0
     t = a

@@ -1259,11 +1259,12 @@ static int plane_knots(double v1, double qx, double qv, double tx, double tv, do
     return n;
 }
 
-/* whether a plane's foothold weight Q differs from its cost's W2 */
-static int q_differs(int dims, const double *prm)
+/* whether plane 0 (sagittal) or 1 (lateral, 3-D only) weighs its foothold by
+ * a Q other than its cost's W2 (lutgen._search._own_q) */
+static int own_q(int dims, const double *prm, int plane)
 {
-    if (prm[QX] != prm[W2X] || prm[QV] != prm[W2V])
-        return 1;
+    if (plane == 0)
+        return prm[QX] != prm[W2X] || prm[QV] != prm[W2V];
     return dims == 4 && (prm[QYX] != prm[W2YX] || prm[QYV] != prm[W2YV]);
 }
 
@@ -1273,10 +1274,10 @@ static int clip_knots(const double *v1, int dims, const double *prm, double *out
 {
     double Tc = prm[TC], ulo = exp(prm[TMIN] / Tc), uhi = exp(prm[TMAX] / Tc);
     int n = 0, i, j;
-    if (prm[QX] != prm[W2X] || prm[QV] != prm[W2V])
+    if (own_q(dims, prm, 0))
         n = plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX], Tc,
                         ulo, uhi, out, n);
-    if (dims == 4 && (prm[QYX] != prm[W2YX] || prm[QYV] != prm[W2YV]))
+    if (own_q(dims, prm, 1))
         n = plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
                         prm[LYMAX], Tc, ulo, uhi, out, n);
     for (i = 0; i < n; i++)
@@ -1424,7 +1425,7 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm,
     int cand[N_SEQ_GRID], nc = 0, i, j;
     if (!(T_max > T_min))
         return T_min;
-    if (q_differs(dims, prm)) { /* the clip breakpoints, where the cost has kinks */
+    if (own_q(dims, prm, 0) || own_q(dims, prm, 1)) { /* the clip breakpoints, where the cost has kinks */
         double kn[16];
         int nk = clip_knots(v1, dims, prm, kn);
         if (nk)
