@@ -8,33 +8,43 @@ Run: python benchmarks/validate_stage2.py [--robots N] [--states M] [--seed S]
 Robots: z_c, T_sd, v_d, T_min in [0.1, 0.6], T_max in [0.7, 2.5], L_max in
 [0.05, 0.6], the lateral bounds and width, W2, W2y, Q and Qy in [0.1, 50]^2
 drawn at random; alternately planar and 3-D; end-of-step velocities
-uniform in [-3, 3] (and [-2, 2] laterally). Each search's stage-2 cost is
-compared with the best of a 4001-point grid of the cost polished by Brent
-(search_T1_stage2_on on that grid). Prints how many states each search ends
-worse than it by more than 1e-6 and 0.1% relative (+ 1e-12), and its largest
-relative excess where that best cost exceeds 1e-9.
+uniform in [-3, 3] (and [-2, 2] laterally). Each search's T_s1 is scored by
+the independent stage-2 cost of tests/_reference.py (numpy, written out
+again) against that cost's best on a 4001-point grid polished by scipy's
+bounded Brent. Prints how many states each search ends worse than it by
+more than 1e-6 and 0.1% relative (+ 1e-12), and its largest relative excess
+where that best cost exceeds 1e-9.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
 from _machine import describe
 from numba import njit
 
-from lutgen import LipParams3D
-from lutgen.solvers._kernels import N_SEQ_GRID
-from lutgen.solvers._lip import seq_stage2_any
-from lutgen.solvers._search import search_T1_stage2_fast, search_T1_stage2_on, stage2_grid
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from _reference import stage2_optimum, stage2_reference  # noqa: E402
+
+from lutgen import LipParams3D  # noqa: E402
+from lutgen.solvers._kernels import N_SEQ_GRID  # noqa: E402
+from lutgen.solvers._search import (  # noqa: E402
+    search_T1_stage2_fast,
+    search_T1_stage2_on,
+    stage2_grid,
+)
 
 
 @njit(cache=True)
-def _costs(V, prm, g, fast, out):  # type: ignore[no-untyped-def]
+def _searched(V, prm, g, fast, out):  # type: ignore[no-untyped-def]
+    """Each search's T_s1 for every row of end-of-step velocities ``V``."""
     for i in range(V.shape[0]):
         v = V[i]
-        T = search_T1_stage2_fast(v, prm, g) if fast else search_T1_stage2_on(v, prm, g)
-        out[i] = seq_stage2_any(v, T, prm)
+        out[i] = search_T1_stage2_fast(v, prm, g) if fast else search_T1_stage2_on(v, prm, g)
 
 
 def main() -> None:
@@ -63,20 +73,21 @@ def main() -> None:
         prm = P.as_array()
         V = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-2, 2, n)])
         V = np.ascontiguousarray(V[:, : 1 + k % 2])
-        ref = np.empty(n)
-        _costs(V, prm, stage2_grid(prm, 4001), False, ref)
+        costs = [stage2_reference(P, v[0], v[1] if v.size == 2 else None) for v in V]
+        ref = np.array([stage2_optimum(P, f) for f in costs])
         g = stage2_grid(prm, N_SEQ_GRID)
         for name, fast in zip(names, (False, True), strict=True):
-            c = np.empty(n)
-            _costs(V, prm, g, fast, c)
+            T = np.empty(n)
+            _searched(V, prm, g, fast, T)
+            c = np.array([f(t) for f, t in zip(costs, T, strict=True)])
             big = ref > 1e-9  # a relative excess over a cost of ~0 says nothing
             excess = (c[big] - ref[big]) / ref[big]
             worse[name][0] += int(np.sum(c > ref * (1 + 1e-6) + 1e-12))
             worse[name][1] += int(np.sum(c > ref * 1.001 + 1e-12))
             top[name] = max(top[name], float(np.max(excess, initial=0.0)))
     total = args.robots * n
-    print(f"{args.robots} random robots x {n} states = {total:,}, against a 4001-point grid "
-          "polished by Brent")
+    print(f"{args.robots} random robots x {n} states = {total:,}, against the independent "
+          "cost's 4001-point grid polished by bounded Brent")
     for name in names:
         print(f"{name:30s} worse by > 1e-6 on {worse[name][0]}, by > 0.1% on {worse[name][1]}; "
               f"largest excess {top[name]:.1e}")

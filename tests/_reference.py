@@ -148,3 +148,36 @@ def cost_3d(st, T0, T1, px, py, P, stance="right") -> float:
     st = (st[0], st[1], s * st[2], s * st[3])
     return float(objective_3d(st, np.float64(T0), np.float64(T1), P, np.float64(px),
                               np.float64(s * py))[0])
+
+
+def stage2_reference(P, v1, w1):
+    """The stage-2 cost of T_s1 from the end-of-step velocities, written
+    out again (not lutgen's): each plane's Q-weighted least-squares foothold
+    clipped to its bounds, the W2-weighted second-step error. ``w1 = None``
+    is the planar problem."""
+    Tc, yR = P.T_c, np.array(P.y_R)
+
+    def f(T1):
+        C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
+        planes = [(v1, P.x_d, P.W2, P.Q_eff, -P.L_max, P.L_max)]
+        if w1 is not None:
+            planes.append((w1, -yR, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max))
+        out = 0.0
+        for d1, t, w2, q, lo, hi in planes:
+            b0, b1 = Tc * S1 * d1 - t[0], C1 * d1 - t[1]
+            p = (q[0] * C1 * b0 + q[1] * S1 / Tc * b1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
+            p = np.clip(p, lo, hi)
+            out = out + w2[0] * (b0 - C1 * p) ** 2 + w2[1] * (b1 - S1 * p / Tc) ** 2
+        return out
+
+    return f
+
+
+def stage2_optimum(P, ref, n=4001):
+    """The least of ``ref`` (:func:`stage2_reference`) on an ``n``-point grid
+    over [T_min, T_max], polished by bounded Brent around it."""
+    ts = np.linspace(P.T_min, P.T_max, n)
+    vals = ref(ts)
+    i = int(np.argmin(vals))
+    return min(vals[i], minimize_scalar(ref, bounds=(ts[max(i - 1, 0)], ts[min(i + 1, n - 1)]),
+                                        method="bounded").fun)

@@ -3,7 +3,13 @@ independent brute force, the 2-D solver and their own mirror symmetry."""
 
 import numpy as np
 import pytest
-from _reference import brute_holistic_3d, cost_3d, objective_3d
+from _reference import (
+    brute_holistic_3d,
+    cost_3d,
+    objective_3d,
+    stage2_optimum,
+    stage2_reference,
+)
 from scipy.optimize import minimize_scalar
 
 from lutgen import (
@@ -288,29 +294,6 @@ def test_fixed_duration_footholds_refuse_bad_input(args, words):
         footholds_3d(*args)
 
 
-def _stage2_reference(P, v1, w1):
-    """The stage-2 cost of T_s1 from the end-of-step velocities, written
-    out again (not lutgen's): each plane's Q-weighted least-squares foothold
-    clipped to its bounds, the W2-weighted second-step error. ``w1 = None``
-    is the planar problem."""
-    Tc, yR = P.T_c, np.array(P.y_R)
-
-    def f(T1):
-        C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
-        planes = [(v1, P.x_d, P.W2, P.Q_eff, -P.L_max, P.L_max)]
-        if w1 is not None:
-            planes.append((w1, -yR, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max))
-        out = 0.0
-        for d1, t, w2, q, lo, hi in planes:
-            b0, b1 = Tc * S1 * d1 - t[0], C1 * d1 - t[1]
-            p = (q[0] * C1 * b0 + q[1] * S1 / Tc * b1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
-            p = np.clip(p, lo, hi)
-            out = out + w2[0] * (b0 - C1 * p) ** 2 + w2[1] * (b1 - S1 * p / Tc) ** 2
-        return out
-
-    return f
-
-
 def test_the_live_stage_2_is_exact_on_random_robots():
     """Issue 29's false position on the exact derivative, on 300 random
     robots (both stances, with and without t_elapsed, planar and 3-D):
@@ -338,14 +321,9 @@ def test_the_live_stage_2_is_exact_on_random_robots():
         # the solve's end-of-step velocities, in the right-stance frame
         sign = -1.0 if stance == "left" else 1.0
         v1, w1 = s.x_end[1], sign * s.y_end[1]
-        for vel, ref in ((np.array([v1, w1]), _stage2_reference(P, v1, w1)),
-                         (np.array([v1]), _stage2_reference(P, v1, None))):
-            ts = np.linspace(P.T_min, P.T_max, 4001)
-            vals = ref(ts)
-            i = int(np.argmin(vals))
-            best = min(vals[i], minimize_scalar(ref, bounds=(ts[max(i - 1, 0)],
-                                                             ts[min(i + 1, 4000)]),
-                                                method="bounded").fun)
+        for vel, ref in ((np.array([v1, w1]), stage2_reference(P, v1, w1)),
+                         (np.array([v1]), stage2_reference(P, v1, None))):
+            best = stage2_optimum(P, ref)
             fast = ref(search_T1_stage2_fast(vel, prm, g))
             table = ref(search_T1_stage2_on(vel, prm, g))
             assert fast <= best * (1 + 1e-9) + 1e-14, (k, fast, best)
@@ -377,15 +355,6 @@ NARROW_DIPS = [
 ]
 
 
-def _stage2_optimum(P, ref):
-    """The least of ``ref`` on a 4001-point grid, polished by bounded Brent."""
-    ts = np.linspace(P.T_min, P.T_max, 4001)
-    vals = ref(ts)
-    i = int(np.argmin(vals))
-    return min(vals[i], minimize_scalar(ref, bounds=(ts[max(i - 1, 0)], ts[min(i + 1, 4000)]),
-                                        method="bounded").fun)
-
-
 @pytest.mark.parametrize("kw, vel", NARROW_DIPS)
 def test_the_live_stage_2_finds_a_dip_between_clip_breakpoints(kw, vel):
     """With a foothold weight Q other than W2 the stage-2 cost has kinks where
@@ -400,8 +369,8 @@ def test_the_live_stage_2_finds_a_dip_between_clip_breakpoints(kw, vel):
     prm = P.as_array()
     g = stage2_grid(prm, N_SEQ_GRID)
     v = np.array(vel)
-    ref = _stage2_reference(P, v[0], v[1] if v.size == 2 else None)
-    best = _stage2_optimum(P, ref)
+    ref = stage2_reference(P, v[0], v[1] if v.size == 2 else None)
+    best = stage2_optimum(P, ref)
     assert ref(search_T1_stage2_on(v, prm, g)) > best * 1.05  # the dip the grid misses
     assert ref(search_T1_stage2_fast(v, prm, g)) <= best * (1 + 1e-9)
 
@@ -429,8 +398,8 @@ def test_the_live_stage_2_is_exact_on_random_robots_with_their_own_q():
         g = stage2_grid(prm, N_SEQ_GRID)
         for _ in range(20):
             vel = rng.uniform(-3.0, 3.0, 2)[: 1 + k % 2]
-            ref = _stage2_reference(P, vel[0], vel[1] if k % 2 else None)
-            best = _stage2_optimum(P, ref)
+            ref = stage2_reference(P, vel[0], vel[1] if k % 2 else None)
+            best = stage2_optimum(P, ref)
             live = ref(search_T1_stage2_fast(vel, prm, g))
             assert live <= best * (1 + 1e-6) + 1e-12, (k, vel, live, best)
             pieces += _clip_knots(vel, prm, np.empty(16)) > 0
