@@ -1,0 +1,27 @@
+"""The benchmarks' command lines: a bad count is argparse's one-line error,
+exit 2, before anything is compiled or timed."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.mark.parametrize("script, args, words", [
+    ("bench_holistic.py", ["--states", "0"], "--states must be >= 1"),
+    ("bench_holistic.py", ["--scored", "-1"], "--scored >= 0"),
+    ("bench_holistic.py", ["--states", "many"], "invalid int value"),
+    ("validate_stage2.py", ["--robots", "0"], "--robots and --states must be >= 1"),
+    ("validate_stage2.py", ["--states", "-5"], "--robots and --states must be >= 1"),
+    ("validate_stage2.py", ["--seed", "1.5"], "invalid int value"),
+    ("first_run.py", ["--runs", "0"], "--runs must be >= 1"),
+])
+def test_bad_counts_are_refused(script, args, words, env):
+    r = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
+                       text=True, env=env, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert words in r.stderr
+    assert "Traceback" not in r.stderr
