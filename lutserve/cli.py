@@ -258,7 +258,6 @@ def _positive_float(text: str) -> float:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from lutgen import InputError, read_table
 
-    from .sim._report import run_simulations
     from .sim._simulate import PRESETS, SPEED_PRESETS, Push
     from .sim._simulate3d import PRESETS_3D
 
@@ -286,10 +285,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                  f"{speed.at:g} s")
     else:
         push, label = PRESETS[args.preset], args.preset
+    return _run_simulations(args, push, label, speed)
+
+
+def _run_simulations(args: argparse.Namespace, push: Any, label: str, speed: Any) -> int:
+    from .sim._report import run_simulations
+
     summary = run_simulations(
-        table=args.table, controllers=args.controller, push=push, label=label,
-        out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt, fall_x=args.fall_x,
-        with_recoverability=args.recoverability, figures=not args.no_figures, speed=speed)
+        table=args.table, controllers=args.controller, push=push,
+        label=label, out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt,
+        fall_x=args.fall_x, fall_y=args.fall_y, with_recoverability=args.recoverability,
+        figures=not args.no_figures, speed=speed)
     for line in summary:
         print(line)
     return 0
@@ -298,8 +304,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _simulate_3d(args: argparse.Namespace) -> int:
     from lutgen import InputError
 
-    from .policy._policy import Policy
-    from .sim._report import run_simulations_3d
     from .sim._simulate3d import PRESETS_3D, Push3D
 
     if args.push is not None:
@@ -314,14 +318,7 @@ def _simulate_3d(args: argparse.Namespace) -> int:
     else:
         raise InputError(f"preset {args.preset} is for 2-D tables; a 3-D table takes "
                          f"{', '.join(PRESETS_3D)} or none")
-    summary = run_simulations_3d(
-        pol=Policy.open(args.table), table=args.table, controllers=args.controller, push=push,
-        label=label, out=args.out, t_end=args.t_end, tick=args.tick, dt=args.dt,
-        fall_x=args.fall_x, fall_y=args.fall_y, with_recoverability=args.recoverability,
-        figures=not args.no_figures)
-    for line in summary:
-        print(line)
-    return 0
+    return _run_simulations(args, push, label, None)
 
 
 def _add_time_shift(p: argparse.ArgumentParser) -> None:

@@ -18,6 +18,11 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("validate_stage2.py", ["--states", "-5"], "--robots and --states must be >= 1"),
     ("validate_stage2.py", ["--seed", "1.5"], "invalid int value"),
     ("first_run.py", ["--runs", "0"], "--runs must be >= 1"),
+    ("bench_solvers.py", ["--states", "0"], "--states must be at least 1"),
+    ("bench_solvers.py", ["--scored", "-3"], "--scored must be at least 1"),
+    ("bench_solvers.py", ["--kind", "4d"], "invalid choice: '4d'"),
+    ("bench_policy.py", ["--batch", "0"], "--batch must be at least 1"),
+    ("bench_policy.py", ["--scored", "0"], "--scored must be at least 1"),
 ])
 def test_bad_counts_are_refused(script, args, words, env):
     r = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,

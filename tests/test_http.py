@@ -32,29 +32,80 @@ def test_health_ready_table(server, paper_small_table):
     assert str(paper_small_table.parent) not in json.dumps(info)  # no server paths leak
 
 
-def test_query_equals_policy_to_the_last_bit(server, policy):
-    rng = np.random.default_rng(0)
-    for x, xd in np.column_stack([rng.uniform(-0.6, 0.6, 60), rng.uniform(-2.2, 2.2, 60)]):
-        for t_el in (None, float(rng.uniform(0, 1))):
-            r = server.post("/v1/query", json={"x": x, "xdot": xd, "t_elapsed": t_el})
-            assert r.status_code == 200
-            got = r.json()
-            q = policy.query(x, xd, t_elapsed=t_el)
-            assert (got["T_s0"], got["T_s1"], got["p"], got["source"], got["reason"]) == \
-                (q.T_s0, q.T_s1, q.p, q.source, q.reason)
+@pytest.fixture(scope="module")
+def server_3d(table_3d):
+    with serving(create_app(table_3d)) as url:
+        with httpx.Client(base_url=url, timeout=30) as client:
+            yield client
 
 
-def test_batch_equals_policy(server, policy):
-    rng = np.random.default_rng(1)
-    st = np.column_stack([rng.uniform(-0.6, 0.6, 500), rng.uniform(-2.2, 2.2, 500)])
-    te = rng.uniform(0, 1, 500)
-    for t_el in (None, 0.3, te.tolist()):
-        r = server.post("/v1/query/batch", json={"states": st.tolist(), "t_elapsed": t_el})
+@pytest.fixture(scope="module")
+def policy_3d(table_3d):
+    return Policy.open(table_3d)
+
+
+@pytest.fixture(scope="module", params=["2d", "3d"])
+def served(request):
+    """A server and the policy over the same table, for each table kind."""
+    suffix = "" if request.param == "2d" else "_3d"
+    return request.getfixturevalue(f"server{suffix}"), request.getfixturevalue(f"policy{suffix}")
+
+
+def _states(pol, n, seed):
+    """Uniform states over the table's state axes and 20% past them; half left
+    stances on a 3-D table."""
+    rng = np.random.default_rng(seed)
+    lo, hi = (np.array([a[i] for a in pol.table.axes[:pol.state_dims]]) for i in (0, -1))
+    mid, half = (lo + hi) / 2, 0.6 * (hi - lo)
+    st = rng.uniform(mid - half, mid + half, (n, pol.state_dims))
+    stance = np.where(rng.random(n) < 0.5, "right", "left") if pol.is_3d else np.full(n, "right")
+    return st, stance, rng
+
+
+def test_query_equals_policy_to_the_last_bit(served):
+    server, policy = served
+    st, stance, rng = _states(policy, 60, 0)
+    names = policy.walker.state_axes
+    for row, side in zip(st.tolist(), stance.tolist(), strict=True):
+        for t_el in (None, float(rng.uniform(0, policy.params.T_max))):
+            body = dict(zip(names, row, strict=True)) | {"t_elapsed": t_el}
+            kw = dict(zip(names[2:], row[2:], strict=True))
+            if policy.is_3d:
+                body["stance"] = kw["stance"] = side
+            r = server.post("/v1/query", json=body)
+            assert r.status_code == 200, r.text
+            assert r.json() == policy.query(row[0], row[1], t_el, **kw)._asdict()
+    if policy.is_3d:  # no stance is a right stance
+        r = server.post("/v1/query", json={"x": 0.0, "xdot": 0.5, "y": 0.1, "ydot": -0.2})
+        assert r.json() == policy.query(0.0, 0.5, y=0.1, ydot=-0.2)._asdict()
+
+
+def test_batch_equals_policy(served):
+    server, policy = served
+    st, stance, rng = _states(policy, 500, 1)
+    te = rng.uniform(0, policy.params.T_max, 500)
+    cases = [{}, {"t_elapsed": 0.3}, {"t_elapsed": te.tolist()}]
+    if policy.is_3d:
+        cases += [{"stance": "left"}, {"stance": stance.tolist(), "t_elapsed": 0.3}]
+    for kw in cases:
+        r = server.post("/v1/query/batch", json={"states": st.tolist(), **kw})
         assert r.status_code == 200, r.text
         got = r.json()
-        q = policy.query_batch(st, t_el)
-        assert got["T_s0"] == q.T_s0.tolist() and got["p"] == q.p.tolist()
+        q = policy.query_batch(st, kw.get("t_elapsed"), **(
+            {"stance": kw.get("stance", "right")} if policy.is_3d else {}))
+        assert set(got) == {*policy.walker.fields, "source", "reason"}
+        for k in policy.walker.fields:
+            assert got[k] == getattr(q, k).tolist(), k
         assert got["source"] == q.source.tolist() and got["reason"] == q.reason.tolist()
+
+
+def test_table_says_its_kind(served):
+    server, policy = served
+    info = server.get("/v1/table").json()
+    assert info["kind"] == policy.walker.name
+    assert info["schema_version"] == (3 if policy.is_3d else 1)
+    assert [a["name"] for a in info["axes"]] == list(policy.walker.state_axes)
+    assert info["fields"] == list(policy.walker.fields)
 
 
 BAD_SINGLE = [
@@ -224,3 +275,62 @@ def test_incomplete_table_fails_at_startup(tmp_path):
 
     with pytest.raises(TableError, match="no such table"), TestClient(app):
         pass
+
+
+BAD_3D = [
+    ("/v1/query", {"x": 0.0, "xdot": 0.5}, "3-D table"),
+    ("/v1/query", {"x": 0.0, "xdot": 0.5, "y": 0.1}, "3-D table"),
+    ("/v1/query", {"x": 0.0, "xdot": 0.5, "y": 0.1, "ydot": 0.0, "stance": "up"}, None),
+    ("/v1/query", {"x": 0.0, "xdot": 0.5, "y": "0.1", "ydot": 0.0}, None),
+    ("/v1/query", {"x": 0.0, "xdot": 0.5, "y": 0.1, "ydot": [0.0]}, None),
+    ("/v1/query", {"x": 0.0, "xdot": 0.5, "y": 0.1, "ydot": 0.0, "stance": ["left"]}, None),
+    ("/v1/query", {"x": 0.0, "xdot": 0.5, "y": 0.1, "ydot": 0.0, "z": 1}, None),
+    ("/v1/query/batch", {"states": [[0.0, 0.5]]}, "this is a 3-D table"),
+    ("/v1/query/batch", {"states": [[0.0, 0.5, 0.1, 0.0], [0.0, 0.5]]}, "mixed length"),
+    ("/v1/query/batch", {"states": [[0.0, 0.5, 0.1]]}, None),
+    ("/v1/query/batch", {"states": [[0.0, 0.5, 0.1, 0.0]] * 3, "stance": ["left"]},
+     "stance has 1 entries"),
+    ("/v1/query/batch", {"states": [[0.0, 0.5, 0.1, 0.0]], "stance": "middle"}, None),
+    ("/v1/query/batch", {"states": [[0.0, 0.5, 0.1, 0.0]], "stance": ["left", 1]}, None),
+]
+
+
+@pytest.mark.parametrize("path, body, words", BAD_3D)
+def test_bad_3d_queries_are_422(server_3d, path, body, words):
+    r = server_3d.post(path, json=body)
+    assert r.status_code == 422, r.text
+    if words:
+        assert words in r.json()["detail"]
+
+
+def test_nan_lateral_state_is_422_and_not_echoed(server_3d):
+    for body in (b'{"x": 0, "xdot": 0, "y": NaN, "ydot": 0}',
+                 b'{"x": 0, "xdot": 0, "y": 0, "ydot": Infinity}',
+                 b'{"states": [[0, 0, 0, NaN]]}'):
+        path = "/v1/query/batch" if b"states" in body else "/v1/query"
+        r = server_3d.post(path, content=body, headers={"content-type": "application/json"})
+        assert r.status_code == 422 and "NaN" not in r.text and "Infinity" not in r.text
+
+
+def test_2d_table_refuses_3d_requests_naming_its_kind(server):
+    r = server.post("/v1/query", json={"x": 0.0, "xdot": 0.5, "y": 0.1, "ydot": 0.0})
+    assert r.status_code == 422 and "2-D table" in r.json()["detail"]
+    r = server.post("/v1/query", json={"x": 0.0, "xdot": 0.5, "stance": "left"})
+    assert r.status_code == 422 and "2-D table" in r.json()["detail"]
+    r = server.post("/v1/query/batch", json={"states": [[0.0, 0.5, 0.1, 0.0]]})
+    assert r.status_code == 422 and "2-D table" in r.json()["detail"]
+    r = server.post("/v1/query/batch", json={"states": [[0.0, 0.5]], "stance": "right"})
+    assert r.status_code == 422 and "takes no stance" in r.json()["detail"]
+    assert server.post("/v1/query", json={"x": 0.0, "xdot": 0.5}).status_code == 200
+
+
+def test_openapi_documents_both_kinds(server_3d):
+    spec = server_3d.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+    assert {"QueryResponse", "QueryResponse3D", "BatchResponse", "BatchResponse3D"} <= set(
+        schemas)
+    assert {"y", "ydot", "stance"} <= set(schemas["QueryRequest"]["properties"])
+    assert "stance" in schemas["BatchRequest"]["properties"]
+    ok = spec["paths"]["/v1/query"]["post"]["responses"]["200"]["content"]["application/json"]
+    refs = {s["$ref"].rsplit("/", 1)[-1] for s in ok["schema"]["anyOf"]}
+    assert refs == {"QueryResponse", "QueryResponse3D"}

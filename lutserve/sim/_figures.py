@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +37,13 @@ def live_map(table: Table, out: str | Path) -> list[Path]:
         arrays, P, where = nominal_slice(grid, flags, table.params, plane)
         _live_map(arrays[plane[0]], arrays[plane[1]], arrays["flag"], P, f, where, plane)
     return files
+
+
+def _begin(out_dir: str | Path) -> tuple[Any, Path]:
+    """pyplot, and the figures' folder, made."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return pyplot(), out
 
 
 def _save(plt, fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
@@ -87,11 +95,9 @@ def _push_span(ax, r: SimResult | SimResult3D) -> None:  # type: ignore[no-untyp
 
 def simulation_figures(results: list[SimResult], out_dir: str | Path) -> list[Path]:
     """The paper's push-recovery figures, controllers overlaid; returns the files."""
-    plt = pyplot()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    plt, out = _begin(out_dir)
     first = results[0]
-    files = []
+    files: list[Path] = []
 
     fig, ax = plt.subplots(figsize=(8, 3.8), dpi=120)
     _push_span(ax, first)
@@ -149,11 +155,9 @@ def simulation_figures_3d(results: list[SimResult3D], out_dir: str | Path) -> li
     """Figures of 3-D walks, controllers overlaid: the footsteps seen from
     above, both planes' CoM and footholds against time, the re-planned
     walking parameters, the CoM velocity and the compute time."""
-    plt = pyplot()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    plt, out = _begin(out_dir)
     first = results[0]
-    files = []
+    files: list[Path] = []
 
     fig, ax = plt.subplots(figsize=(10.5, 3.8), dpi=120)
     ax.plot([first.foot[0, 0]], [first.foot[0, 1]], "ks", ms=5, mfc="none",

@@ -7,12 +7,13 @@ import csv
 import json
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lutgen import LipParams, LipParams3D
+from lutgen import InputError, LipParams, LipParams3D
 
 from ..policy._policy import Policy
 from ._simulate import (
@@ -32,13 +33,15 @@ from ._simulate3d import (
     simulate_3d,
 )
 
-__all__ = ["REC_DIRECTIONS_3D", "recoverability_table", "recoverability_table_3d",
-           "run_simulations", "run_simulations_3d"]
+__all__ = ["REC_DIRECTIONS", "REC_DIRECTIONS_3D", "recoverability_table",
+           "recoverability_table_3d", "run_simulations"]
 
 # Pushes of the recoverability map: 0.3 s (the paper's), in the fourth step of
 # the nominal gait, at ten onsets across the step.
 REC_DURATION = 0.3
 REC_PHASES = np.linspace(0.0, 0.9, 10)
+# Directions of the planar recoverability map: the sign of the push.
+REC_DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 
 
 def _summary(r: SimResult | SimResult3D) -> dict[str, Any]:
@@ -116,8 +119,7 @@ def recoverability_table(params: LipParams, controllers: dict[str, Any], phases:
                                    a_max=20.0, iters=8, horizon=4.0, tick=tick, dt=dt,
                                    fall_x=fall_x)
 
-    return _by_direction(controllers, {"forward": 1.0, "backward": -1.0}, phases, survived,
-                         progress)
+    return _by_direction(controllers, REC_DIRECTIONS, phases, survived, progress)
 
 
 def _by_direction(controllers: dict[str, Any], directions: dict[str, Any], phases: np.ndarray,
@@ -144,67 +146,6 @@ def _by_direction(controllers: dict[str, Any], directions: dict[str, Any], phase
     if bar is not None:
         bar.close()
     return table
-
-
-def run_simulations(*, table: str, controllers: list[str], push: Push | None, label: str,
-                    out: str, t_end: float, tick: float, dt: float, fall_x: float,
-                    with_recoverability: bool = False, figures: bool = True,
-                    speed: SpeedChange | None = None) -> list[str]:
-    """Simulate each controller, write the files, return summary lines."""
-    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)  # before any file
-    pol = Policy.open(table)
-    P = pol.params
-    ctls = {c: make_controller(c, P, pol) for c in controllers}
-    for ctl in ctls.values():  # warm the compiled kernels so timing is of the solve
-        ctl(0.0, 0.5, 0.0, None)
-        ctl(0.0, 0.5, 0.0, 0.9)
-        ctl(0.0, 0.5, 10.0, None)  # t_elapsed past T_min: a phase table's face
-    out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    # a relative 2% for a speed change; the push's 0.01 m/s otherwise
-    tol = 0.02 if push is None and speed is not None else 0.01
-    results = [simulate(P, ctl, push=push, t_end=t_end, dt=dt, tick=tick, fall_x=fall_x,
-                        name=name, speed=speed, settle_tol=tol) for name, ctl in ctls.items()]
-    summaries = [_summary(r) for r in results]
-    for r in results:
-        _write(r, out_dir)
-    lines = [f"{label}: {t_end:g} s, control tick {tick * 1e3:g} ms, plant step "
-             f"{dt * 1e3:g} ms, table {table}"]
-    if speed is not None and "v_d" not in pol.table.axis_names:
-        lines.append(f"  note: {table} has no v_d axis: the policy solves every plan at a "
-                     "speed other than its own live (build a table with [grid.v_d])")
-    lines += _result_lines(summaries, push, speed)
-    report: dict[str, Any] = {"push": None if push is None else vars(push),
-                              "speed_change": None if speed is None else vars(speed),
-                              "label": label,
-                              "t_end": t_end, "tick": tick, "dt": dt, "fall_x": fall_x,
-                              "params": P.to_dict(), "results": summaries}
-    if figures:
-        from ._figures import simulation_figures
-
-        files = simulation_figures(results, out_dir)
-        lines += [f"  figure {f}" for f in files]
-    if with_recoverability:
-        rec = recoverability_table(P, ctls, REC_PHASES, REC_DURATION, 3 * P.T_sd,
-                                   sys.stderr.isatty(), tick=tick, dt=dt, fall_x=fall_x)
-        report["recoverability"] = {
-            "push_duration_s": REC_DURATION, "onset_phase": REC_PHASES.tolist(),
-            "largest_push_mps2": {c: {d: v.tolist() for d, v in by.items()}
-                                  for c, by in rec.items()}}
-        for c, by in rec.items():
-            lines.append(f"  {c:10s} largest {REC_DURATION:g} s push: forward mean "
-                         f"{by['forward'].mean():.2f}, backward mean "
-                         f"{by['backward'].mean():.2f} m/s^2 over the step")
-        if figures:
-            from ._figures import recoverability_figure
-
-            f = recoverability_figure(REC_PHASES, rec, REC_DURATION,
-                                      out_dir / "recoverability.png")
-            lines.append(f"  figure {f}")
-    (out_dir / "summary.json").write_text(json.dumps(report, indent=2))
-    lines.append(f"  files in {out_dir}")
-    return lines
-
 
 
 # Directions of the 3-D recoverability map, in the world frame (x forward, y
@@ -245,45 +186,61 @@ def _write_3d(r: SimResult3D, out: Path) -> None:
                           "reason", "compute_us"])
 
 
-def run_simulations_3d(*, pol: Policy, table: str, controllers: list[str],
-                       push: Push3D | None, label: str, out: str, t_end: float, tick: float,
-                       dt: float, fall_x: float, fall_y: float,
-                       with_recoverability: bool = False, figures: bool = True) -> list[str]:
-    """The 3-D walk under each controller (both planes, stance alternating);
-    writes the files and returns summary lines."""
-    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)
-    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_y)
+def run_simulations(*, table: str, controllers: list[str],
+                    push: Push | Push3D | None, label: str, out: str, t_end: float,
+                    tick: float, dt: float, fall_x: float, fall_y: float = 1.0,
+                    with_recoverability: bool = False, figures: bool = True,
+                    speed: SpeedChange | None = None) -> list[str]:
+    """Simulate each controller on the policy's model (the planar LIP, or
+    both planes with the stance alternating on a 3-D table), write the
+    files, return summary lines."""
+    check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_x)  # before any file
+    pol = Policy.open(table)
     P = pol.params
-    assert isinstance(P, LipParams3D)
-    ctls = {c: make_controller_3d(c, P, pol) for c in controllers}
+    kind = _KIND_3D if pol.is_3d else _KIND_2D
+    if pol.is_3d:
+        check_settings(t_end=t_end, dt=dt, tick=tick, fall_x=fall_y)
+        if speed is not None:
+            raise InputError("a speed change is for 2-D tables")
+    ctls = {c: kind.controller(c, P, pol) for c in controllers}
     for ctl in ctls.values():  # warm the compiled kernels so timing is of the solve
-        for stance in ("right", "left"):
-            ctl(0.0, 0.5, 0.1, -0.2, 0.0, stance, None)
-            ctl(0.0, 0.5, 0.1, -0.2, 10.0, stance, None)
+        kind.warm(ctl)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    results = [simulate_3d(P, ctl, push=push, t_end=t_end, dt=dt, tick=tick, fall_x=fall_x,
-                           fall_y=fall_y, name=name) for name, ctl in ctls.items()]
+    settings: dict[str, Any] = {"t_end": t_end, "dt": dt, "tick": tick, "fall_x": fall_x}
+    if pol.is_3d:
+        settings["fall_y"] = fall_y
+    else:
+        # a relative 2% for a speed change; the push's 0.01 m/s otherwise
+        settings.update(speed=speed, settle_tol=0.02 if push is None and speed is not None
+                        else 0.01)
+    results = [kind.simulate(P, ctl, push=push, name=name, **settings)
+               for name, ctl in ctls.items()]
     summaries = [_summary(r) for r in results]
     for r in results:
-        _write_3d(r, out_dir)
-    lines = [f"{label}: {t_end:g} s, 3-D (both planes, stance alternating), control tick "
-             f"{tick * 1e3:g} ms, plant step {dt * 1e3:g} ms, table {table}"]
-    lines += _result_lines(summaries, push)
-    report: dict[str, Any] = {"push": None if push is None else vars(push), "label": label,
-                              "t_end": t_end, "tick": tick, "dt": dt, "fall_x": fall_x,
-                              "fall_y": fall_y, "params": P.to_dict(), "results": summaries}
+        kind.write(r, out_dir)
+    lines = [f"{label}: {t_end:g} s, {kind.model}control tick {tick * 1e3:g} ms, plant step "
+             f"{dt * 1e3:g} ms, table {table}"]
+    if speed is not None and "v_d" not in pol.table.axis_names:
+        lines.append(f"  note: {table} has no v_d axis: the policy solves every plan at a "
+                     "speed other than its own live (build a table with [grid.v_d])")
+    lines += _result_lines(summaries, push, speed)
+    report: dict[str, Any] = {"push": None if push is None else vars(push),
+                              **({} if pol.is_3d else
+                                 {"speed_change": None if speed is None else vars(speed)}),
+                              "label": label, "t_end": t_end, "tick": tick, "dt": dt,
+                              "fall_x": fall_x, **({"fall_y": fall_y} if pol.is_3d else {}),
+                              "params": P.to_dict(), "results": summaries}
     if figures:
-        from ._figures import simulation_figures_3d
-
-        files = simulation_figures_3d(results, out_dir)
-        lines += [f"  figure {f}" for f in files]
+        lines += [f"  figure {f}" for f in kind.figures(results, out_dir)]
     if with_recoverability:
-        rec = recoverability_table_3d(P, ctls, REC_PHASES, REC_DURATION, 3 * P.T_sd,
-                                      sys.stderr.isatty(), tick=tick, dt=dt)
+        rec = kind.recoverability(P, ctls, REC_PHASES, REC_DURATION, 3 * P.T_sd,
+                                  sys.stderr.isatty(), tick=tick, dt=dt,
+                                  **({} if pol.is_3d else {"fall_x": fall_x}))
         report["recoverability"] = {
             "push_duration_s": REC_DURATION, "onset_phase": REC_PHASES.tolist(),
-            "directions": {k: list(v) for k, v in REC_DIRECTIONS_3D.items()},
+            "directions": {k: list(v) if isinstance(v, tuple) else v
+                           for k, v in kind.directions.items()},
             "largest_push_mps2": {c: {d: v.tolist() for d, v in by.items()}
                                   for c, by in rec.items()}}
         for c, by in rec.items():
@@ -291,11 +248,68 @@ def run_simulations_3d(*, pol: Policy, table: str, controllers: list[str],
             lines.append(f"  {c:10s} largest {REC_DURATION:g} s push, mean over the step "
                          f"[m/s^2]: {means}")
         if figures:
-            from ._figures import recoverability_figure_3d
-
-            f = recoverability_figure_3d(REC_PHASES, rec, REC_DURATION,
-                                         out_dir / "recoverability.png")
+            f = kind.recoverability_figure(REC_PHASES, rec, REC_DURATION,
+                                           out_dir / "recoverability.png")
             lines.append(f"  figure {f}")
     (out_dir / "summary.json").write_text(json.dumps(report, indent=2))
     lines.append(f"  files in {out_dir}")
     return lines
+
+
+
+def _warm_2d(ctl: Any) -> None:
+    ctl(0.0, 0.5, 0.0, None)
+    ctl(0.0, 0.5, 0.0, 0.9)
+    ctl(0.0, 0.5, 10.0, None)  # t_elapsed past T_min: a phase table's face
+
+
+def _warm_3d(ctl: Any) -> None:
+    for stance in ("right", "left"):
+        ctl(0.0, 0.5, 0.1, -0.2, 0.0, stance, None)
+        ctl(0.0, 0.5, 0.1, -0.2, 10.0, stance, None)
+
+
+@dataclass(frozen=True)
+class _Kind:
+    """The simulation's functions for one walker model."""
+
+    model: str  # how the summary's first line names the model
+    controller: Callable[..., Any]
+    warm: Callable[[Any], None]
+    simulate: Callable[..., Any]
+    write: Callable[[Any, Path], None]
+    figures: Callable[[Any, Path], list[Path]]
+    recoverability: Callable[..., dict[str, dict[str, np.ndarray]]]
+    directions: dict[str, Any]
+    recoverability_figure: Callable[..., Path]
+
+
+def _figures_2d(results: Any, out_dir: Path) -> list[Path]:
+    from ._figures import simulation_figures
+
+    return simulation_figures(results, out_dir)
+
+
+def _figures_3d(results: Any, out_dir: Path) -> list[Path]:
+    from ._figures import simulation_figures_3d
+
+    return simulation_figures_3d(results, out_dir)
+
+
+def _rec_figure_2d(*args: Any) -> Path:
+    from ._figures import recoverability_figure
+
+    return recoverability_figure(*args)
+
+
+def _rec_figure_3d(*args: Any) -> Path:
+    from ._figures import recoverability_figure_3d
+
+    return recoverability_figure_3d(*args)
+
+
+_KIND_2D = _Kind("", make_controller, _warm_2d, simulate, _write, _figures_2d,
+                 recoverability_table, REC_DIRECTIONS, _rec_figure_2d)
+_KIND_3D = _Kind("3-D (both planes, stance alternating), ", make_controller_3d, _warm_3d,
+                 simulate_3d, _write_3d, _figures_3d, recoverability_table_3d,
+                 REC_DIRECTIONS_3D, _rec_figure_3d)
