@@ -49,10 +49,10 @@ def main() -> None:
     print(describe())
     table = open_table(args.table)
     P = table.params
-    states, t_el, v_d, stance = sample_states(table, args.samples, args.seed)
+    states, t_el, commands, stance = sample_states(table, args.samples, args.seed)
     half = args.samples // 2
     s, te = states[half:], t_el[half:]
-    v = None if v_d is None else v_d[half:]
+    v = None if "v_d" not in commands else commands["v_d"][half:]
     kw = {} if stance is None else {"stance": stance[half:]}
     direct = Policy(table, live="holistic", time_shift=False).query_batch(s, te, v_d=v, **kw)
     shift = Policy(table, live="holistic", time_shift=True).query_batch(s, te, v_d=v, **kw)

@@ -23,8 +23,8 @@ from .solvers._solve import PlanBatch as PlanBatch
 from .solvers._solve import T_s0_lower_bound as T_s0_lower_bound
 from .solvers._solve import T_s0_lower_bounds as T_s0_lower_bounds
 from .solvers._solve import as_finite as as_finite
+from .solvers._solve import as_per_row as as_per_row
 from .solvers._solve import as_states as as_states
-from .solvers._solve import as_v_d as as_v_d
 from .solvers._solve import plan_cost as plan_cost
 from .solvers._solve import plan_cost_batch as plan_cost_batch
 from .solvers._solve import solve_holistic as solve_holistic
@@ -47,6 +47,10 @@ from .solvers._walker import SPATIAL as SPATIAL
 from .solvers._walker import WALKERS as WALKERS
 from .solvers._walker import Walker as Walker
 from .solvers._walker import walker_for as walker_for
+from .table._axes import AXES as AXES
+from .table._axes import Axis as Axis
+from .table._axes import axis as axis
+from .table._axes import split_commands as split_commands
 from .table._config import config_names as config_names
 from .table._config import config_text as config_text
 from .table._config import load_config as load_config
@@ -55,7 +59,6 @@ from .table._flags import SOURCE_CODES as SOURCE_CODES
 from .table._flags import Flag as Flag
 from .table._generate import GenerateSummary as GenerateSummary
 from .table._generate import generate as generate
-from .table._schema import AXIS_META as AXIS_META
 from .table._schema import ELAPSED_TOL as ELAPSED_TOL
 from .table._schema import GridAxis as GridAxis
 from .table._schema import TableConfig as TableConfig

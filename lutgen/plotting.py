@@ -6,7 +6,6 @@ A public module: ``lutserve`` draws its figures with :func:`pyplot` and
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +15,7 @@ from ._errors import MissingDependencyError
 from .solvers._params import LipParams, LipParams3D
 from .solvers._solve import solve_sequential_batch
 from .solvers._solve3d import solve_sequential_3d_batch
+from .table._axes import axis
 from .table._flags import Flag
 
 __all__ = ["nominal_slice", "nominal_state", "pyplot", "live_map", "table_maps"]
@@ -83,17 +83,18 @@ def nominal_slice(grid: dict[str, np.ndarray], arrays: dict[str, np.ndarray],
         if name in plane:
             point_idx.append(slice(None))
             cell_idx.append(slice(None))
-        elif name == "t_elapsed":
+        elif axis(name).role == "phase":
             point_idx.append(ax.size - 1)
-            label.append(f"t_elapsed = {ax[-1]:g} s")
+            label.append(f"{name} = {ax[-1]:g} {axis(name).units}")
         else:
-            target = params.v_d if name == "v_d" else nominal[name]
+            command = axis(name).role == "command"
+            target = axis(name).absent(params) if command else nominal[name]
             k = int(np.argmin(np.abs(ax - target)))
             point_idx.append(k)
             cell_idx.append(min(k, ax.size - 2))
-            if name == "v_d":
-                P = dataclasses.replace(params, v_d=float(ax[k]))
-                label.append(f"v_d = {ax[k]:g} m/s")
+            if command:
+                P = P.replace(**{name: float(ax[k])})
+                label.append(f"{name} = {ax[k]:g} {axis(name).units}")
             else:
                 fixed[name] = float(ax[k])
                 label.append(f"{name} = {ax[k]:.3g}")
@@ -103,7 +104,8 @@ def nominal_slice(grid: dict[str, np.ndarray], arrays: dict[str, np.ndarray],
             out[key] = a[tuple(point_idx)]
     # the slice t_elapsed = T_min is the face, with its own flags (the cells
     # of the face have no t_elapsed axis: cell_idx has none)
-    out["flag"] = arrays["face_flag" if "t_elapsed" in names else "flag"][tuple(cell_idx)]
+    has_phase = any(axis(n).role == "phase" for n in names)
+    out["flag"] = arrays["face_flag" if has_phase else "flag"][tuple(cell_idx)]
     U, V = np.meshgrid(grid[plane[0]], grid[plane[1]], indexing="ij")
     cols = []
     for name in ("x", "xdot", "y", "ydot"):

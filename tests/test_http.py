@@ -185,7 +185,8 @@ def test_v_d_over_http_equals_the_policy(speed_table):
         info = c.get("/v1/table").json()
         assert [a["name"] for a in info["axes"]] == ["x", "xdot", "t_elapsed", "v_d"]
         assert info["axes"][3] == {"name": "v_d", "min": 0.6, "max": 1.4, "num": 3,
-                                   "units": "m/s"}
+                                   "units": "m/s", "role": "command"}
+        assert [a["role"] for a in info["axes"][:3]] == ["state", "state", "phase"]
         assert info["schema_version"] == 2
         for i in range(0, 200, 10):
             got = c.post("/v1/query", json={"x": st[i, 0], "xdot": st[i, 1], "t_elapsed": 0.2,

@@ -112,6 +112,12 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
     t = load_table(path)
     names, params, dims = t.axis_names, t.params, t.walker.state_dims
     has_t, has_v = "t_elapsed" in names, "v_d" in names
+    unknown = [n for n in names if n not in (*t.walker.state_axes, "t_elapsed", "v_d")]
+    if unknown:
+        # the C library's point() maps a query onto these axes alone
+        raise TableError(f"{path}: the C library answers tables over the state axes, "
+                         f"t_elapsed and v_d; this one has {', '.join(unknown)} as well "
+                         "(teach steptiming.c's lookup() and st_query() the axis to export it)")
     if names != (*t.walker.state_axes, *(("t_elapsed",) if has_t else ()),
                  *(("v_d",) if has_v else ())):
         raise TableError(f"{path}: axes {names} are not in the order a table has")

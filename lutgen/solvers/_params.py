@@ -5,6 +5,7 @@ Pure numerics: no I/O. The conventions are derived in ``docs/paper.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self
@@ -140,6 +141,12 @@ class LipParams:
     def Q_eff(self) -> tuple[float, float]:
         """The foothold weights actually used: ``Q``, or ``W2`` when ``Q`` is None."""
         return self.W2 if self.Q is None else self.Q
+
+    def replace(self, **changes: Any) -> Self:
+        """These parameters with some fields changed (``name=value``), checked
+        as the constructor checks them: the parameters of a command axis'
+        node, or of a query's command."""
+        return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """The constructor's fields as plain JSON/TOML-compatible values."""

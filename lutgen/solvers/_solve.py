@@ -33,6 +33,7 @@ from . import _kernels
 from ._params import LipParams
 
 __all__ = [
+    "as_per_row",
     "as_v_d",
     "param_rows",
     "as_finite",
@@ -172,16 +173,17 @@ def T_s0_lower_bounds(params: LipParams, t_elapsed: ArrayLike | None,
     """
     if t_elapsed is None:
         return np.zeros(n)
-    t = _per_row("t_elapsed", t_elapsed, n)
+    t = as_per_row("t_elapsed", t_elapsed, n)
     if (t < 0).any():
         rows = np.flatnonzero(t < 0)[:10].tolist()
         raise InputError(f"t_elapsed must be >= 0; negative rows: {rows}")
     return np.ascontiguousarray(np.maximum(params.T_min - t, 0.0))
 
 
-def _per_row(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+def as_per_row(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
     """A number or an array of shape ``(n,)`` as ``n`` finite float64 values,
-    or an :class:`InputError` naming ``name`` and the first bad rows."""
+    or an :class:`InputError` naming ``name`` and the first bad rows (a
+    batch's ``t_elapsed``, ``v_d`` or other command)."""
     try:
         v = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -200,7 +202,7 @@ def as_v_d(v_d: ArrayLike, n: int) -> NDArray[np.float64]:
     """Speed commands of a batch of ``n`` states: a number or an array of
     shape ``(n,)`` [m/s], as ``n`` finite float64 values (:class:`InputError`
     naming the rows otherwise)."""
-    return _per_row("v_d", v_d, n)
+    return as_per_row("v_d", v_d, n)
 
 
 def param_rows(params: LipParams, v_d: ArrayLike | None, n: int) -> NDArray[np.float64]:

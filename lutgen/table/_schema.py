@@ -16,21 +16,12 @@ import numpy as np
 from .._errors import ConfigError, ParameterError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, Walker
+from ._axes import AXES
 
-__all__ = ["AXIS_META", "ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
+__all__ = ["ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
            "GridAxis", "TableConfig", "parse_config"]
 
-#: The grid axes a config may have, in array order, with their units and
-#: meaning (stored with the coordinates).
-AXIS_META: dict[str, tuple[str, str]] = {
-    "x": ("m", "CoM position relative to the stance foot"),
-    "xdot": ("m/s", "CoM velocity"),
-    "y": ("m", "lateral CoM position relative to the stance foot (positive to the left)"),
-    "ydot": ("m/s", "lateral CoM velocity"),
-    "t_elapsed": ("s", "time already spent in the current step"),
-    "v_d": ("m/s", "desired end-of-step velocity (speed command)"),
-}
-_AXES = tuple(AXIS_META)
+_AXES = tuple(a.name for a in AXES)
 _REQUIRED = ("x", "xdot")
 #: The state axes of a 3-D table, after which the optional axes follow.
 STATE_AXES_3D = SPATIAL.state_axes
@@ -281,19 +272,15 @@ def _parse_params(raw: dict[str, Any], walker: Walker) -> LipParams:
 
 def _check_axes(axes: list[GridAxis], params: LipParams) -> None:
     """The optional axes within their meaning; the grid within memory."""
+    by_name = {a.name: a for a in AXES}
     for ax in axes:
-        if ax.name == "t_elapsed":
-            if ax.min < 0:
-                raise ConfigError(f"grid.t_elapsed.min: must be >= 0 (time spent in the step), "
-                                  f"got {ax.min}")
-            if ax.max > params.T_min:
-                raise ConfigError(
-                    f"grid.t_elapsed.max: must be <= params.T_min = {params.T_min} (from T_min "
-                    f"on, the bound on T_s0 is 0, as at T_min), got {ax.max}")
-        if ax.name == "v_d" and not ax.min <= params.v_d <= ax.max:
-            raise ConfigError(
-                f"params.v_d: must lie on the v_d axis [{ax.min}, {ax.max}] (it is the speed "
-                f"of a query that gives none), got {params.v_d}")
+        meta = by_name[ax.name]
+        if meta.role == "command" and ax.name not in type(params).FIELDS:
+            raise ConfigError(f"grid.{ax.name}: a lateral parameter's axis, only for a 3-D "
+                              "table (one with [grid.y] and [grid.ydot])")
+        bad = meta.config_error(ax.min, ax.max, params)
+        if bad is not None:
+            raise ConfigError(f"{bad[0]}: {bad[1]}")
     total = int(np.prod([a.num for a in axes], dtype=np.int64))
     if total > MAX_POINTS:
         raise ConfigError(f"grid: {total} points; at most {MAX_POINTS} (reduce a num)")

@@ -45,8 +45,9 @@ import numpy as np
 from .._errors import ParameterError, StoreError, TableError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, walker_for
+from ._axes import AXIS_META, PHASE_AXIS
 from ._flags import flag_rule
-from ._schema import AXIS_META, TableConfig
+from ._schema import TableConfig
 from ._tile import Tile
 from ._touchdown import Touchdown
 
@@ -98,7 +99,7 @@ def grid_arrays(axis_names: Sequence[str]) -> tuple[str, ...]:
     and, with a ``t_elapsed`` axis, ``face_flag`` (not the touchdown table)."""
     names = tuple(axis_names)
     return (*names, *data_names(names), "flag",
-            *(("face_flag",) if "t_elapsed" in names else ()))
+            *(("face_flag",) if PHASE_AXIS in names else ()))
 
 
 def read_attrs(path: str | Path) -> dict[str, Any]:
@@ -297,9 +298,9 @@ def _ensure_arrays(group: zarr.Group, cfg: TableConfig) -> None:
         group.create_array("centre_cost", shape=cells, chunks=cfg.chunks,
                            dtype="f8", fill_value=np.nan, dimension_names=cell_dims,
                            attributes={"long_name": "holistic optimum at the cell centre"})
-    if "t_elapsed" in dims:
+    if PHASE_AXIS in dims:
         # the face t_elapsed = t_max: its cells, flagged in one dimension less
-        d = dims.index("t_elapsed")
+        d = dims.index(PHASE_AXIS)
         fshape = tuple(c for e, c in enumerate(cells) if e != d)
         fdims = tuple(c for e, c in enumerate(cell_dims) if e != d)
         fchunks = tuple(c for e, c in enumerate(cfg.chunks) if e != d)
@@ -525,9 +526,9 @@ class LoadedTable(OfWalker):
         """Whether queries without a ``t_elapsed`` (or one past ``T_min``) are
         answered from the face ``t_elapsed = T_min`` with its own flags: a
         ``t_elapsed`` axis that ends at ``T_min``, and its face flags."""
-        if "t_elapsed" not in self.axis_names or self.face_flag is None:
+        if PHASE_AXIS not in self.axis_names or self.face_flag is None:
             return False
-        return bool(self.axes[self.axis_names.index("t_elapsed")][-1] == self.params.T_min)
+        return bool(self.axes[self.axis_names.index(PHASE_AXIS)][-1] == self.params.T_min)
 
 
 def load_table(path: str | Path) -> LoadedTable:

@@ -2,8 +2,9 @@
 interpolation-safety flags of the cells whose lower corner is in the block.
 
 Pure numerics: no I/O. Works for any number of axes: the state axes ``x``,
-``xdot`` (and ``y``, ``ydot`` for a 3-D table), then the optional
-``t_elapsed`` and ``v_d`` (each node solved with its own).
+``xdot`` (and ``y``, ``ydot`` for a 3-D table), then the optional phase
+``t_elapsed`` and command axes (``v_d``; :mod:`lutgen.table._axes`), each
+node solved with its own.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ..solvers._params import LipParams3D
+from ..solvers._params import LipParams, LipParams3D
+from ._axes import COMMAND_AXES, PHASE_AXIS
 from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
 from ._schema import TableConfig
 from ._touchdown import elapsed_from_cells, elapsed_from_nodes
@@ -54,21 +56,32 @@ def chunk_grid(cfg: TableConfig) -> list[tuple[int, ...]]:
 
 
 def _node_columns(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[
-        np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """States, t_elapsed and v_d of the nodes of a mesh (None: no such axis)."""
+        np.ndarray, np.ndarray | None, dict[str, np.ndarray]]:
+    """States, the phase (None: no such axis) and the command axes' values
+    of the nodes of a mesh."""
     states = np.column_stack([mesh[n].ravel() for n in cfg.walker.state_axes])
-    t_el = mesh["t_elapsed"].ravel() if "t_elapsed" in mesh else None
-    v_d = mesh["v_d"].ravel() if "v_d" in mesh else None
-    return states, t_el, v_d
+    t_el = mesh[PHASE_AXIS].ravel() if PHASE_AXIS in mesh else None
+    return states, t_el, {n: mesh[n].ravel() for n in COMMAND_AXES if n in mesh}
 
 
-def _speed_groups(v_d: np.ndarray | None) -> list[tuple[Any, float | None]]:
-    """``(rows, v_d)`` of the nodes of each speed: one solve per speed needs
-    one parameter row instead of one per node. Without a speed axis, all
-    rows and None (the params' own)."""
-    if v_d is None:
-        return [(slice(None), None)]
-    return [(v_d == v, float(v)) for v in np.unique(v_d)]
+def _command_groups(cfg: TableConfig, commands: dict[str, np.ndarray]) -> list[
+        tuple[Any, LipParams, float | None]]:
+    """``(rows, params, v_d)`` of the nodes of each command value: one solve
+    per value needs one parameter row instead of one per node. ``v_d`` goes
+    to the solvers as their ``v_d`` (None: the params' own), any other
+    command into the params. Without command axes: all rows, the table's
+    params and None."""
+    if not commands:
+        return [(slice(None), cfg.params, None)]
+    names = list(commands)
+    cols = np.column_stack([commands[n] for n in names])
+    groups = []
+    for row in np.unique(cols, axis=0):
+        values = dict(zip(names, (float(v) for v in row), strict=True))
+        v_d = values.pop("v_d", None)
+        params = cfg.params.replace(**values) if values else cfg.params
+        groups.append((np.all(cols == row, axis=1), params, v_d))
+    return groups
 
 
 def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
@@ -76,12 +89,12 @@ def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarr
     node of ``mesh`` (one array of coordinates per axis, all of one shape),
     each node with its own ``t_elapsed`` and ``v_d`` where the grid has those
     axes; a 3-D table's nodes are right-stance states."""
-    states, t_el, v_d = _node_columns(cfg, mesh)
+    states, t_el, commands = _node_columns(cfg, mesh)
     out = np.empty((len(cfg.fields) + 1, states.shape[0]))
     solve = cfg.walker.solvers("holistic")[1]
-    for rows, v in _speed_groups(v_d):
+    for rows, params, v in _command_groups(cfg, commands):
         te = None if t_el is None else t_el[rows]
-        sol = solve(states[rows], cfg.params, te, v_d=v, search="dense")
+        sol = solve(states[rows], params, te, v_d=v, search="dense")
         out[:, rows] = [getattr(sol, f) for f in (*cfg.fields, "cost")]
     return tuple(a.reshape(mesh["x"].shape) for a in out)
 
@@ -91,10 +104,10 @@ def _plan_costs(cfg: TableConfig, mesh: dict[str, np.ndarray],
     """The holistic objective of given plans at the nodes of ``mesh`` (the
     columns of ``plan`` in the order of :attr:`TableConfig.fields`, one entry
     per node), each node with its own ``v_d``; flat."""
-    states, _, v_d = _node_columns(cfg, mesh)
+    states, _, commands = _node_columns(cfg, mesh)
     out = np.empty(states.shape[0])
-    for rows, v in _speed_groups(v_d):
-        out[rows] = cfg.walker.cost_batch(states[rows], *(a[rows] for a in plan), cfg.params,
+    for rows, params, v in _command_groups(cfg, commands):
+        out[rows] = cfg.walker.cost_batch(states[rows], *(a[rows] for a in plan), params,
                                           v_d=v)
     return out
 
@@ -242,17 +255,17 @@ def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:
     nc = [max(min(b, m - 1) - a, 0) for a, b, m in zip(lo, hi, n, strict=True)]
     flag, centre_cost = _cell_flags(cfg, names, pts, lo, nc, mesh, tuple(plans), {})
     face = None
-    if "t_elapsed" in names:
-        d = names.index("t_elapsed")
+    if PHASE_AXIS in names:
+        d = names.index(PHASE_AXIS)
         if hi[d] == n[d]:  # the chunk holds the face t_elapsed = t_max
             k = n[d] - 1 - lo[d]
             on = tuple(k if e == d else slice(None) for e in range(len(names)))
             sub = [e for e in range(len(names)) if e != d]
-            fmesh = {nm: a[on] for nm, a in mesh.items() if nm != "t_elapsed"}
+            fmesh = {nm: a[on] for nm, a in mesh.items() if nm != PHASE_AXIS}
             fflag, fcost = _cell_flags(
                 cfg, tuple(names[e] for e in sub), [pts[e] for e in sub], [lo[e] for e in sub],
                 [nc[e] for e in sub], fmesh, tuple(a[on] for a in plans),
-                {"t_elapsed": float(pts[d][-1])})
+                {PHASE_AXIS: float(pts[d][-1])})
             face = (tuple(slice(lo[e], lo[e] + fflag.shape[i]) for i, e in enumerate(sub)),
                     fflag, fcost)
     elapsed_from = None

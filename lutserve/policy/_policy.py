@@ -35,7 +35,7 @@ for the lookup, ``p_y`` negated in the answer.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lutgen import (
-    AXIS_META,
+    AXES,
     ELAPSED_TOL,
     InputError,
     LipParams,
@@ -54,9 +54,11 @@ from lutgen import (
     T_s0_lower_bound,
     T_s0_lower_bounds,
     as_finite,
+    as_per_row,
     as_stances,
     as_states,
-    as_v_d,
+    axis,
+    split_commands,
 )
 
 from ._interp import (
@@ -271,8 +273,11 @@ class Policy:
         self.is_3d = self.walker.is_3d
         self.state_dims = self.walker.state_dims
         self._kind = self.walker.description
-        self._has_t = "t_elapsed" in names
-        self._has_v = "v_d" in names
+        self._has_t = any(axis(n).role == "phase" for n in names)
+        # the table's command axes and the coordinate of a query without one
+        self._commands = tuple((n, axis(n).absent(self.params)) for n in names
+                               if axis(n).role == "command")
+        self._command_names = frozenset(n for n, _ in self._commands)
         self._extra = len(names) - self.state_dims
         # off by default on (x, xdot) tables only: their answers stay those
         # of the versions before the shift, bit for bit
@@ -285,7 +290,7 @@ class Policy:
         # answered from it, with its own flags, when the axis ends there
         self._face: Grid | None = None
         if table.has_face and table.face_flag is not None:
-            d = names.index("t_elapsed")
+            d = next(i for i, n in enumerate(names) if axis(n).role == "phase")
             self._face = Grid([a for e, a in enumerate(table.axes) if e != d],
                               np.take(table.values, -1, axis=d), table.face_flag)
             self._t_axis = d
@@ -393,7 +398,7 @@ class Policy:
 
     def query(self, x: float, xdot: float, t_elapsed: float | None = None, *,
               y: float | None = None, ydot: float | None = None, stance: str = "right",
-              v_d: float | None = None) -> Any:
+              v_d: float | None = None, commands: Mapping[str, float] | None = None) -> Any:
         """The plan for one state.
 
         Parameters
@@ -420,6 +425,10 @@ class Policy:
             interpolates along it; a ``v_d`` off the axis, or different from
             the single ``v_d`` of a table without one, is solved live
             (``reason = "out_of_domain"``) for that ``v_d``.
+        commands : mapping of str to float, optional
+            Values of other command axes (:data:`lutgen.AXES` of role
+            ``"command"``), by name, treated as ``v_d`` is; ``v_d`` may be
+            given here instead.
 
         Returns
         -------
@@ -438,7 +447,7 @@ class Policy:
         vf = as_finite("xdot", xdot)
         # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
         lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
-        vq = None if v_d is None else as_finite("v_d", v_d)
+        cmd = None if v_d is None and commands is None else _command_values(v_d, commands)
         sign = 1.0
         if self.is_3d:
             if y is None or ydot is None:
@@ -455,8 +464,8 @@ class Policy:
                                  f"{' or '.join(given) or 'stance'}; y, ydot and stance are "
                                  "for 3-D tables")
             state = (xf, vf)
-        if vq is not None and not self._has_v and vq != self.params.v_d:
-            # another speed than the table's single one: nothing to interpolate
+        if cmd is not None and self._off_table(cmd):
+            # another command than the table's single one: nothing to interpolate
             f0 = f1 = f2 = f3 = float("nan")
             code = OUT_OF_DOMAIN
         elif self._extra == 0 and not (self.time_shift and lo0 > 0.0):
@@ -467,13 +476,13 @@ class Policy:
             if self.time_shift and lo0 > 0.0 and self.live is not None:
                 # the plan tau = lo0 later without a bound (docs/policy.md)
                 f0, f1, f2, f3, code = self._lookup(
-                    shift_point(state, lo0, self._T_c), None, -1.0, vq)
+                    shift_point(state, lo0, self._T_c), None, -1.0, cmd)
                 if code == OK and lo0 + f0 <= self._T_max:
                     f0 = lo0 + f0
                 else:
                     code = -1
             if code < 0:
-                f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, vq)
+                f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, cmd)
         if code == ELAPSED_BOUND and self._td is not None and self.live is not None:
             g = self._td
             a, b, c, ok = bound_point(state, lo0, self._grid.fmeta, self._grid.imeta,
@@ -492,44 +501,63 @@ class Policy:
                 return _new_tuple(PolicyPlan3D, (f0, f1, f2, sign * f3, "table", ""))
             return _new_tuple(PolicyPlan, (f0, f1, f2, "table", ""))
         assert self._solve is not None
+        P = self.params if cmd is None else self._params_for(cmd)
+        vq = None if cmd is None else cmd.get("v_d")
         if self.is_3d:
-            s3 = self._solve(xf, vf, yf, wf, self.params, t_elapsed, stance, v_d=vq)
+            s3 = self._solve(xf, vf, yf, wf, P, t_elapsed, stance, v_d=vq)
             return PolicyPlan3D(s3.T_s0, s3.T_s1, s3.p_x, s3.p_y, "live", REASON_CODES[code])
-        s = self._solve(xf, vf, self.params, t_elapsed=t_elapsed, v_d=vq)
+        s = self._solve(xf, vf, P, t_elapsed=t_elapsed, v_d=vq)
         return PolicyPlan(s.T_s0, s.T_s1, s.p, "live", REASON_CODES[code])
 
     def _lookup(self, state: tuple[float, ...], t_elapsed: float | None, lo0: float,
-                v_d: float | None) -> tuple[float, float, float, float, int]:
+                cmd: dict[str, float] | None) -> tuple[float, float, float, float, int]:
         """The table's answer for one (mirrored) state: the fields and the
         reason code (on the ``t_elapsed = T_min`` face for no bound)."""
         if self._extra == 0:
             return self._grid.query_one(state, lo0)
         if self._face is not None and (t_elapsed is None or lo0 == 0.0):
-            pt = state if not self._has_v else (
-                *state, self.params.v_d if v_d is None else v_d)
+            pt = state if not self._commands else (*state, *self._command_point(cmd))
             return self._face.query_one(pt, lo0)
-        return self._grid.query_one(self._point(state, t_elapsed, v_d), lo0)
+        return self._grid.query_one(self._point(state, t_elapsed, cmd), lo0)
 
     def _point(self, state: tuple[float, ...], t_elapsed: float | None,
-               v_d: float | None) -> tuple[float, ...]:
-        """The query's coordinates on the table's axes."""
+               cmd: dict[str, float] | None) -> tuple[float, ...]:
+        """The query's coordinates on the table's axes: the phase past
+        ``T_min`` (or none) at ``T_min``, a command not given at the table's own."""
         pt = list(state)
         if self._has_t:
             T_min = self.params.T_min
             pt.append(T_min if t_elapsed is None else min(float(t_elapsed), T_min))
-        if self._has_v:
-            pt.append(self.params.v_d if v_d is None else v_d)
+        pt += self._command_point(cmd)
         return tuple(pt)
 
+    def _command_point(self, cmd: dict[str, float] | None) -> list[float]:
+        """The coordinates of the table's command axes for the commands ``cmd``."""
+        if cmd is None:
+            return [own for _, own in self._commands]
+        return [cmd.get(name, own) for name, own in self._commands]
+
+    def _off_table(self, cmd: dict[str, float]) -> bool:
+        """Whether a command is one the table has no axis for, and unlike its own."""
+        return any(name not in self._command_names and value != getattr(self.params, name)
+                   for name, value in cmd.items())
+
+    def _params_for(self, cmd: dict[str, float]) -> LipParams:
+        """The parameters of a live solve with the commands ``cmd``: the
+        table's, with every command but ``v_d`` (the solvers' own argument)."""
+        other = {k: v for k, v in cmd.items() if k != "v_d"}
+        return self.params.replace(**other) if other else self.params
+
     def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None, *,
-                    stance: Stances = "right",
-                    v_d: ArrayLike | None = None) -> Any:
+                    stance: Stances = "right", v_d: ArrayLike | None = None,
+                    commands: Mapping[str, ArrayLike] | None = None) -> Any:
         """Plans for every row of ``states``.
 
         ``states`` has shape ``(n, 2)`` (``x, xdot``) for a 2-D table and
-        ``(n, 4)`` (``x, xdot, y, ydot``) for a 3-D one; ``t_elapsed`` and
-        ``v_d`` are each ``None``, a scalar, or an array of shape ``(n,)``;
-        ``stance`` (3-D tables) one string or one per state. Row ``i`` equals
+        ``(n, 4)`` (``x, xdot, y, ydot``) for a 3-D one; ``t_elapsed``,
+        ``v_d`` and each of ``commands`` are ``None``, a scalar, or an array
+        of shape ``(n,)``; ``stance`` (3-D tables) one string or one per
+        state. Row ``i`` equals
         the :meth:`query` of that row. Returns :class:`PolicyPlans` or
         :class:`PolicyPlans3D`.
         """
@@ -551,15 +579,16 @@ class Policy:
             sign = np.ones(1)
         lo0 = (np.full(1, -1.0) if t_elapsed is None
                else T_s0_lower_bounds(self.params, t_elapsed, n))
-        v = None if v_d is None else as_v_d(v_d, n)
+        cmds = (None if v_d is None and commands is None
+                else _command_values(v_d, commands, n))
         plain = self.live is None
-        ans = self._table_answers(arr, t_elapsed, lo0, sign, v, plain)
+        ans = self._table_answers(arr, t_elapsed, lo0, sign, cmds, plain)
         if ans.non_finite:
             as_states(states, dims=dims)  # raises, naming the rows
         out, reason, source = ans.out, ans.reason, ans.source
         any_live = ans.live > 0
         if self.time_shift and not plain and t_elapsed is not None:
-            any_live = self._shifted_answers(arr, lo0, sign, v, out, reason, source)
+            any_live = self._shifted_answers(arr, lo0, sign, cmds, out, reason, source)
         if self._td is not None and not plain and t_elapsed is not None and any_live:
             rows = np.flatnonzero(reason == ELAPSED_BOUND)
             if rows.size:
@@ -568,10 +597,9 @@ class Policy:
                            self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags, out,
                            reason, source)
                 any_live = bool(source.any())
-        off = None
-        if v is not None and not self._has_v and (v != self.params.v_d).any():
-            # another speed than the table's single one: nothing to interpolate
-            off = v != self.params.v_d
+        off = None if cmds is None else self._off_rows(cmds, n)
+        if off is not None:
+            # another command than the table's single one: nothing to interpolate
             out[:, off] = np.nan
             if not plain:
                 reason[off] = OUT_OF_DOMAIN
@@ -579,7 +607,7 @@ class Policy:
         if plain:
             if ans.out_of_domain or off is not None:
                 # the plain pass wrote no codes: the rows from a pass that does
-                codes = self._table_answers(arr, t_elapsed, lo0, sign, v, False).reason
+                codes = self._table_answers(arr, t_elapsed, lo0, sign, cmds, False).reason
                 if off is not None:
                     codes[off] = OUT_OF_DOMAIN
                 bad = np.flatnonzero(codes == OUT_OF_DOMAIN)
@@ -597,21 +625,25 @@ class Policy:
             te_rows = None
             if t_elapsed is not None:
                 te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
-            v_rows = None if v is None else v[rows]
             solve = self._solve_batch
+            live_cmds = {} if cmds is None else {k: a[rows] for k, a in cmds.items()}
+            for group, P, v_rows in split_commands(self.params, live_cmds):
 
-            def solve_rows(sl: slice) -> None:
-                r = rows[sl]
-                s = solve(st[sl], self.params, None if te_rows is None else te_rows[sl],
-                          v_d=None if v_rows is None else v_rows[sl])
-                out[0, r], out[1, r] = s.T_s0, s.T_s1
-                if self.is_3d:
-                    out[2, r], out[3, r] = s.p_x, s.p_y * per_row(sign, r)
-                else:
-                    out[2, r] = s.p
+                def solve_rows(sl: slice, group: Any = group, P: LipParams = P,
+                               v_rows: Any = v_rows) -> None:
+                    k = sl if group is None else group[sl]  # into rows
+                    r = rows[k]
+                    s = solve(st[k], P, None if te_rows is None else te_rows[k],
+                              v_d=None if v_rows is None else v_rows[sl])
+                    out[0, r], out[1, r] = s.T_s0, s.T_s1
+                    if self.is_3d:
+                        out[2, r], out[3, r] = s.p_x, s.p_y * per_row(sign, r)
+                    else:
+                        out[2, r] = s.p
 
-            # a live solve costs a hundred table answers: split them finer
-            for_slices(solve_rows, rows.size, self._pool, self.threads, min_rows=64)
+                # a live solve costs a hundred table answers: split them finer
+                size = rows.size if group is None else group.size
+                for_slices(solve_rows, size, self._pool, self.threads, min_rows=64)
         # the rows of the field-major block are the answers, without copies
         if self.is_3d:
             return PolicyPlans3D(T_s0=out[0], T_s1=out[1], p_x=out[2], p_y=out[3],
@@ -619,8 +651,18 @@ class Policy:
         return PolicyPlans(T_s0=out[0], T_s1=out[1], p=out[2], source_code=source,
                            reason_code=reason)
 
+    def _off_rows(self, cmds: dict[str, NDArray[np.float64]], n: int) -> Any:
+        """The rows with a command the table has no axis for, unlike its own
+        (a boolean mask), or None if there are none."""
+        off = np.zeros(n, dtype=bool)
+        for name, values in cmds.items():
+            if name not in self._command_names:
+                off |= values != getattr(self.params, name)
+        return off if off.any() else None
+
     def _shifted_answers(self, arr: NDArray[np.float64], lo0: NDArray[np.float64],
-                         sign: NDArray[np.float64], v: NDArray[np.float64] | None,
+                         sign: NDArray[np.float64],
+                         cmds: dict[str, NDArray[np.float64]] | None,
                          out: NDArray[np.float64], reason: NDArray[np.uint8],
                          source: NDArray[np.uint8]) -> bool:
         """Overwrite the answers of the rows with a bound ``tau = lo0 > 0``
@@ -631,7 +673,8 @@ class Policy:
             tau = per_row(lo0, rows)
             a = self._table_answers(shift_rows(arr[rows], tau, self._T_c), None,
                                     np.full(1, -1.0), per_row(sign, rows),
-                                    None if v is None else v[rows], False)
+                                    None if cmds is None else
+                                    {k: a[rows] for k, a in cmds.items()}, False)
             T_s0 = tau + a.out[0]
             ok = (a.reason == OK) & (T_s0 <= self._T_max)
             take = rows[ok]
@@ -643,7 +686,7 @@ class Policy:
 
     def _table_answers(self, arr: NDArray[np.float64], t_elapsed: ArrayLike | None,
                        lo0: NDArray[np.float64], sign: NDArray[np.float64],
-                       v: NDArray[np.float64] | None, plain: bool) -> Answers:
+                       cmds: dict[str, NDArray[np.float64]] | None, plain: bool) -> Answers:
         """The kernel's answers for the states ``arr`` on the table's axes (and
         on the ``t_elapsed = T_min`` face for the rows without a bound)."""
         n = arr.shape[0]
@@ -661,8 +704,9 @@ class Policy:
                   else np.minimum(np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64),
                                                   (n,)), T_min))
             cols.append(te[:, None])
-        if self._has_v:
-            cols.append((np.full(n, self.params.v_d) if v is None else v)[:, None])
+        for name, own in self._commands:
+            cols.append((np.full(n, own) if cmds is None or name not in cmds
+                         else cmds[name])[:, None])
         pts = np.ascontiguousarray(np.hstack(cols))
         if self._face is None:
             return on(self._grid, pts, lo0, sign)
@@ -703,8 +747,11 @@ class Policy:
             "params": a["params"],
             "grid": a["grid"],
             "axes": [{"name": n, "min": float(ax[0]), "max": float(ax[-1]),
-                      "num": int(ax.size), "units": AXIS_META[n][0]}
+                      "num": int(ax.size), "units": axis(n).units, "role": axis(n).role}
                      for n, ax in zip(self.table.axis_names, self.table.axes, strict=True)],
+            # every command a query may give (a table has an axis for some)
+            "commands": [{"name": c.name, "units": c.units, "meaning": c.meaning}
+                         for c in AXES if c.role == "command"],
             "chunks": a.get("chunks"),
             "config_hash": a.get("config_hash"),
             "table_hash": a.get("table_hash"),
@@ -747,6 +794,33 @@ def precompile(kinds: Sequence[str] = ("2d", "3d"),
                                axes=[np.linspace(-1.0, 1.0, 3)] * n, values=values,
                                flag=np.zeros((2,) * n, dtype=np.uint8), attrs={})
         Policy(stand_in, live=None)
+
+
+#: The command axes a query may give.
+_COMMAND_AXES = tuple(a.name for a in AXES if a.role == "command")
+
+
+def _command_values(v_d: Any, commands: Any, n: int | None = None) -> dict[str, Any]:
+    """``v_d`` and ``commands`` as one dict of checked values: floats for a
+    query (``n`` None), arrays of ``n`` values for a batch."""
+    def checked(name: str, value: Any) -> Any:
+        return as_finite(name, value) if n is None else as_per_row(name, value, n)
+
+    out: dict[str, Any] = {}
+    if commands is not None:
+        if not isinstance(commands, Mapping):
+            raise InputError(f"commands must be a mapping of a command axis' name to its "
+                             f"value, got {type(commands).__name__}")
+        for name, value in commands.items():
+            if name not in _COMMAND_AXES:
+                raise InputError(f"unknown command {name!r}; the command axes are "
+                                 f"{', '.join(_COMMAND_AXES)}")
+            out[name] = checked(name, value)
+    if v_d is not None:
+        if "v_d" in out:
+            raise InputError("v_d is given twice, as v_d= and in commands=; give it once")
+        out["v_d"] = checked("v_d", v_d)
+    return out
 
 
 def _check_threads(threads: Any) -> int:

@@ -6,10 +6,12 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from fastapi.exceptions import RequestValidationError
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
-__all__ = ["MAX_BATCH", "BatchRequest", "BatchResponse", "BatchResponse3D", "QueryRequest",
-           "QueryResponse", "QueryResponse3D", "error_list"]
+from lutgen import AXES
+
+__all__ = ["COMMANDS", "MAX_BATCH", "BatchRequest", "BatchResponse", "BatchResponse3D",
+           "QueryRequest", "QueryResponse", "QueryResponse3D", "error_list"]
 
 #: Most states one batch request may hold (``create_app(max_batch=)`` lowers it).
 MAX_BATCH = 100_000
@@ -21,9 +23,13 @@ _STANCE = ('the current stance foot, "right" or "left" (3-D tables only; a left 
            "answered by the mirror symmetry of the right-stance table)")
 
 
-class QueryRequest(BaseModel):
+#: The command axes (lutgen.AXES): a request field each, of the same name.
+COMMANDS = tuple(a for a in AXES if a.role == "command")
+
+
+class _Query(BaseModel):
     """One CoM state: ``x``, ``xdot`` for a 2-D table; with ``y``, ``ydot``
-    (and ``stance``) for a 3-D one."""
+    (and ``stance``) for a 3-D one; a field per command axis."""
 
     model_config = ConfigDict(extra="forbid")
     x: FiniteFloat = Field(description="CoM position relative to the stance foot [m]")
@@ -38,10 +44,14 @@ class QueryRequest(BaseModel):
     t_elapsed: NonNegFloat | None = Field(
         default=None, description="time already spent in the current step [s]; null: the "
         "table's own bound T_s0 >= 0")
-    v_d: FiniteFloat | None = Field(
-        default=None, description="speed command, the desired end-of-step velocity [m/s]; "
-        "null: the table's own. Off the table's v_d axis (or unlike the single v_d of a "
-        "table without one) the plan is solved live for this v_d")
+
+
+_QUERY_COMMANDS: dict[str, Any] = {a.name: (FiniteFloat | None, Field(
+    default=None, description=f"{a.meaning} [{a.units}]; null: the table's own. Off the "
+    f"table's {a.name} axis (or unlike the single {a.name} of a table without one) the plan "
+    f"is solved live for this {a.name}")) for a in COMMANDS}
+QueryRequest = create_model("QueryRequest", __base__=_Query, __doc__=_Query.__doc__,
+                            **_QUERY_COMMANDS)
 
 
 class QueryResponse(BaseModel):
@@ -71,9 +81,9 @@ State2 = tuple[FiniteFloat, FiniteFloat]
 State4 = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
 
 
-class BatchRequest(BaseModel):
+class _Batch(BaseModel):
     """Many CoM states: ``[x, xdot]`` rows for a 2-D table, ``[x, xdot, y,
-    ydot]`` rows for a 3-D one."""
+    ydot]`` rows for a 3-D one; a field per command axis."""
 
     model_config = ConfigDict(extra="forbid")
     states: list[State2 | State4] = Field(
@@ -85,9 +95,13 @@ class BatchRequest(BaseModel):
         '"right"')
     t_elapsed: NonNegFloat | list[NonNegFloat] | None = Field(
         default=None, description="null, one number for all states, or one per state [s]")
-    v_d: FiniteFloat | list[FiniteFloat] | None = Field(
-        default=None, description="speed command [m/s]: null (the table's own), one number "
-        "for all states, or one per state")
+
+
+_BATCH_COMMANDS: dict[str, Any] = {a.name: (FiniteFloat | list[FiniteFloat] | None, Field(
+    default=None, description=f"{a.meaning} [{a.units}]: null (the table's own), one number "
+    "for all states, or one per state")) for a in COMMANDS}
+BatchRequest = create_model("BatchRequest", __base__=_Batch, __doc__=_Batch.__doc__,
+                            **_BATCH_COMMANDS)
 
 
 class BatchResponse(BaseModel):

@@ -8,8 +8,8 @@ A request body is one ``.npy`` array, either
   ydot``): the states alone; or
 - a structured array of shape ``(n,)`` whose fields are ``x``, ``xdot``
   (and ``y``, ``ydot`` for a 3-D table), each float64, and optionally
-  ``t_elapsed`` and ``v_d`` (float64, one per state) and ``stance`` (uint8,
-  0 right, 1 left; 3-D tables).
+  ``t_elapsed`` and each command axis (``v_d``; float64, one per state) and
+  ``stance`` (uint8, 0 right, 1 left; 3-D tables).
 
 The answer (``Accept: application/x-npy``, or whenever the request was
 binary) is a structured ``.npy`` array of shape ``(n,)`` with float64
@@ -26,11 +26,15 @@ from typing import Any
 
 import numpy as np
 
+from lutgen import AXES
+
 __all__ = ["NPY", "NpyBatch", "NpyError", "decode_batch", "encode_plans"]
 
 NPY = "application/x-npy"
 _STATE = ("x", "xdot", "y", "ydot")
-_OPTIONAL = {"t_elapsed": np.dtype("<f8"), "v_d": np.dtype("<f8"), "stance": np.dtype("u1")}
+_COMMANDS = tuple(a.name for a in AXES if a.role == "command")
+_OPTIONAL = {"t_elapsed": np.dtype("<f8"), **{n: np.dtype("<f8") for n in _COMMANDS},
+             "stance": np.dtype("u1")}
 # The largest .npy header we read (NumPy writes 128 bytes or a few more).
 _MAX_HEADER = 4096
 
@@ -45,7 +49,7 @@ class NpyBatch:
 
     states: np.ndarray
     t_elapsed: np.ndarray | None
-    v_d: np.ndarray | None
+    commands: dict[str, np.ndarray]
     stance: np.ndarray | None
 
 
@@ -137,8 +141,8 @@ def decode_batch(body: bytes, dims: int, max_batch: int) -> NpyBatch:
     n = states.shape[0]
     if not 1 <= n <= max_batch:
         raise NpyError(f"a batch holds 1 to {max_batch} states, got {n}")
-    for name, col in (("states", states), ("t_elapsed", extra.get("t_elapsed")),
-                      ("v_d", extra.get("v_d"))):
+    for name in ("states", "t_elapsed", *_COMMANDS):
+        col = states if name == "states" else extra.get(name)
         if col is not None and not np.isfinite(col).all():
             rows = np.flatnonzero(~np.isfinite(col).reshape(n, -1).all(axis=1))[:10]
             raise NpyError(f"{name} must be finite; bad rows: {rows.tolist()}")
@@ -150,7 +154,7 @@ def decode_batch(body: bytes, dims: int, max_batch: int) -> NpyBatch:
         raise NpyError("stance must be 0 (right) or 1 (left); bad rows: "
                        f"{np.flatnonzero(stance > 1)[:10].tolist()}")
     return NpyBatch(states=np.ascontiguousarray(states, dtype=np.float64), t_elapsed=te,
-                    v_d=extra.get("v_d"), stance=stance)
+                    commands={n: extra[n] for n in _COMMANDS if n in extra}, stance=stance)
 
 
 def encode_plans(plans: Any, fields: tuple[str, ...]) -> bytes:

@@ -31,7 +31,7 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from lutgen import InputError, read_table
+from lutgen import AXES, InputError, axis, read_table
 from lutgen.plotting import nominal_state
 
 from ..policy._interp import _cell_code
@@ -102,7 +102,8 @@ def field_slice(policy: Policy, cost: np.ndarray | None, name: str, plane: str,
             others = ", ".join(n for n in names if n not in axes) or "no axis"
             raise InputError(f"{key} is {what}; give node indices for {others}")
     P = policy.params
-    nominal = {"t_elapsed": P.T_min, "v_d": P.v_d, **nominal_state(P)}
+    nominal = {**{n: axis(n).absent(P) for n in names if axis(n).role != "state"},
+               **nominal_state(P)}
     index: list[Any] = []
     used: dict[str, int] = {}
     for n, ax in zip(names, t.axes, strict=True):
@@ -117,10 +118,11 @@ def field_slice(policy: Policy, cost: np.ndarray | None, name: str, plane: str,
         flags = t.flag
         cell_index = [ix if isinstance(ix, slice) else min(ix, t.axes[d].size - 2)
                       for d, ix in enumerate(index)]
-        if "t_elapsed" in names and t.face_flag is not None and \
-                used.get("t_elapsed") == t.axes[names.index("t_elapsed")].size - 1:
+        phase = [d for d, n in enumerate(names) if axis(n).role == "phase"]
+        if phase and t.face_flag is not None and \
+                used.get(names[phase[0]]) == t.axes[phase[0]].size - 1:
             # the last t node: the face that queries without t_elapsed use
-            d = names.index("t_elapsed")
+            d = phase[0]
             flags = t.face_flag
             cell_index = cell_index[:d] + cell_index[d + 1:]
         arr = _CELL_CODES[flags[tuple(cell_index)]]
@@ -130,6 +132,15 @@ def field_slice(policy: Policy, cost: np.ndarray | None, name: str, plane: str,
     else:
         arr = t.values[(*index, t.fields.index(name))].astype("<f4")
     return np.ascontiguousarray(arr), axes, used
+
+
+def _node_index(raw: str) -> int | None:
+    """A query parameter's node index: ASCII digits with an optional sign
+    (None otherwise: no unicode digits, spaces or exponents)."""
+    body = raw[1:] if raw[:1] in ("-", "+") else raw
+    if not (body.isascii() and body.isdigit()) or len(body) > 18:
+        return None
+    return int(raw)
 
 
 def _simulate(policy: Policy, req: SimulateRequest) -> dict[str, Any]:
@@ -207,6 +218,12 @@ def add_page(app: FastAPI) -> None:
 
     @app.get("/v1/table/field/{name}", summary="a 2-D slice of a table field, binary",
              response_class=Response,
+             openapi_extra={"parameters": [
+                 {"name": a.name, "in": "query", "required": False,
+                  "schema": {"type": "integer"},
+                  "description": f"node index of the {a.name} axis ({a.meaning}); one of the "
+                  "map's own axes is refused; default: the node nearest the nominal gait"}
+                 for a in AXES]},
              responses={200: {"content": {"application/octet-stream": {}}, "description":
                               "little-endian float32 of the nodes (T_s0, T_s1, p or p_x, "
                               "p_y, cost), or uint8 reason codes of the cells (source: 0 "
@@ -220,18 +237,17 @@ def add_page(app: FastAPI) -> None:
     async def table_field(
             request: Request, name: str,
             plane: Annotated[str, Query(description="sagittal (x, xdot) or lateral (y, ydot; "
-                                        "3-D tables)")] = "sagittal",
-            x: Annotated[int | None, Query(description="node index (lateral plane)")] = None,
-            xdot: Annotated[int | None, Query(description="node index (lateral plane)")] = None,
-            y: Annotated[int | None, Query(description="node index (3-D, sagittal)")] = None,
-            ydot: Annotated[int | None, Query(description="node index (3-D, sagittal)")] = None,
-            t_elapsed: Annotated[int | None, Query(description="node index")] = None,
-            v_d: Annotated[int | None, Query(description="node index")] = None) -> Response:
+                                        "3-D tables)")] = "sagittal") -> Response:
         pol: Policy | None = request.app.state.policy
         if pol is None:
             return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
-        fixed = {"x": x, "xdot": xdot, "y": y, "ydot": ydot, "t_elapsed": t_elapsed,
-                 "v_d": v_d}
+        fixed: dict[str, int | None] = {}
+        for a in AXES:  # a node index per axis, by the axis' name
+            raw = request.query_params.get(a.name)
+            fixed[a.name] = None if raw is None else _node_index(raw)
+            if raw is not None and fixed[a.name] is None:
+                return JSONResponse(status_code=422, content={
+                    "detail": f"{a.name} must be a node index (an integer)"})
         h = pol.table.attrs.get("table_hash")
         key = (h, name, plane, tuple(sorted((k, v) for k, v in fixed.items() if v is not None)))
         cache: OrderedDict[Any, tuple[bytes, dict[str, str]]] = request.app.state.slices

@@ -22,6 +22,7 @@ from starlette.concurrency import run_in_threadpool
 from ..policy._policy import Policy
 from ._metrics import CONTENT_TYPE_LATEST
 from ._models import (
+    COMMANDS,
     BatchRequest,
     BatchResponse,
     BatchResponse3D,
@@ -56,10 +57,17 @@ def _batch_body_schema() -> dict[str, Any]:
         "schema": {"type": "string", "format": "binary",
                    "description": "a .npy array: float64 (n, 2) or (n, 4) states, or a "
                    "structured (n,) array with float64 fields x, xdot[, y, ydot][, t_elapsed]"
-                   "[, v_d] and uint8 stance (0 right, 1 left). Answered in .npy: a "
+                   f"{''.join(f'[, {a.name}]' for a in COMMANDS)} and uint8 stance (0 right, "
+                   "1 left). Answered in .npy: a "
                    "structured (n,) array of the plan's float64 fields and uint8 "
                    "source_code, reason_code"}}
     return out
+
+
+def _commands(req: BaseModel) -> dict[str, Any] | None:
+    """The command fields a request gives (None: none)."""
+    given = {a.name: getattr(req, a.name) for a in COMMANDS if getattr(req, a.name) is not None}
+    return given or None
 
 
 def _unprocessable(detail: Any) -> JSONResponse:
@@ -125,16 +133,18 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
             return _unprocessable(error_list(exc))
         # one query is a few microseconds (tens for a live solve): answered on
         # the event loop, without a thread hop
+        commands = _commands(req)
         try:
             if req.y is None and req.ydot is None and req.stance is None:
-                plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed, v_d=req.v_d)
+                plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed, commands=commands)
             elif not pol.is_3d:
                 given = [k for k in ("y", "ydot", "stance") if getattr(req, k) is not None]
                 return _unprocessable(f"this is a 2-D table (x, xdot): it takes no "
                                       f"{', '.join(given)}; those are for 3-D tables")
             else:
                 plan = pol.query(req.x, req.xdot, t_elapsed=req.t_elapsed, y=req.y,
-                                 ydot=req.ydot, stance=req.stance or "right", v_d=req.v_d)
+                                 ydot=req.ydot, stance=req.stance or "right",
+                                 commands=commands)
         except ValueError as exc:
             return _unprocessable(str(exc))
         m = request.app.state.metrics
@@ -174,7 +184,7 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
                 return _unprocessable(str(exc))
             states = batch.states
             t_el: Any = batch.t_elapsed
-            kwargs["v_d"] = batch.v_d
+            kwargs["commands"] = batch.commands or None
             if batch.stance is not None:
                 kwargs["stance"] = np.where(batch.stance == 1, "left", "right")
         else:
@@ -185,7 +195,7 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
             n = len(req.states)
             if n > limit:
                 return _unprocessable(f"at most {limit} states per batch, got {n}")
-            for name in ("t_elapsed", "v_d", "stance"):
+            for name in ("t_elapsed", *(a.name for a in COMMANDS), "stance"):
                 value = getattr(req, name)
                 if isinstance(value, list) and len(value) != n:
                     return _unprocessable(f"{name} has {len(value)} entries for {n} states; "
@@ -202,7 +212,7 @@ def build_router(*, max_batch: int, max_body_bytes: int, admin: bool = False,
                                       "3-D tables")
             states = np.asarray(req.states, dtype=np.float64)
             t_el = req.t_elapsed
-            kwargs["v_d"] = req.v_d
+            kwargs["commands"] = _commands(req)
             if req.stance is not None:
                 kwargs["stance"] = req.stance
         try:

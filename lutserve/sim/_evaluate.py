@@ -12,11 +12,14 @@ import numpy as np
 
 from lutgen import (
     InputError,
+    LipParams,
     LipParams3D,
+    axis,
     plan_cost_3d_batch,
     plan_cost_batch,
     solve_holistic_3d_batch,
     solve_holistic_batch,
+    split_commands,
 )
 
 from ..policy._policy import LiveMode, Policy, _check_time_shift
@@ -79,12 +82,12 @@ class PolicyScore:
 
 
 def sample_states(table: Table, n: int, seed: int) -> tuple[
-        np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        np.ndarray, np.ndarray, dict[str, np.ndarray], np.ndarray | None]:
     """Uniform states over the table's state domain (``x, xdot``, and ``y,
     ydot`` for a 3-D table); the second half get a ``t_elapsed`` uniform in
-    ``[0, T_min]`` (where the bound binds), the first half none (NaN). With a
-    ``v_d`` axis every state also gets a speed command uniform over it (off
-    the grid nodes); otherwise ``v_d`` is None. On a 3-D table half the
+    ``[0, T_min]`` (where the bound binds), the first half none (NaN). For
+    each command axis (``v_d``) every state also gets a command uniform over
+    it (off the grid nodes): the third item, by name. On a 3-D table half the
     states, at random, are left stances: the mirror image of a sample of the
     right-stance domain (``y``, ``ydot`` negated); the last item is then the
     stances, None otherwise."""
@@ -97,15 +100,47 @@ def sample_states(table: Table, n: int, seed: int) -> tuple[
     t_el = np.full(n, np.nan)
     half = n // 2
     t_el[half:] = rng.uniform(0.0, table.params.T_min, n - half)
-    v_d = None
-    if "v_d" in axes:
-        v_d = rng.uniform(axes["v_d"][0], axes["v_d"][-1], n)
+    commands = {name: rng.uniform(a[0], a[-1], n) for name, a in axes.items()
+                if axis(name).role == "command"}
     stance = None
     if table.is_3d:
         left = rng.random(n) < 0.5
         states[left, 2:] *= -1.0
         stance = np.where(left, "left", "right")
-    return states, t_el, v_d, stance
+    return states, t_el, commands, stance
+
+
+def optimum(P: LipParams, states: np.ndarray, t_elapsed: np.ndarray,
+            stance: np.ndarray | None, commands: dict[str, np.ndarray]) -> np.ndarray:
+    """The exact holistic optimum (dense search) of every row, each with its commands."""
+    out = np.empty(states.shape[0])
+    for rows, Pg, v in split_commands(P, commands):
+        at: Any = slice(None) if rows is None else rows
+        if isinstance(Pg, LipParams3D):
+            assert stance is not None
+            out[at] = solve_holistic_3d_batch(states[at], Pg, t_elapsed[at], stance[at], v_d=v,
+                                              search="dense").cost
+        else:
+            out[at] = solve_holistic_batch(states[at], Pg, t_elapsed[at], v_d=v,
+                                           search="dense").cost
+    return out
+
+
+def plan_costs(P: LipParams, states: np.ndarray, plan: tuple[np.ndarray, ...],
+               stance: np.ndarray | None, commands: dict[str, np.ndarray]) -> np.ndarray:
+    """The holistic objective of the plans ``plan`` (the walker's fields) of
+    every row, each with its commands."""
+    out = np.empty(states.shape[0])
+    for rows, Pg, v in split_commands(P, commands):
+        at: Any = slice(None) if rows is None else rows
+        f = [a[at] for a in plan]
+        if isinstance(Pg, LipParams3D):
+            assert stance is not None
+            out[at] = plan_cost_3d_batch(states[at], f[0], f[1], f[2], f[3], Pg, stance[at],
+                                         v_d=v)
+        else:
+            out[at] = plan_cost_batch(states[at], f[0], f[1], f[2], Pg, v_d=v)
+    return out
 
 
 def _binned(values: np.ndarray, live: np.ndarray,
@@ -126,18 +161,15 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
         raise InputError(f"samples must be >= 2, got {samples}")
     _check_time_shift(time_shift)  # before the exact solves
     P = table.params
-    states, t_el, v_d, stance = sample_states(table, samples, seed)
+    states, t_el, commands, stance = sample_states(table, samples, seed)
     half = samples // 2
     # t_elapsed = T_min gives the lower bound 0, the same problem as None
     te_exact = np.where(np.isnan(t_el), P.T_min, t_el)
-    if isinstance(P, LipParams3D):
-        assert stance is not None
-        opt = solve_holistic_3d_batch(states, P, te_exact, stance, v_d=v_d, search="dense").cost
-    else:
-        opt = solve_holistic_batch(states, P, te_exact, v_d=v_d, search="dense").cost
+    opt = optimum(P, states, te_exact, stance, commands)
     lo0 = np.where(np.isnan(t_el), 0.0, np.maximum(P.T_min - te_exact, 0.0))
-    va = None if v_d is None else v_d[:half]
-    vb = None if v_d is None else v_d[half:]
+    ca = {k: a[:half] for k, a in commands.items()} or None
+    cb = {k: a[half:] for k, a in commands.items()} or None
+    v_d = commands.get("v_d")
     sa: dict[str, Any] = {} if stance is None else {"stance": stance[:half]}
     sb: dict[str, Any] = {} if stance is None else {"stance": stance[half:]}
     t_edges = np.linspace(0.0, P.T_min, 7)
@@ -145,8 +177,8 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     scores = []
     for mode in modes:
         pol = Policy(table, live=mode, time_shift=time_shift)
-        a = pol.query_batch(states[:half], v_d=va, **sa)
-        b = pol.query_batch(states[half:], t_el[half:], v_d=vb, **sb)
+        a = pol.query_batch(states[:half], commands=ca, **sa)
+        b = pol.query_batch(states[half:], t_el[half:], commands=cb, **sb)
         T0 = np.concatenate([a.T_s0, b.T_s0])
         T1 = np.concatenate([a.T_s1, b.T_s1])
         live = np.concatenate([a.source, b.source]) == "live"
@@ -156,13 +188,13 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
             assert stance is not None
             px = np.concatenate([a.p_x, b.p_x])
             py = np.concatenate([a.p_y, b.p_y])
-            cost = plan_cost_3d_batch(states, T0, T1, px, py, P, stance, v_d=v_d)
+            cost = plan_costs(P, states, (T0, T1, px, py), stance, commands)
             own = np.where(stance == "left", -py, py)  # the foothold on its own side
             viol |= ((np.abs(px) > P.L_max + 1e-12) | (own < P.Ly_min - 1e-12)
                      | (own > P.Ly_max + 1e-12))
         else:
             p = np.concatenate([a.p, b.p])
-            cost = plan_cost_batch(states, T0, T1, p, P, v_d=v_d)
+            cost = plan_costs(P, states, (T0, T1, p), None, commands)
             viol |= np.abs(p) > P.L_max + 1e-12
         regret = cost - opt
         ok = cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS

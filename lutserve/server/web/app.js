@@ -58,6 +58,7 @@ function buildControls() {
   $("field").innerHTML = fields.map((f) => `<option value="${f}">${f}</option>`).join("");
   for (const id of ["plane-label", "stance-label", "accel-y-label"]) $(id).hidden = !is3d;
   buildSliders();
+  buildCommands();
   $("table-info").textContent = JSON.stringify({ table_hash: t.table_hash, params: t.params,
     grid: t.grid, provenance: t.provenance, lutgen_version: t.lutgen_version }, null, 1);
 }
@@ -76,6 +77,21 @@ function buildSliders() {
     input.dataset.set = "0";  // the server picks the nominal slice until moved
     input.addEventListener("input", () => { input.dataset.set = "1"; sliderText(a.name); });
     input.addEventListener("change", () => loadMap().catch(showError));
+  }
+}
+
+// an input per command a query may give (the table's own when left empty)
+function buildCommands() {
+  const box = $("commands");
+  box.innerHTML = "";
+  for (const c of S.table.commands) {
+    const label = document.createElement("label");
+    label.textContent = `${c.name} [${c.units}] `;
+    label.title = c.meaning;
+    const input = document.createElement("input");
+    Object.assign(input, { id: c.name, type: "number", step: "any", placeholder: "table's own" });
+    label.appendChild(input);
+    box.appendChild(label);
   }
 }
 
@@ -241,8 +257,8 @@ async function onClick(ev) {
   st[an] = a; st[vn] = v;
   const is3d = S.table.kind === "3d";
   if (is3d) for (const n of ["x", "xdot", "y", "ydot"]) if (!(n in st)) st[n] = fixedCoordinate(n);
-  const body = { x: st.x, xdot: st.xdot, t_elapsed: numberOrNull("t_elapsed"),
-                 v_d: numberOrNull("v_d") };
+  const body = { x: st.x, xdot: st.xdot, t_elapsed: numberOrNull("t_elapsed") };
+  for (const c of S.table.commands) body[c.name] = numberOrNull(c.name);
   if (is3d) Object.assign(body, { y: st.y, ydot: st.ydot, stance: $("stance").value });
   const t0 = performance.now();
   const r = await api("/v1/query", { method: "POST", body: JSON.stringify(body),

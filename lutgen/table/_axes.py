@@ -1,0 +1,141 @@
+"""The registry of table axes: every axis a table may have, declared once.
+
+Pure data and rules, no I/O. The config reader, the generator, the store,
+the policy, the HTTP layer, the web page, the evaluation and the plots take
+an axis' name, units, meaning and role from here, and act by its role:
+
+- ``"state"``: a coordinate of the CoM state relative to the stance foot
+  (``x``, ``xdot``; ``y``, ``ydot`` in 3-D). Every query gives it.
+- ``"phase"``: ``t_elapsed``, the time already spent in the step. A node is
+  solved with the bound :math:`T_{s0} \\ge \\max(T_{min} - t_{elapsed}, 0)`;
+  a query past ``T_min``, or without one, is answered at ``T_min``, where
+  the bound is 0.
+- ``"command"``: a scalar field of :class:`lutgen.LipParams` varied over the
+  grid (``v_d``, the speed command). A node is solved with its own value;
+  a query without one is answered at the table's own (``params.<name>``);
+  one off the axis, or unlike the single value of a table without the
+  axis, is solved live with that value (``reason = "out_of_domain"``).
+
+A new command axis is one :class:`Axis` in :data:`AXES` (its name a scalar
+parameter); ``docs/architecture.md`` has the recipe.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..solvers._params import LipParams, LipParams3D
+
+__all__ = ["AXES", "AXIS_META", "COMMAND_AXES", "PHASE_AXIS", "Axis", "AxisRole", "axis",
+           "split_commands"]
+
+AxisRole = Literal["state", "phase", "command"]
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One table axis.
+
+    Attributes
+    ----------
+    name : str
+        The axis' name: a config's ``[grid.<name>]``, the store's dimension
+        name, the query's argument.
+    units : str
+        Its units (stored with the coordinates).
+    meaning : str
+        What it is, in a few words (stored with the coordinates, and the
+        HTTP field's description).
+    role : {"state", "phase", "command"}
+        How a table and a query treat it (see the module docstring).
+    """
+
+    name: str
+    units: str
+    meaning: str
+    role: AxisRole
+
+    def absent(self, params: Any) -> float:
+        """The coordinate of a query that gives no value for this (phase or
+        command) axis: ``T_min`` for the phase, the table's own value of a
+        command."""
+        if self.role == "phase":
+            return float(params.T_min)
+        if self.role == "command":
+            return float(getattr(params, self.name))
+        raise ValueError(f"a state axis ({self.name}) has no absent value")
+
+    def config_error(self, lo: float, hi: float, params: Any) -> tuple[str, str] | None:
+        """``(key, message)`` when a grid axis ``[lo, hi]`` breaks this axis'
+        rule with ``params``, else None."""
+        if self.role == "phase":
+            if lo < 0:
+                return (f"grid.{self.name}.min", f"must be >= 0 ({self.meaning}), got {lo}")
+            if hi > params.T_min:
+                return (f"grid.{self.name}.max",
+                        f"must be <= params.T_min = {params.T_min} (from T_min on, the bound "
+                        f"on T_s0 is 0, as at T_min), got {hi}")
+        if self.role == "command":
+            own = getattr(params, self.name)
+            if not lo <= own <= hi:
+                return (f"params.{self.name}",
+                        f"must lie on the {self.name} axis [{lo}, {hi}] (it is the "
+                        f"{self.name} of a query that gives none), got {own}")
+        return None
+
+
+#: Every axis a table may have, in array order: the state axes, then the
+#: phase, then the commands.
+AXES: tuple[Axis, ...] = (
+    Axis("x", "m", "CoM position relative to the stance foot", "state"),
+    Axis("xdot", "m/s", "CoM velocity", "state"),
+    Axis("y", "m", "lateral CoM position relative to the stance foot (positive to the left)",
+         "state"),
+    Axis("ydot", "m/s", "lateral CoM velocity", "state"),
+    Axis("t_elapsed", "s", "time already spent in the current step", "phase"),
+    Axis("v_d", "m/s", "desired end-of-step velocity (speed command)", "command"),
+)
+_BY_NAME = {a.name: a for a in AXES}
+#: ``name -> (units, meaning)`` of every axis.
+AXIS_META: dict[str, tuple[str, str]] = {a.name: (a.units, a.meaning) for a in AXES}
+#: The phase axis' name.
+PHASE_AXIS = next(a.name for a in AXES if a.role == "phase")
+#: The command axes' names, in array order.
+COMMAND_AXES: tuple[str, ...] = tuple(a.name for a in AXES if a.role == "command")
+
+_SCALARS = {f for f in LipParams3D.FIELDS if f not in LipParams3D._WEIGHTS}
+for _name in COMMAND_AXES:  # a command is a parameter the solvers take per node
+    if _name not in _SCALARS:
+        raise TypeError(f"command axis {_name} is not a scalar field of LipParams3D")
+
+
+def axis(name: str) -> Axis:
+    """The registered axis ``name`` (KeyError if there is none)."""
+    return _BY_NAME[name]
+
+
+def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]]) -> list[
+        tuple[NDArray[np.intp] | None, LipParams, NDArray[np.float64] | None]]:
+    """A batch's rows grouped by their commands other than ``v_d``, one
+    solve per group: ``(rows, params, v_d)`` with the positions of the rows
+    (None: all of them), ``params`` with those commands, and the rows'
+    ``v_d`` (the solvers take it per row; None if not given).
+
+    ``commands`` holds an array of one value per row for each command given.
+    """
+    v_d = commands.get("v_d")
+    other = {k: a for k, a in commands.items() if k != "v_d"}
+    if not other:
+        return [(None, params, v_d)]
+    cols = np.column_stack(list(other.values()))
+    groups: list[tuple[NDArray[np.intp] | None, LipParams, NDArray[np.float64] | None]] = []
+    for value in np.unique(cols, axis=0):
+        rows = np.flatnonzero(np.all(cols == value, axis=1))
+        P = params.replace(**dict(zip(other, (float(v) for v in value), strict=True)))
+        groups.append((rows, P, None if v_d is None else v_d[rows]))
+    return groups
