@@ -235,8 +235,9 @@ def main() -> None:
             cost = np.array([holistic_cost(a, b, *signed[i], P)
                              for i, (a, b) in enumerate(st[:k])])
         within = float(np.mean(cost <= ref * 1.01 + 1e-3))
+        p_lo, p_hi = P.foothold_bounds
         bad = (own[:, 0] < -1e-12) | (own[:, 1] < P.T_min - 1e-12) \
-            | (np.abs(own[:, 2]) > P.L_max + 1e-12)
+            | (own[:, 2] < p_lo - 1e-12) | (own[:, 2] > p_hi + 1e-12)
         if w.is_3d:
             bad |= (own[:, 3] < P.Ly_min - 1e-12) | (own[:, 3] > P.Ly_max + 1e-12)
         print(f"{name:52s} {100 * within:20.2f}% {int(bad.sum()):17d}")

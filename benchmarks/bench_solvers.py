@@ -83,7 +83,7 @@ def _scipy_solve(kind: _Kind, method: str, st: np.ndarray, stance: str) -> tuple
     side (mirrored for a left stance) so that its bounds are a box."""
     P = kind.P
     s = 1.0 if stance == "right" else -1.0
-    lo, hi = [0.0, P.T_min, -P.L_max], [P.T_max, P.T_max, P.L_max]
+    lo, hi = [0.0, P.T_min, P.foothold_bounds[0]], [P.T_max, P.T_max, P.foothold_bounds[1]]
     v0 = [P.T_sd, P.T_sd, P.x_d[0]]
     if kind.walker.is_3d:
         lo.append(P.Ly_min)

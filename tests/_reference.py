@@ -26,7 +26,7 @@ def _objective(x, xd, T0, T1, P: LipParams, p=None):
     if p is None:
         e = B - xdv
         p = -(w * A * e).sum(0) / (w * A * A).sum(0)
-        p = np.clip(p, -P.L_max, P.L_max)
+        p = np.clip(p, *P.foothold_bounds)
     x2 = A * p + B
     J = (
         P.W1[0] * (x1 - P.x_d[0]) ** 2
@@ -73,7 +73,7 @@ def stage2_cost(v1, T1, P: LipParams) -> tuple[float, float]:
     C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
     e0, e1 = Tc * S1 * v1 - xdes, C1 * v1 - vdes
     p = (q[0] * C1 * e0 + q[1] * S1 / Tc * e1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
-    p = min(max(float(p), -P.L_max), P.L_max)
+    p = min(max(float(p), P.foothold_bounds[0]), P.foothold_bounds[1])
     return float(P.W2[0] * (e0 - C1 * p) ** 2 + P.W2[1] * (e1 - S1 * p / Tc) ** 2), p
 
 
@@ -121,7 +121,7 @@ def objective_3d(st, T0, T1, P, px=None, py=None):
     the exact clipped footholds. Returns (J, px, py)."""
     x, xd, y, yd = st
     yR = np.array(P.y_R)
-    Jx, px = _plane(x, xd, T0, T1, P.T_c, P.W1, P.W2, P.x_d, P.x_d, -P.L_max, P.L_max, px)
+    Jx, px = _plane(x, xd, T0, T1, P.T_c, P.W1, P.W2, P.x_d, P.x_d, *P.foothold_bounds, px)
     Jy, py = _plane(y, yd, T0, T1, P.T_c, P.W1y, P.W2y, yR, -yR, P.Ly_min, P.Ly_max, py)
     return Jx + Jy, px, py
 
@@ -159,7 +159,7 @@ def stage2_reference(P, v1, w1):
 
     def f(T1):
         C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
-        planes = [(v1, P.x_d, P.W2, P.Q_eff, -P.L_max, P.L_max)]
+        planes = [(v1, P.x_d, P.W2, P.Q_eff, *P.foothold_bounds)]
         if w1 is not None:
             planes.append((w1, -yR, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max))
         out = 0.0

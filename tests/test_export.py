@@ -19,6 +19,7 @@ from _clib import CC, CLib, Plan, compile_c
 
 from lutgen import TableError, export_table
 from lutgen.export._export import FORMAT_VERSION, HEADER_SIZE, MAGIC
+from lutgen.solvers._lip import N_PARAMS_2D
 from lutserve import Policy
 
 # slow: deselected by `bash scripts/check --fast`
@@ -359,13 +360,13 @@ def test_format_is_as_documented(exports):
     assert h["crc"] == zlib.crc32(data[16:]) and h["size"] == len(data)
     policy = Policy.open(table, warm=False)
     assert (h["dims"], h["has_t"], h["has_v"], h["has_face"], h["fields"],
-            h["params"]) == (2, 1, 1, 1, 3, 13)
+            h["params"]) == (2, 1, 1, 1, 3, N_PARAMS_2D)
     assert h["sizes"] == (*(a.size for a in policy.table.axes), 0, 0)
     assert h["tol"] == 1e-9
     off = HEADER_SIZE
-    prm = np.frombuffer(data, "<f8", 13, off)
+    prm = np.frombuffer(data, "<f8", N_PARAMS_2D, off)
     assert np.array_equal(prm, policy.params.as_array())
-    off += 13 * 8
+    off += N_PARAMS_2D * 8
     for ax in policy.table.axes:
         assert np.array_equal(np.frombuffer(data, "<f8", ax.size, off), ax)
         off += ax.size * 8

@@ -17,6 +17,7 @@ from lutgen import (
     load_table,
     solve_holistic_3d_batch,
 )
+from lutgen.solvers._lip import N_PARAMS_3D
 from lutgen.table._flags import PROBE_ABS, PROBE_REL, REGRET_ABS, REGRET_REL
 from lutgen.table._store import TOUCHDOWN_ARRAYS
 from lutserve import Policy
@@ -260,7 +261,7 @@ def test_touchdown_sections_are_as_documented(table, table_3d, tmp_path):
     td = table.touchdown
     assert (has, reserved, nx, ny) == (1, 0, td.axes[0].size, td.axes[1].size)
     pts, cells = table.values.shape[:-1], table.flag.shape
-    off = (HEADER_SIZE + 8 * 23 + 8 * sum(a.size for a in table.axes)
+    off = (HEADER_SIZE + 8 * N_PARAMS_3D + 8 * sum(a.size for a in table.axes)
            + 8 * 4 * int(np.prod(pts)) + -(-int(np.prod(cells)) // 8) * 8)
     n = int(np.prod(cells))
     assert np.array_equal(np.frombuffer(data, "<f8", n, off), table.elapsed_from.ravel())

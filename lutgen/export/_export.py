@@ -61,7 +61,7 @@ __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_tabl
 
 MAGIC = b"\x89STL\r\n\x1a\n"
 #: The ``table.bin`` version written (``ST_FORMAT_VERSION`` in steptiming.h).
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 HEADER_SIZE = 192
 _SOURCES = ("steptiming.h", "steptiming.c")
 

@@ -16,6 +16,7 @@ from ._lip import (
     LMAX,
     LYMAX,
     LYMIN,
+    PLO,
     TC,
     TMAX,
     TSD,
@@ -89,7 +90,7 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
     P1, Q1, R1, S1c = _stage1_coeffs(a, b, prm)
 
     h = prm[TSD] / (2.0 * Tc)
-    L = prm[LMAX]
+    lo, hi = prm[PLO], prm[LMAX]
     # p free (the relaxation |p| < inf): min_p |x2 - x_d|^2_W2 = k (v1 - v*)^2
     # (docs/solvers.md). If its minimiser over T_s0 has a foothold within the
     # bounds, it is feasible for the real problem and hence optimal, and the
@@ -108,7 +109,7 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
         if J < r_J:
             r_J = J
             r_u = u
-    if abs(_p_ls((a * r_u - b / r_u) / Tc, C1, S1, w2x, w2v, prm)) <= L:
+    if lo <= _p_ls((a * r_u - b / r_u) / Tc, C1, S1, w2x, w2v, prm) <= hi:
         best_u = r_u
         best_J = _cost_u(a, b, r_u, C1, S1, prm)
     else:
@@ -118,10 +119,10 @@ def _inner(x: float, xd: float, T1: float, lo0: float, ulo: float, uhi: float,
         if J < best_J:
             best_J = J
             best_u = uhi
-        # candidates: the relaxed minima (now with clipped feet), then p = +-L
+        # candidates: the relaxed minima (now with clipped feet), then p at each bound
         for case in range(3):
             if case > 0:
-                p = L if case == 1 else -L
+                p = hi if case == 1 else lo
                 ax = S1 * a
                 bx = -S1 * b
                 gx = -C1 * p - prm[XD]
@@ -294,7 +295,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     by = 0.5 * (st[2] - Tc * st[3])
     C1 = math.cosh(T1 / Tc)
     S1 = math.sinh(T1 / Tc)
-    L = prm[LMAX]
+    lo, hi = prm[PLO], prm[LMAX]
     # current-step residuals of both planes
     Px, Qx, Rx, Sx = coeffs_to(ax, bx, prm[W1X], prm[W1V], prm[XD], prm[VD], Tc)
     Py, Qy, Ry, Sy = coeffs_to(ay, by, prm[W1YX], prm[W1YV], prm[YR], prm[VYR], Tc)
@@ -308,7 +309,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     if J < best_J:
         best_J = J
         best_u = uhi
-    mx = _case_mask(ax, bx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], -L, L, ulo, uhi,
+    mx = _case_mask(ax, bx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], lo, hi, ulo, uhi,
                     Tc)
     my = _case_mask(ay, by, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], prm[LYMIN],
                     prm[LYMAX], ulo, uhi, Tc)
@@ -348,7 +349,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
         if done:
             break
         if (mx >> cx) & 1 and (my >> cy) & 1:
-            a2 = _case_coeffs(ax, bx, cx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], -L, L,
+            a2 = _case_coeffs(ax, bx, cx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], lo, hi,
                               Tc)
             b2 = _case_coeffs(ay, by, cy, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR],
                               prm[LYMIN], prm[LYMAX], Tc)
@@ -378,13 +379,13 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
             w1 = (ay * fr_u - by / fr_u) / Tc
             px = p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)
             py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
-            if abs(px) <= L and prm[LYMIN] <= py <= prm[LYMAX]:
+            if lo <= px <= hi and prm[LYMIN] <= py <= prm[LYMAX]:
                 best_u = fr_u
                 best_J = _cost3_u(ax, bx, ay, by, fr_u, C1, S1, prm)
                 done = True
         if k == 2 and mx & 1 and not done:
             v1 = (ax * xr_u - bx / xr_u) / Tc
-            if abs(p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)) <= L:
+            if lo <= p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc) <= hi:
                 best_u = xr_u
                 best_J = _cost3_u(ax, bx, ay, by, xr_u, C1, S1, prm)
                 done = True

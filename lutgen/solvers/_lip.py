@@ -17,17 +17,20 @@ from numba import njit
 # Indices into the packed parameter vector (LipParams.as_array), which is
 # also table.bin's and the C library's layout (lutgen export writes the C
 # enum from PARAM_LAYOUT; tests/test_export.py checks the two agree).
-TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD = range(13)
+# The sagittal foothold's bounds are [PLO, LMAX] (LipParams.foothold_bounds:
+# [-L_max, L_max]); every kernel reads them there, so that a constraint that
+# moves a bound is written once, in LipParams.
+TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO = range(14)
 # The lateral plane, after the sagittal entries (LipParams3D.as_array): the
 # end of the right-stance step y_R = (YR, VYR) (the next step's target is
 # y_L = -y_R), the foothold bounds, the weights.
-YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV = range(13, 23)
-N_PARAMS_2D = 13
-N_PARAMS_3D = 23
+YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV = range(14, 24)
+N_PARAMS_2D = 14
+N_PARAMS_3D = 24
 #: The names of the indices above, in order.
 PARAM_LAYOUT = ("TC", "XD", "VD", "TMIN", "TMAX", "LMAX", "W1X", "W1V", "W2X", "W2V", "QX",
-                "QV", "TSD", "YR", "VYR", "LYMIN", "LYMAX", "W1YX", "W1YV", "W2YX", "W2YV",
-                "QYX", "QYV")
+                "QV", "TSD", "PLO", "YR", "VYR", "LYMIN", "LYMAX", "W1YX", "W1YV", "W2YX",
+                "W2YV", "QYX", "QYV")
 
 # numba's on-disk cache of the compiled kernels (beside the package)
 CACHE = True
@@ -73,7 +76,7 @@ def plan_cost(x: float, xd: float, T0: float, T1: float, p: float, prm: np.ndarr
 def plan_cost_batch_kernel(states: np.ndarray, T0: np.ndarray, T1: np.ndarray, p: np.ndarray,
                            prms: np.ndarray, out: np.ndarray) -> None:
     """:func:`plan_cost` of every row; ``prms`` has one parameter row for all
-    (shape ``(1, 13)``) or one per state."""
+    (shape ``(1, 14)``) or one per state."""
     one = prms.shape[0] == 1
     for i in range(states.shape[0]):
         out[i] = plan_cost(states[i, 0], states[i, 1], T0[i], T1[i], p[i],
@@ -109,8 +112,8 @@ def _p_ls(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray
 
 @njit(cache=CACHE, inline="always")
 def _foothold(v1: float, C1: float, S1: float, wx: float, wv: float, prm: np.ndarray) -> float:
-    """:func:`_p_ls` clipped to |p| <= L_max: the exact constrained optimum."""
-    return clip(_p_ls(v1, C1, S1, wx, wv, prm), -prm[LMAX], prm[LMAX])
+    """:func:`_p_ls` clipped to its bounds: the exact constrained optimum."""
+    return clip(_p_ls(v1, C1, S1, wx, wv, prm), prm[PLO], prm[LMAX])
 
 
 @njit(cache=CACHE)
@@ -169,7 +172,7 @@ def footholds_3d(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray,
                  sequential: bool) -> tuple[float, float]:
     """The exact footholds of both planes for fixed durations: each the
     weighted least squares (W2 / W2y, or Q / Qy for the sequential stage 2)
-    clipped to its bounds (``|p_x| <= L_max``, ``Ly_min <= p_y <= Ly_max``)."""
+    clipped to its bounds (``PLO <= p_x <= LMAX``, ``Ly_min <= p_y <= Ly_max``)."""
     Tc = prm[TC]
     if sequential:
         px = p_ls_to(v1x, C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], Tc)
@@ -177,7 +180,7 @@ def footholds_3d(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray,
     else:
         px = p_ls_to(v1x, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)
         py = p_ls_to(v1y, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
-    return clip(px, -prm[LMAX], prm[LMAX]), clip(py, prm[LYMIN], prm[LYMAX])
+    return clip(px, prm[PLO], prm[LMAX]), clip(py, prm[LYMIN], prm[LYMAX])
 
 
 @njit(cache=CACHE, inline="always")
@@ -322,7 +325,7 @@ def seq_stage2_dc_any(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray,
     Tc = prm[TC]
     cx = 2 if cases < 0 else cases % 3 - 1
     J, dJ, cx = _stage2_plane_dc(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD],
-                                 -prm[LMAX], prm[LMAX], prm[W2X], prm[W2V], Tc, cx)
+                                 prm[PLO], prm[LMAX], prm[W2X], prm[W2V], Tc, cx)
     if v1.shape[0] == 1:
         return J, dJ, cx + 1
     cy = 2 if cases < 0 else cases // 3 - 1

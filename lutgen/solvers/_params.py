@@ -142,6 +142,14 @@ class LipParams:
         """The foothold weights actually used: ``Q``, or ``W2`` when ``Q`` is None."""
         return self.W2 if self.Q is None else self.Q
 
+    @property
+    def foothold_bounds(self) -> tuple[float, float]:
+        """The sagittal foothold's bounds relative to the CoM at touchdown,
+        :math:`(-L_{max}, L_{max})` [m]: the box every solver, the flag rule
+        and the C library read (a constraint that moves a bound is written
+        here)."""
+        return (-self.L_max, self.L_max)
+
     def replace(self, **changes: Any) -> Self:
         """These parameters with some fields changed (``name=value``), checked
         as the constructor checks them: the parameters of a command axis'
@@ -185,9 +193,11 @@ class LipParams:
     def _pack(self) -> np.ndarray:
         """The packed vector of :meth:`as_array`.
 
-        Layout: ``[T_c, x_d, v_d, T_min, T_max, L_max, W1x, W1v, W2x, W2v, Qx, Qv,
-        T_sd]``.
+        Layout: ``[T_c, x_d, v_d, T_min, T_max, p_hi, W1x, W1v, W2x, W2v, Qx, Qv,
+        T_sd, p_lo]`` with ``(p_lo, p_hi)`` = :attr:`foothold_bounds`
+        (``lutgen.solvers._lip.PARAM_LAYOUT``).
         """
+        p_lo, p_hi = self.foothold_bounds
         q = self.Q_eff
         return np.array(
             [
@@ -196,7 +206,7 @@ class LipParams:
                 self.x_d[1],
                 self.T_min,
                 self.T_max,
-                self.L_max,
+                p_hi,
                 self.W1[0],
                 self.W1[1],
                 self.W2[0],
@@ -204,6 +214,7 @@ class LipParams:
                 q[0],
                 q[1],
                 self.T_sd,
+                p_lo,
             ],
             dtype=np.float64,
         )

@@ -18,6 +18,7 @@ from ._lip import (
     LMAX,
     LYMAX,
     LYMIN,
+    PLO,
     QV,
     QX,
     QYV,
@@ -346,7 +347,7 @@ def _clip_knots(v1: np.ndarray, prm: np.ndarray, out: np.ndarray) -> Int:
     uhi = math.exp(prm[TMAX] / Tc)
     n: Int = np.int64(0)  # not a literal 0: quartic_roots compiles once
     if _own_q(v1, prm, 0):
-        n = _plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX], Tc,
+        n = _plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], prm[PLO], prm[LMAX], Tc,
                          ulo, uhi, out, n)
     if _own_q(v1, prm, 1):
         n = _plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],

@@ -172,7 +172,7 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     straddle = (hi_s > 0) & (lo_s < 0) | zero
     flag |= np.where(straddle, Flag.CRITICAL_LINE, 0).astype(np.uint8)
     # each foothold's bounds: where the active one changes, T_s1 jumps
-    bounds = [(plans[2], -P.L_max, P.L_max)]
+    bounds = [(plans[2], *P.foothold_bounds)]
     if isinstance(P, LipParams3D):
         bounds.append((plans[3], P.Ly_min, P.Ly_max))
     for foothold, b_lo, b_hi in bounds:

@@ -143,6 +143,11 @@ def plan_costs(P: LipParams, states: np.ndarray, plan: tuple[np.ndarray, ...],
     return out
 
 
+def _outside(p: np.ndarray, bounds: tuple[float, float]) -> np.ndarray:
+    """Where a foothold is outside its bounds (by more than rounding)."""
+    return (p < bounds[0] - 1e-12) | (p > bounds[1] + 1e-12)
+
+
 def _binned(values: np.ndarray, live: np.ndarray,
             edges: np.ndarray) -> list[tuple[float, float, float]]:
     out = []
@@ -190,12 +195,12 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
             py = np.concatenate([a.p_y, b.p_y])
             cost = plan_costs(P, states, (T0, T1, px, py), stance, commands)
             own = np.where(stance == "left", -py, py)  # the foothold on its own side
-            viol |= ((np.abs(px) > P.L_max + 1e-12) | (own < P.Ly_min - 1e-12)
+            viol |= (_outside(px, P.foothold_bounds) | (own < P.Ly_min - 1e-12)
                      | (own > P.Ly_max + 1e-12))
         else:
             p = np.concatenate([a.p, b.p])
             cost = plan_costs(P, states, (T0, T1, p), None, commands)
-            viol |= np.abs(p) > P.L_max + 1e-12
+            viol |= _outside(p, P.foothold_bounds)
         regret = cost - opt
         ok = cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS
         scores.append(PolicyScore(

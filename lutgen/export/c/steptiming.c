@@ -46,9 +46,9 @@ const char *st_error(void) { return st_err; }
 
 /* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* the packed parameters (lutgen.LipParams.as_array, LipParams3D) */
-enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, YR, VYR, LYMIN,
-       LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, N_PARAMS_3D };
-#define N_PARAMS_2D 13
+enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, YR, VYR,
+       LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, N_PARAMS_3D };
+#define N_PARAMS_2D 14
 #define HEADER_SIZE 192
 /* sequential solve: T_s1 grid points, candidate minima refined, tolerance [s] */
 #define N_SEQ_GRID 57
@@ -428,7 +428,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         t->prm[k] = rdf64(b + off + 8 * (size_t)k);
     off += 8 * (size_t)nparams;
     if (!all_finite(t->prm, nparams) || !(t->prm[TC] > 0.0) || !(t->prm[TMIN] >= 0.0)
-        || !(t->prm[TMAX] >= t->prm[TMIN]) || !(t->prm[LMAX] > 0.0)
+        || !(t->prm[TMAX] >= t->prm[TMIN]) || !(t->prm[PLO] < t->prm[LMAX])
         || (nparams == N_PARAMS_3D && !(t->prm[LYMIN] < t->prm[LYMAX]))) {
         fail("table.bin: bad parameters");
         return 0;
@@ -981,7 +981,7 @@ static void seq_footholds(const double *v1, int dims, double C1, double S1, cons
                           double *px, double *py)
 {
     double Tc = prm[TC];
-    *px = clip(p_ls_to(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], Tc), -prm[LMAX],
+    *px = clip(p_ls_to(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], Tc), prm[PLO],
                prm[LMAX]);
     *py = 0.0;
     if (dims == 4)
@@ -1133,7 +1133,7 @@ static int seq_stage2_dc(const double *v1, int dims, double C1, double S1, const
 {
     double Tc = prm[TC], Jy, dJy;
     int cx = cases < 0 ? 2 : cases % 3 - 1, cy;
-    cx = stage2_plane_dc(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX],
+    cx = stage2_plane_dc(v1[0], C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], prm[PLO],
                          prm[LMAX], prm[W2X], prm[W2V], Tc, cx, J, dJ);
     if (dims == 2)
         return cx + 1;
@@ -1275,7 +1275,7 @@ static int clip_knots(const double *v1, int dims, const double *prm, double *out
     double Tc = prm[TC], ulo = exp(prm[TMIN] / Tc), uhi = exp(prm[TMAX] / Tc);
     int n = 0, i, j;
     if (own_q(dims, prm, 0))
-        n = plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], -prm[LMAX], prm[LMAX], Tc,
+        n = plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], prm[PLO], prm[LMAX], Tc,
                         ulo, uhi, out, n);
     if (own_q(dims, prm, 1))
         n = plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
