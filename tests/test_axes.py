@@ -157,7 +157,8 @@ spec = importlib.util.find_spec("lutgen.table._axes")
 src = pathlib.Path(spec.origin).read_text()
 v_d = '    Axis("v_d", "m/s", "desired end-of-step velocity (speed command)", "command"),\\n'
 assert src.count(v_d) == 1
-src = src.replace(v_d, v_d + '    Axis("T_sd", "s", "desired step duration", "command"),\\n')
+src = src.replace(v_d, v_d + '    Axis("T_sd", "s", "desired step duration", "command"),\\n'
+                  '    Axis("w_d", "m", "step width", "command"),\\n')
 mod = importlib.util.module_from_spec(spec)
 sys.modules[spec.name] = mod
 exec(compile(src, spec.origin, "exec"), mod.__dict__)
@@ -190,6 +191,21 @@ with TestClient(create_app(out)) as c:
     assert (r["T_s0"], r["reason"]) == (q.T_s0, "out_of_domain"), r
     assert c.post("/v1/query", json={"x": 0.05, "xdot": 0.4, "T_sd": -1}).status_code == 422
     assert "T_sd" in {a["name"] for a in c.get("/v1/table").json()["commands"]}
+# a lateral parameter's axis is for 3-D tables, in a config and in a query
+try:
+    lutgen.parse_config({"grid": {"x": {"min": -1, "max": 1, "num": 3},
+                                  "xdot": {"min": -1, "max": 1, "num": 3},
+                                  "w_d": {"min": 0.1, "max": 0.3, "num": 3}}})
+except lutgen.ConfigError as exc:
+    assert "grid.w_d: a lateral parameter's axis, only for a 3-D table" in str(exc), exc
+else:
+    raise AssertionError("a 2-D table took a w_d axis")
+try:
+    pol.query(0.0, 0.5, commands={"w_d": 0.2})
+except lutgen.InputError as exc:
+    assert "it takes no command w_d" in str(exc), exc
+else:
+    raise AssertionError("a 2-D policy took a w_d command")
 try:
     lutgen.export_table(out, out + "-c")
 except lutgen.TableError as exc:

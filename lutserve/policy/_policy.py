@@ -447,7 +447,7 @@ class Policy:
         vf = as_finite("xdot", xdot)
         # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
         lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
-        cmd = None if v_d is None and commands is None else _command_values(v_d, commands)
+        cmd = None if v_d is None and commands is None else self._commands_of(v_d, commands)
         sign = 1.0
         if self.is_3d:
             if y is None or ydot is None:
@@ -531,6 +531,15 @@ class Policy:
         pt += self._command_point(cmd)
         return tuple(pt)
 
+    def _commands_of(self, v_d: Any, commands: Any, n: int | None = None) -> dict[str, Any]:
+        """The checked commands of a query (``n`` None) or a batch of ``n``."""
+        cmd = _command_values(v_d, commands, n)
+        for name in cmd:
+            if name not in type(self.params).FIELDS:
+                raise InputError(f"this is {self._kind}: it takes no command {name} (a "
+                                 "parameter of 3-D tables)")
+        return cmd
+
     def _command_point(self, cmd: dict[str, float] | None) -> list[float]:
         """The coordinates of the table's command axes for the commands ``cmd``."""
         if cmd is None:
@@ -580,7 +589,7 @@ class Policy:
         lo0 = (np.full(1, -1.0) if t_elapsed is None
                else T_s0_lower_bounds(self.params, t_elapsed, n))
         cmds = (None if v_d is None and commands is None
-                else _command_values(v_d, commands, n))
+                else self._commands_of(v_d, commands, n))
         plain = self.live is None
         ans = self._table_answers(arr, t_elapsed, lo0, sign, cmds, plain)
         if ans.non_finite:
