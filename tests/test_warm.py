@@ -74,6 +74,10 @@ import lutgen
 from lutserve import Policy
 if sys.argv[1] == "precompile":
     lutgen.precompile([sys.argv[2]], ["sequential"])
+elif sys.argv[1] == "stages":
+    w = next(w for w in lutgen.WALKERS if w.name == sys.argv[2])
+    w.compile_sequential_stage(1)
+    w.compile_sequential_stage(2)
 elif sys.argv[1] == "precompile-policy":
     import lutserve
     lutserve.precompile([sys.argv[2]], ["sequential"])
@@ -87,6 +91,30 @@ def _compiles(args: list[str], env) -> tuple[list[str], str]:
     r = subprocess.run([sys.executable, "-c", COMPILES, *args], capture_output=True,
                        text=True, env=env, timeout=600, check=True)
     return json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("table, kind", [("paper_small_table", "2d"), ("table_3d", "3d")])
+def test_the_sequential_stages_compile_as_the_solvers_call_them(table, kind, request, env,
+                                                                tmp_path):
+    """A cold open sends stage 1 of the live sequential solver to the other
+    process and compiles stage 2 first: each stage compiled alone must be
+    the signature the solvers then load, or the split would only add work."""
+    env = {**env, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    stages, _ = _compiles(["stages", kind], env)
+    assert {"search_T1_stage2_fast", "stage1_T0_3d" if kind == "3d" else "stage1_T0"} <= \
+        set(stages)
+    opened, _ = _compiles([str(request.getfixturevalue(table))], env)
+    assert any(n.startswith("solve_sequential") for n in opened)
+    assert not {"search_T1_stage2_fast", "stage1_T0", "stage1_T0_3d"} & set(opened), opened
+
+
+def test_a_sequential_stage_is_1_or_2():
+    import lutgen
+
+    for bad in (0, 3, "1"):
+        with pytest.raises(ValueError, match="stage must be 1 or 2"):
+            lutgen.PLANAR.compile_sequential_stage(bad)
 
 
 @pytest.mark.slow

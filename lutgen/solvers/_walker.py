@@ -16,7 +16,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._inner import stage1_T0, stage1_T0_3d
+from ._kernels import N_SEQ_GRID
 from ._params import PARAM_FIELDS, PARAM_FIELDS_3D, LipParams, LipParams3D
+from ._search import search_T1_stage2_fast, stage2_grid
 from ._solve import (
     plan_cost_batch,
     solve_holistic,
@@ -94,6 +97,23 @@ class Walker:
         if approach not in self._solvers:
             raise ValueError(f"approach must be 'sequential' or 'holistic', got {approach!r}")
         return self._solvers[approach]
+
+    def compile_sequential_stage(self, stage: int) -> None:
+        """Compile (or load) one stage of the sequential solver alone, with the
+        argument types the solvers give it: stage 1 (the quartic in
+        ``T_s0``) or stage 2 (the ``T_s1`` search). The two share no kernel,
+        so two processes can compile them at once (``Policy.warm``)."""
+        prm = self.params().as_array()
+        if stage == 1:
+            if self.is_3d:
+                stage1_T0_3d(np.zeros(4), 0.0, prm)
+            else:
+                stage1_T0(0.0, 0.0, 0.0, prm)
+        elif stage == 2:
+            search_T1_stage2_fast(np.zeros(self.state_dims // 2), prm,
+                                  stage2_grid(prm, N_SEQ_GRID))
+        else:
+            raise ValueError(f"stage must be 1 or 2, got {stage!r}")
 
     def compile_solvers(self, approaches: tuple[str, ...] = ("holistic", "sequential"), *,
                         cost: bool = True) -> None:

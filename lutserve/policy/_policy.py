@@ -323,10 +323,20 @@ class Policy:
         if self.live and uncached(live) and uncached(table_kernels):
             # both to compile: the table's kernels in another process (a
             # policy without a live solver warms them), the live solver's
-            # here, at once on two cores; this process then loads the former
+            # here, at once on two cores; this process then loads the former.
+            # The sequential solver's stage 1 goes to the other process
+            # first: the table's kernels alone take it less time than the
+            # live solver takes this one
+            seq = self.live == "sequential"
+            first = (f"from lutgen import WALKERS; next(w for w in WALKERS if w.name == "
+                     f"{self.walker.name!r}).compile_sequential_stage(1); ") if seq else ""
             other = compile_elsewhere(
-                "from lutserve import Policy; Policy.open("
+                f"{first}from lutserve import Policy; Policy.open("
                 f"{str(self.table.path)!r}, live=None, time_shift={self.time_shift!r})")
+            if seq and other is not None:
+                # stage 2 before the solvers that call stage 1: by then the
+                # other process has it in the cache
+                self.walker.compile_sequential_stage(2)
             self.walker.compile_solvers((self.live,), cost=False)
             if other is not None:
                 other.wait()
