@@ -28,9 +28,8 @@ from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from _reference import stage2_optimum, stage2_reference  # noqa: E402
+from _reference import stage2_optimum, stage2_reference, wide_robot  # noqa: E402
 
-from lutgen import LipParams3D  # noqa: E402
 from lutgen.solvers._kernels import N_SEQ_GRID  # noqa: E402
 from lutgen.solvers._search import (  # noqa: E402
     search_T1_stage2_fast,
@@ -63,13 +62,7 @@ def main() -> None:
     top = dict.fromkeys(names, 0.0)
     n = args.states
     for k in range(args.robots):
-        P = LipParams3D(z_c=rng.uniform(0.5, 1.2), T_min=rng.uniform(0.1, 0.6),
-                        T_max=rng.uniform(0.7, 2.5), L_max=rng.uniform(0.05, 0.6),
-                        v_d=rng.uniform(-0.5, 1.2), T_sd=rng.uniform(0.3, 1.0),
-                        W2=tuple(rng.uniform(0.1, 50, 2)), Q=tuple(rng.uniform(0.1, 50, 2)),
-                        Ly_min=rng.uniform(-0.1, 0.1), Ly_max=rng.uniform(0.12, 0.5),
-                        w_d=rng.uniform(0.0, 0.4), W2y=tuple(rng.uniform(0.1, 50, 2)),
-                        Qy=tuple(rng.uniform(0.1, 50, 2)))
+        P = wide_robot(rng)
         prm = P.as_array()
         V = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-2, 2, n)])
         V = np.ascontiguousarray(V[:, : 1 + k % 2])

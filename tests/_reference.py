@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from lutgen import LipParams
+from lutgen import LipParams, LipParams3D
 
 
 def _objective(x, xd, T0, T1, P: LipParams, p=None):
@@ -181,3 +181,15 @@ def stage2_optimum(P, ref, n=4001):
     i = int(np.argmin(vals))
     return min(vals[i], minimize_scalar(ref, bounds=(ts[max(i - 1, 0)], ts[min(i + 1, n - 1)]),
                                         method="bounded").fun)
+
+
+def wide_robot(rng):
+    """A random robot of the kind where the sequential stage 2 has narrow
+    dips: a short reach and foothold weights Q far from W2 (both planes)."""
+    return LipParams3D(z_c=rng.uniform(0.5, 1.2), T_min=rng.uniform(0.1, 0.6),
+                       T_max=rng.uniform(0.7, 2.5), L_max=rng.uniform(0.05, 0.6),
+                       v_d=rng.uniform(-0.5, 1.2), T_sd=rng.uniform(0.3, 1.0),
+                       W2=tuple(rng.uniform(0.1, 50, 2)), Q=tuple(rng.uniform(0.1, 50, 2)),
+                       Ly_min=rng.uniform(-0.1, 0.1), Ly_max=rng.uniform(0.12, 0.5),
+                       w_d=rng.uniform(0.0, 0.4), W2y=tuple(rng.uniform(0.1, 50, 2)),
+                       Qy=tuple(rng.uniform(0.1, 50, 2)))

@@ -9,6 +9,7 @@ from _reference import (
     objective_3d,
     stage2_optimum,
     stage2_reference,
+    wide_robot,
 )
 from scipy.optimize import minimize_scalar
 
@@ -387,13 +388,7 @@ def test_the_live_stage_2_is_exact_on_random_robots_with_their_own_q():
     rng = np.random.default_rng(164)
     pieces = 0
     for k in range(150):
-        P = LipParams3D(z_c=rng.uniform(0.5, 1.2), T_min=rng.uniform(0.1, 0.6),
-                        T_max=rng.uniform(0.7, 2.5), L_max=rng.uniform(0.05, 0.6),
-                        v_d=rng.uniform(-0.5, 1.2), T_sd=rng.uniform(0.3, 1.0),
-                        W2=tuple(rng.uniform(0.1, 50, 2)), Q=tuple(rng.uniform(0.1, 50, 2)),
-                        Ly_min=rng.uniform(-0.1, 0.1), Ly_max=rng.uniform(0.12, 0.5),
-                        w_d=rng.uniform(0.0, 0.4), W2y=tuple(rng.uniform(0.1, 50, 2)),
-                        Qy=tuple(rng.uniform(0.1, 50, 2)))
+        P = wide_robot(rng)
         prm = P.as_array()
         g = stage2_grid(prm, N_SEQ_GRID)
         for _ in range(20):
