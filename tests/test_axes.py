@@ -93,6 +93,10 @@ def test_split_commands_groups_rows_by_their_other_commands():
         [([1, 3], 0.7, [0.6, 0.8]), ([0, 2], 0.9, [0.5, 0.7])]
     with pytest.raises(lutgen.ParameterError, match="T_sd"):
         split_commands(P, {"T_sd": np.array([-1.0])})
+    # a table's nodes: v_d grouped too, one number a group
+    nodes = split_commands(P, {"v_d": np.array([0.6, 0.5, 0.6])}, v_d_per_row=False)
+    assert [(r.tolist(), g is P, d) for r, g, d in nodes] == [([1], True, 0.5),
+                                                              ([0, 2], True, 0.6)]
 
 
 def test_the_foothold_box_is_what_the_kernels_read():

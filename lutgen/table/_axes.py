@@ -119,23 +119,32 @@ def axis(name: str) -> Axis:
     return _BY_NAME[name]
 
 
-def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]]) -> list[
-        tuple[NDArray[np.intp] | None, LipParams, NDArray[np.float64] | None]]:
-    """A batch's rows grouped by their commands other than ``v_d``, one
-    solve per group: ``(rows, params, v_d)`` with the positions of the rows
-    (None: all of them), ``params`` with those commands, and the rows'
-    ``v_d`` (the solvers take it per row; None if not given).
+def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]], *,
+                   v_d_per_row: bool = True) -> list[tuple[Any, LipParams, Any]]:
+    """A batch's rows grouped by their commands, one solve per group:
+    ``(rows, params, v_d)`` with the positions of the rows (None: all of
+    them), ``params`` with the group's commands, and ``v_d`` for the
+    solvers' own argument (None if not given).
 
     ``commands`` holds an array of one value per row for each command given.
+    With ``v_d_per_row`` (a live batch) ``v_d`` is left out of the grouping
+    and comes back as the rows' array (the solvers take it per row);
+    without (a table's nodes, a few speeds for many nodes) it is grouped as
+    well and comes back as one number, so that a group has one parameter
+    row.
     """
     v_d = commands.get("v_d")
-    other = {k: a for k, a in commands.items() if k != "v_d"}
+    other = {k: a for k, a in commands.items() if k != "v_d" or not v_d_per_row}
     if not other:
         return [(None, params, v_d)]
     cols = np.column_stack(list(other.values()))
-    groups: list[tuple[NDArray[np.intp] | None, LipParams, NDArray[np.float64] | None]] = []
+    groups: list[tuple[Any, LipParams, Any]] = []
     for value in np.unique(cols, axis=0):
         rows = np.flatnonzero(np.all(cols == value, axis=1))
-        P = params.replace(**dict(zip(other, (float(v) for v in value), strict=True)))
-        groups.append((rows, P, None if v_d is None else v_d[rows]))
+        values = dict(zip(other, (float(v) for v in value), strict=True))
+        if v_d_per_row:
+            group_v_d: Any = None if v_d is None else v_d[rows]
+        else:
+            group_v_d = values.pop("v_d", None)
+        groups.append((rows, params.replace(**values) if values else params, group_v_d))
     return groups

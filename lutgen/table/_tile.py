@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..solvers._params import LipParams, LipParams3D
-from ._axes import COMMAND_AXES, PHASE_AXIS
+from ._axes import COMMAND_AXES, PHASE_AXIS, split_commands
 from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
 from ._schema import TableConfig
 from ._touchdown import elapsed_from_cells, elapsed_from_nodes
@@ -66,22 +66,11 @@ def _node_columns(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[
 
 def _command_groups(cfg: TableConfig, commands: dict[str, np.ndarray]) -> list[
         tuple[Any, LipParams, float | None]]:
-    """``(rows, params, v_d)`` of the nodes of each command value: one solve
-    per value needs one parameter row instead of one per node. ``v_d`` goes
-    to the solvers as their ``v_d`` (None: the params' own), any other
-    command into the params. Without command axes: all rows, the table's
-    params and None."""
-    if not commands:
-        return [(slice(None), cfg.params, None)]
-    names = list(commands)
-    cols = np.column_stack([commands[n] for n in names])
-    groups = []
-    for row in np.unique(cols, axis=0):
-        values = dict(zip(names, (float(v) for v in row), strict=True))
-        v_d = values.pop("v_d", None)
-        params = cfg.params.replace(**values) if values else cfg.params
-        groups.append((np.all(cols == row, axis=1), params, v_d))
-    return groups
+    """``(rows, params, v_d)`` of the nodes of each command value
+    (:func:`split_commands`, ``v_d`` grouped too); ``rows`` a slice of all
+    of them without command axes."""
+    return [(slice(None) if rows is None else rows, params, v_d)
+            for rows, params, v_d in split_commands(cfg.params, commands, v_d_per_row=False)]
 
 
 def solve_nodes(cfg: TableConfig, mesh: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
