@@ -23,7 +23,7 @@ from numba import njit
 from lutgen import REASON_CODES, SOURCE_CODES, Flag, InputError
 
 __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Grid",
-           "bound_point", "bound_rows", "compiled_for", "for_slices", "interp_batch2",
+           "bound_rows", "compiled_for", "for_slices", "interp_batch2",
            "interp_batch4", "interp_batch_n", "interp_point2", "interp_point4",
            "interp_point_n", "kernels_for", "per_row", "shift_point", "shift_rows"]
 
@@ -688,8 +688,6 @@ def interp_batch_n(  # type: ignore[no-untyped-def]
     return n_live, n_out, n_bad
 
 
-# not inlined: bound_point and bound_rows share one compiled copy (each
-# inlining it took seconds of a first open)
 @njit(cache=True)
 def _at_bound(q0, q1, q2, q3, lo0, fmeta, imeta, beta, T_c,  # type: ignore[no-untyped-def]
               gf, gi, gv, gflags):
@@ -709,13 +707,6 @@ def _at_bound(q0, q1, q2, q3, lo0, fmeta, imeta, beta, T_c,  # type: ignore[no-u
     a, b, c, _, code = _interp2(S * q0 / T_c + C * q1, S * q2 / T_c + C * q3, -1.0, gf, gi,
                                 gv, gflags)
     return a, b, c, code == OK
-
-
-@njit(cache=True)
-def bound_point(q, lo0, fmeta, imeta, beta, T_c, gf, gi, gv,  # type: ignore[no-untyped-def]
-                gflags):
-    """:func:`_at_bound` of one (mirrored) state ``q``, a tuple of 4."""
-    return _at_bound(q[0], q[1], q[2], q[3], lo0, fmeta, imeta, beta, T_c, gf, gi, gv, gflags)
 
 
 @njit(cache=True, nogil=True)

@@ -69,7 +69,6 @@ from ._interp import (
     SOURCE_CODES,
     Answers,
     Grid,
-    bound_point,
     bound_rows,
     for_slices,
     per_row,
@@ -318,7 +317,7 @@ class Policy:
         live = live_kernels(self.is_3d, self.live) if self.live else []
         table_kernels = [self._grid.point_kernel, self._grid.batch_kernel]
         if self._td is not None:
-            table_kernels += [bound_point, bound_rows]
+            table_kernels.append(bound_rows)
         announce_compile("the policy's kernels", [*table_kernels, *live])
         if self.live and uncached(live) and uncached(table_kernels):
             # both to compile: the table's kernels in another process (a
@@ -366,12 +365,10 @@ class Policy:
                 self.query_batch(np.array(rows), t_el, stance=stances[-1])
 
     def _warm_bound(self, state: list[float]) -> None:
-        """Call the kernels of the answers at the bound, as queries call them."""
+        """Call the kernel of the answers at the bound, as the rule calls it."""
         g = self._td
         assert g is not None
         tau = 0.5 * self.params.T_min
-        bound_point(tuple(state), tau, self._grid.fmeta, self._grid.imeta, self._beta,
-                    self._T_c, g.fmeta, g.imeta, g.values, g.flags)
         block = np.empty((4, 2))  # field-major with a spare column, as query_batch's
         bound_rows(np.array([state]), np.zeros(1, dtype=np.int64), np.full(1, tau),
                    np.ones(1), self._grid.fmeta, self._grid.imeta, self._beta, self._T_c,
@@ -474,50 +471,49 @@ class Policy:
                                  f"{' or '.join(given) or 'stance'}; y, ydot and stance are "
                                  "for 3-D tables")
             state = (xf, vf)
-        if cmd is not None and self._off_table(cmd):
-            # another command than the table's single one: nothing to interpolate
-            f0 = f1 = f2 = f3 = float("nan")
-            code = OUT_OF_DOMAIN
-        elif self._extra == 0 and not (self.time_shift and lo0 > 0.0):
-            # (x, xdot) tables: the 1 kHz path, kept short
-            f0, f1, f2, f3, code = self._grid.query_one(state, lo0)
-        else:
-            code = -1
-            if self.time_shift and lo0 > 0.0 and self.live is not None:
-                # the plan tau = lo0 later without a bound (docs/policy.md)
-                f0, f1, f2, f3, code = self._lookup(
-                    shift_point(state, lo0, self._T_c), None, -1.0, cmd)
-                if code == OK and lo0 + f0 <= self._T_max:
+        # steps 1-3 of the rule (_resolve) for one state, without its arrays:
+        # most queries end here; steps 4 and 5 are the rule's own
+        code = OUT_OF_DOMAIN  # step 1: a command the table has no axis for
+        if cmd is None or not self._off_table(cmd):
+            if self._extra == 0 and not (self.time_shift and lo0 > 0.0):
+                # (x, xdot) tables: the 1 kHz path, kept short
+                f0, f1, f2, f3, code = self._grid.query_one(state, lo0)
+            else:
+                if self.time_shift and lo0 > 0.0 and self.live is not None:
+                    # step 2: the plan tau = lo0 later without a bound
+                    f0, f1, f2, f3, code = self._lookup(
+                        shift_point(state, lo0, self._T_c), None, -1.0, cmd)
                     f0 = lo0 + f0
-                else:
-                    code = -1
-            if code < 0:
-                f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, cmd)
-        if code == ELAPSED_BOUND and self._td is not None and self.live is not None:
-            g = self._td
-            a, b, c, ok = bound_point(state, lo0, self._grid.fmeta, self._grid.imeta,
-                                      self._beta, self._T_c, g.fmeta, g.imeta, g.values,
-                                      g.flags)
-            if ok:
-                f0, f1, f2, f3, code = lo0, a, b, c, OK
-        if code == OK or self.live is None:
-            if code == OUT_OF_DOMAIN:
-                raise InputError(f"state {state} is outside the table's domain "
-                                 f"{self.domain}; open the policy with a live solver to "
-                                 "answer it")
-            # tuple.__new__: the named tuple's own __new__ is a Python
-            # function, a fifth of a table answer
-            if self.is_3d:
-                return _new_tuple(PolicyPlan3D, (f0, f1, f2, sign * f3, "table", ""))
-            return _new_tuple(PolicyPlan, (f0, f1, f2, "table", ""))
-        assert self._solve is not None
-        P = self.params if cmd is None else self._params_for(cmd)
-        vq = None if cmd is None else cmd.get("v_d")
+                    if f0 > self._T_max:
+                        code = -1
+                if code != OK:  # step 3
+                    f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, cmd)
+            if code == OK or (self.live is None and code != OUT_OF_DOMAIN):
+                # tuple.__new__: the named tuple's own __new__ is a Python
+                # function, a fifth of a table answer
+                if self.is_3d:
+                    return _new_tuple(PolicyPlan3D, (f0, f1, f2, sign * f3, "table", ""))
+                return _new_tuple(PolicyPlan, (f0, f1, f2, "table", ""))
+        if self.live is None:
+            raise InputError(f"state {state} is outside the table's domain {self.domain}; "
+                             "open the policy with a live solver to answer it")
+        # one row as given (the rule mirrors left stances itself); the block
+        # has a spare column, as Grid.query's, for the kernels' layout
+        row = np.array([state])
         if self.is_3d:
-            s3 = self._solve(xf, vf, yf, wf, P, t_elapsed, stance, v_d=vq)
-            return PolicyPlan3D(s3.T_s0, s3.T_s1, s3.p_x, s3.p_y, "live", REASON_CODES[code])
-        s = self._solve(xf, vf, P, t_elapsed=t_elapsed, v_d=vq)
-        return PolicyPlan(s.T_s0, s.T_s1, s.p, "live", REASON_CODES[code])
+            row[0, 2:] *= sign
+        out = np.empty((self._grid.nfields, 2))[:, :1]
+        reason = np.array([code], dtype=np.uint8)
+        source = np.ones(1, dtype=np.uint8)
+        self._past_table(row, None if t_elapsed is None else np.array([float(t_elapsed)]),
+                         np.array([lo0]), np.array([sign]),
+                         None if cmd is None else {k: np.array([v]) for k, v in cmd.items()},
+                         out, reason, source)
+        src, why = SOURCE_CODES[source[0]], REASON_CODES[reason[0]]
+        if self.is_3d:
+            return PolicyPlan3D(float(out[0, 0]), float(out[1, 0]), float(out[2, 0]),
+                                float(out[3, 0]), src, why)
+        return PolicyPlan(float(out[0, 0]), float(out[1, 0]), float(out[2, 0]), src, why)
 
     def _lookup(self, state: tuple[float, ...], t_elapsed: float | None, lo0: float,
                 cmd: dict[str, float] | None) -> tuple[float, float, float, float, int]:
@@ -600,25 +596,59 @@ class Policy:
                else T_s0_lower_bounds(self.params, t_elapsed, n))
         cmds = (None if v_d is None and commands is None
                 else self._commands_of(v_d, commands, n))
+        t_arr = None if t_elapsed is None else np.asarray(t_elapsed, dtype=np.float64)
+        out, reason, source, outside = self._resolve(arr, t_arr, lo0, sign, cmds)
+        if outside is not None:
+            raise InputError(f"rows {outside[:10].tolist()} are outside the table's domain "
+                             f"{self.domain}; open the policy with a live solver to "
+                             "answer them")
+        # the rows of the field-major block are the answers, without copies
+        if self.is_3d:
+            return PolicyPlans3D(T_s0=out[0], T_s1=out[1], p_x=out[2], p_y=out[3],
+                                 source_code=source, reason_code=reason)
+        return PolicyPlans(T_s0=out[0], T_s1=out[1], p=out[2], source_code=source,
+                           reason_code=reason)
+
+    def _resolve(self, arr: NDArray[np.float64], t_elapsed: NDArray[np.float64] | None,
+                 lo0: NDArray[np.float64], sign: NDArray[np.float64],
+                 cmds: dict[str, NDArray[np.float64]] | None) -> tuple[
+                     NDArray[np.float64], NDArray[np.uint8], NDArray[np.uint8], Any]:
+        """The resolution rule: the plans of the rows ``arr`` (as given, left
+        stances not mirrored). A row's answer is the first of
+
+        1. none from the table, if a command is one the table has no axis
+           for and unlike its own (``"out_of_domain"``);
+        2. the table's answer ``tau = lo0`` later without a bound (the time
+           shift, where it applies and the table answers it within ``T_max``);
+        3. the table's answer;
+        4. the touchdown table's answer at the bound, for ``"elapsed_bound"``;
+        5. a live solve, for the reason of step 1 or 3 (without a live
+           solver: the rows out of the domain, as ``outside``).
+
+        :meth:`query_batch` is this rule; :meth:`query` does steps 1-3 for
+        its one state without arrays (the same kernels, the same bits) and
+        hands what is left to steps 4-5, :meth:`_past_table`, as a batch of
+        one.
+
+        ``lo0`` is the per-row bound (``-1``: none; shape ``(1,)`` or
+        ``(n,)``), ``sign`` the stance (``+1`` right, ``-1`` left), ``cmds`` the
+        per-row commands. Returns the field-major answers, the reason and
+        source codes, and the rows out of the domain when there is no live
+        solver to answer them (else None).
+        """
+        n = arr.shape[0]
         plain = self.live is None
-        ans = self._table_answers(arr, t_elapsed, lo0, sign, cmds, plain)
+        ans = self._table_answers(arr, t_elapsed, lo0, sign, cmds, plain)  # step 3
         if ans.non_finite:
-            as_states(states, dims=dims)  # raises, naming the rows
+            as_states(arr, dims=self.state_dims)  # raises, naming the rows
         out, reason, source = ans.out, ans.reason, ans.source
         any_live = ans.live > 0
         if self.time_shift and not plain and t_elapsed is not None:
+            # step 2, over step 3's answers
             any_live = self._shifted_answers(arr, lo0, sign, cmds, out, reason, source)
-        if self._td is not None and not plain and t_elapsed is not None and any_live:
-            rows = np.flatnonzero(reason == ELAPSED_BOUND)
-            if rows.size:
-                g = self._td
-                bound_rows(arr, rows, lo0, sign, self._grid.fmeta, self._grid.imeta,
-                           self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags, out,
-                           reason, source)
-                any_live = bool(source.any())
         off = None if cmds is None else self._off_rows(cmds, n)
         if off is not None:
-            # another command than the table's single one: nothing to interpolate
+            # step 1, over the others: nothing to interpolate
             out[:, off] = np.nan
             if not plain:
                 reason[off] = OUT_OF_DOMAIN
@@ -629,46 +659,76 @@ class Policy:
                 codes = self._table_answers(arr, t_elapsed, lo0, sign, cmds, False).reason
                 if off is not None:
                     codes[off] = OUT_OF_DOMAIN
-                bad = np.flatnonzero(codes == OUT_OF_DOMAIN)
-                raise InputError(f"rows {bad[:10].tolist()} are outside the table's domain "
-                                 f"{self.domain}; open the policy with a live solver to "
-                                 "answer them")
+                return out, reason, source, np.flatnonzero(codes == OUT_OF_DOMAIN)
         elif any_live or off is not None:
-            assert self._solve_batch is not None
-            rows = np.flatnonzero(source)
-            st = arr[rows]
-            if self.is_3d:
-                # the mirrored rows as right stances: the same plans as solving
-                # the left stances themselves (negation is exact)
-                st[:, 2:] *= per_row(sign, rows)[:, None]
-            te_rows = None
-            if t_elapsed is not None:
-                te_rows = np.broadcast_to(np.asarray(t_elapsed, dtype=np.float64), (n,))[rows]
-            solve = self._solve_batch
-            live_cmds = {} if cmds is None else {k: a[rows] for k, a in cmds.items()}
-            for group, P, v_rows in split_commands(self.params, live_cmds):
+            self._past_table(arr, t_elapsed, lo0, sign, cmds, out, reason, source)
+        return out, reason, source, None
 
-                def solve_rows(sl: slice, group: Any = group, P: LipParams = P,
-                               v_rows: Any = v_rows) -> None:
-                    k = sl if group is None else group[sl]  # into rows
-                    r = rows[k]
-                    s = solve(st[k], P, None if te_rows is None else te_rows[k],
-                              v_d=None if v_rows is None else v_rows[sl])
-                    out[0, r], out[1, r] = s.T_s0, s.T_s1
-                    if self.is_3d:
-                        out[2, r], out[3, r] = s.p_x, s.p_y * per_row(sign, r)
-                    else:
-                        out[2, r] = s.p
+    def _past_table(self, arr: NDArray[np.float64], t_elapsed: NDArray[np.float64] | None,
+                    lo0: NDArray[np.float64], sign: NDArray[np.float64],
+                    cmds: dict[str, NDArray[np.float64]] | None, out: NDArray[np.float64],
+                    reason: NDArray[np.uint8], source: NDArray[np.uint8]) -> None:
+        """Steps 4 and 5 of the rule (:meth:`_resolve`), for the rows that
+        steps 1-3 left live (``source`` 1, ``reason`` why): the touchdown
+        table's answers at the bound, then the live solves, into ``out``."""
+        if self._td is not None and t_elapsed is not None:
+            rows = (reason == ELAPSED_BOUND).nonzero()[0]
+            if rows.size:
+                g = self._td
+                bound_rows(arr, rows, lo0, sign, self._grid.fmeta, self._grid.imeta,
+                           self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags, out,
+                           reason, source)
+                if not source.any():
+                    return
+        self._live_answers(arr, t_elapsed, sign, cmds, out, source)
 
-                # a live solve costs a hundred table answers: split them finer
-                size = rows.size if group is None else group.size
-                for_slices(solve_rows, size, self._pool, self.threads, min_rows=64)
-        # the rows of the field-major block are the answers, without copies
+    def _live_answers(self, arr: NDArray[np.float64], t_elapsed: NDArray[np.float64] | None,
+                      sign: NDArray[np.float64], cmds: dict[str, NDArray[np.float64]] | None,
+                      out: NDArray[np.float64], source: NDArray[np.uint8]) -> None:
+        """Solve the rows with ``source`` live into ``out``, a batch per
+        command value, split over the threads."""
+        assert self._solve_batch is not None
+        rows = source.nonzero()[0]
+        st = arr[rows]
         if self.is_3d:
-            return PolicyPlans3D(T_s0=out[0], T_s1=out[1], p_x=out[2], p_y=out[3],
-                                 source_code=source, reason_code=reason)
-        return PolicyPlans(T_s0=out[0], T_s1=out[1], p=out[2], source_code=source,
-                           reason_code=reason)
+            # the mirrored rows as right stances: the same plans as solving
+            # the left stances themselves (negation is exact)
+            st[:, 2:] *= per_row(sign, rows)[:, None]
+        te_rows = (None if t_elapsed is None else t_elapsed[rows] if t_elapsed.ndim
+                   else np.full(rows.size, float(t_elapsed)))
+        live_cmds = {} if cmds is None else {k: a[rows] for k, a in cmds.items()}
+        if rows.size == 1:
+            # one row (a query's): the scalar solver, the same plan at a
+            # third of the batch solver's cost for one row
+            (_, P, v_rows), = split_commands(self.params, live_cmds)
+            te = None if te_rows is None else float(te_rows[0])
+            vq = None if v_rows is None else float(v_rows[0])
+            r = rows[0]
+            if self.is_3d:
+                s3 = self._solve(*st[0].tolist(), P, te, v_d=vq)
+                out[:, r] = s3.T_s0, s3.T_s1, s3.p_x, s3.p_y * per_row(sign, rows)[0]
+            else:
+                s = self._solve(st[0, 0], st[0, 1], P, te, v_d=vq)
+                out[:, r] = s.T_s0, s.T_s1, s.p
+            return
+        solve = self._solve_batch
+        for group, P, v_rows in split_commands(self.params, live_cmds):
+
+            def solve_rows(sl: slice, group: Any = group, P: LipParams = P,
+                           v_rows: Any = v_rows) -> None:
+                k = sl if group is None else group[sl]  # into rows
+                r = rows[k]
+                s = solve(st[k], P, None if te_rows is None else te_rows[k],
+                          v_d=None if v_rows is None else v_rows[sl])
+                out[0, r], out[1, r] = s.T_s0, s.T_s1
+                if self.is_3d:
+                    out[2, r], out[3, r] = s.p_x, s.p_y * per_row(sign, r)
+                else:
+                    out[2, r] = s.p
+
+            # a live solve costs a hundred table answers: split them finer
+            size = rows.size if group is None else group.size
+            for_slices(solve_rows, size, self._pool, self.threads, min_rows=64)
 
     def _off_rows(self, cmds: dict[str, NDArray[np.float64]], n: int) -> Any:
         """The rows with a command the table has no axis for, unlike its own
