@@ -48,6 +48,7 @@ from .solvers._walker import WALKERS as WALKERS
 from .solvers._walker import Walker as Walker
 from .solvers._walker import walker_for as walker_for
 from .table._axes import AXES as AXES
+from .table._axes import COMMAND_AXES as COMMAND_AXES
 from .table._axes import Axis as Axis
 from .table._axes import axis as axis
 from .table._axes import split_commands as split_commands

@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lutgen import (
-    AXES,
+    COMMAND_AXES,
     ELAPSED_TOL,
     InputError,
     LipParams,
@@ -433,9 +433,8 @@ class Policy:
             the single ``v_d`` of a table without one, is solved live
             (``reason = "out_of_domain"``) for that ``v_d``.
         commands : mapping of str to float, optional
-            Values of other command axes (:data:`lutgen.AXES` of role
-            ``"command"``), by name, treated as ``v_d`` is; ``v_d`` may be
-            given here instead.
+            Values of other command axes (:data:`lutgen.COMMAND_AXES`), by
+            name, treated as ``v_d`` is; ``v_d`` may be given here instead.
 
         Returns
         -------
@@ -829,8 +828,8 @@ class Policy:
                       "num": int(ax.size), "units": axis(n).units, "role": axis(n).role}
                      for n, ax in zip(self.table.axis_names, self.table.axes, strict=True)],
             # every command a query may give (a table has an axis for some)
-            "commands": [{"name": c.name, "units": c.units, "meaning": c.meaning}
-                         for c in AXES if c.role == "command"],
+            "commands": [{"name": n, "units": axis(n).units, "meaning": axis(n).meaning}
+                         for n in COMMAND_AXES],
             "chunks": a.get("chunks"),
             "config_hash": a.get("config_hash"),
             "table_hash": a.get("table_hash"),
@@ -875,10 +874,6 @@ def precompile(kinds: Sequence[str] = ("2d", "3d"),
         Policy(stand_in, live=None)
 
 
-#: The command axes a query may give.
-_COMMAND_AXES = tuple(a.name for a in AXES if a.role == "command")
-
-
 def _command_values(v_d: Any, commands: Any, n: int | None = None) -> dict[str, Any]:
     """``v_d`` and ``commands`` as one dict of checked values: floats for a
     query (``n`` None), arrays of ``n`` values for a batch."""
@@ -891,9 +886,9 @@ def _command_values(v_d: Any, commands: Any, n: int | None = None) -> dict[str, 
             raise InputError(f"commands must be a mapping of a command axis' name to its "
                              f"value, got {type(commands).__name__}")
         for name, value in commands.items():
-            if name not in _COMMAND_AXES:
+            if name not in COMMAND_AXES:
                 raise InputError(f"unknown command {name!r}; the command axes are "
-                                 f"{', '.join(_COMMAND_AXES)}")
+                                 f"{', '.join(COMMAND_AXES)}")
             out[name] = checked(name, value)
     if v_d is not None:
         if "v_d" in out:

@@ -8,7 +8,7 @@ from typing import Annotated, Any, Literal
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
-from lutgen import AXES
+from lutgen import COMMAND_AXES, axis
 
 __all__ = ["COMMANDS", "MAX_BATCH", "BatchRequest", "BatchResponse", "BatchResponse3D",
            "QueryRequest", "QueryResponse", "QueryResponse3D", "error_list"]
@@ -23,8 +23,8 @@ _STANCE = ('the current stance foot, "right" or "left" (3-D tables only; a left 
            "answered by the mirror symmetry of the right-stance table)")
 
 
-#: The command axes (lutgen.AXES): a request field each, of the same name.
-COMMANDS = tuple(a for a in AXES if a.role == "command")
+#: The command axes (lutgen.COMMAND_AXES): a request field each, of the same name.
+COMMANDS = tuple(axis(n) for n in COMMAND_AXES)
 
 
 class _Query(BaseModel):

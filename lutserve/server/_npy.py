@@ -26,14 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from lutgen import AXES
+from lutgen import COMMAND_AXES
 
 __all__ = ["NPY", "NpyBatch", "NpyError", "decode_batch", "encode_plans"]
 
 NPY = "application/x-npy"
 _STATE = ("x", "xdot", "y", "ydot")
-_COMMANDS = tuple(a.name for a in AXES if a.role == "command")
-_OPTIONAL = {"t_elapsed": np.dtype("<f8"), **{n: np.dtype("<f8") for n in _COMMANDS},
+_OPTIONAL = {"t_elapsed": np.dtype("<f8"), **{n: np.dtype("<f8") for n in COMMAND_AXES},
              "stance": np.dtype("u1")}
 # The largest .npy header we read (NumPy writes 128 bytes or a few more).
 _MAX_HEADER = 4096
@@ -141,7 +140,7 @@ def decode_batch(body: bytes, dims: int, max_batch: int) -> NpyBatch:
     n = states.shape[0]
     if not 1 <= n <= max_batch:
         raise NpyError(f"a batch holds 1 to {max_batch} states, got {n}")
-    for name in ("states", "t_elapsed", *_COMMANDS):
+    for name in ("states", "t_elapsed", *COMMAND_AXES):
         col = states if name == "states" else extra.get(name)
         if col is not None and not np.isfinite(col).all():
             rows = np.flatnonzero(~np.isfinite(col).reshape(n, -1).all(axis=1))[:10]
@@ -154,7 +153,7 @@ def decode_batch(body: bytes, dims: int, max_batch: int) -> NpyBatch:
         raise NpyError("stance must be 0 (right) or 1 (left); bad rows: "
                        f"{np.flatnonzero(stance > 1)[:10].tolist()}")
     return NpyBatch(states=np.ascontiguousarray(states, dtype=np.float64), t_elapsed=te,
-                    commands={n: extra[n] for n in _COMMANDS if n in extra}, stance=stance)
+                    commands={n: extra[n] for n in COMMAND_AXES if n in extra}, stance=stance)
 
 
 def encode_plans(plans: Any, fields: tuple[str, ...]) -> bytes:
