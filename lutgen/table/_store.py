@@ -535,15 +535,20 @@ def load_table(path: str | Path) -> LoadedTable:
     """A complete table of a known schema loaded into memory (the arrays a
     policy answers from); :class:`TableError` otherwise."""
     p = Path(path)
-    t = read_table(p)
+    attrs = read_table(p, ()).attrs  # a complete table of a known schema, nothing read yet
     try:
-        names = tuple(t.attrs["grid"])
+        names = tuple(attrs["grid"])
         walker = walker_for(names)
-        params = walker.params.from_dict(t.attrs["params"])
+        params = walker.params.from_dict(attrs["params"])
     except (KeyError, TypeError, ParameterError) as exc:
         raise TableError(f"{p}: the table is damaged ({exc})") from None
+    # only what a policy answers from: not the costs, a fifth of a 3-D table
+    t = read_table(p, (*names, *walker.fields, "flag",
+                       *(("face_flag",) if PHASE_AXIS in names else ()),
+                       *(("elapsed_from", *TOUCHDOWN_ARRAYS) if "touchdown" in attrs else ())))
     axes = [t.arrays[n].astype(np.float64) for n in names]
-    values = np.stack([t.arrays[f].astype(np.float64) for f in walker.fields], axis=-1)
+    values = np.stack([np.asarray(t.arrays[f], dtype=np.float64) for f in walker.fields],
+                      axis=-1)
     if not np.isfinite(values).all():
         raise TableError(f"{p}: the table has missing values although marked complete")
     td = None
@@ -555,12 +560,12 @@ def load_table(path: str | Path) -> LoadedTable:
                        values=np.stack([a[f].astype(np.float64)
                                         for f in TOUCHDOWN_ARRAYS[2:6]], axis=-1),
                        flag=a["touchdown_flag"].astype(np.uint8))
-        beta = a["elapsed_from"].astype(np.float64)
+        beta = np.asarray(a["elapsed_from"], dtype=np.float64)
         if not (np.isfinite(td.values).all() and not np.isnan(beta).any()):
             raise TableError(f"{p}: the table's touchdown data are missing although marked "
                              "complete")
     return LoadedTable(path=str(p), params=params, axis_names=names, axes=axes, values=values,
-                       flag=t.arrays["flag"].astype(np.uint8), attrs=t.attrs,
+                       flag=np.asarray(t.arrays["flag"], dtype=np.uint8), attrs=t.attrs,
                        face_flag=(t.arrays["face_flag"].astype(np.uint8)
                                   if "face_flag" in t.arrays else None),
                        touchdown=td, elapsed_from=beta)
