@@ -6,6 +6,9 @@ import subprocess
 import sys
 
 import pytest
+from conftest import TABLE_KINDS
+
+from lutserve import Policy
 
 SCRIPT = r"""
 import json, statistics, sys, time
@@ -118,12 +121,13 @@ def test_a_sequential_stage_is_1_or_2():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("table", ["paper_small_table", "table_3d"])
+@pytest.mark.parametrize("table", TABLE_KINDS)
 def test_a_cold_open_compiles_each_kernel_once(table, request, env, tmp_path):
     """With an empty numba cache, the first open says it compiles (the table's
-    kernels in a second process while this one compiles the live solver's);
-    the cache it leaves serves a second open, which compiles nothing: the
-    two processes compiled exactly the signatures a policy calls."""
+    kernels in a second process, over a stand-in of the table's structure,
+    while this one compiles the live solver's); the cache it leaves serves a
+    second open, which compiles nothing: the two processes compiled exactly
+    the signatures a policy calls, for every kind."""
     env = {**env, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     path = str(request.getfixturevalue(table))
     first, err = _compiles([path], env)
@@ -169,3 +173,28 @@ def test_precompile_refuses_unknown_kinds_and_approaches():
         lutserve.precompile(["planar"])
     with pytest.raises(ValueError, match="approach must be"):
         lutserve.precompile(["2d"], ["none"])
+
+
+def test_a_stand_in_has_the_kernels_argument_types_of_its_table(any_table):
+    """The stand-in a cold open's second process compiles over (3 nodes per
+    axis) passes every kernel of the policy arguments of the same numba types
+    as the stored table does: the same compiled code serves both."""
+    import numba
+
+    from lutserve.policy._policy import _Structure
+
+    real = Policy.open(any_table, live=None, warm=False)
+    shape = _Structure.of(real.table)
+    assert shape.axis_names == real.table.axis_names
+    stand = Policy(shape.stand_in(), live=None, warm=False)
+
+    def types(pol):
+        grids = {"grid": pol._grid, "face": pol._face, "touchdown": pol._td}
+        got = {k: None if g is None else tuple(numba.typeof(a) for a in (
+            g.fmeta, g.imeta, g.values, g.flags)) for k, g in grids.items()}
+        got["beta"] = numba.typeof(pol._beta) if pol._td is not None else None
+        return got
+
+    assert types(stand) == types(real)
+    assert (stand._face is None) == (real._face is None) and \
+        (stand._td is None) == (real._td is None)

@@ -329,9 +329,13 @@ class Policy:
             seq = self.live == "sequential"
             first = (f"from lutgen import WALKERS; next(w for w in WALKERS if w.name == "
                      f"{self.walker.name!r}).compile_sequential_stage(1); ") if seq else ""
+            # a stand-in of this table's structure: the kernels depend on the
+            # kind and the axes, not on the values, which it would take the
+            # other process seconds to read on a large table
+            shape = _Structure.of(self.table)
             other = compile_elsewhere(
-                f"{first}from lutserve import Policy; Policy.open("
-                f"{str(self.table.path)!r}, live=None, time_shift={self.time_shift!r})")
+                f"{first}from lutserve.policy._policy import _Structure; "
+                f"_Structure{tuple(shape)!r}.compile(time_shift={self.time_shift!r})")
             if seq and other is not None:
                 # stage 2 before the solvers that call stage 1: by then the
                 # other process has it in the cache
@@ -858,20 +862,55 @@ def precompile(kinds: Sequence[str] = ("2d", "3d"),
     ValueError
         An unknown kind or live approach (before anything is compiled).
     """
-    from lutgen import WALKERS, LoadedTable
+    from lutgen import WALKERS
     from lutgen import precompile as precompile_solvers
 
     precompile_solvers(kinds, live)  # checks both
     by_name = {w.name: w for w in WALKERS}
     for kind in kinds:
-        w = by_name[kind]
-        n = w.state_dims
+        _Structure(by_name[kind].state_axes, False, False).compile()
+
+
+class _Structure(NamedTuple):
+    """What a table's kernels depend on: its axes' names, whether it has a
+    face at ``t_elapsed = T_min`` with its own flags, and whether it has a
+    touchdown table; not its values or its size."""
+
+    axis_names: tuple[str, ...]
+    face: bool
+    touchdown: bool
+
+    @classmethod
+    def of(cls, table: Table) -> _Structure:
+        return cls(tuple(table.axis_names), table.has_face,
+                   table.touchdown is not None and table.elapsed_from is not None)
+
+    def stand_in(self) -> Table:
+        """A table of 3 nodes per axis with this structure (the arrays of the
+        dtypes and layouts a stored table has): a :class:`Policy` over it
+        compiles what one over the real table would."""
+        from lutgen import LoadedTable, Touchdown, walker_for
+
+        w = walker_for(self.axis_names)
+        P = w.params()
+        n = len(self.axis_names)
+        axes = [np.linspace(0.0, P.T_min, 3) if axis(a).role == "phase"
+                else np.linspace(-1.0, 1.0, 3) for a in self.axis_names]
         values = np.zeros((3,) * n + (len(w.fields),))
-        values[..., :2] = w.params().T_sd  # T_s0, T_s1; the footholds 0
-        stand_in = LoadedTable(path="", params=w.params(), axis_names=w.state_axes,
-                               axes=[np.linspace(-1.0, 1.0, 3)] * n, values=values,
-                               flag=np.zeros((2,) * n, dtype=np.uint8), attrs={})
-        Policy(stand_in, live=None)
+        values[..., :2] = P.T_sd  # T_s0, T_s1; the footholds 0
+        cells = (2,) * n
+        td = None
+        if self.touchdown:
+            td = Touchdown((np.linspace(-1.0, 1.0, 3),) * 2, np.zeros((3, 3, 4)),
+                           np.zeros((2, 2), dtype=np.uint8))
+        return LoadedTable(path="", params=P, axis_names=self.axis_names, axes=axes,
+                           values=values, flag=np.zeros(cells, dtype=np.uint8), attrs={},
+                           face_flag=np.zeros(cells[1:], dtype=np.uint8) if self.face else None,
+                           touchdown=td, elapsed_from=np.zeros(cells) if self.touchdown else None)
+
+    def compile(self, time_shift: bool | None = None) -> None:
+        """Compile (or load) the table kernels of a policy over such a table."""
+        Policy(self.stand_in(), live=None, time_shift=time_shift)
 
 
 def _command_values(v_d: Any, commands: Any, n: int | None = None) -> dict[str, Any]:
