@@ -28,12 +28,13 @@ from _machine import describe
 
 from lutgen import (
     LipParams3D,
+    load_table,
     plan_cost_3d_batch,
     plan_cost_batch,
     solve_holistic_3d_batch,
     solve_holistic_batch,
 )
-from lutserve import REASON_CODES, Policy, open_table
+from lutserve import REASON_CODES, Policy
 from lutserve.policy._interp import shift_rows
 from lutserve.sim._evaluate import sample_states
 
@@ -47,7 +48,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     print(describe())
-    table = open_table(args.table)
+    table = load_table(args.table)
     P = table.params
     states, t_el, commands, stance = sample_states(table, args.samples, args.seed)
     half = args.samples // 2

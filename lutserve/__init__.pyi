@@ -12,5 +12,4 @@ from .policy._policy import PolicyPlans as PolicyPlans
 from .policy._policy import PolicyPlans3D as PolicyPlans3D
 from .policy._policy import precompile as precompile
 from .policy._table import Table as Table
-from .policy._table import open_table as open_table
 from .server import create_app as create_app
