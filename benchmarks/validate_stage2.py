@@ -12,8 +12,8 @@ uniform in [-3, 3] (and [-2, 2] laterally). Each search's T_s1 is scored by
 the independent stage-2 cost of tests/_reference.py (numpy, written out
 again) against that cost's best on a 4001-point grid polished by scipy's
 bounded Brent. Prints how many states each search ends worse than it by
-more than 1e-6 and 0.1% relative (+ 1e-12), and its largest relative excess
-where that best cost exceeds 1e-9.
+more than 1e-9 (the live goal), 1e-6 and 0.1% relative (+ 1e-15), and its
+largest relative excess where that best cost exceeds 1e-9.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def main() -> None:
     print(describe())
     rng = np.random.default_rng(args.seed)
     names = ("value grid (touchdown tables)", "live (clip breakpoints)")
-    worse = {k: [0, 0] for k in names}
+    worse = {k: [0, 0, 0] for k in names}
     top = dict.fromkeys(names, 0.0)
     n = args.states
     for k in range(args.robots):
@@ -75,15 +75,16 @@ def main() -> None:
             c = np.array([f(t) for f, t in zip(costs, T, strict=True)])
             big = ref > 1e-9  # a relative excess over a cost of ~0 says nothing
             excess = (c[big] - ref[big]) / ref[big]
-            worse[name][0] += int(np.sum(c > ref * (1 + 1e-6) + 1e-12))
-            worse[name][1] += int(np.sum(c > ref * 1.001 + 1e-12))
+            for j, rel in enumerate((1e-9, 1e-6, 1e-3)):
+                worse[name][j] += int(np.sum(c > ref * (1 + rel) + 1e-15))
             top[name] = max(top[name], float(np.max(excess, initial=0.0)))
     total = args.robots * n
     print(f"{args.robots} random robots x {n} states = {total:,}, against the independent "
           "cost's 4001-point grid polished by bounded Brent")
     for name in names:
-        print(f"{name:30s} worse by > 1e-6 on {worse[name][0]}, by > 0.1% on {worse[name][1]}; "
-              f"largest excess {top[name]:.1e}")
+        w = worse[name]
+        print(f"{name:30s} worse by > 1e-9 on {w[0]}, by > 1e-6 on {w[1]}, by > 0.1% on "
+              f"{w[2]}; largest excess {top[name]:.1e}")
 
 
 if __name__ == "__main__":

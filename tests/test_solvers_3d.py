@@ -379,9 +379,8 @@ def test_the_live_stage_2_finds_a_dip_between_clip_breakpoints(kw, vel):
 def test_the_live_stage_2_is_exact_on_random_robots_with_their_own_q():
     """Wide random robots (small L_max, Q far from W2), 3,000 states: the
     live stage 2 is never worse than the independent 4001-point reference
-    polished by bounded Brent by more than 1e-6 relative (below that, the
-    rounding of a small cost near T_max), and most states with a clip
-    breakpoint were searched piece by piece."""
+    polished by bounded Brent by more than 1e-9 relative (issue 29's goal),
+    and most states with a clip breakpoint were searched piece by piece."""
     from lutgen.solvers._kernels import N_SEQ_GRID
     from lutgen.solvers._search import _clip_knots, search_T1_stage2_fast, stage2_grid
 
@@ -396,6 +395,6 @@ def test_the_live_stage_2_is_exact_on_random_robots_with_their_own_q():
             ref = stage2_reference(P, vel[0], vel[1] if k % 2 else None)
             best = stage2_optimum(P, ref)
             live = ref(search_T1_stage2_fast(vel, prm, g))
-            assert live <= best * (1 + 1e-6) + 1e-12, (k, vel, live, best)
+            assert live <= best * (1 + 1e-9) + 1e-15, (k, vel, live, best)
             pieces += _clip_knots(vel, prm, np.empty(16)) > 0
     assert pieces >= 300, pieces
