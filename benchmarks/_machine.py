@@ -1,15 +1,35 @@
-"""The machine line every benchmark prints, a timer, and a free loopback port."""
+"""The machine line every benchmark prints, a timer, and a free loopback port.
+
+Importing it also makes a ``lutgen.LutError`` that ends a benchmark (a
+missing table, a bad argument) one line on stderr, as the commands print
+it, instead of a traceback; anything else keeps its traceback.
+"""
 
 from __future__ import annotations
 
 import os
 import platform
 import socket
+import sys
 import time
 from collections.abc import Callable
+from types import TracebackType
 from typing import Any
 
 import numpy as np
+
+
+def _one_line(kind: type[BaseException], exc: BaseException,
+              tb: TracebackType | None) -> None:
+    from lutgen import LutError
+
+    if isinstance(exc, LutError):
+        print(f"error: {exc}", file=sys.stderr)
+        return
+    sys.__excepthook__(kind, exc, tb)
+
+
+sys.excepthook = _one_line
 
 
 def describe() -> str:

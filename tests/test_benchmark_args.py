@@ -1,5 +1,5 @@
 """The benchmarks' command lines: a bad count is argparse's one-line error,
-exit 2, before anything is compiled or timed."""
+exit 2, before anything is compiled or timed; a missing table one line too."""
 
 import subprocess
 import sys
@@ -30,3 +30,15 @@ def test_bad_counts_are_refused(script, args, words, env):
     assert r.returncode == 2, r.stderr
     assert words in r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("script, flag", [("bench_policy.py", None), ("web_page.py", None),
+                                          ("robot_walk.py", "--table")])
+def test_a_missing_table_is_one_line(script, flag, env, tmp_path):
+    missing = str(tmp_path / "none.zarr")
+    r = subprocess.run([sys.executable, str(BENCH / script), *([flag] if flag else []), missing],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no such table" in lines[0], r.stderr
