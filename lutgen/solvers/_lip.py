@@ -286,12 +286,18 @@ def _stage2_plane_dc(v1: float, C1: float, S1: float, qx: float, qv: float, tx: 
         x_2 = -C p + T_c S v_1,     x_2' = -(S / T_c) p - C p' + C v_1,
         xdot_2 = -S p / T_c + C v_1,  xdot_2' = -(C / T_c^2) p - (S / T_c) p' + (S / T_c) v_1.
 
-    The C export (``steptiming.c``, ``stage2_plane_dc``) computes the same
-    expressions in the same order."""
+    It runs in the live stage 2 only (the touchdown tables' search takes
+    :func:`seq_stage2_cs_any`), which calls it a few times per solve: written
+    with two divisions. The C export (``steptiming.c``, ``stage2_plane_dc``)
+    computes the same expressions in the same order."""
+    # one division by T_c and one by D: the rest multiplications
+    iT = 1.0 / Tc
+    ST = S1 * iT
+    CT = C1 * iT
     e0 = Tc * S1 * v1 - tx
     e1 = C1 * v1 - tv
-    D = qx * C1 * C1 + qv * S1 * S1 / (Tc * Tc)
-    p = (qx * C1 * e0 + qv * (S1 / Tc) * e1) / D
+    iD = 1.0 / (qx * C1 * C1 + qv * ST * ST)
+    p = (qx * C1 * e0 + qv * ST * e1) * iD
     if case == 2:
         case = 1 if p > hi else (-1 if p < lo else 0)
     dp = 0.0
@@ -300,16 +306,14 @@ def _stage2_plane_dc(v1: float, C1: float, S1: float, qx: float, qv: float, tx: 
     elif case == -1:
         p = lo
     else:
-        dN = qx * ((S1 / Tc) * e0 + C1 * C1 * v1) + qv * ((C1 / (Tc * Tc)) * e1
-                                                          + S1 * S1 * v1 / (Tc * Tc))
-        dD = 2.0 * C1 * S1 * (qx / Tc + qv / (Tc * Tc * Tc))
-        dp = (dN - p * dD) / D
-    x2 = -C1 * p + Tc * S1 * v1
-    v2 = -S1 * p / Tc + C1 * v1
-    dx2 = -(S1 / Tc) * p - C1 * dp + C1 * v1
-    dv2 = -(C1 / (Tc * Tc)) * p - (S1 / Tc) * dp + (S1 / Tc) * v1
-    return (wx * (x2 - tx) ** 2 + wv * (v2 - tv) ** 2,
-            2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2, case)
+        dN = qx * (ST * e0 + C1 * C1 * v1) + qv * (CT * iT * e1 + ST * ST * v1)
+        dD = 2.0 * C1 * S1 * iT * (qx + qv * iT * iT)
+        dp = (dN - p * dD) * iD
+    x2 = e0 - C1 * p  # x_2 - tx
+    v2 = e1 - ST * p  # xdot_2 - tv
+    dx2 = -ST * p - C1 * dp + C1 * v1
+    dv2 = -CT * iT * p - ST * dp + ST * v1
+    return (wx * x2 ** 2 + wv * v2 ** 2, 2.0 * wx * x2 * dx2 + 2.0 * wv * v2 * dv2, case)
 
 
 # not inlined: called at many sites of the stage-2 searches, each would
@@ -340,6 +344,34 @@ def seq_stage2_any(v1: np.ndarray, T1: float, prm: np.ndarray) -> float:
     ``(xdot_1, ydot_1)`` (3-D)."""
     Tc = prm[TC]
     return seq_stage2_cs_any(v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), prm)
+
+
+@njit(cache=CACHE, inline="always")
+def _stage2_plane_grid(v1: float, C1: float, TS: float, ST: float, SS: float, qx: float,
+                       qv: float, tx: float, tv: float, lo: float, hi: float, wx: float,
+                       wv: float) -> float:
+    """One plane's stage-2 cost (:func:`_stage2_plane_dc`'s) at a grid point
+    of :func:`lutgen.solvers._search.stage2_grid`, from its ``C1``, ``TS = T_c
+    S1``, ``ST = S1 / T_c`` and ``SS = ST^2``: one division."""
+    e0 = TS * v1 - tx
+    e1 = C1 * v1 - tv
+    p = (qx * C1 * e0 + qv * ST * e1) / (qx * C1 * C1 + qv * SS)
+    p = hi if p > hi else (lo if p < lo else p)
+    return wx * (e0 - C1 * p) ** 2 + wv * (e1 - ST * p) ** 2
+
+
+@njit(cache=CACHE, inline="always")
+def seq_stage2_grid_any(v1: np.ndarray, g: np.ndarray, i: int, prm: np.ndarray) -> float:
+    """The stage-2 cost at point ``i`` of the grid ``g`` (:func:`seq_stage2_cs_any`
+    up to rounding), from the grid's precomputed rows: the live search's
+    value grid. The C export's ``grid_value`` is the same."""
+    J = _stage2_plane_grid(v1[0], g[1, i], g[3, i], g[4, i], g[5, i], prm[QX], prm[QV],
+                           prm[XD], prm[VD], prm[PLO], prm[LMAX], prm[W2X], prm[W2V])
+    if v1.shape[0] == 1:
+        return J
+    return J + _stage2_plane_grid(v1[1], g[1, i], g[3, i], g[4, i], g[5, i], prm[QYX],
+                                  prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN], prm[LYMAX],
+                                  prm[W2YX], prm[W2YV])
 
 
 @njit(cache=CACHE, inline="always")

@@ -37,6 +37,7 @@ from ._lip import (
     seq_stage2_any,
     seq_stage2_cs_any,
     seq_stage2_dc_any,
+    seq_stage2_grid_any,
 )
 from ._roots import quartic_roots
 
@@ -171,17 +172,22 @@ def _stage2_value(v1: np.ndarray, T1: float, prm: np.ndarray, cases: Int) -> flo
 def stage2_grid(prm: np.ndarray, n_grid: int) -> np.ndarray:
     """The ``T_s1`` grid of the sequential stage 2 over [T_min, T_max] and
     the cosh and sinh of ``T_s1 / T_c`` at its points: rows ``(T_s1, C1,
-    S1)``, shape ``(3, n_grid)``. They depend on ``T_c``, ``T_min`` and
-    ``T_max`` alone, so that a batch of solves computes them once."""
+    S1, T_c S1, S1 / T_c, (S1 / T_c)^2)``, shape ``(6, n_grid)`` (the last
+    three for :func:`lutgen.solvers._lip.seq_stage2_grid_any`). They depend
+    on ``T_c``, ``T_min`` and ``T_max`` alone, so that a batch of solves
+    computes them once."""
     T_min = prm[TMIN]
     T_max = prm[TMAX]
     Tc = prm[TC]
-    g = np.empty((3, n_grid))
+    g = np.empty((6, n_grid))
     for i in range(n_grid):
         T = T_min + (T_max - T_min) * i / (n_grid - 1)
         g[0, i] = T
         g[1, i] = math.cosh(T / Tc)
         g[2, i] = math.sinh(T / Tc)
+        g[3, i] = Tc * g[2, i]
+        g[4, i] = g[2, i] / Tc
+        g[5, i] = g[4, i] * g[4, i]
     return g
 
 
@@ -221,16 +227,12 @@ def _best_first(keys: np.ndarray, k: int) -> np.ndarray:
 
 
 @njit(cache=CACHE, inline="always")
-def _stage2_minima(v1: np.ndarray, prm: np.ndarray,
-                   g: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
-    """The stage-2 cost on the grid ``g`` and its local minima, best first:
-    ``(values, candidates, count, order)``. No candidate means every value
-    is NaN: a state so far out that the LIP overflows (no finite state whose
-    values are finite gets there)."""
-    n_grid = g.shape[1]
-    vals = np.empty(n_grid)
-    for i in range(n_grid):
-        vals[i] = seq_stage2_cs_any(v1, g[1, i], g[2, i], prm)
+def _grid_minima(vals: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
+    """The local minima of the grid values ``vals``, best first:
+    ``(candidates, count, order)``. No candidate means every value is NaN:
+    a state so far out that the LIP overflows (no finite state whose values
+    are finite gets there)."""
+    n_grid = vals.shape[0]
     cand = np.empty(n_grid, dtype=np.int64)
     nc = 0
     for i in range(n_grid):
@@ -239,7 +241,20 @@ def _stage2_minima(v1: np.ndarray, prm: np.ndarray,
         if vals[i] <= left and vals[i] <= right:
             cand[nc] = i
             nc += 1
-    return vals, cand, nc, _best_first(vals[cand[:nc]], N_REFINE)
+    return cand, nc, _best_first(vals[cand[:nc]], N_REFINE)
+
+
+@njit(cache=CACHE, inline="always")
+def _stage2_minima(v1: np.ndarray, prm: np.ndarray,
+                   g: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """The stage-2 cost on the grid ``g`` and its local minima, best first:
+    ``(values, candidates, count, order)`` (:func:`_grid_minima`)."""
+    n_grid = g.shape[1]
+    vals = np.empty(n_grid)
+    for i in range(n_grid):
+        vals[i] = seq_stage2_cs_any(v1, g[1, i], g[2, i], prm)
+    cand, nc, order = _grid_minima(vals)
+    return vals, cand, nc, order
 
 
 @njit(cache=CACHE)
@@ -290,7 +305,10 @@ def _falsi_stage2(v1: np.ndarray, prm: np.ndarray, a: float, b: float, ga: float
         t = (a * gb - b * ga) / (gb - ga)
         if not a < t < b:
             t = 0.5 * (a + b)
-        J, g, _c = seq_stage2_dc_any(v1, math.cosh(t / Tc), math.sinh(t / Tc), prm, cases)
+        # cosh and sinh from one exp (t >= T_min > 0: no cancellation to fear)
+        u = math.exp(t / Tc)
+        iu = 1.0 / u
+        J, g, _c = seq_stage2_dc_any(v1, 0.5 * (u + iu), 0.5 * (u - iu), prm, cases)
         if g < 0.0:
             a, ga = t, g
             if side == -1:
@@ -452,9 +470,11 @@ def _search_pieces(v1: np.ndarray, prm: np.ndarray, g: np.ndarray, kn: np.ndarra
 @njit(cache=CACHE)
 def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 of a live solve: :func:`search_T1_stage2_on`'s
-    grid and candidates, each refined by false position on the cost's exact
-    derivative (:func:`lutgen.solvers._lip.seq_stage2_dc_any`) instead of Brent on
-    its values. Near a minimum the values differ by less than their rounding
+    grid and candidates (the values from the grid's stored rows,
+    :func:`lutgen.solvers._lip.seq_stage2_grid_any`), each refined by false
+    position on the cost's exact derivative
+    (:func:`lutgen.solvers._lip.seq_stage2_dc_any`) instead of Brent on its
+    values. Near a minimum the values differ by less than their rounding
     once ``|T_s1 - T*|`` is below ~1e-8 s, so Brent ends on golden steps (~40
     evaluations); the derivative is linear there and false position reaches
     1e-11 s in ~6. The grid's derivatives say which side of a grid minimum
@@ -482,7 +502,10 @@ def search_T1_stage2_fast(v1: np.ndarray, prm: np.ndarray, g: np.ndarray) -> flo
     auto = np.int64(-1)  # the cases decided (not a literal: see _search_pieces)
     n_grid = g.shape[1]
     grid = g[0]
-    vals, cand, nc, order = _stage2_minima(v1, prm, g)
+    vals = np.empty(n_grid)
+    for i in range(n_grid):
+        vals[i] = seq_stage2_grid_any(v1, g, i, prm)
+    cand, nc, order = _grid_minima(vals)
     if nc == 0:
         return T_min
     best_T1 = grid[cand[order[0]]]

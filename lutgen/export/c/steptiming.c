@@ -92,7 +92,7 @@ struct st_table {
     char hash[65];
     /* the sequential stage 2's T_s1 grid and cosh, sinh of T_s1 / T_c there:
      * they depend on T_c, T_min, T_max alone (not on v_d) */
-    double seq_grid[3][N_SEQ_GRID];
+    double seq_grid[6][N_SEQ_GRID];
 };
 
 int st_state_dims(const st_table *t) { return t ? t->state_dims : 0; }
@@ -475,7 +475,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
     return 1;
 }
 
-static void stage2_grid(const double *prm, double g[3][N_SEQ_GRID]);
+static void stage2_grid(const double *prm, double g[6][N_SEQ_GRID]);
 
 st_table *st_open(const char *path)
 {
@@ -1101,9 +1101,10 @@ static int stage2_plane_dc(double v1, double C1, double S1, double qx, double qv
                            double tv, double lo, double hi, double wx, double wv, double Tc,
                            int c, double *J, double *dJ)
 {
+    double iT = 1.0 / Tc, ST = S1 * iT, CT = C1 * iT;
     double e0 = Tc * S1 * v1 - tx, e1 = C1 * v1 - tv;
-    double D = qx * C1 * C1 + qv * S1 * S1 / (Tc * Tc);
-    double p = (qx * C1 * e0 + qv * (S1 / Tc) * e1) / D, dp = 0.0, x2, v2, dx2, dv2;
+    double iD = 1.0 / (qx * C1 * C1 + qv * ST * ST);
+    double p = (qx * C1 * e0 + qv * ST * e1) * iD, dp = 0.0, x2, v2, dx2, dv2;
     if (c == 2)
         c = p > hi ? 1 : (p < lo ? -1 : 0);
     if (c == 1) {
@@ -1111,17 +1112,16 @@ static int stage2_plane_dc(double v1, double C1, double S1, double qx, double qv
     } else if (c == -1) {
         p = lo;
     } else {
-        double dN = qx * ((S1 / Tc) * e0 + C1 * C1 * v1) + qv * ((C1 / (Tc * Tc)) * e1
-                                                                  + S1 * S1 * v1 / (Tc * Tc));
-        double dD = 2.0 * C1 * S1 * (qx / Tc + qv / (Tc * Tc * Tc));
-        dp = (dN - p * dD) / D;
+        double dN = qx * (ST * e0 + C1 * C1 * v1) + qv * (CT * iT * e1 + ST * ST * v1);
+        double dD = 2.0 * C1 * S1 * iT * (qx + qv * iT * iT);
+        dp = (dN - p * dD) * iD;
     }
-    x2 = -C1 * p + Tc * S1 * v1;
-    v2 = -S1 * p / Tc + C1 * v1;
-    dx2 = -(S1 / Tc) * p - C1 * dp + C1 * v1;
-    dv2 = -(C1 / (Tc * Tc)) * p - (S1 / Tc) * dp + (S1 / Tc) * v1;
-    *J = wx * sq(x2 - tx) + wv * sq(v2 - tv);
-    *dJ = 2.0 * wx * (x2 - tx) * dx2 + 2.0 * wv * (v2 - tv) * dv2;
+    x2 = e0 - C1 * p; /* x_2 - tx */
+    v2 = e1 - ST * p; /* xdot_2 - tv */
+    dx2 = -ST * p - C1 * dp + C1 * v1;
+    dv2 = -CT * iT * p - ST * dp + ST * v1;
+    *J = wx * sq(x2) + wv * sq(v2);
+    *dJ = 2.0 * wx * x2 * dx2 + 2.0 * wv * v2 * dv2;
     return c;
 }
 
@@ -1150,13 +1150,15 @@ static int seq_stage2_dc(const double *v1, int dims, double C1, double S1, const
 static double falsi_stage2(const double *v1, int dims, const double *prm, double a, double b,
                            double ga, double gb, int cases, double *fout)
 {
-    double Tc = prm[TC], t = a, J = INFINITY, g;
+    double Tc = prm[TC], t = a, J = INFINITY, g, u, iu;
     int side = 0, it;
     for (it = 0; it < 60; it++) {
         t = (a * gb - b * ga) / (gb - ga);
         if (!(a < t && t < b))
             t = 0.5 * (a + b);
-        (void)seq_stage2_dc(v1, dims, cosh(t / Tc), sinh(t / Tc), prm, cases, &J, &g);
+        u = exp(t / Tc); /* cosh and sinh from one exp */
+        iu = 1.0 / u;
+        (void)seq_stage2_dc(v1, dims, 0.5 * (u + iu), 0.5 * (u - iu), prm, cases, &J, &g);
         if (g < 0.0) {
             a = t;
             ga = g;
@@ -1181,7 +1183,7 @@ static double falsi_stage2(const double *v1, int dims, const double *prm, double
 
 /* the stage-2 T_s1: a grid, then false position on the best grid minima */
 /* the grid of search_T1_stage2 (lutgen._search.stage2_grid), at st_open */
-static void stage2_grid(const double *prm, double g[3][N_SEQ_GRID])
+static void stage2_grid(const double *prm, double g[6][N_SEQ_GRID])
 {
     int i;
     for (i = 0; i < N_SEQ_GRID; i++) {
@@ -1189,6 +1191,9 @@ static void stage2_grid(const double *prm, double g[3][N_SEQ_GRID])
         g[0][i] = T;
         g[1][i] = cosh(T / prm[TC]);
         g[2][i] = sinh(T / prm[TC]);
+        g[3][i] = prm[TC] * g[2][i];
+        g[4][i] = g[2][i] / prm[TC];
+        g[5][i] = g[4][i] * g[4][i];
     }
 }
 
@@ -1341,7 +1346,7 @@ static int best_first(const double *keys, int n, int k, int *out)
 
 /* the stage 2 with clip breakpoints kn[0..nk) (lutgen._search._search_pieces) */
 static double search_pieces(const double *v1, int dims, const double *prm,
-                            const double g[3][N_SEQ_GRID], const double *kn, int nk)
+                            const double g[6][N_SEQ_GRID], const double *kn, int nk)
 {
     double Tc = prm[TC], T[N_SEQ_GRID + 16], J[N_SEQ_GRID + 16], gl[N_SEQ_GRID + 16];
     double gr[N_SEQ_GRID + 16], key[N_SEQ_GRID + 16], best_T1, best_f, dummy;
@@ -1416,8 +1421,32 @@ static double search_pieces(const double *v1, int dims, const double *prm,
     return best_T1;
 }
 
+/* one plane's stage-2 cost at grid point i, from the grid's rows C1, T_c S1,
+ * S1 / T_c and (S1 / T_c)^2 (lutgen._lip._stage2_plane_grid) */
+static double plane_grid_value(double v1, const double g[6][N_SEQ_GRID], int i, double qx,
+                               double qv, double tx, double tv, double lo, double hi,
+                               double wx, double wv)
+{
+    double C = g[1][i], ST = g[4][i];
+    double e0 = g[3][i] * v1 - tx, e1 = C * v1 - tv;
+    double p = clip((qx * C * e0 + qv * ST * e1) / (qx * C * C + qv * g[5][i]), lo, hi);
+    return wx * sq(e0 - C * p) + wv * sq(e1 - ST * p);
+}
+
+/* the stage-2 cost at grid point i (lutgen._lip.seq_stage2_grid_any) */
+static double grid_value(const double *v1, int dims, const double g[6][N_SEQ_GRID], int i,
+                         const double *prm)
+{
+    double J = plane_grid_value(v1[0], g, i, prm[QX], prm[QV], prm[XD], prm[VD], prm[PLO],
+                                prm[LMAX], prm[W2X], prm[W2V]);
+    if (dims == 2)
+        return J;
+    return J + plane_grid_value(v1[1], g, i, prm[QYX], prm[QYV], -prm[YR], -prm[VYR],
+                                prm[LYMIN], prm[LYMAX], prm[W2YX], prm[W2YV]);
+}
+
 static double search_T1_stage2(const double *v1, int dims, const double *prm,
-                               const double g[3][N_SEQ_GRID])
+                               const double g[6][N_SEQ_GRID])
 {
     double T_min = prm[TMIN], T_max = prm[TMAX], vals[N_SEQ_GRID];
     const double *grid = g[0];
@@ -1432,7 +1461,7 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm,
             return search_pieces(v1, dims, prm, g, kn, nk);
     }
     for (i = 0; i < N_SEQ_GRID; i++)
-        vals[i] = seq_stage2_cs(v1, dims, g[1][i], g[2][i], prm);
+        vals[i] = grid_value(v1, dims, g, i, prm);
     for (i = 0; i < N_SEQ_GRID; i++) {
         double left = i > 0 ? vals[i - 1] : INFINITY;
         double right = i < N_SEQ_GRID - 1 ? vals[i + 1] : INFINITY;
@@ -1479,7 +1508,7 @@ static double search_T1_stage2(const double *v1, int dims, const double *prm,
 
 /* the sequential plan of a (right-stance) state: out = T_s0, T_s1, p_x, p_y */
 static void solve_sequential(const double *st, int dims, double lo0, const double *prm,
-                             const double g[3][N_SEQ_GRID], double *out)
+                             const double g[6][N_SEQ_GRID], double *out)
 {
     double Tc = prm[TC], T0 = stage1_T0(st, dims, lo0, prm), C0 = cosh(T0 / Tc),
            S0 = sinh(T0 / Tc), v[2] = {0.0, 0.0}, x1, T1, px, py;
