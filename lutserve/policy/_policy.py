@@ -560,12 +560,6 @@ class Policy:
         return any(name not in self._command_names and value != getattr(self.params, name)
                    for name, value in cmd.items())
 
-    def _params_for(self, cmd: dict[str, float]) -> LipParams:
-        """The parameters of a live solve with the commands ``cmd``: the
-        table's, with every command but ``v_d`` (the solvers' own argument)."""
-        other = {k: v for k, v in cmd.items() if k != "v_d"}
-        return self.params.replace(**other) if other else self.params
-
     def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None, *,
                     stance: Stances = "right", v_d: ArrayLike | None = None,
                     commands: Mapping[str, ArrayLike] | None = None) -> Any:
