@@ -355,8 +355,7 @@ def _stage2_plane_grid(v1: float, C1: float, TS: float, ST: float, SS: float, qx
     S1``, ``ST = S1 / T_c`` and ``SS = ST^2``: one division."""
     e0 = TS * v1 - tx
     e1 = C1 * v1 - tv
-    p = (qx * C1 * e0 + qv * ST * e1) / (qx * C1 * C1 + qv * SS)
-    p = hi if p > hi else (lo if p < lo else p)
+    p = clip((qx * C1 * e0 + qv * ST * e1) / (qx * C1 * C1 + qv * SS), lo, hi)
     return wx * (e0 - C1 * p) ** 2 + wv * (e1 - ST * p) ** 2
 
 
