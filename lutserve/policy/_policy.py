@@ -500,11 +500,9 @@ class Policy:
         if self.live is None:
             raise InputError(f"state {state} is outside the table's domain {self.domain}; "
                              "open the policy with a live solver to answer it")
-        # one row as given (the rule mirrors left stances itself); the block
+        # the state as given (the rule mirrors left stances itself); the block
         # has a spare column, as Grid.query's, for the kernels' layout
-        row = np.array([state])
-        if self.is_3d:
-            row[0, 2:] *= sign
+        row = np.array([(xf, vf, yf, wf) if self.is_3d else state])
         out = np.empty((self._grid.nfields, 2))[:, :1]
         reason = np.array([code], dtype=np.uint8)
         source = np.ones(1, dtype=np.uint8)
