@@ -8,11 +8,17 @@ tables/g1.zarr``). 0.1 s pushes on the pelvis in the first left-stance step
 after 3 s of walking, at 20%, 50% and 80% of it; survived = standing 3 s
 after the push. The bisection stops at 1 N s.
 
-    .venv/bin/python benchmarks/robot_push.py [--figure docs/figures/robot/push_polar.png]
+The walk is chaotic: one seed's answer in a cell can jump by 20 N s with
+the start's joint angles (``--seed`` of ``lutserve robot``: within 0.01
+rad of the posture), so each cell is bisected from ``--seeds`` starts and
+the ratios are of means over onsets and seeds.
 
-Prints the impulse [N s] per controller, direction and onset, then the
-goal ratios of issue 27 (policy / fixed-timing, policy / holistic) per
-direction over the three onsets.
+    .venv/bin/python benchmarks/robot_push.py [--seeds 3] \
+        [--figure docs/figures/robot/push_polar.png]
+
+Prints the impulse [N s] per controller, direction, onset and seed, then
+the goal ratios of issue 27 (policy / fixed-timing, policy / holistic)
+per direction.
 """
 
 from __future__ import annotations
@@ -40,14 +46,27 @@ from lutserve.sim._robot import (  # noqa: E402
 PHASES = (0.2, 0.5, 0.8)
 
 
-def _one(job: tuple[str, str, str, str, float]) -> tuple[str, str, float, float, float]:
-    robot, table, ctrl, direction, phase = job
+Job = tuple[str, str, str, str, float, int]
+
+
+def _one(job: Job) -> tuple[str, str, float, int, float, float]:
+    robot, table, ctrl, direction, phase, seed = job
     spec = load_robot(robot)
     pol = Policy.open(table)
     imp, onset = push_survival(spec, ctrl, params=pol.params,
                                policy=pol if ctrl == "policy" else None,
-                               direction=PUSH_DIRECTIONS[direction], phase=phase)
-    return ctrl, direction, phase, imp, onset
+                               direction=PUSH_DIRECTIONS[direction], phase=phase, seed=seed)
+    return ctrl, direction, phase, seed, imp, onset
+
+
+def _seeds(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 20:
+        raise argparse.ArgumentTypeError(f"must be an integer in [1, 20], got {text!r}")
+    return n
 
 
 def main() -> None:
@@ -57,43 +76,64 @@ def main() -> None:
                     help="a shipped robot file's name or a path to NAME.toml")
     ap.add_argument("--table", default="tables/g1.zarr")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seeds", type=_seeds, default=3,
+                    help="starts per cell, seeds 0..N-1 (default 3)")
     ap.add_argument("--figure", default=None, help="write the polar plot here (needs matplotlib)")
     ap.add_argument("--json", default=None, help="write the impulses here")
     ap.add_argument("--replot", default=None, metavar="JSON",
                     help="only redraw --figure from a --json of an earlier run")
     args = ap.parse_args()
+    if args.workers < 1:
+        ap.error("--workers must be at least 1")
     if args.replot:
         rows = json.loads(Path(args.replot).read_text())["impulse_Ns"]
-        _polar({(r["controller"], r["direction"], r["phase"]): r["impulse"] for r in rows},
-               args.figure)
+        _polar(_means({(r["controller"], r["direction"], r["phase"], r.get("seed", 0)):
+                       r["impulse"] for r in rows}), args.figure)
         return
     spec = load_robot(args.robot)
     check_table(spec, Policy.open(args.table).params)
     print(describe())
-    jobs = [(args.robot, args.table, c, d, p)
-            for c in CONTROLLERS for d in PUSH_DIRECTIONS for p in PHASES]
-    res: dict[tuple[str, str, float], float] = {}
+    seeds = range(args.seeds)
+    jobs = [(args.robot, args.table, c, d, p, s)
+            for c in CONTROLLERS for d in PUSH_DIRECTIONS for p in PHASES for s in seeds]
+    res: dict[tuple[str, str, float, int], float] = {}
     with ProcessPoolExecutor(args.workers) as ex:
-        for n, (c, d, p, imp, onset) in enumerate(ex.map(_one, jobs), 1):
-            res[c, d, p] = imp
-            print(f"[{n}/{len(jobs)}] {c:12s} {d:16s} at {p:.0%} of the step "
+        for n, (c, d, p, s, imp, onset) in enumerate(ex.map(_one, jobs), 1):
+            res[c, d, p, s] = imp
+            print(f"[{n}/{len(jobs)}] {c:12s} {d:16s} at {p:.0%} of the step, seed {s} "
                   f"(t = {onset:.3f} s): {imp:5.1f} N s", flush=True)
-    print("\nlargest impulse survived [N s], 0.1 s push; onsets 20% / 50% / 80% of the step")
+    mean = _means(res)
+    print(f"\nlargest impulse survived [N s], 0.1 s push; onsets 20% / 50% / 80% of the "
+          f"step, each the mean over seeds 0..{args.seeds - 1}")
     print(f"{'direction':16s} " + " ".join(f"{c:>18s}" for c in CONTROLLERS)
           + f" {'policy/fixed':>13s} {'policy/holistic':>16s}")
     for d in PUSH_DIRECTIONS:
-        cells = [" / ".join(f"{res[c, d, p]:4.1f}" for p in PHASES) for c in CONTROLLERS]
-        mean = {c: np.mean([res[c, d, p] for p in PHASES]) for c in CONTROLLERS}
-        r_f = mean["policy"] / mean["fixed-timing"] if mean["fixed-timing"] else float("inf")
-        r_h = mean["policy"] / mean["holistic"] if mean["holistic"] else float("inf")
+        cells = [" / ".join(f"{mean[c, d, p]:4.1f}" for p in PHASES) for c in CONTROLLERS]
+        m = {c: np.mean([mean[c, d, p] for p in PHASES]) for c in CONTROLLERS}
+        r_f = m["policy"] / m["fixed-timing"] if m["fixed-timing"] else float("inf")
+        r_h = m["policy"] / m["holistic"] if m["holistic"] else float("inf")
         print(f"{d:16s} " + " ".join(f"{x:>18s}" for x in cells) + f" {r_f:13.2f} {r_h:16.2f}")
+    if args.seeds > 1:
+        print("\nby seed (onsets 20% / 50% / 80%)")
+        for d in PUSH_DIRECTIONS:
+            for c in CONTROLLERS:
+                print(f"{d:16s} {c:12s} " + "   ".join(
+                    " / ".join(f"{res[c, d, p, s]:4.1f}" for p in PHASES) for s in seeds))
     if args.json:
         Path(args.json).write_text(json.dumps({"machine": describe(), "impulse_Ns": [
-            {"controller": c, "direction": d, "phase": p, "impulse": v}
-            for (c, d, p), v in res.items()]}, indent=1) + "\n")
+            {"controller": c, "direction": d, "phase": p, "seed": s, "impulse": v}
+            for (c, d, p, s), v in res.items()]}, indent=1) + "\n")
     if args.figure:
-        _polar(res, args.figure)
+        _polar(mean, args.figure)
         print(f"figure: {args.figure}")
+
+
+def _means(res: dict[tuple[str, str, float, int], float]) -> dict[tuple[str, str, float], float]:
+    """Each cell's mean over its seeds."""
+    cells: dict[tuple[str, str, float], list[float]] = {}
+    for (c, d, p, _), v in res.items():
+        cells.setdefault((c, d, p), []).append(v)
+    return {k: float(np.mean(v)) for k, v in cells.items()}
 
 
 def _polar(res: dict[tuple[str, str, float], float], path: str) -> None:
@@ -122,7 +162,8 @@ def _polar(res: dict[tuple[str, str, float], float], path: str) -> None:
         ax.set_title(f"at {p:.0%} of a left stance", fontsize=9, pad=14)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(CONTROLLERS), fontsize=8)
-    fig.suptitle("Unitree G1: largest 0.1 s push on the pelvis walked through [N s]",
+    fig.suptitle("Unitree G1: largest 0.1 s push on the pelvis walked through [N s], "
+                 "mean over seeds",
                  fontsize=10)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     Path(path).parent.mkdir(parents=True, exist_ok=True)

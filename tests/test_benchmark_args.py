@@ -23,6 +23,9 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("bench_solvers.py", ["--kind", "4d"], "invalid choice: '4d'"),
     ("bench_policy.py", ["--batch", "0"], "--batch must be at least 1"),
     ("bench_policy.py", ["--scored", "0"], "--scored must be at least 1"),
+    ("robot_push.py", ["--seeds", "0"], "--seeds: must be an integer in [1, 20]"),
+    ("robot_push.py", ["--seeds", "two"], "--seeds: must be an integer in [1, 20]"),
+    ("robot_push.py", ["--workers", "0"], "--workers must be at least 1"),
 ])
 def test_bad_counts_are_refused(script, args, words, env):
     r = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
