@@ -4,6 +4,7 @@ real MuJoCo physics on the real model. With CI=true these never skip."""
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -118,11 +119,19 @@ def _robot_file(tmp_path, edit):
     (lambda s: s.replace("T_min = 0.3 ", "T_min = 0.9 "), "T_min must be < T_max"),
     (lambda s: s.replace("[gait]", "[gait"), "not valid TOML"),
     (lambda s: s.replace("sole = [0.035, 0.0, -0.035]", "sole = [0.0, -0.035]"), "sole must be"),
+    (lambda s: s.replace("touchdown_lead = 0.06 ", "touchdown_lead = -0.01 "),
+     "touchdown_lead must be in [0, T_min)"),
+    (lambda s: s.replace("touchdown_lead = 0.06 ", "touchdown_lead = 0.3 "),
+     "touchdown_lead must be in [0, T_min)"),
+    (lambda s: s.replace("touchdown_lead = 0.06 ", "touchdown_lead = nan "),
+     "touchdown_lead must be in [0, T_min)"),
+    (lambda s: s.replace("touchdown_lead = 0.06 ", 'touchdown_lead = "soon" '),
+     "touchdown_lead must be"),
 ])
 def test_bad_robot_files_are_refused(tmp_path, edit, words):
     from lutserve.sim._robot import load_robot
 
-    with pytest.raises(InputError, match=words.replace("(", r"\(")):
+    with pytest.raises(InputError, match=re.escape(words)):
         load_robot(_robot_file(tmp_path, edit))
 
 
@@ -195,8 +204,8 @@ def test_the_same_seed_walks_the_same_and_stance_switches_on_contact(g1_table):
     assert (a.log["T_s0"][before] > 0.01).any(), a.log["T_s0"][before]
     summary = a.summary()
     json.dumps(summary)
-    assert set(summary) >= {"fell", "t_fall", "mean_speed", "steps", "live_share", "tick_us",
-                            "realtime_factor"}
+    assert set(summary) >= {"fell", "t_fall", "mean_speed", "steps", "live_share", "lead_share",
+                            "tick_us", "realtime_factor"}
 
 
 def test_the_policy_controller_answers_from_the_table(g1_table):
@@ -316,6 +325,55 @@ def test_the_policy_walks_through_a_push_that_fells_fixed_timing(g1_table, direc
                                      direction=PUSH_DIRECTIONS[direction], phase=0.2,
                                      max_impulse=impulse, tol=impulse)
     assert got == {"policy": impulse, "fixed-timing": 0.0}
+
+
+def _late_outward_push(g1_table, spec, controller):
+    """A walk with a 15 N s push outward at 80% of its first left stance
+    after 3 s (the cell of benchmarks/robot_push.py where a plan brings the
+    touchdown forward most)."""
+    from lutserve import Policy
+    from lutserve.sim._robot import RobotPush, simulate_robot
+
+    pol = Policy.open(g1_table)
+    kw = {"params": pol.params, "policy": pol if controller == "policy" else None}
+    td = simulate_robot(spec, controller, seconds=4.2, **kw).log["touchdowns"]
+    k = np.nonzero((td[:, 0] >= 3.0) & (td[:, 1] == 1.0))[0][0]
+    onset = td[k, 0] + 0.8 * (td[k + 1, 0] - td[k, 0])
+    return simulate_robot(spec, controller, seconds=onset + 0.6,
+                          pushes=(RobotPush(onset, 0.1, 0.0, -150.0),), **kw)
+
+
+def _brought_forward(r, lead):
+    """Ticks whose T_s0 is below both the last tick's less a tick and the
+    lead: a touchdown brought forward to less than the lead from now."""
+    t, T0, st = r.log["t"], r.log["T_s0"], r.log["stance"]
+    dt = t[1] - t[0]
+    same = (st[1:] == st[:-1]) & np.isfinite(T0[:-1])
+    return same & (T0[1:] < np.minimum(T0[:-1] - dt, lead) - 1e-9)
+
+
+def test_the_touchdown_lead_holds_off_a_touchdown_a_plan_brings_forward(g1_table, tmp_path):
+    from lutserve.sim._robot import load_robot
+
+    spec = load_robot("unitree_g1")
+    lead = spec.gait["touchdown_lead"]
+    off = load_robot(_robot_file(tmp_path, lambda s: s.replace("touchdown_lead = 0.06 ",
+                                                               "touchdown_lead = 0.0 ")))
+    assert lead == 0.06 and off.gait["touchdown_lead"] == 0.0
+    free = _late_outward_push(g1_table, off, "policy")
+    held = _late_outward_push(g1_table, spec, "policy")
+    # without the lead the plan lands the foot sooner than 0.06 s from now
+    assert _brought_forward(free, lead).any() and free.lead_share == 0.0
+    # with it, never: the ticks it replaced are the ones it reports
+    assert not _brought_forward(held, lead).any()
+    assert held.log["led"].any() and held.lead_share == held.log["led"][
+        held.log["t"] >= 0.8].mean()
+    # fixed timing never brings a touchdown forward: the lead changes no bit
+    a = _late_outward_push(g1_table, off, "fixed-timing")
+    b = _late_outward_push(g1_table, spec, "fixed-timing")
+    assert b.lead_share == 0.0
+    for k in ("com", "com_vel", "T_s0", "land", "touchdowns"):
+        assert np.array_equal(a.log[k], b.log[k], equal_nan=True), k
 
 
 def test_a_bad_video_rate_is_refused(g1_table, tmp_path):

@@ -97,7 +97,9 @@ class RobotSpec:
         Peak torque [N m] of the others.
     gait : dict of str to float
         ``z_c, T_min, T_max, L_max, Ly_min, Ly_max, w_d`` (the LIP a table
-        must be built for), ``swing_height`` [m], ``control_hz`` [Hz].
+        must be built for), ``swing_height`` [m], ``control_hz`` [Hz],
+        ``touchdown_lead`` [s] (optional, 0 if absent: the least time from
+        now that a plan may bring a touchdown forward to).
     """
 
     name: str
@@ -186,6 +188,12 @@ def load_robot(robot: str | Path) -> RobotSpec:
     g["Ly_min"] = float(_need(gait, "Ly_min", f"{where} [gait]", (int, float)))
     if not g["T_min"] < g["T_max"]:
         raise InputError(f"{where} [gait]: T_min must be < T_max")
+    lead = float(_need(gait, "touchdown_lead", f"{where} [gait]", (int, float))
+                 if "touchdown_lead" in gait else 0.0)
+    if not (math.isfinite(lead) and 0.0 <= lead < g["T_min"]):
+        raise InputError(f"{where} [gait].touchdown_lead must be in [0, T_min) [s], got "
+                         f"{gait['touchdown_lead']!r}")
+    g["touchdown_lead"] = lead
     return RobotSpec(name=name, model=m, bodies=b, sole=np.array(sole, dtype=float),
                      min_width=_positive(feet, "min_width", f"{where} [feet]"),
                      posture={k: float(v) for k, v in posture.items()}, torque=torque,
@@ -258,6 +266,10 @@ class RobotRun:
     live_share : float
         Share of the planner's answers solved live (the policy), 1 for the
         holistic controller, 0 for fixed timing.
+    lead_share : float
+        Share of the ticks whose plan brought the touchdown forward to less
+        than the robot's ``touchdown_lead`` from now, and so was replaced
+        (the touchdown at the lead, the footholds the exact optimum for it).
     tick_us : dict
         The controller's own cost per tick (kinematics, plan, swing, QP)
         [us]:
@@ -267,7 +279,8 @@ class RobotRun:
     log : dict of str to ndarray
         Per tick: ``t``, ``com`` (n, 3), ``com_vel`` (n, 3), ``stance`` (0
         right, 1 left), ``T_s0``, ``T_s1``, ``land`` (n, 2, the planned
-        landing point, world), ``live``; per touchdown: ``touchdowns`` (m, 4:
+        landing point, world), ``live``, ``led`` (the touchdown lead
+        replaced the plan); per touchdown: ``touchdowns`` (m, 4:
         t, side, x, y of the landed foot) and ``planned`` (m, 2, the plan
         just before).
     frames : list of (float, ndarray)
@@ -281,6 +294,7 @@ class RobotRun:
     steps: int
     mean_speed: float
     live_share: float
+    lead_share: float
     tick_us: dict[str, float]
     realtime_factor: float
     log: dict[str, np.ndarray]
@@ -294,7 +308,8 @@ class RobotRun:
             land_err = {"mean": float(err.mean()), "max": float(err.max())}
         return {"fell": self.fell, "t_fall": self.t_fall, "seconds": self.seconds,
                 "steps": self.steps, "mean_speed": self.mean_speed,
-                "live_share": self.live_share, "tick_us": self.tick_us,
+                "live_share": self.live_share, "lead_share": self.lead_share,
+                "tick_us": self.tick_us,
                 "realtime_factor": self.realtime_factor, "landing_error_m": land_err}
 
 
@@ -341,11 +356,19 @@ class _Planner:
         # exact optimum for them (what a fixed-timing DCM stepper does)
         P = self.P
         T0 = max(P.T_sd - t_el, 0.0)
-        s = 1.0 if stance == "right" else -1.0
-        v1x = _lip(x, xd, T0, P.T_c)[1]
-        v1y = _lip(s * y, s * yd, T0, P.T_c)[1]
-        px, py = footholds_3d(v1x, v1y, P.T_sd, P)
-        return T0, P.T_sd, px, s * py, False
+        px, py = _footholds_at(x, xd, y, yd, T0, P.T_sd, stance, P)
+        return T0, P.T_sd, px, py, False
+
+
+def _footholds_at(x: float, xd: float, y: float, yd: float, T_s0: float, T_s1: float,
+                  stance: str, params: LipParams3D) -> tuple[float, float]:
+    """The exact footholds ``(p_x, p_y)`` for fixed step durations, from a
+    CoM state in the stance frame (``y`` to the left for either stance)."""
+    s = 1.0 if stance == "right" else -1.0
+    v1x = _lip(x, xd, T_s0, params.T_c)[1]
+    v1y = _lip(s * y, s * yd, T_s0, params.T_c)[1]
+    px, py = footholds_3d(v1x, v1y, T_s1, params)
+    return px, s * py
 
 
 # The whole-body layer's gains are task-space PD gains on accelerations
@@ -737,13 +760,15 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     fell, t_fall = False, None
     n_ticks = int(round(seconds / dt))
     L: dict[str, list[Any]] = {k: [] for k in ("t", "com", "com_vel", "stance", "T_s0", "T_s1",
-                                               "land", "live")}
+                                               "land", "live", "led")}
     touchdowns: list[tuple[float, float, float, float]] = []
     planned: list[np.ndarray] = []
     ticks = np.empty(n_ticks)
     land = swing_pos[:2].copy()
     w2 = 1.0 / T_c**2
     kz = _K_COM_Z
+    lead = spec.gait["touchdown_lead"]
+    T0_prev = math.inf  # the touchdown the last tick planned, from then [s]
     # a first call compiles or loads the planner's kernels (up to a second),
     # which is not the controller's cost per tick
     planner(0.0, 0.0, 0.0, 0.0, 0.0, "right")
@@ -789,7 +814,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             wb.foot_still("right")
             wb.upright(_yaw(0.0))
             contact: tuple[str, ...] = ("left", "right")
-            live = False
+            live = led = False
             T0 = T1 = math.nan
         else:
             R = _yaw(psi)
@@ -798,6 +823,17 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             T0, T1, px, py, live = planner(float(rel[0]), float(vh[0]), float(rel[1]),
                                            float(vh[1]), t_step, stance)
             T0 = max(T0, 0.0)
+            # A swing foot in the air cannot land at once where it is asked
+            # to: a plan may bring the touchdown forward to no less than the
+            # lead from now (one that was due sooner keeps its time). Fixed
+            # timing never brings it forward: its touchdown stays where the
+            # clock puts it, to the rounding the 1e-9 allows for.
+            led = T0 < min(T0_prev - dt, lead) - 1e-9
+            if led:
+                T0 = min(T0_prev - dt, lead)
+                px, py = _footholds_at(float(rel[0]), float(vh[0]), float(rel[1]), float(vh[1]),
+                                       T0, T1, stance, params)
+            T0_prev = T0
             lh = np.array([_lip(rel[0], vh[0], T0, T_c)[0] + px,
                            _lip(rel[1], vh[1], T0, T_c)[0] + py, 0.0])
             side_sign = 1.0 if swing == "left" else -1.0
@@ -842,6 +878,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         L["T_s1"].append(T1)
         L["land"].append(land.copy())
         L["live"].append(live)
+        L["led"].append(led)
         force = np.zeros(3)
         for push in pushes:
             if push.onset <= t < push.onset + push.duration:
@@ -866,6 +903,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             psi = foot_yaw(swing)
             stance, swing = swing, stance
             t_step = 0.0
+            T0_prev = math.inf
         elif t < SHIFT + dt:
             t_step = 0.0
     wall = time.perf_counter() - wall0 - render_s
@@ -883,8 +921,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         speed = float((cc[-1, 0] - cc[0, 0]) / (tt[-1] - tt[0]))
     walking = log["t"] >= SHIFT
     live_share = float(log["live"][walking].mean()) if walking.any() else 0.0
+    lead_share = float(log["led"][walking].mean()) if walking.any() else 0.0
     return RobotRun(fell=fell, t_fall=t_fall, seconds=round(t, 9), steps=steps,
-                    mean_speed=speed, live_share=live_share,
+                    mean_speed=speed, live_share=live_share, lead_share=lead_share,
                     tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
                              "max": float(tk.max())},
                     realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
