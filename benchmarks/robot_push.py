@@ -17,14 +17,15 @@ the ratios are of means over onsets and seeds.
         [--figure docs/figures/robot/push_polar.png]
 
 Prints the impulse [N s] per controller, direction, onset and seed, then
-the goal ratios of issue 27 (policy / fixed-timing, policy / holistic)
-per direction.
+per direction the goal ratios of issue 27 (policy / fixed-timing, policy /
+holistic) and the live optimiser's own (holistic / fixed-timing).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -77,7 +78,9 @@ def main() -> None:
     ap.add_argument("--table", default="tables/g1.zarr")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seeds", type=_seeds, default=3,
-                    help="starts per cell, seeds 0..N-1 (default 3)")
+                    help="starts per cell (default 3): seeds K..K+N-1, K the --first-seed")
+    ap.add_argument("--first-seed", type=int, default=0, metavar="K",
+                    help="the first start's seed (default 0)")
     ap.add_argument("--figure", default=None, help="write the polar plot here (needs matplotlib)")
     ap.add_argument("--json", default=None, help="write the impulses here")
     ap.add_argument("--replot", default=None, metavar="JSON",
@@ -85,15 +88,20 @@ def main() -> None:
     args = ap.parse_args()
     if args.workers < 1:
         ap.error("--workers must be at least 1")
+    if args.first_seed < 0:
+        ap.error("--first-seed must be >= 0")
     if args.replot:
         rows = json.loads(Path(args.replot).read_text())["impulse_Ns"]
-        _polar(_means({(r["controller"], r["direction"], r["phase"], r.get("seed", 0)):
-                       r["impulse"] for r in rows}), args.figure)
+        res = {(r["controller"], r["direction"], r["phase"], r.get("seed", 0)): r["impulse"]
+               for r in rows}
+        _report(res)
+        if args.figure:
+            _polar(_means(res), args.figure)
         return
     spec = load_robot(args.robot)
     check_table(spec, Policy.open(args.table).params)
     print(describe())
-    seeds = range(args.seeds)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     jobs = [(args.robot, args.table, c, d, p, s)
             for c in CONTROLLERS for d in PUSH_DIRECTIONS for p in PHASES for s in seeds]
     res: dict[tuple[str, str, float, int], float] = {}
@@ -102,30 +110,60 @@ def main() -> None:
             res[c, d, p, s] = imp
             print(f"[{n}/{len(jobs)}] {c:12s} {d:16s} at {p:.0%} of the step, seed {s} "
                   f"(t = {onset:.3f} s): {imp:5.1f} N s", flush=True)
-    mean = _means(res)
-    print(f"\nlargest impulse survived [N s], 0.1 s push; onsets 20% / 50% / 80% of the "
-          f"step, each the mean over seeds 0..{args.seeds - 1}")
-    print(f"{'direction':16s} " + " ".join(f"{c:>18s}" for c in CONTROLLERS)
-          + f" {'policy/fixed':>13s} {'policy/holistic':>16s}")
-    for d in PUSH_DIRECTIONS:
-        cells = [" / ".join(f"{mean[c, d, p]:4.1f}" for p in PHASES) for c in CONTROLLERS]
-        m = {c: np.mean([mean[c, d, p] for p in PHASES]) for c in CONTROLLERS}
-        r_f = m["policy"] / m["fixed-timing"] if m["fixed-timing"] else float("inf")
-        r_h = m["policy"] / m["holistic"] if m["holistic"] else float("inf")
-        print(f"{d:16s} " + " ".join(f"{x:>18s}" for x in cells) + f" {r_f:13.2f} {r_h:16.2f}")
-    if args.seeds > 1:
-        print("\nby seed (onsets 20% / 50% / 80%)")
-        for d in PUSH_DIRECTIONS:
-            for c in CONTROLLERS:
-                print(f"{d:16s} {c:12s} " + "   ".join(
-                    " / ".join(f"{res[c, d, p, s]:4.1f}" for p in PHASES) for s in seeds))
+    _report(res)
     if args.json:
         Path(args.json).write_text(json.dumps({"machine": describe(), "impulse_Ns": [
             {"controller": c, "direction": d, "phase": p, "seed": s, "impulse": v}
             for (c, d, p, s), v in res.items()]}, indent=1) + "\n")
     if args.figure:
-        _polar(mean, args.figure)
+        _polar(_means(res), args.figure)
         print(f"figure: {args.figure}")
+
+
+def _report(res: dict[tuple[str, str, float, int], float]) -> None:
+    """Print each cell's mean over the seeds, the goal ratios with a 90%
+    bootstrap interval over the seeds, and every seed's cells."""
+    seeds = sorted({k[3] for k in res})
+    mean = _means(res)
+    print(f"\nlargest impulse survived [N s], 0.1 s push; onsets 20% / 50% / 80% of the "
+          f"step, each the mean over {len(seeds)} seed(s)")
+    print(f"{'direction':16s} " + " ".join(f"{c:>18s}" for c in CONTROLLERS)
+          + f" {'policy/fixed':>19s} {'policy/holistic':>19s} {'holistic/fixed':>19s}")
+    rng = np.random.default_rng(0)
+    for d in PUSH_DIRECTIONS:
+        cells = [" / ".join(f"{mean[c, d, p]:4.1f}" for p in PHASES) for c in CONTROLLERS]
+        # each start's mean over the three onsets, per controller
+        by_seed = {c: np.array([np.mean([res[c, d, p, s] for p in PHASES]) for s in seeds])
+                   for c in CONTROLLERS}
+        ratios = [_ratio(by_seed[a], by_seed[b], rng) for a, b in (
+            ("policy", "fixed-timing"), ("policy", "holistic"), ("holistic", "fixed-timing"))]
+        print(f"{d:16s} " + " ".join(f"{x:>18s}" for x in cells) + "".join(
+            f" {r:6.2f} [{lo:4.2f}, {hi:4.2f}]" for r, lo, hi in ratios))
+    if len(seeds) > 1:
+        print("\n[a, b]: 90% of the ratios when each controller's starts are redrawn "
+              "(bootstrap, 2,000 draws)")
+        print("\nby seed (onsets 20% / 50% / 80%)")
+        for d in PUSH_DIRECTIONS:
+            for c in CONTROLLERS:
+                print(f"{d:16s} {c:12s} " + "   ".join(
+                    " / ".join(f"{res[c, d, p, s]:4.1f}" for p in PHASES) for s in seeds))
+
+
+def _ratio(num: np.ndarray, den: np.ndarray,
+           rng: np.random.Generator) -> tuple[float, float, float]:
+    """``mean(num) / mean(den)`` and the 5th and 95th percentiles of the same
+    ratio over bootstrap draws of each side's starts (drawn independently:
+    the same seed starts each controller's walk, but the walks part within
+    a step)."""
+    ratio = float(num.mean() / den.mean()) if den.mean() else math.inf
+    if len(num) < 2:
+        return ratio, ratio, ratio
+    i = rng.integers(0, len(num), (2000, len(num)))
+    j = rng.integers(0, len(den), (2000, len(den)))
+    with np.errstate(divide="ignore"):
+        draws = num[i].mean(axis=1) / den[j].mean(axis=1)
+    lo, hi = np.percentile(draws, [5, 95])
+    return ratio, float(lo), float(hi)
 
 
 def _means(res: dict[tuple[str, str, float, int], float]) -> dict[tuple[str, str, float], float]:

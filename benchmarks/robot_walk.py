@@ -10,7 +10,8 @@ policy reads tables/g1.zarr (build it once with
 Prints, per controller: falls, time to the fall (median, range), steps,
 mean forward speed over the last 5 s (the table's v_d is the end-of-step
 velocity; the LIP's own mean speed is 2 x_d / T_sd), landing error against
-the plan, the controller's own cost per tick and the real-time factor.
+the plan, the controller's own cost per tick, the real-time factor, and
+the share of ticks whose plan the robot's touchdown lead replaced.
 """
 
 from __future__ import annotations
@@ -35,6 +36,10 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--seeds", type=int, default=5)
     args = ap.parse_args()
+    if args.seeds < 1:
+        ap.error("--seeds must be at least 1")
+    if not 0 < args.seconds <= 600:
+        ap.error("--seconds must be in (0, 600]")
     spec = load_robot("unitree_g1")
     pol = Policy.open(args.table)
     check_table(spec, pol.params)
@@ -44,7 +49,8 @@ def main() -> None:
     print(f"table: v_d {P.v_d} m/s, T_sd {P.T_sd} s; the LIP's mean speed "
           f"2 x_d / T_sd = {2 * P.x_d[0] / P.T_sd:.3f} m/s")
     print(f"{'controller':13s} {'falls':>6s} {'t_fall median (range) s':>24s} {'steps':>6s} "
-          f"{'speed m/s':>10s} {'landing err cm':>15s} {'tick us mean/p99':>17s} {'rtf':>5s}")
+          f"{'speed m/s':>10s} {'landing err cm':>15s} {'tick us mean/p99':>17s} {'rtf':>5s} "
+          f"{'lead %':>6s}")
     for ctrl in CONTROLLERS:
         runs = [simulate_robot(spec, ctrl, params=pol.params, policy=pol, seconds=args.seconds,
                                seed=s) for s in range(args.seeds)]
@@ -59,7 +65,8 @@ def main() -> None:
               f"{100 * np.max(err) if err.size else float('nan'):>4.1f} "
               f"{np.mean([r.tick_us['mean'] for r in runs]):>8.0f}/"
               f"{np.mean([r.tick_us['p99'] for r in runs]):<8.0f} "
-              f"{np.mean([r.realtime_factor for r in runs]):>5.2f}")
+              f"{np.mean([r.realtime_factor for r in runs]):>5.2f} "
+              f"{100 * np.mean([r.lead_share for r in runs]):>6.2f}")
 
 
 if __name__ == "__main__":

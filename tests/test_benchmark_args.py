@@ -26,6 +26,9 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("robot_push.py", ["--seeds", "0"], "--seeds: must be an integer in [1, 20]"),
     ("robot_push.py", ["--seeds", "two"], "--seeds: must be an integer in [1, 20]"),
     ("robot_push.py", ["--workers", "0"], "--workers must be at least 1"),
+    ("robot_push.py", ["--first-seed", "-1"], "--first-seed must be >= 0"),
+    ("robot_walk.py", ["--seeds", "0"], "--seeds must be at least 1"),
+    ("robot_walk.py", ["--seconds", "nan"], "--seconds must be in (0, 600]"),
 ])
 def test_bad_counts_are_refused(script, args, words, env):
     r = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
