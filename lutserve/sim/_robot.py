@@ -828,9 +828,10 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             # lead from now (one that was due sooner keeps its time). Fixed
             # timing never brings it forward: its touchdown stays where the
             # clock puts it, to the rounding the 1e-9 allows for.
-            led = T0 < min(T0_prev - dt, lead) - 1e-9
+            earliest = min(T0_prev - dt, lead)
+            led = T0 < earliest - 1e-9
             if led:
-                T0 = min(T0_prev - dt, lead)
+                T0 = earliest
                 px, py = _footholds_at(float(rel[0]), float(vh[0]), float(rel[1]), float(vh[1]),
                                        T0, T1, stance, params)
             T0_prev = T0
