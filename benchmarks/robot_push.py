@@ -2,7 +2,7 @@
 direction and by when in the step it comes (bisection on the impulse).
 
 Real MuJoCo physics on the Menagerie model (MENAGERIE_ROOT for a local
-copy), the same whole-body layer for each planner (lutserve/sim/_robot.py); the
+copy), the same whole-body layer for each planner (lutserve/sim/robot/); the
 policy reads tables/g1.zarr (``lutgen generate tables/g1.toml --out
 tables/g1.zarr``). 0.1 s pushes on the pelvis in the first left-stance step
 after 3 s of walking, at 20%, 50% and 80% of it; survived = standing 3 s
@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _machine import describe  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
-from lutserve.sim._robot import (  # noqa: E402
+from lutserve.sim.robot import (  # noqa: E402
     CONTROLLERS,
     PUSH_DIRECTIONS,
     check_table,

@@ -1,11 +1,13 @@
-"""How long the Unitree G1 walks from standing, by controller, over seeds.
+"""How long a robot (the Unitree G1 by default) walks from standing, by
+controller, over seeds.
 
 Real MuJoCo physics on the Menagerie model (MENAGERIE_ROOT for a local
-copy), the same whole-body layer for each planner (lutserve/sim/_robot.py); the
+copy), the same whole-body layer for each planner (lutserve/sim/robot/); the
 policy reads tables/g1.zarr (build it once with
 ``lutgen generate tables/g1.toml --out tables/g1.zarr``, 45 s on 2 cores).
 
     .venv/bin/python benchmarks/robot_walk.py [--seconds 10] [--seeds 5]
+    .venv/bin/python benchmarks/robot_walk.py --robot booster_t1 --table tables/t1.zarr
 
 Prints, per controller: falls, time to the fall (median, range), steps,
 mean forward speed over the last 5 s (the table's v_d is the end-of-step
@@ -26,12 +28,14 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _machine import describe  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
-from lutserve.sim._robot import CONTROLLERS, check_table, load_robot, simulate_robot  # noqa: E402
+from lutserve.sim.robot import CONTROLLERS, check_table, load_robot, simulate_robot  # noqa: E402
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--robot", default="unitree_g1",
+                    help="a shipped robot file's name or a path to NAME.toml")
     ap.add_argument("--table", default="tables/g1.zarr")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--seeds", type=int, default=5)
@@ -40,11 +44,11 @@ def main() -> None:
         ap.error("--seeds must be at least 1")
     if not 0 < args.seconds <= 600:
         ap.error("--seconds must be in (0, 600]")
-    spec = load_robot("unitree_g1")
+    spec = load_robot(args.robot)
     pol = Policy.open(args.table)
     check_table(spec, pol.params)
     print(describe())
-    print(f"G1 from standing, {args.seconds:g} s, seeds 0..{args.seeds - 1}")
+    print(f"{spec.name} from standing, {args.seconds:g} s, seeds 0..{args.seeds - 1}")
     P = pol.params
     print(f"table: v_d {P.v_d} m/s, T_sd {P.T_sd} s; the LIP's mean speed "
           f"2 x_d / T_sd = {2 * P.x_d[0] / P.T_sd:.3f} m/s")

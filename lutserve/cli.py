@@ -27,7 +27,8 @@ The online policy over a lutgen table: interpolate where safe, solve live where 
   lutserve serve TABLE             HTTP endpoint and web page (POST /v1/query, /v1/query/batch)
   lutserve evaluate TABLE          accuracy of the policy against the exact optimum
   lutserve simulate                push recovery on the LIP, with figures
-  lutserve robot --table T         the Unitree G1 in MuJoCo walking with the plan
+  lutserve robot --table T         a Menagerie humanoid in MuJoCo walking with the plan
+  lutserve robot-init NAME --out D a robot file and a table config from the model alone
 
 Run 'lutserve COMMAND --help' for the options of each command.
 """
@@ -471,14 +472,48 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write DIR/robot_CONTROLLER.png: CoM and footholds from above, "
                    "planned against landed; CoM velocity; step times (needs matplotlib)")
     r.set_defaults(func=_cmd_robot)
+
+    ri = sub.add_parser(
+        "robot-init", help="a robot file and its table config from a MuJoCo model alone",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Read a humanoid's MuJoCo model and write what `lutserve robot` needs: "
+        "DIR/NAME.toml,\nthe robot file (floating base, torso, feet, sole, a knees-bent "
+        "posture, the gait in\nthe robot's own scale), and DIR/NAME.table.toml, a table "
+        "config whose [params] match it.\nEach derived number is printed with where it "
+        "came from. Then:\n\n  lutgen generate DIR/NAME.table.toml --out NAME.zarr\n"
+        "  lutserve robot --robot DIR/NAME.toml --table NAME.zarr --seconds 10\n\n"
+        "  lutserve robot-init booster_t1 --out robots/")
+    ri.add_argument("name", metavar="NAME",
+                    help="a Menagerie model's name (MENAGERIE_ROOT for a local copy), or an "
+                    "MJCF scene with a floor (.xml)")
+    ri.add_argument("--out", required=True, metavar="DIR", help="the folder to write to")
+    ri.add_argument("--scene", default="scene",
+                    help="the Menagerie entry point with a floor (default scene)")
+    ri.add_argument("--v-d", type=_positive_float, default=None, metavar="V",
+                    help="the table's forward speed [m/s] (default 0.125 sqrt(g x leg "
+                    "length), to 0.05)")
+    ri.set_defaults(func=_cmd_robot_init)
     return parser
+
+
+def _cmd_robot_init(args: argparse.Namespace) -> int:
+    from .sim.robot import robot_init
+
+    res = robot_init(args.name, scene=args.scene, v_d=args.v_d)
+    rf, tf = res.write(args.out)
+    for k, v in res.values.items():
+        print(f"{k:15s} {v!s:28s} {res.sources[k]}" if not isinstance(v, dict) else
+              f"{k:15s} {res.sources[k]}:\n" + "\n".join(f"  {j} = {q}" for j, q in v.items()))
+    print(f"wrote {rf} and {tf}; next:\n  lutgen generate {tf} --out {res.name}.zarr\n"
+          f"  lutserve robot --robot {rf} --table {res.name}.zarr --seconds 10")
+    return 0
 
 
 def _cmd_robot(args: argparse.Namespace) -> int:
     from lutgen import InputError
 
     from .policy._table import open_table
-    from .sim._robot import check_table, load_robot, parse_push, simulate_robot, write_gif
+    from .sim.robot import check_table, load_robot, parse_push, simulate_robot, write_gif
 
     spec = load_robot(args.robot)
     pushes = tuple(parse_push(p) for p in args.push)
@@ -489,7 +524,8 @@ def _cmd_robot(args: argparse.Namespace) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
     if args.table is None:
         raise InputError("--table T.zarr is required: a 3-D table built for the robot "
-                         "(lutgen generate tables/g1.toml --out tables/g1.zarr)")
+                         "(lutgen generate tables/g1.toml --out tables/g1.zarr; lutserve "
+                         "robot-init writes a new robot's config)")
     table = open_table(args.table)
     check_table(spec, table.params)  # type: ignore[arg-type]
     policy = None

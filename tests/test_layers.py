@@ -103,7 +103,7 @@ def test_sub_package_layers(rel):
 
 def test_the_layer_test_resolves_relative_imports():
     names = _imports(ROOT / "lutserve" / "sim" / "_figures.py")
-    assert "lutserve.sim._robot" in names and "lutserve.policy._table" in names
+    assert "lutserve.sim.robot" in names and "lutserve.policy._table" in names
 
 
 def test_the_layer_test_sees_private_imports(tmp_path):

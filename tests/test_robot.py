@@ -58,8 +58,8 @@ def g1_table(tmp_path_factory):
     return out
 
 
-def _small_toml() -> str:
-    raw = tomllib.loads((ROOT / "tables" / "g1.toml").read_text())
+def _small_toml(config: Path = ROOT / "tables" / "g1.toml") -> str:
+    raw = tomllib.loads(config.read_text())
     for key, num in (("x", 13), ("xdot", 19), ("y", 10), ("ydot", 14)):
         raw["grid"][key]["num"] = num
     raw["store"]["chunks"] = [13, 19, 10, 14]
@@ -91,7 +91,7 @@ def _one_line(r, code, *words):
 # --- the robot file ------------------------------------------------------------
 
 def test_the_shipped_robot_file_reads():
-    from lutserve.sim._robot import load_robot, robot_names
+    from lutserve.sim.robot import load_robot, robot_names
 
     assert "unitree_g1" in robot_names()
     spec = load_robot("unitree_g1")
@@ -114,7 +114,15 @@ def _robot_file(tmp_path, edit):
      "default_torque must be a positive"),
     (lambda s: s.replace("left_knee_joint = 0.7", "left_knee_joint = nan"),
      "left_knee_joint must be an angle"),
-    (lambda s: s.replace("[actuators]", "[motors]"), "missing key 'actuators'"),
+    (lambda s: s.replace('keyframe = "stand"', "keyframe = 3"), "keyframe must be str"),
+    (lambda s: s.replace('right_foot = "right_foot"', ""), "give both left_foot and right_foot"),
+    (lambda s: s.replace("shift_time = 0.8 ", "shift_time = -0.8 "),
+     "shift_time must be a positive"),
+    (lambda s: s.replace("min_left = 0.03 ", "min_left = inf "), "min_left must be a positive"),
+    (lambda s: s.replace("sole = [0.035, 0.0, -0.035]", "sole = [0.035, nan, -0.035]"),
+     "sole must be"),
+    (lambda s: s + '[legs]\nleft = ["a", "b"]\nright = []\n', "[legs].left must list 5-7"),
+    (lambda s: s.replace("[actuators]", "actuators = 3\n[motors]"), "actuators must be a table"),
     (lambda s: s.replace("z_c = 0.65", "z_c = -1.0"), "z_c must be a positive"),
     (lambda s: s.replace("T_min = 0.3 ", "T_min = 0.9 "), "T_min must be < T_max"),
     (lambda s: s.replace("[gait]", "[gait"), "not valid TOML"),
@@ -129,7 +137,7 @@ def _robot_file(tmp_path, edit):
      "touchdown_lead must be"),
 ])
 def test_bad_robot_files_are_refused(tmp_path, edit, words):
-    from lutserve.sim._robot import load_robot
+    from lutserve.sim.robot import load_robot
 
     with pytest.raises(InputError, match=re.escape(words)):
         load_robot(_robot_file(tmp_path, edit))
@@ -178,7 +186,7 @@ def test_a_table_for_another_robot_is_refused(table_3d, paper_small_table):
 
 def _run(g1_table, controller="holistic", **kw):
     from lutserve import Policy
-    from lutserve.sim._robot import load_robot, simulate_robot
+    from lutserve.sim.robot import load_robot, simulate_robot
 
     pol = Policy.open(g1_table)
     return simulate_robot(load_robot("unitree_g1"), controller, params=pol.params,
@@ -225,7 +233,7 @@ def test_a_push_it_cannot_survive_is_reported_not_raised(g1_table, tmp_path):
 
 
 def test_no_nan_in_the_log_before_a_fall(g1_table):
-    from lutserve.sim._robot import RobotPush
+    from lutserve.sim.robot import RobotPush
 
     r = _run(g1_table, seconds=2.5, pushes=(RobotPush(1.0, 0.1, 0.0, -1500.0),))
     assert r.fell
@@ -240,7 +248,7 @@ def test_unknown_controller_and_bad_seconds_are_refused(g1_table):
         _run(g1_table, seconds=float("nan"))
     with pytest.raises(TableError):
         from lutgen import LipParams3D
-        from lutserve.sim._robot import check_table, load_robot
+        from lutserve.sim.robot import check_table, load_robot
         check_table(load_robot("unitree_g1"), LipParams3D())
 
 
@@ -290,7 +298,7 @@ def test_a_bad_video_path_is_one_line(g1_table, tmp_path):
 
 def test_push_survival_refuses_bad_arguments(g1_table):
     from lutserve import Policy
-    from lutserve.sim._robot import load_robot, push_survival
+    from lutserve.sim.robot import load_robot, push_survival
 
     pol = Policy.open(g1_table)
     for phase in (-0.1, 1.0, float("nan")):
@@ -313,7 +321,7 @@ def test_the_policy_walks_through_a_push_that_fells_fixed_timing(g1_table, direc
     25 N s in both (benchmarks/robot_push.py maps the whole range on
     tables/g1.zarr)."""
     from lutserve import Policy
-    from lutserve.sim._robot import PUSH_DIRECTIONS, load_robot, push_survival
+    from lutserve.sim.robot import PUSH_DIRECTIONS, load_robot, push_survival
 
     pol = Policy.open(g1_table)
     got = {}
@@ -332,7 +340,7 @@ def _late_outward_push(g1_table, spec, controller):
     after 3 s (the cell of benchmarks/robot_push.py where a plan brings the
     touchdown forward most)."""
     from lutserve import Policy
-    from lutserve.sim._robot import RobotPush, simulate_robot
+    from lutserve.sim.robot import RobotPush, simulate_robot
 
     pol = Policy.open(g1_table)
     kw = {"params": pol.params, "policy": pol if controller == "policy" else None}
@@ -353,7 +361,7 @@ def _brought_forward(r, lead):
 
 
 def test_the_touchdown_lead_holds_off_a_touchdown_a_plan_brings_forward(g1_table, tmp_path):
-    from lutserve.sim._robot import load_robot
+    from lutserve.sim.robot import load_robot
 
     spec = load_robot("unitree_g1")
     lead = spec.gait["touchdown_lead"]

@@ -7,18 +7,6 @@ calls that need them (the ``robot`` extra brings MuJoCo).
 """
 
 from ._evaluate import PolicyScore, evaluate
-from ._robot import (
-    PUSH_DIRECTIONS,
-    RobotError,
-    RobotPush,
-    RobotRun,
-    RobotSpec,
-    load_robot,
-    push_survival,
-    robot_names,
-    simulate_robot,
-    write_gif,
-)
 from ._simulate import (
     PRESETS,
     SPEED_PRESETS,
@@ -37,6 +25,18 @@ from ._simulate3d import (
     make_controller_3d,
     max_survivable_push_3d,
     simulate_3d,
+)
+from .robot import (
+    PUSH_DIRECTIONS,
+    RobotError,
+    RobotPush,
+    RobotRun,
+    RobotSpec,
+    load_robot,
+    push_survival,
+    robot_names,
+    simulate_robot,
+    write_gif,
 )
 
 __all__ = [

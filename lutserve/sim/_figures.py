@@ -11,9 +11,9 @@ from lutgen.plotting import live_map as _live_map
 from lutgen.plotting import nominal_slice, pyplot
 
 from ..policy._table import Table
-from ._robot import RobotRun
 from ._simulate import SimResult
 from ._simulate3d import SimResult3D
+from .robot import RobotRun
 
 __all__ = ["live_map", "recoverability_figure", "recoverability_figure_3d", "robot_figure",
            "simulation_figures", "simulation_figures_3d"]
@@ -248,7 +248,7 @@ def recoverability_figure_3d(phases: np.ndarray, table: dict[str, dict[str, np.n
 
 
 def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
-    """A robot walk (:func:`lutserve.sim._robot.simulate_robot`) in one PNG: the
+    """A robot walk (:func:`lutserve.sim.robot.simulate_robot`) in one PNG: the
     CoM path and the footholds from above, planned (the plan just before
     each touchdown) against landed; the CoM velocity; and the plan's
     remaining step time ``T_s0`` with the touchdowns."""

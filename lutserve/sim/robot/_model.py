@@ -1,0 +1,316 @@
+r"""What the controller reads from a MuJoCo model itself: the floating
+base, the feet and their support points, the legs, the peak torques and
+the floor. Shared by the walk (:mod:`._walk`) and ``robot-init``
+(:mod:`._init`), so that both see one robot.
+
+The support points of a foot are the corners of its sole: of every
+collision geom of the foot body (sphere, capsule, box, cylinder,
+ellipsoid, mesh), the points lowest along the foot's down direction,
+within :data:`SOLE_TOL`, reduced to at most four (the extremes towards the
+sole's corners). A foot of four spheres keeps its four lowest points; a
+box foot gets the box's four bottom corners.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lutgen import InputError
+
+from ._spec import RobotError, RobotSpec
+
+__all__ = ["SOLE_TOL", "RobotModel", "leg_joints", "load_model", "model_of", "read_model",
+           "support_points"]
+
+#: [m] a geom point within this of a foot's lowest is on the sole.
+SOLE_TOL = 0.002
+_SIDES = ("left", "right")
+
+
+def load_model(menagerie: str, scene: str) -> Any:
+    """The MuJoCo model of a Menagerie robot (``MENAGERIE_ROOT`` for a local
+    copy), or of an MJCF file when ``menagerie`` ends with ``.xml``."""
+    if menagerie.endswith(".xml"):
+        import mujoco
+
+        try:
+            return mujoco.MjModel.from_xml_path(menagerie)
+        except (ValueError, OSError) as exc:
+            raise RobotError(f"cannot load {menagerie}: {exc}") from None
+    try:
+        import mujoco  # noqa: F401
+        import mujoco_menagerie
+    except ImportError:
+        raise RobotError("the robot needs MuJoCo: pip install 'steptiming-lut[robot]'") from None
+    try:
+        return mujoco_menagerie.get(menagerie).model(scene)
+    except mujoco_menagerie.MenagerieError as exc:
+        where = os.environ.get("MENAGERIE_ROOT")
+        hint = (f" (MENAGERIE_ROOT={where})" if where else
+                "; set MENAGERIE_ROOT to a folder holding the Menagerie models")
+        raise RobotError(f"cannot load the model {menagerie!r}: {exc}{hint}") from None
+    except (ValueError, OSError) as exc:
+        raise RobotError(f"cannot load the model {menagerie!r}: {exc}") from None
+
+
+def model_of(spec: RobotSpec) -> Any:
+    """The model a robot file names."""
+    if "xml" in spec.model:
+        return load_model(spec.model["xml"], "")
+    return load_model(spec.model["menagerie"], spec.model["scene"])
+
+
+def _axis_snap(v: np.ndarray) -> np.ndarray:
+    """``v`` (a unit vector), or the body axis within 5 deg of it exactly:
+    a foot frame that is meant to be level is level to the bit."""
+    k = int(np.argmax(np.abs(v)))
+    if abs(v[k]) >= math.cos(math.radians(5.0)):
+        out = np.zeros(3)
+        out[k] = math.copysign(1.0, v[k])
+        return out
+    return v / np.linalg.norm(v)
+
+
+def _geom_points(m: Any, g: int, down: np.ndarray) -> np.ndarray:
+    """Candidate support points of geom ``g`` in its body's frame: the
+    points of its surface that can be lowest along ``down`` (body frame)."""
+    import mujoco
+
+    T = mujoco.mjtGeom
+    typ, size, pos = int(m.geom_type[g]), m.geom_size[g], m.geom_pos[g]
+    r9 = np.empty(9)
+    mujoco.mju_quat2Mat(r9, m.geom_quat[g])
+    R = r9.reshape(3, 3)
+    if typ == T.mjGEOM_SPHERE:
+        return np.array([pos + size[0] * down])
+    if typ == T.mjGEOM_CAPSULE:
+        ax = R[:, 2] * size[1]
+        return np.array([pos + ax + size[0] * down, pos - ax + size[0] * down])
+    if typ == T.mjGEOM_BOX:
+        c = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return pos + (c * size[:3]) @ R.T
+    if typ == T.mjGEOM_CYLINDER:
+        ang = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+        rim = np.stack([np.cos(ang), np.sin(ang), np.zeros(16)], axis=1) * size[0]
+        ends = [rim + (0.0, 0.0, h) for h in (-size[1], size[1])]
+        return pos + np.vstack(ends) @ R.T
+    if typ == T.mjGEOM_ELLIPSOID:
+        dg = R.T @ down
+        s = size[:3]
+        return np.array([pos + R @ (s * s * dg / np.linalg.norm(s * dg))])
+    if typ == T.mjGEOM_MESH:
+        mid = int(m.geom_dataid[g])
+        a, n = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
+        return pos + np.asarray(m.mesh_vert[a:a + n], dtype=float) @ R.T
+    raise InputError(f"geom {m.geom(g).name or g}: a foot geom of type {typ} has no sole "
+                     "(use spheres, capsules, boxes, cylinders, ellipsoids or meshes)")
+
+
+def support_points(m: Any, geoms: list[int], down: np.ndarray) -> np.ndarray:
+    """A foot's support points [m] in its body's frame, shape (k, 3), k <= 4:
+    the lowest points of its collision geoms along ``down``, at the sole."""
+    pts = np.vstack([_geom_points(m, g, down) for g in geoms])
+    depth = pts @ down
+    sole = pts[depth >= depth.max() - SOLE_TOL]
+    if len(sole) > 4:
+        # the sole plane's two in-plane axes: the body's x and the rest
+        u = np.array([1.0, 0.0, 0.0]) - down * down[0]
+        if np.linalg.norm(u) < 1e-6:
+            u = np.array([0.0, 1.0, 0.0]) - down * down[1]
+        u /= np.linalg.norm(u)
+        w = np.cross(down, u)
+        xy = np.stack([sole @ u, sole @ w], axis=1)
+        keep = sorted({int(np.argmax(xy @ np.array(c))) for c in
+                       ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))})
+        sole = sole[keep]
+    low = (sole @ down).max()
+    # every point onto the sole plane (a point already on it is kept to the bit)
+    return np.array([p if p @ down == low else p + (low - p @ down) * down for p in sole])
+
+
+def leg_joints(m: Any, feet: dict[str, int]) -> dict[str, list[int]]:
+    """The joints of each leg: those of the bodies from below the feet's
+    common ancestor down to the foot, hip to ankle."""
+    def chain(b: int) -> list[int]:
+        out = [b]
+        while b != 0:
+            b = int(m.body_parentid[b])
+            out.append(b)
+        return out
+
+    up = {s: chain(feet[s]) for s in _SIDES}
+    common = next(b for b in up["left"] if b in up["right"])
+    legs = {}
+    for s in _SIDES:
+        bodies = up[s][:up[s].index(common)][::-1]
+        legs[s] = [j for b in bodies for j in range(int(m.body_jntadr[b]),
+                                                    int(m.body_jntadr[b] + m.body_jntnum[b]))]
+    return legs
+
+
+@dataclass
+class RobotModel:
+    """A robot file over its model: the ids and numbers the controller uses.
+
+    Attributes
+    ----------
+    m : mujoco.MjModel
+    pelvis, torso : int
+        Body ids.
+    foot_body : dict of str to int
+        ``left``, ``right``: the foot bodies.
+    foot_site : dict of str to int or None
+        The foot sites, or None: the foot frame is the foot body's.
+    geoms : dict of str to list of int
+        Each foot body's collision geoms.
+    points : dict of str to ndarray
+        Each foot's support points in its body's frame [m] (:func:`support_points`).
+    legs : dict of str to list of int
+        Each leg's joints, hip to ankle.
+    act_dof : ndarray of int
+        The dof each actuator drives (-1: none; its control stays 0).
+    tau_max : ndarray
+        Each actuator's peak torque [N m].
+    floor_friction : float
+        The least sliding friction of the floor and the feet.
+    """
+
+    m: Any
+    pelvis: int
+    torso: int
+    foot_body: dict[str, int]
+    foot_site: dict[str, int | None]
+    geoms: dict[str, list[int]]
+    points: dict[str, np.ndarray]
+    legs: dict[str, list[int]]
+    act_dof: np.ndarray
+    tau_max: np.ndarray
+    floor_friction: float
+
+    def is_floor(self, g: int) -> bool:
+        """A geom that is not the robot's: the floor, a strip, terrain."""
+        return int(self.m.body_rootid[self.m.geom_bodyid[g]]) != self._root
+
+    @property
+    def _root(self) -> int:
+        return int(self.m.body_rootid[self.pelvis])
+
+
+def _torque_limits(m: Any, spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Each actuator's dof and peak torque [N m]: the file's override by
+    name, else the actuator's force range, the joint's actuator force range,
+    or a motor's control range times its gear."""
+    import mujoco
+
+    dof = np.full(m.nu, -1, dtype=int)
+    tau = np.empty(m.nu)
+    for i in range(m.nu):
+        name = m.actuator(i).name
+        j = int(m.actuator_trnid[i, 0])
+        single = (int(m.actuator_trntype[i]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+                  and int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                             int(mujoco.mjtJoint.mjJNT_SLIDE)))
+        if single:
+            dof[i] = int(m.jnt_dofadr[j])
+        over = next((v for k, v in spec.torque.items() if k in name), spec.default_torque)
+        gear = abs(float(m.actuator_gear[i, 0])) or 1.0
+        if over is not None:
+            tau[i] = over
+        elif m.actuator_forcelimited[i]:
+            tau[i] = float(np.abs(m.actuator_forcerange[i]).max())
+        elif single and m.jnt_actfrclimited[j]:
+            tau[i] = float(np.abs(m.jnt_actfrcrange[j]).max())
+        elif (m.actuator_ctrllimited[i] and m.actuator_biastype[i] == 0
+              and m.actuator_gaintype[i] == 0):
+            tau[i] = float(np.abs(m.actuator_ctrlrange[i]).max()) * gear * \
+                abs(float(m.actuator_gainprm[i, 0]))
+        else:
+            raise RobotError(f"robot file {spec.name}: actuator {name!r} has no force range "
+                             "(forcerange, the joint's actuatorfrcrange, or a motor's "
+                             "ctrlrange); set [actuators].torque or default_torque [N m]")
+    used = dof[dof >= 0].tolist()
+    if len(set(used)) < len(used):
+        raise RobotError(f"robot file {spec.name}: two actuators drive one joint; the "
+                         "controller drives each joint with one torque")
+    return dof, tau
+
+
+def read_model(m: Any, spec: RobotSpec) -> RobotModel:
+    """Check the robot file's names against the model and read the rest
+    from the model.
+
+    Raises
+    ------
+    lutgen.InputError
+        A name of the file the model does not have.
+    RobotError
+        A model the controller cannot walk: no floating base first, a foot
+        without collision geoms.
+    """
+    import mujoco
+
+    obj = mujoco.mjtObj
+    if m.njnt == 0 or int(m.jnt_type[0]) != int(mujoco.mjtJoint.mjJNT_FREE):
+        raise RobotError(f"robot file {spec.name}: the model has no floating base (a free "
+                         "joint, first) to walk on")
+    names = {m.joint(i).name for i in range(m.njnt)}
+    missing = [j for j in spec.posture if j not in names]
+    if missing:
+        raise InputError(f"robot file {spec.name}: no joints {missing} in the model")
+    for k in ("pelvis", "torso", "left_foot_body", "right_foot_body"):
+        if mujoco.mj_name2id(m, obj.mjOBJ_BODY, spec.bodies[k]) < 0:
+            raise InputError(f"robot file {spec.name}: no body {spec.bodies[k]!r} ([bodies].{k})")
+    site: dict[str, int | None] = {s: None for s in _SIDES}
+    for s in _SIDES:
+        if f"{s}_foot" in spec.bodies:
+            site[s] = mujoco.mj_name2id(m, obj.mjOBJ_SITE, spec.bodies[f"{s}_foot"])
+            if site[s] < 0:  # type: ignore[operator]
+                raise InputError(f"robot file {spec.name}: no site {spec.bodies[f'{s}_foot']!r} "
+                                 f"([bodies].{s}_foot)")
+    if "floor" in spec.model and mujoco.mj_name2id(m, obj.mjOBJ_GEOM, spec.model["floor"]) < 0:
+        raise InputError(f"robot file {spec.name}: no geom {spec.model['floor']!r} ([model].floor)")
+    if "keyframe" in spec.model and mujoco.mj_name2id(m, obj.mjOBJ_KEY,
+                                                      spec.model["keyframe"]) < 0:
+        raise InputError(f"robot file {spec.name}: no keyframe {spec.model['keyframe']!r} "
+                         "([model].keyframe)")
+    body = {s: m.body(spec.bodies[f"{s}_foot_body"]).id for s in _SIDES}
+    geoms = {s: [g for g in range(m.ngeom) if m.geom_bodyid[g] == body[s] and
+                 (m.geom_contype[g] or m.geom_conaffinity[g])] for s in _SIDES}
+    if not all(geoms.values()):
+        raise RobotError(f"robot file {spec.name}: the foot bodies have no collision geoms")
+    # a foot's down direction: its frame's -z unless the model's reference
+    # pose has it tilted (then the world's down in that pose)
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    points = {}
+    for s in _SIDES:
+        down = _axis_snap(d.xmat[body[s]].reshape(3, 3).T @ np.array([0.0, 0.0, -1.0]))
+        points[s] = support_points(m, geoms[s], down)
+    if spec.legs:
+        legs = {}
+        for s in _SIDES:
+            bad = [j for j in spec.legs[s] if j not in names]
+            if bad:
+                raise InputError(f"robot file {spec.name}: no joints {bad} in the model "
+                                 f"([legs].{s})")
+            legs[s] = [m.joint(j).id for j in spec.legs[s]]
+    else:
+        legs = leg_joints(m, body)
+    dof, tau = _torque_limits(m, spec)
+    floor = ([m.geom(spec.model["floor"]).id] if "floor" in spec.model else
+             [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == 0
+              and (m.geom_contype[g] or m.geom_conaffinity[g])])
+    if not floor:
+        raise RobotError(f"robot file {spec.name}: the scene has no floor (a geom that is not "
+                         "the robot's)")
+    fr = min(*(m.geom_friction[g, 0] for g in floor),
+             *(m.geom_friction[g, 0] for s in geoms for g in geoms[s]))
+    return RobotModel(m=m, pelvis=m.body(spec.bodies["pelvis"]).id,
+                      torso=m.body(spec.bodies["torso"]).id, foot_body=body, foot_site=site,
+                      geoms=geoms, points=points, legs=legs, act_dof=dof, tau_max=tau,
+                      floor_friction=float(fr))

@@ -1,0 +1,367 @@
+r"""The control loop: a multibody robot in MuJoCo walking with a
+step-timing plan (the policy table, a live holistic solve every tick, or
+fixed step times), and push survival by bisection.
+
+Every control tick (``control_hz``) the loop measures the whole-body CoM
+(:class:`~._wholebody.WholeBody`), lets the gait (:class:`~._gait.Gait`)
+plan and set the tasks, solves the QP for the torques, applies the pushes,
+steps the physics, and lets the gait switch the stance on contact.
+
+The LIP is imposed, not tracked: the CoM is let fall over the sole point
+exactly as the table's model assumes, and the only feedback on the
+horizontal state is the planner's (the steps). That keeps the plan valid
+for the robot; a kinematic layer (IK to position servos) that tracked a
+LIP reference walked for a median 7 s only (docs/robot.md).
+
+Pure analysis over :class:`lutserve.Policy`: it reads the robot file and the
+Menagerie model and writes nothing (the command writes the JSON).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lutgen import InputError, LipParams3D
+
+from ._gait import CONTROLLERS, Gait, Planner
+from ._model import model_of, read_model
+from ._spec import RobotSpec
+from ._video import renderer as _renderer
+from ._wholebody import WholeBody
+
+__all__ = ["PUSH_DIRECTIONS", "RobotPush", "RobotRun", "parse_push", "push_survival",
+           "simulate_robot"]
+
+
+@dataclass(frozen=True)
+class RobotPush:
+    """A force on the pelvis: from ``onset`` for ``duration`` [s], ``fx``
+    forward and ``fy`` to the left [N], in the world frame."""
+
+    onset: float
+    duration: float
+    fx: float
+    fy: float
+
+
+def parse_push(text: str) -> RobotPush:
+    """``ONSET,DURATION,FX,FY`` [s, s, N, N]."""
+    parts = text.split(",")
+    try:
+        vals = [float(v) for v in parts]
+    except ValueError:
+        raise InputError(f"--push takes ONSET,DURATION,FX,FY (s, s, N, N), got {text!r}") \
+            from None
+    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"--push takes four finite numbers ONSET,DURATION,FX,FY, got {text!r}")
+    if vals[0] < 0 or vals[1] <= 0:
+        raise InputError(f"--push: onset must be >= 0 and duration > 0, got {text!r}")
+    return RobotPush(*vals)
+
+
+@dataclass
+class RobotRun:
+    """What :func:`simulate_robot` measured.
+
+    Attributes
+    ----------
+    fell : bool
+        Whether the pelvis dropped below 60% of its start height (or the
+        state stopped being finite).
+    t_fall : float or None
+        When [s].
+    seconds : float
+        Simulated time [s] (up to the fall).
+    steps : int
+        Touchdowns.
+    mean_speed : float
+        Forward CoM speed over the last 5 s [m/s] (the whole walk if shorter).
+    live_share : float
+        Share of the planner's answers solved live (the policy), 1 for the
+        holistic controller, 0 for fixed timing.
+    lead_share : float
+        Share of the ticks whose plan brought the touchdown forward to less
+        than the robot's ``touchdown_lead`` from now, and so was replaced
+        (the touchdown at the lead, the footholds the exact optimum for it).
+    tick_us : dict
+        The controller's own cost per tick (kinematics, plan, swing, QP)
+        [us]:
+        ``mean``, ``p99``, ``max``.
+    realtime_factor : float
+        Simulated over wall-clock time.
+    log : dict of str to ndarray
+        Per tick: ``t``, ``com`` (n, 3), ``com_vel`` (n, 3), ``stance`` (0
+        right, 1 left), ``T_s0``, ``T_s1``, ``land`` (n, 2, the planned
+        landing point, world), ``live``, ``led`` (the touchdown lead
+        replaced the plan); per touchdown: ``touchdowns`` (m, 4:
+        t, side, x, y of the landed foot) and ``planned`` (m, 2, the plan
+        just before).
+    frames : list of (float, ndarray)
+        With ``video_fps``: ``(t, RGB image)`` a few seconds around each
+        push (the whole walk without pushes).
+    """
+
+    fell: bool
+    t_fall: float | None
+    seconds: float
+    steps: int
+    mean_speed: float
+    live_share: float
+    lead_share: float
+    tick_us: dict[str, float]
+    realtime_factor: float
+    log: dict[str, np.ndarray]
+    frames: list[tuple[float, np.ndarray]] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON fields of ``lutserve robot --json``."""
+        land_err = None
+        if len(self.log["touchdowns"]):
+            err = np.linalg.norm(self.log["touchdowns"][:, 2:] - self.log["planned"], axis=1)
+            land_err = {"mean": float(err.mean()), "max": float(err.max())}
+        return {"fell": self.fell, "t_fall": self.t_fall, "seconds": self.seconds,
+                "steps": self.steps, "mean_speed": self.mean_speed,
+                "live_share": self.live_share, "lead_share": self.lead_share,
+                "tick_us": self.tick_us,
+                "realtime_factor": self.realtime_factor, "landing_error_m": land_err}
+
+
+def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
+                   policy: Any = None, seconds: float = 10.0, pushes: tuple[RobotPush, ...] = (),
+                   seed: int = 0, video_fps: float | None = None,
+                   video_size: tuple[int, int] = (240, 320)) -> RobotRun:
+    """Walk the robot from standing for ``seconds`` with a planner.
+
+    Parameters
+    ----------
+    spec : RobotSpec
+        The robot (:func:`load_robot`).
+    controller : {"policy", "holistic", "fixed-timing"}
+        The table (``policy``, a 3-D :class:`lutserve.Policy` checked with
+        :func:`check_table`), a live :func:`lutgen.solve_holistic_3d` every
+        tick, or both step durations held at ``T_sd``.
+    params : lutgen.LipParams3D
+        The LIP (the table's, for the policy).
+    seconds : float
+        Simulated time [s], 0.8 s of it the weight shift from standing.
+    pushes : tuple of RobotPush
+        Forces on the pelvis.
+    seed : int
+        Seeds the start: joint angles within 0.01 rad of the posture.
+    video_fps : float, optional
+        Render frames offscreen (MuJoCo's renderer: ``MUJOCO_GL=egl`` on a
+        machine without a display) from 1 s before each push to 2 s after
+        it, or over the whole walk without pushes; a camera follows the
+        pelvis. Rendering is left out of ``tick_us`` and
+        ``realtime_factor``.
+    video_size : (int, int)
+        Frame height and width [px].
+
+    Returns
+    -------
+    RobotRun
+        A fall is reported there, never raised.
+    """
+    if controller not in CONTROLLERS:
+        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got "
+                         f"{controller!r}")
+    if controller == "policy" and policy is None:
+        raise InputError("the policy controller needs a table (--table T.zarr)")
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= 600):
+        raise InputError(f"seconds must be in (0, 600], got {seconds!r}")
+    if video_fps is not None and not (math.isfinite(video_fps) and 0 < video_fps <= 100):
+        raise InputError(f"video_fps must be in (0, 100], got {video_fps!r}")
+    import mujoco
+
+    m = model_of(spec)
+    rm = read_model(m, spec)
+    planner = Planner(controller, params, policy)
+    d = mujoco.MjData(m)
+    if "keyframe" in spec.model:
+        mujoco.mj_resetDataKeyframe(m, d, m.key(spec.model["keyframe"]).id)
+    rng = np.random.default_rng(seed)
+    for j, q in spec.posture.items():
+        d.qpos[m.joint(j).qposadr[0]] = q
+    d.qpos[7:] += rng.uniform(-0.01, 0.01, m.nq - 7)
+    mujoco.mj_forward(m, d)
+    wb = WholeBody(rm, d, d.qpos.copy())
+    sole = spec.sole
+
+    def foot_point(side: str) -> np.ndarray:
+        p, R = wb.foot_frame(side)
+        return np.asarray(p + R @ sole)
+
+    # on the floor, the lower foot 0.5 mm above it
+    d.qpos[2] -= min(foot_point(s)[2] for s in ("left", "right")) - 0.0005
+    mujoco.mj_forward(m, d)
+    foot_geoms = {s: set(rm.geoms[s]) for s in rm.geoms}
+
+    def touching(side: str) -> bool:
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if (c.geom2 in foot_geoms[side] and rm.is_floor(c.geom1)) or \
+                    (c.geom1 in foot_geoms[side] and rm.is_floor(c.geom2)):
+                return True
+        return False
+
+    dt = 1.0 / spec.gait["control_hz"]
+    n_sub = max(1, int(round(dt / m.opt.timestep)))
+    dt = n_sub * m.opt.timestep
+    gait = Gait(spec, params, wb, planner, dt)
+    pelvis_id = wb.pelvis
+    z_fall = 0.6 * d.qpos[2]
+    t = 0.0
+    fell, t_fall = False, None
+    n_ticks = int(round(seconds / dt))
+    L: dict[str, list[Any]] = {k: [] for k in ("t", "com", "com_vel", "stance", "T_s0", "T_s1",
+                                               "land", "live", "led")}
+    ticks = np.empty(n_ticks)
+    # a first call compiles or loads the planner's kernels (up to a second),
+    # which is not the controller's cost per tick
+    planner(0.0, 0.0, 0.0, 0.0, 0.0, "right")
+    frames: list[tuple[float, np.ndarray]] = []
+    camera: Any = None
+    renderer: Any = None
+    frame_dt = 0.0
+    render_s = next_frame = 0.0
+    plain = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+             mujoco.mjtRndFlag.mjRND_SKYBOX)
+    windows: list[tuple[float, float]] = []
+    if video_fps is not None:
+        renderer, camera = _renderer(m, video_size)
+        frame_dt = 1.0 / video_fps
+        windows = ([(p.onset - 1.0, p.onset + p.duration + 2.0) for p in pushes]
+                   or [(0.0, seconds)])
+    wall0 = time.perf_counter()
+    for tick in range(n_ticks):
+        if renderer is not None and t >= next_frame - 1e-9 and \
+                any(a <= t <= b for a, b in windows):
+            r0 = time.perf_counter()
+            camera.lookat[:] = d.xpos[pelvis_id]
+            renderer.update_scene(d, camera)
+            for flag in plain:  # software GL: shadows and reflections double the cost
+                renderer.scene.flags[flag] = 0
+            frames.append((t, renderer.render().copy()))
+            next_frame = t + frame_dt
+            render_s += time.perf_counter() - r0
+        tick0 = time.perf_counter()
+        c, cv = wb.begin(dt)
+        stance = gait.stance
+        contact, T0, T1, live, led = gait.tasks(t, c, cv)
+        d.ctrl[:] = wb.solve(contact)
+        ticks[tick] = time.perf_counter() - tick0
+        L["t"].append(t)
+        L["com"].append(c)
+        L["com_vel"].append(cv)
+        L["stance"].append(0 if stance == "right" else 1)
+        L["T_s0"].append(T0)
+        L["T_s1"].append(T1)
+        L["land"].append(gait.land.copy())
+        L["live"].append(live)
+        L["led"].append(led)
+        force = np.zeros(3)
+        for push in pushes:
+            if push.onset <= t < push.onset + push.duration:
+                force[:2] += (push.fx, push.fy)
+        d.xfrc_applied[pelvis_id, :3] = force
+        for _ in range(n_sub):
+            mujoco.mj_step(m, d)
+        t += dt
+        if not np.isfinite(d.qpos).all() or d.qpos[2] < z_fall:
+            fell, t_fall = True, round(t, 9)
+            break
+        gait.touchdown(t, touching)
+    wall = time.perf_counter() - wall0 - render_s
+    if renderer is not None:
+        renderer.close()
+    n = len(L["t"])
+    log = {key: np.asarray(v, dtype=float) for key, v in L.items()}
+    log["touchdowns"] = np.asarray(gait.touchdowns, dtype=float).reshape(-1, 4)
+    log["planned"] = np.asarray(gait.planned, dtype=float).reshape(-1, 2)
+    tk = ticks[:n] * 1e6 if n else np.zeros(1)
+    walk = log["t"] >= max(gait.SHIFT, (log["t"][-1] if n else 0.0) - 5.0)
+    speed = 0.0
+    if walk.sum() > 1:
+        tt, cc = log["t"][walk], log["com"][walk]
+        speed = float((cc[-1, 0] - cc[0, 0]) / (tt[-1] - tt[0]))
+    walking = log["t"] >= gait.SHIFT
+    live_share = float(log["live"][walking].mean()) if walking.any() else 0.0
+    lead_share = float(log["led"][walking].mean()) if walking.any() else 0.0
+    return RobotRun(fell=fell, t_fall=t_fall, seconds=round(t, 9), steps=gait.steps,
+                    mean_speed=speed, live_share=live_share, lead_share=lead_share,
+                    tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
+                             "max": float(tk.max())},
+                    realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
+                    frames=frames)
+
+
+#: The directions of :func:`push_survival` [deg from forward, towards the
+#: stance foot's side positive]: "outward" pushes the CoM away from the
+#: stance foot, towards the swing side, where the next step must catch it.
+PUSH_DIRECTIONS = {"forward": 0.0, "backward": 180.0, "outward": -90.0, "inward": 90.0,
+                   "forward-outward": -45.0, "forward-inward": 45.0}
+
+
+def push_survival(spec: RobotSpec, controller: str, *, params: LipParams3D, policy: Any = None,
+                  direction: float, phase: float, seed: int = 0, after: float = 3.0,
+                  duration: float = 0.1, hold: float = 3.0, max_impulse: float = 64.0,
+                  tol: float = 1.0) -> tuple[float, float]:
+    """The largest impulse [N s] of a ``duration``-long push on the pelvis
+    that the robot walks through, by bisection.
+
+    The push comes in the first step after ``after`` seconds of the
+    unpushed walk whose stance is the left foot, at ``phase`` (0 at its
+    touchdown, 1 at the next) of that walk's step; ``direction`` is in
+    :data:`PUSH_DIRECTIONS`' convention. A push is survived when the robot
+    has not fallen ``hold`` seconds after it ends. The walk is chaotic
+    enough that survival need not be monotonic in the impulse: this is the
+    bisection's answer to ``tol``, in ``[0, max_impulse]``.
+
+    Returns
+    -------
+    impulse, onset : float
+        [N s], and the push's start [s].
+    """
+    if not (isinstance(phase, (int, float)) and 0.0 <= phase < 1.0):
+        raise InputError(f"phase must be in [0, 1), got {phase!r}")
+    if not (isinstance(direction, (int, float)) and math.isfinite(direction)):
+        raise InputError(f"direction must be a finite angle [deg], got {direction!r}")
+    for name, v in (("after", after), ("duration", duration), ("hold", hold),
+                    ("max_impulse", max_impulse), ("tol", tol)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be a positive number, got {v!r}")
+    base = simulate_robot(spec, controller, params=params, policy=policy, seconds=after + 3.0,
+                          seed=seed)
+    td = base.log["touchdowns"]
+    # the touchdown that starts a left stance is the left foot's (side 1)
+    k = np.nonzero((td[:, 0] >= after) & (td[:, 1] == 1.0))[0]
+    if base.fell or len(k) == 0 or k[0] + 1 >= len(td):
+        raise InputError(f"{controller} does not walk {after + 3.0:g} s unpushed (seed {seed})")
+    t0, t1 = td[k[0], 0], td[k[0] + 1, 0]
+    onset = float(t0 + phase * (t1 - t0))
+    # the stance foot is the left: its side is +y
+    ang = math.radians(direction)
+    ux, uy = math.cos(ang), math.sin(ang)
+
+    def survives(impulse: float) -> bool:
+        F = impulse / duration
+        r = simulate_robot(spec, controller, params=params, policy=policy,
+                           seconds=onset + duration + hold,
+                           pushes=(RobotPush(onset, duration, F * ux, F * uy),), seed=seed)
+        return not r.fell
+
+    lo, hi = 0.0, max_impulse
+    if survives(hi):
+        return hi, onset
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if survives(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, onset

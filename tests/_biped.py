@@ -1,0 +1,73 @@
+"""A small MJCF biped written for the tests: a robot no robot file knows,
+with each piece robot-init needs switchable, so that a model missing one
+can be fed to it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def _leg(side: str, y: float, joints: int, foot: str) -> str:
+    s = side[0].upper()
+    names = [f"{s}HipYaw", f"{s}HipRoll", f"{s}HipPitch", f"{s}Knee", f"{s}AnklePitch",
+             f"{s}AnkleRoll"][:joints]
+    axes = ["0 0 1", "1 0 0", "0 1 0", "0 1 0", "0 1 0", "1 0 0"][:joints]
+    feet = {
+        "box": '<geom type="box" size="0.09 0.04 0.01" pos="0.02 0 -0.03"/>',
+        "capsule": ('<geom type="capsule" size="0.012" fromto="-0.06 0 -0.03 0.11 0 -0.03"/>'
+                    '<geom type="capsule" size="0.012" '
+                    'fromto="-0.06 0.03 -0.03 -0.06 -0.03 -0.03"/>'),
+        "none": "",
+    }[foot]
+    body = (f'<body name="{side}_shin" pos="0 0 -0.2">'
+            '<geom type="capsule" size="0.03" fromto="0 0 0 0 0 -0.2" contype="0" '
+            f'conaffinity="0" mass="1"/>'
+            f'<body name="{side}_foot" pos="0 0 -0.2">'
+            '<geom type="sphere" size="0.02" contype="0" conaffinity="0" mass="0.5"/>'
+            f'{feet}</body></body>')
+    joints_xml = "".join(f'<joint name="{n}" axis="{a}" range="-2 2"/>'
+                         for n, a in zip(names[:3], axes[:3], strict=True))
+    rest = "".join(f'<joint name="{n}" axis="{a}" range="-1.5 2.3"/>'
+                   for n, a in zip(names[3:4], axes[3:4], strict=True))
+    ankle = "".join(f'<joint name="{n}" axis="{a}" range="-1 1"/>'
+                    for n, a in zip(names[4:], axes[4:], strict=True))
+    # the knee on the shin, the ankle on the foot
+    body = body.replace(f'<body name="{side}_shin" pos="0 0 -0.2">',
+                        f'<body name="{side}_shin" pos="0 0 -0.2">{rest}')
+    body = body.replace(f'<body name="{side}_foot" pos="0 0 -0.2">',
+                        f'<body name="{side}_foot" pos="0 0 -0.2">{ankle}')
+    return (f'<body name="{side}_thigh" pos="0 {y} -0.05">{joints_xml}'
+            '<geom type="capsule" size="0.04" fromto="0 0 0 0 0 -0.2" contype="0" '
+            f'conaffinity="0" mass="2"/>{body}</body>'), names
+
+
+def biped(tmp: Path, *, free: bool = True, legs: int = 2, joints: int = 6, foot: str = "box",
+          ranges: bool = True, passive_hand: bool = False) -> str:
+    """Write ``tmp/biped.xml`` (a scene with a floor) and return its path."""
+    left, ln = _leg("left", 0.1, joints, foot)
+    right, rn = _leg("right", -0.1, joints, foot)
+    names = ln + (rn if legs == 2 else [])
+    frc = ' forcerange="-60 60"' if ranges else ""
+    acts = "".join(f'<position name="{n}" joint="{n}" kp="100"{frc}/>' for n in names)
+    hand = ('<body name="hand" pos="0 0.15 0.1"><joint name="wrist" axis="0 1 0" '
+            'damping="0.1"/><geom type="sphere" size="0.03" mass="0.2" contype="0" '
+            'conaffinity="0"/></body>') if passive_hand else ""
+    xml = f"""<mujoco model="biped">
+  <compiler angle="radian"/>
+  <option timestep="0.002"/>
+  <worldbody>
+    <geom name="ground" type="plane" size="0 0 0.05"/>
+    <body name="base" pos="0 0 0.5">
+      {'<freejoint/>' if free else ''}
+      <geom type="box" size="0.08 0.12 0.1" pos="0 0 0.1" mass="8" contype="0" conaffinity="0"/>
+      {hand}
+      {left}
+      {right if legs == 2 else ''}
+    </body>
+  </worldbody>
+  <actuator>{acts}</actuator>
+</mujoco>
+"""
+    p = tmp / "biped.xml"
+    p.write_text(xml)
+    return str(p)
