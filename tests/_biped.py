@@ -42,8 +42,12 @@ def _leg(side: str, y: float, joints: int, foot: str) -> str:
 
 
 def biped(tmp: Path, *, free: bool = True, legs: int = 2, joints: int = 6, foot: str = "box",
-          ranges: bool = True, passive_hand: bool = False) -> str:
-    """Write ``tmp/biped.xml`` (a scene with a floor) and return its path."""
+          ranges: bool = True, passive_hand: bool = False, coupled: str | None = None) -> str:
+    """Write ``tmp/biped.xml`` (a scene with a floor) and return its path.
+
+    ``passive_hand`` adds an unactuated wrist; ``coupled`` an equality on
+    it: ``"joint"`` a finger that follows the wrist, ``"connect"`` a
+    closed chain."""
     left, ln = _leg("left", 0.1, joints, foot)
     right, rn = _leg("right", -0.1, joints, foot)
     names = ln + (rn if legs == 2 else [])
@@ -51,7 +55,13 @@ def biped(tmp: Path, *, free: bool = True, legs: int = 2, joints: int = 6, foot:
     acts = "".join(f'<position name="{n}" joint="{n}" kp="100"{frc}/>' for n in names)
     hand = ('<body name="hand" pos="0 0.15 0.1"><joint name="wrist" axis="0 1 0" '
             'damping="0.1"/><geom type="sphere" size="0.03" mass="0.2" contype="0" '
-            'conaffinity="0"/></body>') if passive_hand else ""
+            'conaffinity="0"/><body name="finger" pos="0 0 0.05"><joint name="knuckle" '
+            'axis="0 1 0"/><geom type="sphere" size="0.01" mass="0.05" contype="0" '
+            'conaffinity="0"/></body></body>') if passive_hand else ""
+    eq = {None: "", "joint": '<equality><joint joint1="knuckle" joint2="wrist" '
+                             'polycoef="0 0.5 0 0 0"/></equality>',
+          "connect": '<equality><connect body1="finger" body2="base" anchor="0 0 0"/>'
+                     '</equality>'}[coupled]
     xml = f"""<mujoco model="biped">
   <compiler angle="radian"/>
   <option timestep="0.002"/>
@@ -66,6 +76,7 @@ def biped(tmp: Path, *, free: bool = True, legs: int = 2, joints: int = 6, foot:
     </body>
   </worldbody>
   <actuator>{acts}</actuator>
+  {eq}
 </mujoco>
 """
     p = tmp / "biped.xml"

@@ -152,13 +152,14 @@ def test_the_t1_walks_10_s_from_its_derived_files(t1_table):
 # --- a robot no file describes ----------------------------------------------
 
 def test_an_unseen_biped_with_a_passive_hand_walks(tmp_path):
-    """Written for this test: box soles, an unactuated wrist, its floor
-    named "ground", joint names no shipped robot uses."""
+    """Written for this test: box soles, an unactuated wrist with a finger
+    coupled to it by an equality, its floor named "ground", joint names no
+    shipped robot uses."""
     from lutgen import parse_config
     from lutserve.sim.robot import load_robot, robot_init, simulate_robot
     from lutserve.sim.robot._model import model_of, read_model
 
-    res = robot_init(biped(tmp_path, passive_hand=True))
+    res = robot_init(biped(tmp_path, passive_hand=True, coupled="joint"))
     rf, tf = res.write(tmp_path / "out")
     spec = load_robot(rf)
     rm = read_model(model_of(spec), spec)
@@ -167,6 +168,10 @@ def test_an_unseen_biped_with_a_passive_hand_walks(tmp_path):
     cfg = parse_config(tomllib.loads(tf.read_text()))
     r = simulate_robot(spec, "holistic", params=cfg.params, seconds=4.0)
     assert not r.fell and r.steps >= 8, r.summary()
+    # the finger followed its wrist at half the angle
+    d = r.final_qpos
+    w, k = m.joint("wrist").qposadr[0], m.joint("knuckle").qposadr[0]
+    assert abs(d[k] - 0.5 * d[w]) < 1e-3, (d[k], d[w])
 
 
 def test_five_joint_legs_and_capsule_soles_are_read(tmp_path):
@@ -193,6 +198,7 @@ def test_five_joint_legs_and_capsule_soles_are_read(tmp_path):
     ({"joints": 4}, "a leg must be 5-7 hinge joints"),
     ({"foot": "none"}, "no two feet"),
     ({"ranges": False}, "has no force range"),
+    ({"passive_hand": True, "coupled": "connect"}, "closed kinematic chains"),
 ])
 def test_a_model_missing_a_piece_is_one_line_naming_it(tmp_path, kw, words):
     xml = biped(tmp_path, **kw)

@@ -106,6 +106,9 @@ class Gait:
         self.T_c, self.z_c = params.T_c, params.z_c
         self.w2 = 1.0 / self.T_c**2
         self.sole = spec.sole
+        # the sole point from each foot frame in a level, heading-aligned foot
+        self.sole_level = {side: spec.sole if wb.rm.level[side] is None
+                           else wb.rm.level[side] @ spec.sole for side in ("left", "right")}
         self.stance, self.swing = "right", "left"
         self.stance_pos = self.foot_point("right")
         self.stance_pos[2] = 0.0
@@ -131,6 +134,9 @@ class Gait:
 
     def _foot_yaw(self, side: str) -> float:
         xm = self.wb.foot_frame(side)[1]
+        lv = self.wb.rm.level[side]
+        if lv is not None:  # the heading of the level foot, not of its frame
+            xm = xm @ lv.T
         return math.atan2(xm[1, 0], xm[0, 0])
 
     def tasks(self, t: float, c: np.ndarray, cv: np.ndarray
@@ -214,7 +220,7 @@ class Gait:
         wb.com(np.array([w2 * (c[0] - sp[0]), w2 * (c[1] - sp[1]),
                          kz * (self.z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]]))
         wb.foot_still(stance)
-        wb.foot_to(swing, swing_pos - R @ self.sole, swing_vel, acc, R)
+        wb.foot_to(swing, swing_pos - R @ self.sole_level[swing], swing_vel, acc, R)
         wb.upright(yaw(0.75 * self.psi))
         return (stance,), T0, T1, live, led
 

@@ -35,7 +35,7 @@ import numpy as np
 
 from lutgen import InputError
 
-from ._model import leg_joints, support_points
+from ._model import _axis_snap, joint_couplings, leg_joints, support_points
 from ._spec import _SCALED, RobotError
 
 __all__ = ["KNEE_SHORTEN", "RobotInit", "robot_init"]
@@ -178,6 +178,10 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
                          "walks a free-standing robot")
     if m.nu == 0:
         raise RobotError(f"{where}: no actuators to walk with")
+    try:
+        joint_couplings(m)
+    except RobotError as exc:
+        raise RobotError(f"{where}: {exc}") from None
     base = int(m.jnt_bodyid[0])
     d = mujoco.MjData(m)
     key = next((k for k in range(m.nkey) if m.key_qpos[k][2] > 0), None)
@@ -197,45 +201,47 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
     res.note("keyframe", m.key(key).name if key is not None else None,
              "the model's first keyframe above the floor" if key is not None
              else "none: the model's reference pose")
-    # the legs straight, from the model's reference pose
-    d0 = mujoco.MjData(m)
-    if key is not None:
-        mujoco.mj_resetDataKeyframe(m, d0, key)
-    for s in legs:
-        for j in legs[s]:
-            d0.qpos[m.jnt_qposadr[j]] = 0.0
-    mujoco.mj_kinematics(m, d0)
-    pitch = {s: _pitch(m, d0, legs[s], where) for s in legs}
-    down = {s: d0.xmat[feet[s]].reshape(3, 3).T @ np.array([0.0, 0.0, -1.0]) for s in feet}
+    # the reference pose (the keyframe, standing: its feet are level)
+    pitch = {s: _pitch(m, d, legs[s], where) for s in legs}
+    down = {s: _axis_snap(d.xmat[feet[s]].reshape(3, 3).T @ np.array([0.0, 0.0, -1.0]))
+            for s in feet}
     geoms = {s: [g for g in range(m.ngeom) if m.geom_bodyid[g] == feet[s]
                  and (m.geom_contype[g] or m.geom_conaffinity[g])] for s in feet}
-    pts = {s: support_points(m, geoms[s], down[s] / np.linalg.norm(down[s])) for s in feet}
+    pts = {s: support_points(m, geoms[s], down[s]) for s in feet}
     lo, hi = pts["left"].min(axis=0), pts["left"].max(axis=0)
     sole = [round(float(0.5 * (lo[0] + hi[0])), 4), round(float(0.5 * (lo[1] + hi[1])), 4),
             round(float(pts["left"][:, 2].mean()), 4)]
     res.note("sole", sole, f"the centre of the left sole's {len(pts['left'])} support points "
              "(corners of its collision geoms), in the foot body's frame")
-    a = {s: [d0.xanchor[j].copy() for j in pitch[s]] for s in pitch}
-    l1 = float(np.linalg.norm(a["left"][1] - a["left"][0]))
-    l2 = float(np.linalg.norm(a["left"][2] - a["left"][1]))
+    R0 = d.xmat[base].reshape(3, 3)
+    anchors = {s: [R0.T @ d.xanchor[j] for j in pitch[s]] for s in pitch}
+    l1 = float(np.linalg.norm(anchors["left"][1] - anchors["left"][0]))
+    l2 = float(np.linalg.norm(anchors["left"][2] - anchors["left"][1]))
     leg_len = res.note("leg_length", round(l1 + l2, 3),
                        "hip pitch axis to knee to ankle pitch axis [m]")
-    # the knee: the hip-to-ankle distance shortened to KNEE_SHORTEN
+    # the knee: the hip-to-ankle distance shortened to KNEE_SHORTEN; the
+    # thigh then leans forward by beta, the shank back by theta - beta
     dist = KNEE_SHORTEN * (l1 + l2)
     theta = math.acos(max(-1.0, min(1.0, (dist**2 - l1**2 - l2**2) / (2 * l1 * l2))))
     beta = math.asin(l2 * math.sin(theta) / dist)
     posture: dict[str, float] = {}
     for s in pitch:
-        for j, phi in zip(pitch[s], (-beta, theta, beta - theta), strict=True):
-            # phi is about the world's +y: the joint's angle has its axis's sign
-            q = round(math.copysign(1.0, d0.xaxis[j][1]) * phi, 4)
+        a0, a1, a2 = anchors[s]
+        # each segment's lean forward from the vertical in the reference [rad]
+        lean = [math.atan2(v[0], -v[2]) for v in (a1 - a0, a2 - a1)]
+        # a turn by phi about +y leans what is below the joint back by phi
+        d_hip = lean[0] - beta
+        d_knee = lean[1] - d_hip - (beta - theta)
+        for j, phi in zip(pitch[s], (d_hip, d_knee, -(d_hip + d_knee)), strict=True):
+            sign = math.copysign(1.0, float((R0.T @ d.xaxis[j])[1]))
+            q = round(float(d.qpos[m.jnt_qposadr[j]]) + sign * phi, 4)
             lim = m.jnt_range[j]
             if m.jnt_limited[j] and not lim[0] <= q <= lim[1]:
                 raise RobotError(f"{where}: the knees-bent posture puts {m.joint(j).name} at "
                                  f"{q:.2f} rad, outside its range; write [posture] by hand")
             posture[m.joint(j).name] = q
     res.note("posture", posture, f"the knees bent until hip to ankle is {KNEE_SHORTEN} of the "
-             "straight leg, the ankle under the hip, the foot level")
+             "straight leg, the ankle under the hip, the foot as level as in the keyframe")
     # the posture on the floor: the CoM height and the stance width
     for j_name, q in posture.items():
         d.qpos[m.joint(j_name).qposadr[0]] = q

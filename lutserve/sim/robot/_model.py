@@ -24,8 +24,8 @@ from lutgen import InputError
 
 from ._spec import RobotError, RobotSpec
 
-__all__ = ["SOLE_TOL", "RobotModel", "leg_joints", "load_model", "model_of", "read_model",
-           "support_points"]
+__all__ = ["SOLE_TOL", "RobotModel", "joint_couplings", "leg_joints", "load_model", "model_of",
+           "read_model", "support_points"]
 
 #: [m] a geom point within this of a foot's lowest is on the sole.
 SOLE_TOL = 0.002
@@ -178,6 +178,12 @@ class RobotModel:
         Each actuator's peak torque [N m].
     floor_friction : float
         The least sliding friction of the floor and the feet.
+    level : dict of str to ndarray or None
+        ``pelvis``, ``torso``, ``left``, ``right`` (the foot frames): each
+        frame's rotation in the keyframe, where the robot stands upright on
+        level feet, or None where that is the identity within 5 deg (the
+        frame is level itself). An upright trunk or a level foot is then
+        ``yaw @ level``.
     """
 
     m: Any
@@ -191,6 +197,7 @@ class RobotModel:
     act_dof: np.ndarray
     tau_max: np.ndarray
     floor_friction: float
+    level: dict[str, np.ndarray | None]
 
     def is_floor(self, g: int) -> bool:
         """A geom that is not the robot's: the floor, a strip, terrain."""
@@ -199,6 +206,42 @@ class RobotModel:
     @property
     def _root(self) -> int:
         return int(self.m.body_rootid[self.pelvis])
+
+
+def joint_couplings(m: Any) -> list[tuple[int, int, int, np.ndarray]]:
+    """The model's joint equalities, ``q1 - q1_0 = poly(q2 - q2_0)``, as
+    ``(dof1, qpos adr of 2 or -1, dof2 or -1, poly coefficients)``; the
+    checks of a model the controller can walk.
+
+    Raises
+    ------
+    RobotError
+        Ball joints, or an equality that closes a kinematic chain.
+    """
+    import mujoco
+
+    if m.nq - 7 != m.nv - 6:
+        raise RobotError("the model has ball joints; the controller drives hinges and slides "
+                         "only")
+    out = []
+    for i in range(m.neq):
+        if not m.eq_active0[i]:
+            continue
+        if int(m.eq_type[i]) != int(mujoco.mjtEq.mjEQ_JOINT):
+            raise RobotError(f"the model's equality {m.equality(i).name or i} is not a joint "
+                             "coupling: closed kinematic chains (connect, weld, ...) are not "
+                             "walked")
+        j1, j2 = int(m.eq_obj1id[i]), int(m.eq_obj2id[i])
+        out.append((int(m.jnt_dofadr[j1]), int(m.jnt_qposadr[j2]) if j2 >= 0 else -1,
+                    int(m.jnt_dofadr[j2]) if j2 >= 0 else -1,
+                    np.array(m.eq_data[i][:5], dtype=float)))
+    return out
+
+
+def _level(R: np.ndarray) -> np.ndarray | None:
+    """``R``, or None when it is within 5 deg of the identity."""
+    angle = math.acos(max(-1.0, min(1.0, 0.5 * (float(np.trace(R)) - 1.0))))
+    return None if angle < math.radians(5.0) else R.copy()
 
 
 def _torque_limits(m: Any, spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -283,9 +326,11 @@ def read_model(m: Any, spec: RobotSpec) -> RobotModel:
                  (m.geom_contype[g] or m.geom_conaffinity[g])] for s in _SIDES}
     if not all(geoms.values()):
         raise RobotError(f"robot file {spec.name}: the foot bodies have no collision geoms")
-    # a foot's down direction: its frame's -z unless the model's reference
-    # pose has it tilted (then the world's down in that pose)
+    # a foot's down direction: the world's in the keyframe (the model's
+    # reference pose without one), to the foot frame's axis within 5 deg
     d = mujoco.MjData(m)
+    if "keyframe" in spec.model:
+        mujoco.mj_resetDataKeyframe(m, d, m.key(spec.model["keyframe"]).id)
     mujoco.mj_kinematics(m, d)
     points = {}
     for s in _SIDES:
@@ -310,7 +355,12 @@ def read_model(m: Any, spec: RobotSpec) -> RobotModel:
                          "the robot's)")
     fr = min(*(m.geom_friction[g, 0] for g in floor),
              *(m.geom_friction[g, 0] for s in geoms for g in geoms[s]))
-    return RobotModel(m=m, pelvis=m.body(spec.bodies["pelvis"]).id,
-                      torso=m.body(spec.bodies["torso"]).id, foot_body=body, foot_site=site,
+    pelvis, torso = m.body(spec.bodies["pelvis"]).id, m.body(spec.bodies["torso"]).id
+    level = {"pelvis": _level(d.xmat[pelvis].reshape(3, 3)),
+             "torso": _level(d.xmat[torso].reshape(3, 3))}
+    for s in _SIDES:
+        f = site[s]
+        level[s] = _level((d.site_xmat[f] if f is not None else d.xmat[body[s]]).reshape(3, 3))
+    return RobotModel(m=m, pelvis=pelvis, torso=torso, foot_body=body, foot_site=site,
                       geoms=geoms, points=points, legs=legs, act_dof=dof, tau_max=tau,
-                      floor_friction=float(fr))
+                      floor_friction=float(fr), level=level)

@@ -104,6 +104,8 @@ class RobotRun:
     frames : list of (float, ndarray)
         With ``video_fps``: ``(t, RGB image)`` a few seconds around each
         push (the whole walk without pushes).
+    final_qpos : ndarray
+        The model's generalized positions when the walk ended.
     """
 
     fell: bool
@@ -117,6 +119,7 @@ class RobotRun:
     realtime_factor: float
     log: dict[str, np.ndarray]
     frames: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    final_qpos: np.ndarray | None = None
 
     def summary(self) -> dict[str, Any]:
         """The JSON fields of ``lutserve robot --json``."""
@@ -297,7 +300,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
                              "max": float(tk.max())},
                     realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
-                    frames=frames)
+                    frames=frames, final_qpos=d.qpos.copy())
 
 
 #: The directions of :func:`push_survival` [deg from forward, towards the

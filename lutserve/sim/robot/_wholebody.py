@@ -8,8 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ._model import RobotModel
-from ._spec import RobotError
+from ._model import RobotModel, joint_couplings
 
 __all__ = ["K_COM_Z", "WholeBody"]
 
@@ -58,15 +57,17 @@ class WholeBody:
         self.mj, self.daqp, self.m, self.d, self.rm = mujoco, daqp, m, d, rm
         nv, nu = m.nv, m.nu
         self.nv, self.nu = nv, nu
-        if m.nq - 7 != nv - 6:
-            raise RobotError("the model has ball joints; the controller drives hinges and "
-                             "slides only")
         dof = rm.act_dof
+        # joints coupled by an equality (q1 - q1_0 = poly(q2 - q2_0)): the
+        # dependent one follows as a task; its constraint force is free, so
+        # it is no passive joint's equation
+        self.coupled = joint_couplings(m)
         self.gear = np.where(dof >= 0, np.abs(m.actuator_gear[:, 0]), 1.0)
         self.gear[self.gear == 0] = 1.0
         self.driven = np.nonzero(dof >= 0)[0]      # actuators with a joint of their own
         self.adofs = dof[self.driven]              # their dofs
-        self.pdofs = np.array(sorted(set(range(6, nv)) - set(self.adofs.tolist())), dtype=int)
+        self.pdofs = np.array(sorted(set(range(6, nv)) - set(self.adofs.tolist())
+                                     - {c[0] for c in self.coupled}), dtype=int)
         self.na = len(self.adofs)
         # slices where they are one (every joint driven, in order), as the
         # rows of M are then read without a copy
@@ -115,6 +116,15 @@ class WholeBody:
                       (self.Jcom - self.Jcom_prev) @ d.qvel / dt)
         self.Jcom_prev = self.Jcom.copy()
         self.rows, self.rhs, self.wts = [], [], []
+        for dof1, q2, dof2, c in self.coupled:
+            J = np.zeros((1, self.nv))
+            J[0, dof1] = 1.0
+            b = 0.0
+            if q2 >= 0:  # qdd1 = p'(x) qdd2 + p''(x) qd2^2, x = q2 - q2_0
+                x = d.qpos[q2] - m.qpos0[q2]
+                J[0, dof2] -= c[1] + 2 * c[2] * x + 3 * c[3] * x**2 + 4 * c[4] * x**3
+                b = (2 * c[2] + 6 * c[3] * x + 12 * c[4] * x**2) * d.qvel[dof2] ** 2
+            self._task(J, np.array([b]), _W_STANCE)
         return d.subtree_com[self.pelvis].copy(), d.subtree_linvel[self.pelvis].copy()
 
     def _task(self, J: np.ndarray, b: np.ndarray, w: float) -> None:
@@ -166,6 +176,9 @@ class WholeBody:
         """The foot frame to ``pos`` [m] moving at ``vel``, flat, ``R_des``."""
         J, dJ = self._foot6(side)
         d, k, kr = self.d, _K_SWING, _K_UPRIGHT
+        lv = self.rm.level[side]
+        if lv is not None:  # a foot frame that is not level itself
+            R_des = R_des @ lv
         v = J @ d.qvel
         p, R = self.foot_frame(side)
         a_lin = acc + k * (pos - p) + 2 * math.sqrt(k) * (vel - v[:3])
@@ -175,9 +188,10 @@ class WholeBody:
     def upright(self, R_des: np.ndarray) -> None:
         """Pelvis and torso to ``R_des``, at rest."""
         mj, m, d, k = self.mj, self.m, self.d, _K_UPRIGHT
-        for b, w in ((self.pelvis, _W_PELVIS), (self.torso, _W_TORSO)):
+        for b, w, lv in ((self.pelvis, _W_PELVIS, self.rm.level["pelvis"]),
+                         (self.torso, _W_TORSO, self.rm.level["torso"])):
             mj.mj_jacBody(m, d, None, self.jr, b)
-            a = k * self._rot_err(R_des, d.xmat[b].reshape(3, 3)) \
+            a = k * self._rot_err(R_des if lv is None else R_des @ lv, d.xmat[b].reshape(3, 3)) \
                 - 2 * math.sqrt(k) * (self.jr @ d.qvel)
             self._task(self.jr.copy(), a, w)
 
