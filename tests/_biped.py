@@ -42,12 +42,14 @@ def _leg(side: str, y: float, joints: int, foot: str) -> str:
 
 
 def biped(tmp: Path, *, free: bool = True, legs: int = 2, joints: int = 6, foot: str = "box",
-          ranges: bool = True, passive_hand: bool = False, coupled: str | None = None) -> str:
+          ranges: bool = True, passive_hand: bool = False, coupled: str | None = None,
+          pairs: bool = False) -> str:
     """Write ``tmp/biped.xml`` (a scene with a floor) and return its path.
 
     ``passive_hand`` adds an unactuated wrist; ``coupled`` an equality on
     it: ``"joint"`` a finger that follows the wrist, ``"connect"`` a
-    closed chain."""
+    closed chain. ``pairs`` turns every geom's contact bits off and lists
+    the soles' contacts with the floor as explicit pairs instead."""
     left, ln = _leg("left", 0.1, joints, foot)
     right, rn = _leg("right", -0.1, joints, foot)
     names = ln + (rn if legs == 2 else [])
@@ -79,6 +81,19 @@ def biped(tmp: Path, *, free: bool = True, legs: int = 2, joints: int = 6, foot:
   {eq}
 </mujoco>
 """
+    if pairs:
+        xml = xml.replace('<geom type="box" size="0.09 0.04 0.01"',
+                          '<geom contype="0" conaffinity="0" type="box" size="0.09 0.04 0.01"')
+        xml = xml.replace('<geom name="ground"', '<geom contype="0" conaffinity="0" name="ground"')
+        n = 0
+        while 'contype="0" conaffinity="0" type="box"' in xml:
+            xml = xml.replace('contype="0" conaffinity="0" type="box"',
+                              f'name="sole{n}" type="box"', 1)
+            n += 1
+        xml = xml.replace('<geom name="sole', '<geom contype="0" conaffinity="0" name="sole')
+        xml = xml.replace("</mujoco>", '<contact><pair geom1="sole0" geom2="ground" friction="0.9 '
+                          '0.9"/><pair geom1="sole1" geom2="ground" friction="0.9 0.9"/>'
+                          "</contact>\n</mujoco>")
     p = tmp / "biped.xml"
     p.write_text(xml)
     return str(p)

@@ -190,6 +190,20 @@ def test_five_joint_legs_and_capsule_soles_are_read(tmp_path):
                        [(-0.06, -0.03), (-0.06, 0.0), (-0.06, 0.03), (0.11, 0.0)])
 
 
+def test_soles_that_collide_only_in_explicit_pairs_are_found(tmp_path):
+    """A model whose geoms have no contact bits and list their floor contacts
+    as pairs (as Menagerie's Apptronik Apollo does): the pair's friction is
+    the sole's."""
+    from lutserve.sim.robot import load_robot, robot_init
+    from lutserve.sim.robot._model import model_of, read_model
+
+    rf, _ = robot_init(biped(tmp_path, pairs=True)).write(tmp_path / "out")
+    spec = load_robot(rf)
+    rm = read_model(model_of(spec), spec)
+    assert rm.points["left"].shape == (4, 3) and rm.floor_friction == 0.9
+    assert spec.bodies["left_foot_body"] == "left_foot"
+
+
 # --- what a model cannot give -------------------------------------------------
 
 @pytest.mark.parametrize("kw, words", [

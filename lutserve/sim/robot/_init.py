@@ -35,7 +35,7 @@ import numpy as np
 
 from lutgen import InputError
 
-from ._model import _axis_snap, joint_couplings, leg_joints, support_points
+from ._model import _axis_snap, collides, joint_couplings, leg_joints, support_points
 from ._spec import _SCALED, RobotError
 
 __all__ = ["KNEE_SHORTEN", "RobotInit", "robot_init"]
@@ -123,7 +123,7 @@ def _find_feet(m: Any, d: Any, base: int, where: str) -> dict[str, int]:
         if int(m.body_rootid[b]) != base:
             continue
         geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b
-                 and (m.geom_contype[g] or m.geom_conaffinity[g])]
+                 and collides(m, g)]
         if not geoms:
             continue
         R = d.xmat[b].reshape(3, 3)
@@ -206,7 +206,7 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
     down = {s: _axis_snap(d.xmat[feet[s]].reshape(3, 3).T @ np.array([0.0, 0.0, -1.0]))
             for s in feet}
     geoms = {s: [g for g in range(m.ngeom) if m.geom_bodyid[g] == feet[s]
-                 and (m.geom_contype[g] or m.geom_conaffinity[g])] for s in feet}
+                 and collides(m, g)] for s in feet}
     pts = {s: support_points(m, geoms[s], down[s]) for s in feet}
     lo, hi = pts["left"].min(axis=0), pts["left"].max(axis=0)
     sole = [round(float(0.5 * (lo[0] + hi[0])), 4), round(float(0.5 * (lo[1] + hi[1])), 4),

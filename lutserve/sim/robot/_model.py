@@ -24,8 +24,8 @@ from lutgen import InputError
 
 from ._spec import RobotError, RobotSpec
 
-__all__ = ["SOLE_TOL", "RobotModel", "joint_couplings", "leg_joints", "load_model", "model_of",
-           "read_model", "support_points"]
+__all__ = ["SOLE_TOL", "RobotModel", "collides", "joint_couplings", "leg_joints", "load_model",
+           "model_of", "read_model", "support_points"]
 
 #: [m] a geom point within this of a foot's lowest is on the sole.
 SOLE_TOL = 0.002
@@ -63,6 +63,13 @@ def model_of(spec: RobotSpec) -> Any:
     if "xml" in spec.model:
         return load_model(spec.model["xml"], "")
     return load_model(spec.model["menagerie"], spec.model["scene"])
+
+
+def collides(m: Any, g: int) -> bool:
+    """Whether geom ``g`` can touch anything: by its contact bits, or in an
+    explicit contact pair (models that list their pairs set the bits to 0)."""
+    return bool(m.geom_contype[g] or m.geom_conaffinity[g]) or (
+        m.npair > 0 and bool(np.any(m.pair_geom1 == g) or np.any(m.pair_geom2 == g)))
 
 
 def _axis_snap(v: np.ndarray) -> np.ndarray:
@@ -323,7 +330,7 @@ def read_model(m: Any, spec: RobotSpec) -> RobotModel:
                          "([model].keyframe)")
     body = {s: m.body(spec.bodies[f"{s}_foot_body"]).id for s in _SIDES}
     geoms = {s: [g for g in range(m.ngeom) if m.geom_bodyid[g] == body[s] and
-                 (m.geom_contype[g] or m.geom_conaffinity[g])] for s in _SIDES}
+                 collides(m, g)] for s in _SIDES}
     if not all(geoms.values()):
         raise RobotError(f"robot file {spec.name}: the foot bodies have no collision geoms")
     # a foot's down direction: the world's in the keyframe (the model's
@@ -349,12 +356,17 @@ def read_model(m: Any, spec: RobotSpec) -> RobotModel:
     dof, tau = _torque_limits(m, spec)
     floor = ([m.geom(spec.model["floor"]).id] if "floor" in spec.model else
              [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == 0
-              and (m.geom_contype[g] or m.geom_conaffinity[g])])
+              and collides(m, g)])
     if not floor:
         raise RobotError(f"robot file {spec.name}: the scene has no floor (a geom that is not "
                          "the robot's)")
     fr = min(*(m.geom_friction[g, 0] for g in floor),
              *(m.geom_friction[g, 0] for s in geoms for g in geoms[s]))
+    feet_g = {g for s in geoms for g in geoms[s]}
+    pairs = [float(m.pair_friction[i, 0]) for i in range(m.npair)
+             if {int(m.pair_geom1[i]), int(m.pair_geom2[i])} & feet_g]
+    if pairs:  # a foot's contact pair sets its own friction
+        fr = min(pairs)
     pelvis, torso = m.body(spec.bodies["pelvis"]).id, m.body(spec.bodies["torso"]).id
     level = {"pelvis": _level(d.xmat[pelvis].reshape(3, 3)),
              "torso": _level(d.xmat[torso].reshape(3, 3))}
