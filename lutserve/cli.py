@@ -447,10 +447,10 @@ def build_parser() -> argparse.ArgumentParser:
         "contact). The model comes from\nmujoco-menagerie (MENAGERIE_ROOT for a local copy). "
         "A fall is reported in the JSON, not\nraised."
         "\n\n  lutserve robot --robot unitree_g1 --table tables/g1.zarr --seconds 10 "
-        "--json run.json")
+        "--json run.json\n  lutserve robot --robot booster_t1 --table tables/t1.zarr")
     r.add_argument("--robot", default="unitree_g1",
-                   help="a shipped robot file's name or a path to NAME.toml (default "
-                   "unitree_g1)")
+                   help="a shipped robot file's name (unitree_g1, booster_t1) or a path to "
+                   "NAME.toml, as `lutserve robot-init` writes one (default unitree_g1)")
     r.add_argument("--table", default=None, metavar="T.zarr",
                    help="a 3-D table built for the robot (its [params] are the robot file's "
                    "[gait]); required by --controller policy, and the LIP of the others")
