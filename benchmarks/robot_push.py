@@ -1,4 +1,5 @@
-"""The largest push each controller walks through on the Unitree G1, by
+"""The largest push each controller walks through on a robot (the Unitree G1
+by default, ``--robot booster_t1 --table tables/t1.zarr`` the T1), by
 direction and by when in the step it comes (bisection on the impulse).
 
 Real MuJoCo physics on the Menagerie model (MENAGERIE_ROOT for a local
@@ -96,7 +97,8 @@ def main() -> None:
                for r in rows}
         _report(res)
         if args.figure:
-            _polar(_means(res), args.figure)
+            robot = json.loads(Path(args.replot).read_text()).get("robot", args.robot)
+            _polar(_means(res), args.figure, Path(robot).stem)
         return
     spec = load_robot(args.robot)
     check_table(spec, Policy.open(args.table).params)
@@ -112,11 +114,12 @@ def main() -> None:
                   f"(t = {onset:.3f} s): {imp:5.1f} N s", flush=True)
     _report(res)
     if args.json:
-        Path(args.json).write_text(json.dumps({"machine": describe(), "impulse_Ns": [
+        Path(args.json).write_text(json.dumps({"machine": describe(), "robot": spec.name,
+                                               "impulse_Ns": [
             {"controller": c, "direction": d, "phase": p, "seed": s, "impulse": v}
             for (c, d, p, s), v in res.items()]}, indent=1) + "\n")
     if args.figure:
-        _polar(_means(res), args.figure)
+        _polar(_means(res), args.figure, spec.name)
         print(f"figure: {args.figure}")
 
 
@@ -174,7 +177,7 @@ def _means(res: dict[tuple[str, str, float, int], float]) -> dict[tuple[str, str
     return {k: float(np.mean(v)) for k, v in cells.items()}
 
 
-def _polar(res: dict[tuple[str, str, float], float], path: str) -> None:
+def _polar(res: dict[tuple[str, str, float], float], path: str, robot: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -200,7 +203,7 @@ def _polar(res: dict[tuple[str, str, float], float], path: str) -> None:
         ax.set_title(f"at {p:.0%} of a left stance", fontsize=9, pad=14)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(CONTROLLERS), fontsize=8)
-    fig.suptitle("Unitree G1: largest 0.1 s push on the pelvis walked through [N s], "
+    fig.suptitle(f"{robot}: largest 0.1 s push on the pelvis walked through [N s], "
                  "mean over seeds",
                  fontsize=10)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
