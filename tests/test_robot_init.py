@@ -34,12 +34,12 @@ def _cli(*argv):
 # --- the G1 back from its model ----------------------------------------------
 
 # robot-init's rules against the hand-written G1 file: the names exactly,
-# the sole to 1 mm, the posture to 0.03 rad, the times to 5 ms, the
-# lengths to 2 cm (L_max 0.32 against 0.30: the rule is 30 deg of the
+# the sole to 1 mm, the posture to 0.03 rad, the times to 5 ms (but the
+# weight shift's, below), the lengths to 2 cm (L_max 0.32 against 0.30: the rule is 30 deg of the
 # 0.641 m hip-to-ankle leg, the file's 0.6 m was rounded)
 _TOL = {"z_c": 0.0, "T_min": 0.0, "T_max": 0.0, "L_max": 0.02, "Ly_min": 0.0,
         "Ly_max": 0.02, "w_d": 0.01, "swing_height": 0.0, "touchdown_lead": 0.0,
-        "control_hz": 0.0, "shift_time": 0.005, "shift_inset": 0.001, "lift_time": 0.005,
+        "control_hz": 0.0, "shift_inset": 0.001, "lift_time": 0.005,
         "swing_sink": 0.001, "min_left": 0.005}
 
 
@@ -60,6 +60,9 @@ def test_robot_init_on_the_g1_gives_its_robot_file_within_tolerances():
     assert v["min_width"] == g1.min_width
     for k, tol in _TOL.items():
         assert abs(v[k] - g1.gait[k]) <= tol + 1e-12, (k, v[k], g1.gait[k])
+    # the weight shift is longer than the G1's hand-tuned 0.8 s on purpose:
+    # 4 T_c, as 3.1 T_c felled the H1
+    assert v["shift_time"] == round(4.0 * math.sqrt(0.65 / 9.81), 3) > g1.gait["shift_time"]
     # and its table config matches tables/g1.toml's [params] as closely
     cfg = tomllib.loads(got.table_file)["params"]
     ref = tomllib.loads((ROOT / "tables" / "g1.toml").read_text())["params"]

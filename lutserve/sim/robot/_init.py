@@ -273,8 +273,8 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
     res.note("control_hz", round(1.0 / (n_sub * m.opt.timestep)),
              f"250 Hz to a whole number of the model's {m.opt.timestep * 1e3:g} ms steps")
     scale = {"T_c": T_c, "swing_height": res.values["swing_height"], "stance_width": width}
-    for k, (unit, ratio) in _SCALED.items():
-        res.note(k, round(ratio * scale[unit], 3), f"{ratio:.3g} x {unit} (the G1's)")
+    for k, (unit, ratio, why) in _SCALED.items():
+        res.note(k, round(ratio * scale[unit], 3), f"{ratio:.3g} x {unit} ({why})")
     if v_d is None:
         v_d = round(0.125 * math.sqrt(_G * leg_len) * 20.0) / 20.0
         res.note("v_d", v_d, "0.125 sqrt(g x leg length), to 0.05 m/s (the G1: 0.3)")

@@ -83,9 +83,12 @@ def _axis_snap(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _geom_points(m: Any, g: int, down: np.ndarray) -> np.ndarray:
+def _geom_points(m: Any, g: int, down: np.ndarray) -> tuple[np.ndarray, bool]:
     """Candidate support points of geom ``g`` in its body's frame: the
-    points of its surface that can be lowest along ``down`` (body frame)."""
+    points of its surface that can be lowest along ``down`` (body frame),
+    and whether they are the corners of a flat face turned down (a box's
+    within 20 deg of ``down``: all four are the sole, even tilted a
+    little in the keyframe)."""
     import mujoco
 
     T = mujoco.mjtGeom
@@ -94,26 +97,31 @@ def _geom_points(m: Any, g: int, down: np.ndarray) -> np.ndarray:
     mujoco.mju_quat2Mat(r9, m.geom_quat[g])
     R = r9.reshape(3, 3)
     if typ == T.mjGEOM_SPHERE:
-        return np.array([pos + size[0] * down])
+        return np.array([pos + size[0] * down]), False
     if typ == T.mjGEOM_CAPSULE:
         ax = R[:, 2] * size[1]
-        return np.array([pos + ax + size[0] * down, pos - ax + size[0] * down])
+        return np.array([pos + ax + size[0] * down, pos - ax + size[0] * down]), False
     if typ == T.mjGEOM_BOX:
         c = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        return pos + (c * size[:3]) @ R.T
+        corners = pos + (c * size[:3]) @ R.T
+        along = R.T @ down  # the box's axes against down
+        k = int(np.argmax(np.abs(along)))
+        if abs(along[k]) >= math.cos(math.radians(20.0)):
+            return corners[c[:, k] == math.copysign(1.0, along[k])], True
+        return corners, False
     if typ == T.mjGEOM_CYLINDER:
         ang = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
         rim = np.stack([np.cos(ang), np.sin(ang), np.zeros(16)], axis=1) * size[0]
         ends = [rim + (0.0, 0.0, h) for h in (-size[1], size[1])]
-        return pos + np.vstack(ends) @ R.T
+        return pos + np.vstack(ends) @ R.T, False
     if typ == T.mjGEOM_ELLIPSOID:
         dg = R.T @ down
         s = size[:3]
-        return np.array([pos + R @ (s * s * dg / np.linalg.norm(s * dg))])
+        return np.array([pos + R @ (s * s * dg / np.linalg.norm(s * dg))]), False
     if typ == T.mjGEOM_MESH:
         mid = int(m.geom_dataid[g])
         a, n = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
-        return pos + np.asarray(m.mesh_vert[a:a + n], dtype=float) @ R.T
+        return pos + np.asarray(m.mesh_vert[a:a + n], dtype=float) @ R.T, False
     raise InputError(f"geom {m.geom(g).name or g}: a foot geom of type {typ} has no sole "
                      "(use spheres, capsules, boxes, cylinders, ellipsoids or meshes)")
 
@@ -121,9 +129,13 @@ def _geom_points(m: Any, g: int, down: np.ndarray) -> np.ndarray:
 def support_points(m: Any, geoms: list[int], down: np.ndarray) -> np.ndarray:
     """A foot's support points [m] in its body's frame, shape (k, 3), k <= 4:
     the lowest points of its collision geoms along ``down``, at the sole."""
-    pts = np.vstack([_geom_points(m, g, down) for g in geoms])
-    depth = pts @ down
-    sole = pts[depth >= depth.max() - SOLE_TOL]
+    groups = [_geom_points(m, g, down) for g in geoms]
+    # how far down each geom reaches: a face by its centre, else its lowest point
+    reach = [float((p @ down).mean() if face else (p @ down).max()) for p, face in groups]
+    top = max(reach)
+    sole = np.vstack([p if face else p[p @ down >= top - SOLE_TOL]
+                      for (p, face), r in zip(groups, reach, strict=True)
+                      if r >= top - SOLE_TOL])
     if len(sole) > 4:
         # the sole plane's two in-plane axes: the body's x and the rest
         u = np.array([1.0, 0.0, 0.0]) - down * down[0]

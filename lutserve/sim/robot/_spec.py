@@ -26,11 +26,15 @@ GAIT_PARAMS = ("z_c", "T_min", "T_max", "L_max", "Ly_min", "Ly_max", "w_d")
 # robot's own scale when the file leaves it out: T_c [s], the swing height
 # [m] or the stance width [m]. The multiples are the G1's hand-tuned values
 # over its scale (T_c 0.2574 s, swing height 0.07 m, stance width 0.237 m),
-# so that a robot twice as tall gets twice as long a weight shift as the
-# G1's, not the same 0.8 s.
-_SCALED = {"shift_time": ("T_c", 3.1), "lift_time": ("T_c", 0.31),
-           "swing_sink": ("swing_height", 1.0 / 7.0), "min_left": ("T_c", 0.12),
-           "shift_inset": ("stance_width", 0.085)}
+# so that a robot twice as tall gets a sqrt(2) times longer weight shift
+# than the G1's, not the same 0.8 s; the weight shift's is longer than the
+# G1's (3.1 T_c), which left the Unitree H1's CoM moving outward at its end
+# and felled it on one start in three (docs/robot.md).
+_SCALED = {"shift_time": ("T_c", 4.0, "the G1's 3.1 felled the H1"),
+           "lift_time": ("T_c", 0.31, "the G1's"),
+           "swing_sink": ("swing_height", 1.0 / 7.0, "the G1's"),
+           "min_left": ("T_c", 0.12, "the G1's"),
+           "shift_inset": ("stance_width", 0.085, "the G1's")}
 
 
 class RobotError(LutError):
@@ -208,7 +212,7 @@ def load_robot(robot: str | Path) -> RobotSpec:
     min_width = _positive(feet, "min_width", f"{where} [feet]")
     scale = {"T_c": math.sqrt(g["z_c"] / 9.81), "swing_height": g["swing_height"],
              "stance_width": 2.0 * min_width}
-    for k, (unit, ratio) in _SCALED.items():
+    for k, (unit, ratio, _) in _SCALED.items():
         g[k] = _positive(gait, k, f"{where} [gait]") if k in gait else ratio * scale[unit]
     return RobotSpec(name=name, model=m, bodies=b, sole=np.array(sole, dtype=float),
                      min_width=min_width, posture={k: float(v) for k, v in posture.items()},

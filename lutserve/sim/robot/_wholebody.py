@@ -38,8 +38,8 @@ class WholeBody:
 
     * equalities: the floating base's rows of ``M qdd + h = J_c^T f``
       (``h`` gravity and Coriolis, ``f`` the 3-D forces at the contact
-      points of the feet on the floor), and the same rows of the joints no
-      actuator drives, with their passive forces;
+      points of the feet on the floor, ``h`` less the joints' passive
+      forces), and the same rows of the joints no actuator drives;
     * bounds: ``f_z >= 0`` and ``|f_x|, |f_y| <= mu f_z`` per point; the
       joint torques ``tau = M_a qdd + h_a - J_c,a^T f`` within the motors'
       peak torques;
@@ -250,7 +250,9 @@ class WholeBody:
         H[i, i] += 2.0 * self.w_posture
         f[6:nv] -= 2.0 * self.w_posture * a_post
         H[np.arange(nx), np.arange(nx)] += _REG
-        h = d.qfrc_bias
+        # gravity and Coriolis, less the joints' springs, dampers and gravity
+        # compensation (the motors need not supply what those do)
+        h = d.qfrc_bias - d.qfrc_passive
         k = nf // 3
         Cf, lof, hif, sense = self._friction(k)
         eq, ad = self.eq, self.ad
@@ -260,10 +262,7 @@ class WholeBody:
         hi = np.empty(ne + na + 5 * k)
         C[:ne, :nv] = self.M[eq]
         C[:ne, nv:] = -Jc_[:, eq].T
-        lo[:ne] = -h[eq]
-        if len(self.pdofs):  # the joints no motor drives: their springs and dampers only
-            lo[:ne] += d.qfrc_passive[eq]
-        hi[:ne] = lo[:ne]
+        lo[:ne] = hi[:ne] = -h[eq]
         C[ne:ne + na, :nv] = self.M[ad]
         C[ne:ne + na, nv:] = -Jc_[:, ad].T
         lo[ne:ne + na] = -self.tau_max - h[ad]
