@@ -38,8 +38,8 @@ class WholeBody:
 
     * equalities: the floating base's rows of ``M qdd + h = J_c^T f``
       (``h`` gravity and Coriolis, ``f`` the 3-D forces at the contact
-      points of the feet on the floor, ``h`` less the joints' passive
-      forces), and the same rows of the joints no actuator drives;
+      points of the feet on the floor), and the same rows of the joints no
+      actuator drives, with their passive forces;
     * bounds: ``f_z >= 0`` and ``|f_x|, |f_y| <= mu f_z`` per point; the
       joint torques ``tau = M_a qdd + h_a - J_c,a^T f`` within the motors'
       peak torques;
@@ -250,9 +250,11 @@ class WholeBody:
         H[i, i] += 2.0 * self.w_posture
         f[6:nv] -= 2.0 * self.w_posture * a_post
         H[np.arange(nx), np.arange(nx)] += _REG
-        # gravity and Coriolis, less the joints' springs, dampers and gravity
-        # compensation (the motors need not supply what those do)
-        h = d.qfrc_bias - d.qfrc_passive
+        # gravity and Coriolis. The driven joints' dampers are left to act:
+        # the motors cancelling them felled the Robotis OP3 (1.08 N m s dampers
+        # on 5 N m servos) on 3 starts of 3, and not cancelling them fells the
+        # Apptronik Apollo after 9 s (docs/robot.md)
+        h = d.qfrc_bias
         k = nf // 3
         Cf, lof, hif, sense = self._friction(k)
         eq, ad = self.eq, self.ad
@@ -262,7 +264,10 @@ class WholeBody:
         hi = np.empty(ne + na + 5 * k)
         C[:ne, :nv] = self.M[eq]
         C[:ne, nv:] = -Jc_[:, eq].T
-        lo[:ne] = hi[:ne] = -h[eq]
+        lo[:ne] = -h[eq]
+        if len(self.pdofs):  # the joints no motor drives: their springs and dampers only
+            lo[:ne] += d.qfrc_passive[eq]
+        hi[:ne] = lo[:ne]
         C[ne:ne + na, :nv] = self.M[ad]
         C[ne:ne + na, nv:] = -Jc_[:, ad].T
         lo[ne:ne + na] = -self.tau_max - h[ad]
