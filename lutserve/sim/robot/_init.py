@@ -184,7 +184,8 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
         raise RobotError(f"{where}: {exc}") from None
     base = int(m.jnt_bodyid[0])
     d = mujoco.MjData(m)
-    key = next((k for k in range(m.nkey) if m.key_qpos[k][2] > 0), None)
+    # a keyframe the robot file can name (an unnamed one it cannot)
+    key = next((k for k in range(m.nkey) if m.key_qpos[k][2] > 0 and m.key(k).name), None)
     if key is not None:
         mujoco.mj_resetDataKeyframe(m, d, key)
     mujoco.mj_kinematics(m, d)
@@ -199,7 +200,7 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
         res.note(f"{s}_foot_body", m.body(feet[s]).name,
                  f"the lowest collision body {s} of the base")
     res.note("keyframe", m.key(key).name if key is not None else None,
-             "the model's first keyframe above the floor" if key is not None
+             "the model's first named keyframe above the floor" if key is not None
              else "none: the model's reference pose")
     # the reference pose (the keyframe, standing: its feet are level)
     pitch = {s: _pitch(m, d, legs[s], where) for s in legs}
