@@ -29,6 +29,11 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("robot_push.py", ["--first-seed", "-1"], "--first-seed must be >= 0"),
     ("robot_walk.py", ["--seeds", "0"], "--seeds must be at least 1"),
     ("robot_walk.py", ["--seconds", "nan"], "--seconds must be in (0, 600]"),
+    ("robot_random_push.py", ["--pushes", "0"], "--pushes must be at least 1"),
+    ("robot_random_push.py", ["--workers", "0"], "--workers must be at least 1"),
+    ("robot_random_push.py", ["--dv", "0.8,0.2"], "needs 0 < LO <= HI <= 5 m/s"),
+    ("robot_random_push.py", ["--dv", "nan,1"], "needs 0 < LO <= HI <= 5 m/s"),
+    ("robot_random_push.py", ["--dv", "fast"], "takes LO,HI [m/s]"),
 ])
 def test_bad_counts_are_refused(script, args, words, env):
     r = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
@@ -39,7 +44,8 @@ def test_bad_counts_are_refused(script, args, words, env):
 
 
 @pytest.mark.parametrize("script, flag", [("bench_policy.py", None), ("web_page.py", None),
-                                          ("robot_walk.py", "--table")])
+                                          ("robot_walk.py", "--table"),
+                                          ("robot_random_push.py", "--table")])
 def test_a_missing_table_is_one_line(script, flag, env, tmp_path):
     missing = str(tmp_path / "none.zarr")
     r = subprocess.run([sys.executable, str(BENCH / script), *([flag] if flag else []), missing],
