@@ -36,7 +36,7 @@ LUTGEN_LAYERS = {"lutgen.solvers": {"lutgen.table", "lutgen.export", "lutgen.cli
 
 
 def _package(path: Path) -> list[str]:
-    """The dotted package of a module file: lutserve/sim/_robot.py -> lutserve.sim
+    """The dotted package of a module file: lutserve/sim/robot/_gait.py -> lutserve.sim.robot
     (a file outside the repository counts from its top folder's name)."""
     try:
         parts = list(path.relative_to(ROOT).parts[:-1])
