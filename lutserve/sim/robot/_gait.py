@@ -24,7 +24,7 @@ from ...policy._interp import shift_point
 from ._spec import RobotSpec
 from ._wholebody import K_COM_Z, WholeBody
 
-__all__ = ["CONTROLLERS", "Gait", "Planner", "footholds_at", "yaw"]
+__all__ = ["CONTROLLERS", "Gait", "Planner", "footholds_at", "sole_point", "yaw"]
 
 #: The planners of :func:`lutserve.sim.simulate_robot`.
 CONTROLLERS = ("policy", "holistic", "fixed-timing")
@@ -50,6 +50,12 @@ def footholds_at(x: float, xd: float, y: float, yd: float, T_s0: float, T_s1: fl
     v1y = _lip(s * y, s * yd, T_s0, params.T_c)[1]
     px, py = footholds_3d(v1x, v1y, T_s1, params)
     return px, s * py
+
+
+def sole_point(wb: WholeBody, sole: np.ndarray, side: str) -> np.ndarray:
+    """A foot's sole point [m], world: ``sole`` in the foot's frame."""
+    p, R = wb.foot_frame(side)
+    return np.asarray(p + R @ sole)
 
 
 class Planner:
@@ -129,8 +135,7 @@ class Gait:
 
     def foot_point(self, side: str) -> np.ndarray:
         """A foot's sole point [m], world."""
-        p, R = self.wb.foot_frame(side)
-        return np.asarray(p + R @ self.sole)
+        return sole_point(self.wb, self.sole, side)
 
     def _foot_yaw(self, side: str) -> float:
         xm = self.wb.foot_frame(side)[1]

@@ -35,7 +35,14 @@ import numpy as np
 
 from lutgen import InputError
 
-from ._model import _axis_snap, collides, joint_couplings, leg_joints, support_points
+from ._model import (
+    _axis_snap,
+    body_geoms,
+    joint_couplings,
+    leg_joints,
+    support_points,
+    torque_limits,
+)
 from ._spec import _SCALED, RobotError
 
 __all__ = ["KNEE_SHORTEN", "RobotInit", "robot_init"]
@@ -122,8 +129,7 @@ def _find_feet(m: Any, d: Any, base: int, where: str) -> dict[str, int]:
     for b in range(1, m.nbody):
         if int(m.body_rootid[b]) != base:
             continue
-        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b
-                 and collides(m, g)]
+        geoms = body_geoms(m, b)
         if not geoms:
             continue
         R = d.xmat[b].reshape(3, 3)
@@ -206,8 +212,7 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
     pitch = {s: _pitch(m, d, legs[s], where) for s in legs}
     down = {s: _axis_snap(d.xmat[feet[s]].reshape(3, 3).T @ np.array([0.0, 0.0, -1.0]))
             for s in feet}
-    geoms = {s: [g for g in range(m.ngeom) if m.geom_bodyid[g] == feet[s]
-                 and collides(m, g)] for s in feet}
+    geoms = {s: body_geoms(m, feet[s]) for s in feet}
     pts = {s: support_points(m, geoms[s], down[s]) for s in feet}
     lo, hi = pts["left"].min(axis=0), pts["left"].max(axis=0)
     sole = [round(float(0.5 * (lo[0] + hi[0])), 4), round(float(0.5 * (lo[1] + hi[1])), 4),
@@ -281,20 +286,10 @@ def robot_init(model: str, *, scene: str = "scene", v_d: float | None = None) ->
         res.note("v_d", v_d, "0.125 sqrt(g x leg length), to 0.05 m/s (the G1: 0.3)")
     else:
         res.note("v_d", v_d, "--v-d")
-    _check_torques(m, where)
+    torque_limits(m, where)  # every actuator has a force range the controller reads
     res.robot_file = _robot_toml(res, src)
     res.table_file = _table_toml(res)
     return res
-
-
-def _check_torques(m: Any, where: str) -> None:
-    """Every actuator has a force range the controller can read."""
-    from ._model import _torque_limits
-    from ._spec import RobotSpec
-
-    probe = RobotSpec(name=where, model={}, bodies={}, sole=np.zeros(3), min_width=1.0,
-                      posture={}, torque={}, default_torque=None)
-    _torque_limits(m, probe)
 
 
 def _robot_toml(r: RobotInit, src: dict[str, str]) -> str:

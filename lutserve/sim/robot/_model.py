@@ -24,8 +24,8 @@ from lutgen import InputError
 
 from ._spec import RobotError, RobotSpec
 
-__all__ = ["SOLE_TOL", "RobotModel", "collides", "joint_couplings", "leg_joints", "load_model",
-           "model_of", "read_model", "support_points"]
+__all__ = ["SOLE_TOL", "RobotModel", "body_geoms", "collides", "joint_couplings", "leg_joints",
+           "load_model", "model_of", "read_model", "support_points", "torque_limits"]
 
 #: [m] a geom point within this of a foot's lowest is on the sole.
 SOLE_TOL = 0.002
@@ -70,6 +70,11 @@ def collides(m: Any, g: int) -> bool:
     explicit contact pair (models that list their pairs set the bits to 0)."""
     return bool(m.geom_contype[g] or m.geom_conaffinity[g]) or (
         m.npair > 0 and bool(np.any(m.pair_geom1 == g) or np.any(m.pair_geom2 == g)))
+
+
+def body_geoms(m: Any, b: int) -> list[int]:
+    """The collision geoms of body ``b`` (:func:`collides`)."""
+    return [g for g in range(m.ngeom) if m.geom_bodyid[g] == b and collides(m, g)]
 
 
 def _axis_snap(v: np.ndarray) -> np.ndarray:
@@ -218,13 +223,15 @@ class RobotModel:
     floor_friction: float
     level: dict[str, np.ndarray | None]
 
+    def __post_init__(self) -> None:
+        # per geom, whether it is not the robot's, once: touching() reads it
+        # for every contact every tick
+        m = self.m
+        self._floor = m.body_rootid[m.geom_bodyid] != m.body_rootid[self.pelvis]
+
     def is_floor(self, g: int) -> bool:
         """A geom that is not the robot's: the floor, a strip, terrain."""
-        return int(self.m.body_rootid[self.m.geom_bodyid[g]]) != self._root
-
-    @property
-    def _root(self) -> int:
-        return int(self.m.body_rootid[self.pelvis])
+        return bool(self._floor[g])
 
 
 def joint_couplings(m: Any) -> list[tuple[int, int, int, np.ndarray]]:
@@ -263,10 +270,18 @@ def _level(R: np.ndarray) -> np.ndarray | None:
     return None if angle < math.radians(5.0) else R.copy()
 
 
-def _torque_limits(m: Any, spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Each actuator's dof and peak torque [N m]: the file's override by
-    name, else the actuator's force range, the joint's actuator force range,
-    or a motor's control range times its gear."""
+def torque_limits(m: Any, where: str, torque: dict[str, float] | None = None,
+                  default: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Each actuator's dof (-1: none) and peak torque [N m]: the file's
+    override (``torque`` by a part of the name, else ``default``), else the
+    actuator's force range, the joint's actuator force range, or a motor's
+    control range times its gear.
+
+    Raises
+    ------
+    RobotError
+        An actuator with none of those (``where`` names the robot).
+    """
     import mujoco
 
     dof = np.full(m.nu, -1, dtype=int)
@@ -279,7 +294,7 @@ def _torque_limits(m: Any, spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
                                              int(mujoco.mjtJoint.mjJNT_SLIDE)))
         if single:
             dof[i] = int(m.jnt_dofadr[j])
-        over = next((v for k, v in spec.torque.items() if k in name), spec.default_torque)
+        over = next((v for k, v in (torque or {}).items() if k in name), default)
         gear = abs(float(m.actuator_gear[i, 0])) or 1.0
         if over is not None:
             tau[i] = over
@@ -292,12 +307,12 @@ def _torque_limits(m: Any, spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
             tau[i] = float(np.abs(m.actuator_ctrlrange[i]).max()) * gear * \
                 abs(float(m.actuator_gainprm[i, 0]))
         else:
-            raise RobotError(f"robot file {spec.name}: actuator {name!r} has no force range "
+            raise RobotError(f"{where}: actuator {name!r} has no force range "
                              "(forcerange, the joint's actuatorfrcrange, or a motor's "
                              "ctrlrange); set [actuators].torque or default_torque [N m]")
     used = dof[dof >= 0].tolist()
     if len(set(used)) < len(used):
-        raise RobotError(f"robot file {spec.name}: two actuators drive one joint; the "
+        raise RobotError(f"{where}: two actuators drive one joint; the "
                          "controller drives each joint with one torque")
     return dof, tau
 
@@ -341,8 +356,7 @@ def read_model(m: Any, spec: RobotSpec) -> RobotModel:
         raise InputError(f"robot file {spec.name}: no keyframe {spec.model['keyframe']!r} "
                          "([model].keyframe)")
     body = {s: m.body(spec.bodies[f"{s}_foot_body"]).id for s in _SIDES}
-    geoms = {s: [g for g in range(m.ngeom) if m.geom_bodyid[g] == body[s] and
-                 collides(m, g)] for s in _SIDES}
+    geoms = {s: body_geoms(m, body[s]) for s in _SIDES}
     if not all(geoms.values()):
         raise RobotError(f"robot file {spec.name}: the foot bodies have no collision geoms")
     # a foot's down direction: the world's in the keyframe (the model's
@@ -365,7 +379,7 @@ def read_model(m: Any, spec: RobotSpec) -> RobotModel:
             legs[s] = [m.joint(j).id for j in spec.legs[s]]
     else:
         legs = leg_joints(m, body)
-    dof, tau = _torque_limits(m, spec)
+    dof, tau = torque_limits(m, f"robot file {spec.name}", spec.torque, spec.default_torque)
     floor = ([m.geom(spec.model["floor"]).id] if "floor" in spec.model else
              [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == 0
               and collides(m, g)])

@@ -28,7 +28,7 @@ import numpy as np
 
 from lutgen import InputError, LipParams3D
 
-from ._gait import CONTROLLERS, Gait, Planner
+from ._gait import CONTROLLERS, Gait, Planner, sole_point
 from ._model import model_of, read_model
 from ._spec import RobotSpec
 from ._video import renderer as _renderer
@@ -193,14 +193,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     d.qpos[7:] += rng.uniform(-0.01, 0.01, m.nq - 7)
     mujoco.mj_forward(m, d)
     wb = WholeBody(rm, d, d.qpos.copy())
-    sole = spec.sole
-
-    def foot_point(side: str) -> np.ndarray:
-        p, R = wb.foot_frame(side)
-        return np.asarray(p + R @ sole)
-
     # on the floor, the lower foot 0.5 mm above it
-    d.qpos[2] -= min(foot_point(s)[2] for s in ("left", "right")) - 0.0005
+    d.qpos[2] -= min(sole_point(wb, spec.sole, s)[2] for s in ("left", "right")) - 0.0005
     mujoco.mj_forward(m, d)
     foot_geoms = {s: set(rm.geoms[s]) for s in rm.geoms}
 
