@@ -7,6 +7,7 @@ it, instead of a traceback; anything else keeps its traceback.
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import socket
@@ -57,6 +58,17 @@ def timed(fn: Callable[[], Any], repeat: int = 1) -> tuple[Any, float]:
         out = fn()
         best = min(best, time.perf_counter() - t)
     return out, best
+
+
+def robot_parser(doc: str | None) -> argparse.ArgumentParser:
+    """The robot benchmarks' parser: ``doc`` as its help, ``--robot`` and
+    ``--table`` (the G1 and tables/g1.zarr by default)."""
+    ap = argparse.ArgumentParser(description=doc,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--robot", default="unitree_g1",
+                    help="a shipped robot file's name or a path to NAME.toml")
+    ap.add_argument("--table", default="tables/g1.zarr")
+    return ap
 
 
 def free_port() -> int:

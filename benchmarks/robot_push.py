@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _machine import describe  # noqa: E402
+from _machine import describe, robot_parser  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import (  # noqa: E402
@@ -72,11 +72,7 @@ def _seeds(text: str) -> int:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--robot", default="unitree_g1",
-                    help="a shipped robot file's name or a path to NAME.toml")
-    ap.add_argument("--table", default="tables/g1.zarr")
+    ap = robot_parser(__doc__)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seeds", type=_seeds, default=3,
                     help="starts per cell (default 3): seeds K..K+N-1, K the --first-seed")

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _machine import describe  # noqa: E402
+from _machine import describe, robot_parser  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import (  # noqa: E402
@@ -71,11 +71,7 @@ def _dv(text: str) -> tuple[float, float]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--robot", default="unitree_g1",
-                    help="a shipped robot file's name or a path to NAME.toml")
-    ap.add_argument("--table", default="tables/g1.zarr")
+    ap = robot_parser(__doc__)
     ap.add_argument("--pushes", type=int, default=60, help="how many (default 60)")
     ap.add_argument("--dv", type=_dv, default=(0.2, 0.8), metavar="LO,HI",
                     help="the push's velocity change of the whole robot [m/s] (default "

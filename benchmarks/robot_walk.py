@@ -18,25 +18,20 @@ the share of ticks whose plan the robot's touchdown lead replaced.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _machine import describe  # noqa: E402
+from _machine import describe, robot_parser  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import CONTROLLERS, check_table, load_robot, simulate_robot  # noqa: E402
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--robot", default="unitree_g1",
-                    help="a shipped robot file's name or a path to NAME.toml")
-    ap.add_argument("--table", default="tables/g1.zarr")
+    ap = robot_parser(__doc__)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--seeds", type=int, default=5)
     args = ap.parse_args()
