@@ -232,6 +232,20 @@ def test_the_missing_pieces_name_the_key_to_set(tmp_path):
         robot_init(biped(tmp_path, legs=1))
 
 
+def test_a_robot_file_with_a_bad_xml_model_is_refused(tmp_path):
+    from lutserve.sim.robot import RobotError, load_robot
+    from lutserve.sim.robot._model import model_of
+
+    text = (ROOT / "lutserve" / "sim" / "robots" / "booster_t1.toml").read_text()
+    p = tmp_path / "t1.toml"
+    p.write_text(text.replace('menagerie = "booster_t1"', f'xml = "{tmp_path / "no.xml"}"'))
+    with pytest.raises(RobotError, match="cannot load .*no.xml"):
+        model_of(load_robot(p))
+    p.write_text(text.replace('menagerie = "booster_t1"', "xml = 3"))
+    with pytest.raises(InputError, match="xml must be str"):
+        load_robot(p)
+
+
 def test_bad_robot_init_options_are_refused(tmp_path):
     r = _cli("booster_t1", "--out", str(tmp_path), "--v-d", "-1")
     assert r.returncode == 2 and "--v-d" in r.stderr
@@ -240,6 +254,7 @@ def test_bad_robot_init_options_are_refused(tmp_path):
     r = _cli("booster_t1")
     assert r.returncode == 2 and "--out" in r.stderr
     _one_line(_cli("no_such_robot", "--out", str(tmp_path)), 1, "no_such_robot")
+    _one_line(_cli("booster_t1", "--out", str(tmp_path), "--scene", "moon"), 1, "moon")
     _one_line(_cli(str(tmp_path / "missing.xml"), "--out", str(tmp_path)), 1, "missing.xml")
     blocked = tmp_path / "file"
     blocked.write_text("")
@@ -256,6 +271,7 @@ def test_a_robot_file_naming_what_the_model_lacks_is_refused(tmp_path):
 
     text = (ROOT / "lutserve" / "sim" / "robots" / "booster_t1.toml").read_text()
     for old, new, words in (('keyframe = "home"', 'keyframe = "crouch"', "no keyframe 'crouch'"),
+                            ('scene = "scene"', 'scene = "scene"\nfloor = "ice"', "no geom 'ice'"),
                             ('torso = "Trunk"', 'torso = "Chest"', "no body 'Chest'"),
                             ("[gait]", '[legs]\nleft = ["Left_Hip_Pitch", "a", "b", "c", "d"]\n'
                              'right = ["Left_Hip_Pitch", "a", "b", "c", "d"]\n[gait]',
