@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def _leg(side: str, y: float, joints: int, foot: str) -> str:
+def _leg(side: str, y: float, joints: int, foot: str, damping: float) -> str:
     s = side[0].upper()
     names = [f"{s}HipYaw", f"{s}HipRoll", f"{s}HipPitch", f"{s}Knee", f"{s}AnklePitch",
              f"{s}AnkleRoll"][:joints]
@@ -25,11 +25,12 @@ def _leg(side: str, y: float, joints: int, foot: str) -> str:
             f'<body name="{side}_foot" pos="0 0 -0.2">'
             '<geom type="sphere" size="0.02" contype="0" conaffinity="0" mass="0.5"/>'
             f'{feet}</body></body>')
-    joints_xml = "".join(f'<joint name="{n}" axis="{a}" range="-2 2"/>'
+    dmp = f' damping="{damping}"' if damping else ""
+    joints_xml = "".join(f'<joint name="{n}" axis="{a}" range="-2 2"{dmp}/>'
                          for n, a in zip(names[:3], axes[:3], strict=True))
-    rest = "".join(f'<joint name="{n}" axis="{a}" range="-1.5 2.3"/>'
+    rest = "".join(f'<joint name="{n}" axis="{a}" range="-1.5 2.3"{dmp}/>'
                    for n, a in zip(names[3:4], axes[3:4], strict=True))
-    ankle = "".join(f'<joint name="{n}" axis="{a}" range="-1 1"/>'
+    ankle = "".join(f'<joint name="{n}" axis="{a}" range="-1 1"{dmp}/>'
                     for n, a in zip(names[4:], axes[4:], strict=True))
     # the knee on the shin, the ankle on the foot
     body = body.replace(f'<body name="{side}_shin" pos="0 0 -0.2">',
@@ -43,15 +44,16 @@ def _leg(side: str, y: float, joints: int, foot: str) -> str:
 
 def biped(tmp: Path, *, free: bool = True, legs: int = 2, joints: int = 6, foot: str = "box",
           ranges: bool = True, passive_hand: bool = False, coupled: str | None = None,
-          pairs: bool = False) -> str:
+          pairs: bool = False, damping: float = 0.0) -> str:
     """Write ``tmp/biped.xml`` (a scene with a floor) and return its path.
 
     ``passive_hand`` adds an unactuated wrist; ``coupled`` an equality on
     it: ``"joint"`` a finger that follows the wrist, ``"connect"`` a
     closed chain. ``pairs`` turns every geom's contact bits off and lists
-    the soles' contacts with the floor as explicit pairs instead."""
-    left, ln = _leg("left", 0.1, joints, foot)
-    right, rn = _leg("right", -0.1, joints, foot)
+    the soles' contacts with the floor as explicit pairs instead.
+    ``damping`` [N m s] is every leg joint's damper."""
+    left, ln = _leg("left", 0.1, joints, foot, damping)
+    right, rn = _leg("right", -0.1, joints, foot, damping)
     names = ln + (rn if legs == 2 else [])
     frc = ' forcerange="-60 60"' if ranges else ""
     acts = "".join(f'<position name="{n}" joint="{n}" kp="100"{frc}/>' for n in names)

@@ -281,3 +281,35 @@ def test_a_robot_file_naming_what_the_model_lacks_is_refused(tmp_path):
         spec = load_robot(p)
         with pytest.raises(InputError, match=words.replace("[", r"\[")):
             read_model(model_of(spec), spec)
+
+
+def test_dampers_that_stop_a_joint_within_five_ticks_are_cancelled(tmp_path):
+    """The Apptronik Apollo's rule (lutserve/sim/robot/_wholebody.py): a
+    damper whose M_ii / D_i is under 5 control ticks is cancelled by its
+    motor, a slower one is left to act, and a robot with neither (the G1)
+    takes the QP's path without any."""
+    import mujoco
+
+    from lutserve.sim.robot import load_robot
+    from lutserve.sim.robot._model import model_of, read_model
+    from lutserve.sim.robot._wholebody import WholeBody, _stiff_dampers
+
+    dt = 0.004
+    for damping, cancelled in ((1e-4, False), (200.0, True)):
+        m = mujoco.MjModel.from_xml_path(biped(tmp_path, damping=damping))
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        dofs = np.arange(6, m.nv)
+        c = _stiff_dampers(m, M, dofs, dt)
+        assert c.shape == (m.nv - 6,)
+        assert np.all(c == (damping if cancelled else 0.0)), (damping, c)
+    # the G1 has no dampers: nothing is cancelled, and the QP never adds one
+    spec = load_robot("unitree_g1")
+    rm = read_model(model_of(spec), spec)
+    d = mujoco.MjData(rm.m)
+    mujoco.mj_resetDataKeyframe(rm.m, d, 0)
+    wb = WholeBody(rm, d, d.qpos.copy())
+    wb.begin(dt)
+    assert wb.cancel is None

@@ -30,6 +30,22 @@ _W_POSTURE_LEG = 1e-4   # the legs are set by the feet and the CoM
 _W_POSTURE = 1e-3       # arms and waist: at the posture unless needed
 _REG = 1e-6         # on accelerations and forces, so the QP is strictly convex
 _FRICTION = 0.8     # share of the floor's friction the QP may use
+_STIFF_TICKS = 5.0  # a damper that stops its joint within this many ticks is cancelled
+
+
+def _stiff_dampers(m: Any, M: np.ndarray, dofs: np.ndarray, dt: float) -> np.ndarray:
+    """The damping [N m s] the motors cancel at each driven dof: all of a
+    damper whose time constant ``M_ii / D_i`` [s] is under ``_STIFF_TICKS``
+    control ticks, none of a slower one.
+
+    A damper that fast takes any acceleration the QP asks for away within
+    the tick: the Apptronik Apollo's (up to 200 N m s, 2.7-11 ms) left it
+    unable to follow its plan, and it fell after 9 s on every start. A slower
+    one steadies the joint and is left to act: the Robotis OP3's (1.08 N m s,
+    42 ms, on 5 N m servos) cancelled felled it on 3 starts of 3.
+    """
+    D = m.dof_damping[dofs]
+    return np.where(D * (_STIFF_TICKS * dt) > np.diag(M)[dofs], D, 0.0)
 
 
 class WholeBody:
@@ -98,6 +114,8 @@ class WholeBody:
         self.Jcom = np.zeros((3, nv))
         self.Jcom_prev: np.ndarray | None = None
         self._pyramids: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.cancel: np.ndarray | None = None   # set on the first tick, from its M
+        self._cancel_known = False
         self.rows: list[np.ndarray] = []
         self.rhs: list[np.ndarray] = []
         self.wts: list[float] = []
@@ -109,6 +127,9 @@ class WholeBody:
         mj.mj_forward(m, d)
         mj.mj_subtreeVel(m, d)
         mj.mj_fullM(m, d, self.M)
+        if not self._cancel_known:  # none on a robot without stiff dampers, to the bit
+            c = _stiff_dampers(m, self.M, self.adofs, dt)
+            self.cancel, self._cancel_known = (c if c.any() else None), True
         mj.mj_jacSubtreeCom(m, d, self.Jcom, self.pelvis)
         # d/dt J_com qd by a difference over the tick (MuJoCo has no
         # subtree-CoM Jacobian derivative)
@@ -250,14 +271,12 @@ class WholeBody:
         H[i, i] += 2.0 * self.w_posture
         f[6:nv] -= 2.0 * self.w_posture * a_post
         H[np.arange(nx), np.arange(nx)] += _REG
-        # gravity and Coriolis. The driven joints' dampers are left to act:
-        # the motors cancelling them felled the Robotis OP3 (1.08 N m s dampers
-        # on 5 N m servos) on 3 starts of 3, and not cancelling them fells the
-        # Apptronik Apollo after 9 s (docs/robot.md)
+        # gravity and Coriolis, and the dampers the motors cancel
         h = d.qfrc_bias
         k = nf // 3
         Cf, lof, hif, sense = self._friction(k)
         eq, ad = self.eq, self.ad
+        hd = h[ad] + self.cancel * d.qvel[ad] if self.cancel is not None else h[ad]
         ne, na = 6 + len(self.pdofs), self.na
         C = np.zeros((ne + na + 5 * k, nx))
         lo = np.empty(ne + na + 5 * k)
@@ -270,15 +289,15 @@ class WholeBody:
         hi[:ne] = lo[:ne]
         C[ne:ne + na, :nv] = self.M[ad]
         C[ne:ne + na, nv:] = -Jc_[:, ad].T
-        lo[ne:ne + na] = -self.tau_max - h[ad]
-        hi[ne:ne + na] = self.tau_max - h[ad]
+        lo[ne:ne + na] = -self.tau_max - hd
+        hi[ne:ne + na] = self.tau_max - hd
         C[ne + na:, nv:] = Cf
         lo[ne + na:] = lof
         hi[ne + na:] = hif
         x, _, flag, _ = self.daqp.solve(H, f, C, hi, lo, sense)
         if flag < 1:  # no feasible torques: the best unconstrained ones, clipped
             x = np.linalg.solve(H, -f)
-        tau = self.M[ad] @ x[:nv] + h[ad] - Jc_[:, ad].T @ x[nv:]
+        tau = self.M[ad] @ x[:nv] + hd - Jc_[:, ad].T @ x[nv:]
         ctrl = np.zeros(self.nu)
         ctrl[self.driven] = np.clip(tau, -self.tau_max, self.tau_max) / self.gear[self.driven]
         return ctrl
