@@ -6,6 +6,7 @@ import argparse
 import errno
 import ipaddress
 import json
+import math
 import os
 import shutil
 import socket
@@ -53,6 +54,37 @@ def _live_list(text: str) -> list[str]:
     return modes
 
 
+def _simulate_workers(text: str) -> int:
+    from .server._simpool import parse_simulate
+
+    try:
+        return parse_simulate(text)
+    except Exception as exc:  # InputError: argparse's one line and exit 2
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--simulate ")) from None
+
+
+def _bounded_int(lo: int, hi: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be in {lo}..{hi}, got {value}")
+        return value
+    return parse
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not math.isfinite(value) or not 0 < value <= 3600:
+        raise argparse.ArgumentTypeError(f"must be in (0, 3600] seconds, got {text}")
+    return value
+
+
 def _is_loopback(host: str) -> bool:
     """Whether binding ``host`` serves this machine only."""
     if host == "localhost":
@@ -70,7 +102,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
     from .policy._policy import TIME_SHIFT_CHOICES
     from .policy._table import open_table
-    from .server._app import create_app, read_token, token_from_env
+    from .server._app import create_app, limits_to_env, read_token, token_from_env
+    from .server._protocol import ConnectionGuard, guard_config
+    from .server._simpool import SimulateLimits
 
     # the token before the table: both are checked before anything binds
     token = read_token(args.token_file) if args.token_file else token_from_env()
@@ -87,12 +121,20 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     print(f"serving {args.table} on http://{args.host}:{sock.getsockname()[1]} (live: {args.live}, "
           f"workers: {args.workers}, {'bearer token required' if token else 'no token'}); "
           "API docs at /docs; Ctrl-C stops", flush=True)
+    limits = SimulateLimits(workers=args.simulate, per_client=args.simulate_per_client,
+                            time_limit=args.simulate_time_limit,
+                            **({} if args.simulate_queue is None
+                               else {"queue": args.simulate_queue}))
+    guard = ConnectionGuard(request_timeout=args.request_timeout,
+                            max_connections=args.max_connections or 0)
     if args.workers == 1:
         app = create_app(args.table, live=live, token=token, access_log=args.access_log,
                          metrics=not args.no_metrics,
-                         time_shift=TIME_SHIFT_CHOICES[args.time_shift])
-        config = uvicorn.Config(app, host=args.host, port=args.port, log_level=args.log_level,
-                                access_log=not args.access_log)
+                         time_shift=TIME_SHIFT_CHOICES[args.time_shift], simulate=limits,
+                         request_timeout=args.request_timeout)
+        config = guard_config(uvicorn.Config(app, host=args.host, port=args.port,
+                                             log_level=args.log_level,
+                                             access_log=not args.access_log), guard)
         try:
             uvicorn.Server(config).run(sockets=[sock])
         except KeyboardInterrupt:
@@ -116,11 +158,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         if args.token_file:  # each worker reads the file: the token stays out of the env
             os.environ["LUTSERVE_TOKEN_FILE"] = str(Path(args.token_file).resolve())
         os.environ["LUTSERVE_SUPERVISED"] = "1"
+        os.environ.update(limits_to_env(limits, args.request_timeout))
         try:
-            _run_workers(uvicorn.Config("lutserve.server._app:app_from_env", factory=True,
-                                        host=args.host, port=args.port, workers=args.workers,
-                                        log_level=args.log_level,
-                                        access_log=not args.access_log), sock)
+            _run_workers(guard_config(uvicorn.Config(
+                "lutserve.server._app:app_from_env", factory=True, host=args.host,
+                port=args.port, workers=args.workers, log_level=args.log_level,
+                access_log=not args.access_log), guard), sock)
         finally:
             if own_dir is not None:
                 shutil.rmtree(own_dir, ignore_errors=True)
@@ -365,6 +408,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-metrics", action="store_true",
                    help="no /metrics and no counting (by default /metrics serves the "
                    "Prometheus text format)")
+    s.add_argument("--simulate", type=_simulate_workers, default="on", metavar="off|on|N",
+                   help="POST /v1/simulate: off (404, and the page says so), on (half the "
+                   "cores, at least one, worker processes at a lower CPU priority than the "
+                   "queries; the default) or N worker processes, per serving worker")
+    s.add_argument("--simulate-per-client", type=_bounded_int(1, 10_000), default=2,
+                   metavar="K", help="simulations one client (its token when tokens are on, "
+                   "else its address) may have queued or running; past it, 429 (default 2)")
+    s.add_argument("--simulate-queue", type=_bounded_int(0, 100_000), default=None,
+                   metavar="Q", help="simulations that may wait for a worker; past it, 429 "
+                   "(default 4 per worker)")
+    s.add_argument("--simulate-time-limit", type=_seconds, default=30.0, metavar="S",
+                   help="longest run of one simulation [s]; its worker is then replaced and "
+                   "the request gets 504 (default 30)")
+    s.add_argument("--request-timeout", type=_seconds, default=10.0, metavar="S",
+                   help="a request's headers, then its body, must arrive within S seconds, "
+                   "else 408 and the connection closes (default 10)")
+    s.add_argument("--max-connections", type=_bounded_int(1, 1_000_000), default=None,
+                   metavar="N", help="open connections per serving worker; past it a new "
+                   "one gets 503 and is closed (default 4096, or the open-files limit less 128)")
     s.add_argument("--log-level", default="warning",
                    choices=["critical", "error", "warning", "info", "debug"])
     s.set_defaults(func=_cmd_serve)

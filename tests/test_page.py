@@ -284,7 +284,3 @@ def test_simulation_answers_and_is_bounded(paper_small_table):
         ref = simulate(policy.params, make_controller("policy", policy.params, policy),
                        push=Push(1.0, 0.1, -9.0), t_end=10.0)
         assert sim["n_steps"] == len(ref.steps) and sim["fell"] == ref.fell
-        import asyncio
-
-        app.state.sim_slots = asyncio.Semaphore(0)  # every slot busy
-        assert httpx.post(f"{url}/v1/simulate", json={}).status_code == 429

@@ -26,13 +26,15 @@ from lutgen import InputError, __version__
 
 from ..policy._policy import TIME_SHIFT_CHOICES, LiveMode, Policy, _check_live, _check_time_shift
 from ._metrics import Metrics, Observe, access_logger
-from ._middleware import BodyLimit
+from ._middleware import REQUEST_TIMEOUT, BodyLimit, check_timeout
 from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._page import SimulateRequest, add_page
 from ._reload import ServedTable, install_sighup, remove_sighup
 from ._routes import build_router
+from ._simpool import SimulateLimits, SimulationPool, parse_simulate
 
-__all__ = ["MAX_BATCH", "MAX_BODY_BYTES", "app_from_env", "create_app", "read_token"]
+__all__ = ["MAX_BATCH", "MAX_BODY_BYTES", "app_from_env", "create_app", "limits_to_env",
+           "read_token"]
 
 #: Largest request body by default [bytes]; larger ones get 413.
 MAX_BODY_BYTES = 8 * 1024 * 1024
@@ -42,7 +44,8 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
                policy: Policy | None = None, max_batch: int = MAX_BATCH,
                max_body_bytes: int = MAX_BODY_BYTES, token: str | None = None,
                access_log: bool = False, metrics: bool = True,
-               time_shift: bool | None = None) -> FastAPI:
+               time_shift: bool | None = None, simulate: SimulateLimits | None = None,
+               request_timeout: float = REQUEST_TIMEOUT) -> FastAPI:
     """Build the HTTP app over a table (opened in the lifespan) or a policy.
 
     Parameters
@@ -70,6 +73,14 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     time_shift : bool or None
         The policy's ``time_shift`` (with ``table``; :class:`Policy`): None
         is the table's default.
+    simulate : SimulateLimits, optional
+        How ``POST /v1/simulate`` runs: worker processes (0: off), queue,
+        per-client limit, time limit (default: :class:`SimulateLimits`()).
+        The workers open the served table from its path.
+    request_timeout : float
+        Seconds a request's body may take to arrive, from when its headers
+        did; later, 408 and the connection closes (``lutserve serve``
+        bounds the headers the same way).
 
     Raises
     ------
@@ -92,6 +103,11 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
             raise InputError(f"{name} must be True or False, got {flag!r}")
     _check_live(live)
     _check_time_shift(time_shift)
+    if simulate is None:
+        simulate = SimulateLimits()
+    elif not isinstance(simulate, SimulateLimits):
+        raise InputError(f"simulate must be a SimulateLimits, got {simulate!r}")
+    check_timeout(request_timeout)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -116,6 +132,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         yield
         if hup:
             remove_sighup()
+        pool.close()
         app.state.policy = None
 
     app = FastAPI(
@@ -134,6 +151,9 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
     app.state.policy = None
     app.state.max_batch = max_batch
     app.state.metrics = registry = Metrics() if metrics else None
+    app.state.token_on = token is not None
+    app.state.sim_pool = pool = SimulationPool(
+        simulate, observe=registry.simulation if registry is not None else None)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -156,7 +176,7 @@ def create_app(table: str | Path | None = None, *, live: LiveMode = "sequential"
         return app.openapi_schema
 
     app.openapi = openapi  # type: ignore[method-assign]
-    app.add_middleware(BodyLimit, limit=max_body_bytes)
+    app.add_middleware(BodyLimit, limit=max_body_bytes, timeout=request_timeout)
     # the outermost: every response gets its id and is counted, 401s too,
     # and the token is checked before a body is read
     app.add_middleware(Observe, metrics=registry, log=access_logger() if access_log else None,
@@ -196,7 +216,11 @@ def app_from_env() -> FastAPI:
     """Factory for ``uvicorn --factory`` (several workers): the table, live
     mode and time shift come from ``LUTSERVE_TABLE``, ``LUTSERVE_LIVE`` and
     ``LUTSERVE_TIME_SHIFT`` (``default``, ``on`` or ``off``), the token from
-    the file ``LUTSERVE_TOKEN_FILE`` or else ``LUTSERVE_TOKEN``."""
+    the file ``LUTSERVE_TOKEN_FILE`` or else ``LUTSERVE_TOKEN``, the
+    simulations' limits from ``LUTSERVE_SIMULATE`` (``off``, ``on`` or N),
+    ``LUTSERVE_SIMULATE_PER_CLIENT``, ``LUTSERVE_SIMULATE_QUEUE`` and
+    ``LUTSERVE_SIMULATE_TIME_LIMIT``, the body deadline from
+    ``LUTSERVE_REQUEST_TIMEOUT`` [s] (:func:`limits_to_env` writes them)."""
     live_env = os.environ.get("LUTSERVE_LIVE", "sequential")
     live: LiveMode = None if live_env == "none" else live_env  # type: ignore[assignment]
     shift_env = os.environ.get("LUTSERVE_TIME_SHIFT", "default")
@@ -206,12 +230,60 @@ def app_from_env() -> FastAPI:
     app = create_app(os.environ["LUTSERVE_TABLE"], live=live, token=token_from_env(),
                      time_shift=TIME_SHIFT_CHOICES[shift_env],
                      access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1",
-                     metrics=os.environ.get("LUTSERVE_METRICS", "1") == "1")
+                     metrics=os.environ.get("LUTSERVE_METRICS", "1") == "1",
+                     simulate=_limits_from_env(),
+                     request_timeout=_env_number("LUTSERVE_REQUEST_TIMEOUT", REQUEST_TIMEOUT))
     # a SIGHUP before the lifespan installs the reload handler must neither
     # kill a starting worker (the default action) nor be lost: noted, and
     # the lifespan reloads once it is up
     signal.signal(signal.SIGHUP, lambda *_: setattr(app.state, "hup_pending", True))
     return app
+
+
+def limits_to_env(limits: SimulateLimits, request_timeout: float) -> dict[str, str]:
+    """The environment that gives :func:`app_from_env` these limits."""
+    return {"LUTSERVE_SIMULATE": str(limits.workers) if limits.enabled else "off",
+            "LUTSERVE_SIMULATE_PER_CLIENT": str(limits.per_client),
+            "LUTSERVE_SIMULATE_QUEUE": str(limits.queue),
+            "LUTSERVE_SIMULATE_TIME_LIMIT": repr(limits.time_limit),
+            "LUTSERVE_REQUEST_TIMEOUT": repr(request_timeout)}
+
+
+def _env_number(name: str, default: float) -> float:
+    raw = os.environ.get(name)
+    if raw is None:
+        return default
+    try:
+        return float(raw)
+    except ValueError:
+        raise InputError(f"{name} must be a number of seconds, got {raw!r}") from None
+
+
+def _env_int(name: str) -> int | None:
+    raw = os.environ.get(name)
+    if raw is None:
+        return None
+    if not raw.strip().isdigit():
+        raise InputError(f"{name} must be a whole number, got {raw!r}")
+    return int(raw)
+
+
+def _limits_from_env() -> SimulateLimits:
+    kw: dict[str, Any] = {}
+    raw = os.environ.get("LUTSERVE_SIMULATE")
+    if raw is not None:
+        try:
+            kw["workers"] = parse_simulate(raw)
+        except InputError as exc:
+            raise InputError(f"LUTSERVE_SIMULATE: {exc}") from None
+    for key, env in (("per_client", "LUTSERVE_SIMULATE_PER_CLIENT"),
+                     ("queue", "LUTSERVE_SIMULATE_QUEUE")):
+        v = _env_int(env)
+        if v is not None:
+            kw[key] = v
+    if "LUTSERVE_SIMULATE_TIME_LIMIT" in os.environ:
+        kw["time_limit"] = _env_number("LUTSERVE_SIMULATE_TIME_LIMIT", 0.0)
+    return SimulateLimits(**kw)
 
 
 def token_from_env() -> str | None:

@@ -3,7 +3,8 @@
 ``/metrics`` answers in the Prometheus text format (prometheus-client):
 requests by method, path and status, their latency, plans by source and
 reason (the live share is what an operator watches), the served table's
-hash and load time, and reloads by result. With several workers
+hash and load time, reloads by result, and the simulations: queued,
+running, their run time and their results (refusals among them). With several workers
 (``--workers N``) every worker writes its numbers to files in
 ``PROMETHEUS_MULTIPROC_DIR`` (the CLI makes a fresh one) and ``/metrics``
 sums them over the workers, whichever worker answers.
@@ -72,6 +73,15 @@ class Metrics:
         self.loaded_at = Gauge("lutserve_table_loaded_timestamp_seconds", "when the served "
                                "table was loaded (Unix time) [s]", registry=reg,
                                multiprocess_mode="liveall")
+        self.sim_queued = Gauge("lutserve_simulations_queued", "simulations waiting for a "
+                                "worker", registry=reg, multiprocess_mode="livesum")
+        self.sim_running = Gauge("lutserve_simulations_running", "simulations running in the "
+                                 "workers", registry=reg, multiprocess_mode="livesum")
+        self.sim_seconds = Histogram("lutserve_simulation_seconds", "a simulation's run in its "
+                                     "worker [s]", buckets=_BUCKETS, registry=reg)
+        self.sims = Counter("lutserve_simulations", "simulations by result (ok, invalid, "
+                            "failed, timeout; refused: busy, client_limit)", ["result"],
+                            registry=reg)
         if self.multiprocess:
             self.registry = CollectorRegistry()
             multiprocess.MultiProcessCollector(self.registry)
@@ -107,6 +117,17 @@ class Metrics:
             child = self._routes[key] = self.requests.labels(method, path, str(status))
         child.inc()
         self._latency[path].observe(seconds)
+
+    def simulation(self, event: str, value: Any) -> None:
+        """An event of the simulation pool (lutserve.server._simpool)."""
+        if event == "queued":
+            self.sim_queued.set(value)
+        elif event == "running":
+            self.sim_running.set(value)
+        elif event == "seconds":
+            self.sim_seconds.observe(value)
+        else:
+            self.sims.labels(value).inc()
 
     def loaded(self, table_hash: str | None, load_seconds: float, loaded_at: float,
                old_hash: str | None = None) -> None:
@@ -177,12 +198,14 @@ class Observe:
                 auth = value
         if not _REQUEST_ID.match(rid):
             rid = f"{self._prefix}{next(self._count):016x}".encode()
-        status = 500
+        # an app that raises is a 500; one that returns without answering
+        # saw the client go away: 499, as nginx counts it
+        status, started = 500, False
 
         async def send_with_id(message: MutableMapping[str, Any]) -> None:
-            nonlocal status
+            nonlocal status, started
             if message["type"] == "http.response.start":
-                status = message["status"]
+                status, started = message["status"], True
                 message["headers"] = [*message.get("headers", ()), (b"x-request-id", rid)]
             await send(message)
 
@@ -190,6 +213,8 @@ class Observe:
             if self._token is None or not scope["path"].startswith(PROTECTED_PREFIXES) or \
                     self._authorized(auth):
                 await self.app(scope, receive, send_with_id)
+                if not started:
+                    status = 499
             else:
                 await send_with_id({"type": "http.response.start", "status": 401, "headers": [
                     (b"content-type", b"application/json"),

@@ -2,18 +2,38 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
+import math
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
 
-__all__ = ["BodyLimit"]
+from lutgen import InputError
+
+__all__ = ["REQUEST_TIMEOUT", "BodyLimit", "check_timeout"]
+
+#: Seconds a request's headers, and then its body, may take to arrive.
+REQUEST_TIMEOUT = 10.0
+_TIMED_OUT = json.dumps({"detail": "the request body did not arrive within the server's "
+                         "request timeout"}).encode()
+
+
+def check_timeout(value: object, name: str = "request_timeout") -> float:
+    """A timeout in seconds, in (0, 3600]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not math.isfinite(value) or not 0 < value <= 3600:
+        raise InputError(f"{name} must be a number of seconds in (0, 3600], got {value!r}")
+    return float(value)
 
 class BodyLimit:
-    """ASGI middleware: bodies over ``limit`` bytes get 413 before any parsing."""
+    """ASGI middleware: bodies over ``limit`` bytes get 413 before any
+    parsing; a body that has not arrived ``timeout`` seconds after its
+    headers gets 408, and the connection closes."""
 
-    def __init__(self, app: Any, limit: int) -> None:
+    def __init__(self, app: Any, limit: int, timeout: float = REQUEST_TIMEOUT) -> None:
         self.app = app
         self.limit = limit
+        self.timeout = timeout
 
     async def __call__(self, scope: MutableMapping[str, Any],
                        receive: Callable[[], Awaitable[MutableMapping[str, Any]]],
@@ -33,17 +53,26 @@ class BodyLimit:
         chunks: list[bytes] = []
         size = 0
         more = True
-        while more:
-            message = await receive()
-            if message["type"] == "http.disconnect":
-                return
-            body = message.get("body", b"")
-            size += len(body)
-            if size > self.limit:
-                await self._reject(send, size)
-                return
-            chunks.append(body)
-            more = message.get("more_body", False)
+        try:
+            async with asyncio.timeout(self.timeout):
+                while more:
+                    message = await receive()
+                    if message["type"] == "http.disconnect":
+                        return
+                    body = message.get("body", b"")
+                    size += len(body)
+                    if size > self.limit:
+                        await self._reject(send, size)
+                        return
+                    chunks.append(body)
+                    more = message.get("more_body", False)
+        except TimeoutError:
+            await send({"type": "http.response.start", "status": 408,
+                        "headers": [(b"content-type", b"application/json"),
+                                    (b"content-length", str(len(_TIMED_OUT)).encode()),
+                                    (b"connection", b"close")]})
+            await send({"type": "http.response.body", "body": _TIMED_OUT})
+            return
         body = b"".join(chunks)
         sent = False
 

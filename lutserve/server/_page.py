@@ -8,7 +8,9 @@
   an ``ETag`` of the table hash and the slice, so that a browser asks again
   with ``If-None-Match`` and gets 304 while the table is the same.
 - ``POST /v1/simulate``: a push recovery from the periodic gait with the
-  served policy (or a live solver), bounded in time and size.
+  served policy (or a live solver), bounded in time and size, run in the
+  worker processes of :mod:`lutserve.server._simpool`; ``GET /v1/simulate``
+  says how (or that it is off).
 - ``/docs`` and ``/redoc`` from the swagger-ui and ReDoc files that the
   ``fastapi-offline`` package ships (MIT), so that they work offline.
 """
@@ -16,19 +18,19 @@
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import math
-import os
 from collections import OrderedDict
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from fastapi import FastAPI, Query, Request
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from lutgen import AXES, InputError, axis, read_table
@@ -37,41 +39,15 @@ from lutgen.plotting import nominal_state
 from ..policy._interp import _cell_code
 from ..policy._policy import Policy
 from ._models import error_list
-from ._routes import _json
+from ._simpool import MAX_SIM_SECONDS, RefusedError, SimulateRequest, SimulationPool
 
 __all__ = ["MAX_SIM_SECONDS", "SimulateRequest", "add_page"]
 
 WEB = Path(__file__).parent / "web"
-#: Longest simulated walk [s] (10 s at 1 ms: 10,000 plant samples, 1,000
-#: plans; the answer is sampled every 10 ms).
-MAX_SIM_SECONDS = 10.0
-MAX_PUSH_ACCEL = 50.0
-MAX_PUSH_SECONDS = 2.0
-_SAMPLE_EVERY = 10  # plant samples (1 ms) per answered sample
 _CACHE_SLICES = 64
 # cell flag bits -> the policy's reason codes: the kernel's own rule, called
 # as plain Python (no compilation) for every byte once
 _CELL_CODES = np.array([_cell_code.py_func(f) for f in range(256)], dtype=np.uint8)
-
-
-class SimulateRequest(BaseModel):
-    """A push recovery to simulate (every field optional).
-
-    The walk starts on the periodic gait; the push is a constant CoM
-    acceleration from ``onset`` for ``duration``.
-    """
-
-    model_config = ConfigDict(extra="forbid")
-    onset: float = Field(1.0, ge=0.0, le=MAX_SIM_SECONDS, description="push start [s]")
-    duration: float = Field(0.1, gt=0.0, le=MAX_PUSH_SECONDS, description="push length [s]")
-    accel: float = Field(8.0, ge=-MAX_PUSH_ACCEL, le=MAX_PUSH_ACCEL,
-                         description="forward push acceleration [m/s^2]")
-    accel_y: float = Field(0.0, ge=-MAX_PUSH_ACCEL, le=MAX_PUSH_ACCEL,
-                           description="lateral push acceleration, positive to the left "
-                           "[m/s^2] (3-D tables only)")
-    t_end: float = Field(5.0, gt=0.0, le=MAX_SIM_SECONDS, description="simulated time [s]")
-    controller: Literal["policy", "holistic", "sequential"] = Field(
-        "policy", description="the served policy, or a live solver at every tick")
 
 
 def _fixed_index(value: int | None, n: int, default: int, name: str) -> int:
@@ -143,50 +119,15 @@ def _node_index(raw: str) -> int | None:
     return int(raw)
 
 
-def _simulate(policy: Policy, req: SimulateRequest) -> dict[str, Any]:
-    from ..sim._simulate import Push, make_controller, simulate
-    from ..sim._simulate3d import Push3D, make_controller_3d, simulate_3d
-
-    out: dict[str, Any]
-    if policy.is_3d:
-        ctl3 = make_controller_3d(req.controller, policy.params,  # type: ignore[arg-type]
-                                  policy)
-        r3 = simulate_3d(policy.params, ctl3,  # type: ignore[arg-type]
-                         push=Push3D(req.onset, req.duration, req.accel, req.accel_y),
-                         t_end=req.t_end, name=req.controller)
-        s = slice(None, None, _SAMPLE_EVERY)
-        out = {"t": r3.t[s], "com_x": r3.com[s, 0], "com_y": r3.com[s, 1],
-               "com_vx": r3.com_v[s, 0], "com_vy": r3.com_v[s, 1],
-               "foot_x": r3.foot[s, 0], "foot_y": r3.foot[s, 1],
-               "steps": [{k: v for k, v in st.items()} for st in r3.steps],
-               "fell": r3.fell, "fall_t": r3.fall_t, "settle_time": r3.settle_time,
-               "live_share": float(np.mean(np.asarray(r3.ticks["source"]) == "live"))}
-    else:
-        if req.accel_y != 0.0:
-            raise InputError("accel_y is for 3-D tables; this is a 2-D table (x, xdot)")
-        ctl = make_controller(req.controller, policy.params, policy)
-        r = simulate(policy.params, ctl, push=Push(req.onset, req.duration, req.accel),
-                     t_end=req.t_end, name=req.controller)
-        s = slice(None, None, _SAMPLE_EVERY)
-        out = {"t": r.t[s], "com": r.com[s], "com_v": r.com_v[s], "foot": r.foot[s],
-               "steps": r.steps, "fell": r.fell, "fall_t": r.fall_t,
-               "settle_time": r.settle_time,
-               "live_share": float(np.mean(np.asarray(r.ticks["source"]) == "live"))}
-    out["n_steps"] = len(out["steps"])
-    out["controller"] = req.controller
-    return out
-
-
 def add_page(app: FastAPI) -> None:
     """Register the page, its data endpoints and the offline docs on ``app``
-    (state on ``app.state``: the slice cache, the simulation slots)."""
+    (state on ``app.state``: the slice cache; the simulation pool,
+    ``app.state.sim_pool``, is the app factory's)."""
     docs = Path(str(resources.files("fastapi_offline") / "static"))
     app.mount("/static/docs", StaticFiles(directory=docs), name="docs-assets")
     app.mount("/static", StaticFiles(directory=WEB), name="page-assets")
     app.state.slices = OrderedDict()
     app.state.cost = {}
-    # at most one simulation per core at a time; more are a 429
-    app.state.sim_slots = asyncio.Semaphore(os.cpu_count() or 1)
 
     @app.get("/", include_in_schema=False)
     async def page() -> FileResponse:
@@ -279,16 +220,27 @@ def add_page(app: FastAPI) -> None:
             return Response(status_code=304, headers=headers)
         return Response(body, media_type="application/octet-stream", headers=headers)
 
+    @app.get("/v1/simulate", summary="how simulations are served here",
+             responses={200: {"description": "enabled (false: POST /v1/simulate is 404), "
+                              "workers, queue, per_client, time_limit [s]"}})
+    async def simulate_limits(request: Request) -> JSONResponse:
+        return JSONResponse(content=request.app.state.sim_pool.limits.describe())
+
     @app.post("/v1/simulate", summary="a push recovery from the periodic gait",
               openapi_extra={"requestBody": {"required": False, "content": {
                   "application/json": {"schema": {
                       "$ref": "#/components/schemas/SimulateRequest"}}}}},
-              responses={422: {"description": "a field out of its bounds or unknown"},
-                         429: {"description": "every simulation slot is busy"}})
+              responses={404: {"description": "simulations are switched off on this "
+                               "server (--simulate off)"},
+                         422: {"description": "a field out of its bounds or unknown"},
+                         429: {"description": "this client's limit, or every worker busy "
+                               "and the queue full (answered after a hold; Retry-After)"},
+                         504: {"description": "the simulation ran past the time limit"}})
     async def simulate_walk(request: Request) -> Response:
         pol: Policy | None = request.app.state.policy
         if pol is None:
             return JSONResponse(status_code=503, content={"detail": "the table is not loaded"})
+        pool: SimulationPool = request.app.state.sim_pool
         body = await request.body()
         try:
             req = SimulateRequest.model_validate_json(body or b"{}")
@@ -297,26 +249,28 @@ def add_page(app: FastAPI) -> None:
         if req.onset >= req.t_end:
             return JSONResponse(status_code=422, content={
                 "detail": f"onset ({req.onset} s) must be before t_end ({req.t_end} s)"})
-        slots: asyncio.Semaphore = request.app.state.sim_slots
-        if slots.locked():
-            return JSONResponse(status_code=429, content={
-                "detail": "every simulation slot is busy; try again"})
-        async with slots:
-            try:
-                out = await run_in_threadpool(_simulate, pol, req)
-            except InputError as exc:
-                return JSONResponse(status_code=422, content={"detail": str(exc)})
-        return _json(_finite(out))
+        served = request.app.state.served
+        key = (str(pol.table.path), pol.live, pol.time_shift, served.table_hash)
+        try:
+            answer = await pool.run(_client(request), key, req.model_dump())
+        except RefusedError as exc:
+            headers = {}
+            if exc.status == 429:
+                # held first: a client looping on the endpoint waits, and so
+                # costs the server a request per hold, not its CPU
+                await asyncio.sleep(exc.hold)
+                headers["Retry-After"] = str(max(1, math.ceil(exc.hold)))
+            return JSONResponse(status_code=exc.status, content={"detail": exc.detail},
+                                headers=headers)
+        return Response(answer, media_type="application/json")
 
 
-def _finite(out: dict[str, Any]) -> dict[str, Any]:
-    """Ready for orjson: contiguous arrays (the samples are strided views),
-    no NaN (a fall time or settle time of None stays None)."""
-    for k, v in out.items():
-        if isinstance(v, np.ndarray):
-            out[k] = np.ascontiguousarray(v, dtype=np.float64)
-    for k in ("fall_t", "settle_time"):
-        v = out.get(k)
-        if v is not None and not math.isfinite(v):
-            out[k] = None
-    return out
+def _client(request: Request) -> str:
+    """Whom a simulation counts against: the bearer token when tokens are
+    on (its hash: the token itself stays out of memory dumps of the pool),
+    else the address."""
+    if request.app.state.token_on:
+        auth = request.headers.get("authorization", "")
+        return "token:" + hashlib.sha256(auth.encode()).hexdigest()[:16]
+    c = request.client
+    return "addr:" + (c.host if c else "?")
