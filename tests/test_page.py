@@ -167,6 +167,18 @@ def test_simulate_button_runs_the_recovery(paper_small_table, driver):
 
 
 @browser
+def test_the_page_says_when_simulations_are_off(paper_small_table, driver):
+    from lutserve.server import SimulateLimits
+
+    with serving(create_app(paper_small_table, simulate=SimulateLimits(workers=0))) as url:
+        _load(driver, url + "/")
+        button = driver.find_element("id", "simulate")
+        _wait(driver, lambda d: not button.is_enabled())
+        assert "switched off" in driver.find_element("id", "sim-summary").text
+        _no_console_errors(driver)
+
+
+@browser
 def test_3d_page_slices_and_queries(table_3d, driver):
     from selenium.webdriver.support.ui import Select
 

@@ -232,7 +232,9 @@ def app_from_env() -> FastAPI:
                      access_log=os.environ.get("LUTSERVE_ACCESS_LOG") == "1",
                      metrics=os.environ.get("LUTSERVE_METRICS", "1") == "1",
                      simulate=_limits_from_env(),
-                     request_timeout=_env_number("LUTSERVE_REQUEST_TIMEOUT", REQUEST_TIMEOUT))
+                     request_timeout=check_timeout(
+                         _env_number("LUTSERVE_REQUEST_TIMEOUT", REQUEST_TIMEOUT),
+                         "LUTSERVE_REQUEST_TIMEOUT"))
     # a SIGHUP before the lifespan installs the reload handler must neither
     # kill a starting worker (the default action) nor be lost: noted, and
     # the lifespan reloads once it is up
@@ -283,7 +285,14 @@ def _limits_from_env() -> SimulateLimits:
             kw[key] = v
     if "LUTSERVE_SIMULATE_TIME_LIMIT" in os.environ:
         kw["time_limit"] = _env_number("LUTSERVE_SIMULATE_TIME_LIMIT", 0.0)
-    return SimulateLimits(**kw)
+    try:
+        return SimulateLimits(**kw)
+    except InputError as exc:
+        env = next((e for f, e in (("per_client", "LUTSERVE_SIMULATE_PER_CLIENT"),
+                                   ("queue", "LUTSERVE_SIMULATE_QUEUE"),
+                                   ("time_limit", "LUTSERVE_SIMULATE_TIME_LIMIT"))
+                    if f"simulate {f} " in str(exc)), "LUTSERVE_SIMULATE")
+        raise InputError(f"{env}: {exc}") from None
 
 
 def token_from_env() -> str | None:

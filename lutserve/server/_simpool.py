@@ -27,6 +27,7 @@ import os
 import signal
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -50,6 +51,7 @@ _SAMPLE_EVERY = 10  # plant samples (1 ms) per answered sample
 #: Most simulation workers ``--simulate N`` takes.
 MAX_WORKERS = 64
 _NICE = 10
+_OPEN_LIMIT = 300.0  # [s] for a worker to start and open the table
 
 
 class SimulateRequest(BaseModel):
@@ -233,7 +235,7 @@ def _worker_main(conn: Any, nice: int) -> None:
             if opened is None or opened[0] != key:
                 opened = None
                 opened = (key, Policy.open(key[0], live=key[1], time_shift=key[2]))
-                conn.send(("opened", None))
+            conn.send(("start", None))  # the time limit runs from here
             conn.send(("ok", simulate_answer(opened[1], SimulateRequest.model_validate(body))))
         except InputError as exc:
             conn.send(("invalid", str(exc)))
@@ -283,6 +285,8 @@ class SimulationPool:
         self._idle: asyncio.Queue[_Worker] | None = None
         self._all: list[_Worker] = []
         self._ctx = multiprocessing.get_context("spawn")  # no fork of a threaded server
+        self._readers = ThreadPoolExecutor(max_workers=max(1, limits.workers),
+                                           thread_name_prefix="lutserve-simulate")
 
     def _start(self) -> asyncio.Queue[_Worker]:
         idle: asyncio.Queue[_Worker] = asyncio.Queue()
@@ -363,46 +367,38 @@ class SimulationPool:
                 idle.put_nowait(w)
 
     async def _exchange(self, w: _Worker, key: TableKey, body: dict[str, Any]) -> tuple[str, Any]:
-        """Send a job, wait for its answer within the time limit (from the
-        moment the worker has the table open)."""
+        """Send a job and wait for its answer: the time limit runs from the
+        moment the worker has the table open (opening it, the first time and
+        after a reload, may take seconds and is bounded apart)."""
         w.conn.send((key, body))
-        limit = self.limits.time_limit
+        limit = _OPEN_LIMIT
         while True:
             try:
                 kind, value = await asyncio.wait_for(self._recv(w), limit)
             except TimeoutError:
                 self.observe("result", "timeout")
-                raise RefusedError(504, "timeout", f"the simulation ran past the server's time "
-                              f"limit of {limit:g} s; ask for a shorter walk (t_end)") from None
-            if kind != "opened":
+                raise RefusedError(504, "timeout", "the simulation ran past the server's time "
+                                   f"limit of {limit:g} s; ask for a shorter walk (t_end)"
+                                   if limit == self.limits.time_limit else "the simulation "
+                                   f"worker did not open the table within {limit:g} s") from None
+            if kind != "start":
                 return kind, value
+            limit = self.limits.time_limit
 
-    @staticmethod
-    async def _recv(w: _Worker) -> tuple[str, Any]:
+    async def _recv(self, w: _Worker) -> tuple[str, Any]:
+        # read in a thread of its own: the event loop never waits on a worker
+        # (a niced one may be descheduled in the middle of its answer)
         loop = asyncio.get_running_loop()
-        fut: asyncio.Future[tuple[str, Any]] = loop.create_future()
-        fd = w.conn.fileno()
-
-        def readable() -> None:
-            loop.remove_reader(fd)
-            if fut.done():
-                return
-            try:
-                fut.set_result(w.conn.recv())
-            except (EOFError, OSError):
-                fut.set_exception(RefusedError(500, "failed", "the simulation worker died; "
-                                          "it was replaced, try again"))
-
-        loop.add_reader(fd, readable)
         try:
-            return await fut
-        finally:
-            if not fut.done() or fut.cancelled():
-                loop.remove_reader(fd)
+            return await loop.run_in_executor(self._readers, w.conn.recv)
+        except (EOFError, OSError):
+            raise RefusedError(500, "failed", "the simulation worker died; it was replaced, "
+                               "try again") from None
 
     def close(self) -> None:
         """Stop every worker (the server's shutdown)."""
+        self._idle = None
         for w in self._all:
             w.stop()
         self._all = []
-        self._idle = None
+        self._readers.shutdown(wait=False, cancel_futures=True)

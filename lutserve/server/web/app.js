@@ -369,6 +369,16 @@ async function start() {  // the table, then its map (again after a token is ent
   S.table = await r.json();
   buildControls();
   await loadMap();
+  await simulateLimits();
+}
+
+async function simulateLimits() {  // off on this server (lutserve serve --simulate off): said
+  const lim = await (await api("/v1/simulate")).json();
+  $("simulate").disabled = !lim.enabled;
+  if (!lim.enabled) {
+    $("sim-summary").textContent = "simulations are switched off on this server " +
+      "(lutserve serve --simulate off)";
+  }
 }
 
 function main() {
