@@ -269,14 +269,18 @@ def main() -> None:
                     help="after --: more options for lutserve serve")
     ap.add_argument("--json", default=None, metavar="OUT.json")
     args = ap.parse_args()
-    if shutil.which("wrk") is None:
-        sys.exit("wrk is not installed: apt-get install wrk")
     for name in ("duration", "connections", "flood_clients", "stalled"):
         if getattr(args, name) < 1:
-            sys.exit(f"--{name.replace('_', '-')} must be at least 1")
+            ap.error(f"--{name.replace('_', '-')} must be at least 1")
+    if args.flood_clients > 250:
+        ap.error("--flood-clients must be at most 250 (one loopback address each)")
+    if not 0 < args.request_timeout <= 3600:  # NaN too
+        ap.error("--request-timeout must be in (0, 3600] seconds")
     extra = [a for a in args.serve if a != "--"]
 
     pol = Policy.open(args.table)
+    if shutil.which("wrk") is None:
+        sys.exit("wrk is not installed: apt-get install wrk")
     x, v = pol.table.axes[:2]
     rng = np.random.default_rng(0)
     st = np.column_stack([rng.uniform(x[0], x[-1], 20_000), rng.uniform(v[0], v[-1], 20_000)])

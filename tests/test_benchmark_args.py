@@ -34,6 +34,11 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("robot_random_push.py", ["--dv", "0.8,0.2"], "needs 0 < LO <= HI <= 5 m/s"),
     ("robot_random_push.py", ["--dv", "nan,1"], "needs 0 < LO <= HI <= 5 m/s"),
     ("robot_random_push.py", ["--dv", "fast"], "takes LO,HI [m/s]"),
+    ("load_abuse.py", ["--stalled", "0"], "--stalled must be at least 1"),
+    ("load_abuse.py", ["--flood-clients", "300"], "--flood-clients must be at most 250"),
+    ("load_abuse.py", ["--duration", "-1"], "--duration must be at least 1"),
+    ("load_abuse.py", ["--request-timeout", "nan"], "--request-timeout must be in (0, 3600]"),
+    ("load_abuse.py", ["--connections", "x"], "invalid int value"),
 ])
 def test_bad_counts_are_refused(script, args, words, env):
     r = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
@@ -44,7 +49,7 @@ def test_bad_counts_are_refused(script, args, words, env):
 
 
 @pytest.mark.parametrize("script, flag", [("bench_policy.py", None), ("web_page.py", None),
-                                          ("robot_walk.py", "--table"),
+                                          ("robot_walk.py", "--table"), ("load_abuse.py", None),
                                           ("robot_random_push.py", "--table")])
 def test_a_missing_table_is_one_line(script, flag, env, tmp_path):
     missing = str(tmp_path / "none.zarr")

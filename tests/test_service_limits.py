@@ -327,3 +327,52 @@ def test_the_app_factory_takes_the_limits_in_process(paper_small_table):
         dt, out = _raw(port, b"POST /v1/query HTTP/1.1\r\nHost: x\r\nContent-Length: 40\r\n"
                              b"\r\n{")
         assert out.startswith(b"HTTP/1.1 408 ") and dt < 3.0, out
+
+
+def test_with_a_token_the_limit_is_the_tokens_whatever_the_address(paper_small_table, env,
+                                                                   tmp_path):
+    token = "t" * 32
+    (tmp_path / "token").write_text(token)
+    proc, url = start_serve(paper_small_table, env, "--simulate-per-client", "1",
+                            "--token-file", str(tmp_path / "token"))
+    port = int(url.rsplit(":", 1)[1])
+    auth = {"Authorization": f"Bearer {token}", "Content-Type": "application/json"}
+
+    def post(address):
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60,
+                                          source_address=(address, 0))
+        conn.request("POST", "/v1/simulate", body=json.dumps(_LONG), headers=auth)
+        r = conn.getresponse()
+        out = (r.status, r.read())
+        conn.close()
+        return out
+
+    try:
+        got = {}
+        first = threading.Thread(target=lambda: got.setdefault("a", post("127.0.0.2")))
+        first.start()  # spawns the worker: seconds
+        time.sleep(0.3)
+        got["b"] = post("127.0.0.3")
+        first.join()
+        assert got["a"][0] == 200 and got["b"][0] == 429, got["b"]
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
+def test_several_serving_workers_take_the_limits(paper_small_table, env):
+    """--workers 2: the limits reach each worker (the environment and
+    uvicorn's config), the request deadline too."""
+    proc, url = start_serve(paper_small_table, env, "--workers", "2", "--simulate", "off",
+                            "--request-timeout", "1")
+    port = int(url.rsplit(":", 1)[1])
+    try:
+        for _ in range(6):  # either worker may answer
+            with httpx.Client() as c:
+                assert c.get(f"{url}/v1/simulate").json()["enabled"] is False
+        for _ in range(2):
+            dt, out = _raw(port, b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+            assert out.startswith(b"HTTP/1.1 408 ") and 0.9 <= dt <= 3.0, (dt, out)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
