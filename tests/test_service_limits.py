@@ -119,6 +119,31 @@ def test_a_simulation_past_its_time_limit_is_504_and_its_worker_replaced(paper_s
     assert len(now) == 1 and now[0] is not first[0] and alive == [False, True]
 
 
+def test_a_worker_that_dies_is_a_500_and_replaced(paper_small_table):
+    events = []
+
+    async def go():
+        pool = SimulationPool(SimulateLimits(workers=1),
+                              observe=lambda e, v: events.append((e, v)))
+        try:
+            pool._start()
+            first = pool._all[0].proc
+            job = asyncio.ensure_future(pool.run("c", _key(paper_small_table), _LONG))
+            await asyncio.sleep(0.3)  # the worker still opening the table
+            first.kill()
+            try:
+                await job
+            except RefusedError as exc:
+                err = exc
+            return err, first, pool._all[0].proc, pool._all[0].proc.is_alive()
+        finally:
+            pool.close()
+
+    err, first, now, alive = asyncio.run(go())
+    assert err.status == 500 and "died" in err.detail
+    assert now is not first and alive and ("result", "failed") in events
+
+
 @pytest.mark.parametrize("kw", [
     {"workers": -1}, {"workers": 65}, {"workers": True}, {"workers": "2"}, {"workers": 1.0},
     {"queue": -2}, {"queue": 100_001}, {"queue": 0.5}, {"per_client": 0}, {"per_client": None},

@@ -392,6 +392,7 @@ class SimulationPool:
         try:
             return await loop.run_in_executor(self._readers, w.conn.recv)
         except (EOFError, OSError):
+            self.observe("result", "failed")
             raise RefusedError(500, "failed", "the simulation worker died; it was replaced, "
                                "try again") from None
 
