@@ -530,6 +530,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "or the whole walk without pushes, as a GIF")
     r.add_argument("--video-fps", type=_positive_float, default=25.0, metavar="FPS",
                    help="frames per second of --video (default 25, at most 100)")
+    r.add_argument("--trace", default=None, metavar="OUT.csv",
+                   help="one row per control tick: t, com_x, com_y, com_z, vx, vy (world "
+                   "frame), yaw (the pelvis heading, rad), stance, T_s0, T_s1, source "
+                   "(table, live, fixed)")
     r.add_argument("--figures", default=None, metavar="DIR",
                    help="write DIR/robot_CONTROLLER.png: CoM and footholds from above, "
                    "planned against landed; CoM velocity; step times (needs matplotlib)")
@@ -584,6 +588,12 @@ def _cmd_robot(args: argparse.Namespace) -> int:
             raise InputError(f"--video writes a GIF: give OUT.gif, got {args.video!r}")
         # no display here: MuJoCo renders through EGL unless told otherwise
         os.environ.setdefault("MUJOCO_GL", "egl")
+    if args.trace is not None:
+        if not args.trace.endswith(".csv"):
+            raise InputError(f"--trace writes CSV: give OUT.csv, got {args.trace!r}")
+        if not Path(args.trace).absolute().parent.is_dir():
+            raise InputError(f"--trace {args.trace}: no such folder "
+                             f"{Path(args.trace).absolute().parent}; create it first")
     if args.table is None:
         raise InputError("--table T.zarr is required: a 3-D table built for the robot "
                          "(lutgen generate tables/g1.toml --out tables/g1.zarr; lutserve "
@@ -601,6 +611,8 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     out = run.summary()
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))
+    if args.trace is not None:
+        out["trace"] = str(run.write_trace(args.trace))
     if args.figures:
         from .sim._figures import robot_figure
 

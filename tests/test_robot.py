@@ -233,6 +233,47 @@ def test_a_push_it_cannot_survive_is_reported_not_raised(g1_table, tmp_path):
     assert math.isfinite(got["mean_speed"]) and got["tick_us"]["max"] > 0
 
 
+def test_the_trace_has_its_columns_one_row_a_tick(g1_table, tmp_path):
+    import csv
+
+    out = tmp_path / "trace.csv"
+    r = _cli("--table", str(g1_table), "--seconds", "2.4", "--trace", str(out),
+             "--push", "1.6,0.1,0,-60")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["trace"] == str(out)
+    rows = list(csv.reader(out.open()))
+    assert rows[0] == ["t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
+                       "T_s1", "source"]
+    body = rows[1:]
+    assert len(body) == 600  # 2.4 s at 250 Hz
+    t = np.array([float(row[0]) for row in body])
+    assert t[0] == 0.0 and np.allclose(np.diff(t), 0.004)
+    num = np.array([[float(v) for v in row[1:7] + row[8:10]] for row in body])
+    assert np.isfinite(num[:, :6]).all() and (num[:, 2] > 0.4).all()  # the CoM stays up
+    assert abs(num[:, 5]).max() < 0.1  # walking straight ahead: the heading stays near 0
+    assert {row[7] for row in body} == {"right", "left"}  # it stepped
+    # no plan during the weight shift (NaN, "none"), the table's after it
+    planned = np.isfinite(num[:, 6])
+    assert 0 < planned.sum() < len(body) and planned[-1]
+    assert all((row[10] == "none") != p for row, p in zip(body, planned, strict=True))
+    assert {row[10] for row in body} <= {"none", "table", "live"}
+    assert "table" in {row[10] for row in body}
+    # the same as the run's own log (Python's simulate_robot, the same walk)
+    from lutserve.sim.robot import RobotPush
+
+    run = _run(g1_table, "policy", seconds=2.4, pushes=(RobotPush(1.6, 0.1, 0.0, -60.0),))
+    tr = run.trace()
+    assert list(tr) == list(run.TRACE_COLUMNS)
+    assert np.array_equal(tr["com_y"], num[:, 1])
+    assert np.array_equal(tr["T_s0"], num[:, 6], equal_nan=True)
+
+
+@pytest.mark.parametrize("trace, words", [("trace.txt", "give OUT.csv"),
+                                          ("nowhere/trace.csv", "no such folder")])
+def test_a_bad_trace_path_is_one_line_before_the_walk(g1_table, tmp_path, trace, words):
+    _one_line(_cli("--table", str(g1_table), "--trace", str(tmp_path / trace)), 2, words)
+
+
 def test_no_nan_in_the_log_before_a_fall(g1_table):
     from lutserve.sim.robot import RobotPush
 

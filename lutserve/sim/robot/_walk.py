@@ -19,9 +19,12 @@ Menagerie model and writes nothing (the command writes the JSON).
 
 from __future__ import annotations
 
+import csv
 import math
+import os
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -98,7 +101,7 @@ class RobotRun:
         Per tick: ``t``, ``com`` (n, 3), ``com_vel`` (n, 3), ``stance`` (0
         right, 1 left), ``T_s0``, ``T_s1``, ``land`` (n, 2, the planned
         landing point, world), ``live``, ``led`` (the touchdown lead
-        replaced the plan); per touchdown: ``touchdowns`` (m, 4:
+        replaced the plan), ``yaw`` (the pelvis heading [rad]); per touchdown: ``touchdowns`` (m, 4:
         t, side, x, y of the landed foot) and ``planned`` (m, 2, the plan
         just before).
     frames : list of (float, ndarray)
@@ -106,6 +109,8 @@ class RobotRun:
         push (the whole walk without pushes).
     final_qpos : ndarray
         The model's generalized positions when the walk ended.
+    controller : str
+        The planner that walked: ``policy``, ``holistic`` or ``fixed-timing``.
     """
 
     fell: bool
@@ -120,6 +125,44 @@ class RobotRun:
     log: dict[str, np.ndarray]
     frames: list[tuple[float, np.ndarray]] = field(default_factory=list)
     final_qpos: np.ndarray | None = None
+    controller: str = ""
+
+    #: The columns of :meth:`trace`, in order.
+    TRACE_COLUMNS = ("t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
+                     "T_s1", "source")
+
+    def trace(self) -> dict[str, np.ndarray]:
+        """One row per control tick, by column (:data:`TRACE_COLUMNS`): the
+        time [s], the CoM and its horizontal velocity [m, m/s] (world
+        frame), the pelvis heading ``yaw`` [rad], the stance foot
+        (``right``, ``left``), the plan's ``T_s0`` and ``T_s1`` [s] and
+        where it came from (``table``, ``live``: the policy's or the
+        holistic planner's live solve; ``fixed``: fixed timing). During the
+        weight shift from standing there is no plan: ``T_s0`` and ``T_s1``
+        are NaN, ``source`` is ``none``."""
+        L = self.log
+        if self.controller == "fixed-timing":
+            source = np.full(len(L["t"]), "fixed")
+        else:
+            source = np.where(L["live"] > 0, "live", "table")
+        source = np.where(np.isnan(L["T_s0"]), "none", source)
+        return {"t": L["t"], "com_x": L["com"][:, 0], "com_y": L["com"][:, 1],
+                "com_z": L["com"][:, 2], "vx": L["com_vel"][:, 0], "vy": L["com_vel"][:, 1],
+                "yaw": L["yaw"], "stance": np.where(L["stance"] > 0, "left", "right"),
+                "T_s0": L["T_s0"], "T_s1": L["T_s1"], "source": source}
+
+    def write_trace(self, path: str | Path) -> Path:
+        """:meth:`trace` as CSV with a header row (floats to the bit:
+        ``repr``), written whole or not at all."""
+        cols = self.trace()
+        path = Path(path)
+        tmp = path.with_name(path.name + ".partial")
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(self.TRACE_COLUMNS)
+            w.writerows(zip(*(c.tolist() for c in cols.values()), strict=True))
+        os.replace(tmp, path)
+        return path
 
     def summary(self) -> dict[str, Any]:
         """The JSON fields of ``lutserve robot --json``."""
@@ -216,7 +259,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     fell, t_fall = False, None
     n_ticks = int(round(seconds / dt))
     L: dict[str, list[Any]] = {k: [] for k in ("t", "com", "com_vel", "stance", "T_s0", "T_s1",
-                                               "land", "live", "led")}
+                                               "land", "live", "led", "yaw")}
     ticks = np.empty(n_ticks)
     # a first call compiles or loads the planner's kernels (up to a second),
     # which is not the controller's cost per tick
@@ -261,6 +304,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         L["land"].append(gait.land.copy())
         L["live"].append(live)
         L["led"].append(led)
+        R = d.xmat[pelvis_id]  # row-major 3 x 3, current after wb.begin's forward pass
+        L["yaw"].append(math.atan2(R[3], R[0]))
         force = np.zeros(3)
         for push in pushes:
             if push.onset <= t < push.onset + push.duration:
@@ -294,7 +339,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
                              "max": float(tk.max())},
                     realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
-                    frames=frames, final_qpos=d.qpos.copy())
+                    frames=frames, final_qpos=d.qpos.copy(), controller=controller)
 
 
 #: The directions of :func:`push_survival` [deg from forward, towards the
