@@ -71,6 +71,35 @@ def robot_parser(doc: str | None) -> argparse.ArgumentParser:
     return ap
 
 
+def start_server(table: str, *extra: str) -> tuple[Any, str]:
+    """`lutserve serve TABLE --workers 1 EXTRA...` on a free loopback port,
+    once ``/readyz`` answers: ``(process, base URL)``; its stderr in the
+    exit message if it does not get there."""
+    import subprocess
+    import tempfile
+    import urllib.request
+
+    port = free_port()
+    err = tempfile.TemporaryFile()
+    server = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", table,
+                               "--port", str(port), "--workers", "1", *extra],
+                              stdout=subprocess.DEVNULL, stderr=err)
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 60
+    while True:
+        try:
+            with urllib.request.urlopen(f"{base}/readyz", timeout=2) as r:
+                if r.status == 200:
+                    return server, base
+        except OSError:
+            pass
+        if time.time() > deadline or server.poll() is not None:
+            server.kill()
+            err.seek(0)
+            sys.exit("the server did not become ready: " + err.read().decode(errors="replace"))
+        time.sleep(0.2)
+
+
 def free_port() -> int:
     """A TCP port free on 127.0.0.1 now (for a server a benchmark starts)."""
     with socket.socket() as s:

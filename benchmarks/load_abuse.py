@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _machine import describe, free_port
+from _machine import describe, start_server
 from scipy.interpolate import RegularGridInterpolator
 
 from lutserve import Policy
@@ -79,26 +79,6 @@ def _wrk(url: str, body: str, duration: int, connections: int, tmp: Path) -> dic
             "p50_ms": ms("50%"), "p99_ms": ms("99%"),
             "non2xx": int(non2xx.group(1)) if non2xx else 0,
             "socket_errors": sum(int(g) for g in sock.groups()) if sock else 0}
-
-
-def _start(table: str, extra: list[str]) -> tuple[subprocess.Popen[bytes], int]:
-    port = free_port()
-    server = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", table,
-                               "--port", str(port), "--workers", "1", *extra],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 60
-    while True:
-        try:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/readyz", timeout=2) as r:
-                if r.status == 200:
-                    return server, port
-        except OSError:
-            pass
-        if time.time() > deadline or server.poll() is not None:
-            server.kill()
-            sys.exit("the server did not become ready: " +
-                     (server.stderr.read().decode() if server.stderr else ""))
-        time.sleep(0.2)
 
 
 # --- what the server process holds ------------------------------------------
@@ -290,8 +270,9 @@ def main() -> None:
     state = st[plans.source == "table"][0]
     body = json.dumps({"x": state[0], "xdot": state[1]})
 
-    server, port = _start(args.table, ["--request-timeout", str(args.request_timeout), *extra])
-    base = f"http://127.0.0.1:{port}"
+    server, base = start_server(args.table, "--request-timeout", str(args.request_timeout),
+                                *extra)
+    port = int(base.rsplit(":", 1)[1])
     rows: dict[str, dict[str, Any]] = {}
     held: dict[str, dict[str, float]] = {}
     try:

@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _machine import free_port
+from _machine import start_server
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import generate, parse_config
@@ -128,27 +128,6 @@ def _end_to_end(base: str, pol: Policy, n: int) -> dict[str, float]:
     return out
 
 
-def _start(table: str, *extra: str) -> tuple[subprocess.Popen[bytes], str]:
-    """`lutserve serve TABLE` (one worker) on a free loopback port, once ready."""
-    port = free_port()
-    server = subprocess.Popen([sys.executable, "-m", "lutserve.cli", "serve", table,
-                               "--port", str(port), "--workers", "1", *extra],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 60
-    while True:
-        try:
-            with urllib.request.urlopen(f"{base}/readyz", timeout=2) as r:
-                if r.status == 200:
-                    return server, base
-        except OSError:
-            pass
-        if time.time() > deadline or server.poll() is not None:
-            server.kill()
-            sys.exit("the server did not become ready")
-        time.sleep(0.2)
-
-
 def _reloads(table: str, other: str, n: int, connections: int, tmp: Path,
              body: dict[str, float]) -> dict[str, Any]:
     """``n`` SIGHUP reloads under wrk load, the served symlink swapped
@@ -158,7 +137,7 @@ def _reloads(table: str, other: str, n: int, connections: int, tmp: Path,
     targets = [Path(table).resolve(), Path(other).resolve()]
     link.symlink_to(targets[0])
     hashes = [Policy.open(t, warm=False).table.attrs["table_hash"] for t in targets]
-    server, base = _start(str(link))
+    server, base = start_server(str(link))
     script = _wrk_script(tmp, json.dumps(body))
     seconds = 3 + 2 * n
     wrk = subprocess.Popen(["wrk", "-t1", f"-c{connections}", f"-d{seconds}s", "-s", str(script),
@@ -276,7 +255,7 @@ def main() -> None:
                                                         "xdot": live_state[1]}),
         "batch of 10,000 states": ("/v1/query/batch", {"states": batch.tolist()}),
     }
-    server, base = _start(args.table, "--no-metrics")
+    server, base = start_server(args.table, "--no-metrics")
     results = {}
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -314,8 +293,8 @@ def main() -> None:
     ab: dict[str, list[float]] = {"plain": [], "metrics + token": []}
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "token").write_text(token)
-        plain, plain_url = _start(args.table, "--no-metrics")
-        guarded, guarded_url = _start(args.table, "--token-file", str(Path(tmp) / "token"))
+        plain, plain_url = start_server(args.table, "--no-metrics")
+        guarded, guarded_url = start_server(args.table, "--token-file", str(Path(tmp) / "token"))
         try:
             for _ in range(args.ab_rounds):
                 for name, url, tok in (("plain", plain_url, None),

@@ -6,7 +6,6 @@ import argparse
 import errno
 import ipaddress
 import json
-import math
 import os
 import shutil
 import socket
@@ -76,12 +75,9 @@ def _bounded_int(lo: int, hi: int) -> Any:
 
 
 def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
-    if not math.isfinite(value) or not 0 < value <= 3600:
-        raise argparse.ArgumentTypeError(f"must be in (0, 3600] seconds, got {text}")
+    value = _positive_float(text)
+    if value > 3600:
+        raise argparse.ArgumentTypeError(f"must be at most 3600 seconds, got {text}")
     return value
 
 

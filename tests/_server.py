@@ -67,3 +67,15 @@ def start_serve(table, env, *extra):
     url = f"http://127.0.0.1:{port}"
     wait_ready(url, proc)
     return proc, url
+
+
+@contextmanager
+def served(table, env, *extra):
+    """:func:`start_serve` as a context: ``(url, port)``, the process
+    stopped after."""
+    proc, url = start_serve(table, env, *extra)
+    try:
+        yield url, int(url.rsplit(":", 1)[1])
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)

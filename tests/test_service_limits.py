@@ -14,7 +14,7 @@ import time
 
 import httpx
 import pytest
-from _server import serving, start_serve
+from _server import served, serving
 
 from lutgen import InputError
 from lutserve import Policy
@@ -234,9 +234,7 @@ def test_queries_are_answered_within_a_bound_under_a_simulate_flood(paper_small_
     queries: every query answered, the 90th percentile within 5x its value
     alone plus 10 ms (in the serving process the walks made it 20x), and
     no flood answer other than 200 or a held 429."""
-    proc, url = start_serve(paper_small_table, env)
-    port = int(url.rsplit(":", 1)[1])
-    try:
+    with served(paper_small_table, env) as (url, port):
         alone = _latencies(url, 300)
         stop, statuses = threading.Event(), []
         threads = _flood(port, 16, stop, statuses)
@@ -253,14 +251,10 @@ def test_queries_are_answered_within_a_bound_under_a_simulate_flood(paper_small_
         assert 'lutserve_simulations_total{result="busy"}' in metrics
         assert "lutserve_simulation_seconds_count" in metrics
         assert 'status="5' not in metrics
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
 
 
 def test_a_second_simulation_of_one_client_is_held_then_429(paper_small_table, env):
-    proc, url = start_serve(paper_small_table, env, "--simulate-per-client", "1")
-    try:
+    with served(paper_small_table, env, "--simulate-per-client", "1") as (url, port):
         with httpx.Client(timeout=60) as c:
             assert c.get(f"{url}/v1/simulate").json() == {
                 "enabled": True, "workers": max(1, (os.cpu_count() or 1) // 2),
@@ -277,27 +271,18 @@ def test_a_second_simulation_of_one_client_is_held_then_429(paper_small_table, e
             assert r.status_code == 429 and r.headers["retry-after"] == "1", r.text
             assert "the limit is 1" in r.json()["detail"] and held >= 0.95
             assert c.post(f"{url}/v1/simulate", json={}).status_code == 200
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
 
 
 def test_simulate_off_is_404_and_said(paper_small_table, env):
-    proc, url = start_serve(paper_small_table, env, "--simulate", "off")
-    try:
+    with served(paper_small_table, env, "--simulate", "off") as (url, port):
         assert httpx.get(f"{url}/v1/simulate").json()["enabled"] is False
         r = httpx.post(f"{url}/v1/simulate", json={})
         assert r.status_code == 404 and "switched off" in r.json()["detail"]
         assert httpx.post(f"{url}/v1/query", json={"x": 0.0, "xdot": 0.3}).status_code == 200
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
 
 
 def test_stalled_requests_get_408_within_the_deadline_and_close(paper_small_table, env):
-    proc, url = start_serve(paper_small_table, env, "--request-timeout", "1")
-    port = int(url.rsplit(":", 1)[1])
-    try:
+    with served(paper_small_table, env, "--request-timeout", "1") as (url, port):
         body = (b"POST /v1/query HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
                 b"Content-Length: 40\r\n\r\n{\"x\": 0.0,")
         for data in (body, b"POST /v1/query HTTP/1.1\r\nHost: x\r\nContent-Le"):
@@ -313,32 +298,24 @@ def test_stalled_requests_get_408_within_the_deadline_and_close(paper_small_tabl
         assert out.startswith(b"HTTP/1.1 200 "), out
         metrics = httpx.get(f"{url}/metrics").text
         assert 'path="/v1/query",status="408"' in metrics and 'status="5' not in metrics
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
 
 
 def test_connections_past_the_cap_are_refused_at_once(paper_small_table, env):
-    proc, url = start_serve(paper_small_table, env, "--max-connections", "4",
-                            "--request-timeout", "30")
-    port = int(url.rsplit(":", 1)[1])
-    held = [socket.create_connection(("127.0.0.1", port)) for _ in range(4)]
-    try:
-        for s in held:
-            s.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")  # half a request each
+    with served(paper_small_table, env, "--max-connections", "4",
+                "--request-timeout", "30") as (url, port):
+        held = [socket.create_connection(("127.0.0.1", port)) for _ in range(4)]
+        try:
+            for s in held:
+                s.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")  # half a request each
+            time.sleep(0.3)
+            dt, out = _raw(port, b"")
+            assert out.startswith(b"HTTP/1.1 503 ") and b"retry-after: 1" in out, out
+            assert dt < 1.0
+        finally:
+            for s in held:
+                s.close()
         time.sleep(0.3)
-        dt, out = _raw(port, b"")
-        assert out.startswith(b"HTTP/1.1 503 ") and b"retry-after: 1" in out, out
-        assert dt < 1.0
-    finally:
-        for s in held:
-            s.close()
-    time.sleep(0.3)
-    try:
         assert httpx.get(f"{url}/healthz").status_code == 200
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
 
 
 def test_the_app_factory_takes_the_limits_in_process(paper_small_table):
@@ -358,12 +335,9 @@ def test_with_a_token_the_limit_is_the_tokens_whatever_the_address(paper_small_t
                                                                    tmp_path):
     token = "t" * 32
     (tmp_path / "token").write_text(token)
-    proc, url = start_serve(paper_small_table, env, "--simulate-per-client", "1",
-                            "--token-file", str(tmp_path / "token"))
-    port = int(url.rsplit(":", 1)[1])
     auth = {"Authorization": f"Bearer {token}", "Content-Type": "application/json"}
 
-    def post(address):
+    def post(port, address):
         conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60,
                                           source_address=(address, 0))
         conn.request("POST", "/v1/simulate", body=json.dumps(_LONG), headers=auth)
@@ -372,32 +346,25 @@ def test_with_a_token_the_limit_is_the_tokens_whatever_the_address(paper_small_t
         conn.close()
         return out
 
-    try:
+    with served(paper_small_table, env, "--simulate-per-client", "1",
+                "--token-file", str(tmp_path / "token")) as (url, port):
         got = {}
-        first = threading.Thread(target=lambda: got.setdefault("a", post("127.0.0.2")))
+        first = threading.Thread(target=lambda: got.setdefault("a", post(port, "127.0.0.2")))
         first.start()  # spawns the worker: seconds
         time.sleep(0.3)
-        got["b"] = post("127.0.0.3")
+        got["b"] = post(port, "127.0.0.3")
         first.join()
         assert got["a"][0] == 200 and got["b"][0] == 429, got["b"]
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
 
 
 def test_several_serving_workers_take_the_limits(paper_small_table, env):
     """--workers 2: the limits reach each worker (the environment and
     uvicorn's config), the request deadline too."""
-    proc, url = start_serve(paper_small_table, env, "--workers", "2", "--simulate", "off",
-                            "--request-timeout", "1")
-    port = int(url.rsplit(":", 1)[1])
-    try:
+    with served(paper_small_table, env, "--workers", "2", "--simulate", "off",
+                "--request-timeout", "1") as (url, port):
         for _ in range(6):  # either worker may answer
             with httpx.Client() as c:
                 assert c.get(f"{url}/v1/simulate").json()["enabled"] is False
         for _ in range(2):
             dt, out = _raw(port, b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
             assert out.startswith(b"HTTP/1.1 408 ") and 0.9 <= dt <= 3.0, (dt, out)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
