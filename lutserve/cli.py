@@ -377,7 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("serve", help="serve a table over HTTP",
                        description="Serve a table over HTTP with uvicorn: the web page at /, "
-                       "GET /healthz, /readyz, /metrics, /v1/table, /v1/table/field/NAME; "
+                       "GET /healthz, /readyz, /metrics, /v1/table, /v1/table/field/NAME, "
+                       "/v1/simulate; "
                        "POST /v1/query, /v1/query/batch, /v1/simulate; OpenAPI at /docs, "
                        "/redoc and /openapi.json. SIGHUP re-opens the table at the path "
                        "without dropping a request (docs/http.md). A --host other than "
