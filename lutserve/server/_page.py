@@ -249,6 +249,9 @@ def add_page(app: FastAPI) -> None:
         if req.onset >= req.t_end:
             return JSONResponse(status_code=422, content={
                 "detail": f"onset ({req.onset} s) must be before t_end ({req.t_end} s)"})
+        if req.accel_y != 0.0 and not pol.is_3d:  # here: a bad request never waits for a worker
+            return JSONResponse(status_code=422, content={
+                "detail": "accel_y is for 3-D tables; this is a 2-D table (x, xdot)"})
         served = request.app.state.served
         key = (str(pol.table.path), pol.live, pol.time_shift, served.table_hash)
         try:
