@@ -135,13 +135,21 @@ def test_a_worker_that_dies_is_a_500_and_replaced(paper_small_table):
                 await job
             except RefusedError as exc:
                 err = exc
-            return err, first, pool._all[0].proc, pool._all[0].proc.is_alive()
+            second = pool._all[0].proc
+            second.kill()  # and one that dies while idle
+            second.join()
+            try:
+                await pool.run("c", _key(paper_small_table), _LONG)
+            except RefusedError as exc:
+                err2 = exc
+            return err, err2, [first, second], pool._all[0].proc, pool._all[0].proc.is_alive()
         finally:
             pool.close()
 
-    err, first, now, alive = asyncio.run(go())
+    err, err2, dead, now, alive = asyncio.run(go())
     assert err.status == 500 and "died" in err.detail
-    assert now is not first and alive and ("result", "failed") in events
+    assert err2.status == 500 and "died" in err2.detail
+    assert now not in dead and alive and events.count(("result", "failed")) == 2
 
 
 @pytest.mark.parametrize("kw", [

@@ -303,18 +303,19 @@ class SimulationPool:
         lim = self.limits
         if not lim.enabled:
             raise RefusedError(404, "off", "simulations are switched off on this server "
-                          "(lutserve serve --simulate off)")
+                               "(lutserve serve --simulate off)")
         idle = self._idle if self._idle is not None else self._start()
         mine = self._clients.get(client, 0)
         if mine >= lim.per_client:
             self.observe("result", "client_limit")
             raise RefusedError(429, "client_limit", f"this client already has {mine} "
-                          f"simulation(s) queued or running (the limit is {lim.per_client}); "
-                          "wait for an answer, then try again", lim.hold)
+                               f"simulation(s) queued or running (the limit is "
+                               f"{lim.per_client}); wait for an answer, then try again",
+                               lim.hold)
         if idle.empty() and self.queued >= lim.queue:
             self.observe("result", "busy")
-            raise RefusedError(429, "busy", f"every simulation worker is busy and {self.queued} "
-                          "request(s) wait; try again", lim.hold)
+            raise RefusedError(429, "busy", "every simulation worker is busy and "
+                               f"{self.queued} request(s) wait; try again", lim.hold)
         self._clients[client] = mine + 1
         self.queued += 1
         self.observe("queued", self.queued)
@@ -370,7 +371,12 @@ class SimulationPool:
         """Send a job and wait for its answer: the time limit runs from the
         moment the worker has the table open (opening it, the first time and
         after a reload, may take seconds and is bounded apart)."""
-        w.conn.send((key, body))
+        try:
+            w.conn.send((key, body))
+        except OSError:  # it died while idle
+            self.observe("result", "failed")
+            raise RefusedError(500, "failed", "the simulation worker died; it was replaced, "
+                               "try again") from None
         limit = _OPEN_LIMIT
         while True:
             try:
