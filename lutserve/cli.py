@@ -75,10 +75,14 @@ def _bounded_int(lo: int, hi: int) -> Any:
 
 
 def _seconds(text: str) -> float:
-    value = _positive_float(text)
-    if value > 3600:
-        raise argparse.ArgumentTypeError(f"must be at most 3600 seconds, got {text}")
-    return value
+    from lutgen import InputError
+
+    from .server._middleware import check_timeout
+
+    try:
+        return check_timeout(_positive_float(text), "a time")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _is_loopback(host: str) -> bool:

@@ -31,7 +31,7 @@ from ._models import MAX_BATCH, BatchRequest, QueryRequest, error_list
 from ._page import SimulateRequest, add_page
 from ._reload import ServedTable, install_sighup, remove_sighup
 from ._routes import build_router
-from ._simpool import SimulateLimits, SimulationPool, parse_simulate
+from ._simpool import LimitError, SimulateLimits, SimulationPool, parse_simulate
 
 __all__ = ["MAX_BATCH", "MAX_BODY_BYTES", "app_from_env", "create_app", "limits_to_env",
            "read_token"]
@@ -242,12 +242,17 @@ def app_from_env() -> FastAPI:
     return app
 
 
+#: The environment variable of each SimulateLimits field app_from_env reads.
+_LIMIT_ENV = {"workers": "LUTSERVE_SIMULATE", "per_client": "LUTSERVE_SIMULATE_PER_CLIENT",
+              "queue": "LUTSERVE_SIMULATE_QUEUE", "time_limit": "LUTSERVE_SIMULATE_TIME_LIMIT"}
+
+
 def limits_to_env(limits: SimulateLimits, request_timeout: float) -> dict[str, str]:
     """The environment that gives :func:`app_from_env` these limits."""
-    return {"LUTSERVE_SIMULATE": str(limits.workers) if limits.enabled else "off",
-            "LUTSERVE_SIMULATE_PER_CLIENT": str(limits.per_client),
-            "LUTSERVE_SIMULATE_QUEUE": str(limits.queue),
-            "LUTSERVE_SIMULATE_TIME_LIMIT": repr(limits.time_limit),
+    return {_LIMIT_ENV["workers"]: str(limits.workers) if limits.enabled else "off",
+            _LIMIT_ENV["per_client"]: str(limits.per_client),
+            _LIMIT_ENV["queue"]: str(limits.queue),
+            _LIMIT_ENV["time_limit"]: repr(limits.time_limit),
             "LUTSERVE_REQUEST_TIMEOUT": repr(request_timeout)}
 
 
@@ -278,21 +283,16 @@ def _limits_from_env() -> SimulateLimits:
             kw["workers"] = parse_simulate(raw)
         except InputError as exc:
             raise InputError(f"LUTSERVE_SIMULATE: {exc}") from None
-    for key, env in (("per_client", "LUTSERVE_SIMULATE_PER_CLIENT"),
-                     ("queue", "LUTSERVE_SIMULATE_QUEUE")):
-        v = _env_int(env)
+    for key in ("per_client", "queue"):
+        v = _env_int(_LIMIT_ENV[key])
         if v is not None:
             kw[key] = v
-    if "LUTSERVE_SIMULATE_TIME_LIMIT" in os.environ:
-        kw["time_limit"] = _env_number("LUTSERVE_SIMULATE_TIME_LIMIT", 0.0)
+    if _LIMIT_ENV["time_limit"] in os.environ:
+        kw["time_limit"] = _env_number(_LIMIT_ENV["time_limit"], 0.0)
     try:
         return SimulateLimits(**kw)
-    except InputError as exc:
-        env = next((e for f, e in (("per_client", "LUTSERVE_SIMULATE_PER_CLIENT"),
-                                   ("queue", "LUTSERVE_SIMULATE_QUEUE"),
-                                   ("time_limit", "LUTSERVE_SIMULATE_TIME_LIMIT"))
-                    if f"simulate {f} " in str(exc)), "LUTSERVE_SIMULATE")
-        raise InputError(f"{env}: {exc}") from None
+    except LimitError as exc:
+        raise InputError(f"{_LIMIT_ENV.get(exc.field, 'LUTSERVE_SIMULATE')}: {exc}") from None
 
 
 def token_from_env() -> str | None:

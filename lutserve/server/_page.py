@@ -39,7 +39,13 @@ from lutgen.plotting import nominal_state
 from ..policy._interp import _cell_code
 from ..policy._policy import Policy
 from ._models import error_list
-from ._simpool import MAX_SIM_SECONDS, RefusedError, SimulateRequest, SimulationPool
+from ._simpool import (
+    MAX_SIM_SECONDS,
+    RefusedError,
+    SimulateRequest,
+    SimulationPool,
+    check_simulation,
+)
 
 __all__ = ["MAX_SIM_SECONDS", "SimulateRequest", "add_page"]
 
@@ -249,9 +255,10 @@ def add_page(app: FastAPI) -> None:
         if req.onset >= req.t_end:
             return JSONResponse(status_code=422, content={
                 "detail": f"onset ({req.onset} s) must be before t_end ({req.t_end} s)"})
-        if req.accel_y != 0.0 and not pol.is_3d:  # here: a bad request never waits for a worker
-            return JSONResponse(status_code=422, content={
-                "detail": "accel_y is for 3-D tables; this is a 2-D table (x, xdot)"})
+        try:  # here: a request the table cannot take never waits for a worker
+            check_simulation(pol, req)
+        except InputError as exc:
+            return JSONResponse(status_code=422, content={"detail": str(exc)})
         served = request.app.state.served
         key = (str(pol.table.path), pol.live, pol.time_shift, served.table_hash)
         try:

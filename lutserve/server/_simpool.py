@@ -39,8 +39,8 @@ from lutgen import InputError
 
 from ..policy._policy import Policy
 
-__all__ = ["MAX_SIM_SECONDS", "RefusedError", "SimulateLimits", "SimulateRequest",
-           "SimulationPool", "parse_simulate", "simulate_answer"]
+__all__ = ["MAX_SIM_SECONDS", "LimitError", "RefusedError", "SimulateLimits", "SimulateRequest",
+           "SimulationPool", "check_simulation", "parse_simulate", "simulate_answer"]
 
 #: Longest simulated walk [s] (10 s at 1 ms: 10,000 plant samples, 1,000
 #: plans; the answer is sampled every 10 ms).
@@ -74,6 +74,13 @@ class SimulateRequest(BaseModel):
         "policy", description="the served policy, or a live solver at every tick")
 
 
+def check_simulation(policy: Policy, req: SimulateRequest) -> None:
+    """:class:`lutgen.InputError` for a push the table cannot take
+    (``accel_y`` on a 2-D table)."""
+    if req.accel_y != 0.0 and not policy.is_3d:
+        raise InputError("accel_y is for 3-D tables; this is a 2-D table (x, xdot)")
+
+
 def simulate_answer(policy: Policy, req: SimulateRequest) -> bytes:
     """The JSON answer of ``POST /v1/simulate``: the walk sampled every
     10 ms, its steps, whether and when it fell, when it settled, the share
@@ -97,8 +104,7 @@ def simulate_answer(policy: Policy, req: SimulateRequest) -> bytes:
                "fell": r3.fell, "fall_t": r3.fall_t, "settle_time": r3.settle_time,
                "live_share": float(np.mean(np.asarray(r3.ticks["source"]) == "live"))}
     else:
-        if req.accel_y != 0.0:
-            raise InputError("accel_y is for 3-D tables; this is a 2-D table (x, xdot)")
+        check_simulation(policy, req)
         ctl = make_controller(req.controller, policy.params, policy)
         r = simulate(policy.params, ctl, push=Push(req.onset, req.duration, req.accel),
                      t_end=req.t_end, name=req.controller)
@@ -119,6 +125,14 @@ def simulate_answer(policy: Policy, req: SimulateRequest) -> bytes:
 
 
 # --- the limits -------------------------------------------------------------
+
+class LimitError(InputError):
+    """A :class:`SimulateLimits` field that breaks its rule; ``field`` names it."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
 
 def _is_int(v: object) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
@@ -167,13 +181,13 @@ class SimulateLimits:
                              ("per_client", 1, 10_000)):
             v = getattr(self, name)
             if not _is_int(v) or not lo <= v <= hi:
-                raise InputError(f"simulate {name} must be an integer in {lo}..{hi}, "
+                raise LimitError(name, f"simulate {name} must be an integer in {lo}..{hi}, "
                                  f"got {v!r}")
         for name, lo_open, most in (("time_limit", True, 3600.0), ("hold", False, 60.0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or \
                     not math.isfinite(v) or not (0.0 < v if lo_open else 0.0 <= v) or v > most:
-                raise InputError(f"simulate {name} must be a number of seconds in "
+                raise LimitError(name, f"simulate {name} must be a number of seconds in "
                                  f"{'(' if lo_open else '['}0, {most:g}], got {v!r}")
 
     @property
