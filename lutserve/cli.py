@@ -54,11 +54,13 @@ def _live_list(text: str) -> list[str]:
 
 
 def _simulate_workers(text: str) -> int:
+    from lutgen import InputError
+
     from .server._simpool import parse_simulate
 
     try:
         return parse_simulate(text)
-    except Exception as exc:  # InputError: argparse's one line and exit 2
+    except InputError as exc:  # argparse's one line and exit 2
         raise argparse.ArgumentTypeError(str(exc).removeprefix("--simulate ")) from None
 
 
