@@ -128,7 +128,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
                             **({} if args.simulate_queue is None
                                else {"queue": args.simulate_queue}))
     guard = ConnectionGuard(request_timeout=args.request_timeout,
-                            max_connections=args.max_connections or 0)
+                            **({} if args.max_connections is None
+                               else {"max_connections": args.max_connections}))
     if args.workers == 1:
         app = create_app(args.table, live=live, token=token, access_log=args.access_log,
                          metrics=not args.no_metrics,

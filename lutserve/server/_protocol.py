@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import resource
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
@@ -50,7 +50,7 @@ class ConnectionGuard:
     open at once per worker."""
 
     request_timeout: float = REQUEST_TIMEOUT
-    max_connections: int = 0  # 0: default_max_connections()
+    max_connections: int = field(default_factory=default_max_connections)
 
 
 def _response(status: bytes, detail: bytes, extra: bytes = b"") -> bytes:
@@ -75,7 +75,7 @@ class GuardedHttp(HttpToolsProtocol):
         super().__init__(config, server_state, app_state, _loop)
         guard = getattr(config, "lutserve_guard", None) or ConnectionGuard()
         self._timeout = guard.request_timeout
-        self._cap = guard.max_connections or default_max_connections()
+        self._cap = guard.max_connections
         self._deadline: asyncio.TimerHandle | None = None
         self._began = False  # a byte of the current request has arrived
 
