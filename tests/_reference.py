@@ -116,13 +116,33 @@ def _plane(p0, v0, T0, T1, Tc, w1, w2, t1, t2, lo, hi, p=None):
     return J, p
 
 
-def objective_3d(st, T0, T1, P, px=None, py=None):
-    """The 3-D holistic objective of a right-stance state; with px/py None
-    the exact clipped footholds. Returns (J, px, py)."""
+def lateral_targets(P, stance="right"):
+    """The periodic gait's lateral end-of-step states ``(y_R, y_L)`` of the
+    current and the next step, in the current stance's mirror frame, found
+    as the fixed point of two LIP steps (not from lutgen's closed form): the
+    next foot lands ``w_d + u`` to the side of the stance foot, the one after
+    ``w_d - u`` back, ``u = v_y T_sd`` (negated for a left stance)."""
+    u = (1.0 if stance == "right" else -1.0) * getattr(P, "v_y", 0.0) * P.T_sd
+    Tc, T = P.T_c, P.T_sd
+    F = np.array([[np.cosh(T / Tc), Tc * np.sinh(T / Tc)],
+                  [np.sinh(T / Tc) / Tc, np.cosh(T / Tc)]])
+    e = np.array([1.0, 0.0])
+    dL, dR = P.w_d + u, P.w_d - u
+    # X_L = F (X_R - e dL) (the next stance starts dL to the side), and
+    # X_R = F (X_L + e dR) (the one after dR back): 4 linear equations
+    A = np.block([[-F, np.eye(2)], [np.eye(2), -F]])
+    b = np.concatenate([-F @ e * dL, F @ e * dR])
+    z = np.linalg.solve(A, b)
+    return z[:2], z[2:]
+
+
+def objective_3d(st, T0, T1, P, px=None, py=None, stance="right"):
+    """The 3-D holistic objective of a state in the current stance's mirror
+    frame; with px/py None the exact clipped footholds. Returns (J, px, py)."""
     x, xd, y, yd = st
-    yR = np.array(P.y_R)
+    yR, yL = lateral_targets(P, stance)
     Jx, px = _plane(x, xd, T0, T1, P.T_c, P.W1, P.W2, P.x_d, P.x_d, *P.foothold_bounds, px)
-    Jy, py = _plane(y, yd, T0, T1, P.T_c, P.W1y, P.W2y, yR, -yR, P.Ly_min, P.Ly_max, py)
+    Jy, py = _plane(y, yd, T0, T1, P.T_c, P.W1y, P.W2y, yR, yL, P.Ly_min, P.Ly_max, py)
     return Jx + Jy, px, py
 
 
@@ -132,11 +152,11 @@ def brute_holistic_3d(st, P, lo0=0.0, n=401, stance="right"):
     st = (st[0], st[1], s * st[2], s * st[3])
     T0 = np.linspace(lo0, P.T_max, n)[:, None]
     T1 = np.linspace(P.T_min, P.T_max, n)[None, :]
-    J, _, _ = objective_3d(st, T0, T1, P)
+    J, _, _ = objective_3d(st, T0, T1, P, stance=stance)
     i, j = np.unravel_index(np.argmin(J), J.shape)
     best = float(J[i, j])
     if P.T_max > P.T_min:
-        res = minimize(lambda v: float(objective_3d(st, v[0], v[1], P)[0]),
+        res = minimize(lambda v: float(objective_3d(st, v[0], v[1], P, stance=stance)[0]),
                        x0=[T0[i, 0], T1[0, j]], method="L-BFGS-B",
                        bounds=[(lo0, P.T_max), (P.T_min, P.T_max)])
         best = min(best, float(res.fun))
@@ -147,21 +167,22 @@ def cost_3d(st, T0, T1, px, py, P, stance="right") -> float:
     s = 1.0 if stance == "right" else -1.0
     st = (st[0], st[1], s * st[2], s * st[3])
     return float(objective_3d(st, np.float64(T0), np.float64(T1), P, np.float64(px),
-                              np.float64(s * py))[0])
+                              np.float64(s * py), stance)[0])
 
 
-def stage2_reference(P, v1, w1):
+def stage2_reference(P, v1, w1, stance="right"):
     """The stage-2 cost of T_s1 from the end-of-step velocities, written
     out again (not lutgen's): each plane's Q-weighted least-squares foothold
     clipped to its bounds, the W2-weighted second-step error. ``w1 = None``
-    is the planar problem."""
-    Tc, yR = P.T_c, np.array(P.y_R)
+    is the planar problem; ``w1`` in the ``stance``'s mirror frame."""
+    Tc = P.T_c
+    yL = lateral_targets(P, stance)[1] if w1 is not None else None
 
     def f(T1):
         C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
         planes = [(v1, P.x_d, P.W2, P.Q_eff, *P.foothold_bounds)]
         if w1 is not None:
-            planes.append((w1, -yR, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max))
+            planes.append((w1, yL, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max))
         out = 0.0
         for d1, t, w2, q, lo, hi in planes:
             b0, b1 = Tc * S1 * d1 - t[0], C1 * d1 - t[1]
@@ -192,4 +213,4 @@ def wide_robot(rng):
                        W2=tuple(rng.uniform(0.1, 50, 2)), Q=tuple(rng.uniform(0.1, 50, 2)),
                        Ly_min=rng.uniform(-0.1, 0.1), Ly_max=rng.uniform(0.12, 0.5),
                        w_d=rng.uniform(0.0, 0.4), W2y=tuple(rng.uniform(0.1, 50, 2)),
-                       Qy=tuple(rng.uniform(0.1, 50, 2)))
+                       Qy=tuple(rng.uniform(0.1, 50, 2)), v_y=rng.uniform(-0.3, 0.3))

@@ -6,6 +6,7 @@ import pytest
 from _reference import (
     brute_holistic_3d,
     cost_3d,
+    lateral_targets,
     objective_3d,
     stage2_optimum,
     stage2_reference,
@@ -37,6 +38,11 @@ PARAM_SETS = [
     LipParams3D(z_c=1.2, T_sd=1.0, v_d=-0.4, T_min=0.4, T_max=2.5, L_max=0.7, w_d=0.3,
                 Ly_min=-0.05, Ly_max=0.6, W1=(0.2, 8.0), W2=(40.0, 1.0), W1y=(0.1, 0.1),
                 W2y=(3.0, 30.0), Qy=(1.0, 5.0)),
+    # a lateral speed command: the stances' targets differ
+    LipParams3D(W1=(10.0, 1.0), W2=(10.0, 1.0), W1y=(5.0, 0.5), W2y=(20.0, 1.0), v_y=0.15),
+    LipParams3D(z_c=0.6, T_sd=0.5, v_d=0.3, T_min=0.3, T_max=1.2, L_max=0.35, w_d=0.15,
+                Ly_min=0.02, Ly_max=0.35, W1=(30.0, 2.0), W2=(5.0, 0.5), W1y=(2.0, 8.0),
+                W2y=(40.0, 1.0), Qy=(1.0, 5.0), v_y=-0.2),
 ]
 
 
@@ -78,15 +84,48 @@ def test_holistic_3d_is_global(k, with_elapsed):
         assert P.Ly_min - 1e-15 <= sign * s.p_y <= P.Ly_max + 1e-15
 
 
-def test_left_stance_is_the_mirror_of_right():
+@pytest.mark.parametrize("k", [1, 4, 5])
+def test_left_stance_is_the_mirror_of_right(k):
+    """A left stance is the mirror image of a right one with v_y negated,
+    to the bit; with v_y = 0 the same parameters."""
     rng = np.random.default_rng(7)
-    P = PARAM_SETS[1]
+    P = PARAM_SETS[k]
+    M = LipParams3D.from_dict({**P.to_dict(), "v_y": -P.v_y})
+    assert (P.mirrored() is P) == (P.v_y == 0)
     for st in _random_states(rng, 20):
         left = solve_holistic_3d(*st, P, stance="left")
-        right = solve_holistic_3d(st[0], st[1], -st[2], -st[3], P, stance="right")
+        right = solve_holistic_3d(st[0], st[1], -st[2], -st[3], M, stance="right")
         assert (left.T_s0, left.T_s1, left.p_x, left.cost) == \
             (right.T_s0, right.T_s1, right.p_x, right.cost)
         assert left.p_y == -right.p_y and left.y_end == tuple(-v for v in right.y_end)
+
+
+@pytest.mark.parametrize("k", [0, 4, 5])
+def test_the_targets_are_the_periodic_gait_with_its_lateral_speed(k):
+    """y_R, y_L against the reference's fixed point of two LIP steps; and the
+    nominal gait walked for 10 steps, each planned from where the last one
+    ended: every plan is T_sd and zero cost, and the CoM moves sideways at
+    v_y on average (the feet 2 v_y T_sd per two steps)."""
+    P = PARAM_SETS[k]
+    yR, yL = lateral_targets(P)
+    assert P.y_R == pytest.approx(tuple(yR), rel=1e-12, abs=1e-15)
+    assert P.y_L == pytest.approx(tuple(yL), rel=1e-12, abs=1e-15)
+    if P.v_y == 0:
+        assert P.y_L == (-P.y_R[0], -P.y_R[1])
+    foot_y, stance = 0.0, "right"
+    # the start of a right stance: the end of a left one, the right foot
+    # w_d - u to its right
+    y, yd = P.y_L[0] + P.w_d - P.v_y * P.T_sd, P.y_L[1]
+    com0 = foot_y + y
+    for _ in range(10):
+        plan = solve_holistic_3d(-P.x_d[0], P.x_d[1], y, yd, P, stance=stance)
+        assert plan.cost < 1e-12 and plan.T_s0 == pytest.approx(P.T_sd, abs=1e-6)
+        y1, yd1 = plan.y_end
+        foot_y += y1 + plan.p_y  # the next foot, p_y from the CoM at touchdown
+        stance = "left" if stance == "right" else "right"
+        y, yd = -plan.p_y, yd1
+    com1 = foot_y + y
+    assert (com1 - com0) / (10 * P.T_sd) == pytest.approx(P.v_y, abs=1e-6)
 
 
 def test_without_the_lateral_plane_it_is_the_2d_solve():
@@ -114,7 +153,7 @@ def test_sequential_3d_stages_are_exact(k):
     P = PARAM_SETS[k]
     Tc = P.T_c
     rng = np.random.default_rng(400 + k)
-    yR = np.array(P.y_R)
+    yR, yL = lateral_targets(P)
     for st in _random_states(rng, 10):
         s = solve_sequential_3d(*st, P)
 
@@ -134,7 +173,7 @@ def test_sequential_3d_stages_are_exact(k):
             C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
             out = 0.0
             for d1, t, w2, q, lo, hi in ((v1, P.x_d, P.W2, P.Q_eff, -P.L_max, P.L_max),
-                                         (w1, -yR, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max)):
+                                         (w1, yL, P.W2y, P.Qy_eff, P.Ly_min, P.Ly_max)):
                 b0, b1 = Tc * S1 * d1 - t[0], C1 * d1 - t[1]
                 p = (q[0] * C1 * b0 + q[1] * S1 / Tc * b1) / (q[0] * C1**2 + q[1] * S1**2
                                                                / Tc**2)

@@ -118,6 +118,12 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
         raise TableError(f"{path}: the C library answers tables over the state axes, "
                          f"t_elapsed and v_d; this one has {', '.join(unknown)} as well "
                          "(teach steptiming.c's lookup() and st_query() the axis to export it)")
+    v_y = float(getattr(params, "v_y", 0.0))
+    if v_y != 0.0:
+        # a left stance's live solve needs the mirrored targets (v_y negated)
+        raise TableError(f"{path}: the table's v_y is {v_y}; the C library answers "
+                         "tables of v_y = 0 (teach steptiming.c's plan() the mirrored "
+                         "lateral targets to export it)")
     if names != (*t.walker.state_axes, *(("t_elapsed",) if has_t else ()),
                  *(("v_d",) if has_v else ())):
         raise TableError(f"{path}: axes {names} are not in the order a table has")

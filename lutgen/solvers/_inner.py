@@ -21,6 +21,7 @@ from ._lip import (
     TMAX,
     TSD,
     VD,
+    VYL,
     VYR,
     W1V,
     W1X,
@@ -31,6 +32,7 @@ from ._lip import (
     W2YV,
     W2YX,
     XD,
+    YL,
     YR,
     _cost_u,
     _end_cost,
@@ -247,7 +249,7 @@ def _relaxed3_u(ax: float, bx: float, ay: float, by: float, u: float, C1: float,
     x2, v2 = propagate(-px, v1, C1, S1, Tc)
     y2, w2 = propagate(-py, w1, C1, S1, Tc)
     ex = prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2
-    ey = prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2
+    ey = prm[W2YX] * (y2 - prm[YL]) ** 2 + prm[W2YV] * (w2 - prm[VYL]) ** 2
     rx = kx * (v1 - vxs) ** 2
     ry = ky * (w1 - vys) ** 2
     return first + rx + ey, first + ex + ry, first + rx + ry
@@ -311,7 +313,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
         best_u = uhi
     mx = _case_mask(ax, bx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], lo, hi, ulo, uhi,
                     Tc)
-    my = _case_mask(ay, by, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], prm[LYMIN],
+    my = _case_mask(ay, by, C1, S1, prm[W2YX], prm[W2YV], prm[YL], prm[VYL], prm[LYMIN],
                     prm[LYMAX], ulo, uhi, Tc)
     # the relaxations: one plane's foothold (or both) unbounded, its next-step
     # error then k (xdot_1 - v*)^2
@@ -320,7 +322,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     vxs = C1 * prm[VD] - S1 * prm[XD] / Tc
     Dy = prm[W2YX] * C1 * C1 + prm[W2YV] * S1 * S1 / (Tc * Tc)
     ky = prm[W2YX] * prm[W2YV] / Dy
-    vys = C1 * (-prm[VYR]) - S1 * (-prm[YR]) / Tc
+    vys = C1 * prm[VYL] - S1 * prm[YL] / Tc
     # their minimisers so far, among the candidates of their case pairs
     xr_J = np.inf
     xr_u = ulo
@@ -351,7 +353,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
         if (mx >> cx) & 1 and (my >> cy) & 1:
             a2 = _case_coeffs(ax, bx, cx, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], lo, hi,
                               Tc)
-            b2 = _case_coeffs(ay, by, cy, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR],
+            b2 = _case_coeffs(ay, by, cy, C1, S1, prm[W2YX], prm[W2YV], prm[YL], prm[VYL],
                               prm[LYMIN], prm[LYMAX], Tc)
             n, ua, ub = _quartic_minima(P1 + a2[0] + b2[0], Q1 + a2[1] + b2[1],
                                         R1 + a2[2] + b2[2], S1c + a2[3] + b2[3], ulo, uhi)
@@ -378,7 +380,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
             v1 = (ax * fr_u - bx / fr_u) / Tc
             w1 = (ay * fr_u - by / fr_u) / Tc
             px = p_ls_to(v1, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)
-            py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
+            py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], prm[YL], prm[VYL], Tc)
             if lo <= px <= hi and prm[LYMIN] <= py <= prm[LYMAX]:
                 best_u = fr_u
                 best_J = _cost3_u(ax, bx, ay, by, fr_u, C1, S1, prm)
@@ -391,7 +393,7 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
                 done = True
         if k == 4 and my & 1 and not done:
             w1 = (ay * yr_u - by / yr_u) / Tc
-            py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
+            py = p_ls_to(w1, C1, S1, prm[W2YX], prm[W2YV], prm[YL], prm[VYL], Tc)
             if prm[LYMIN] <= py <= prm[LYMAX]:
                 best_u = yr_u
                 best_J = _cost3_u(ax, bx, ay, by, yr_u, C1, S1, prm)
@@ -402,8 +404,8 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
     x2, v2 = propagate(-px, v1, C1, S1, Tc)
     y2, w2 = propagate(-py, w1, C1, S1, Tc)
     dH = (2.0 * prm[W2X] * (x2 - prm[XD]) * v2 + 2.0 * prm[W2V] * (v2 - prm[VD]) * x2 / (Tc * Tc)
-          + 2.0 * prm[W2YX] * (y2 + prm[YR]) * w2
-          + 2.0 * prm[W2YV] * (w2 + prm[VYR]) * y2 / (Tc * Tc))
+          + 2.0 * prm[W2YX] * (y2 - prm[YL]) * w2
+          + 2.0 * prm[W2YV] * (w2 - prm[VYL]) * y2 / (Tc * Tc))
     return best_J, _T0_of(best_u, ulo, uhi, lo0, T_max, Tc), dH
 
 

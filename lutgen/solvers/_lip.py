@@ -22,15 +22,17 @@ from numba import njit
 # moves a bound is written once, in LipParams.
 TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO = range(14)
 # The lateral plane, after the sagittal entries (LipParams3D.as_array): the
-# end of the right-stance step y_R = (YR, VYR) (the next step's target is
-# y_L = -y_R), the foothold bounds, the weights.
-YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV = range(14, 24)
+# end of the current (right-stance) step y_R = (YR, VYR), the foothold
+# bounds, the weights, then the end of the next (left-stance) step
+# y_L = (YL, VYL), in the current stance's mirror frame (docs/solvers.md:
+# with v_y = 0, y_L = -y_R to the bit).
+YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL = range(14, 26)
 N_PARAMS_2D = 14
-N_PARAMS_3D = 24
+N_PARAMS_3D = 26
 #: The names of the indices above, in order.
 PARAM_LAYOUT = ("TC", "XD", "VD", "TMIN", "TMAX", "LMAX", "W1X", "W1V", "W2X", "W2V", "QX",
                 "QV", "TSD", "PLO", "YR", "VYR", "LYMIN", "LYMAX", "W1YX", "W1YV", "W2YX",
-                "W2YV", "QYX", "QYV")
+                "W2YV", "QYX", "QYV", "YL", "VYL")
 
 # numba's on-disk cache of the compiled kernels (beside the package)
 CACHE = True
@@ -176,10 +178,10 @@ def footholds_3d(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray,
     Tc = prm[TC]
     if sequential:
         px = p_ls_to(v1x, C1, S1, prm[QX], prm[QV], prm[XD], prm[VD], Tc)
-        py = p_ls_to(v1y, C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], Tc)
+        py = p_ls_to(v1y, C1, S1, prm[QYX], prm[QYV], prm[YL], prm[VYL], Tc)
     else:
         px = p_ls_to(v1x, C1, S1, prm[W2X], prm[W2V], prm[XD], prm[VD], Tc)
-        py = p_ls_to(v1y, C1, S1, prm[W2YX], prm[W2YV], -prm[YR], -prm[VYR], Tc)
+        py = p_ls_to(v1y, C1, S1, prm[W2YX], prm[W2YV], prm[YL], prm[VYL], Tc)
     return clip(px, prm[PLO], prm[LMAX]), clip(py, prm[LYMIN], prm[LYMAX])
 
 
@@ -187,7 +189,7 @@ def footholds_3d(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray,
 def lateral_cost(y1: float, w1: float, y2: float, w2: float, prm: np.ndarray) -> float:
     """|y_1 - y_R|^2_W1y + |y_2 - y_L|^2_W2y, with y_L = -y_R."""
     return (prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2
-            + prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2)
+            + prm[W2YX] * (y2 - prm[YL]) ** 2 + prm[W2YV] * (w2 - prm[VYL]) ** 2)
 
 
 @njit(cache=CACHE)
@@ -252,7 +254,7 @@ def second_step_cost_3d(v1x: float, v1y: float, C1: float, S1: float, px: float,
     x2, v2 = propagate(-px, v1x, C1, S1, Tc)
     y2, w2 = propagate(-py, v1y, C1, S1, Tc)
     return (prm[W2X] * (x2 - prm[XD]) ** 2 + prm[W2V] * (v2 - prm[VD]) ** 2
-            + prm[W2YX] * (y2 + prm[YR]) ** 2 + prm[W2YV] * (w2 + prm[VYR]) ** 2)
+            + prm[W2YX] * (y2 - prm[YL]) ** 2 + prm[W2YV] * (w2 - prm[VYL]) ** 2)
 
 
 @njit(cache=CACHE, inline="always")
@@ -333,7 +335,7 @@ def seq_stage2_dc_any(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray,
     if v1.shape[0] == 1:
         return J, dJ, cx + 1
     cy = 2 if cases < 0 else cases // 3 - 1
-    Jy, dJy, cy = _stage2_plane_dc(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR],
+    Jy, dJy, cy = _stage2_plane_dc(v1[1], C1, S1, prm[QYX], prm[QYV], prm[YL], prm[VYL],
                                    prm[LYMIN], prm[LYMAX], prm[W2YX], prm[W2YV], Tc, cy)
     return J + Jy, dJ + dJy, (cx + 1) + 3 * (cy + 1)
 
@@ -369,7 +371,7 @@ def seq_stage2_grid_any(v1: np.ndarray, g: np.ndarray, i: int, prm: np.ndarray) 
     if v1.shape[0] == 1:
         return J
     return J + _stage2_plane_grid(v1[1], g[1, i], g[3, i], g[4, i], g[5, i], prm[QYX],
-                                  prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN], prm[LYMAX],
+                                  prm[QYV], prm[YL], prm[VYL], prm[LYMIN], prm[LYMAX],
                                   prm[W2YX], prm[W2YV])
 
 

@@ -20,7 +20,7 @@ _WEIGHT_FIELDS = ("W1", "W2", "Q")
 _SCALAR_FIELDS = ("z_c", "g", "T_sd", "v_d", "T_min", "T_max", "L_max")
 #: The constructor's fields, in the order of the docs and of ``to_dict``.
 PARAM_FIELDS = _SCALAR_FIELDS + _WEIGHT_FIELDS
-_SCALAR_FIELDS_Y = ("w_d", "Ly_min", "Ly_max")
+_SCALAR_FIELDS_Y = ("w_d", "Ly_min", "Ly_max", "v_y")
 _WEIGHT_FIELDS_Y = ("W1y", "W2y", "Qy")
 #: :class:`LipParams3D`'s fields: those of :class:`LipParams`, then the lateral ones.
 PARAM_FIELDS_3D = PARAM_FIELDS + _SCALAR_FIELDS_Y + _WEIGHT_FIELDS_Y
@@ -229,11 +229,12 @@ class LipParams3D(LipParams):
     ----------
     (every :class:`LipParams` field, the sagittal plane), and:
     w_d : float
-        Desired step width [m]: the periodic gait's lateral CoM swing. The
-        end of a right-stance step is
-        :math:`y_R = (w_d / 2,\; w_d / (2 T_c) \tanh(T_{sd} / 2T_c))` and the
-        end of the next (left-stance) step :math:`y_L = -y_R` (relative to
-        each stance foot, positive to the left).
+        Desired step width [m]: the mean lateral distance between the feet of
+        the periodic gait.
+    v_y : float
+        Desired lateral speed [m/s], positive to the left: the periodic gait's
+        mean lateral CoM velocity (each step moves the feet ``v_y T_sd``
+        sideways; docs/solvers.md derives the targets). 0 walks straight.
     Ly_min, Ly_max : float
         Bounds of the lateral foothold :math:`L_{y,min} \le p_y \le L_{y,max}`
         [m]: the swing foot relative to the CoM at touchdown, on its own side
@@ -248,7 +249,16 @@ class LipParams3D(LipParams):
     Attributes
     ----------
     y_R : tuple of float
-        The end of a right-stance step of the periodic gait [m, m/s].
+        The end of a right-stance step of the periodic gait, relative to the
+        right foot [m, m/s]:
+        :math:`y_R = (w_d/2 + u/2,\; w_d/(2T_c) \tanh(T_{sd}/2T_c) + u/(2T_c)
+        \coth(T_{sd}/2T_c))` with :math:`u = v_y T_{sd}`.
+    y_L : tuple of float
+        The end of the next (left-stance) step, relative to the left foot
+        [m, m/s]: :math:`y_L = (-w_d/2 + u/2,\; -w_d/(2T_c) \tanh(T_{sd}/2T_c)
+        + u/(2T_c) \coth(T_{sd}/2T_c))`; :math:`-y_R` when ``v_y = 0``.
+        A left stance is the mirror image with ``v_y`` negated
+        (:meth:`mirrored`).
     """
 
     w_d: float = 0.2
@@ -257,7 +267,9 @@ class LipParams3D(LipParams):
     W1y: tuple[float, float] = (1.0, 1.0)
     W2y: tuple[float, float] = (1.0, 1.0)
     Qy: tuple[float, float] | None = None
+    v_y: float = 0.0
     y_R: tuple[float, float] = field(init=False, repr=False, compare=False)
+    y_L: tuple[float, float] = field(init=False, repr=False, compare=False)
     FIELDS: ClassVar[tuple[str, ...]] = PARAM_FIELDS_3D
     _WEIGHTS: ClassVar[tuple[str, ...]] = _WEIGHT_FIELDS + _WEIGHT_FIELDS_Y
 
@@ -276,8 +288,20 @@ class LipParams3D(LipParams):
                 continue
             object.__setattr__(self, name, _as_weight(name, raw))
         T_c = self.T_c
-        object.__setattr__(self, "y_R", (0.5 * self.w_d, self.w_d / (2.0 * T_c)
-                                         * math.tanh(self.T_sd / (2.0 * T_c))))
+        th = math.tanh(self.T_sd / (2.0 * T_c))
+        # the symmetric gait's swing and the drift's one-step orbit, added:
+        # a drift of 0 adds +0.0, so v_y = 0 keeps y_R's bits and y_L = -y_R
+        sway = (0.5 * self.w_d, self.w_d / (2.0 * T_c) * th)
+        u = self.v_y * self.T_sd
+        drift = (0.5 * u, u / (2.0 * T_c) / th)
+        object.__setattr__(self, "y_R", (sway[0] + drift[0], sway[1] + drift[1]))
+        object.__setattr__(self, "y_L", (-sway[0] + drift[0], -sway[1] + drift[1]))
+
+    def mirrored(self) -> Self:
+        """These parameters seen from a left stance in its mirror frame (``y``
+        negated): ``v_y`` negated; ``self`` itself when ``v_y == 0``, the
+        gait's own mirror image."""
+        return self if self.v_y == 0.0 else self.replace(v_y=-self.v_y)
 
     @property
     def Qy_eff(self) -> tuple[float, float]:
@@ -291,7 +315,10 @@ class LipParams3D(LipParams):
 
     def to_dict(self) -> dict[str, Any]:
         out = super().to_dict()
-        out.update({name: getattr(self, name) for name in _SCALAR_FIELDS_Y})
+        # v_y only when it is not 0 (its default): a straight gait's tables
+        # keep the metadata, and so the hash, they were written with
+        out.update({name: getattr(self, name) for name in _SCALAR_FIELDS_Y
+                    if name != "v_y" or self.v_y != 0.0})
         out["W1y"] = list(self.W1y)
         out["W2y"] = list(self.W2y)
         out["Qy"] = None if self.Qy is None else list(self.Qy)
@@ -300,8 +327,10 @@ class LipParams3D(LipParams):
     def _pack(self) -> np.ndarray:
         """Packed float64 vector of the 3-D kernels: :meth:`LipParams._pack`,
         then ``[y_R, ydot_R, Ly_min, Ly_max, W1y_y, W1y_v, W2y_y, W2y_v, Qy_y,
-        Qy_v]``."""
+        Qy_v, y_L, ydot_L]`` (a right stance's; a left stance packs
+        :meth:`mirrored`)."""
         qy = self.Qy_eff
         return np.concatenate([super()._pack(), np.array(
             [self.y_R[0], self.y_R[1], self.Ly_min, self.Ly_max, self.W1y[0], self.W1y[1],
-             self.W2y[0], self.W2y[1], qy[0], qy[1]], dtype=np.float64)])
+             self.W2y[0], self.W2y[1], qy[0], qy[1], self.y_L[0], self.y_L[1]],
+            dtype=np.float64)])

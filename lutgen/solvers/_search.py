@@ -27,13 +27,13 @@ from ._lip import (
     TMAX,
     TMIN,
     VD,
-    VYR,
+    VYL,
     W2V,
     W2X,
     W2YV,
     W2YX,
     XD,
-    YR,
+    YL,
     seq_stage2_any,
     seq_stage2_cs_any,
     seq_stage2_dc_any,
@@ -368,7 +368,7 @@ def _clip_knots(v1: np.ndarray, prm: np.ndarray, out: np.ndarray) -> Int:
         n = _plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], prm[PLO], prm[LMAX], Tc,
                          ulo, uhi, out, n)
     if _own_q(v1, prm, 1):
-        n = _plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
+        n = _plane_knots(v1[1], prm[QYX], prm[QYV], prm[YL], prm[VYL], prm[LYMIN],
                          prm[LYMAX], Tc, ulo, uhi, out, n)
     for i in range(n):
         out[i] = Tc * math.log(out[i])

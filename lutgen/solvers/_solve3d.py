@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._errors import InputError
 from . import _kernels
+from ._lip import VYL, VYR, YL, YR
 from ._params import LipParams3D
 from ._solve import (
     Search,
@@ -137,6 +138,26 @@ def as_stances(stance: Stances | ArrayLike, n: int) -> NDArray[np.float64]:
     return np.where(right, 1.0, -1.0)
 
 
+def stance_rows(P: LipParams3D, v_d: ArrayLike | None,
+                sign: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The packed parameters of a batch of mirrored states, one row for all
+    or one per state (:func:`lutgen.solvers._solve.param_rows`): a left
+    stance's rows (``sign`` -1) get the lateral targets of
+    :meth:`LipParams3D.mirrored`. With ``v_y = 0`` those are the right
+    stance's own, so the rows are ``param_rows``' to the bit."""
+    n = sign.shape[0]
+    prms = param_rows(P, v_d, n)
+    left = sign < 0
+    if P.v_y == 0.0 or not left.any():
+        return prms
+    M = P.mirrored().as_array()
+    if prms.shape[0] != n:
+        prms = np.repeat(prms, n, axis=0)
+    for k in (YR, VYR, YL, VYL):
+        prms[left, k] = M[k]
+    return prms
+
+
 def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
                params: LipParams3D | None, t_elapsed: float | None, stance: str,
                v_d: float | None, search: Search = "fast") -> Plan3D:
@@ -146,7 +167,8 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
                    s * as_finite("ydot", ydot)])
     lo0 = T_s0_lower_bound(P, t_elapsed)
-    prm = P.as_array() if v_d is None else param_rows(P, as_finite("v_d", v_d), 1)[0]
+    Ps = P if s > 0 else P.mirrored()
+    prm = Ps.as_array() if v_d is None else param_rows(Ps, as_finite("v_d", v_d), 1)[0]
     out = np.empty(13)
     if holistic:
         _kernels.solve_holistic_3d_one_kernel(st, lo0, prm, fast, out)
@@ -169,7 +191,7 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
     arr[:, 2:] *= sign[:, None]
     lo0 = T_s0_lower_bounds(P, t_elapsed, n)
     out = np.empty((n, 5))
-    prms = param_rows(P, v_d, n)
+    prms = stance_rows(P, v_d, sign)
     if holistic:
         _kernels.solve_holistic_3d_batch_kernel(arr, lo0, prms, fast, out)
     else:
@@ -261,10 +283,11 @@ def solve_sequential_3d_batch(states: ArrayLike, params: LipParams3D | None = No
 
 
 def footholds_3d(xdot_1: float, ydot_1: float, T_s1: float,
-                 params: LipParams3D | None = None) -> tuple[float, float]:
+                 params: LipParams3D | None = None,
+                 stance: str = "right") -> tuple[float, float]:
     r"""The exact footholds ``(p_x, p_y)`` for a fixed next-step duration
     ``T_s1`` [s] from the end-of-step velocities ``xdot_1, ydot_1`` [m/s]
-    (right stance; mirror ``ydot_1`` and ``p_y`` for a left one): each
+    (in the ``stance`` foot's frame, ``y`` to the left either way): each
     plane's second-step error :math:`|x_2 - x_d|^2_{W_2}` (eq. X2) is a
     convex quadratic in its foothold, so the weighted least squares clipped to
     :math:`|p_x| \le L_{max}`, :math:`L_{y,min} \le p_y \le L_{y,max}` is
@@ -276,9 +299,11 @@ def footholds_3d(xdot_1: float, ydot_1: float, T_s1: float,
     T = as_finite("T_s1", T_s1)
     if T <= 0:
         raise InputError(f"T_s1 must be > 0 [s], got {T}")
+    s = _sign(stance)
+    Ps = P if s > 0 else P.mirrored()
     C1, S1 = math.cosh(T / P.T_c), math.sinh(T / P.T_c)
-    px, py = _kernels.footholds_3d(v1x, v1y, C1, S1, P.as_array(), False)
-    return float(px), float(py)
+    px, py = _kernels.footholds_3d(v1x, s * v1y, C1, S1, Ps.as_array(), False)
+    return float(px), s * float(py)
 
 
 def plan_cost_3d(x: float, xdot: float, y: float, ydot: float, T_s0: float, T_s1: float,
@@ -288,8 +313,9 @@ def plan_cost_3d(x: float, xdot: float, y: float, ydot: float, T_s0: float, T_s1
     P = _params3d(params)
     s = _sign(stance)
     st = np.array([float(x), float(xdot), s * float(y), s * float(ydot)])
+    Ps = P if s > 0 else P.mirrored()
     return float(_kernels.plan_cost_3d(st, float(T_s0), float(T_s1), float(p_x),
-                                       s * float(p_y), P.as_array()))
+                                       s * float(p_y), Ps.as_array()))
 
 
 def plan_cost_3d_batch(states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, p_x: ArrayLike,
@@ -313,5 +339,5 @@ def plan_cost_3d_batch(states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, p_x:
         plans[:, j] = a
     plans[:, 3] *= sign
     out = np.empty(n)
-    _kernels.plan_cost_3d_batch_kernel(arr, plans, param_rows(P, v_d, n), out)
+    _kernels.plan_cost_3d_batch_kernel(arr, plans, stance_rows(P, v_d, sign), out)
     return out

@@ -47,7 +47,7 @@ const char *st_error(void) { return st_err; }
 /* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* the packed parameters (lutgen.LipParams.as_array, LipParams3D) */
 enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, YR, VYR,
-       LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, N_PARAMS_3D };
+       LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, N_PARAMS_3D };
 #define N_PARAMS_2D 14
 #define HEADER_SIZE 192
 /* sequential solve: T_s1 grid points, candidate minima refined, tolerance [s] */
@@ -985,7 +985,7 @@ static void seq_footholds(const double *v1, int dims, double C1, double S1, cons
                prm[LMAX]);
     *py = 0.0;
     if (dims == 4)
-        *py = clip(p_ls_to(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], Tc),
+        *py = clip(p_ls_to(v1[1], C1, S1, prm[QYX], prm[QYV], prm[YL], prm[VYL], Tc),
                    prm[LYMIN], prm[LYMAX]);
 }
 
@@ -1000,7 +1000,7 @@ static double seq_stage2_cs(const double *v1, int dims, double C1, double S1, co
     if (dims == 2)
         return J;
     propagate(-py, v1[1], C1, S1, Tc, &y2, &w2);
-    return J + prm[W2YX] * sq(y2 + prm[YR]) + prm[W2YV] * sq(w2 + prm[VYR]);
+    return J + prm[W2YX] * sq(y2 - prm[YL]) + prm[W2YV] * sq(w2 - prm[VYL]);
 }
 
 static double seq_stage2(const double *v1, int dims, double T1, const double *prm)
@@ -1138,7 +1138,7 @@ static int seq_stage2_dc(const double *v1, int dims, double C1, double S1, const
     if (dims == 2)
         return cx + 1;
     cy = cases < 0 ? 2 : cases / 3 - 1;
-    cy = stage2_plane_dc(v1[1], C1, S1, prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
+    cy = stage2_plane_dc(v1[1], C1, S1, prm[QYX], prm[QYV], prm[YL], prm[VYL], prm[LYMIN],
                          prm[LYMAX], prm[W2YX], prm[W2YV], Tc, cy, &Jy, &dJy);
     *J = *J + Jy;
     *dJ = *dJ + dJy;
@@ -1283,7 +1283,7 @@ static int clip_knots(const double *v1, int dims, const double *prm, double *out
         n = plane_knots(v1[0], prm[QX], prm[QV], prm[XD], prm[VD], prm[PLO], prm[LMAX], Tc,
                         ulo, uhi, out, n);
     if (own_q(dims, prm, 1))
-        n = plane_knots(v1[1], prm[QYX], prm[QYV], -prm[YR], -prm[VYR], prm[LYMIN],
+        n = plane_knots(v1[1], prm[QYX], prm[QYV], prm[YL], prm[VYL], prm[LYMIN],
                         prm[LYMAX], Tc, ulo, uhi, out, n);
     for (i = 0; i < n; i++)
         out[i] = Tc * log(out[i]);
@@ -1441,7 +1441,7 @@ static double grid_value(const double *v1, int dims, const double g[6][N_SEQ_GRI
                                 prm[LMAX], prm[W2X], prm[W2V]);
     if (dims == 2)
         return J;
-    return J + plane_grid_value(v1[1], g, i, prm[QYX], prm[QYV], -prm[YR], -prm[VYR],
+    return J + plane_grid_value(v1[1], g, i, prm[QYX], prm[QYV], prm[YL], prm[VYL],
                                 prm[LYMIN], prm[LYMAX], prm[W2YX], prm[W2YV]);
 }
 
