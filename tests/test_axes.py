@@ -14,7 +14,7 @@ import pytest
 from _reference import brute_holistic, brute_stage2, holistic_cost, stage2_cost
 
 import lutgen
-from lutgen import AXES, PLANAR, SPATIAL, InputError, LipParams, axis, split_commands
+from lutgen import AXES, PLANAR, SPATIAL, InputError, LipParams, LipParams3D, axis, split_commands
 from lutserve import Policy
 
 
@@ -29,7 +29,7 @@ def test_the_registry_names_every_axis_once_by_role():
     for a in AXES:
         assert a.units and a.meaning and axis(a.name) is a
         if a.role == "command":  # a scalar parameter, which the solvers take per node
-            assert isinstance(getattr(LipParams(), a.name), float)
+            assert isinstance(getattr(LipParams3D(), a.name), float)
     P = LipParams(T_min=0.5, v_d=0.7)
     assert axis("t_elapsed").absent(P) == 0.5 and axis("v_d").absent(P) == 0.7
     with pytest.raises(ValueError, match="no absent value"):

@@ -11,7 +11,9 @@ an axis' name, units, meaning and role from here, and act by its role:
   a query past ``T_min``, or without one, is answered at ``T_min``, where
   the bound is 0.
 - ``"command"``: a scalar field of :class:`lutgen.LipParams` varied over the
-  grid (``v_d``, the speed command). A node is solved with its own value;
+  grid (``v_d``, the speed command; ``v_y``, the lateral one, of 3-D
+  tables). A table holds right stances: a left stance reads it at ``-v_y``
+  (:meth:`lutgen.LipParams3D.mirrored`). A node is solved with its own value;
   a query without one is answered at the table's own (``params.<name>``);
   one off the axis, or unlike the single value of a table without the
   axis, is solved live with that value (``reason = "out_of_domain"``).
@@ -99,6 +101,7 @@ AXES: tuple[Axis, ...] = (
     Axis("ydot", "m/s", "lateral CoM velocity", "state"),
     Axis("t_elapsed", "s", "time already spent in the current step", "phase"),
     Axis("v_d", "m/s", "desired end-of-step velocity (speed command)", "command"),
+    Axis("v_y", "m/s", "desired lateral speed, positive to the left (3-D tables)", "command"),
 )
 _BY_NAME = {a.name: a for a in AXES}
 #: ``name -> (units, meaning)`` of every axis.

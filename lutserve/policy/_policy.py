@@ -277,6 +277,8 @@ class Policy:
         self._commands = tuple((n, axis(n).absent(self.params)) for n in names
                                if axis(n).role == "command")
         self._command_names = frozenset(n for n, _ in self._commands)
+        # a left stance reads a 3-D table at -v_y (_mirrored)
+        self._own_v_y = self.is_3d and float(getattr(self.params, "v_y", 0.0)) != 0.0
         self._extra = len(names) - self.state_dims
         # off by default on (x, xdot) tables only: their answers stay those
         # of the versions before the shift, bit for bit
@@ -467,6 +469,8 @@ class Policy:
             yf = as_finite("y", y)
             wf = as_finite("ydot", ydot)
             state: tuple[float, ...] = (xf, vf, sign * yf, sign * wf)
+            if sign < 0.0 and (self._own_v_y or (cmd is not None and "v_y" in cmd)):
+                cmd = self._mirrored(cmd, sign)
         else:
             if y is not None or ydot is not None or stance != "right":
                 given = [n for n, v in (("y", y), ("ydot", ydot)) if v is not None]
@@ -547,6 +551,19 @@ class Policy:
                                  "parameter of 3-D tables)")
         return cmd
 
+    def _mirrored(self, cmd: dict[str, Any] | None, sign: Any,
+                  n: int | None = None) -> dict[str, Any]:
+        """The commands of left stances (``sign`` -1) in their mirror frame:
+        ``v_y`` negated, the table's own where none is given (a table holds
+        right stances; a left one at ``-v_y`` is the same plan mirrored)."""
+        out = {} if cmd is None else dict(cmd)
+        v_y = out.get("v_y", getattr(self.params, "v_y", 0.0))
+        if n is None:
+            out["v_y"] = sign * v_y
+        else:
+            out["v_y"] = np.broadcast_to(np.asarray(v_y, dtype=np.float64) * sign, (n,)).copy()
+        return out
+
     def _command_point(self, cmd: dict[str, float] | None) -> list[float]:
         """The coordinates of the table's command axes for the commands ``cmd``."""
         if cmd is None:
@@ -591,6 +608,9 @@ class Policy:
                else T_s0_lower_bounds(self.params, t_elapsed, n))
         cmds = (None if v_d is None and commands is None
                 else self._commands_of(v_d, commands, n))
+        if self.is_3d and (self._own_v_y or (cmds is not None and "v_y" in cmds)) \
+                and bool((sign < 0.0).any()):
+            cmds = self._mirrored(cmds, sign, n)
         t_arr = None if t_elapsed is None else np.asarray(t_elapsed, dtype=np.float64)
         out, reason, source, outside = self._resolve(arr, t_arr, lo0, sign, cmds)
         if outside is not None:
