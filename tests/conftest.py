@@ -227,3 +227,50 @@ def shifted_state(table, t_elapsed=0.3):
     off = Policy.open(table, warm=False).query_batch(g, t_elapsed)
     i = np.flatnonzero((on.source == "table") & (off.source == "live"))[0]
     return float(g[i, 0]), float(g[i, 1])
+
+
+# A steered 3-D table: v_d and v_y command axes ({own}: more [params] lines).
+STEER_TOML = """
+[params]
+v_d = 0.5
+w_d = 0.2
+{own}
+[grid.x]
+min = -0.4
+max = 0.4
+num = 7
+
+[grid.xdot]
+min = -0.6
+max = 1.6
+num = 9
+
+[grid.y]
+min = -0.15
+max = 0.4
+num = 7
+
+[grid.ydot]
+min = -1.0
+max = 1.0
+num = 7
+
+[grid.v_d]
+min = 0.0
+max = 1.0
+num = 3
+
+[grid.v_y]
+min = -0.2
+max = 0.2
+num = 3
+
+[store]
+chunks = [7, 9, 7, 7, 3, 3]
+"""
+
+
+@pytest.fixture(scope="session")
+def steer_table(tmp_path_factory):
+    """A complete 3-D table with v_d and v_y axes, 7 x 9 x 7 x 7 x 3 x 3."""
+    return _build(tmp_path_factory, STEER_TOML.format(own=""), "steer.zarr")

@@ -169,7 +169,7 @@ def test_bad_touchdown_config_names_the_key(value, message):
 
 
 @pytest.mark.parametrize("which", ["2-D", "phase"])
-def test_touchdown_only_on_a_3d_table_of_the_state_axes(which):
+def test_touchdown_only_on_a_3d_table_without_a_phase_axis(which):
     import copy
 
     if which == "phase":
@@ -178,5 +178,5 @@ def test_touchdown_only_on_a_3d_table_of_the_state_axes(which):
         data = {"grid": {"x": {"min": -0.4, "max": 0.4, "num": 5},
                          "xdot": {"min": -1, "max": 1, "num": 5}}}
     data["touchdown"] = {"num": [51, 51]}
-    with pytest.raises(ConfigError, match="touchdown: only a 3-D table on x, xdot, y, ydot"):
+    with pytest.raises(ConfigError, match="touchdown: only a 3-D table without a t_elapsed"):
         parse_config(data)

@@ -296,3 +296,32 @@ def test_simulation_answers_and_is_bounded(paper_small_table):
         ref = simulate(policy.params, make_controller("policy", policy.params, policy),
                        push=Push(1.0, 0.1, -9.0), t_end=10.0)
         assert sim["n_steps"] == len(ref.steps) and sim["fell"] == ref.fell
+
+
+@browser
+def test_a_steered_table_takes_v_y_from_the_page(steer_table, driver):
+    """The page of a 3-D table with v_d and v_y axes: a slider per axis off
+    the map, an input per command, and a click with v_y set and a left
+    stance is the policy's answer for them, to the bit."""
+    from selenium.webdriver.support.ui import Select
+
+    policy = Policy.open(steer_table)
+    with serving(create_app(policy=policy)) as url:
+        _load(driver, url + "/")
+        sliders = [e.get_attribute("id") for e in
+                   driver.find_elements("css selector", "#sliders input")]
+        assert sliders == ["idx-y", "idx-ydot", "idx-v_d", "idx-v_y"]
+        inputs = [e.get_attribute("id") for e in
+                  driver.find_elements("css selector", "#commands input")]
+        assert inputs == ["v_d", "v_y"]
+        Select(driver.find_element("id", "stance")).select_by_value("left")
+        driver.find_element("id", "v_y").send_keys("-0.13")
+        driver.find_element("id", "v_d").send_keys("0.4")
+        for fx, fy in [(0.4, 0.6), (0.7, 0.3)]:
+            d = _click(driver, fx, fy)
+            q = policy.query(float(d["x"]), float(d["xdot"]), y=float(d["y"]),
+                             ydot=float(d["ydot"]), stance="left",
+                             commands={"v_d": 0.4, "v_y": -0.13})
+            assert (float(d["t_s0"]), float(d["p_x"]), float(d["p_y"]), d["source"]) == \
+                (q.T_s0, q.p_x, q.p_y, q.source)
+        _no_console_errors(driver)

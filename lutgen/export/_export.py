@@ -118,6 +118,12 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
         raise TableError(f"{path}: the C library answers tables over the state axes, "
                          f"t_elapsed and v_d; this one has {', '.join(unknown)} as well "
                          "(teach steptiming.c's lookup() and st_query() the axis to export it)")
+    if t.touchdown is not None and has_v:
+        # one touchdown table per speed: the C library's at_bound() reads one
+        raise TableError(f"{path}: the table has a touchdown table per v_d node; the C "
+                         "library answers a touchdown table of a table without command axes "
+                         "(build it without [touchdown] to export it, or teach "
+                         "steptiming.c's at_bound() the command axes)")
     v_y = float(getattr(params, "v_y", 0.0))
     if v_y != 0.0:
         # a left stance's live solve needs the mirrored targets (v_y negated)

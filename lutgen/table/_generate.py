@@ -22,6 +22,7 @@ import numpy as np
 
 from .._errors import ClusterError, InputError, MissingDependencyError, StoreError
 from ..solvers._params import LipParams3D
+from ._axes import axis
 from ._schema import TableConfig
 from ._store import (
     create_or_resume,
@@ -205,8 +206,9 @@ def _generate(cfg: TableConfig, path: str, client: Any, workers: int | None, ove
         # once, here, before the chunks: a few seconds on one core
         assert isinstance(cfg.params, LipParams3D)
         box = [(a.min, a.max) for a in cfg.axes]
+        commands = {a.name: a.points() for a in cfg.axes if axis(a.name).role == "command"}
         write_touchdown(group, touchdown_table(cfg.params, touchdown_axes(
-            cfg.params, box, cfg.touchdown)))
+            cfg.params, box, cfg.touchdown), commands or None))
     all_chunks = chunk_grid(cfg)
     done = done_chunks(group)
     todo = [idx for idx in all_chunks if not done[idx]]

@@ -16,7 +16,7 @@ import numpy as np
 from .._errors import ConfigError, ParameterError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, Walker
-from ._axes import AXES
+from ._axes import AXES, PHASE_AXIS
 
 __all__ = ["ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
            "GridAxis", "TableConfig", "parse_config"]
@@ -226,13 +226,14 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
 def _parse_touchdown(data: dict[str, Any], axes: list[GridAxis],
                      walker: Walker) -> tuple[int, int] | None:
     """``[touchdown]``: the touchdown table's size, for 3-D tables on the
-    state axes alone (a phase axis answers the bound itself; a speed axis
-    would need a touchdown table per speed)."""
-    has = walker.is_3d and len(axes) == walker.state_dims
+    state axes and any command axes (a phase axis answers the bound
+    itself). With command axes it holds one per command node, and is built
+    only when asked for: a table per node costs as many more solves."""
+    has = walker.is_3d and all(a.name != PHASE_AXIS for a in axes)
     if "touchdown" not in data:
-        return TOUCHDOWN_NUM if has else None
+        return TOUCHDOWN_NUM if has and len(axes) == walker.state_dims else None
     if not has:
-        raise ConfigError("touchdown: only a 3-D table on x, xdot, y, ydot alone has a "
+        raise ConfigError("touchdown: only a 3-D table without a t_elapsed axis has a "
                           "touchdown table (remove [touchdown])")
     td = _table(data["touchdown"], "touchdown")
     _unknown(td, ("num",), "touchdown")

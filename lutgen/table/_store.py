@@ -45,7 +45,7 @@ import numpy as np
 from .._errors import ParameterError, StoreError, TableError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, walker_for
-from ._axes import AXIS_META, PHASE_AXIS
+from ._axes import AXIS_META, PHASE_AXIS, axis
 from ._flags import flag_rule
 from ._schema import TableConfig
 from ._tile import Tile
@@ -347,9 +347,15 @@ def _ensure_touchdown(group: zarr.Group, cfg: TableConfig, cells: tuple[int, ...
                            attributes={"units": "s", "long_name": "lowest elapsed-time bound "
                                        "the cell answers at the bound (inf: none)"})
     nx, ny = cfg.touchdown
+    # with command axes, a touchdown table per command node, on the table's
+    # own command coordinates
+    cmd = [a for a in cfg.axes if axis(a.name).role == "command"]
+    cshape = tuple(a.num for a in cmd)
+    cdims = tuple(a.name for a in cmd)
     for name, shape, dims in (("touchdown_xdot", (nx,), ("touchdown_xdot",)),
                               ("touchdown_ydot", (ny,), ("touchdown_ydot",)),
-                              *((f, (nx, ny), ("touchdown_xdot", "touchdown_ydot"))
+                              *((f, (nx, ny, *cshape), ("touchdown_xdot", "touchdown_ydot",
+                                                         *cdims))
                                 for f in TOUCHDOWN_ARRAYS[2:6])):
         if name not in existing:
             units, meaning = _TD_META[name]
@@ -357,9 +363,11 @@ def _ensure_touchdown(group: zarr.Group, cfg: TableConfig, cells: tuple[int, ...
                                dimension_names=dims,
                                attributes={"units": units, "long_name": meaning})
     if "touchdown_flag" not in existing:
-        group.create_array("touchdown_flag", shape=(nx - 1, ny - 1), chunks=(nx - 1, ny - 1),
+        fshape = (nx - 1, ny - 1, *(k - 1 for k in cshape))
+        group.create_array("touchdown_flag", shape=fshape, chunks=fshape,
                            dtype="u1", fill_value=0,
-                           dimension_names=("touchdown_xdot_cell", "touchdown_ydot_cell"),
+                           dimension_names=("touchdown_xdot_cell", "touchdown_ydot_cell",
+                                            *(f"{d}_cell" for d in cdims)),
                            attributes={"long_name": "interpolation-safety bits per touchdown "
                                        "cell"})
     if "touchdown_done" not in existing:

@@ -261,8 +261,14 @@ def compute_tile(cfg: TableConfig, index: tuple[int, ...]) -> Tile:
     if cfg.touchdown is not None and flag.size:
         assert isinstance(cfg.params, LipParams3D)
         box = tuple((a.min, a.max) for a in cfg.axes)
-        states, _, _ = _node_columns(cfg, mesh)
-        beta = elapsed_from_nodes(cfg.params, box, states, plans[0].ravel(), J.ravel())
+        states, _, commands = _node_columns(cfg, mesh)
+        beta = np.empty(states.shape[0])
+        T0, Jf = plans[0].ravel(), J.ravel()
+        for rows, params, v in _command_groups(cfg, commands):
+            # each command its own second step (the touchdown table's node)
+            P = params if v is None else params.replace(v_d=v)
+            assert isinstance(P, LipParams3D)
+            beta[rows] = elapsed_from_nodes(P, box, states[rows], T0[rows], Jf[rows])
         elapsed_from = elapsed_from_cells(beta.reshape(J.shape), nc)
     own = tuple(slice(0, b - a) for a, b in zip(lo, hi, strict=True))
     data = {f: a[own].copy() for f, a in zip((*cfg.fields, "cost"), (*plans, J), strict=True)}

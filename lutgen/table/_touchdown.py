@@ -102,8 +102,10 @@ class Touchdown:
         (right stance), uniform.
     values : ndarray, shape ``(n_x, n_y, 4)``
         ``T_s1`` [s], ``p_x``, ``p_y`` [m] and the second step's cost ``V``
-        at every point.
-    flag : ndarray of uint8, shape ``(n_x - 1, n_y - 1)``
+        at every point; ``(n_x, n_y, *n_commands, 4)`` for a table with
+        command axes (a touchdown table per command node).
+    flag : ndarray of uint8, shape ``(n_x - 1, n_y - 1)`` (and the command
+        axes' cells)
         :class:`lutgen.Flag` ``REGRET`` where the bilinear plan of the cell
         costs more than the probe tolerance allows at its centre or at
         either probe of its diagonal.
@@ -175,10 +177,19 @@ def _plan_costs(vx: np.ndarray, vy: np.ndarray, plans: np.ndarray, prm: np.ndarr
                               plans[i, 1], plans[i, 2], prm)
 
 
-def touchdown_table(params: LipParams3D, axes: tuple[np.ndarray, np.ndarray]) -> Touchdown:
+def touchdown_table(params: LipParams3D, axes: tuple[np.ndarray, np.ndarray],
+                    commands: dict[str, np.ndarray] | None = None) -> Touchdown:
     """The second step's optimum on the grid ``axes`` (:func:`touchdown_axes`)
     and the flags of its cells (the probe test of 3-D tables: centre and
-    :data:`lutgen.PROBE_AT` along the diagonal)."""
+    :data:`lutgen.PROBE_AT` along the diagonal).
+
+    With ``commands`` (a table's command axes: name to nodes) one per
+    command node: ``values`` of shape ``(n_x, n_y, *n_commands, 4)``, and
+    the cells span the command axes too, each probed with the parameters
+    of the commands at the probe (a query between command nodes reads the
+    multilinear plan)."""
+    if commands:
+        return _touchdown_commanded(params, axes, commands)
     prm = _holistic_stage2(params.as_array())
     g = stage2_grid(prm, N_SEQ_GRID)
     X, Y = np.meshgrid(axes[0], axes[1], indexing="ij")
@@ -204,6 +215,61 @@ def touchdown_table(params: LipParams3D, axes: tuple[np.ndarray, np.ndarray]) ->
         _plan_costs(px.ravel(), py.ravel(), np.ascontiguousarray(plan.reshape(-1, 3)), prm,
                     cost)
         ok &= (cost <= (1 + PROBE_REL) * exact[:, _V] + PROBE_ABS).reshape(nx, ny)
+    flag = np.where(ok, 0, int(Flag.REGRET)).astype(np.uint8)
+    return Touchdown(axes=(ax.copy(), ay.copy()), values=values, flag=flag)
+
+
+def _touchdown_commanded(params: LipParams3D, axes: tuple[np.ndarray, np.ndarray],
+                         commands: dict[str, np.ndarray]) -> Touchdown:
+    names = tuple(commands)
+    nodes = [np.asarray(commands[n], dtype=np.float64) for n in names]
+    ncmd = tuple(a.size for a in nodes)
+    ax, ay = axes
+    nx, ny = ax.size, ay.size
+
+    def solved(at: tuple[float, ...], vx: np.ndarray, vy: np.ndarray) -> tuple[
+            np.ndarray, np.ndarray]:
+        prm = _holistic_stage2(params.replace(**dict(zip(names, at, strict=True))).as_array())
+        out = np.empty((vx.size, 4))
+        _solve_points(vx, vy, prm, stage2_grid(prm, N_SEQ_GRID), out)
+        return out, prm
+
+    values = np.empty((nx, ny, *ncmd, 4))
+    cells = (nx - 1, ny - 1, *(k - 1 for k in ncmd))
+    dims = len(cells)
+    ok = np.ones(cells, dtype=bool)
+    for idx in np.ndindex(*ncmd):
+        # each node's own table, probed as a table without commands is; a
+        # cell it fails flags every cell of the command axes beside the node
+        P = params.replace(**{n: float(a[i]) for n, a, i in zip(names, nodes, idx, strict=True)})
+        one = touchdown_table(P, axes)
+        values[(slice(None), slice(None), *idx)] = one.values
+        near = tuple(slice(max(i - 1, 0), min(i, k - 2) + 1)
+                     for i, k in zip(idx, ncmd, strict=True))
+        ok[(slice(None), slice(None), *near)] &= (one.flag == 0).reshape(
+            nx - 1, ny - 1, *(1,) * len(ncmd))
+    # and the cells between the nodes: probed with the commands there
+    for f in (0.5, *PROBE_AT):
+        # the multilinear plan at the probe of every cell: f along each axis
+        plan = np.zeros((*cells, 3))
+        for c in range(1 << dims):
+            w = 1.0
+            for d in range(dims):
+                w *= f if (c >> d) & 1 else 1.0 - f
+            view = tuple(slice((c >> d) & 1, ((c >> d) & 1) + k) for d, k in enumerate(cells))
+            plan += w * values[view][..., :3]
+        px = (ax[:-1] + f * (ax[1:] - ax[:-1]))[:, None] * np.ones((1, ny - 1))
+        py = np.ones((nx - 1, 1)) * (ay[:-1] + f * (ay[1:] - ay[:-1]))[None, :]
+        for cidx in np.ndindex(*cells[2:]):
+            at = tuple(float(a[i] + f * (a[i + 1] - a[i]))
+                       for a, i in zip(nodes, cidx, strict=True))
+            exact, prm = solved(at, px.ravel(), py.ravel())
+            sel = (slice(None), slice(None), *cidx)
+            cost = np.empty(px.size)
+            _plan_costs(px.ravel(), py.ravel(),
+                        np.ascontiguousarray(plan[sel].reshape(-1, 3)), prm, cost)
+            ok[sel] &= (cost <= (1 + PROBE_REL) * exact[:, _V] + PROBE_ABS).reshape(
+                nx - 1, ny - 1)
     flag = np.where(ok, 0, int(Flag.REGRET)).astype(np.uint8)
     return Touchdown(axes=(ax.copy(), ay.copy()), values=values, flag=flag)
 
@@ -288,7 +354,7 @@ def _T_grid(params: LipParams3D) -> tuple[np.ndarray, int]:
     return Tg, m
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=128)  # one per command node of a chunk
 def _far_table(params: LipParams3D, box: tuple[tuple[float, float], ...]
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The second step's optimal cost V on the far grid: ``(scale, du, nv,

@@ -299,7 +299,11 @@ class Policy:
         self._td: Grid | None = None
         if table.touchdown is not None and table.elapsed_from is not None:
             td = table.touchdown
-            self._td = Grid(list(td.axes), td.values[..., :3], td.flag)
+            # with command axes: a touchdown table per command node, on axes
+            # (xdot_1, ydot_1, commands...) (lutgen.table._touchdown)
+            cmd_axes = [a for n, a in zip(names, table.axes, strict=True)
+                        if axis(n).role == "command"]
+            self._td = Grid([*td.axes, *cmd_axes], td.values[..., :3], td.flag)
             self._beta = np.ascontiguousarray(table.elapsed_from.reshape(-1))
             self._beta.flags.writeable = False
         self._solve: Any = None
@@ -376,6 +380,11 @@ class Policy:
         assert g is not None
         tau = 0.5 * self.params.T_min
         block = np.empty((4, 2))  # field-major with a spare column, as query_batch's
+        if self._commands:
+            self._commanded_bound_rows(np.array([state]), np.zeros(1, dtype=np.int64),
+                                       np.full(1, tau), np.ones(1), None, block[:, :1],
+                                       np.zeros(1, dtype=np.uint8), np.zeros(1, dtype=np.uint8))
+            return
         bound_rows(np.array([state]), np.zeros(1, dtype=np.int64), np.full(1, tau),
                    np.ones(1), self._grid.fmeta, self._grid.imeta, self._beta, self._T_c,
                    g.fmeta, g.imeta, g.values, g.flags, block[:, :1],
@@ -690,12 +699,55 @@ class Policy:
             rows = (reason == ELAPSED_BOUND).nonzero()[0]
             if rows.size:
                 g = self._td
-                bound_rows(arr, rows, lo0, sign, self._grid.fmeta, self._grid.imeta,
-                           self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags, out,
-                           reason, source)
+                if self._commands:
+                    self._commanded_bound_rows(arr, rows, lo0, sign, cmds, out, reason, source)
+                else:
+                    bound_rows(arr, rows, lo0, sign, self._grid.fmeta, self._grid.imeta,
+                               self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags,
+                               out, reason, source)
                 if not source.any():
                     return
         self._live_answers(arr, t_elapsed, sign, cmds, out, source)
+
+    def _commanded_bound_rows(self, arr: NDArray[np.float64], rows: NDArray[np.intp],
+                              lo0: NDArray[np.float64], sign: NDArray[np.float64],
+                              cmds: dict[str, NDArray[np.float64]] | None,
+                              out: NDArray[np.float64], reason: NDArray[np.uint8],
+                              source: NDArray[np.uint8]) -> None:
+        """:func:`bound_rows` for a table with command axes: the rows whose
+        cell (over every axis, the commands' too) certifies their bound get
+        ``(lo0, T_s1, p_x, p_y)`` from the touchdown tables of the command
+        nodes, interpolated at the end-of-step velocities and the commands
+        (``cmds`` already in the mirror frame, as the table's)."""
+        assert self._td is not None
+        sg = per_row(sign, rows)
+        st = arr[rows].copy()
+        st[:, 2:] *= sg[:, None]
+        b = np.ascontiguousarray(np.broadcast_to(per_row(lo0, rows), (rows.size,)))
+        cols = [cmds[name][rows] if cmds is not None and name in cmds
+                else np.full(rows.size, own) for name, own in self._commands]
+        q = np.column_stack([st, *cols])
+        ok = np.ones(rows.size, dtype=bool)
+        flat = np.zeros(rows.size, dtype=np.int64)
+        for d, coords in enumerate(self.table.axes):  # uniform axes: each row's cell
+            k = coords.size - 1
+            i = np.floor((q[:, d] - coords[0]) * (k / (coords[-1] - coords[0])))
+            ok &= (q[:, d] >= coords[0]) & (q[:, d] <= coords[-1])
+            flat = flat * k + np.clip(i, 0, k - 1).astype(np.int64)
+        ok &= b >= self._beta[flat]
+        C, S = np.cosh(b / self._T_c), np.sinh(b / self._T_c)
+        v1 = S * st[:, 0] / self._T_c + C * st[:, 1]
+        w1 = S * st[:, 2] / self._T_c + C * st[:, 3]
+        td = self._td.query(np.ascontiguousarray(np.column_stack([v1, w1, *cols])),
+                            np.full(1, -1.0), np.ones(1), self._pool, 1, False)
+        good = ok & (td.reason == OK)
+        r = rows[good]
+        out[0, r] = b[good]
+        out[1, r] = td.out[0, good]
+        out[2, r] = td.out[1, good]
+        out[3, r] = td.out[2, good] * sg[good]
+        reason[r] = OK
+        source[r] = 0
 
     def _live_answers(self, arr: NDArray[np.float64], t_elapsed: NDArray[np.float64] | None,
                       sign: NDArray[np.float64], cmds: dict[str, NDArray[np.float64]] | None,
@@ -913,8 +965,9 @@ class _Structure(NamedTuple):
         cells = (2,) * n
         td = None
         if self.touchdown:
-            td = Touchdown((np.linspace(-1.0, 1.0, 3),) * 2, np.zeros((3, 3, 4)),
-                           np.zeros((2, 2), dtype=np.uint8))
+            nc = sum(axis(a).role == "command" for a in self.axis_names)
+            td = Touchdown((np.linspace(-1.0, 1.0, 3),) * 2, np.zeros((3,) * (2 + nc) + (4,)),
+                           np.zeros((2,) * (2 + nc), dtype=np.uint8))
         return LoadedTable(path="", params=P, axis_names=self.axis_names, axes=axes,
                            values=values, flag=np.zeros(cells, dtype=np.uint8), attrs={},
                            face_flag=np.zeros(cells[1:], dtype=np.uint8) if self.face else None,
