@@ -513,7 +513,9 @@ def build_parser() -> argparse.ArgumentParser:
         "contact). The model comes from\nmujoco-menagerie (MENAGERIE_ROOT for a local copy). "
         "A fall is reported in the JSON, not\nraised."
         "\n\n  lutserve robot --robot unitree_g1 --table tables/g1.zarr --seconds 10 "
-        "--json run.json\n  lutserve robot --robot booster_t1 --table tables/t1.zarr")
+        "--json run.json\n  lutserve robot --robot booster_t1 --table tables/t1.zarr"
+        "\n  lutserve robot --table tables/g1-steer.zarr --seconds 12 --command 0,0.3,0,0 "
+        "\\\n      --command 5,0.2,0,0.4 --command 9,0,0,0 --trace walk.csv")
     r.add_argument("--robot", default="unitree_g1",
                    help="a shipped robot file's name (unitree_g1, booster_t1) or a path to "
                    "NAME.toml, as `lutserve robot-init` writes one (default unitree_g1)")
@@ -527,6 +529,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--push", action="append", default=[], metavar="ONSET,DURATION,FX,FY",
                    help="a force on the pelvis [s, s, N, N], world frame, x forward, y left; "
                    "repeatable")
+    r.add_argument("--command", action="append", default=[], metavar="T,VX,VY,WZ",
+                   help="steer: from time T [s] on, walk at VX forward and VY to the left "
+                   "[m/s] (means, in the robot's heading frame) turning at WZ [rad/s], "
+                   "left positive; repeatable. With any, the robot steps in place until "
+                   "the first. The policy's table must cover each command (its v_d and "
+                   "v_y axes: tables/g1-steer.toml); a turn is clamped to the robot's "
+                   "turn limit per step (docs/robot.md)")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
     r.add_argument("--video", default=None, metavar="OUT.gif",
@@ -537,7 +546,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--trace", default=None, metavar="OUT.csv",
                    help="one row per control tick: t, com_x, com_y, com_z, vx, vy (world "
                    "frame), yaw (the pelvis heading, rad), stance, T_s0, T_s1, source "
-                   "(table, live, fixed)")
+                   "(table, live, fixed), cmd_vx, cmd_vy, cmd_wz (the command in force, "
+                   "nan: none)")
     r.add_argument("--figures", default=None, metavar="DIR",
                    help="write DIR/robot_CONTROLLER.png: CoM and footholds from above, "
                    "planned against landed; CoM velocity; step times (needs matplotlib)")
@@ -583,10 +593,18 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     from lutgen import InputError
 
     from .policy._table import open_table
-    from .sim.robot import check_table, load_robot, parse_push, simulate_robot, write_gif
+    from .sim.robot import (
+        check_table,
+        load_robot,
+        parse_command,
+        parse_push,
+        simulate_robot,
+        write_gif,
+    )
 
     spec = load_robot(args.robot)
     pushes = tuple(parse_push(p) for p in args.push)
+    commands = tuple(parse_command(c) for c in args.command)
     if args.video is not None:
         if not args.video.endswith(".gif"):
             raise InputError(f"--video writes a GIF: give OUT.gif, got {args.video!r}")
@@ -611,7 +629,8 @@ def _cmd_robot(args: argparse.Namespace) -> int:
         policy = Policy(table)
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
                          policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed,
-                         video_fps=args.video_fps if args.video is not None else None)
+                         video_fps=args.video_fps if args.video is not None else None,
+                         commands=commands)
     out = run.summary()
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))

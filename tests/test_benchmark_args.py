@@ -34,6 +34,13 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("robot_random_push.py", ["--dv", "0.8,0.2"], "needs 0 < LO <= HI <= 5 m/s"),
     ("robot_random_push.py", ["--dv", "nan,1"], "needs 0 < LO <= HI <= 5 m/s"),
     ("robot_random_push.py", ["--dv", "fast"], "takes LO,HI [m/s]"),
+    ("robot_steer.py", ["--seeds", "0"], "--seeds must be at least 1"),
+    ("robot_steer.py", ["--pushes", "0"], "--pushes must be at least 1"),
+    ("robot_steer.py", ["--part", "walk"], "takes a comma list of tracking, random, pushes"),
+    ("robot_steer.py", ["--dv", "0,1"], "needs 0 < LO <= HI <= 5 m/s"),
+    ("steer_accuracy.py", ["--walks", "0"], "--walks must be at least 1"),
+    ("steer_accuracy.py", ["--samples", "0"], "--samples must be at least 1"),
+    ("steer_accuracy.py", ["--first-seed", "-2"], "--first-seed must be >= 0"),
     ("load_abuse.py", ["--stalled", "0"], "--stalled must be at least 1"),
     ("load_abuse.py", ["--flood-clients", "300"], "--flood-clients must be at most 250"),
     ("load_abuse.py", ["--duration", "-1"], "--duration must be at least 1"),
@@ -50,7 +57,9 @@ def test_bad_counts_are_refused(script, args, words, env):
 
 @pytest.mark.parametrize("script, flag", [("bench_policy.py", None), ("web_page.py", None),
                                           ("robot_walk.py", "--table"), ("load_abuse.py", None),
-                                          ("robot_random_push.py", "--table")])
+                                          ("robot_random_push.py", "--table"),
+                                          ("robot_steer.py", "--table"),
+                                          ("steer_accuracy.py", "--table")])
 def test_a_missing_table_is_one_line(script, flag, env, tmp_path):
     missing = str(tmp_path / "none.zarr")
     r = subprocess.run([sys.executable, str(BENCH / script), *([flag] if flag else []), missing],

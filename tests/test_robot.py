@@ -243,7 +243,8 @@ def test_the_trace_has_its_columns_one_row_a_tick(g1_table, tmp_path):
     assert json.loads(r.stdout)["trace"] == str(out)
     rows = list(csv.reader(out.open()))
     assert rows[0] == ["t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
-                       "T_s1", "source"]
+                       "T_s1", "source", "cmd_vx", "cmd_vy", "cmd_wz"]
+    assert {row[11] for row in rows[1:]} == {"nan"}  # no commands: none in force
     body = rows[1:]
     assert len(body) == 600  # 2.4 s at 250 Hz
     t = np.array([float(row[0]) for row in body])

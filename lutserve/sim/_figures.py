@@ -16,7 +16,7 @@ from ._simulate3d import SimResult3D
 from .robot import RobotRun
 
 __all__ = ["live_map", "recoverability_figure", "recoverability_figure_3d", "robot_figure",
-           "simulation_figures", "simulation_figures_3d"]
+           "simulation_figures", "simulation_figures_3d", "steer_figure"]
 
 _COLOURS = {"policy": "#2ca02c", "holistic": "#d62728", "sequential": "#1f77b4"}
 _STYLES = {"policy": "-", "holistic": "-", "sequential": "--"}
@@ -284,6 +284,66 @@ def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     axes[2].set_ylabel("step time [s]")
     axes[2].set_xlabel("t [s] (grey: touchdowns)")
     axes[2].legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def steer_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
+    """A steered walk (``commands=``) in one PNG: the CoM path and the
+    landed feet from above, each foot drawn at its heading; and the
+    commanded against the measured velocity in the heading frame and yaw
+    rate, the measured ones averaged over two steps (which takes out the
+    lateral sway)."""
+    plt = pyplot()
+    L = run.log
+    td, t = L["touchdowns"], L["t"]
+    fig, axes = plt.subplots(4, 1, figsize=(10, 12), height_ratios=[2.2, 1, 1, 1])
+    ax = axes[0]
+    ax.plot(L["com"][:, 0], L["com"][:, 1], color="k", lw=1, label="CoM")
+    yw = np.unwrap(L["yaw"])
+    heading = np.interp(td[:, 0], t, yw) if len(td) else np.zeros(0)
+    for side, colour in ((0.0, "#1f77b4"), (1.0, "#d62728")):
+        sel = td[:, 1] == side
+        ax.quiver(td[sel, 2], td[sel, 3], np.cos(heading[sel]), np.sin(heading[sel]),
+                  color=colour, angles="xy", scale=40, width=0.004,
+                  label=f"{'right' if side == 0 else 'left'} foot landed (pelvis heading)")
+    for c in run.commands:  # where each command began
+        k = int(np.searchsorted(t, c.t))
+        if k < len(t):
+            ax.plot(*L["com"][k, :2], "o", color="#2ca02c", ms=5)
+            ax.annotate(f"{c.t:g} s: {c.vx:g}, {c.vy:g} m/s, {c.wz:g} rad/s",
+                        L["com"][k, :2], fontsize=7, xytext=(4, 4),
+                        textcoords="offset points")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7, loc="best")
+    outcome = f"fell at {run.t_fall:.2f} s" if run.fell else f"walked {run.seconds:.1f} s"
+    ax.set_title(title or f"{run.controller}: {outcome}, {run.steps} steps (green: a command)")
+    c, s = np.cos(yw), np.sin(yw)
+    v = L["com_vel"]
+    vh = np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
+    cycle = 2.0 * float(np.median(np.diff(td[:, 0]))) if len(td) > 2 else 0.8
+    k = max(1, int(round(cycle / (t[1] - t[0])))) if len(t) > 1 else 1
+    kernel = np.ones(k) / k
+    for i, (name, unit) in enumerate((("v_x", "m/s"), ("v_y", "m/s"))):
+        a = axes[1 + i]
+        a.plot(t, L["cmd"][:, i], color="#2ca02c", lw=2, label="command")
+        a.plot(t, np.convolve(vh[:, i], kernel, mode="same"), color="k", lw=1,
+               label="measured (mean over 2 steps)")
+        a.set_ylabel(f"{name} [{unit}]")
+        a.legend(fontsize=7, loc="best")
+    rate = np.gradient(yw, t) if len(t) > 1 else np.zeros_like(t)
+    axes[3].plot(t, L["cmd"][:, 2], color="#2ca02c", lw=2, label="command")
+    axes[3].plot(t, np.convolve(rate, kernel, mode="same"), color="k", lw=1,
+                 label="measured (mean over 2 steps)")
+    axes[3].set_ylabel("w_z [rad/s]")
+    axes[3].set_xlabel("t [s]")
+    axes[3].legend(fontsize=7, loc="best")
     fig.tight_layout()
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)

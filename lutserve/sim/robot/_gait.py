@@ -21,6 +21,7 @@ import numpy as np
 from lutgen import LipParams3D, footholds_3d, solve_holistic_3d
 
 from ...policy._interp import shift_point
+from ._command import Steering
 from ._spec import RobotSpec
 from ._wholebody import K_COM_Z, WholeBody
 
@@ -45,11 +46,9 @@ def footholds_at(x: float, xd: float, y: float, yd: float, T_s0: float, T_s1: fl
                  stance: str, params: LipParams3D) -> tuple[float, float]:
     """The exact footholds ``(p_x, p_y)`` for fixed step durations, from a
     CoM state in the stance frame (``y`` to the left for either stance)."""
-    s = 1.0 if stance == "right" else -1.0
     v1x = _lip(x, xd, T_s0, params.T_c)[1]
-    v1y = _lip(s * y, s * yd, T_s0, params.T_c)[1]
-    px, py = footholds_3d(v1x, v1y, T_s1, params)
-    return px, s * py
+    v1y = _lip(y, yd, T_s0, params.T_c)[1]
+    return footholds_3d(v1x, v1y, T_s1, params, stance)
 
 
 def sole_point(wb: WholeBody, sole: np.ndarray, side: str) -> np.ndarray:
@@ -60,24 +59,41 @@ def sole_point(wb: WholeBody, sole: np.ndarray, side: str) -> np.ndarray:
 
 class Planner:
     """``(T_s0, T_s1, p_x, p_y, live)`` of a CoM state in the stance frame:
-    the table (``policy``), a live holistic solve, or fixed timing."""
+    the table (``policy``), a live holistic solve, or fixed timing; with a
+    command ``(v_d, v_y)`` [m/s] each answers for it (the policy as a
+    query's commands, the others with :meth:`params` of it)."""
 
     def __init__(self, controller: str, params: LipParams3D, policy: Any) -> None:
         self.kind = controller
         self.P = params
         self.policy = policy
+        self._cmd: tuple[float, float] | None = None
+        self._P_cmd = params
+
+    def params(self, cmd: tuple[float, float] | None) -> LipParams3D:
+        """The LIP for a command ``(v_d, v_y)`` (None: the table's own)."""
+        if cmd is None:
+            return self.P
+        if cmd != self._cmd:  # the command changes at most once a step
+            self._cmd, self._P_cmd = cmd, self.P.replace(v_d=cmd[0], v_y=cmd[1])
+        return self._P_cmd
 
     def __call__(self, x: float, xd: float, y: float, yd: float, t_el: float,
-                 stance: str) -> tuple[float, float, float, float, bool]:
+                 stance: str, cmd: tuple[float, float] | None = None
+                 ) -> tuple[float, float, float, float, bool]:
         if self.kind == "policy":
-            p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance)
+            if cmd is None:
+                p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance)
+            else:
+                p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance,
+                                      commands={"v_d": cmd[0], "v_y": cmd[1]})
             return p.T_s0, p.T_s1, p.p_x, p.p_y, p.source == "live"
+        P = self.params(cmd)
         if self.kind == "holistic":
-            h = solve_holistic_3d(x, xd, y, yd, self.P, t_el, stance)
+            h = solve_holistic_3d(x, xd, y, yd, P, t_el, stance)
             return h.T_s0, h.T_s1, h.p_x, h.p_y, True
         # fixed timing: both durations the nominal T_sd, the footholds the
         # exact optimum for them (what a fixed-timing DCM stepper does)
-        P = self.P
         T0 = max(P.T_sd - t_el, 0.0)
         px, py = footholds_at(x, xd, y, yd, T0, P.T_sd, stance, P)
         return T0, P.T_sd, px, py, False
@@ -94,6 +110,9 @@ class Gait:
         The stance foot's sole point on the floor [m], world.
     psi : float
         The stance foot's heading [rad]: the frame plans are measured in.
+    steer : Steering or None
+        The commands (:class:`~._command.Steering`); None walks the table's
+        own ``v_d`` straight ahead.
     t_step : float
         Time since the touchdown that began this step [s].
     land : ndarray, shape (2,)
@@ -103,8 +122,12 @@ class Gait:
     """
 
     def __init__(self, spec: RobotSpec, params: LipParams3D, wb: WholeBody, planner: Planner,
-                 dt: float) -> None:
+                 dt: float, steer: Steering | None = None) -> None:
         self.spec, self.P, self.wb, self.plan, self.dt = spec, params, wb, planner, dt
+        self.steer = steer
+        if steer is not None:
+            steer.start = spec.gait["shift_time"]
+        self._v_sum, self._v_n = np.zeros(2), 0  # this step's heading-frame velocity
         g = spec.gait
         self.SHIFT, self.lead = g["shift_time"], g["touchdown_lead"]
         self.H_swing, self.lift, self.sink = g["swing_height"], g["lift_time"], g["swing_sink"]
@@ -177,8 +200,9 @@ class Gait:
         R = yaw(self.psi)
         rel = R.T @ (c - self.stance_pos)
         vh = R.T @ cv
+        cmd = None if self.steer is None else self.steer.targets(t)
         T0, T1, px, py, live = self.plan(float(rel[0]), float(vh[0]), float(rel[1]),
-                                         float(vh[1]), self.t_step, stance)
+                                         float(vh[1]), self.t_step, stance, cmd)
         T0 = max(T0, 0.0)
         # A swing foot in the air cannot land at once where it is asked to:
         # a plan may bring the touchdown forward to no less than the lead
@@ -190,7 +214,7 @@ class Gait:
         if led:
             T0 = earliest
             px, py = footholds_at(float(rel[0]), float(vh[0]), float(rel[1]), float(vh[1]),
-                                  T0, T1, stance, self.P)
+                                  T0, T1, stance, self.plan.params(cmd))
         self.T0_prev = T0
         lh = np.array([_lip(rel[0], vh[0], T0, self.T_c)[0] + px,
                        _lip(rel[1], vh[1], T0, self.T_c)[0] + py, 0.0])
@@ -213,6 +237,22 @@ class Gait:
                 acc[a] = 2 * a2 + 6 * a3 * h
         T = self.t_step + T0
         phase = self.t_step / T if T > 0 else 1.0
+        R_swing, heading = R, None
+        if self.steer is not None:
+            # the next foot turns to its heading over the swing; the trunk
+            # follows the commanded heading (_command: the feet straddle it)
+            turn = self.steer.turn(t, T0, T, self.psi)
+            ph = min(phase, 1.0)
+            s_turn = min(ph / 0.7, 1.0)
+            R_swing = yaw(self.psi + turn * (3 * s_turn**2 - 2 * s_turn**3))
+            lim = self.steer.turn_limit
+            lead = math.remainder(self.steer.heading(t) - self.psi, 2.0 * math.pi)
+            heading = yaw(self.psi + min(max(lead, -lim), lim))
+            Rp = wb.d.xmat[wb.pelvis]  # row-major: the pelvis heading, for the trim
+            h = math.atan2(Rp[3], Rp[0])
+            ch, sh = math.cos(h), math.sin(h)
+            self._v_sum += (ch * cv[0] + sh * cv[1], -sh * cv[0] + ch * cv[1])
+            self._v_n += 1
         H, sink = self.H_swing, self.sink
         if phase < 1.0:
             swing_pos[2] = H * math.sin(math.pi * phase) - sink * phase**2
@@ -225,8 +265,9 @@ class Gait:
         wb.com(np.array([w2 * (c[0] - sp[0]), w2 * (c[1] - sp[1]),
                          kz * (self.z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]]))
         wb.foot_still(stance)
-        wb.foot_to(swing, swing_pos - R @ self.sole_level[swing], swing_vel, acc, R)
-        wb.upright(yaw(0.75 * self.psi))
+        wb.foot_to(swing, swing_pos - R_swing @ self.sole_level[swing], swing_vel, acc,
+                   R_swing)
+        wb.upright(yaw(0.75 * self.psi) if heading is None else heading)
         return (stance,), T0, T1, live, led
 
     def touchdown(self, t: float, touching: Callable[[str], bool]) -> None:
@@ -251,5 +292,9 @@ class Gait:
             self.stance, self.swing = swing, stance
             self.t_step = 0.0
             self.T0_prev = math.inf
+            if self.steer is not None and self._v_n:
+                v = self._v_sum / self._v_n
+                self.steer.step_done(t, (float(v[0]), float(v[1])))
+                self._v_sum, self._v_n = np.zeros(2), 0
         elif t < self.SHIFT + dt:
             self.t_step = 0.0

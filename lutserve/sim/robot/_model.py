@@ -25,7 +25,8 @@ from lutgen import InputError
 from ._spec import RobotError, RobotSpec
 
 __all__ = ["SOLE_TOL", "RobotModel", "body_geoms", "collides", "joint_couplings", "leg_joints",
-           "load_model", "model_of", "read_model", "support_points", "torque_limits"]
+           "load_model", "model_of", "read_model", "support_points", "torque_limits",
+           "turn_limit"]
 
 #: [m] a geom point within this of a foot's lowest is on the sole.
 SOLE_TOL = 0.002
@@ -208,6 +209,8 @@ class RobotModel:
         level feet, or None where that is the identity within 5 deg (the
         frame is level itself). An upright trunk or a level foot is then
         ``yaw @ level``.
+    turn_limit : float
+        The largest heading change of one step [rad] (:func:`turn_limit`).
     """
 
     m: Any
@@ -222,6 +225,7 @@ class RobotModel:
     tau_max: np.ndarray
     floor_friction: float
     level: dict[str, np.ndarray | None]
+    turn_limit: float = math.pi / 2
 
     def __post_init__(self) -> None:
         # per geom, whether it is not the robot's, once: touching() reads it
@@ -317,6 +321,43 @@ def torque_limits(m: Any, where: str, torque: dict[str, float] | None = None,
     return dof, tau
 
 
+def turn_limit(m: Any, d: Any, legs: dict[str, list[int]], points: dict[str, np.ndarray],
+               foot_body: dict[str, int], min_width: float) -> float:
+    r"""The largest heading change of one step [rad], from the model in its
+    keyframe (``d``): the least of
+
+    - the hip yaw range: a leg's hinge whose axis is within 30 deg of the
+      vertical, the lesser of its two limits (the feet's relative yaw is
+      the turn, and each hip turns at most that far; an unlimited joint
+      or a leg without one limits nothing);
+    - the toe-in at which the swing foot, turned about its centre beside
+      the stance foot at ``min_width``, reaches the stance foot's edge: with
+      the footprint's half-length :math:`\ell` and half-width :math:`b`
+      (its support points in the keyframe), the largest :math:`\theta`
+      with :math:`\ell \sin\theta + b \cos\theta \le w_{min} - b`;
+    - and 90 deg.
+    """
+    lim = math.pi / 2
+    up = np.array([0.0, 0.0, 1.0])
+    for side in legs:
+        for j in legs[side]:
+            if int(m.jnt_type[j]) != 3 or not bool(m.jnt_limited[j]):  # a limited hinge
+                continue
+            axis = d.xmat[m.jnt_bodyid[j]].reshape(3, 3) @ m.jnt_axis[j]
+            if abs(float(axis @ up)) >= math.cos(math.radians(30.0)):
+                lo, hi = (float(v) for v in m.jnt_range[j])
+                lim = min(lim, max(min(-lo, hi), 0.0))
+    for side, pts in points.items():
+        w = pts @ d.xmat[foot_body[side]].reshape(3, 3).T  # the footprint, world axes
+        half_l = 0.5 * float(np.ptp(w[:, 0]))
+        half_b = 0.5 * float(np.ptp(w[:, 1]))
+        R, room = math.hypot(half_l, half_b), min_width - half_b
+        if R > 0.0 and room < R:
+            lim = min(lim, max(math.asin(max(room / R, -1.0)) - math.atan2(half_b, half_l),
+                               0.0))
+    return lim
+
+
 def read_model(m: Any, spec: RobotSpec) -> RobotModel:
     """Check the robot file's names against the model and read the rest
     from the model.
@@ -401,4 +442,5 @@ def read_model(m: Any, spec: RobotSpec) -> RobotModel:
         level[s] = _level((d.site_xmat[f] if f is not None else d.xmat[body[s]]).reshape(3, 3))
     return RobotModel(m=m, pelvis=pelvis, torso=torso, foot_body=body, foot_site=site,
                       geoms=geoms, points=points, legs=legs, act_dof=dof, tau_max=tau,
-                      floor_friction=float(fr), level=level)
+                      floor_friction=float(fr), level=level,
+                      turn_limit=turn_limit(m, d, legs, points, body, spec.min_width))

@@ -31,6 +31,7 @@ import numpy as np
 
 from lutgen import InputError, LipParams3D
 
+from ._command import RobotCommand, Steering
 from ._gait import CONTROLLERS, Gait, Planner, sole_point
 from ._model import model_of, read_model
 from ._spec import RobotSpec
@@ -101,9 +102,11 @@ class RobotRun:
         Per tick: ``t``, ``com`` (n, 3), ``com_vel`` (n, 3), ``stance`` (0
         right, 1 left), ``T_s0``, ``T_s1``, ``land`` (n, 2, the planned
         landing point, world), ``live``, ``led`` (the touchdown lead
-        replaced the plan), ``yaw`` (the pelvis heading [rad]); per touchdown: ``touchdowns`` (m, 4:
-        t, side, x, y of the landed foot) and ``planned`` (m, 2, the plan
-        just before).
+        replaced the plan), ``yaw`` (the pelvis heading [rad]), ``cmd`` (n,
+        3: the command ``v_x, v_y, w_z`` in force, NaN without commands),
+        ``trim`` (n, 2: the speed trim added to it, :class:`~._command.Steering`);
+        per touchdown: ``touchdowns`` (m, 4: t, side, x, y of the landed
+        foot) and ``planned`` (m, 2, the plan just before).
     frames : list of (float, ndarray)
         With ``video_fps``: ``(t, RGB image)`` a few seconds around each
         push (the whole walk without pushes).
@@ -111,6 +114,10 @@ class RobotRun:
         The model's generalized positions when the walk ended.
     controller : str
         The planner that walked: ``policy``, ``holistic`` or ``fixed-timing``.
+    commands : tuple of RobotCommand
+        The commands it was given (none: the table's own speed, straight).
+    turn_limit : float
+        The largest heading change of one step [rad] it was held to.
     """
 
     fell: bool
@@ -126,10 +133,12 @@ class RobotRun:
     frames: list[tuple[float, np.ndarray]] = field(default_factory=list)
     final_qpos: np.ndarray | None = None
     controller: str = ""
+    commands: tuple[RobotCommand, ...] = ()
+    turn_limit: float = math.nan
 
     #: The columns of :meth:`trace`, in order.
     TRACE_COLUMNS = ("t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
-                     "T_s1", "source")
+                     "T_s1", "source", "cmd_vx", "cmd_vy", "cmd_wz")
 
     def trace(self) -> dict[str, np.ndarray]:
         """One row per control tick, by column (:data:`TRACE_COLUMNS`): the
@@ -137,7 +146,9 @@ class RobotRun:
         frame), the pelvis heading ``yaw`` [rad], the stance foot
         (``right``, ``left``), the plan's ``T_s0`` and ``T_s1`` [s] and
         where it came from (``table``, ``live``: the policy's or the
-        holistic planner's live solve; ``fixed``: fixed timing). During the
+        holistic planner's live solve; ``fixed``: fixed timing), and the
+        command in force (``cmd_vx``, ``cmd_vy`` [m/s] in the heading frame,
+        ``cmd_wz`` [rad/s]; NaN for a walk without commands). During the
         weight shift from standing there is no plan: ``T_s0`` and ``T_s1``
         are NaN, ``source`` is ``none``."""
         L = self.log
@@ -149,7 +160,8 @@ class RobotRun:
         return {"t": L["t"], "com_x": L["com"][:, 0], "com_y": L["com"][:, 1],
                 "com_z": L["com"][:, 2], "vx": L["com_vel"][:, 0], "vy": L["com_vel"][:, 1],
                 "yaw": L["yaw"], "stance": np.where(L["stance"] > 0, "left", "right"),
-                "T_s0": L["T_s0"], "T_s1": L["T_s1"], "source": source}
+                "T_s0": L["T_s0"], "T_s1": L["T_s1"], "source": source,
+                "cmd_vx": L["cmd"][:, 0], "cmd_vy": L["cmd"][:, 1], "cmd_wz": L["cmd"][:, 2]}
 
     def write_trace(self, path: str | Path) -> Path:
         """:meth:`trace` as CSV with a header row (floats to the bit:
@@ -170,17 +182,62 @@ class RobotRun:
         if len(self.log["touchdowns"]):
             err = np.linalg.norm(self.log["touchdowns"][:, 2:] - self.log["planned"], axis=1)
             land_err = {"mean": float(err.mean()), "max": float(err.max())}
-        return {"fell": self.fell, "t_fall": self.t_fall, "seconds": self.seconds,
-                "steps": self.steps, "mean_speed": self.mean_speed,
-                "live_share": self.live_share, "lead_share": self.lead_share,
-                "tick_us": self.tick_us,
-                "realtime_factor": self.realtime_factor, "landing_error_m": land_err}
+        out: dict[str, Any] = {"fell": self.fell, "t_fall": self.t_fall, "seconds": self.seconds,
+               "steps": self.steps, "mean_speed": self.mean_speed,
+               "live_share": self.live_share, "lead_share": self.lead_share,
+               "tick_us": self.tick_us,
+               "realtime_factor": self.realtime_factor, "landing_error_m": land_err}
+        if self.commands:
+            out["turn_limit"] = self.turn_limit
+            out["tracking"] = self.tracking()
+        return out
+
+    def tracking(self, settle: float = 1.5, window: float = 3.0) -> list[dict[str, Any]]:
+        """How each command was followed: over ``window`` seconds from
+        ``settle`` after it (shorter if the next command or the walk's end
+        comes first; None where less than a step is left), the mean
+        velocity in the heading frame (each tick's world velocity turned by
+        the pelvis heading) and the mean yaw rate, beside the command; and
+        for a stop (all zero), ``stop_s``: how long after it the mean speed
+        over the last two steps first fell below 0.05 m/s."""
+        L = self.log
+        t, yw = L["t"], np.unwrap(L["yaw"])
+        c, s = np.cos(yw), np.sin(yw)
+        v = L["com_vel"]
+        vh = np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
+        ends = [cm.t for cm in self.commands[1:]] + [t[-1] if len(t) else 0.0]
+        out: list[dict[str, Any]] = []
+        td = L["touchdowns"][:, 0]
+        # two steps: the mean over them takes out the lateral sway
+        cycle = 2.0 * float(np.median(np.diff(td))) if len(td) > 2 else 0.8
+        k = max(1, int(round(cycle / (t[1] - t[0])))) if len(t) > 1 else 1
+        for cm, end in zip(self.commands, ends, strict=True):
+            row: dict[str, Any] = {"t": cm.t, "command": [cm.vx, cm.vy, cm.wz]}
+            a, b = cm.t + settle, min(cm.t + settle + window, end)
+            sel = (t >= a) & (t < b)
+            if b - a >= 0.5 and sel.sum() > 1:
+                row["window"] = [a, float(t[sel][-1])]
+                row["v"] = [float(vh[sel, 0].mean()), float(vh[sel, 1].mean())]
+                row["wz"] = float((yw[sel][-1] - yw[sel][0]) / (t[sel][-1] - t[sel][0]))
+                row["trim"] = [float(v) for v in L["trim"][sel][-1]]
+            else:
+                row["window"] = row["v"] = row["wz"] = row["trim"] = None
+            if cm.vx == cm.vy == cm.wz == 0.0:
+                row["stop_s"] = None
+                for i in np.flatnonzero((t >= cm.t) & (t < end) & (np.arange(len(t)) >= k - 1)):
+                    m = vh[i + 1 - k:i + 1].mean(axis=0)
+                    if math.hypot(m[0], m[1]) < 0.05:
+                        row["stop_s"] = float(t[i] - cm.t)
+                        break
+            out.append(row)
+        return out
 
 
 def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                    policy: Any = None, seconds: float = 10.0, pushes: tuple[RobotPush, ...] = (),
                    seed: int = 0, video_fps: float | None = None,
-                   video_size: tuple[int, int] = (240, 320)) -> RobotRun:
+                   video_size: tuple[int, int] = (240, 320),
+                   commands: tuple[RobotCommand, ...] = ()) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
 
     Parameters
@@ -207,6 +264,12 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         ``realtime_factor``.
     video_size : (int, int)
         Frame height and width [px].
+    commands : tuple of RobotCommand
+        Steering (:func:`parse_command`): the robot steps in place until
+        the first, then walks each from its time on, in its heading frame;
+        every planner answers the same commands. The policy's table must
+        cover each (its ``v_d`` and ``v_y`` axes, or its one value). None:
+        the table's own ``v_d``, straight ahead.
 
     Returns
     -------
@@ -224,9 +287,18 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         raise InputError(f"video_fps must be in (0, 100], got {video_fps!r}")
     import mujoco
 
+    steer = None
+    if commands:
+        if not all(isinstance(c, RobotCommand) for c in commands):
+            raise InputError("commands must be RobotCommand (lutserve.sim.robot.parse_command)")
+        steer = Steering(commands, params, math.pi / 2)  # the model's limit below
+        if controller == "policy":
+            steer.check_range(command_range(policy))
     m = model_of(spec)
     rm = read_model(m, spec)
     planner = Planner(controller, params, policy)
+    if steer is not None:
+        steer.turn_limit = rm.turn_limit
     d = mujoco.MjData(m)
     if "keyframe" in spec.model:
         mujoco.mj_resetDataKeyframe(m, d, m.key(spec.model["keyframe"]).id)
@@ -252,14 +324,15 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     dt = 1.0 / spec.gait["control_hz"]
     n_sub = max(1, int(round(dt / m.opt.timestep)))
     dt = n_sub * m.opt.timestep
-    gait = Gait(spec, params, wb, planner, dt)
+    gait = Gait(spec, params, wb, planner, dt, steer)
     pelvis_id = wb.pelvis
     z_fall = 0.6 * d.qpos[2]
     t = 0.0
     fell, t_fall = False, None
     n_ticks = int(round(seconds / dt))
     L: dict[str, list[Any]] = {k: [] for k in ("t", "com", "com_vel", "stance", "T_s0", "T_s1",
-                                               "land", "live", "led", "yaw")}
+                                               "land", "live", "led", "yaw", "cmd",
+                                               "trim")}
     ticks = np.empty(n_ticks)
     # a first call compiles or loads the planner's kernels (up to a second),
     # which is not the controller's cost per tick
@@ -306,6 +379,13 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         L["led"].append(led)
         R = d.xmat[pelvis_id]  # row-major 3 x 3, current after wb.begin's forward pass
         L["yaw"].append(math.atan2(R[3], R[0]))
+        if steer is None:
+            L["cmd"].append(_NO_COMMAND)
+            L["trim"].append(_NO_COMMAND[:2])
+        else:
+            cm = steer.at(t)
+            L["cmd"].append((cm.vx, cm.vy, cm.wz))
+            L["trim"].append(tuple(steer.trim))
         force = np.zeros(3)
         for push in pushes:
             if push.onset <= t < push.onset + push.duration:
@@ -323,6 +403,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         renderer.close()
     n = len(L["t"])
     log = {key: np.asarray(v, dtype=float) for key, v in L.items()}
+    log["cmd"] = log["cmd"].reshape(-1, 3)
+    log["trim"] = log["trim"].reshape(-1, 2)
     log["touchdowns"] = np.asarray(gait.touchdowns, dtype=float).reshape(-1, 4)
     log["planned"] = np.asarray(gait.planned, dtype=float).reshape(-1, 2)
     tk = ticks[:n] * 1e6 if n else np.zeros(1)
@@ -339,7 +421,26 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
                              "max": float(tk.max())},
                     realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
-                    frames=frames, final_qpos=d.qpos.copy(), controller=controller)
+                    frames=frames, final_qpos=d.qpos.copy(), controller=controller,
+                    commands=tuple(sorted(commands, key=lambda c: c.t)),
+                    turn_limit=rm.turn_limit)
+
+
+_NO_COMMAND = (math.nan, math.nan, math.nan)
+
+
+def command_range(policy: Any) -> dict[str, tuple[float, float]]:
+    """The ``v_d`` and ``v_y`` a policy's table answers: its axis' ends, or
+    its one value where it has no such axis."""
+    dom = policy.domain
+    out = {}
+    for name in ("v_d", "v_y"):
+        if name in dom:
+            out[name] = (float(dom[name][0]), float(dom[name][1]))
+        else:
+            own = float(getattr(policy.params, name, 0.0))
+            out[name] = (own, own)
+    return out
 
 
 #: The directions of :func:`push_survival` [deg from forward, towards the
