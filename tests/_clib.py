@@ -47,6 +47,9 @@ class CLib:
         lib.st_query.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double),
                                  ctypes.c_double, ctypes.c_double, ctypes.c_int,
                                  ctypes.POINTER(Plan)]
+        lib.st_query_cmd.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double),
+                                     ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                     ctypes.c_int, ctypes.POINTER(Plan)]
         lib.st_close.argtypes = [ctypes.c_void_p]
         lib.st_table_hash.restype = ctypes.c_char_p
         lib.st_table_hash.argtypes = [ctypes.c_void_p]
@@ -59,8 +62,10 @@ class CLib:
         return self.lib.st_error().decode()
 
     def query_many(self, table: int, states: np.ndarray, t_elapsed: np.ndarray,
-                   v_d: np.ndarray, stance: np.ndarray) -> dict[str, np.ndarray]:
-        """``st_query`` of every row (t_elapsed < 0: none; v_d NaN: own)."""
+                   v_d: np.ndarray, stance: np.ndarray,
+                   v_y: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """``st_query`` of every row (t_elapsed < 0: none; v_d NaN: own);
+        ``st_query_cmd`` with ``v_y`` (NaN: own)."""
         n = states.shape[0]
         st = np.ascontiguousarray(states, dtype=np.float64)
         out = {k: np.empty(n) for k in ("T_s0", "T_s1", "p_x", "p_y")}
@@ -73,8 +78,13 @@ class CLib:
         row = st.shape[1] * 8
         dptr = ctypes.POINTER(ctypes.c_double)
         for i in range(n):
-            rc = q(table, ctypes.cast(base + i * row, dptr), float(t_elapsed[i]),
-                   float(v_d[i]), int(stance[i]), ref)
+            if v_y is None:
+                rc = q(table, ctypes.cast(base + i * row, dptr), float(t_elapsed[i]),
+                       float(v_d[i]), int(stance[i]), ref)
+            else:
+                rc = self.lib.st_query_cmd(table, ctypes.cast(base + i * row, dptr),
+                                           float(t_elapsed[i]), float(v_d[i]), float(v_y[i]),
+                                           int(stance[i]), ref)
             assert rc == 0, self.error()
             out["T_s0"][i], out["T_s1"][i] = plan.T_s0, plan.T_s1
             out["p_x"][i], out["p_y"][i] = plan.p_x, plan.p_y

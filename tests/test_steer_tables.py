@@ -274,7 +274,7 @@ def test_the_touchdown_of_a_steered_table_is_asked_for_and_not_exported(steer_td
             "y": {"min": -0.1, "max": 0.3, "num": 5},
             "ydot": {"min": -1.0, "max": 1.0, "num": 5},
             "t_elapsed": {"min": 0.0, "max": 0.6, "num": 3}}, "touchdown": {"num": [51, 51]}})
-    with pytest.raises(TableError, match="v_y"):
+    with pytest.raises(TableError, match="touchdown table per command node"):
         export_table(steer_td.table.path, tmp_path / "c")
     assert not (tmp_path / "c").exists()
 
@@ -288,6 +288,68 @@ def test_a_speed_table_with_touchdown_tables_is_not_exported(tmp_path_factory, t
         "[grid.v_y]\nmin = -0.2\nmax = 0.2\nnum = 3\n", "").replace(
         "chunks = [7, 9, 7, 7, 3, 3]", "chunks = [7, 9, 7, 7, 3]") + "[touchdown]\nnum = [21, 21]\n"
     path = _build(tmp_path_factory, toml, "speed_td.zarr")
-    with pytest.raises(TableError, match="touchdown table per v_d node"):
+    with pytest.raises(TableError, match="touchdown table per command node"):
         export_table(path, tmp_path / "c")
     assert not (tmp_path / "c").exists()
+
+
+# --- the C library ---------------------------------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("own", ["", "v_y = 0.1"])
+def test_c_answers_with_v_y_equal_policy(steer_table, tmp_path_factory, tmp_path, own):
+    """st_query_cmd against Policy on a steered table (and on one whose own
+    v_y is 0.1, without the axis): states in and around the domain, with
+    and without t_elapsed, v_d and v_y on, off and NaN (the table's own),
+    both stances; table answers to the bit, live ones within 1e-9; and
+    st_query is st_query_cmd with v_y NaN."""
+    from _clib import CLib
+
+    from lutgen import export_table
+
+    if own:
+        toml = STEER_TOML.format(own=own).replace(
+            "[grid.v_y]\nmin = -0.2\nmax = 0.2\nnum = 3\n", "").replace(
+            "chunks = [7, 9, 7, 7, 3, 3]", "chunks = [7, 9, 7, 7, 3]")
+        table = _build(tmp_path_factory, toml, "own_vy_c.zarr")
+    else:
+        table = steer_table
+    pol = Policy.open(table)
+    out = tmp_path / "c"
+    export_table(table, out)
+    lib = CLib(out, tmp_path)
+    rng = np.random.default_rng(45)
+    n = 6000
+    lo = np.array([-0.4, -0.6, -0.15, -1.0])
+    span = np.array([0.8, 2.2, 0.55, 2.0])
+    states = lo - 0.1 * span + rng.random((n, 4)) * 1.2 * span
+    stance = rng.integers(0, 2, n)
+    te = np.where(rng.random(n) < 0.5, -1.0, rng.uniform(0.0, 0.8, n))
+    vd = np.where(rng.random(n) < 0.3, np.nan, rng.uniform(-0.1, 1.1, n))
+    vy = np.where(rng.random(n) < 0.3, np.nan, rng.uniform(-0.3, 0.3, n))
+    ref = {k: np.empty(n) for k in ("T_s0", "T_s1", "p_x", "p_y")}
+    ref["source"], ref["reason"] = np.empty(n, np.int64), np.empty(n, np.int64)
+    for i in range(n):
+        cmd = {k: float(v) for k, v in (("v_d", vd[i]), ("v_y", vy[i])) if not np.isnan(v)}
+        q = pol.query(states[i, 0], states[i, 1], None if te[i] < 0 else te[i], y=states[i, 2],
+                      ydot=states[i, 3], stance="left" if stance[i] else "right",
+                      commands=cmd or None)
+        ref["T_s0"][i], ref["T_s1"][i], ref["p_x"][i], ref["p_y"][i] = q[:4]
+        ref["source"][i] = 0 if q.source == "table" else 1
+        from lutgen import REASON_CODES
+
+        ref["reason"][i] = REASON_CODES.index(q.reason)
+    t = lib.open(out / "table.bin")
+    assert t, lib.error()
+    try:
+        c = lib.query_many(t, states, te, vd, stance, vy)
+        plain = lib.query_many(t, states, te, vd, stance)
+        nan_vy = lib.query_many(t, states, te, vd, stance, np.full(n, np.nan))
+    finally:
+        lib.lib.st_close(t)
+    from test_export import _compare
+
+    _compare(c, ref, f"steer {own}")
+    for k in plain:
+        assert np.array_equal(plain[k], nan_vy[k], equal_nan=True), k
+    assert (ref["source"] == 0).sum() > 50 and (ref["source"] == 1).sum() > 300

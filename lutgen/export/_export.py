@@ -5,12 +5,12 @@ rules and the sequential solvers in C, shipped with this package) and
 ``table.bin``, the table in the little-endian format below, which
 ``st_open`` validates.
 
-``table.bin``, version 2 (every number little-endian; every section starts
+``table.bin``, version 4 (every number little-endian; every section starts
 at a multiple of 8 bytes)::
 
     offset  size  field
     0       8     magic 89 53 54 4C 0D 0A 1A 0A ("\\x89STL\\r\\n\\x1a\\n")
-    8       4     u32 format version (2)
+    8       4     u32 format version (4)
     12      4     u32 CRC-32 (zlib's) of bytes 16 to the end
     16      8     u64 file size in bytes
     24      4     u32 state dims: 2 (x, xdot) or 4 (x, xdot, y, ydot)
@@ -18,12 +18,12 @@ at a multiple of 8 bytes)::
     32      4     u32 has a v_d axis (0 or 1)
     36      4     u32 has the face t_elapsed = T_min (0 or 1)
     40      4     u32 fields: 3 (T_s0, T_s1, p) or 4 (T_s0, T_s1, p_x, p_y)
-    44      4     u32 parameters: 13 (LipParams) or 23 (LipParams3D)
+    44      4     u32 parameters: 14 (LipParams) or 28 (LipParams3D)
     48      48    u64[6] axis sizes: state axes, then t_elapsed, then v_d; 0 unused
     96      8     f64 elapsed tolerance of the grid [s]
     104     64    table_hash, ASCII hex
     168     4     u32 has a touchdown table (0 or 1; 3-D tables on x, xdot, y, ydot)
-    172     4     u32 0 (reserved)
+    172     4     u32 size of the v_y axis (3-D tables), after v_d's; 0 without one
     176     16    u64[2] touchdown axis sizes (xdot_1, ydot_1); 0 without one
     192           f64[parameters]  LipParams(3D).as_array()
                   f64[sum of sizes] the coordinates of every axis, in order
@@ -37,7 +37,8 @@ at a multiple of 8 bytes)::
                   flags, zero-padded
 
 Version 1 was the same without the bytes 168 to 191 and the touchdown
-sections.
+sections; versions 2 and 3 had 24 parameters for 3-D tables (not y_L, w_d,
+v_y) and no v_y axis.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_tabl
 
 MAGIC = b"\x89STL\r\n\x1a\n"
 #: The ``table.bin`` version written (``ST_FORMAT_VERSION`` in steptiming.h).
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 HEADER_SIZE = 192
 _SOURCES = ("steptiming.h", "steptiming.c")
 
@@ -111,27 +112,22 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
     """
     t = load_table(path)
     names, params, dims = t.axis_names, t.params, t.walker.state_dims
-    has_t, has_v = "t_elapsed" in names, "v_d" in names
-    unknown = [n for n in names if n not in (*t.walker.state_axes, "t_elapsed", "v_d")]
+    has_t, has_v, has_vy = "t_elapsed" in names, "v_d" in names, "v_y" in names
+    known = (*t.walker.state_axes, "t_elapsed", "v_d", "v_y")
+    unknown = [n for n in names if n not in known]
     if unknown:
-        # the C library's point() maps a query onto these axes alone
+        # the C library's lookup() maps a query onto these axes alone
         raise TableError(f"{path}: the C library answers tables over the state axes, "
-                         f"t_elapsed and v_d; this one has {', '.join(unknown)} as well "
+                         f"t_elapsed, v_d and v_y; this one has {', '.join(unknown)} as well "
                          "(teach steptiming.c's lookup() and st_query() the axis to export it)")
-    if t.touchdown is not None and has_v:
-        # one touchdown table per speed: the C library's at_bound() reads one
-        raise TableError(f"{path}: the table has a touchdown table per v_d node; the C "
+    if t.touchdown is not None and (has_v or has_vy):
+        # one touchdown table per command node: the C library's at_bound() reads one
+        raise TableError(f"{path}: the table has a touchdown table per command node; the C "
                          "library answers a touchdown table of a table without command axes "
                          "(build it without [touchdown] to export it, or teach "
                          "steptiming.c's at_bound() the command axes)")
-    v_y = float(getattr(params, "v_y", 0.0))
-    if v_y != 0.0:
-        # a left stance's live solve needs the mirrored targets (v_y negated)
-        raise TableError(f"{path}: the table's v_y is {v_y}; the C library answers "
-                         "tables of v_y = 0 (teach steptiming.c's plan() the mirrored "
-                         "lateral targets to export it)")
     if names != (*t.walker.state_axes, *(("t_elapsed",) if has_t else ()),
-                 *(("v_d",) if has_v else ())):
+                 *(("v_d",) if has_v else ()), *(("v_y",) if has_vy else ())):
         raise TableError(f"{path}: axes {names} are not in the order a table has")
     values = t.values.astype("<f8", copy=False)
     axes = [a.astype("<f8", copy=False) for a in t.axes]
@@ -151,13 +147,16 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
                  np.ascontiguousarray(td.values[..., :3], dtype="<f8").tobytes(),
                  _pad(td.flag.astype(np.uint8).tobytes())]
     payload = b"".join(body)
-    sizes = [a.size for a in axes] + [0] * (6 - len(axes))
+    # v_y's size has a slot of its own (the header's six are the others')
+    sizes = [a.size for a in axes[:len(axes) - int(has_vy)]]
+    sizes += [0] * (6 - len(sizes))
+    vy_size = axes[-1].size if has_vy else 0
     table_hash = str(t.attrs.get("table_hash", "")).encode("ascii")[:64]
     rest = (struct.pack("<Q5I I 6Q d", HEADER_SIZE + len(payload), dims, int(has_t),
                         int(has_v), int(has_face), len(t.fields), prm.size, *sizes,
                         ELAPSED_TOL if has_t else 0.0)
             + table_hash.ljust(64, b"\0")
-            + struct.pack("<II2Q", int(td_sizes[0] > 0), 0, *td_sizes) + payload)
+            + struct.pack("<II2Q", int(td_sizes[0] > 0), vy_size, *td_sizes) + payload)
     crc = zlib.crc32(rest)
     data = MAGIC + struct.pack("<II", FORMAT_VERSION, crc) + rest
     assert len(data) == HEADER_SIZE + len(payload)

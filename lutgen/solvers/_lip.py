@@ -25,14 +25,16 @@ TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO = range(14)
 # end of the current (right-stance) step y_R = (YR, VYR), the foothold
 # bounds, the weights, then the end of the next (left-stance) step
 # y_L = (YL, VYL), in the current stance's mirror frame (docs/solvers.md:
-# with v_y = 0, y_L = -y_R to the bit).
-YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL = range(14, 26)
+# with v_y = 0, y_L = -y_R to the bit), and the step width and lateral speed
+# they follow from (WD, VY: read by the C library, which recomputes the
+# targets for a query's v_y; no kernel reads them).
+YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, WD, VY = range(14, 28)
 N_PARAMS_2D = 14
-N_PARAMS_3D = 26
+N_PARAMS_3D = 28
 #: The names of the indices above, in order.
 PARAM_LAYOUT = ("TC", "XD", "VD", "TMIN", "TMAX", "LMAX", "W1X", "W1V", "W2X", "W2V", "QX",
                 "QV", "TSD", "PLO", "YR", "VYR", "LYMIN", "LYMAX", "W1YX", "W1YV", "W2YX",
-                "W2YV", "QYX", "QYV", "YL", "VYL")
+                "W2YV", "QYX", "QYV", "YL", "VYL", "WD", "VY")
 
 # numba's on-disk cache of the compiled kernels (beside the package)
 CACHE = True

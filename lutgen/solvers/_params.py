@@ -327,10 +327,10 @@ class LipParams3D(LipParams):
     def _pack(self) -> np.ndarray:
         """Packed float64 vector of the 3-D kernels: :meth:`LipParams._pack`,
         then ``[y_R, ydot_R, Ly_min, Ly_max, W1y_y, W1y_v, W2y_y, W2y_v, Qy_y,
-        Qy_v, y_L, ydot_L]`` (a right stance's; a left stance packs
+        Qy_v, y_L, ydot_L, w_d, v_y]`` (a right stance's; a left stance packs
         :meth:`mirrored`)."""
         qy = self.Qy_eff
         return np.concatenate([super()._pack(), np.array(
             [self.y_R[0], self.y_R[1], self.Ly_min, self.Ly_max, self.W1y[0], self.W1y[1],
-             self.W2y[0], self.W2y[1], qy[0], qy[1], self.y_L[0], self.y_L[1]],
-            dtype=np.float64)])
+             self.W2y[0], self.W2y[1], qy[0], qy[1], self.y_L[0], self.y_L[1], self.w_d,
+             self.v_y], dtype=np.float64)])

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._errors import InputError
 from . import _kernels
-from ._lip import VYL, VYR, YL, YR
+from ._lip import VY, VYL, VYR, YL, YR
 from ._params import LipParams3D
 from ._solve import (
     Search,
@@ -153,7 +153,7 @@ def stance_rows(P: LipParams3D, v_d: ArrayLike | None,
     M = P.mirrored().as_array()
     if prms.shape[0] != n:
         prms = np.repeat(prms, n, axis=0)
-    for k in (YR, VYR, YL, VYL):
+    for k in (YR, VYR, YL, VYL, VY):
         prms[left, k] = M[k]
     return prms
 

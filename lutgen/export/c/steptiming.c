@@ -47,7 +47,7 @@ const char *st_error(void) { return st_err; }
 /* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* the packed parameters (lutgen.LipParams.as_array, LipParams3D) */
 enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, YR, VYR,
-       LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, N_PARAMS_3D };
+       LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, WD, VY, N_PARAMS_3D };
 #define N_PARAMS_2D 14
 #define HEADER_SIZE 192
 /* sequential solve: T_s1 grid points, candidate minima refined, tolerance [s] */
@@ -59,7 +59,8 @@ enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_B
 #define BIT_CRITICAL_LINE 1u
 #define BIT_FOOTHOLD_BOUND 2u
 /* END written by lutgen export */
-#define MAX_AXES 6
+#define MAX_AXES 7 /* the state's 4, t_elapsed, v_d, v_y */
+#define HEADER_AXES 6 /* the header's axis sizes; v_y's has a slot of its own */
 /* Largest deviation of a coordinate from its uniform position, in steps,
  * for which the cell guess (then one correction) is exact (lutserve._interp). */
 #define UNIFORM_TOL 1e-6
@@ -82,7 +83,7 @@ typedef struct {
 
 struct st_table {
     unsigned char *buf;
-    int state_dims, nfields, has_t, has_v, has_face, naxes, has_td;
+    int state_dims, nfields, has_t, has_v, has_vy, has_face, naxes, has_td;
     double prm[N_PARAMS_3D];
     st_grid grid, face;
     /* with a touchdown table: it (3 fields over the end-of-step velocities)
@@ -347,15 +348,29 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         fail("table.bin: bad axis flags");
         return 0;
     }
-    t->naxes = t->state_dims + t->has_t + t->has_v;
-    for (d = 0; d < MAX_AXES; d++) {
+    t->has_vy = rd32(b + 172) != 0; /* v_y's axis size, 0: none */
+    if (t->has_vy && t->state_dims != 4) {
+        fail("table.bin: a v_y axis on a 2-D table");
+        return 0;
+    }
+    t->naxes = t->state_dims + t->has_t + t->has_v + t->has_vy;
+    for (d = 0; d < HEADER_AXES; d++) {
         uint64_t nd = rd64(b + 48 + 8 * d);
-        if (d < t->naxes ? (nd < 2 || nd > (1u << 24)) : nd != 0) {
+        if (d < t->naxes - t->has_vy ? (nd < 2 || nd > (1u << 24)) : nd != 0) {
             fail("table.bin: bad size of axis %d", d);
             return 0;
         }
         n[d] = (size_t)nd;
         coords += n[d];
+    }
+    if (t->has_vy) {
+        uint32_t nd = rd32(b + 172);
+        if (nd < 2 || nd > (1u << 24)) {
+            fail("table.bin: bad size of the v_y axis");
+            return 0;
+        }
+        n[t->naxes - 1] = (size_t)nd;
+        coords += nd;
     }
     t->grid.tol = rdf64(b + 96);
     if (!(t->grid.tol >= 0.0 && t->grid.tol < 1e-3)) {
@@ -365,7 +380,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
     memcpy(t->hash, b + 104, 64);
     t->hash[64] = '\0';
     t->has_td = (int)rd32(b + 168);
-    if (t->has_td & ~1 || rd32(b + 172) != 0 || (t->has_td && t->naxes != 4)
+    if (t->has_td & ~1 || (t->has_td && t->naxes != 4)
         || (t->has_td && t->state_dims != 4)) {
         fail("table.bin: bad touchdown flags");
         return 0;
@@ -1528,7 +1543,7 @@ static void solve_sequential(const double *st, int dims, double lo0, const doubl
 /* The table's answer for the (mirrored) state q[0..dims): the reason code
  * and the fields in r (Policy._lookup); q is not changed. */
 static int lookup(const st_table *t, const double *state, double t_elapsed, double lo0,
-                  double vq, double *r)
+                  double vq, double vyq, double *r)
 {
     double q[MAX_AXES];
     int d, dims = t->state_dims;
@@ -1541,14 +1556,20 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
     for (d = 0; d < dims; d++)
         q[d] = state[d];
     if (t->has_face && (t_elapsed < 0.0 || lo0 == 0.0)) {
-        q[dims] = vq; /* the face t_elapsed = T_min: the axes but t_elapsed */
+        d = dims; /* the face t_elapsed = T_min: the axes but t_elapsed */
+        if (t->has_v)
+            q[d++] = vq;
+        if (t->has_vy)
+            q[d] = vyq;
         return interp(&t->face, t->nfields, q, lo0, r);
     }
     d = dims;
     if (t->has_t)
         q[d++] = t_elapsed < 0.0 ? t->prm[TMIN] : fmin(t_elapsed, t->prm[TMIN]);
     if (t->has_v)
-        q[d] = vq;
+        q[d++] = vq;
+    if (t->has_vy)
+        q[d] = vyq;
     return interp(&t->grid, t->nfields, q, lo0, r);
 }
 
@@ -1591,10 +1612,16 @@ static int at_bound(const st_table *t, const double *q, double lo0, double *r)
 
 /* The plan of a query that st_query checked (the policy's rules in full) */
 static ST_NOINLINE int plan(const st_table *t, const double *state, double t_elapsed,
-                            double v_d, int stance, st_plan *out);
+                            double v_d, double v_y, int stance, st_plan *out);
 
 int st_query(const st_table *t, const double *state, double t_elapsed, double v_d, int stance,
              st_plan *out)
+{
+    return st_query_cmd(t, state, t_elapsed, v_d, NAN, stance, out);
+}
+
+int st_query_cmd(const st_table *t, const double *state, double t_elapsed, double v_d,
+                 double v_y, int stance, st_plan *out)
 {
     int dims, d;
     /* A valid query (every check below passes) of a 3-D table on its state
@@ -1602,7 +1629,8 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
      * interp4 at the (mirrored) state. Before the checks and without plan's
      * frame: both cost a tenth of the answer. */
     if (t && state && out && t->naxes == 4 && t->state_dims == 4 && t_elapsed < 0.0
-        && isnan(v_d) && (stance == 0 || stance == 1) && isfinite(state[0])
+        && isnan(v_d) && isnan(v_y) && (stance == 0 || (stance == 1 && t->prm[VY] == 0.0))
+        && isfinite(state[0])
         && isfinite(state[1]) && isfinite(state[2]) && isfinite(state[3])) {
         double q[4], r[4], sign = stance == 1 ? -1.0 : 1.0;
         q[0] = state[0];
@@ -1637,6 +1665,11 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
         fail("st_query: v_d must be finite (NaN for the table's own)");
         return 1;
     }
+    if (isinf(v_y) || (dims == 2 && !isnan(v_y))) {
+        fail(dims == 2 ? "st_query: a 2-D table takes no v_y (NaN)"
+                       : "st_query: v_y must be finite (NaN for the table's own)");
+        return 1;
+    }
     if (stance != 0 && stance != 1) {
         fail("st_query: stance must be 0 (right) or 1 (left), got %d", stance);
         return 1;
@@ -1645,17 +1678,36 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
         fail("st_query: a 2-D table takes stance 0 only");
         return 1;
     }
-    return plan(t, state, t_elapsed, v_d, stance, out);
+    return plan(t, state, t_elapsed, v_d, v_y, stance, out);
+}
+
+/* The lateral targets of the periodic gait with step width w_d and lateral
+ * speed v_y, as LipParams3D computes them (docs/solvers.md), into prm. */
+static void lateral_targets(double *prm, double v_y)
+{
+    double Tc = prm[TC], th = tanh(prm[TSD] / (2.0 * Tc));
+    double s0 = 0.5 * prm[WD], s1 = prm[WD] / (2.0 * Tc) * th;
+    double u = v_y * prm[TSD], d0 = 0.5 * u, d1 = u / (2.0 * Tc) / th;
+    prm[YR] = s0 + d0;
+    prm[VYR] = s1 + d1;
+    prm[YL] = -s0 + d0;
+    prm[VYL] = -s1 + d1;
+    prm[VY] = v_y;
 }
 
 static int plan(const st_table *t, const double *state, double t_elapsed, double v_d,
-                int stance, st_plan *out)
+                double v_y, int stance, st_plan *out)
 {
-    double q[MAX_AXES], r[4], sign = stance == 1 ? -1.0 : 1.0, lo0, vq;
-    int dims = t->state_dims, d, code, own_v;
+    double q[MAX_AXES], r[4], sign = stance == 1 ? -1.0 : 1.0, lo0, vq, vyq = 0.0;
+    int dims = t->state_dims, d, code, own_v, own_vy = 1;
     lo0 = t_elapsed < 0.0 ? -1.0 : fmax(t->prm[TMIN] - t_elapsed, 0.0);
     own_v = isnan(v_d);
     vq = own_v ? t->prm[VD] : v_d;
+    if (dims == 4) {
+        /* a left stance is read, and solved, at -v_y (Policy._mirrored) */
+        own_vy = isnan(v_y) && (stance == 0 || t->prm[VY] == 0.0);
+        vyq = sign * (isnan(v_y) ? t->prm[VY] : v_y);
+    }
     q[0] = state[0];
     q[1] = state[1];
     if (dims == 4) {
@@ -1663,22 +1715,23 @@ static int plan(const st_table *t, const double *state, double t_elapsed, double
         q[3] = sign * state[3];
     }
     code = -1;
-    if (!own_v && !t->has_v && vq != t->prm[VD]) {
-        code = OUT_OF_DOMAIN; /* another speed than the table's single one */
+    if ((!own_v && !t->has_v && vq != t->prm[VD])
+        || (!own_vy && !t->has_vy && vyq != t->prm[VY])) {
+        code = OUT_OF_DOMAIN; /* another command than the table's single one */
     } else if (lo0 > 0.0 && (t->has_t || dims == 4)) {
         /* Policy's default time_shift: the plan tau = lo0 later, without a
          * bound, T_s0 longer by tau (docs/policy.md) */
         double qs[MAX_AXES], C = cosh(lo0 / t->prm[TC]), S = sinh(lo0 / t->prm[TC]);
         for (d = 0; d < dims; d += 2)
             propagate(q[d], q[d + 1], C, S, t->prm[TC], &qs[d], &qs[d + 1]);
-        code = lookup(t, qs, -1.0, -1.0, vq, r);
+        code = lookup(t, qs, -1.0, -1.0, vq, vyq, r);
         if (code == OK && lo0 + r[0] <= t->prm[TMAX])
             r[0] = lo0 + r[0];
         else
             code = -1;
     }
     if (code < 0)
-        code = lookup(t, q, t_elapsed, lo0, vq, r);
+        code = lookup(t, q, t_elapsed, lo0, vq, vyq, r);
     if (code == ELAPSED_BOUND && t->has_td)
         code = at_bound(t, q, lo0, r);
     if (code == OK) {
@@ -1696,6 +1749,8 @@ static int plan(const st_table *t, const double *state, double t_elapsed, double
             prm[XD] = prm[TC] * tanh(prm[TSD] / (2.0 * prm[TC])) * vq;
             prm[VD] = vq;
         }
+        if (!own_vy) /* the targets of the (mirrored) lateral speed */
+            lateral_targets(prm, vyq);
         solve_sequential(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, t->seq_grid, s);
         out->T_s0 = s[0];
         out->T_s1 = s[1];

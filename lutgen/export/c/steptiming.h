@@ -25,7 +25,7 @@ extern "C" {
 
 /* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* The table.bin format version this library reads. */
-#define ST_FORMAT_VERSION 3
+#define ST_FORMAT_VERSION 4
 
 /* Where a plan came from. */
 enum { ST_SOURCE_TABLE = 0, ST_SOURCE_LIVE = 1 };
@@ -72,6 +72,13 @@ int st_state_dims(const st_table *t);
  * t_elapsed or v_d, an unknown stance) with *out untouched. */
 int st_query(const st_table *t, const double *state, double t_elapsed, double v_d,
              int stance, st_plan *out);
+
+/* st_query with the lateral speed command too (3-D tables):
+ *   v_y        lateral speed [m/s], positive to the left; NaN: the table's own.
+ *              A left stance reads the table at -v_y (docs/solvers.md).
+ * st_query(t, s, te, v_d, stance, out) is st_query_cmd(..., v_d, NAN, ...). */
+int st_query_cmd(const st_table *t, const double *state, double t_elapsed, double v_d,
+                 double v_y, int stance, st_plan *out);
 
 /* Free a table (NULL is allowed). */
 void st_close(st_table *t);
