@@ -169,6 +169,62 @@ def test_sigkill_then_resume_is_bit_identical(small_config, tmp_path, env, worke
     _assert_bit_identical(_arrays(ref), _arrays(out))
 
 
+def _children(pid):
+    """The PIDs whose parent is ``pid`` (from /proc)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    fields = fh.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(d))
+    return out
+
+
+@pytest.mark.slow
+def test_workers_end_with_a_killed_run(small_config, tmp_path, env):
+    """SIGKILL on the generating process alone (not its group): its workers
+    notice and exit within seconds, instead of writing chunks into a store
+    that may be deleted and made again meanwhile; the store says incomplete,
+    and the same command finishes it."""
+    cfg_path = small_config(nx=61, nv=121, cx=8, cv=8)
+    out = tmp_path / "t.zarr"
+    cmd = [sys.executable, "-m", "lutgen.cli", "generate", str(cfg_path), "--out", str(out),
+           "--workers", "2"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 90
+        workers = []
+        while time.time() < deadline and proc.poll() is None:
+            # the pool's workers (and its resource tracker) once chunks are done
+            workers = _children(proc.pid)
+            if len(workers) >= 2 and _done_count(out) >= 2:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None and len(workers) >= 2, "the run ended before the kill"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.time() + 10
+        alive = workers
+        while alive and time.time() < deadline:
+            alive = [w for w in alive if os.path.exists(f"/proc/{w}")
+                     and open(f"/proc/{w}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"]
+            time.sleep(0.1)
+        assert not alive, f"workers {alive} outlived the killed run"
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert zarr.open_group(str(out), mode="r").attrs["complete"] is False
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+
+
 def test_cli_bad_config_writes_nothing(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text("[grid.x]\nmin = 1\nmax = 0\nnum = 3\n[grid.xdot]\nmin=0\nmax=1\nnum=3\n")

@@ -89,7 +89,8 @@ def _run_local(todo: list[tuple[int, ...]], cfg: TableConfig, path: str,
             yield _work(cfg, path, idx)
         return
     # spawn: workers start clean (no inherited threads or locks)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                             initializer=_end_with, initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(_work, cfg, path, idx) for idx in todo]
         try:
             for fut in as_completed(futures):
@@ -99,6 +100,21 @@ def _run_local(todo: list[tuple[int, ...]], cfg: TableConfig, path: str,
             # started are not computed only to fail
             for fut in futures:
                 fut.cancel()
+
+
+def _end_with(parent: int) -> None:
+    """A worker's initializer: exit once ``parent`` (the generating process)
+    is gone. Killed by a signal it cannot catch, the parent cannot stop its
+    pool, whose workers would go on writing chunks into a store that may be
+    deleted and made again from another config meanwhile."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)  # mid-chunk or not: a chunk is marked done only once whole
+
+    threading.Thread(target=watch, daemon=True, name="lutgen-parent-watch").start()
 
 
 def _connect(scheduler: str) -> Any:
