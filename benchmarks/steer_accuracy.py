@@ -11,7 +11,9 @@ lateral targets, found as the fixed point of two LIP steps) and compared
 with that objective's brute-force optimum (a dense (T_s0, T_s1) grid with
 both exact footholds, polished by L-BFGS-B), bounded by the time in the
 step. Goal (issue 40): 99.9% of the answers within 1% of the exact cost
-(plus 1e-9, for states whose optimum costs 0), with at most 8% live.
+(plus 1e-9, for states whose optimum costs 0), with at most 8% live; also
+printed: within the regret rule the table is built to (1% + 1e-3). A
+table without command axes is scored on unsteered walks: the baseline.
 
     .venv/bin/python benchmarks/steer_accuracy.py --table tables/g1-steer.zarr \\
         [--walks 3] [--samples 3000]
@@ -32,6 +34,7 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 from _machine import describe, robot_parser  # noqa: E402
 from robot_steer import random_schedule  # noqa: E402
 
+from lutgen.table._flags import REGRET_ABS, REGRET_REL  # noqa: E402
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import check_table, load_robot, simulate_robot  # noqa: E402
 
@@ -47,14 +50,16 @@ def _inputs(job: tuple[str, str, int]) -> np.ndarray:
     class Recording(_gait.Planner):
         def __call__(self, x: float, xd: float, y: float, yd: float, t_el: float,
                      stance: str, cmd: Any = None) -> Any:
-            if cmd is not None:
-                rows.append((x, xd, y, yd, t_el, 1.0 if stance == "right" else -1.0, *cmd))
+            c = cmd if cmd is not None else (self.P.v_d, self.P.v_y)
+            rows.append((x, xd, y, yd, t_el, 1.0 if stance == "right" else -1.0, *c))
             return super().__call__(x, xd, y, yd, t_el, stance, cmd)
 
     _walk.Planner = Recording  # type: ignore[misc]
     pol = Policy.open(table)
+    # a table without command axes: its own speed, straight (the baseline)
+    steered = "v_d" in pol.table.axis_names
     simulate_robot(load_robot(robot), "holistic", params=pol.params, seconds=60.0, seed=seed,
-                   commands=random_schedule(seed))
+                   commands=random_schedule(seed) if steered else ())
     return np.array(rows)
 
 
@@ -106,8 +111,9 @@ def main() -> None:
     J, ref, live = (np.array(c) for c in zip(*scored, strict=True))
     excess = (J - ref) / np.maximum(ref, 1e-12)
     within = {r: J <= (1 + r) * ref + 1e-9 for r in (0.01, 0.001)}
+    regret = J <= (1 + REGRET_REL) * ref + REGRET_ABS  # the table's own rule
     n = len(J)
-    print(f"{rows.shape[0]} planner inputs from {args.walks} random 60 s walks (holistic, "
+    print(f"{rows.shape[0]} planner inputs from {args.walks} 60 s walks (holistic, "
           f"seeds {args.first_seed}-{args.first_seed + args.walks - 1}); {n} scored")
     print(f"v_d in [{rows[:, 6].min():.3f}, {rows[:, 6].max():.3f}], v_y in "
           f"[{rows[:, 7].min():.3f}, {rows[:, 7].max():.3f}] m/s")
@@ -117,7 +123,8 @@ def main() -> None:
         if sel.any():
             e = excess[sel]
             print(f"{name:14s} {sel.sum():5d}: within 1% {np.mean(within[0.01][sel]):.4f}, "
-                  f"within 0.1% {np.mean(within[0.001][sel]):.4f}, worst {e.max():+.4f}, "
+                  f"within 0.1% {np.mean(within[0.001][sel]):.4f}, within the regret rule "
+                  f"(1% + {REGRET_ABS:g}) {np.mean(regret[sel]):.4f}, worst {e.max():+.4f}, "
                   f"below the brute force by more than 1e-9 relative: "
                   f"{int((e < -1e-9).sum())}")
     print(f"live share {np.mean(~table):.4f}")

@@ -159,7 +159,7 @@ def test_every_controller_takes_the_commands(steer_table, controller):
 def test_a_turn_past_the_limit_is_clamped_per_step(steer_table):
     """1.5 rad/s asks for 0.6 rad a step; a 0.1 rad limit holds each foot's
     heading change to 0.1, and the walk's yaw rate to at most 0.1 / T_sd: it
-    walks on, turning (at 0.15 rad/s: a foot lands short of its heading,
+    walks on, turning (at 0.12 rad/s: a foot lands short of its heading,
     which a clamped step cannot make up)."""
     from lutserve import Policy
     from lutserve.sim.robot import _walk, load_robot, simulate_robot

@@ -243,8 +243,7 @@ class Gait:
             # follows the commanded heading (_command: the feet straddle it)
             turn = self.steer.turn(t, T0, T, self.psi)
             ph = min(phase, 1.0)
-            s_turn = min(ph / 0.7, 1.0)
-            R_swing = yaw(self.psi + turn * (3 * s_turn**2 - 2 * s_turn**3))
+            R_swing = yaw(self.psi + turn * (3 * ph**2 - 2 * ph**3))
             lim = self.steer.turn_limit
             lead = math.remainder(self.steer.heading(t) - self.psi, 2.0 * math.pi)
             heading = yaw(self.psi + min(max(lead, -lim), lim))
