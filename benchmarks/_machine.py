@@ -71,6 +71,21 @@ def robot_parser(doc: str | None) -> argparse.ArgumentParser:
     return ap
 
 
+def open_robot(args: argparse.Namespace) -> tuple[Any, Any, float]:
+    """A robot benchmark's robot and table (``--robot``, ``--table``),
+    checked against each other, and the robot's mass [kg] (the floating
+    base's subtree): ``(spec, policy, mass)``."""
+    from lutserve import Policy
+    from lutserve.sim.robot import check_table, load_robot
+    from lutserve.sim.robot._model import model_of
+
+    spec = load_robot(args.robot)
+    pol = Policy.open(args.table)
+    check_table(spec, pol.params)
+    m = model_of(spec)
+    return spec, pol, float(m.body_subtreemass[m.jnt_bodyid[0]])
+
+
 def start_server(table: str, *extra: str) -> tuple[Any, str]:
     """`lutserve serve TABLE --workers 1 EXTRA...` on a free loopback port,
     once ``/readyz`` answers: ``(process, base URL)``; its stderr in the

@@ -29,13 +29,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _machine import describe, robot_parser  # noqa: E402
+from _machine import describe, open_robot, robot_parser  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import (  # noqa: E402
     CONTROLLERS,
     RobotPush,
-    check_table,
     load_robot,
     simulate_robot,
 )
@@ -84,13 +83,7 @@ def main() -> None:
         ap.error("--pushes must be at least 1")
     if args.workers < 1:
         ap.error("--workers must be at least 1")
-    spec = load_robot(args.robot)
-    pol = Policy.open(args.table)
-    check_table(spec, pol.params)
-    from lutserve.sim.robot._model import model_of
-
-    m = model_of(spec)
-    mass = float(m.body_subtreemass[m.jnt_bodyid[0]])  # the floating base's subtree
+    spec, pol, mass = open_robot(args)
     print(describe())
     rng = np.random.default_rng(args.seed)
     T_sd = pol.params.T_sd

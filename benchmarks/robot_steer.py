@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _machine import describe, robot_parser  # noqa: E402
+from _machine import describe, open_robot, robot_parser  # noqa: E402
 from robot_random_push import _dv, _wilson  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
@@ -50,7 +50,6 @@ from lutserve.sim.robot import (  # noqa: E402
     CONTROLLERS,
     RobotCommand,
     RobotPush,
-    check_table,
     load_robot,
     simulate_robot,
 )
@@ -85,9 +84,10 @@ def _walk(job: tuple[Any, ...]) -> dict[str, Any]:
         from lutserve.sim._figures import steer_figure
 
         steer_figure(r, figure)
+    trim = r.log["trim"]
     return {"ctrl": ctrl, "seed": seed, "fell": r.fell, "t_fall": r.t_fall,
             "tracking": r.tracking() if not pushes else None, "tick": r.tick_us,
-            "live": r.live_share}
+            "live": r.live_share, "trim": (trim.min(axis=0).tolist(), trim.max(axis=0).tolist())}
 
 
 def _ok(want: float, got: float | None) -> bool:
@@ -141,8 +141,13 @@ def _random(args: argparse.Namespace, ex: ProcessPoolExecutor) -> None:
     res = list(ex.map(_walk, jobs))
     print(f"\nrandom schedules: 60 s each, {args.seeds} starts")
     for c in CONTROLLERS:
-        fell = [(r["seed"], r["t_fall"]) for r in res if r["ctrl"] == c and r["fell"]]
-        print(f"{c:13s} falls {len(fell)}/{args.seeds}" + (f" (seed, t): {fell}" if fell else ""))
+        mine = [r for r in res if r["ctrl"] == c]
+        fell = [(r["seed"], r["t_fall"]) for r in mine if r["fell"]]
+        lo = np.min([r["trim"][0] for r in mine], axis=0)
+        hi = np.max([r["trim"][1] for r in mine], axis=0)
+        print(f"{c:13s} falls {len(fell)}/{args.seeds}, speed trim v_x [{lo[0]:+.2f}, "
+              f"{hi[0]:+.2f}], v_y [{lo[1]:+.2f}, {hi[1]:+.2f}] m/s"
+              + (f"; falls (seed, t): {fell}" if fell else ""))
 
 
 def _pushes(args: argparse.Namespace, ex: ProcessPoolExecutor, mass: float,
@@ -213,13 +218,7 @@ def main() -> None:
         ap.error("--pushes must be at least 1")
     if args.workers < 1:
         ap.error("--workers must be at least 1")
-    spec = load_robot(args.robot)
-    pol = Policy.open(args.table)
-    check_table(spec, pol.params)
-    from lutserve.sim.robot._model import model_of
-
-    m = model_of(spec)
-    mass = float(m.body_subtreemass[m.jnt_bodyid[0]])
+    spec, pol, mass = open_robot(args)
     print(describe())
     print(f"{spec.name} ({mass:.1f} kg), table {args.table} (axes "
           f"{', '.join(pol.table.axis_names)})")

@@ -141,7 +141,7 @@ def test_the_g1_follows_the_commands_from_the_cli(steer_table, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["holistic", "fixed-timing"])
-def test_every_controller_takes_the_commands(steer_table, controller):
+def test_every_controller_takes_the_commands(steer_table, controller, tmp_path):
     from lutserve import Policy
     from lutserve.sim.robot import load_robot, simulate_robot
 
@@ -153,6 +153,14 @@ def test_every_controller_takes_the_commands(steer_table, controller):
     back = run.tracking()[1]
     assert back["v"][0] == pytest.approx(-0.15, abs=0.05)
     assert back["v"][1] == pytest.approx(-0.1, abs=0.05)
+    pytest.importorskip("matplotlib")
+    from lutserve.sim._figures import steer_figure
+
+    png = steer_figure(run, tmp_path / "fig" / f"{controller}.png")
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(png)
+    assert img.shape[0] > 1000 and len(np.unique(img.reshape(-1, img.shape[-1]), axis=0)) > 50
 
 
 @pytest.mark.slow

@@ -247,6 +247,17 @@ def recoverability_figure_3d(phases: np.ndarray, table: dict[str, dict[str, np.n
     return _save(plt, fig, Path(out))
 
 
+def _save_made(plt: Any, fig: Any, out: str | Path) -> Path:
+    """:func:`_save` at 110 dpi, making the folder first (a robot walk's
+    figure goes where the user asks)."""
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     """A robot walk (:func:`lutserve.sim.robot.simulate_robot`) in one PNG: the
     CoM path and the footholds from above, planned (the plan just before
@@ -284,12 +295,7 @@ def robot_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     axes[2].set_ylabel("step time [s]")
     axes[2].set_xlabel("t [s] (grey: touchdowns)")
     axes[2].legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save_made(plt, fig, out)
 
 
 def steer_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
@@ -344,9 +350,4 @@ def steer_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     axes[3].set_ylabel("w_z [rad/s]")
     axes[3].set_xlabel("t [s]")
     axes[3].legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save_made(plt, fig, out)
