@@ -320,6 +320,18 @@ def test_bad_query_input_is_refused_and_out_untouched(kind, exports, clib):
                     plan.reason) == (7.0, 7.0, 7.0, 7.0, 7, 7), kw
         rc, _ = _query(clib, None, good)
         assert rc != 0 and "table is NULL" in clib.error()
+        # st_query_cmd: a v_y that is not finite (NaN is the table's own), or
+        # any v_y on a 2-D table
+        arr = (ctypes.c_double * dims)(*good)
+        bad_vy = ((math.inf, -math.inf) if dims == 4 else (math.inf, 0.1))
+        msg = "v_y must be finite" if dims == 4 else "2-D table takes no v_y"
+        for vy in bad_vy:
+            plan = Plan(T_s0=7.0, T_s1=7.0, p_x=7.0, p_y=7.0, source=7, reason=7)
+            rc = clib.lib.st_query_cmd(t, arr, -1.0, math.nan, vy, 0, ctypes.byref(plan))
+            assert rc != 0 and msg in clib.error(), (vy, clib.error())
+            assert (plan.T_s0, plan.source) == (7.0, 7)
+        plan = Plan()
+        assert clib.lib.st_query_cmd(t, arr, -1.0, math.nan, math.nan, 0, ctypes.byref(plan)) == 0
     finally:
         clib.lib.st_close(t)
     clib.lib.st_close(None)  # allowed
