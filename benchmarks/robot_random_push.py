@@ -69,20 +69,29 @@ def _dv(text: str) -> tuple[float, float]:
     return lo, hi
 
 
-def main() -> None:
-    ap = robot_parser(__doc__)
-    ap.add_argument("--pushes", type=int, default=60, help="how many (default 60)")
+def push_arguments(ap: argparse.ArgumentParser, pushes_help: str) -> None:
+    """``--pushes``, ``--dv``, ``--workers`` and ``--json``: the random-push
+    benchmarks' options (checked by :func:`check_push_arguments`)."""
+    ap.add_argument("--pushes", type=int, default=60, help=pushes_help)
     ap.add_argument("--dv", type=_dv, default=(0.2, 0.8), metavar="LO,HI",
                     help="the push's velocity change of the whole robot [m/s] (default "
                     "0.2,0.8)")
-    ap.add_argument("--seed", type=int, default=0, help="seeds the draws (default 0)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", default=None, help="write every push and outcome here")
+
+
+def check_push_arguments(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    for name in ("pushes", "workers"):
+        if getattr(args, name) < 1:
+            ap.error(f"--{name} must be at least 1")
+
+
+def main() -> None:
+    ap = robot_parser(__doc__)
+    push_arguments(ap, "how many (default 60)")
+    ap.add_argument("--seed", type=int, default=0, help="seeds the draws (default 0)")
     args = ap.parse_args()
-    if args.pushes < 1:
-        ap.error("--pushes must be at least 1")
-    if args.workers < 1:
-        ap.error("--workers must be at least 1")
+    check_push_arguments(ap, args)
     spec, pol, mass = open_robot(args)
     print(describe())
     rng = np.random.default_rng(args.seed)

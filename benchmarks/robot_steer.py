@@ -43,7 +43,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import describe, open_robot, robot_parser  # noqa: E402
-from robot_random_push import _dv, _wilson  # noqa: E402
+from robot_random_push import _wilson, check_push_arguments, push_arguments  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import (  # noqa: E402
@@ -202,22 +202,13 @@ def main() -> None:
     ap.add_argument("--part", type=_parts, default=PARTS, metavar="P[,P...]",
                     help=f"which parts ({', '.join(PARTS)}; default all)")
     ap.add_argument("--seeds", type=int, default=5, help="starts per walk (default 5)")
-    ap.add_argument("--pushes", type=int, default=60,
-                    help="pushes per steered walk (default 60)")
-    ap.add_argument("--dv", type=_dv, default=(0.2, 0.8), metavar="LO,HI",
-                    help="the push's velocity change of the whole robot [m/s] (default "
-                    "0.2,0.8)")
+    push_arguments(ap, "pushes per steered walk (default 60)")
     ap.add_argument("--push-seed", type=int, default=0, help="seeds the pushes (default 0)")
-    ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--figures", default=None, metavar="DIR")
-    ap.add_argument("--json", default=None, help="write the pushes and outcomes here")
     args = ap.parse_args()
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
-    if args.pushes < 1:
-        ap.error("--pushes must be at least 1")
-    if args.workers < 1:
-        ap.error("--workers must be at least 1")
+    check_push_arguments(ap, args)
     spec, pol, mass = open_robot(args)
     print(describe())
     print(f"{spec.name} ({mass:.1f} kg), table {args.table} (axes "
