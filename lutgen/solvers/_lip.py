@@ -189,7 +189,7 @@ def footholds_3d(v1x: float, v1y: float, C1: float, S1: float, prm: np.ndarray,
 
 @njit(cache=CACHE, inline="always")
 def lateral_cost(y1: float, w1: float, y2: float, w2: float, prm: np.ndarray) -> float:
-    """|y_1 - y_R|^2_W1y + |y_2 - y_L|^2_W2y, with y_L = -y_R."""
+    """|y_1 - y_R|^2_W1y + |y_2 - y_L|^2_W2y (y_L = -y_R when v_y = 0)."""
     return (prm[W1YX] * (y1 - prm[YR]) ** 2 + prm[W1YV] * (w1 - prm[VYR]) ** 2
             + prm[W2YX] * (y2 - prm[YL]) ** 2 + prm[W2YV] * (w2 - prm[VYL]) ** 2)
 

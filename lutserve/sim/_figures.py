@@ -310,7 +310,7 @@ def steer_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     fig, axes = plt.subplots(4, 1, figsize=(10, 12), height_ratios=[2.2, 1, 1, 1])
     ax = axes[0]
     ax.plot(L["com"][:, 0], L["com"][:, 1], color="k", lw=1, label="CoM")
-    yw = np.unwrap(L["yaw"])
+    yw, vh = run.heading_frame()
     heading = np.interp(td[:, 0], t, yw) if len(td) else np.zeros(0)
     for side, colour in ((0.0, "#1f77b4"), (1.0, "#d62728")):
         sel = td[:, 1] == side
@@ -330,11 +330,7 @@ def steer_figure(run: RobotRun, out: str | Path, title: str = "") -> Path:
     ax.legend(fontsize=7, loc="best")
     outcome = f"fell at {run.t_fall:.2f} s" if run.fell else f"walked {run.seconds:.1f} s"
     ax.set_title(title or f"{run.controller}: {outcome}, {run.steps} steps (green: a command)")
-    c, s = np.cos(yw), np.sin(yw)
-    v = L["com_vel"]
-    vh = np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
-    cycle = 2.0 * float(np.median(np.diff(td[:, 0]))) if len(td) > 2 else 0.8
-    k = max(1, int(round(cycle / (t[1] - t[0])))) if len(t) > 1 else 1
+    k = run.two_steps()
     kernel = np.ones(k) / k
     for i, (name, unit) in enumerate((("v_x", "m/s"), ("v_y", "m/s"))):
         a = axes[1 + i]

@@ -182,15 +182,31 @@ class RobotRun:
         if len(self.log["touchdowns"]):
             err = np.linalg.norm(self.log["touchdowns"][:, 2:] - self.log["planned"], axis=1)
             land_err = {"mean": float(err.mean()), "max": float(err.max())}
-        out: dict[str, Any] = {"fell": self.fell, "t_fall": self.t_fall, "seconds": self.seconds,
-               "steps": self.steps, "mean_speed": self.mean_speed,
-               "live_share": self.live_share, "lead_share": self.lead_share,
-               "tick_us": self.tick_us,
-               "realtime_factor": self.realtime_factor, "landing_error_m": land_err}
+        out: dict[str, Any] = {
+            "fell": self.fell, "t_fall": self.t_fall, "seconds": self.seconds,
+            "steps": self.steps, "mean_speed": self.mean_speed,
+            "live_share": self.live_share, "lead_share": self.lead_share,
+            "tick_us": self.tick_us, "realtime_factor": self.realtime_factor,
+            "landing_error_m": land_err}
         if self.commands:
             out["turn_limit"] = self.turn_limit
             out["tracking"] = self.tracking()
         return out
+
+    def heading_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per tick, the pelvis heading unwrapped [rad] and the CoM's
+        horizontal velocity turned into it, shape (n, 2) [m/s]."""
+        yw = np.unwrap(self.log["yaw"])
+        c, s = np.cos(yw), np.sin(yw)
+        v = self.log["com_vel"]
+        return yw, np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
+
+    def two_steps(self) -> int:
+        """Ticks in two steps (the median step): a mean over them takes out
+        the lateral sway."""
+        t, td = self.log["t"], self.log["touchdowns"][:, 0]
+        cycle = 2.0 * float(np.median(np.diff(td))) if len(td) > 2 else 0.8
+        return max(1, int(round(cycle / (t[1] - t[0])))) if len(t) > 1 else 1
 
     def tracking(self, settle: float = 1.5, window: float = 3.0) -> list[dict[str, Any]]:
         """How each command was followed: over ``window`` seconds from
@@ -201,16 +217,11 @@ class RobotRun:
         for a stop (all zero), ``stop_s``: how long after it the mean speed
         over the last two steps first fell below 0.05 m/s."""
         L = self.log
-        t, yw = L["t"], np.unwrap(L["yaw"])
-        c, s = np.cos(yw), np.sin(yw)
-        v = L["com_vel"]
-        vh = np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
+        t = L["t"]
+        yw, vh = self.heading_frame()
         ends = [cm.t for cm in self.commands[1:]] + [t[-1] if len(t) else 0.0]
         out: list[dict[str, Any]] = []
-        td = L["touchdowns"][:, 0]
-        # two steps: the mean over them takes out the lateral sway
-        cycle = 2.0 * float(np.median(np.diff(td))) if len(td) > 2 else 0.8
-        k = max(1, int(round(cycle / (t[1] - t[0])))) if len(t) > 1 else 1
+        k = self.two_steps()
         for cm, end in zip(self.commands, ends, strict=True):
             row: dict[str, Any] = {"t": cm.t, "command": [cm.vx, cm.vy, cm.wz]}
             a, b = cm.t + settle, min(cm.t + settle + window, end)
