@@ -535,7 +535,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "left positive; repeatable. With any, the robot steps in place until "
                    "the first. The policy's table must cover each command (its v_d and "
                    "v_y axes: tables/g1-steer.toml); a turn is clamped to the robot's "
-                   "turn limit per step (docs/robot.md)")
+                   "turn limit per step and a speed to the LIP gait's limit (docs/robot.md)")
+    r.add_argument("--accel", type=_positive_float, default=None, metavar="A",
+                   help="with --command: take a change of commanded speed at most A "
+                   "[m/s^2] per second, step by step (default: each command at once; the "
+                   "T1 walks random schedules at 0.15: docs/robot.md)")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
     r.add_argument("--video", default=None, metavar="OUT.gif",
@@ -630,7 +634,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
                          policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed,
                          video_fps=args.video_fps if args.video is not None else None,
-                         commands=commands)
+                         commands=commands, accel=args.accel)
     out = run.summary()
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))

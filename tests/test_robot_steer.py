@@ -12,7 +12,7 @@ import pytest
 from test_robot import _cli, _need_robot, _one_line, _small_toml
 
 from lutgen import InputError, LipParams3D, solve_holistic_3d
-from lutserve.sim.robot import RobotCommand, Steering, parse_command, v_d_for
+from lutserve.sim.robot import RobotCommand, Steering, gait_speed_limit, parse_command, v_d_for
 
 G1 = LipParams3D(z_c=0.65, T_sd=0.4, v_d=0.3, T_min=0.3, T_max=0.8, L_max=0.3, w_d=0.22,
                  Ly_min=0.06, Ly_max=0.3)
@@ -84,6 +84,54 @@ def test_a_command_outside_the_tables_range_names_it():
     with pytest.raises(InputError, match="the table's one v_y = 0"):
         s.check_range({"v_d": (-0.3, 0.6), "v_y": (0.0, 0.0)})
     s.check_range({"v_d": (-0.3, 0.6), "v_y": (-0.1, 0.1)})  # both signs in it
+    # checked as clamped to the gait's limit (0.25 m/s sideways): the table need not cover more
+    s = Steering([RobotCommand(2.0, 0.1, -0.5, 0.0)], G1, turn_limit=0.2)
+    s.check_range({"v_d": (-0.3, 0.6), "v_y": (-0.25, 0.25)})
+    with pytest.raises(InputError, match=r"VY -0.5 asks for v_y -0.25 and 0.25"):
+        s.check_range({"v_d": (-0.3, 0.6), "v_y": (-0.1, 0.1)})
+
+
+def test_the_speeds_are_held_to_the_lip_gaits_limit():
+    """The limit against the gait itself, walked from plan to plan: at it the
+    narrow lateral step's foothold is on Ly_min (from the CoM at touchdown),
+    and at the sagittal limit the foothold is on L_max."""
+    lx, ly = gait_speed_limit(G1)
+    assert (lx, ly) == pytest.approx((2 * 0.3 / 0.4, (0.22 - 2 * 0.06) / 0.4))
+    for vy in (ly, -ly):  # a right stance: the left foot lands (w_d + v_y T_sd) / 2 over
+        P = G1.replace(v_y=vy)
+        u = vy * P.T_sd
+        plan = solve_holistic_3d(-P.x_d[0], P.x_d[1], P.y_L[0] + P.w_d - u, P.y_L[1], P)
+        assert plan.cost < 1e-12
+        assert plan.p_y == pytest.approx((0.22 + u) / 2, abs=1e-9)
+    P = G1.replace(v_y=-ly)  # the narrow step on the bound
+    assert (P.w_d + (-ly) * P.T_sd) / 2 == pytest.approx(P.Ly_min)
+    P = G1.replace(v_d=v_d_for(lx, G1))
+    assert P.x_d[0] == pytest.approx(P.L_max)
+    s = Steering([RobotCommand(0.0, 1.9, -0.35, 0.0)], G1, turn_limit=0.2)
+    assert s.speed(1.9, -0.35) == (lx, -ly)
+    assert s.targets(0.0) == pytest.approx((v_d_for(lx, G1), -ly))
+    assert s.speed(0.1, 0.05) == (0.1, 0.05)  # within: the command's own bits
+    wide = G1.replace(w_d=0.5)  # nearer 2 Ly_max (0.6) than 2 Ly_min
+    assert gait_speed_limit(wide)[1] == pytest.approx(0.1 / 0.4)
+
+
+def test_the_smoothed_command_moves_step_by_step_and_the_trim_waits():
+    s = Steering([RobotCommand(0.0, 0.3, -0.1, 0.0)], G1, turn_limit=0.2, accel=0.25)
+    s.start = 0.8
+    assert s.targets(0.9) == (0.0, 0.0)  # nothing moves until a step ends
+    t, seen = 0.8, []
+    for _ in range(6):  # steps of 0.4 s: 0.1 m/s each, v_y reached in one
+        t += 0.4
+        s.step_done(t, (0.0, 0.0))
+        seen.append(s.targets(t))
+    # 0.1 m/s a step to 0.3; then the trim waits for two whole steps at it (the 5th
+    # step's end is the first to see them), each adding 0.3 of the error
+    want = [(0.1, -0.1), (0.2, -0.1), (0.3, -0.1), (0.3, -0.1), (0.39, -0.13), (0.48, -0.16)]
+    for got, (vx, vy) in zip(seen, want, strict=True):
+        assert got == pytest.approx((v_d_for(vx, G1), vy))
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(InputError, match="acceleration limit must be > 0"):
+            Steering([RobotCommand(0.0, 0.3, 0.0, 0.0)], G1, turn_limit=0.2, accel=bad)
 
 
 # --- the G1 in MuJoCo ----------------------------------------------------------------
@@ -200,10 +248,42 @@ def test_a_turn_past_the_limit_is_clamped_per_step(steer_table):
 @pytest.mark.slow
 @pytest.mark.parametrize("command, words", [
     ("1,0.2,0", "four finite numbers"), ("1,nan,0,0", "four finite numbers"),
-    ("-2,0.1,0,0", "must be >= 0"), ("1,0.9,0,0", "VX 0.9 asks for v_d"),
-    ("1,0.1,0.4,0", "VY 0.4 asks for v_y 0.4 and -0.4")])
+    ("-2,0.1,0,0", "must be >= 0"), ("1,0.9,0,0", "VX 0.9 asks for v_d 1.074")])
 def test_a_bad_command_on_the_cli_is_one_line(steer_table, command, words):
     _one_line(_cli("--table", str(steer_table), f"--command={command}"), 2, words)
+
+
+@pytest.mark.slow
+def test_a_smoothed_command_is_followed_over_its_ramp(steer_table, tmp_path):
+    """0.3 m/s at 0.1 m/s^2 takes 3 s: the walk speeds up over it, then holds
+    the command; the JSON says what the commands were held to."""
+    r = _cli("--table", str(steer_table), "--seconds", "9", "--command=0,0.3,0,0",
+             "--accel", "0.1", "--trace", str(tmp_path / "ramp.csv"))
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert not out["fell"] and out["accel"] == 0.1
+    assert out["speed_limit"] == pytest.approx([1.5, 0.25])
+    rows = list(csv.DictReader((tmp_path / "ramp.csv").open()))
+    t = np.array([float(row["t"]) for row in rows])
+    vx = np.array([float(row["vx"]) for row in rows])
+    early, late = vx[(t > 1.0) & (t < 2.6)].mean(), vx[(t > 5.0)].mean()
+    assert early < 0.2 < late, (early, late)
+    assert abs(late - 0.3) <= 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args, words", [
+    (["--accel", "0.2"], "accel smooths the commands: give commands too"),
+    (["--command=0,0.1,0,0", "--accel", "0"], "must be a finite number > 0"),
+    (["--command=0,0.1,0,0", "--accel", "inf"], "must be a finite number > 0"),
+    (["--command=0,0.1,0,0", "--accel", "fast"], "not a number")])
+def test_a_bad_accel_on_the_cli_is_refused(steer_table, args, words):
+    r = _cli("--table", str(steer_table), *args)
+    if "--command=0,0.1,0,0" in args:  # argparse's: the usage, then the error
+        assert r.returncode == 2 and f"--accel: {words}" in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr
+    else:
+        _one_line(r, 2, words)
 
 
 @pytest.mark.slow

@@ -7,7 +7,7 @@ loop and push survival (``_walk``), frames (``_video``), and
 ``robot-init``, which writes a robot file from a model (``_init``).
 """
 
-from ._command import RobotCommand, Steering, parse_command, v_d_for
+from ._command import RobotCommand, Steering, gait_speed_limit, parse_command, v_d_for
 from ._gait import CONTROLLERS
 from ._init import RobotInit, robot_init
 from ._spec import RobotError, RobotSpec, check_table, load_robot, robot_names
@@ -15,6 +15,7 @@ from ._video import write_gif
 from ._walk import PUSH_DIRECTIONS, RobotPush, RobotRun, parse_push, push_survival, simulate_robot
 
 __all__ = ["CONTROLLERS", "PUSH_DIRECTIONS", "RobotCommand", "RobotError", "RobotInit",
-           "RobotPush", "RobotRun", "RobotSpec", "Steering", "check_table", "load_robot",
+           "RobotPush", "RobotRun", "RobotSpec", "Steering", "check_table", "gait_speed_limit",
+           "load_robot",
            "parse_command", "parse_push", "push_survival", "robot_init", "robot_names",
            "simulate_robot", "v_d_for", "write_gif"]

@@ -30,6 +30,15 @@ trim, the same for every planner, takes the drift out: after each step the
 mean heading-frame velocity of the last two steps is compared with the
 command, and a share of the difference is added to the command the planner
 is given (an integral of the error, per step, clamped).
+
+What limits the speeds is the LIP's own gait (:func:`gait_speed_limit`):
+its steps must stay within the foothold bounds, and sideways the margin is
+narrow (the G1 walks at most 0.2 m/s sideways, the T1 0.135), so a faster
+command is clamped to the limit, as a yaw rate is to the turn limit. A
+command can also be smoothed (``accel``): a change of speed is then taken
+over several steps. A change of lateral speed is, to the plan, a push; on
+the T1, whose feet have 5 cm of lateral margin, the unsmoothed random
+schedules fell (docs/robot.md).
 """
 
 from __future__ import annotations
@@ -40,7 +49,7 @@ from dataclasses import dataclass
 
 from lutgen import InputError, LipParams3D
 
-__all__ = ["RobotCommand", "Steering", "parse_command", "v_d_for"]
+__all__ = ["RobotCommand", "Steering", "gait_speed_limit", "parse_command", "v_d_for"]
 
 
 @dataclass(frozen=True)
@@ -76,6 +85,27 @@ def v_d_for(v_x: float, params: LipParams3D) -> float:
     return v_x * T / (2.0 * Tc * math.tanh(T / (2.0 * Tc)))
 
 
+def gait_speed_limit(params: LipParams3D) -> tuple[float, float]:
+    r"""The largest mean speeds ``(v_x, v_y)`` [m/s] of the LIP's periodic
+    gait within its foothold bounds (docs/solvers.md). The bounds hold the
+    next foothold relative to the CoM at touchdown: in the gait it lands
+    :math:`x_d = T_c \tanh(T_{sd}/2T_c)\, v_d` ahead of the CoM, half the
+    step :math:`v_x T_{sd}`, at most :math:`L_{max}`; and beside it
+    :math:`(w_d \pm v_y T_{sd})/2`, the wide and the narrow step's half,
+    within :math:`[L_{y,min}, L_{y,max}]`. So
+
+    .. math::
+
+        |v_x| \le \frac{2 L_{max}}{T_{sd}}, \qquad
+        |v_y| \le \frac{\min(2 L_{y,max} - w_d,\; w_d - 2 L_{y,min})}{T_{sd}} .
+
+    A faster command asks for a gait with its feet on the bounds, which
+    leaves the plan nothing to recover with."""
+    T = params.T_sd
+    return (2.0 * params.L_max / T,
+            max(min(2.0 * params.Ly_max - params.w_d, params.w_d - 2.0 * params.Ly_min), 0.0) / T)
+
+
 class Steering:
     """A walk's command schedule: zero (stepping in place) until the first
     command, then each command from its time on.
@@ -88,6 +118,12 @@ class Steering:
         The LIP the planner answers (its ``T_c``, ``T_sd``).
     turn_limit : float
         The largest heading change of one step [rad].
+    accel : float or None
+        The largest change of the commanded speeds per second [m/s^2], each
+        axis: at each step's end the speeds the planner is given move toward
+        the command by at most ``accel`` times the step's duration (a
+        joystick's smoothing). None (the default): a command is taken whole
+        at once.
 
     Attributes
     ----------
@@ -104,13 +140,16 @@ class Steering:
     TRIM_MAX = 0.3
 
     def __init__(self, commands: Sequence[RobotCommand], params: LipParams3D,
-                 turn_limit: float) -> None:
+                 turn_limit: float, accel: float | None = None) -> None:
         cmds = sorted(commands, key=lambda c: c.t)
         times = [c.t for c in cmds]
         if len(set(times)) != len(times):
             raise InputError(f"two commands at the same time: {sorted(times)}")
         if not cmds:
             raise InputError("steering needs at least one command")
+        if accel is not None and not (math.isfinite(accel) and accel > 0.0):
+            raise InputError(f"the command's acceleration limit must be > 0 [m/s^2], got {accel!r}")
+        self.accel = accel
         self.commands = tuple(cmds)
         self.params = params
         self.turn_limit = float(turn_limit)
@@ -120,6 +159,8 @@ class Steering:
         self._v = (0.0, 0.0)
         self.start = 0.0
         self.trim = [0.0, 0.0]
+        self._given = [0.0, 0.0]  # the speeds the planner is given, before the trim
+        self._t_ramp = 0.0
         self._steps: list[tuple[float, float, float]] = []  # (t_end, mean vx, mean vy)
         self._changed = -math.inf
 
@@ -134,15 +175,48 @@ class Steering:
             self._t_next = self.commands[k].t if k < len(self.commands) else math.inf
         return self._now
 
+    def _ramp(self, t: float) -> bool:
+        """Move the speeds the planner is given toward the command, by at
+        most :attr:`accel` times the time since the last move; True if they
+        moved."""
+        dv = self.accel * (t - max(self._t_ramp, self.start))  # type: ignore[operator]
+        self._t_ramp = t
+        c = self.at(t)
+        goal = self.speed(c.vx, c.vy)
+        moved = False
+        for i in (0, 1):
+            g = self._given[i] + min(max(goal[i] - self._given[i], -dv), dv)
+            moved |= g != self._given[i]
+            self._given[i] = g
+        if moved:
+            self._changed = t
+            self._retarget()
+        return moved
+
     def _retarget(self) -> None:
         c = self._now
+        if self.accel is None:
+            self._given = list(self.speed(c.vx, c.vy))
+        vx, vy = self._given
         # a tuple the planner's caches are keyed by: made once per change
-        self._v = (v_d_for(c.vx + self.trim[0], self.params), c.vy + self.trim[1])
+        self._v = (v_d_for(vx + self.trim[0], self.params), vy + self.trim[1])
 
     def targets(self, t: float) -> tuple[float, float]:
         """The planner's commands ``(v_d, v_y)`` [m/s] at ``t``, trimmed."""
         self.at(t)
         return self._v
+
+    @property
+    def speed_limit(self) -> tuple[float, float]:
+        """The largest ``|v_x|``, ``|v_y|`` [m/s] the LIP's periodic gait
+        walks at within its foothold bounds."""
+        return gait_speed_limit(self.params)
+
+    def speed(self, vx: float, vy: float) -> tuple[float, float]:
+        """The speeds [m/s] a command ``(vx, vy)`` walks at: each clamped to
+        :attr:`speed_limit`."""
+        lx, ly = self.speed_limit
+        return min(max(vx, -lx), lx), min(max(vy, -ly), ly)
 
     def rate(self, wz: float) -> float:
         """The yaw rate [rad/s] a command ``wz`` turns at: clamped to the
@@ -177,10 +251,13 @@ class Steering:
         :data:`TRIM_GAIN` of the two steps' error to the trim."""
         self._steps.append((t, v_mean[0], v_mean[1]))
         del self._steps[:-3]
+        if self.accel is not None and self._ramp(t):
+            return  # the trim learns once two steps have passed at the speeds
         if len(self._steps) < 3 or self._steps[0][0] < max(self._changed, self.start):
             return  # the two steps (from the first's end) must be the command's
-        c = self.at(t)
-        for i, cmd in ((0, c.vx), (1, c.vy)):
+        self.at(t)
+        for i in (0, 1):
+            cmd = self._given[i]
             meas = 0.5 * (self._steps[1][1 + i] + self._steps[2][1 + i])
             tr = self.trim[i] + self.TRIM_GAIN * (cmd - meas)
             self.trim[i] = min(max(tr, -self.TRIM_MAX), self.TRIM_MAX)
@@ -189,10 +266,12 @@ class Steering:
     def check_range(self, lo_hi: dict[str, tuple[float, float]]) -> None:
         """Refuse a command the table cannot answer: ``lo_hi`` maps ``v_d``
         and ``v_y`` to the range the table covers (its axis, or its one
-        value). An :class:`InputError` naming the command."""
+        value). The command is checked as clamped (:meth:`speed`). An
+        :class:`InputError` naming the command."""
         for c in self.commands:
-            for name, v, shown in (("v_d", v_d_for(c.vx, self.params), f"VX {c.vx:g}"),
-                                   ("v_y", c.vy, f"VY {c.vy:g}")):
+            vx, vy = self.speed(c.vx, c.vy)  # past the gait's limit it is never asked
+            for name, v, shown in (("v_d", v_d_for(vx, self.params), f"VX {c.vx:g}"),
+                                   ("v_y", vy, f"VY {c.vy:g}")):
                 lo, hi = lo_hi[name]
                 # a left stance reads v_y mirrored: both signs must be there
                 vals = (v, -v) if name == "v_y" else (v,)

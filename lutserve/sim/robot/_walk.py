@@ -118,6 +118,11 @@ class RobotRun:
         The commands it was given (none: the table's own speed, straight).
     turn_limit : float
         The largest heading change of one step [rad] it was held to.
+    speed_limit : tuple of float
+        The largest ``|v_x|``, ``|v_y|`` [m/s] its commands were clamped to
+        (:func:`~._command.gait_speed_limit`); NaN without commands.
+    accel : float or None
+        The commands' smoothing [m/s^2] (:class:`~._command.Steering`).
     """
 
     fell: bool
@@ -135,6 +140,8 @@ class RobotRun:
     controller: str = ""
     commands: tuple[RobotCommand, ...] = ()
     turn_limit: float = math.nan
+    speed_limit: tuple[float, float] = (math.nan, math.nan)
+    accel: float | None = None
 
     #: The columns of :meth:`trace`, in order.
     TRACE_COLUMNS = ("t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
@@ -190,6 +197,8 @@ class RobotRun:
             "landing_error_m": land_err}
         if self.commands:
             out["turn_limit"] = self.turn_limit
+            out["speed_limit"] = list(self.speed_limit)
+            out["accel"] = self.accel
             out["tracking"] = self.tracking()
         return out
 
@@ -248,7 +257,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                    policy: Any = None, seconds: float = 10.0, pushes: tuple[RobotPush, ...] = (),
                    seed: int = 0, video_fps: float | None = None,
                    video_size: tuple[int, int] = (240, 320),
-                   commands: tuple[RobotCommand, ...] = ()) -> RobotRun:
+                   commands: tuple[RobotCommand, ...] = (),
+                   accel: float | None = None) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
 
     Parameters
@@ -280,7 +290,12 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         the first, then walks each from its time on, in its heading frame;
         every planner answers the same commands. The policy's table must
         cover each (its ``v_d`` and ``v_y`` axes, or its one value). None:
-        the table's own ``v_d``, straight ahead.
+        the table's own ``v_d``, straight ahead. A speed past the LIP
+        gait's limit (:func:`gait_speed_limit`) is clamped to it.
+    accel : float, optional
+        With commands: the largest change of the commanded speeds per
+        second [m/s^2], taken step by step (:class:`Steering`); None: each
+        command at once.
 
     Returns
     -------
@@ -299,10 +314,12 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     import mujoco
 
     steer = None
+    if accel is not None and not commands:
+        raise InputError("accel smooths the commands: give commands too (--command T,VX,VY,WZ)")
     if commands:
         if not all(isinstance(c, RobotCommand) for c in commands):
             raise InputError("commands must be RobotCommand (lutserve.sim.robot.parse_command)")
-        steer = Steering(commands, params, math.pi / 2)  # the model's limit below
+        steer = Steering(commands, params, math.pi / 2, accel)  # the model's limit below
         if controller == "policy":
             steer.check_range(command_range(policy))
     m = model_of(spec)
@@ -434,7 +451,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
                     frames=frames, final_qpos=d.qpos.copy(), controller=controller,
                     commands=tuple(sorted(commands, key=lambda c: c.t)),
-                    turn_limit=rm.turn_limit)
+                    turn_limit=rm.turn_limit,
+                    speed_limit=steer.speed_limit if steer is not None else (math.nan, math.nan),
+                    accel=accel if steer is not None else None)
 
 
 _NO_COMMAND = (math.nan, math.nan, math.nan)
