@@ -22,7 +22,7 @@ copy), the same whole-body layer and speed trim for each planner
   >= 1 and >= 0.9).
 
     .venv/bin/python benchmarks/robot_steer.py --table tables/g1-steer.zarr \\
-        [--part tracking,random,pushes] [--seeds 5] [--pushes 60]
+        [--part tracking,random,pushes] [--seeds 5] [--pushes 60] [--accel A]
 
 Also prints each controller's tick cost (mean, p99) over the tracking walks
 (goal: <= 1 ms mean with commands), and with ``--figures DIR`` draws the
@@ -74,11 +74,11 @@ def random_schedule(seed: int, seconds: float = 60.0) -> tuple[RobotCommand, ...
 
 
 def _walk(job: tuple[Any, ...]) -> dict[str, Any]:
-    robot, table, ctrl, seed, cmds, seconds, pushes, figure = job
+    robot, table, ctrl, seed, cmds, seconds, pushes, figure, accel = job
     spec = load_robot(robot)
     pol = Policy.open(table)
     r = simulate_robot(spec, ctrl, params=pol.params, policy=pol if ctrl == "policy" else None,
-                       seconds=seconds, seed=seed, commands=cmds,
+                       seconds=seconds, seed=seed, commands=cmds, accel=accel,
                        pushes=tuple(RobotPush(*p) for p in pushes))
     if figure:
         from lutserve.sim._figures import steer_figure
@@ -87,7 +87,9 @@ def _walk(job: tuple[Any, ...]) -> dict[str, Any]:
     trim = r.log["trim"]
     return {"ctrl": ctrl, "seed": seed, "fell": r.fell, "t_fall": r.t_fall,
             "tracking": r.tracking() if not pushes else None, "tick": r.tick_us,
-            "live": r.live_share, "trim": (trim.min(axis=0).tolist(), trim.max(axis=0).tolist())}
+            "live": r.live_share, "trim": (trim.min(axis=0).tolist(), trim.max(axis=0).tolist()),
+            # what the robot is held to: the gait's speeds, the turn limit over a step
+            "limit": (*r.speed_limit, r.turn_limit / pol.params.T_sd)}
 
 
 def _ok(want: float, got: float | None) -> bool:
@@ -98,7 +100,7 @@ def _tracking(args: argparse.Namespace, ex: ProcessPoolExecutor) -> None:
     cmds = tuple(RobotCommand(*c) for c in TRACKING)
     jobs = [(args.robot, args.table, c, s, cmds, TRACKING_SECONDS, (),
              str(Path(args.figures) / f"robot_steer_{c}.png") if args.figures and s == 0
-             else None) for c in CONTROLLERS for s in range(args.seeds)]
+             else None, args.accel) for c in CONTROLLERS for s in range(args.seeds)]
     res = list(ex.map(_walk, jobs))
     print(f"\ntracking: {len(TRACKING)} commands, {args.seeds} starts each; per command the "
           "mean over the starts [min, max]; a * where a start misses the goal")
@@ -106,6 +108,12 @@ def _tracking(args: argparse.Namespace, ex: ProcessPoolExecutor) -> None:
     for c in CONTROLLERS:
         head += f" | {c + ': vx, vy, wz':38s}"
     print(head)
+    limit = res[0]["limit"]
+    held = [tuple(min(max(v, -lim), lim) for v, lim in zip(cm[1:], limit, strict=True))
+            for cm in TRACKING]
+    if any(h != tuple(cm[1:]) for h, cm in zip(held, TRACKING, strict=True)):
+        print(f"(held to |vx| <= {limit[0]:.3f}, |vy| <= {limit[1]:.3f} m/s, |wz| <= "
+              f"{limit[2]:.3f} rad/s: a clamped command is judged against its clamp)")
     misses = {c: 0 for c in CONTROLLERS}
     for k, cm in enumerate(TRACKING):
         line = f"{cm[0]:5.1f} s {cm[1]:5.2f} {cm[2]:5.2f} {cm[3]:5.2f}  "
@@ -115,7 +123,7 @@ def _tracking(args: argparse.Namespace, ex: ProcessPoolExecutor) -> None:
             cell = ""
             if got:
                 a = np.array(got)
-                bad = any(not all(_ok(w, g) for w, g in zip(cm[1:], row, strict=True))
+                bad = any(not all(_ok(w, g) for w, g in zip(held[k], row, strict=True))
                           for row in got)
                 misses[c] += int(bad)
                 cell = " ".join(f"{m:+.3f}" for m in a.mean(axis=0)) + (" *" if bad else "")
@@ -136,7 +144,7 @@ def _tracking(args: argparse.Namespace, ex: ProcessPoolExecutor) -> None:
 
 
 def _random(args: argparse.Namespace, ex: ProcessPoolExecutor) -> None:
-    jobs = [(args.robot, args.table, c, s, random_schedule(s), 60.0, (), None)
+    jobs = [(args.robot, args.table, c, s, random_schedule(s), 60.0, (), None, args.accel)
             for c in CONTROLLERS for s in range(args.seeds)]
     res = list(ex.map(_walk, jobs))
     print(f"\nrandom schedules: 60 s each, {args.seeds} starts")
@@ -162,7 +170,7 @@ def _pushes(args: argparse.Namespace, ex: ProcessPoolExecutor, mass: float,
             ang = float(rng.uniform(0.0, 2.0 * math.pi))
             F = mass * float(rng.uniform(*args.dv)) / 0.1
             pushes.append((onset, 0.1, F * math.cos(ang), F * math.sin(ang)))
-        jobs = [(args.robot, args.table, c, i, cmds, p[0] + 0.1 + 3.0, (p,), None)
+        jobs = [(args.robot, args.table, c, i, cmds, p[0] + 0.1 + 3.0, (p,), None, args.accel)
                 for c in CONTROLLERS for i, p in enumerate(pushes)]
         res = list(ex.map(_walk, jobs))
         won = {c: np.array([not r["fell"] for r in res if r["ctrl"] == c]) for c in CONTROLLERS}
@@ -205,9 +213,14 @@ def main() -> None:
     push_arguments(ap, "pushes per steered walk (default 60)")
     ap.add_argument("--push-seed", type=int, default=0, help="seeds the pushes (default 0)")
     ap.add_argument("--figures", default=None, metavar="DIR")
+    ap.add_argument("--accel", type=float, default=None, metavar="A",
+                    help="smooth every command to at most A m/s^2 (lutserve robot --accel; "
+                    "default: none)")
     args = ap.parse_args()
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
+    if args.accel is not None and not (math.isfinite(args.accel) and args.accel > 0):
+        ap.error(f"--accel must be a finite number > 0 [m/s^2], got {args.accel}")
     check_push_arguments(ap, args)
     spec, pol, mass = open_robot(args)
     print(describe())

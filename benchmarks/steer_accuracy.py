@@ -16,11 +16,12 @@ printed: within the regret rule the table is built to (1% + 1e-3). A
 table without command axes is scored on unsteered walks: the baseline.
 
     .venv/bin/python benchmarks/steer_accuracy.py --table tables/g1-steer.zarr \\
-        [--walks 3] [--samples 3000]
+        [--walks 3] [--samples 3000] [--accel A]
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -44,7 +45,7 @@ def _inputs(job: tuple[str, str, int]) -> np.ndarray:
     t_elapsed, stance (+1 right, -1 left), v_d, v_y)."""
     from lutserve.sim.robot import _gait, _walk
 
-    robot, table, seed = job
+    robot, table, seed, accel = job
     rows: list[tuple[float, ...]] = []
 
     class Recording(_gait.Planner):
@@ -59,7 +60,8 @@ def _inputs(job: tuple[str, str, int]) -> np.ndarray:
     # a table without command axes: its own speed, straight (the baseline)
     steered = "v_d" in pol.table.axis_names
     simulate_robot(load_robot(robot), "holistic", params=pol.params, seconds=60.0, seed=seed,
-                   commands=random_schedule(seed) if steered else ())
+                   commands=random_schedule(seed) if steered else (),
+                   accel=accel if steered else None)
     return np.array(rows)
 
 
@@ -90,7 +92,12 @@ def main() -> None:
                     help="the first walk's seed (default 100: not the benchmark's 0-4)")
     ap.add_argument("--samples", type=int, default=3000, help="states scored (default 3000)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--accel", type=float, default=None, metavar="A",
+                    help="the walks' command smoothing [m/s^2] (lutserve robot --accel; "
+                    "default: none)")
     args = ap.parse_args()
+    if args.accel is not None and not (math.isfinite(args.accel) and args.accel > 0):
+        ap.error(f"--accel must be a finite number > 0 [m/s^2], got {args.accel}")
     for name in ("walks", "samples", "workers"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} must be at least 1")
@@ -101,7 +108,7 @@ def main() -> None:
     check_table(spec, pol.params)
     print(describe())
     with ProcessPoolExecutor(args.workers) as ex:
-        walks = list(ex.map(_inputs, [(args.robot, args.table, args.first_seed + k)
+        walks = list(ex.map(_inputs, [(args.robot, args.table, args.first_seed + k, args.accel)
                                       for k in range(args.walks)]))
         rows = np.vstack(walks)
         rng = np.random.default_rng(0)
