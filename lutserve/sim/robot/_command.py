@@ -32,13 +32,13 @@ command, and a share of the difference is added to the command the planner
 is given (an integral of the error, per step, clamped).
 
 What limits the speeds is the LIP's own gait (:func:`gait_speed_limit`):
-its steps must stay within the foothold bounds, and sideways the margin is
-narrow (the G1 walks at most 0.2 m/s sideways, the T1 0.135), so a faster
-command is clamped to the limit, as a yaw rate is to the turn limit. A
-command can also be smoothed (``accel``): a change of speed is then taken
-over several steps. A change of lateral speed is, to the plan, a push; on
-the T1, whose feet have 5 cm of lateral margin, the unsmoothed random
-schedules fell (docs/robot.md).
+its footholds must stay within their bounds (the G1 walks at most 0.25 m/s
+sideways, where its narrow step reaches ``Ly_min``; the T1 0.30), so a
+faster command is clamped to the limit, as a yaw rate is to the turn limit.
+A command can also be smoothed (``accel``): a change of speed is then taken
+over several steps. To the plan a change of command is a push; taken whole,
+random schedules felled the T1 on most starts, smoothed on few
+(docs/robot.md).
 """
 
 from __future__ import annotations
@@ -248,7 +248,9 @@ class Steering:
     def step_done(self, t: float, v_mean: tuple[float, float]) -> None:
         """A step ended at ``t`` [s] with the mean heading-frame velocity
         ``v_mean`` [m/s]: once two steps have passed under one command, add
-        :data:`TRIM_GAIN` of the two steps' error to the trim."""
+        :data:`TRIM_GAIN` of the two steps' error to the trim. With
+        :attr:`accel`, first move the speeds the planner is given toward
+        the command; the trim waits while they move."""
         self._steps.append((t, v_mean[0], v_mean[1]))
         del self._steps[:-3]
         if self.accel is not None and self._ramp(t):
