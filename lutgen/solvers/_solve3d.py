@@ -9,7 +9,8 @@ Pure numerics: no I/O. The model (docs/solvers.md): for a right stance,
 
 with each plane propagated as the 2-D LIP (eq. X1, X2) over the same
 :math:`T_{s0}`, :math:`T_{s1}`, the lateral targets :math:`y_R` (end of the
-right-stance step) and :math:`y_L = -y_R`, and the bounds
+right-stance step) and :math:`y_L` (:math:`-y_R` at :math:`v_y = 0`;
+docs/solvers.md), and the bounds
 :math:`\max(T_{min} - t_{elapsed}, 0) \le T_{s0} \le T_{max}`,
 :math:`T_{min} \le T_{s1} \le T_{max}`, :math:`|p_x| \le L_{max}`,
 :math:`L_{y,min} \le p_y \le L_{y,max}`. A left stance is the mirror image:
