@@ -540,6 +540,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --command: take a change of commanded speed at most A "
                    "[m/s^2] per second, step by step (default: each command at once; the "
                    "T1 walks random schedules at 0.15: docs/robot.md)")
+    r.add_argument("--floor-friction", type=_positive_float, default=None, metavar="MU",
+                   help="the floor's sliding friction (default: the scene's; ice is about "
+                   "0.1, a dry floor 0.8-1)")
+    r.add_argument("--patch", action="append", default=[], metavar="X0,X1,MU",
+                   help="a strip across the floor from X0 to X1 [m, world x] with friction "
+                   "MU; repeatable, apart from one another")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
     r.add_argument("--video", default=None, metavar="OUT.gif",
@@ -598,9 +604,11 @@ def _cmd_robot(args: argparse.Namespace) -> int:
 
     from .policy._table import open_table
     from .sim.robot import (
+        Floor,
         check_table,
         load_robot,
         parse_command,
+        parse_patch,
         parse_push,
         simulate_robot,
         write_gif,
@@ -609,6 +617,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     spec = load_robot(args.robot)
     pushes = tuple(parse_push(p) for p in args.push)
     commands = tuple(parse_command(c) for c in args.command)
+    floor = Floor(args.floor_friction, tuple(parse_patch(p) for p in args.patch))
     if args.video is not None:
         if not args.video.endswith(".gif"):
             raise InputError(f"--video writes a GIF: give OUT.gif, got {args.video!r}")
@@ -634,7 +643,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
                          policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed,
                          video_fps=args.video_fps if args.video is not None else None,
-                         commands=commands, accel=args.accel)
+                         commands=commands, accel=args.accel, floor=floor)
     out = run.summary()
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))

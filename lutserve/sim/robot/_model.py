@@ -22,11 +22,12 @@ import numpy as np
 
 from lutgen import InputError
 
+from ._floor import Floor
 from ._spec import RobotError, RobotSpec
 
-__all__ = ["SOLE_TOL", "RobotModel", "body_geoms", "collides", "joint_couplings", "leg_joints",
-           "load_model", "model_of", "read_model", "support_points", "torque_limits",
-           "turn_limit"]
+__all__ = ["SOLE_TOL", "RobotModel", "body_geoms", "collides", "floored_model",
+           "joint_couplings", "leg_joints", "load_model", "model_of", "read_model",
+           "support_points", "torque_limits", "turn_limit"]
 
 #: [m] a geom point within this of a foot's lowest is on the sole.
 SOLE_TOL = 0.002
@@ -64,6 +65,26 @@ def model_of(spec: RobotSpec) -> Any:
     if "xml" in spec.model:
         return load_model(spec.model["xml"], "")
     return load_model(spec.model["menagerie"], spec.model["scene"])
+
+
+def floored_model(spec: RobotSpec, floor: Floor) -> tuple[Any, float]:
+    """The model a robot file names on ``floor`` (not the scene's), and the
+    floor's friction between its strips (:meth:`Floor.lay`)."""
+    import mujoco
+
+    path = spec.model.get("xml")
+    try:
+        if path is not None:
+            ms = mujoco.MjSpec.from_file(path)
+        else:
+            import mujoco_menagerie
+
+            ms = mujoco_menagerie.get(spec.model["menagerie"]).spec(spec.model["scene"])
+    except Exception as exc:
+        model_of(spec)  # the same files: its errors say what to do
+        raise RobotError(f"cannot load the model of {spec.name}: {exc}") from None
+    base = floor.lay(ms, spec.model.get("floor"))
+    return ms.compile(), base
 
 
 def collides(m: Any, g: int) -> bool:

@@ -32,8 +32,9 @@ import numpy as np
 from lutgen import InputError, LipParams3D
 
 from ._command import RobotCommand, Steering
+from ._floor import Floor
 from ._gait import CONTROLLERS, Gait, Planner, sole_point
-from ._model import model_of, read_model
+from ._model import floored_model, model_of, read_model
 from ._spec import RobotSpec
 from ._video import renderer as _renderer
 from ._wholebody import WholeBody
@@ -104,9 +105,11 @@ class RobotRun:
         landing point, world), ``live``, ``led`` (the touchdown lead
         replaced the plan), ``yaw`` (the pelvis heading [rad]), ``cmd`` (n,
         3: the command ``v_x, v_y, w_z`` in force, NaN without commands),
-        ``trim`` (n, 2: the speed trim added to it, :class:`~._command.Steering`);
-        per touchdown: ``touchdowns`` (m, 4: t, side, x, y of the landed
-        foot) and ``planned`` (m, 2, the plan just before).
+        ``trim`` (n, 2: the speed trim added to it, :class:`~._command.Steering`),
+        ``slip`` (the stance foot's sole point from where it landed [m],
+        horizontally; 0 before the weight shift ends); per touchdown:
+        ``touchdowns`` (m, 4: t, side, x, y of the landed foot) and
+        ``planned`` (m, 2, the plan just before).
     frames : list of (float, ndarray)
         With ``video_fps``: ``(t, RGB image)`` a few seconds around each
         push (the whole walk without pushes).
@@ -195,12 +198,28 @@ class RobotRun:
             "live_share": self.live_share, "lead_share": self.lead_share,
             "tick_us": self.tick_us, "realtime_factor": self.realtime_factor,
             "landing_error_m": land_err}
+        out["slip_m"] = self.slip()
         if self.commands:
             out["turn_limit"] = self.turn_limit
             out["speed_limit"] = list(self.speed_limit)
             out["accel"] = self.accel
             out["tracking"] = self.tracking()
         return out
+
+    def slip(self) -> dict[str, float] | None:
+        """How far each stance foot's sole point travelled from where it
+        landed [m], horizontally, the most over its stance: the ``max`` and
+        the ``mean`` over the stances since the weight shift (None before
+        the first step). A foot that rolls onto its toe moves its sole point
+        a few mm without sliding: compare with a walk on a dry floor."""
+        st, sl = self.log["stance"], self.log["slip"]
+        walking = np.flatnonzero(sl > 0.0)
+        if not len(walking):
+            return None
+        st, sl = st[walking[0]:], sl[walking[0]:]
+        cuts = np.flatnonzero(np.diff(st)) + 1
+        most = [float(seg.max()) for seg in np.split(sl, cuts) if len(seg)]
+        return {"max": max(most), "mean": float(np.mean(most))}
 
     def heading_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """Per tick, the pelvis heading unwrapped [rad] and the CoM's
@@ -258,7 +277,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                    seed: int = 0, video_fps: float | None = None,
                    video_size: tuple[int, int] = (240, 320),
                    commands: tuple[RobotCommand, ...] = (),
-                   accel: float | None = None) -> RobotRun:
+                   accel: float | None = None, floor: Floor | None = None) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
 
     Parameters
@@ -296,6 +315,10 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         With commands: the largest change of the commanded speeds per
         second [m/s^2], taken step by step (:class:`Steering`); None: each
         command at once.
+    floor : Floor, optional
+        The floor's friction and strips of their own (:class:`Floor`); the
+        QP is given the friction under the feet in contact each tick. None:
+        the scene's floor.
 
     Returns
     -------
@@ -322,7 +345,13 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         steer = Steering(commands, params, math.pi / 2, accel)  # the model's limit below
         if controller == "policy":
             steer.check_range(command_range(policy))
-    m = model_of(spec)
+    if floor is not None and not isinstance(floor, Floor):
+        raise InputError("floor must be a Floor (lutserve.sim.robot.Floor)")
+    base_mu = math.nan
+    if floor is None or floor.is_scene:
+        m = model_of(spec)
+    else:
+        m, base_mu = floored_model(spec, floor)
     rm = read_model(m, spec)
     planner = Planner(controller, params, policy)
     if steer is not None:
@@ -336,6 +365,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     d.qpos[7:] += rng.uniform(-0.01, 0.01, m.nq - 7)
     mujoco.mj_forward(m, d)
     wb = WholeBody(rm, d, d.qpos.copy())
+    if not math.isnan(base_mu):  # the floor's own friction governs its contacts
+        wb.set_floor_friction(base_mu)
     # on the floor, the lower foot 0.5 mm above it
     d.qpos[2] -= min(sole_point(wb, spec.sole, s)[2] for s in ("left", "right")) - 0.0005
     mujoco.mj_forward(m, d)
@@ -360,7 +391,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     n_ticks = int(round(seconds / dt))
     L: dict[str, list[Any]] = {k: [] for k in ("t", "com", "com_vel", "stance", "T_s0", "T_s1",
                                                "land", "live", "led", "yaw", "cmd",
-                                               "trim")}
+                                               "trim", "slip")}
     ticks = np.empty(n_ticks)
     # a first call compiles or loads the planner's kernels (up to a second),
     # which is not the controller's cost per tick
@@ -394,6 +425,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         c, cv = wb.begin(dt)
         stance = gait.stance
         contact, T0, T1, live, led = gait.tasks(t, c, cv)
+        if floor is not None and floor.patches:
+            wb.set_floor_friction(min(floor.mu_at(float(gait.foot_point(s)[0]), base_mu)
+                                      for s in contact))
         d.ctrl[:] = wb.solve(contact)
         ticks[tick] = time.perf_counter() - tick0
         L["t"].append(t)
@@ -405,6 +439,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         L["land"].append(gait.land.copy())
         L["live"].append(live)
         L["led"].append(led)
+        # how far the stance foot is from where it landed
+        L["slip"].append(float(np.hypot(*(gait.foot_point(stance)[:2] - gait.stance_pos[:2])))
+                         if t >= gait.SHIFT else 0.0)
         R = d.xmat[pelvis_id]  # row-major 3 x 3, current after wb.begin's forward pass
         L["yaw"].append(math.atan2(R[3], R[0]))
         if steer is None:

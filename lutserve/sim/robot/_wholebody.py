@@ -216,6 +216,13 @@ class WholeBody:
                 - 2 * math.sqrt(k) * (self.jr @ d.qvel)
             self._task(self.jr.copy(), a, w)
 
+    def set_floor_friction(self, mu: float) -> None:
+        """The floor's sliding friction under the feet now: the QP uses
+        :data:`_FRICTION` of it."""
+        if _FRICTION * mu != self.mu:
+            self.mu = _FRICTION * mu
+            self._pyramids.clear()
+
     def _friction(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The rows of ``k`` contact points' friction pyramids (``f_z >= 0``,
         ``|f_x|, |f_y| <= mu f_z``) over their forces, their bounds, and the

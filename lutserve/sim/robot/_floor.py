@@ -1,0 +1,145 @@
+r"""The floor a robot walks on: its friction, and strips of other friction.
+
+MuJoCo takes a contact's friction from the geom of higher ``priority`` (the
+larger of the two at equal priority), so a floor of friction ``mu`` is
+given the scene's highest priority plus one: then ``mu`` is what its
+contacts get, whatever the feet's geoms say. A strip (``--patch``) cannot be
+laid on the scene's plane, whose contacts would go on beside it; instead
+the plane stops colliding (it is still drawn) and the floor is laid as
+boxes whose tops are the plane, one per strip and one per stretch between
+them, each with its friction. They are not the robot's, so the stance
+detection takes them for floor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from lutgen import InputError
+
+__all__ = ["Floor", "FloorPatch", "parse_patch"]
+
+#: The boxes' half-extent along the floor [m] and half-thickness [m].
+_REACH = 100.0
+_HALF_THICK = 0.05
+
+
+@dataclass(frozen=True)
+class FloorPatch:
+    """A strip across the floor from ``x0`` to ``x1`` [m] (world x) with
+    sliding friction ``mu``."""
+
+    x0: float
+    x1: float
+    mu: float
+
+
+def parse_patch(text: str) -> FloorPatch:
+    """``X0,X1,MU`` [m, m, -] (``lutserve robot --patch``)."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError(f"--patch takes X0,X1,MU (m, m, friction), got {text!r}") from None
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"--patch takes three finite numbers X0,X1,MU, got {text!r}")
+    x0, x1, mu = vals
+    if not x0 < x1:
+        raise InputError(f"--patch: X0 must be below X1 [m], got {text!r}")
+    if not mu > 0:
+        raise InputError(f"--patch: its friction MU must be > 0, got {text!r}")
+    return FloorPatch(x0, x1, mu)
+
+
+@dataclass(frozen=True)
+class Floor:
+    """What the robot walks on.
+
+    Parameters
+    ----------
+    friction : float or None
+        The floor's sliding friction; None: the scene's.
+    patches : tuple of FloorPatch
+        Strips of their own friction, apart from one another (they may
+        touch).
+    """
+
+    friction: float | None = None
+    patches: tuple[FloorPatch, ...] = ()
+
+    def __post_init__(self) -> None:
+        f = self.friction
+        if f is not None and not (isinstance(f, (int, float)) and math.isfinite(f) and f > 0):
+            raise InputError(f"the floor's friction must be a finite number > 0, got {f!r}")
+        if not all(isinstance(p, FloorPatch) for p in self.patches):
+            raise InputError("patches must be FloorPatch (lutserve.sim.robot.parse_patch)")
+        ps = sorted(self.patches, key=lambda p: p.x0)
+        for p in ps:
+            if not -_REACH < p.x0 < p.x1 < _REACH:
+                raise InputError(f"--patch {p.x0:g},{p.x1:g},{p.mu:g}: a strip lies within "
+                                 f"+-{_REACH:g} m of the origin, X0 below X1")
+            if not (math.isfinite(p.mu) and p.mu > 0):
+                raise InputError(f"--patch {p.x0:g},{p.x1:g},{p.mu:g}: MU must be > 0")
+        for a, b in zip(ps, ps[1:], strict=False):
+            if b.x0 < a.x1:
+                raise InputError(f"--patch {a.x0:g},{a.x1:g},{a.mu:g} and {b.x0:g},{b.x1:g},"
+                                 f"{b.mu:g} overlap; lay them apart")
+        object.__setattr__(self, "patches", tuple(ps))
+
+    @property
+    def is_scene(self) -> bool:
+        """The scene's own floor: nothing to change."""
+        return self.friction is None and not self.patches
+
+    def mu_at(self, x: float, base: float) -> float:
+        """The sliding friction at world ``x`` [m]: a strip's, or ``base``
+        (the floor's) between them."""
+        for p in self.patches:
+            if p.x0 <= x < p.x1:
+                return p.mu
+        return base
+
+    def lay(self, spec: Any, floor_name: str | None) -> float:
+        """Change a scene's :class:`mujoco.MjSpec` in place to this floor and
+        return the floor's own friction (between the strips). ``floor_name``:
+        the floor geom (the robot file's ``[model].floor``); None: every
+        colliding geom of the world body."""
+        geoms = [g for g in spec.worldbody.geoms
+                 if (g.name == floor_name if floor_name else (g.contype or g.conaffinity))]
+        if not geoms:
+            raise InputError("the scene has no floor geom to change (a colliding geom of the "
+                             "world body)")
+        top = max(int(g.priority) for g in spec.geoms) + 1
+        base = float(self.friction if self.friction is not None else geoms[0].friction[0])
+        for g in geoms:
+            g.friction = [base, g.friction[1], g.friction[2]]
+            g.priority = top
+        if not self.patches:
+            return base
+        import mujoco
+
+        g0 = geoms[0]
+        z, rest = float(g0.pos[2]), (g0.friction[1], g0.friction[2])
+        kind = (int(g0.contype), int(g0.conaffinity), int(g0.condim))
+        for g in geoms:
+            g.contype = g.conaffinity = 0
+        edges = [-_REACH]
+        stretches: list[tuple[float, float, float]] = []
+        for p in self.patches:
+            if p.x0 > edges[-1]:
+                stretches.append((edges[-1], p.x0, base))
+            stretches.append((p.x0, p.x1, p.mu))
+            edges.append(p.x1)
+        stretches.append((edges[-1], _REACH, base))
+        for a, b, mu in stretches:
+            box = spec.worldbody.add_geom()
+            box.type = mujoco.mjtGeom.mjGEOM_BOX
+            box.size = [(b - a) / 2.0, _REACH, _HALF_THICK]
+            box.pos = [(a + b) / 2.0, 0.0, z - _HALF_THICK]
+            box.friction = [mu, *rest]
+            box.priority = top
+            box.contype, box.conaffinity, box.condim = kind
+            # a strip of other friction shows blue; the stretches between, grey
+            box.rgba = [0.45, 0.65, 0.95, 1.0] if mu != base else [0.55, 0.55, 0.55, 1.0]
+        return base
