@@ -49,6 +49,8 @@ from dataclasses import dataclass
 
 from lutgen import InputError, LipParams3D
 
+from ._parse import option_floats
+
 __all__ = ["RobotCommand", "Steering", "gait_speed_limit", "parse_command", "v_d_for"]
 
 
@@ -66,13 +68,7 @@ class RobotCommand:
 
 def parse_command(text: str) -> RobotCommand:
     """``T,VX,VY,WZ`` [s, m/s, m/s, rad/s] (``lutserve robot --command``)."""
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise InputError(f"--command takes T,VX,VY,WZ (s, m/s, m/s, rad/s), got {text!r}") \
-            from None
-    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
-        raise InputError(f"--command takes four finite numbers T,VX,VY,WZ, got {text!r}")
+    vals = option_floats(text, "--command", "T,VX,VY,WZ", "s, m/s, m/s, rad/s")
     if vals[0] < 0:
         raise InputError(f"--command: its time T must be >= 0 [s], got {text!r}")
     return RobotCommand(*vals)

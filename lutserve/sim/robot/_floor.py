@@ -19,6 +19,8 @@ from typing import Any
 
 from lutgen import InputError
 
+from ._parse import option_floats
+
 __all__ = ["Floor", "FloorPatch", "parse_patch"]
 
 #: The boxes' half-extent along the floor [m] and half-thickness [m].
@@ -38,12 +40,7 @@ class FloorPatch:
 
 def parse_patch(text: str) -> FloorPatch:
     """``X0,X1,MU`` [m, m, -] (``lutserve robot --patch``)."""
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise InputError(f"--patch takes X0,X1,MU (m, m, friction), got {text!r}") from None
-    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise InputError(f"--patch takes three finite numbers X0,X1,MU, got {text!r}")
+    vals = option_floats(text, "--patch", "X0,X1,MU", "m, m, friction")
     x0, x1, mu = vals
     if not x0 < x1:
         raise InputError(f"--patch: X0 must be below X1 [m], got {text!r}")

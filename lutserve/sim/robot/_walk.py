@@ -35,6 +35,7 @@ from ._command import RobotCommand, Steering
 from ._floor import Floor
 from ._gait import CONTROLLERS, Gait, Planner, sole_point
 from ._model import floored_model, model_of, read_model
+from ._parse import option_floats
 from ._spec import RobotSpec
 from ._video import renderer as _renderer
 from ._wholebody import WholeBody
@@ -56,14 +57,7 @@ class RobotPush:
 
 def parse_push(text: str) -> RobotPush:
     """``ONSET,DURATION,FX,FY`` [s, s, N, N]."""
-    parts = text.split(",")
-    try:
-        vals = [float(v) for v in parts]
-    except ValueError:
-        raise InputError(f"--push takes ONSET,DURATION,FX,FY (s, s, N, N), got {text!r}") \
-            from None
-    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
-        raise InputError(f"--push takes four finite numbers ONSET,DURATION,FX,FY, got {text!r}")
+    vals = option_floats(text, "--push", "ONSET,DURATION,FX,FY", "s, s, N, N")
     if vals[0] < 0 or vals[1] <= 0:
         raise InputError(f"--push: onset must be >= 0 and duration > 0, got {text!r}")
     return RobotPush(*vals)
