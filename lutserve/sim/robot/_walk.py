@@ -420,8 +420,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         stance = gait.stance
         contact, T0, T1, live, led = gait.tasks(t, c, cv)
         if floor is not None and floor.patches:
-            wb.set_floor_friction(min(floor.mu_at(float(gait.foot_point(s)[0]), base_mu)
-                                      for s in contact))
+            wb.set_floor_friction(min((floor.mu_at(float(gait.foot_point(s)[0]), base_mu)
+                                       for s in contact), default=base_mu))
         d.ctrl[:] = wb.solve(contact)
         ticks[tick] = time.perf_counter() - tick0
         L["t"].append(t)
