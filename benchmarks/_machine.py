@@ -8,6 +8,7 @@ it, instead of a traceback; anything else keeps its traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import socket
@@ -69,6 +70,19 @@ def robot_parser(doc: str | None) -> argparse.ArgumentParser:
                     help="a shipped robot file's name or a path to NAME.toml")
     ap.add_argument("--table", default="tables/g1.zarr")
     return ap
+
+
+def accel_argument(ap: argparse.ArgumentParser, what: str) -> None:
+    """``--accel A``: smooth the commands of ``what`` (lutserve robot
+    --accel); checked by :func:`check_accel`."""
+    ap.add_argument("--accel", type=float, default=None, metavar="A",
+                    help=f"smooth {what} to at most A m/s^2 (lutserve robot --accel; "
+                    "default: none)")
+
+
+def check_accel(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    if args.accel is not None and not (math.isfinite(args.accel) and args.accel > 0):
+        ap.error(f"--accel must be a finite number > 0 [m/s^2], got {args.accel}")
 
 
 def open_robot(args: argparse.Namespace) -> tuple[Any, Any, float]:

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _machine import describe, open_robot, robot_parser  # noqa: E402
+from _machine import accel_argument, check_accel, describe, open_robot, robot_parser  # noqa: E402
 from robot_random_push import _wilson, check_push_arguments, push_arguments  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
@@ -213,14 +213,11 @@ def main() -> None:
     push_arguments(ap, "pushes per steered walk (default 60)")
     ap.add_argument("--push-seed", type=int, default=0, help="seeds the pushes (default 0)")
     ap.add_argument("--figures", default=None, metavar="DIR")
-    ap.add_argument("--accel", type=float, default=None, metavar="A",
-                    help="smooth every command to at most A m/s^2 (lutserve robot --accel; "
-                    "default: none)")
+    accel_argument(ap, "every command")
     args = ap.parse_args()
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
-    if args.accel is not None and not (math.isfinite(args.accel) and args.accel > 0):
-        ap.error(f"--accel must be a finite number > 0 [m/s^2], got {args.accel}")
+    check_accel(ap, args)
     check_push_arguments(ap, args)
     spec, pol, mass = open_robot(args)
     print(describe())

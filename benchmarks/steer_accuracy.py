@@ -21,7 +21,6 @@ table without command axes is scored on unsteered walks: the baseline.
 
 from __future__ import annotations
 
-import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -32,7 +31,7 @@ import numpy as np
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
-from _machine import describe, robot_parser  # noqa: E402
+from _machine import accel_argument, check_accel, describe, robot_parser  # noqa: E402
 from robot_steer import random_schedule  # noqa: E402
 
 from lutgen.table._flags import REGRET_ABS, REGRET_REL  # noqa: E402
@@ -92,12 +91,9 @@ def main() -> None:
                     help="the first walk's seed (default 100: not the benchmark's 0-4)")
     ap.add_argument("--samples", type=int, default=3000, help="states scored (default 3000)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--accel", type=float, default=None, metavar="A",
-                    help="the walks' command smoothing [m/s^2] (lutserve robot --accel; "
-                    "default: none)")
+    accel_argument(ap, "the walks' commands")
     args = ap.parse_args()
-    if args.accel is not None and not (math.isfinite(args.accel) and args.accel > 0):
-        ap.error(f"--accel must be a finite number > 0 [m/s^2], got {args.accel}")
+    check_accel(ap, args)
     for name in ("walks", "samples", "workers"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} must be at least 1")

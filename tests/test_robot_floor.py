@@ -30,12 +30,15 @@ def test_a_bad_patch_is_refused(text, words):
 @pytest.mark.parametrize("kwargs, words", [
     ({"friction": 0.0}, "finite number > 0"), ({"friction": math.nan}, "finite number > 0"),
     ({"friction": -1.0}, "finite number > 0"), ({"friction": "ice"}, "finite number > 0"),
-    ({"patches": (FloorPatch(1.0, 3.0, 0.1), FloorPatch(2.0, 4.0, 0.2))}, "overlap"),
-    ({"patches": (FloorPatch(-200.0, 3.0, 0.1),)}, "within"),
-    ({"patches": (FloorPatch(1.0, 3.0, 0.0),)}, "MU must be > 0"),
+    ({"patches": [(1.0, 3.0, 0.1), (2.0, 4.0, 0.2)]}, "overlap"),
+    ({"patches": [(-200.0, 3.0, 0.1)]}, "within"),
+    ({"patches": [(1.0, 3.0, 0.0)]}, "MU must be > 0"),
+    ({"patches": [(1.0, 3.0, math.inf)]}, "MU must be > 0"),
     ({"patches": ((1.0, 3.0, 0.1),)}, "must be FloorPatch")])
 def test_a_bad_floor_is_refused(kwargs, words):
-    with pytest.raises(InputError, match=words):
+    with pytest.raises(InputError, match=words):  # a strip is checked as it is made
+        if isinstance(kwargs.get("patches"), list):
+            kwargs = {"patches": tuple(FloorPatch(*p) for p in kwargs["patches"])}
         Floor(**kwargs)
 
 

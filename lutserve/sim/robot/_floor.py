@@ -30,23 +30,26 @@ _HALF_THICK = 0.05
 
 @dataclass(frozen=True)
 class FloorPatch:
-    """A strip across the floor from ``x0`` to ``x1`` [m] (world x) with
-    sliding friction ``mu``."""
+    """A strip across the floor from ``x0`` to ``x1`` [m] (world x, within
+    +-100 m) with sliding friction ``mu`` (> 0)."""
 
     x0: float
     x1: float
     mu: float
 
+    def __post_init__(self) -> None:
+        shown = f"--patch {self.x0:g},{self.x1:g},{self.mu:g}"
+        if not self.x0 < self.x1:
+            raise InputError(f"{shown}: X0 must be below X1 [m]")
+        if not -_REACH < self.x0 < self.x1 < _REACH:
+            raise InputError(f"{shown}: a strip lies within +-{_REACH:g} m of the origin")
+        if not (math.isfinite(self.mu) and self.mu > 0):
+            raise InputError(f"{shown}: its friction MU must be > 0")
+
 
 def parse_patch(text: str) -> FloorPatch:
     """``X0,X1,MU`` [m, m, -] (``lutserve robot --patch``)."""
-    vals = option_floats(text, "--patch", "X0,X1,MU", "m, m, friction")
-    x0, x1, mu = vals
-    if not x0 < x1:
-        raise InputError(f"--patch: X0 must be below X1 [m], got {text!r}")
-    if not mu > 0:
-        raise InputError(f"--patch: its friction MU must be > 0, got {text!r}")
-    return FloorPatch(x0, x1, mu)
+    return FloorPatch(*option_floats(text, "--patch", "X0,X1,MU", "m, m, friction"))
 
 
 @dataclass(frozen=True)
@@ -71,13 +74,7 @@ class Floor:
             raise InputError(f"the floor's friction must be a finite number > 0, got {f!r}")
         if not all(isinstance(p, FloorPatch) for p in self.patches):
             raise InputError("patches must be FloorPatch (lutserve.sim.robot.parse_patch)")
-        ps = sorted(self.patches, key=lambda p: p.x0)
-        for p in ps:
-            if not -_REACH < p.x0 < p.x1 < _REACH:
-                raise InputError(f"--patch {p.x0:g},{p.x1:g},{p.mu:g}: a strip lies within "
-                                 f"+-{_REACH:g} m of the origin, X0 below X1")
-            if not (math.isfinite(p.mu) and p.mu > 0):
-                raise InputError(f"--patch {p.x0:g},{p.x1:g},{p.mu:g}: MU must be > 0")
+        ps = sorted(self.patches, key=lambda p: p.x0)  # each checked itself (FloorPatch)
         for a, b in zip(ps, ps[1:], strict=False):
             if b.x0 < a.x1:
                 raise InputError(f"--patch {a.x0:g},{a.x1:g},{a.mu:g} and {b.x0:g},{b.x1:g},"
