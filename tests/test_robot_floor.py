@@ -76,7 +76,10 @@ def test_the_floor_is_laid_in_the_model():
     x = m.geom_pos[boxes, 0]
     lo, hi = x - m.geom_size[boxes, 0], x + m.geom_size[boxes, 0]
     assert np.allclose(np.sort(np.concatenate([lo, hi])), [-100, 1, 1, 3, 3, 100])
-    assert np.allclose(m.geom_pos[boxes, 2] + m.geom_size[boxes, 2], m0.geom_pos[g, 2])
+    z0 = m0.geom_pos[m0.geom("floor").id, 2]
+    assert np.allclose(m.geom_pos[boxes, 2] + m.geom_size[boxes, 2], z0)
+    assert m.geom_pos[g, 2] == pytest.approx(z0 - 0.001)  # drawn under the boxes' tops
+    assert (m.geom_rgba[boxes, 3] > 0).sum() == 1  # only the strip is drawn
     mu = dict(zip(np.round(lo, 6), m.geom_friction[boxes, 0], strict=True))
     assert mu == {-100.0: base, 1.0: 0.1, 3.0: base}
     assert (m.geom_priority[boxes] > m0.geom_priority.max()).all()

@@ -5,8 +5,8 @@ larger of the two at equal priority), so a floor of friction ``mu`` is
 given the scene's highest priority plus one: then ``mu`` is what its
 contacts get, whatever the feet's geoms say. A strip (``--patch``) cannot be
 laid on the scene's plane, whose contacts would go on beside it; instead
-the plane stops colliding (it is still drawn) and the floor is laid as
-boxes whose tops are the plane, one per strip and one per stretch between
+the plane stops colliding (it is still drawn, 1 mm lower) and the floor is
+laid as boxes whose tops are where the plane was, one per strip and one per stretch between
 them, each with its friction. They are not the robot's, so the stance
 detection takes them for floor.
 """
@@ -26,6 +26,8 @@ __all__ = ["Floor", "FloorPatch", "parse_patch"]
 #: The boxes' half-extent along the floor [m] and half-thickness [m].
 _REACH = 100.0
 _HALF_THICK = 0.05
+#: How far under the floor the scene's plane is drawn once boxes replace it [m].
+_SINK = 0.001
 
 
 @dataclass(frozen=True)
@@ -118,15 +120,17 @@ class Floor:
         kind = (int(g0.contype), int(g0.conaffinity), int(g0.condim))
         for g in geoms:
             g.contype = g.conaffinity = 0
+            # drawn 1 mm under the boxes' tops, which would flicker through it
+            g.pos = [g.pos[0], g.pos[1], g.pos[2] - _SINK]
         edges = [-_REACH]
-        stretches: list[tuple[float, float, float]] = []
+        stretches: list[tuple[float, float, float, bool]] = []
         for p in self.patches:
             if p.x0 > edges[-1]:
-                stretches.append((edges[-1], p.x0, base))
-            stretches.append((p.x0, p.x1, p.mu))
+                stretches.append((edges[-1], p.x0, base, False))
+            stretches.append((p.x0, p.x1, p.mu, True))
             edges.append(p.x1)
-        stretches.append((edges[-1], _REACH, base))
-        for a, b, mu in stretches:
+        stretches.append((edges[-1], _REACH, base, False))
+        for a, b, mu, strip in stretches:
             box = spec.worldbody.add_geom()
             box.type = mujoco.mjtGeom.mjGEOM_BOX
             box.size = [(b - a) / 2.0, _REACH, _HALF_THICK]
@@ -134,6 +138,6 @@ class Floor:
             box.friction = [mu, *rest]
             box.priority = top
             box.contype, box.conaffinity, box.condim = kind
-            # a strip of other friction shows blue; the stretches between, grey
-            box.rgba = [0.45, 0.65, 0.95, 1.0] if mu != base else [0.55, 0.55, 0.55, 1.0]
+            # a strip shows blue; between them the scene's floor shows through
+            box.rgba = [0.45, 0.65, 0.95, 1.0] if strip else [0.0, 0.0, 0.0, 0.0]
         return base
