@@ -47,6 +47,7 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("robot_ice.py", ["--patch", "3,1,0.1"], "X0 must be below X1"),
     ("robot_ice.py", ["--seeds", "0"], "--seeds must be at least 1"),
     ("robot_ice.py", ["--seconds", "0"], "--seconds must be in [1, 600]"),
+    ("robot_ice.py", ["--workers", "0"], "--workers must be at least 1"),
     ("steer_accuracy.py", ["--samples", "0"], "--samples must be at least 1"),
     ("steer_accuracy.py", ["--first-seed", "-2"], "--first-seed must be >= 0"),
     ("load_abuse.py", ["--stalled", "0"], "--stalled must be at least 1"),
