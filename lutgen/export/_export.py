@@ -10,7 +10,7 @@ at a multiple of 8 bytes)::
 
     offset  size  field
     0       8     magic 89 53 54 4C 0D 0A 1A 0A ("\\x89STL\\r\\n\\x1a\\n")
-    8       4     u32 format version (4)
+    8       4     u32 format version (5)
     12      4     u32 CRC-32 (zlib's) of bytes 16 to the end
     16      8     u64 file size in bytes
     24      4     u32 state dims: 2 (x, xdot) or 4 (x, xdot, y, ydot)
@@ -18,7 +18,7 @@ at a multiple of 8 bytes)::
     32      4     u32 has a v_d axis (0 or 1)
     36      4     u32 has the face t_elapsed = T_min (0 or 1)
     40      4     u32 fields: 3 (T_s0, T_s1, p) or 4 (T_s0, T_s1, p_x, p_y)
-    44      4     u32 parameters: 14 (LipParams) or 28 (LipParams3D)
+    44      4     u32 parameters: 15 (LipParams) or 29 (LipParams3D)
     48      48    u64[6] axis sizes: state axes, then t_elapsed, then v_d; 0 unused
     96      8     f64 elapsed tolerance of the grid [s]
     104     64    table_hash, ASCII hex
@@ -38,7 +38,7 @@ at a multiple of 8 bytes)::
 
 Version 1 was the same without the bytes 168 to 191 and the touchdown
 sections; versions 2 and 3 had 24 parameters for 3-D tables (not y_L, w_d,
-v_y) and no v_y axis.
+v_y) and no v_y axis; version 4 had 14 and 28 (no cone radius, CONE).
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_tabl
 
 MAGIC = b"\x89STL\r\n\x1a\n"
 #: The ``table.bin`` version written (``ST_FORMAT_VERSION`` in steptiming.h).
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 HEADER_SIZE = 192
 _SOURCES = ("steptiming.h", "steptiming.c")
 

@@ -19,8 +19,10 @@ from numba import njit
 # enum from PARAM_LAYOUT; tests/test_export.py checks the two agree).
 # The sagittal foothold's bounds are [PLO, LMAX] (LipParams.foothold_bounds:
 # [-L_max, L_max]); every kernel reads them there, so that a constraint that
-# moves a bound is written once, in LipParams.
-TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO = range(14)
+# moves a bound is written once, in LipParams. CONE is the friction cone's
+# radius mu z_c [m] (LipParams.cone_radius): inf without friction, and then
+# no kernel of the cone (lutgen.solvers._cone) runs.
+TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, CONE = range(15)
 # The lateral plane, after the sagittal entries (LipParams3D.as_array): the
 # end of the current (right-stance) step y_R = (YR, VYR), the foothold
 # bounds, the weights, then the end of the next (left-stance) step
@@ -28,12 +30,12 @@ TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO = range(14)
 # with v_y = 0, y_L = -y_R to the bit), and the step width and lateral speed
 # they follow from (WD, VY: read by the C library, which recomputes the
 # targets for a query's v_y; no kernel reads them).
-YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, WD, VY = range(14, 28)
-N_PARAMS_2D = 14
-N_PARAMS_3D = 28
+YR, VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, WD, VY = range(15, 29)
+N_PARAMS_2D = 15
+N_PARAMS_3D = 29
 #: The names of the indices above, in order.
 PARAM_LAYOUT = ("TC", "XD", "VD", "TMIN", "TMAX", "LMAX", "W1X", "W1V", "W2X", "W2V", "QX",
-                "QV", "TSD", "PLO", "YR", "VYR", "LYMIN", "LYMAX", "W1YX", "W1YV", "W2YX",
+                "QV", "TSD", "PLO", "CONE", "YR", "VYR", "LYMIN", "LYMAX", "W1YX", "W1YV", "W2YX",
                 "W2YV", "QYX", "QYV", "YL", "VYL", "WD", "VY")
 
 # numba's on-disk cache of the compiled kernels (beside the package)
@@ -383,3 +385,39 @@ def seq_stage2_cs_any(v1: np.ndarray, C1: float, S1: float, prm: np.ndarray) -> 
     if v1.shape[0] == 1:
         return _seq_stage2_cs(v1[0], C1, S1, prm)[0]
     return _seq_stage2_3d_cs(v1[0], v1[1], C1, S1, prm)
+
+
+@njit(cache=CACHE, inline="always")
+def _T0_of(u: float, ulo: float, uhi: float, lo0: float, T_max: float, Tc: float) -> float:
+    """``T_s0`` of ``u = exp(T_s0/T_c)``, the interval's ends exactly."""
+    if u == ulo:
+        return lo0
+    if u == uhi:
+        return T_max
+    return min(max(Tc * math.log(u), lo0), T_max)
+
+
+@njit(cache=CACHE, inline="always")
+def _case_coeffs(a: float, b: float, case: int, C1: float, S1: float, wx: float, wv: float,
+                 tx: float, tv: float, plo: float, phi: float,
+                 Tc: float) -> tuple[float, float, float, float]:
+    """``(P, Q, R, S)`` in ``u`` of one plane's next-step error for a foothold
+    case: 0 free (the relaxation, ``k (xdot_1 - v*)^2``), 1 at ``phi``, 2 at
+    ``plo``."""
+    aa = a / Tc
+    bb = -b / Tc
+    if case == 0:
+        D = wx * C1 * C1 + wv * S1 * S1 / (Tc * Tc)
+        k = wx * wv / D
+        # the only xdot_1 from which a free foothold reaches (tx, tv) exactly
+        vstar = C1 * tv - S1 * tx / Tc
+        return (k * aa * aa, k * bb * bb, 2.0 * k * aa * (-vstar), 2.0 * k * bb * (-vstar))
+    p = phi if case == 1 else plo
+    ax = S1 * a
+    bx = -S1 * b
+    gx = -C1 * p - tx
+    av = C1 * a / Tc
+    bv = -C1 * b / Tc
+    gv = -S1 * p / Tc - tv
+    return (wx * ax * ax + wv * av * av, wx * bx * bx + wv * bv * bv,
+            2.0 * (wx * ax * gx + wv * av * gv), 2.0 * (wx * bx * gx + wv * bv * gv))

@@ -19,7 +19,7 @@ __all__ = ["PARAM_FIELDS", "PARAM_FIELDS_3D", "LipParams", "LipParams3D"]
 _WEIGHT_FIELDS = ("W1", "W2", "Q")
 _SCALAR_FIELDS = ("z_c", "g", "T_sd", "v_d", "T_min", "T_max", "L_max")
 #: The constructor's fields, in the order of the docs and of ``to_dict``.
-PARAM_FIELDS = _SCALAR_FIELDS + _WEIGHT_FIELDS
+PARAM_FIELDS = _SCALAR_FIELDS + _WEIGHT_FIELDS + ("mu",)
 _SCALAR_FIELDS_Y = ("w_d", "Ly_min", "Ly_max", "v_y")
 _WEIGHT_FIELDS_Y = ("W1y", "W2y", "Qy")
 #: :class:`LipParams3D`'s fields: those of :class:`LipParams`, then the lateral ones.
@@ -55,6 +55,16 @@ def _as_number(name: str, raw: Any) -> float:
     return value
 
 
+def _as_mu(raw: Any) -> float:
+    """The friction coefficient as float: a number > 0, ``inf`` allowed."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float, np.floating, np.integer)):
+        raise ParameterError("mu", f"mu must be a number > 0 (inf: no friction cone), got {raw!r}")
+    value = float(raw)
+    if not value > 0:  # NaN too
+        raise ParameterError("mu", f"mu must be > 0 (inf: no friction cone), got {value}")
+    return value
+
+
 @dataclass(frozen=True)
 class LipParams:
     r"""Robot and gait parameters of the step-timing problem (immutable).
@@ -85,6 +95,13 @@ class LipParams:
     Q : pair of float or None
         Weights of the least-squares foothold of the sequential approach
         (paper eq. p_ls); ``None`` means ``Q = W2``.
+    mu : float
+        The floor's friction coefficient (dimensionless), ``> 0``; ``inf``
+        (the default) has no friction cone. The LIP's ground force is
+        :math:`m g (c - p) / z_c`, so it stays inside the cone while the CoM
+        stays within :math:`\mu z_c` of the stance foot: every solver then
+        keeps :math:`|c - p| \le \mu z_c` over the rest of the current step
+        and the whole next step (docs/solvers.md, "The friction cone").
 
     Attributes
     ----------
@@ -105,6 +122,7 @@ class LipParams:
     W1: tuple[float, float] = (1.0, 1.0)
     W2: tuple[float, float] = (1.0, 1.0)
     Q: tuple[float, float] | None = None
+    mu: float = math.inf
     T_c: float = field(init=False, repr=False, compare=False)
     x_d: tuple[float, float] = field(init=False, repr=False, compare=False)
     FIELDS: ClassVar[tuple[str, ...]] = PARAM_FIELDS
@@ -113,6 +131,7 @@ class LipParams:
     def __post_init__(self) -> None:
         for name in _SCALAR_FIELDS:
             object.__setattr__(self, name, _as_number(name, getattr(self, name)))
+        object.__setattr__(self, "mu", _as_mu(self.mu))
         for name, rule in (
             ("z_c", self.z_c > 0),
             ("g", self.g > 0),
@@ -150,6 +169,13 @@ class LipParams:
         here)."""
         return (-self.L_max, self.L_max)
 
+    @property
+    def cone_radius(self) -> float:
+        r"""How far the CoM may be from the stance foot before the LIP's ground
+        force leaves the friction cone, :math:`\mu z_c` [m]; ``inf`` without
+        friction."""
+        return self.mu * self.z_c
+
     def replace(self, **changes: Any) -> Self:
         """These parameters with some fields changed (``name=value``), checked
         as the constructor checks them: the parameters of a command axis'
@@ -162,6 +188,10 @@ class LipParams:
         out["W1"] = list(self.W1)
         out["W2"] = list(self.W2)
         out["Q"] = None if self.Q is None else list(self.Q)
+        # mu only when finite: JSON and TOML have no inf, and a table built
+        # without friction keeps the metadata, and so the hash, it had
+        if math.isfinite(self.mu):
+            out["mu"] = self.mu
         return out
 
     @classmethod
@@ -194,8 +224,8 @@ class LipParams:
         """The packed vector of :meth:`as_array`.
 
         Layout: ``[T_c, x_d, v_d, T_min, T_max, p_hi, W1x, W1v, W2x, W2v, Qx, Qv,
-        T_sd, p_lo]`` with ``(p_lo, p_hi)`` = :attr:`foothold_bounds`
-        (``lutgen.solvers._lip.PARAM_LAYOUT``).
+        T_sd, p_lo, mu z_c]`` with ``(p_lo, p_hi)`` = :attr:`foothold_bounds`
+        and ``mu z_c`` = :attr:`cone_radius` (``lutgen.solvers._lip.PARAM_LAYOUT``).
         """
         p_lo, p_hi = self.foothold_bounds
         q = self.Q_eff
@@ -215,6 +245,7 @@ class LipParams:
                 q[1],
                 self.T_sd,
                 p_lo,
+                self.cone_radius,
             ],
             dtype=np.float64,
         )

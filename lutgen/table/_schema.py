@@ -257,6 +257,12 @@ def _parse_params(raw: dict[str, Any], walker: Walker) -> LipParams:
             raise ConfigError(f"params.{lateral[0]}: a lateral parameter, only for a 3-D table "
                               "(one with [grid.y] and [grid.ydot])")
     _unknown(raw, fields, "params")
+    if "mu" in raw:
+        # the flag rule does not know the cone's edge, where the table is
+        # discontinuous: a table would interpolate across it unflagged
+        raise ConfigError("params.mu: tables with a friction cone are not built yet (the flag "
+                          "rule does not know the cone's edge); leave mu out, or solve with "
+                          "lutgen.solve_holistic(..., LipParams(mu=...)) live")
     kwargs: dict[str, Any] = {}
     for key, value in raw.items():
         if key in ("W1", "W2", "Q", "W1y", "W2y", "Qy"):

@@ -46,9 +46,10 @@ const char *st_error(void) { return st_err; }
 
 /* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* the packed parameters (lutgen.LipParams.as_array, LipParams3D) */
-enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, YR, VYR,
-       LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, WD, VY, N_PARAMS_3D };
-#define N_PARAMS_2D 14
+enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, CONE, YR,
+       VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, WD, VY,
+       N_PARAMS_3D };
+#define N_PARAMS_2D 15
 #define HEADER_SIZE 192
 /* sequential solve: T_s1 grid points, candidate minima refined, tolerance [s] */
 #define N_SEQ_GRID 57
@@ -58,7 +59,7 @@ enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, YR, V
 enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND };
 #define BIT_CRITICAL_LINE 1u
 #define BIT_FOOTHOLD_BOUND 2u
-/* END written by lutgen export */
+/* END written by lutgen export *//* END written by lutgen export */
 #define MAX_AXES 7 /* the state's 4, t_elapsed, v_d, v_y */
 #define HEADER_AXES 6 /* the header's axis sizes; v_y's has a slot of its own */
 /* Largest deviation of a coordinate from its uniform position, in steps,
@@ -442,7 +443,15 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
     for (k = 0; k < (int)nparams; k++)
         t->prm[k] = rdf64(b + off + 8 * (size_t)k);
     off += 8 * (size_t)nparams;
-    if (!all_finite(t->prm, nparams) || !(t->prm[TC] > 0.0) || !(t->prm[TMIN] >= 0.0)
+    /* CONE is the friction cone's radius: inf, as this library solves
+       without one (lutgen export refuses a table with a cone) */
+    if (!(t->prm[CONE] == HUGE_VAL)) {
+        fail("table.bin: the parameters have a friction cone, which this library does not "
+             "solve; export a table with mu = inf");
+        return 0;
+    }
+    if (!all_finite(t->prm, CONE) || !all_finite(t->prm + CONE + 1, nparams - CONE - 1)
+        || !(t->prm[TC] > 0.0) || !(t->prm[TMIN] >= 0.0)
         || !(t->prm[TMAX] >= t->prm[TMIN]) || !(t->prm[PLO] < t->prm[LMAX])
         || (nparams == N_PARAMS_3D && !(t->prm[LYMIN] < t->prm[LYMAX]))) {
         fail("table.bin: bad parameters");

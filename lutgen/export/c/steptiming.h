@@ -25,7 +25,7 @@ extern "C" {
 
 /* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* The table.bin format version this library reads. */
-#define ST_FORMAT_VERSION 4
+#define ST_FORMAT_VERSION 5
 
 /* Where a plan came from. */
 enum { ST_SOURCE_TABLE = 0, ST_SOURCE_LIVE = 1 };
