@@ -11,8 +11,10 @@ import math
 import numpy as np
 from numba import njit
 
+from ._cone import cone_inner_any
 from ._lip import (
     CACHE,
+    CONE,
     LMAX,
     LYMAX,
     LYMIN,
@@ -34,6 +36,7 @@ from ._lip import (
     XD,
     YL,
     YR,
+    _case_coeffs,
     _cost_u,
     _end_cost,
     _foothold,
@@ -41,6 +44,7 @@ from ._lip import (
     _relaxed_u,
     _stage1_coeffs,
     _stage1_cost,
+    _T0_of,
     coeffs_to,
     first_step_cost_3d,
     footholds_3d,
@@ -49,16 +53,6 @@ from ._lip import (
     propagate,
 )
 from ._roots import _quartic_minima
-
-
-@njit(cache=CACHE, inline="always")
-def _T0_of(u: float, ulo: float, uhi: float, lo0: float, T_max: float, Tc: float) -> float:
-    """``T_s0`` of ``u = exp(T_s0/T_c)``, the interval's ends exactly."""
-    if u == ulo:
-        return lo0
-    if u == uhi:
-        return T_max
-    return min(max(Tc * math.log(u), lo0), T_max)
 
 
 @njit(cache=CACHE)
@@ -170,32 +164,6 @@ def stage1_T0(x: float, xd: float, lo0: float, prm: np.ndarray) -> float:
 
 
 # --- 3-D: sagittal and lateral planes with one timing -------------------------
-
-@njit(cache=CACHE, inline="always")
-def _case_coeffs(a: float, b: float, case: int, C1: float, S1: float, wx: float, wv: float,
-                 tx: float, tv: float, plo: float, phi: float,
-                 Tc: float) -> tuple[float, float, float, float]:
-    """``(P, Q, R, S)`` in ``u`` of one plane's next-step error for a foothold
-    case: 0 free (the relaxation, ``k (xdot_1 - v*)^2``), 1 at ``phi``, 2 at
-    ``plo``."""
-    aa = a / Tc
-    bb = -b / Tc
-    if case == 0:
-        D = wx * C1 * C1 + wv * S1 * S1 / (Tc * Tc)
-        k = wx * wv / D
-        # the only xdot_1 from which a free foothold reaches (tx, tv) exactly
-        vstar = C1 * tv - S1 * tx / Tc
-        return (k * aa * aa, k * bb * bb, 2.0 * k * aa * (-vstar), 2.0 * k * bb * (-vstar))
-    p = phi if case == 1 else plo
-    ax = S1 * a
-    bx = -S1 * b
-    gx = -C1 * p - tx
-    av = C1 * a / Tc
-    bv = -C1 * b / Tc
-    gv = -S1 * p / Tc - tv
-    return (wx * ax * ax + wv * av * av, wx * bx * bx + wv * bv * bv,
-            2.0 * (wx * ax * gx + wv * av * gv), 2.0 * (wx * bx * gx + wv * bv * gv))
-
 
 @njit(cache=CACHE, inline="always")
 def _case_mask(a: float, b: float, C1: float, S1: float, wx: float, wv: float, tx: float,
@@ -412,7 +380,11 @@ def _inner3d(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
 @njit(cache=CACHE)
 def inner_any(st: np.ndarray, T1: float, lo0: float, ulo: float, uhi: float,
               prm: np.ndarray) -> tuple[float, float, float]:
-    """The inner solve of a state ``(x, xdot)`` (2-D) or ``(x, xdot, y, ydot)``."""
+    """The inner solve of a state ``(x, xdot)`` (2-D) or ``(x, xdot, y, ydot)``;
+    a row with a friction cone (a finite ``prm[CONE]``) solves inside it
+    (:func:`lutgen.solvers._cone.cone_inner_any`)."""
+    if prm[CONE] < np.inf:
+        return cone_inner_any(st, T1, lo0, ulo, uhi, prm)
     if st.shape[0] == 2:
         return _inner(st[0], st[1], T1, lo0, ulo, uhi, prm)
     return _inner3d(st, T1, lo0, ulo, uhi, prm)

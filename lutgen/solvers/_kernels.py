@@ -46,9 +46,11 @@ import math
 import numpy as np
 from numba import njit
 
+from ._cone import CONE_NO_PLAN, cone_foothold, cone_stage1, finish_cone, least_radius
 from ._inner import inner_T0, inner_T0_any, stage1_T0, stage1_T0_3d
 from ._lip import (
     CACHE,
+    CONE,
     N_PARAMS_3D,
     TC,
     TMAX,
@@ -65,16 +67,25 @@ from ._lip import (
     plan_cost_batch_kernel,
     propagate,
 )
-from ._search import same_stage2_grid, search_T1_holistic, search_T1_stage2_fast, stage2_grid
+from ._search import (
+    cone_stage2,
+    same_stage2_grid,
+    search_T1_holistic,
+    search_T1_stage2_fast,
+    stage2_grid,
+)
 
-__all__ = ["N_PARAMS_3D", "N_SEQ_GRID", "N_T1_FAST", "N_T1_GRID", "TC", "VD", "XD", "end_states",
-           "end_states_3d", "footholds_3d", "inner_T0", "inner_T0_any", "plan_cost", "plan_cost_3d",
-           "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel", "search_T1_holistic",
-           "solve_holistic_3d_one_kernel", "solve_sequential_3d_one_kernel",
+__all__ = ["CONE", "N_PARAMS_3D", "N_SEQ_GRID", "N_T1_FAST", "N_T1_GRID", "TC", "VD", "XD",
+           "end_states", "end_states_3d", "footholds_3d", "inner_T0", "inner_T0_any", "plan_cost",
+           "plan_cost_3d", "plan_cost_3d_batch_kernel", "plan_cost_batch_kernel",
+           "search_T1_holistic", "solve_holistic_3d_one_kernel", "solve_sequential_3d_one_kernel",
            "solve_holistic_batch_kernel", "solve_sequential_batch_kernel",
            "solve_holistic_3d_batch_kernel", "solve_sequential_3d_batch_kernel",
            "solve_holistic_3d_kernel", "solve_holistic_kernel", "solve_sequential_3d_kernel",
-           "solve_sequential_kernel", "stage1_T0", "stage2_grid", "stage2_grid_of"]
+           "solve_sequential_kernel", "stage1_T0", "stage2_grid", "stage2_grid_of",
+           "solve_holistic_cone_kernel", "solve_sequential_cone_kernel",
+           "solve_holistic_cone_batch_kernel", "solve_sequential_cone_batch_kernel",
+           "solve_3d_cone_one_kernel"]
 
 # Outer T_s1 grid of the holistic solve: uniform with 29 points for the
 # tables (built once, offline: the denser grid's margin is cheap there), 13
@@ -176,6 +187,199 @@ def solve_sequential_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.
             g = stage2_grid(prm, N_SEQ_GRID)
             g_row = i
         solve_sequential_kernel(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
+
+
+# --- the friction cone: lutgen.solvers._cone -----------------------------------
+
+@njit(cache=CACHE, inline="always")
+def _radius(st: np.ndarray, lo0: float, prm: np.ndarray) -> np.ndarray:
+    """``prm``, or a copy with the least radius that has a plan in place of
+    ``prm[CONE]`` when none stays inside the cone (the least-violating
+    plan's)."""
+    r = least_radius(st, lo0, prm)
+    if r == prm[CONE]:
+        return prm
+    out = prm.copy()
+    out[CONE] = r
+    return out
+
+
+@njit(cache=CACHE, inline="always")
+def _within(x: float, m: float) -> bool:
+    return abs(x) <= m
+
+
+@njit(cache=CACHE)
+def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
+                   out: np.ndarray) -> None:
+    """The global holistic plan inside the cone of radius ``prm[CONE]`` of a
+    state ``(x, xdot)`` or ``(x, xdot, y, ydot)`` (the least-violating plan
+    when none is inside): ``out[0:k]`` as the solve without a cone writes
+    it (``k`` 4 or 5), then the cone excess and its reason."""
+    planes = st.shape[0] // 2
+    k = 4 if planes == 1 else 5
+    # The optimum without the cone, if it stays inside, is the optimum inside
+    # (most states of a floor whose cone does not bind): its bits, its speed.
+    free = prm.copy()
+    free[CONE] = np.inf
+    if planes == 1:
+        solve_holistic_kernel(st[0], st[1], lo0, free, fast, out)
+    else:
+        solve_holistic_3d_kernel(st, lo0, free, fast, out)
+    Tc = prm[TC]
+    m = prm[CONE]
+    feet = np.empty(planes)
+    for j in range(planes):
+        feet[j] = out[2 + j]
+    inside = True
+    C0, S0 = math.cosh(out[0] / Tc), math.sinh(out[0] / Tc)
+    C1, S1 = math.cosh(out[1] / Tc), math.sinh(out[1] / Tc)
+    for j in range(planes):
+        x1, v1 = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)
+        x2 = propagate(-feet[j], v1, C1, S1, Tc)[0]
+        inside = inside and _within(x1, m) and _within(feet[j], m) and _within(x2, m)
+    reason = 0
+    if not inside:
+        P = _radius(st, lo0, prm)
+        reason = CONE_NO_PLAN if P[CONE] != m else 0
+        T1, T0 = _search(st, lo0, P, fast)
+        C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
+        C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
+        for j in range(planes):
+            v1 = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)[1]
+            feet[j] = cone_foothold(v1, C1, S1, P[CONE], prm, j, False)
+        out[0] = T0
+        out[1] = T1
+        for j in range(planes):
+            out[2 + j] = feet[j]
+        if planes == 1:
+            out[3] = plan_cost(st[0], st[1], T0, T1, feet[0], prm)
+        else:
+            out[4] = plan_cost_3d(st, T0, T1, feet[0], feet[1], prm)
+    out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, reason, prm)
+
+
+@njit(cache=CACHE)
+def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, out: np.ndarray) -> None:
+    """The sequential plan (paper Alg. 1) inside the cone of radius
+    ``prm[CONE]``: stage 1 over the ``T_s0`` a next step can follow inside
+    the cone, stage 2 over the ``T_s1`` that stay inside from its end
+    velocities, each foothold the ``Q``-weighted least squares within the
+    cone's bounds; the least-violating plan when none is inside. Writes as
+    :func:`_cone_holistic`."""
+    planes = st.shape[0] // 2
+    k = 4 if planes == 1 else 5
+    Tc = prm[TC]
+    P = _radius(st, lo0, prm)
+    m = P[CONE]
+    T0 = cone_stage1(st, lo0, m, prm)
+    C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
+    v = np.empty(planes)
+    for j in range(planes):
+        v[j] = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)[1]
+    T1 = cone_stage2(v, m, prm)
+    C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
+    feet = np.empty(planes)
+    for j in range(planes):
+        feet[j] = cone_foothold(v[j], C1, S1, m, prm, j, True)
+    out[0] = T0
+    out[1] = T1
+    for j in range(planes):
+        out[2 + j] = feet[j]
+    if planes == 1:
+        out[3] = plan_cost(st[0], st[1], T0, T1, feet[0], prm)
+    else:
+        out[4] = plan_cost_3d(st, T0, T1, feet[0], feet[1], prm)
+    out[k], out[k + 1] = finish_cone(st, T0, T1, feet, CONE_NO_PLAN if m != prm[CONE] else 0,
+                                     prm)
+
+
+@njit(cache=CACHE)
+def solve_holistic_cone_kernel(x: float, xd: float, lo0: float, prm: np.ndarray, fast: bool,
+                               out: np.ndarray) -> None:
+    """The planar :func:`_cone_holistic`: writes ``(T_s0, T_s1, p, cost,
+    cone excess, reason)`` to ``out[0:6]``."""
+    st = np.empty(2)
+    st[0] = x
+    st[1] = xd
+    _cone_holistic(st, lo0, prm, fast, out)
+
+
+@njit(cache=CACHE)
+def solve_sequential_cone_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
+                                 out: np.ndarray) -> None:
+    """The planar :func:`_cone_sequential`, written as
+    :func:`solve_holistic_cone_kernel`."""
+    st = np.empty(2)
+    st[0] = x
+    st[1] = xd
+    _cone_sequential(st, lo0, prm, out)
+
+
+# One batch kernel per approach, as above: rows without a cone (an inf
+# radius) take the solves without one, bit for bit. The 2-D and 3-D ones
+# share them: out has 6 or 7 columns.
+@njit(cache=CACHE, nogil=True)
+def solve_holistic_cone_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
+                                     fast: bool, out: np.ndarray) -> None:
+    """Holistic plans of every row of ``states`` (2 or 4 columns), each
+    inside its row's cone (:func:`_cone_holistic`) or, with an inf radius,
+    as the batch kernels without a cone solve it (excess and reason 0);
+    ``out`` has shape (n, 6) or (n, 7)."""
+    one = prms.shape[0] == 1
+    three_d = states.shape[1] == 4
+    k = 5 if three_d else 4
+    for i in range(states.shape[0]):
+        prm = prms[0] if one else prms[i]
+        if prm[CONE] < np.inf:
+            _cone_holistic(states[i], lo0[i], prm, fast, out[i])
+            continue
+        if three_d:
+            solve_holistic_3d_kernel(states[i], lo0[i], prm, fast, out[i])
+        else:
+            solve_holistic_kernel(states[i, 0], states[i, 1], lo0[i], prm, fast, out[i])
+        out[i, k] = 0.0
+        out[i, k + 1] = 0.0
+
+
+@njit(cache=CACHE, nogil=True)
+def solve_sequential_cone_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.ndarray,
+                                       out: np.ndarray) -> None:
+    """:func:`solve_holistic_cone_batch_kernel` for the sequential plans."""
+    one = prms.shape[0] == 1
+    three_d = states.shape[1] == 4
+    k = 5 if three_d else 4
+    g = stage2_grid(prms[0], N_SEQ_GRID)
+    g_row = 0
+    for i in range(states.shape[0]):
+        prm = prms[0] if one else prms[i]
+        if prm[CONE] < np.inf:
+            _cone_sequential(states[i], lo0[i], prm, out[i])
+            continue
+        if not same_stage2_grid(prm, prms[g_row]):
+            g = stage2_grid(prm, N_SEQ_GRID)
+            g_row = i
+        if three_d:
+            solve_sequential_3d_kernel(states[i], lo0[i], prm, g, out[i])
+        else:
+            solve_sequential_kernel(states[i, 0], states[i, 1], lo0[i], prm, g, out[i])
+        out[i, k] = 0.0
+        out[i, k + 1] = 0.0
+
+
+@njit(cache=CACHE)
+def solve_3d_cone_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, holistic: bool,
+                             fast: bool, out: np.ndarray) -> None:
+    """One 3-D plan inside the cone and its end states in one compiled call:
+    out[0:7] as :func:`_cone_holistic` (or :func:`_cone_sequential`),
+    out[7:15] the ends of both steps in both planes."""
+    if holistic:
+        _cone_holistic(st, lo0, prm, fast, out)
+    else:
+        _cone_sequential(st, lo0, prm, out)
+    ends = end_states_3d(st, out[0], out[1], out[2], out[3], prm)
+    for i in range(8):
+        out[7 + i] = ends[i]
 
 
 # --- 3-D: both planes, one step timing ----------------------------------------

@@ -12,9 +12,11 @@ import math
 import numpy as np
 from numba import njit
 
+from ._cone import cone_stage2_value, cone_T_hi, cone_window_top
 from ._inner import inner_any, inner_T0_any
 from ._lip import (
     CACHE,
+    CONE,
     LMAX,
     LYMAX,
     LYMIN,
@@ -43,6 +45,8 @@ from ._roots import quartic_roots
 
 # Candidate intervals refined per solve, best first.
 N_REFINE = 3
+# The T_s1 grid of the sequential stage 2 inside a friction cone.
+N_SEQ_GRID_CONE = 57
 _XTOL = 1e-11
 # The fast holistic search's T_s1 grid has its points at the fractions
 # (e^(G s) - 1) / (e^G - 1), s = 0 .. 1 uniform, of [T_min, T_max]: its
@@ -619,11 +623,15 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int,
     from the Hermite fit (:func:`_falsi_dH`).
     """
     T_min = prm[TMIN]
-    T_max = prm[TMAX]
-    if not T_max > T_min:
+    # the grid's span: up to T_max, or inside a friction cone to the longest
+    # next step that can stay inside it (beyond, no plan is)
+    T_top = prm[TMAX]
+    if prm[CONE] < np.inf:
+        T_top = cone_T_hi(st, lo0, prm)
+    if not T_top > T_min:
         return T_min, inner_T0_any(st, T_min, lo0, prm)[1]
     ulo = math.exp(lo0 / prm[TC])
-    uhi = math.exp(T_max / prm[TC])
+    uhi = math.exp(prm[TMAX] / prm[TC])
     grid = np.empty(n_grid)
     H = np.empty(n_grid)
     dH = np.empty(n_grid)
@@ -634,11 +642,11 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int,
     q = 1.0
     for i in range(n_grid):
         if not fast:
-            grid[i] = T_min + (T_max - T_min) * i / (n_grid - 1)
+            grid[i] = T_min + (T_top - T_min) * i / (n_grid - 1)
         elif i == n_grid - 1:
-            grid[i] = T_max
+            grid[i] = T_top
         else:
-            grid[i] = T_min + (T_max - T_min) * (q - 1.0) / den
+            grid[i] = T_min + (T_top - T_min) * (q - 1.0) / den
             q *= r
         H[i], T0[i], dH[i] = inner_any(st, grid[i], lo0, ulo, uhi, prm)
     ib = np.argmin(H)
@@ -676,3 +684,42 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int,
             best_T1 = T1
             best_T0 = t0 if t0 == t0 else inner_T0_any(st, T1, lo0, prm)[1]
     return best_T1, best_T0
+
+
+@njit(cache=CACHE)
+def cone_stage2(v1: np.ndarray, m: float, prm: np.ndarray) -> float:
+    """The sequential stage 2 inside the cone of radius ``m`` from the end
+    velocities ``v1`` (``(xdot_1,)`` or ``(xdot_1, ydot_1)``): ``T_s1`` over
+    ``[T_min, T_hi]`` (the ``T_s1`` whose windows hold ``v1``), by a grid and
+    bounded Brent around its best local minima."""
+    T_min = prm[TMIN]
+    hi = cone_window_top(v1, m, prm)
+    if not hi > T_min:
+        return T_min
+    n = N_SEQ_GRID_CONE
+    grid = np.empty(n)
+    vals = np.empty(n)
+    for i in range(n):
+        grid[i] = hi if i == n - 1 else T_min + (hi - T_min) * i / (n - 1)
+        vals[i] = cone_stage2_value(v1, grid[i], m, prm)
+    ib = 0
+    for i in range(1, n):
+        if vals[i] < vals[ib]:
+            ib = i
+    best_T1 = grid[ib]
+    best_f = vals[ib]
+    cand, nc, order = _grid_minima(vals)
+    for j in range(min(N_REFINE, nc)):
+        i = cand[order[j]]
+        a = grid[max(i - 1, 0)]
+        b = grid[min(i + 1, n - 1)]
+        s = _brent_init(a, b, cone_stage2_value(v1, a + _GOLDEN * (b - a), m, prm))
+        while True:
+            s, t = _brent_next(s)
+            if t != t:
+                break
+            s = _brent_take(s, t, cone_stage2_value(v1, t, m, prm))
+        if s[5] < best_f:
+            best_f = s[5]
+            best_T1 = s[2]
+    return best_T1

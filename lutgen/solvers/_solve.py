@@ -33,6 +33,7 @@ from . import _kernels
 from ._params import LipParams
 
 __all__ = [
+    "CONE_REASONS",
     "as_per_row",
     "as_v_d",
     "param_rows",
@@ -51,6 +52,10 @@ __all__ = [
     "Search",
     "as_search",
 ]
+
+#: :attr:`Plan.cone_reason`'s values; :attr:`PlanBatch.cone_reason` holds their indices.
+CONE_REASONS = ("", "the state is outside the friction cone",
+                "no plan stays inside the friction cone: the least-violating plan")
 
 #: The holistic solvers' search over ``T_s1``: ``"fast"`` (13 grid points
 #: denser towards ``T_min``) or ``"dense"`` (29 uniform points: the tables').
@@ -85,6 +90,15 @@ class Plan:
         [m, m/s].
     x_next : tuple of float
         ``(x, xdot)`` at the end of the next step, next stance frame [m, m/s].
+    cone_excess : float
+        How far the plan's CoM strays outside the friction cone [m]: the
+        largest ``|c - p| - mu z_c`` over the rest of this step and the next
+        (``LipParams.mu``), 0 inside it and always 0 without a cone.
+    cone_reason : str
+        Why ``cone_excess`` is not 0 (one of :data:`CONE_REASONS`): ``""``
+        inside the cone; the state itself is outside it (the plan keeps the
+        rest inside); or no plan stays inside, and this one is the
+        least-violating (the least radius that has a plan).
     """
 
     T_s0: float
@@ -93,6 +107,8 @@ class Plan:
     cost: float
     x_end: tuple[float, float]
     x_next: tuple[float, float]
+    cone_excess: float = 0.0
+    cone_reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -101,14 +117,25 @@ class PlanBatch:
 
     Attributes
     ----------
-    T_s0, T_s1, p, cost : ndarray
-        As in :class:`Plan`.
+    T_s0, T_s1, p, cost, cone_excess : ndarray
+        As in :class:`Plan` (``cone_excess`` all 0 without a cone).
+    cone_reason : ndarray of int8
+        :attr:`Plan.cone_reason` as its index in :data:`CONE_REASONS`.
     """
 
     T_s0: NDArray[np.float64]
     T_s1: NDArray[np.float64]
     p: NDArray[np.float64]
     cost: NDArray[np.float64]
+    cone_excess: NDArray[np.float64] = None  # type: ignore[assignment]
+    cone_reason: NDArray[np.int8] = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        n = self.T_s0.shape[0]
+        if self.cone_excess is None:
+            object.__setattr__(self, "cone_excess", np.zeros(n))
+        if self.cone_reason is None:
+            object.__setattr__(self, "cone_reason", np.zeros(n, dtype=np.int8))
 
     def __len__(self) -> int:
         return int(self.T_s0.shape[0])
@@ -245,13 +272,22 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
         prm = params.as_array()
     else:
         prm = param_rows(params, as_finite("v_d", v_d), 1)[0]
-    if holistic:
+    excess, reason = 0.0, ""
+    if math.isfinite(prm[_kernels.CONE]):
+        out = np.empty(6)
+        if holistic:
+            _kernels.solve_holistic_cone_kernel(xf, vf, lo0, prm, fast, out)
+        else:
+            _kernels.solve_sequential_cone_kernel(xf, vf, lo0, prm, out)
+        excess, reason = float(out[4]), CONE_REASONS[int(out[5])]
+    elif holistic:
         _kernels.solve_holistic_kernel(xf, vf, lo0, prm, fast, out)
     else:
         _kernels.solve_sequential_kernel(xf, vf, lo0, prm, _kernels.stage2_grid_of(prm), out)
-    T_s0, T_s1, p, cost = (float(v) for v in out)
+    T_s0, T_s1, p, cost = (float(v) for v in out[:4])
     x1, v1, x2, v2 = _kernels.end_states(xf, vf, T_s0, T_s1, p, prm)
-    return Plan(T_s0=T_s0, T_s1=T_s1, p=p, cost=cost, x_end=(x1, v1), x_next=(x2, v2))
+    return Plan(T_s0=T_s0, T_s1=T_s1, p=p, cost=cost, x_end=(x1, v1), x_next=(x2, v2),
+                cone_excess=excess, cone_reason=reason)
 
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
@@ -262,6 +298,15 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
     arr = as_states(states)
     lo0 = T_s0_lower_bounds(params, t_elapsed, arr.shape[0])
     prms = param_rows(params, v_d, arr.shape[0])
+    if np.isfinite(prms[:, _kernels.CONE]).any():
+        out = np.empty((arr.shape[0], 6))
+        if holistic:
+            _kernels.solve_holistic_cone_batch_kernel(arr, lo0, prms, fast, out)
+        else:
+            _kernels.solve_sequential_cone_batch_kernel(arr, lo0, prms, out)
+        return PlanBatch(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p=out[:, 2].copy(),
+                         cost=out[:, 3].copy(), cone_excess=out[:, 4].copy(),
+                         cone_reason=out[:, 5].astype(np.int8))
     out = np.empty((arr.shape[0], 4))
     if holistic:
         _kernels.solve_holistic_batch_kernel(arr, lo0, prms, fast, out)

@@ -19,6 +19,7 @@ docs/solvers.md), and the bounds
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -31,6 +32,7 @@ from . import _kernels
 from ._lip import VY, VYL, VYR, YL, YR
 from ._params import LipParams3D
 from ._solve import (
+    CONE_REASONS,
     Search,
     T_s0_lower_bound,
     T_s0_lower_bounds,
@@ -69,6 +71,9 @@ class Plan3D:
         ``(y, ydot)`` at the same instants, each in its own stance frame.
     stance : str
         ``"right"`` or ``"left"``: the current stance foot.
+    cone_excess, cone_reason : float, str
+        As in :class:`lutgen.Plan`, for the friction pyramid ``|x|, |y| <=
+        mu z_c`` of both planes (docs/solvers.md).
     """
 
     T_s0: float
@@ -81,6 +86,8 @@ class Plan3D:
     y_end: tuple[float, float]
     y_next: tuple[float, float]
     stance: str
+    cone_excess: float = 0.0
+    cone_reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -89,8 +96,11 @@ class PlanBatch3D:
 
     Attributes
     ----------
-    T_s0, T_s1, p_x, p_y, cost : ndarray
-        As in :class:`Plan3D`.
+    T_s0, T_s1, p_x, p_y, cost, cone_excess : ndarray
+        As in :class:`Plan3D` (``cone_excess`` all 0 without a cone).
+    cone_reason : ndarray of int8
+        :attr:`Plan3D.cone_reason` as its index in
+        :data:`lutgen.solvers._solve.CONE_REASONS`.
     """
 
     T_s0: NDArray[np.float64]
@@ -98,6 +108,16 @@ class PlanBatch3D:
     p_x: NDArray[np.float64]
     p_y: NDArray[np.float64]
     cost: NDArray[np.float64]
+    cone_excess: NDArray[np.float64] = None  # type: ignore[assignment]
+    cone_reason: NDArray[np.int8] = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        n = self.T_s0.shape[0]
+        if self.cone_excess is None:
+            object.__setattr__(self, "cone_excess", np.zeros(n))
+        if self.cone_reason is None:
+            object.__setattr__(self, "cone_reason", np.zeros(n, dtype=np.int8))
+
 
     def __len__(self) -> int:
         return int(self.T_s0.shape[0])
@@ -170,15 +190,22 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     lo0 = T_s0_lower_bound(P, t_elapsed)
     Ps = P if s > 0 else P.mirrored()
     prm = Ps.as_array() if v_d is None else param_rows(Ps, as_finite("v_d", v_d), 1)[0]
-    out = np.empty(13)
-    if holistic:
+    excess, reason = 0.0, ""
+    if math.isfinite(prm[_kernels.CONE]):
+        out = np.empty(15)
+        _kernels.solve_3d_cone_one_kernel(st, lo0, prm, holistic, fast, out)
+        excess, reason = float(out[5]), CONE_REASONS[int(out[6])]
+        out = np.concatenate([out[:5], out[7:]])
+    elif holistic:
+        out = np.empty(13)
         _kernels.solve_holistic_3d_one_kernel(st, lo0, prm, fast, out)
     else:
+        out = np.empty(13)
         _kernels.solve_sequential_3d_one_kernel(st, lo0, prm, _kernels.stage2_grid_of(prm), out)
     T0, T1, px, py, J, x1, v1, x2, v2, y1, w1, y2, w2 = out.tolist()
     return Plan3D(T_s0=T0, T_s1=T1, p_x=px, p_y=s * py, cost=J, x_end=(x1, v1),
                   x_next=(x2, v2), y_end=(s * y1, s * w1), y_next=(s * y2, s * w2),
-                  stance=stance)
+                  stance=stance, cone_excess=excess, cone_reason=reason)
 
 
 def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
@@ -191,8 +218,17 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
     sign = as_stances(stance, n)
     arr[:, 2:] *= sign[:, None]
     lo0 = T_s0_lower_bounds(P, t_elapsed, n)
-    out = np.empty((n, 5))
     prms = stance_rows(P, v_d, sign)
+    if np.isfinite(prms[:, _kernels.CONE]).any():
+        out = np.empty((n, 7))
+        if holistic:
+            _kernels.solve_holistic_cone_batch_kernel(arr, lo0, prms, fast, out)
+        else:
+            _kernels.solve_sequential_cone_batch_kernel(arr, lo0, prms, out)
+        return PlanBatch3D(T_s0=out[:, 0].copy(), T_s1=out[:, 1].copy(), p_x=out[:, 2].copy(),
+                           p_y=out[:, 3] * sign, cost=out[:, 4].copy(),
+                           cone_excess=out[:, 5].copy(), cone_reason=out[:, 6].astype(np.int8))
+    out = np.empty((n, 5))
     if holistic:
         _kernels.solve_holistic_3d_batch_kernel(arr, lo0, prms, fast, out)
     else:
