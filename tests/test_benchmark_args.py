@@ -12,6 +12,9 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 @pytest.mark.parametrize("script, args, words", [
     ("bench_holistic.py", ["--states", "0"], "--states must be >= 1"),
+    ("bench_cone.py", ["--states", "0"], "--states >= 1"),
+    ("bench_cone.py", ["--robots", "-1"], "--robots must be >= 0"),
+    ("bench_cone.py", ["--robots", "few"], "invalid int value"),
     ("bench_holistic.py", ["--scored", "-1"], "--scored >= 0"),
     ("bench_holistic.py", ["--states", "many"], "invalid int value"),
     ("validate_stage2.py", ["--robots", "0"], "--robots and --states must be >= 1"),

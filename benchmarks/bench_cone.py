@@ -1,0 +1,133 @@
+"""The friction cone's solves (issue 41), 2-D and 3-D, scored and timed in one run.
+
+Run: python benchmarks/bench_cone.py [--robots N] [--states N]
+
+Scored: on N random robots (tests/test_cone.py's: heights, step bounds,
+reaches, weights and ``Q`` at random, ``mu ~ U(0.1, 1)``), one state each
+within 1.2 ``mu z_c`` of the foot and a speed up to 1.5 ``mu z_c / T_c``:
+how many holistic plans cost more than the independent brute force of
+tests/_reference.py (a dense (T_s0, T_s1) grid with the exact foothold,
+then SLSQP in (T_s0, T_s1, p) with the cone's inequalities) by more than
+1e-6 relative; how many plans of either solver leave the cone by more than
+1e-9 m (sampled along both steps) where a plan inside exists; and how many
+states have none (the least-violating plan).
+
+The same in 3-D (tests/test_cone.py's 3-D robots: those and a random
+lateral plane, ``v_y`` up to 0.2 m/s; ``y`` within ``mu z_c``), against the
+3-D brute force with the pyramid ``|x|, |y| <= mu z_c``.
+
+Timed: the paper's robot (``LipParams()``, ``LipParams3D()``) on the same
+random states with ``mu = inf`` (the solves without a cone), 100, 0.5 and
+0.2, batch, one thread, best of 5 alternating runs; the ratios are to ``mu
+= inf``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from _machine import describe, timed
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from _reference import (  # noqa: E402
+    brute_holistic_3d_cone,
+    brute_holistic_cone,
+    cone_reach,
+    cone_reach_3d,
+)
+from test_cone import _robot, _robot_3d  # noqa: E402
+
+from lutgen import (  # noqa: E402
+    LipParams,
+    LipParams3D,
+    solve_holistic,
+    solve_holistic_3d,
+    solve_holistic_3d_batch,
+    solve_holistic_batch,
+    solve_sequential,
+    solve_sequential_3d,
+    solve_sequential_3d_batch,
+    solve_sequential_batch,
+)
+
+MUS = (math.inf, 100.0, 0.5, 0.2)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--robots", type=int, default=300,
+                    help="random robots scored against the brute force (default 300)")
+    ap.add_argument("--states", type=int, default=20_000, help="states timed (default 20000)")
+    args = ap.parse_args()
+    if args.robots < 0 or args.states < 1:
+        ap.error("--robots must be >= 0 and --states >= 1")
+    print(describe())
+    rng = np.random.default_rng(4141)
+    for kind in ("2-D", "3-D"):
+        worse = outside = none = binds = 0
+        worst = 0.0
+        for _ in range(args.robots):
+            if kind == "2-D":
+                P: LipParams = _robot(rng)
+                m = P.cone_radius
+                st = np.array([rng.uniform(-1.2, 1.2) * m, rng.uniform(-1.5, 1.5) * m / P.T_c])
+                solves = (solve_holistic, solve_sequential)
+            else:
+                P = _robot_3d(rng)
+                m, w = P.cone_radius, P.cone_radius / P.T_c
+                st = np.array([rng.uniform(-1.2, 1.2) * m, rng.uniform(-1.5, 1.5) * w,
+                               rng.uniform(-1.0, 1.0) * m, rng.uniform(-1.0, 1.0) * w])
+                solves = (solve_holistic_3d, solve_sequential_3d)
+
+            def reach(plan, P=P, st=st, kind=kind):
+                if kind == "2-D":
+                    return cone_reach(*st, plan.T_s0, plan.T_s1, plan.p, P)
+                return cone_reach_3d(st, plan.T_s0, plan.T_s1, plan.p_x, plan.p_y, P)
+
+            binds += reach(solves[0](*st, P.replace(mu=math.inf))) > m + 1e-9
+            for solve in solves:
+                plan = solve(*st, P)
+                if plan.cone_reason.startswith("no plan"):
+                    none += solve is solves[0]
+                    continue
+                outside += reach(plan) > max(m, *np.abs(st[::2])) + 1e-9
+                if solve is solves[0]:
+                    ref = (brute_holistic_cone(*st, P) if kind == "2-D"
+                           else brute_holistic_3d_cone(st, P))
+                    rel = (plan.cost - ref) / max(ref, 1e-12)
+                    worst = max(worst, rel)
+                    worse += rel > 1e-6
+        print(f"{kind}: {args.robots} random robots, mu ~ U(0.1, 1): the cone binds the plan "
+              f"without it on {binds}; no plan inside on {none}; holistic plans worse than the "
+              f"brute force by > 1e-6 relative: {worse} (largest {worst:.1e}); plans of either "
+              f"solver outside the cone by > 1e-9 m where one inside exists: {outside}")
+    n = args.states
+    st2 = np.column_stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-1.0, 1.5, n)])
+    st3 = np.column_stack([st2, rng.uniform(-0.05, 0.25, n), rng.uniform(-0.5, 0.5, n)])
+    print(f"{n:,} states of the paper's robot, batch, one thread [us/state]:")
+    print(f"{'':14s}" + "".join(f"{'mu = ' + str(mu):>16s}" for mu in MUS))
+    for name, solve, params, st in (
+            ("holistic", solve_holistic_batch, LipParams, st2),
+            ("sequential", solve_sequential_batch, LipParams, st2),
+            ("holistic 3-D", solve_holistic_3d_batch, LipParams3D, st3),
+            ("sequential 3-D", solve_sequential_3d_batch, LipParams3D, st3)):
+        best = {mu: np.inf for mu in MUS}
+        for mu in MUS:
+            solve(st[:5], params(mu=mu))  # compiled outside the timing
+        for _ in range(5):
+            for mu in MUS:
+                _, dt = timed(lambda mu=mu, solve=solve, params=params, st=st:
+                              solve(st, params(mu=mu)))
+                best[mu] = min(best[mu], dt / n)
+        cells = [f"{1e6 * best[mu]:9.2f} ({best[mu] / best[math.inf]:.1f}x)" for mu in MUS]
+        print(f"{name:14s}" + "".join(cells))
+
+
+if __name__ == "__main__":
+    main()
