@@ -18,6 +18,7 @@ from .solvers._compile import precompile as precompile
 from .solvers._compile import uncached as uncached
 from .solvers._params import LipParams as LipParams
 from .solvers._params import LipParams3D as LipParams3D
+from .solvers._solve import CONE_REASONS as CONE_REASONS
 from .solvers._solve import Plan as Plan
 from .solvers._solve import PlanBatch as PlanBatch
 from .solvers._solve import T_s0_lower_bound as T_s0_lower_bound
@@ -25,6 +26,8 @@ from .solvers._solve import T_s0_lower_bounds as T_s0_lower_bounds
 from .solvers._solve import as_finite as as_finite
 from .solvers._solve import as_per_row as as_per_row
 from .solvers._solve import as_states as as_states
+from .solvers._solve import plan_cone_excess as plan_cone_excess
+from .solvers._solve import plan_cone_excess_batch as plan_cone_excess_batch
 from .solvers._solve import plan_cost as plan_cost
 from .solvers._solve import plan_cost_batch as plan_cost_batch
 from .solvers._solve import solve_holistic as solve_holistic
@@ -49,6 +52,7 @@ from .solvers._walker import Walker as Walker
 from .solvers._walker import walker_for as walker_for
 from .table._axes import AXES as AXES
 from .table._axes import COMMAND_AXES as COMMAND_AXES
+from .table._axes import CONE_COMMAND as CONE_COMMAND
 from .table._axes import Axis as Axis
 from .table._axes import axis as axis
 from .table._axes import split_commands as split_commands

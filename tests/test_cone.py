@@ -104,10 +104,14 @@ def test_a_wide_cone_changes_no_plan():
         cone = lutgen.solve_holistic(x, xd, P)
         assert cone.cone_excess == 0.0 and cone.cone_reason == ""
         assert cone.cost == pytest.approx(free.cost, rel=1e-7, abs=1e-13)
+        # inside, each solve's plan is the one without a cone, bit for bit
+        same = lutgen.solve_holistic(x, xd, P.replace(mu=math.inf))
+        assert (cone.T_s0, cone.T_s1, cone.p, cone.cost) == (
+            same.T_s0, same.T_s1, same.p, same.cost)
         seq = lutgen.solve_sequential(x, xd, P)
         ref = lutgen.solve_sequential(x, xd, P.replace(mu=math.inf))
-        assert seq.T_s0 == pytest.approx(ref.T_s0, abs=1e-8)
-        assert seq.cost == pytest.approx(ref.cost, rel=1e-6, abs=1e-12)
+        assert (seq.T_s0, seq.T_s1, seq.p, seq.cost, seq.cone_excess) == (
+            ref.T_s0, ref.T_s1, ref.p, ref.cost, 0.0)
 
 
 def test_the_cone_binds_and_the_plan_takes_short_steps():
@@ -266,7 +270,27 @@ def test_a_wide_pyramid_changes_no_3d_plan():
     for P, st in _cases_3d(400, 10):
         P = P.replace(mu=100.0)
         st = st * 0.3 / max(abs(st[0]), 1e-9) if abs(st[0]) > 0.3 else st
-        free = lutgen.solve_holistic_3d(*st, P.replace(mu=math.inf))
-        cone = lutgen.solve_holistic_3d(*st, P)
-        assert (cone.T_s0, cone.T_s1, cone.p_x, cone.p_y, cone.cost) == (
-            free.T_s0, free.T_s1, free.p_x, free.p_y, free.cost)
+        for solve in (lutgen.solve_holistic_3d, lutgen.solve_sequential_3d):
+            free = solve(*st, P.replace(mu=math.inf))
+            cone = solve(*st, P)
+            assert (cone.T_s0, cone.T_s1, cone.p_x, cone.p_y, cone.cost) == (
+                free.T_s0, free.T_s1, free.p_x, free.p_y, free.cost)
+
+
+@pytest.mark.parametrize("stance", ["right", "left"])
+def test_3d_footholds_for_fixed_durations_keep_the_pyramid(stance):
+    """footholds_3d with a cone (what the robot's touchdown lead places):
+    at the holistic plan's durations, that plan's footholds; and the
+    footholds without one where those stay inside."""
+    for P, st in _cases_3d(500, 20):
+        plan = lutgen.solve_holistic_3d(*st, P, stance=stance)
+        if plan.cone_reason:
+            continue
+        v1x, v1y = plan.x_end[1], plan.y_end[1]
+        got = lutgen.footholds_3d(v1x, v1y, plan.T_s1, P, stance)
+        assert got == pytest.approx((plan.p_x, plan.p_y), abs=1e-12)
+        free = lutgen.footholds_3d(v1x, v1y, plan.T_s1, P.replace(mu=math.inf), stance)
+        reach = lutgen.plan_cone_excess(
+            [*plan.x_end, *plan.y_end], 0.0, plan.T_s1, free, P, mu=1e-300)
+        if reach <= P.cone_radius:
+            assert got == free

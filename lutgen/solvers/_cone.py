@@ -636,14 +636,11 @@ def cone_window_top(v1: np.ndarray, m: float, prm: np.ndarray) -> float:
 
 
 @njit(cache=CACHE)
-def finish_cone(st: np.ndarray, T0: float, T1: float, feet: np.ndarray, reason: int,
-                prm: np.ndarray) -> tuple[float, int]:
-    """``(cone excess, reason)`` of a plan: the largest ``|c - p| - m`` of
-    every plane at the state, the end of this step, the start and the end of
-    the next (0 below :data:`_ROUNDING`), and the reason, ``CONE_STATE``
-    where the state itself is outside and nothing worse."""
-    Tc = prm[TC]
-    m = prm[CONE]
+def plan_reach(st: np.ndarray, T0: float, T1: float, feet: np.ndarray,
+               Tc: float) -> tuple[float, float]:
+    """``(reach, state)``: the largest ``|c - p|`` of every plane of a plan
+    (at the state, the end of this step, the start and the end of the next:
+    the magnitude is largest at an end), and the state's own."""
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
     C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
     reach = 0.0
@@ -653,6 +650,29 @@ def finish_cone(st: np.ndarray, T0: float, T1: float, feet: np.ndarray, reason: 
         x2 = propagate(-feet[k], v1, C1, S1, Tc)[0]
         state = max(state, abs(st[2 * k]))
         reach = max(reach, max(max(state, abs(x1)), max(abs(feet[k]), abs(x2))))
+    return reach, state
+
+
+@njit(cache=CACHE, nogil=True)
+def cone_excess_rows(states: np.ndarray, T0: np.ndarray, T1: np.ndarray, feet: np.ndarray,
+                     Tc: float, radius: np.ndarray, out: np.ndarray) -> None:
+    """:func:`plan_reach` past ``radius`` (one value, or one per row) of
+    every row, 0 below :data:`_ROUNDING`, into ``out``."""
+    one = radius.shape[0] == 1
+    for i in range(states.shape[0]):
+        excess = plan_reach(states[i], T0[i], T1[i], feet[i], Tc)[0] - radius[0 if one else i]
+        out[i] = excess if excess > _ROUNDING else 0.0
+
+
+@njit(cache=CACHE)
+def finish_cone(st: np.ndarray, T0: float, T1: float, feet: np.ndarray, reason: int,
+                prm: np.ndarray) -> tuple[float, int]:
+    """``(cone excess, reason)`` of a plan: the largest ``|c - p| - m`` of
+    every plane at the state, the end of this step, the start and the end of
+    the next (0 below :data:`_ROUNDING`), and the reason, ``CONE_STATE``
+    where the state itself is outside and nothing worse."""
+    reach, state = plan_reach(st, T0, T1, feet, prm[TC])
+    m = prm[CONE]
     excess = reach - m
     if reason == CONE_INSIDE and state > m:
         reason = CONE_STATE

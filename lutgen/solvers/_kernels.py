@@ -210,6 +210,22 @@ def _within(x: float, m: float) -> bool:
 
 
 @njit(cache=CACHE)
+def _inside(st: np.ndarray, out: np.ndarray, feet: np.ndarray, prm: np.ndarray) -> bool:
+    """Whether the plan ``out[0:2]``, ``feet`` of ``st`` ends both steps
+    within the cone of radius ``prm[CONE]`` (the state's own is a given)."""
+    Tc = prm[TC]
+    m = prm[CONE]
+    C0, S0 = math.cosh(out[0] / Tc), math.sinh(out[0] / Tc)
+    C1, S1 = math.cosh(out[1] / Tc), math.sinh(out[1] / Tc)
+    inside = True
+    for j in range(feet.shape[0]):
+        x1, v1 = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)
+        x2 = propagate(-feet[j], v1, C1, S1, Tc)[0]
+        inside = inside and _within(x1, m) and _within(feet[j], m) and _within(x2, m)
+    return inside
+
+
+@njit(cache=CACHE)
 def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
                    out: np.ndarray) -> None:
     """The global holistic plan inside the cone of radius ``prm[CONE]`` of a
@@ -227,21 +243,13 @@ def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
     else:
         solve_holistic_3d_kernel(st, lo0, free, fast, out)
     Tc = prm[TC]
-    m = prm[CONE]
     feet = np.empty(planes)
     for j in range(planes):
         feet[j] = out[2 + j]
-    inside = True
-    C0, S0 = math.cosh(out[0] / Tc), math.sinh(out[0] / Tc)
-    C1, S1 = math.cosh(out[1] / Tc), math.sinh(out[1] / Tc)
-    for j in range(planes):
-        x1, v1 = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)
-        x2 = propagate(-feet[j], v1, C1, S1, Tc)[0]
-        inside = inside and _within(x1, m) and _within(feet[j], m) and _within(x2, m)
     reason = 0
-    if not inside:
+    if not _inside(st, out, feet, prm):
         P = _radius(st, lo0, prm)
-        reason = CONE_NO_PLAN if P[CONE] != m else 0
+        reason = CONE_NO_PLAN if P[CONE] != prm[CONE] else 0
         T1, T0 = _search(st, lo0, P, fast)
         C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
         C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
@@ -260,16 +268,33 @@ def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
 
 
 @njit(cache=CACHE)
-def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, out: np.ndarray) -> None:
+def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
+                     out: np.ndarray) -> None:
     """The sequential plan (paper Alg. 1) inside the cone of radius
     ``prm[CONE]``: stage 1 over the ``T_s0`` a next step can follow inside
     the cone, stage 2 over the ``T_s1`` that stay inside from its end
     velocities, each foothold the ``Q``-weighted least squares within the
-    cone's bounds; the least-violating plan when none is inside. Writes as
+    cone's bounds; the least-violating plan when none is inside. ``g``: the
+    stage-2 grid of the solve without a cone. Writes as
     :func:`_cone_holistic`."""
     planes = st.shape[0] // 2
     k = 4 if planes == 1 else 5
     Tc = prm[TC]
+    # Each stage's optimum without the cone, if the plan stays inside, is
+    # that stage's optimum inside (stage 1's T_s0 can be followed inside:
+    # by this plan's next step), as for the holistic plan.
+    free = prm.copy()
+    free[CONE] = np.inf
+    if planes == 1:
+        solve_sequential_kernel(st[0], st[1], lo0, free, g, out)
+    else:
+        solve_sequential_3d_kernel(st, lo0, free, g, out)
+    feet = np.empty(planes)
+    for j in range(planes):
+        feet[j] = out[2 + j]
+    if _inside(st, out, feet, prm):
+        out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
+        return
     P = _radius(st, lo0, prm)
     m = P[CONE]
     T0 = cone_stage1(st, lo0, m, prm)
@@ -279,7 +304,6 @@ def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, out: np.ndarra
         v[j] = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)[1]
     T1 = cone_stage2(v, m, prm)
     C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
-    feet = np.empty(planes)
     for j in range(planes):
         feet[j] = cone_foothold(v[j], C1, S1, m, prm, j, True)
     out[0] = T0
@@ -307,13 +331,14 @@ def solve_holistic_cone_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
 
 @njit(cache=CACHE)
 def solve_sequential_cone_kernel(x: float, xd: float, lo0: float, prm: np.ndarray,
-                                 out: np.ndarray) -> None:
-    """The planar :func:`_cone_sequential`, written as
+                                 g: np.ndarray, out: np.ndarray) -> None:
+    """The planar :func:`_cone_sequential` (``g`` as
+    :func:`solve_sequential_kernel`'s), written as
     :func:`solve_holistic_cone_kernel`."""
     st = np.empty(2)
     st[0] = x
     st[1] = xd
-    _cone_sequential(st, lo0, prm, out)
+    _cone_sequential(st, lo0, prm, g, out)
 
 
 # One batch kernel per approach, as above: rows without a cone (an inf
@@ -353,12 +378,12 @@ def solve_sequential_cone_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms
     g_row = 0
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]
-        if prm[CONE] < np.inf:
-            _cone_sequential(states[i], lo0[i], prm, out[i])
-            continue
         if not same_stage2_grid(prm, prms[g_row]):
             g = stage2_grid(prm, N_SEQ_GRID)
             g_row = i
+        if prm[CONE] < np.inf:
+            _cone_sequential(states[i], lo0[i], prm, g, out[i])
+            continue
         if three_d:
             solve_sequential_3d_kernel(states[i], lo0[i], prm, g, out[i])
         else:
@@ -368,15 +393,26 @@ def solve_sequential_cone_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms
 
 
 @njit(cache=CACHE)
+def cone_footholds_3d(v1x: float, v1y: float, C1: float, S1: float,
+                      prm: np.ndarray) -> tuple[float, float]:
+    """:func:`footholds_3d` (holistic, ``W2``-weighted) inside the cone of
+    radius ``prm[CONE]``: each plane's foothold also within ``|p| <= m`` and
+    ``|x_2| <= m`` (the nearest bound where those leave no foothold)."""
+    m = prm[CONE]
+    return (cone_foothold(v1x, C1, S1, m, prm, 0, False),
+            cone_foothold(v1y, C1, S1, m, prm, 1, False))
+
+
+@njit(cache=CACHE)
 def solve_3d_cone_one_kernel(st: np.ndarray, lo0: float, prm: np.ndarray, holistic: bool,
-                             fast: bool, out: np.ndarray) -> None:
+                             fast: bool, g: np.ndarray, out: np.ndarray) -> None:
     """One 3-D plan inside the cone and its end states in one compiled call:
-    out[0:7] as :func:`_cone_holistic` (or :func:`_cone_sequential`),
-    out[7:15] the ends of both steps in both planes."""
+    out[0:7] as :func:`_cone_holistic` (or :func:`_cone_sequential`, ``g``
+    its stage-2 grid), out[7:15] the ends of both steps in both planes."""
     if holistic:
         _cone_holistic(st, lo0, prm, fast, out)
     else:
-        _cone_sequential(st, lo0, prm, out)
+        _cone_sequential(st, lo0, prm, g, out)
     ends = end_states_3d(st, out[0], out[1], out[2], out[3], prm)
     for i in range(8):
         out[7 + i] = ends[i]

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._errors import InputError
-from . import _kernels
+from . import _cone, _kernels
 from ._params import LipParams
 
 __all__ = [
@@ -45,6 +45,8 @@ __all__ = [
     "solve_sequential",
     "solve_holistic_batch",
     "solve_sequential_batch",
+    "plan_cone_excess",
+    "plan_cone_excess_batch",
     "plan_cost",
     "plan_cost_batch",
     "T_s0_lower_bound",
@@ -210,7 +212,10 @@ def T_s0_lower_bounds(params: LipParams, t_elapsed: ArrayLike | None,
 def as_per_row(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
     """A number or an array of shape ``(n,)`` as ``n`` finite float64 values,
     or an :class:`InputError` naming ``name`` and the first bad rows (a
-    batch's ``t_elapsed``, ``v_d`` or other command)."""
+    batch's ``t_elapsed``, ``v_d`` or other command; booleans are refused)."""
+    if isinstance(value, (bool, np.bool_)) or getattr(value, "dtype", None) == np.bool_:
+        raise InputError(f"{name} must be None, a number or an array of shape (n,) of "
+                         f"numbers, got {value!r}")
     try:
         v = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -278,7 +283,8 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
         if holistic:
             _kernels.solve_holistic_cone_kernel(xf, vf, lo0, prm, fast, out)
         else:
-            _kernels.solve_sequential_cone_kernel(xf, vf, lo0, prm, out)
+            _kernels.solve_sequential_cone_kernel(xf, vf, lo0, prm, _kernels.stage2_grid_of(prm),
+                                                  out)
         excess, reason = float(out[4]), CONE_REASONS[int(out[5])]
     elif holistic:
         _kernels.solve_holistic_kernel(xf, vf, lo0, prm, fast, out)
@@ -426,6 +432,101 @@ def plan_cost_batch(
     out = np.empty(n)
     _kernels.plan_cost_batch_kernel(st, cols[0], cols[1], cols[2], param_rows(P, v_d, n), out)
     return out
+
+
+def plan_cone_excess_batch(
+    states: ArrayLike, T_s0: ArrayLike, T_s1: ArrayLike, feet: ArrayLike,
+    params: LipParams | None = None, *, mu: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    r"""How far plans leave the friction cone [m]: per row, the largest
+    :math:`|c - p| - \mu z_c` over the rest of the current step and the
+    whole next one, in each plane (the pyramid :math:`|x|, |y| \le \mu
+    z_c` in 3-D), 0 inside.
+
+    Over a step the CoM relative to its stance foot is :math:`A e^{t/T_c} +
+    B e^{-t/T_c}`, whose magnitude is largest at an end (docs/solvers.md,
+    "The friction cone"), so the ends are checked: the state, the touchdown
+    :math:`x_1`, the next step's start :math:`-p` and its end :math:`x_2`.
+    This is :attr:`Plan.cone_excess` of any plan, a table's included
+    (``lutserve.Policy`` keeps a table plan for a query's ``mu`` where this
+    is 0).
+
+    Parameters
+    ----------
+    states : array_like, shape (n, 2) or (n, 4)
+        ``(x, xdot)`` or ``(x, xdot, y, ydot)`` relative to the stance foot
+        [m, m/s] (either stance: the cone is symmetric).
+    T_s0, T_s1 : array_like, shape (n,)
+        Remaining and next step durations [s].
+    feet : array_like, shape (n,) or (n, 2)
+        The next foothold relative to the CoM at touchdown, ``p`` or
+        ``(p_x, p_y)`` [m], in the states' frame.
+    params : LipParams or LipParams3D, optional
+        Its ``z_c``, ``T_c`` and ``mu`` (default: the paper's, no cone).
+    mu : float or array_like, shape (n,), optional
+        The friction of every row, or one for all, in place of ``params.mu``.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The excess [m], 0 where the plan stays inside (an excess below
+        1e-12 m, the rounding of the ends, is 0, as in the solvers); 0
+        everywhere without a cone.
+    """
+    P = _params(params)
+    st = as_states(states, 4 if np.shape(states)[-1:] == (4,) else 2)
+    n = st.shape[0]
+    planes = st.shape[1] // 2
+    cols = []
+    for name, a in (("T_s0", T_s0), ("T_s1", T_s1)):
+        arr = np.ascontiguousarray(a, dtype=np.float64)
+        if arr.shape != (n,):
+            raise InputError(f"{name} must have shape ({n},), got {arr.shape}")
+        cols.append(arr)
+    f = np.ascontiguousarray(feet, dtype=np.float64)
+    if f.shape not in ((n, planes), (n,) if planes == 1 else ()):
+        raise InputError(f"feet must have shape ({n}, {planes})"
+                         + (f" or ({n},)" if planes == 1 else "") + f", got {f.shape}")
+    if mu is None:
+        r = np.full(1, P.cone_radius)
+    else:
+        r = as_per_row("mu", mu, n)
+        if not (r > 0.0).all():
+            raise InputError(f"mu must be > 0; rows {np.flatnonzero(r <= 0.0)[:10].tolist()}")
+        r = r * P.z_c
+    out = np.empty(n)
+    _cone.cone_excess_rows(st, cols[0], cols[1], f.reshape(n, planes), P.T_c, r, out)
+    return out
+
+
+def plan_cone_excess(
+    state: ArrayLike, T_s0: float, T_s1: float, feet: ArrayLike,
+    params: LipParams | None = None, *, mu: float | None = None,
+) -> float:
+    """:func:`plan_cone_excess_batch` of one plan: ``state`` ``(x, xdot)``
+    or ``(x, xdot, y, ydot)``, ``feet`` ``p`` or ``(p_x, p_y)`` [m]."""
+    P = _params(params)
+    # floats, not arrays, until the kernel's call: a control loop's cost
+    try:
+        sv = [float(v) for v in np.ravel(state)]
+        fv = [float(v) for v in np.ravel(feet)]
+    except (TypeError, ValueError):
+        raise InputError("state and feet must be numbers") from None
+    if len(sv) not in (2, 4) or len(fv) != len(sv) // 2:
+        raise InputError(f"state must be (x, xdot) with feet p, or (x, xdot, y, ydot) with "
+                         f"feet (p_x, p_y); got {len(sv)} and {len(fv)} values")
+    if not all(math.isfinite(v) for v in (*sv, *fv)):
+        raise InputError("state and feet must be finite")
+    st, f = np.array(sv), np.array(fv)
+    radius = P.cone_radius
+    if mu is not None:
+        m = as_finite("mu", mu)
+        if not m > 0.0:
+            raise InputError(f"mu must be > 0, got {m}")
+        radius = m * P.z_c
+    T0, T1 = as_finite("T_s0", T_s0), as_finite("T_s1", T_s1)
+    excess = _cone.plan_reach(st, T0, T1, f, P.T_c)[0] - radius
+    return excess if excess > _cone._ROUNDING else 0.0
 
 
 def plan_cost(

@@ -193,7 +193,8 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     excess, reason = 0.0, ""
     if math.isfinite(prm[_kernels.CONE]):
         out = np.empty(15)
-        _kernels.solve_3d_cone_one_kernel(st, lo0, prm, holistic, fast, out)
+        _kernels.solve_3d_cone_one_kernel(st, lo0, prm, holistic, fast,
+                                          _kernels.stage2_grid_of(prm), out)
         excess, reason = float(out[5]), CONE_REASONS[int(out[6])]
         out = np.concatenate([out[:5], out[7:]])
     elif holistic:
@@ -328,9 +329,10 @@ def footholds_3d(xdot_1: float, ydot_1: float, T_s1: float,
     plane's second-step error :math:`|x_2 - x_d|^2_{W_2}` (eq. X2) is a
     convex quadratic in its foothold, so the weighted least squares clipped to
     :math:`|p_x| \le L_{max}`, :math:`L_{y,min} \le p_y \le L_{y,max}` is
-    the exact optimum. What a fixed-timing stepping controller places."""
-    import math
-
+    the exact optimum. What a fixed-timing stepping controller places. With
+    a friction cone (``params.mu``) each foothold also keeps ``|p|`` and the
+    next step's end within ``mu z_c`` (the nearest such bound where none
+    does)."""
     P = _params3d(params)
     v1x, v1y = as_finite("xdot_1", xdot_1), as_finite("ydot_1", ydot_1)
     T = as_finite("T_s1", T_s1)
@@ -339,7 +341,11 @@ def footholds_3d(xdot_1: float, ydot_1: float, T_s1: float,
     s = _sign(stance)
     Ps = P if s > 0 else P.mirrored()
     C1, S1 = math.cosh(T / P.T_c), math.sinh(T / P.T_c)
-    px, py = _kernels.footholds_3d(v1x, s * v1y, C1, S1, Ps.as_array(), False)
+    prm = Ps.as_array()
+    if math.isfinite(prm[_kernels.CONE]):
+        px, py = _kernels.cone_footholds_3d(v1x, s * v1y, C1, S1, prm)
+    else:
+        px, py = _kernels.footholds_3d(v1x, s * v1y, C1, S1, prm, False)
     return float(px), s * float(py)
 
 
