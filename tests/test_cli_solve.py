@@ -21,7 +21,9 @@ def test_solve_sequential_with_elapsed(capsys):
 @pytest.mark.parametrize(
     "argv",
     [["solve", "nan", "0"], ["solve", "0", "abc"], ["solve", "0", "0", "--t-elapsed", "inf"],
-     ["solve", "0", "0", "--approach", "greedy"], ["solve", "0"]],
+     ["solve", "0", "0", "--approach", "greedy"], ["solve", "0"],
+     ["solve", "0", "0", "--mu", "0"], ["solve", "0", "0", "--mu", "-0.3"],
+     ["solve", "0", "0", "--mu", "ice"], ["solve", "0", "0", "--mu", "inf"]],
 )
 def test_solve_bad_arguments_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -81,3 +83,17 @@ def test_solve_3d_bad_values_are_usage_errors(argv):
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
+
+
+def test_solve_with_a_friction_cone(capsys):
+    """--mu: the plan inside the cone, and how far outside when none is."""
+    import lutgen
+
+    assert main(["solve", "0.1", "1.2", "--mu", "0.3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ref = lutgen.solve_holistic(0.1, 1.2, lutgen.LipParams(mu=0.3))
+    assert (out["T_s0"], out["p"], out["cone_excess"]) == (ref.T_s0, ref.p, ref.cone_excess)
+    assert main(["solve", "0.45", "0.5", "--mu", "0.2"]) == 0
+    assert "0.2500 m outside (no plan stays inside" in capsys.readouterr().out
+    assert main(["solve", "0.1", "0.3", "--y", "0.05", "--ydot", "0", "--mu", "0.5"]) == 0
+    assert "friction cone mu = 0.5: inside" in capsys.readouterr().out

@@ -9,11 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Sequence
+from typing import Any
 
 from .._errors import InputError
 from ..solvers._params import LipParams
 from ..solvers._solve import solve_holistic, solve_sequential
 from ._args import finite as _finite
+from ._args import positive as _positive
 from ._args import positive_int, run
 
 __all__ = ["build_parser", "main", "positive_int", "run"]
@@ -37,6 +39,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         from ..table._config import load_config
 
         params = load_config(args.config).params
+    if args.mu is not None:
+        params = params.replace(mu=args.mu)
     if (args.y is None) != (args.ydot is None):
         raise InputError("give both --y and --ydot for a 3-D solve, or neither")
     if args.y is not None:
@@ -50,6 +54,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             "approach": args.approach, "x": args.x, "xdot": args.xdot,
             "t_elapsed": args.t_elapsed, "T_s0": plan.T_s0, "T_s1": plan.T_s1, "p": plan.p,
             "cost": plan.cost, "x_end": list(plan.x_end), "x_next": list(plan.x_next),
+            "mu": args.mu, "cone_excess": plan.cone_excess, "cone_reason": plan.cone_reason,
         }))
     else:
         print(f"{args.approach} plan for x = {args.x:g} m, xdot = {args.xdot:g} m/s"
@@ -60,7 +65,16 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"  cost = {plan.cost:.6g}")
         for label, (xe, ve) in (("current", plan.x_end), ("next", plan.x_next)):
             print(f"  end of {label + ' step:':14s} x = {xe:+.4f} m, xdot = {ve:+.4f} m/s")
+        _print_cone(args, plan)
     return 0
+
+
+def _print_cone(args: argparse.Namespace, plan: Any) -> None:
+    if args.mu is None:
+        return
+    print(f"  friction cone mu = {args.mu:g}: "
+          + ("inside" if plan.cone_excess == 0.0 else
+             f"{plan.cone_excess:.4f} m outside ({plan.cone_reason})"))
 
 
 def _solve_3d(args: argparse.Namespace, params: LipParams) -> int:
@@ -78,7 +92,8 @@ def _solve_3d(args: argparse.Namespace, params: LipParams) -> int:
             "ydot": args.ydot, "stance": stance, "t_elapsed": args.t_elapsed,
             "T_s0": plan.T_s0, "T_s1": plan.T_s1, "p_x": plan.p_x, "p_y": plan.p_y,
             "cost": plan.cost, "x_end": list(plan.x_end), "x_next": list(plan.x_next),
-            "y_end": list(plan.y_end), "y_next": list(plan.y_next)}))
+            "y_end": list(plan.y_end), "y_next": list(plan.y_next), "mu": args.mu,
+            "cone_excess": plan.cone_excess, "cone_reason": plan.cone_reason}))
         return 0
     print(f"{args.approach} 3-D plan for x = {args.x:g} m, xdot = {args.xdot:g} m/s, "
           f"y = {args.y:g} m, ydot = {args.ydot:g} m/s, {stance} stance"
@@ -88,6 +103,7 @@ def _solve_3d(args: argparse.Namespace, params: LipParams) -> int:
     print(f"  p_x  = {plan.p_x:+.4f} m   (next foothold relative to the CoM, forward)")
     print(f"  p_y  = {plan.p_y:+.4f} m   (next foothold relative to the CoM, to the left)")
     print(f"  cost = {plan.cost:.6g}")
+    _print_cone(args, plan)
     return 0
 
 
@@ -120,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lateral CoM velocity [m/s] (with --y)")
     p.add_argument("--stance", choices=["right", "left"], default=None,
                    help="the current stance foot of a 3-D solve (default right)")
+    p.add_argument("--mu", type=_positive, default=None, metavar="MU",
+                   help="the floor's friction: keep the CoM within MU * z_c of the stance "
+                   "foot over both steps (the friction cone; ice is about 0.1). Default: no "
+                   "cone")
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
     p.set_defaults(func=_cmd_solve)
 
