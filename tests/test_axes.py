@@ -91,6 +91,9 @@ def test_split_commands_groups_rows_by_their_other_commands():
     groups = split_commands(P, {"v_d": v, "T_sd": np.array([0.9, 0.7, 0.9, 0.7])})
     assert [(r.tolist(), g.T_sd, d.tolist()) for r, g, d in groups] == \
         [([1, 3], 0.7, [0.6, 0.8]), ([0, 2], 0.9, [0.5, 0.7])]
+    # one command for all rows: one group of every row
+    [(rows, Q, vd)] = split_commands(P, {"v_d": v, "T_sd": np.full(4, 0.7)})
+    assert rows is None and Q == P.replace(T_sd=0.7) and vd is v
     with pytest.raises(lutgen.ParameterError, match="T_sd"):
         split_commands(P, {"T_sd": np.array([-1.0])})
     # a table's nodes: v_d grouped too, one number a group

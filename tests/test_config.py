@@ -64,6 +64,8 @@ def test_good_config_and_hash_is_stable():
         ("params.w_d", 0.2, "params.w_d: a lateral parameter, only for a 3-D table"),
         ("params.W1y", [1.0, 1.0], "params.W1y: a lateral parameter"),
         ("params.mu", 0.3, "params.mu: tables with a friction cone are not built yet"),
+        ("grid.mu", {"min": 0.1, "max": 1, "num": 4}, "grid.mu: tables with a mu axis are not"),
+        ("grid.mu", "0.1-1", "grid.mu: tables with a mu axis are not"),
         ("store.chunks", [0, 8], "store.chunks: must be >= 1"),
         ("store.chunks", [8], "store.chunks: must be a list of 2"),
         ("store.compressor", "zstd", "store.compressor: unknown key"),

@@ -24,6 +24,7 @@ parameter); ``docs/architecture.md`` has the recipe.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -33,8 +34,8 @@ from numpy.typing import NDArray
 
 from ..solvers._params import LipParams, LipParams3D
 
-__all__ = ["AXES", "AXIS_META", "COMMAND_AXES", "PHASE_AXIS", "Axis", "AxisRole", "axis",
-           "split_commands"]
+__all__ = ["AXES", "AXIS_META", "COMMAND_AXES", "CONE_COMMAND", "PHASE_AXIS", "Axis", "AxisRole",
+           "axis", "split_commands"]
 
 AxisRole = Literal["state", "phase", "command"]
 
@@ -55,12 +56,20 @@ class Axis:
         HTTP field's description).
     role : {"state", "phase", "command"}
         How a table and a query treat it (see the module docstring).
+    positive : bool
+        Whether a query's value must be > 0 (a command that is a physical
+        magnitude, as ``mu``).
+    tabled : bool
+        Whether a table may have this axis (``[grid.<name>]``); a command
+        that is not is answered as the module docstring says.
     """
 
     name: str
     units: str
     meaning: str
     role: AxisRole
+    positive: bool = False
+    tabled: bool = True
 
     def absent(self, params: Any) -> float:
         """The coordinate of a query that gives no value for this (phase or
@@ -75,6 +84,11 @@ class Axis:
     def config_error(self, lo: float, hi: float, params: Any) -> tuple[str, str] | None:
         """``(key, message)`` when a grid axis ``[lo, hi]`` breaks this axis'
         rule with ``params``, else None."""
+        if not self.tabled:
+            return (f"grid.{self.name}",
+                    f"tables with a {self.name} axis are not built yet ({self.meaning}): "
+                    f"leave it out; a query's {self.name} is answered from the table where "
+                    "its plan stays inside the cone and live where it does not")
         if self.role == "phase":
             if lo < 0:
                 return (f"grid.{self.name}.min", f"must be >= 0 ({self.meaning}), got {lo}")
@@ -102,12 +116,17 @@ AXES: tuple[Axis, ...] = (
     Axis("t_elapsed", "s", "time already spent in the current step", "phase"),
     Axis("v_d", "m/s", "desired end-of-step velocity (speed command)", "command"),
     Axis("v_y", "m/s", "desired lateral speed, positive to the left (3-D tables)", "command"),
+    Axis("mu", "1", "floor friction coefficient: the plan keeps the CoM within mu z_c of the "
+         "stance foot (the friction cone)", "command", positive=True, tabled=False),
 )
 _BY_NAME = {a.name: a for a in AXES}
 #: ``name -> (units, meaning)`` of every axis.
 AXIS_META: dict[str, tuple[str, str]] = {a.name: (a.units, a.meaning) for a in AXES}
 #: The phase axis' name.
 PHASE_AXIS = next(a.name for a in AXES if a.role == "phase")
+#: The command that is the friction cone's coefficient (no table axis: the
+#: module docstring).
+CONE_COMMAND = "mu"
 #: The command axes' names, in array order.
 COMMAND_AXES: tuple[str, ...] = tuple(a.name for a in AXES if a.role == "command")
 
@@ -141,13 +160,23 @@ def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]
     if not other:
         return [(None, params, v_d)]
     cols = np.column_stack(list(other.values()))
+    # one command for every row (a control loop's query): one group, without
+    # np.unique's sort (a hundred microseconds)
+    uniform = bool((cols == cols[0]).all())
     groups: list[tuple[Any, LipParams, Any]] = []
-    for value in np.unique(cols, axis=0):
-        rows = np.flatnonzero(np.all(cols == value, axis=1))
+    for value in (cols[:1] if uniform else np.unique(cols, axis=0)):
+        rows = None if uniform else np.flatnonzero(np.all(cols == value, axis=1))
         values = dict(zip(other, (float(v) for v in value), strict=True))
         if v_d_per_row:
-            group_v_d: Any = None if v_d is None else v_d[rows]
+            group_v_d: Any = None if v_d is None else v_d if rows is None else v_d[rows]
         else:
             group_v_d = values.pop("v_d", None)
-        groups.append((rows, params.replace(**values) if values else params, group_v_d))
+        groups.append((rows, _replaced(params, tuple(values.items())), group_v_d))
     return groups
+
+
+@functools.lru_cache(maxsize=256)
+def _replaced(params: Any, values: tuple[tuple[str, float], ...]) -> Any:
+    """``params`` with the commands ``values`` (a command changes at most
+    once a step: the checks of a new parameter set are not paid per query)."""
+    return params.replace(**dict(values)) if values else params

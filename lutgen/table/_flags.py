@@ -14,9 +14,10 @@ __all__ = ["ELAPSED_T_STEP", "FAR_NUM", "FAR_SCALE", "PROBE_ABS", "PROBE_AT", "P
 #: Why an answer did not come from the table, by code, in the order of
 #: precedence (``PolicyPlans.reason_code``, the C library's ``ST_REASON_*``):
 #: 0 none, then a query outside the grid, then the cell's flag bits in
-#: order, then an interpolated ``T_s0`` below the elapsed-time bound.
+#: order, then an interpolated ``T_s0`` below the elapsed-time bound, then a
+#: table plan that leaves the friction cone of the query's ``mu``.
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
-                "elapsed_bound")
+                "elapsed_bound", "friction_cone")
 #: Where an answer came from, by code (``PolicyPlans.source_code``, ``ST_SOURCE_*``).
 SOURCE_CODES = ("table", "live")
 

@@ -16,7 +16,7 @@ import numpy as np
 from .._errors import ConfigError, ParameterError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, Walker
-from ._axes import AXES, PHASE_AXIS
+from ._axes import AXES, PHASE_AXIS, axis
 
 __all__ = ["ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
            "GridAxis", "TableConfig", "parse_config"]
@@ -194,6 +194,9 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
             if name in _REQUIRED:
                 raise ConfigError(f"{key}: missing; need min, max and num")
             continue
+        bad = axis(name).config_error(0.0, 1.0, params) if not axis(name).tabled else None
+        if bad is not None:  # before its keys: no such axis can be built
+            raise ConfigError(f"{bad[0]}: {bad[1]}")
         ax = _table(grid[name], key)
         _unknown(ax, ("min", "max", "num"), key)
         for k in ("min", "max", "num"):
@@ -261,7 +264,8 @@ def _parse_params(raw: dict[str, Any], walker: Walker) -> LipParams:
         # the flag rule does not know the cone's edge, where the table is
         # discontinuous: a table would interpolate across it unflagged
         raise ConfigError("params.mu: tables with a friction cone are not built yet (the flag "
-                          "rule does not know the cone's edge); leave mu out, or solve with "
+                          "rule does not know the cone's edge); leave mu out and give it with each "
+                          "query (Policy.query(..., commands={'mu': ...})), or solve with "
                           "lutgen.solve_holistic(..., LipParams(mu=...)) live")
     kwargs: dict[str, Any] = {}
     for key, value in raw.items():

@@ -28,7 +28,8 @@ __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Gr
            "interp_point_n", "kernels_for", "per_row", "shift_point", "shift_rows"]
 
 # the codes of REASON_CODES, as the kernels use them
-OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND = range(6)
+(OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND,
+ FRICTION_CONE) = range(7)
 # plain ints: the compiled kernel takes module globals as constants
 _BIT_CRITICAL_LINE = int(Flag.CRITICAL_LINE)
 _BIT_FOOTHOLD_BOUND = int(Flag.FOOTHOLD_BOUND)

@@ -11,10 +11,16 @@ A query goes live, for the first reason that applies in this order:
 4. ``"flagged_cell"``: the generator flagged the cell for another reason
    (its interpolated plan costs too much at the cell centre);
 5. ``"elapsed_bound"``: the interpolated ``T_s0`` is below
-   :math:`\max(T_{min} - t_{elapsed}, 0)`.
+   :math:`\max(T_{min} - t_{elapsed}, 0)`;
+6. ``"friction_cone"``: the query gives the floor's friction ``mu`` and the
+   table's plan leaves the friction cone, :math:`|c - p| > \mu z_c`
+   somewhere over the two steps (:func:`lutgen.plan_cone_excess`). Where it stays
+   inside, the cone's optimum is the table's (no table has a ``mu`` axis
+   yet: its plans are those without a cone); the live solve has the cone.
 
 Otherwise the answer is the multilinear interpolation of the cell's corners,
-``source = "table"`` and ``reason = ""``.
+``source = "table"`` and ``reason = ""``. Every live solve has the query's
+commands, ``mu`` included.
 
 Before that, with ``time_shift`` (the default on tables with a ``t_elapsed``
 axis and on 3-D tables), a query with an elapsed-time bound
@@ -47,6 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lutgen import (
     COMMAND_AXES,
+    CONE_COMMAND,
     ELAPSED_TOL,
     InputError,
     LipParams,
@@ -58,11 +65,14 @@ from lutgen import (
     as_stances,
     as_states,
     axis,
+    plan_cone_excess,
+    plan_cone_excess_batch,
     split_commands,
 )
 
 from ._interp import (
     ELAPSED_BOUND,
+    FRICTION_CONE,
     OK,
     OUT_OF_DOMAIN,
     REASON_CODES,
@@ -186,8 +196,8 @@ class PolicyPlans(_Codes):
         0 table, 1 live (:data:`SOURCE_CODES`).
     reason_code : ndarray of uint8
         0 none, 1 out_of_domain, 2 critical_line, 3 foothold_bound,
-        4 flagged_cell, 5 elapsed_bound (:data:`REASON_CODES`): the reasons
-        in their order of precedence.
+        4 flagged_cell, 5 elapsed_bound, 6 friction_cone
+        (:data:`REASON_CODES`): the reasons in their order of precedence.
     source, reason : ndarray of str
         The same as strings, built when first asked for.
     """
@@ -469,6 +479,7 @@ class Policy:
         # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
         lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
         cmd = None if v_d is None and commands is None else self._commands_of(v_d, commands)
+        mu = None if cmd is None else cmd.get(CONE_COMMAND)
         sign = 1.0
         if self.is_3d:
             if y is None or ydot is None:
@@ -504,7 +515,10 @@ class Policy:
                         code = -1
                 if code != OK:  # step 3
                     f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, cmd)
-            if code == OK or (self.live is None and code != OUT_OF_DOMAIN):
+            if mu is not None and code == OK and plan_cone_excess(
+                    state, f0, f1, (f2, f3) if self.is_3d else f2, self.params, mu=mu) > 0.0:
+                code = FRICTION_CONE
+            elif code == OK or (self.live is None and code != OUT_OF_DOMAIN):
                 # tuple.__new__: the named tuple's own __new__ is a Python
                 # function, a fifth of a table answer
                 if self.is_3d:
@@ -558,7 +572,18 @@ class Policy:
             if name not in type(self.params).FIELDS:
                 raise InputError(f"this is {self._kind}: it takes no command {name} (a "
                                  "parameter of 3-D tables)")
+        if CONE_COMMAND in cmd and self.live is None:
+            raise InputError(f"{CONE_COMMAND} (the friction cone) needs a live solver for the "
+                             "plans of the table that leave the cone; open the policy with "
+                             "live='sequential' or 'holistic'")
         return cmd
+
+    def _leave_cone(self, states: NDArray[np.float64], out: NDArray[np.float64],
+                    mu: Any) -> NDArray[np.bool_]:
+        """Which of the plans ``out`` (field-major) of ``states`` (in one
+        frame) leave the friction cone of ``mu`` (one value or one per row)."""
+        feet = out[2:4].T if self.is_3d else out[2]
+        return plan_cone_excess_batch(states, out[0], out[1], feet, self.params, mu=mu) > 0.0
 
     def _mirrored(self, cmd: dict[str, Any] | None, sign: Any,
                   n: int | None = None) -> dict[str, Any]:
@@ -580,9 +605,10 @@ class Policy:
         return [cmd.get(name, own) for name, own in self._commands]
 
     def _off_table(self, cmd: dict[str, float]) -> bool:
-        """Whether a command is one the table has no axis for, and unlike its own."""
-        return any(name not in self._command_names and value != getattr(self.params, name)
-                   for name, value in cmd.items())
+        """Whether a command is one the table has no axis for, and unlike its
+        own (the friction cone's ``mu`` apart: step 6 of the rule)."""
+        return any(name not in self._command_names and name != CONE_COMMAND
+                   and value != getattr(self.params, name) for name, value in cmd.items())
 
     def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None, *,
                     stance: Stances = "right", v_d: ArrayLike | None = None,
@@ -646,13 +672,15 @@ class Policy:
            shift, where it applies and the table answers it within ``T_max``);
         3. the table's answer;
         4. the touchdown table's answer at the bound, for ``"elapsed_bound"``;
-        5. a live solve, for the reason of step 1 or 3 (without a live
+        5. with a ``mu``, none from the table where its plan leaves the
+           friction cone (``"friction_cone"``);
+        6. a live solve, for the reason of step 1, 3 or 5 (without a live
            solver: the rows out of the domain, as ``outside``).
 
         :meth:`query_batch` is this rule; :meth:`query` does steps 1-3 for
-        its one state without arrays (the same kernels, the same bits) and
-        hands what is left to steps 4-5, :meth:`_past_table`, as a batch of
-        one.
+        its one state without arrays (the same kernels, the same bits), and
+        step 5 for its table answer, and hands what is left to steps 4-6,
+        :meth:`_past_table`, as a batch of one.
 
         ``lo0`` is the per-row bound (``-1``: none; shape ``(1,)`` or
         ``(n,)``), ``sign`` the stance (``+1`` right, ``-1`` left), ``cmds`` the
@@ -684,7 +712,7 @@ class Policy:
                 if off is not None:
                     codes[off] = OUT_OF_DOMAIN
                 return out, reason, source, np.flatnonzero(codes == OUT_OF_DOMAIN)
-        elif any_live or off is not None:
+        elif any_live or off is not None or (cmds is not None and CONE_COMMAND in cmds):
             self._past_table(arr, t_elapsed, lo0, sign, cmds, out, reason, source)
         return out, reason, source, None
 
@@ -692,9 +720,10 @@ class Policy:
                     lo0: NDArray[np.float64], sign: NDArray[np.float64],
                     cmds: dict[str, NDArray[np.float64]] | None, out: NDArray[np.float64],
                     reason: NDArray[np.uint8], source: NDArray[np.uint8]) -> None:
-        """Steps 4 and 5 of the rule (:meth:`_resolve`), for the rows that
-        steps 1-3 left live (``source`` 1, ``reason`` why): the touchdown
-        table's answers at the bound, then the live solves, into ``out``."""
+        """Steps 4-6 of the rule (:meth:`_resolve`), for the rows that steps
+        1-3 left live (``source`` 1, ``reason`` why): the touchdown table's
+        answers at the bound, then the friction cone over every table
+        answer, then the live solves, into ``out``."""
         if self._td is not None and t_elapsed is not None:
             rows = (reason == ELAPSED_BOUND).nonzero()[0]
             if rows.size:
@@ -705,9 +734,15 @@ class Policy:
                     bound_rows(arr, rows, lo0, sign, self._grid.fmeta, self._grid.imeta,
                                self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags,
                                out, reason, source)
-                if not source.any():
-                    return
-        self._live_answers(arr, t_elapsed, sign, cmds, out, source)
+        if cmds is not None and CONE_COMMAND in cmds:
+            rows = (source == 0).nonzero()[0]
+            if rows.size:
+                # the rows as given and their answers, p_y mirrored back: one frame
+                bad = rows[self._leave_cone(arr[rows], out[:, rows], cmds[CONE_COMMAND][rows])]
+                reason[bad] = FRICTION_CONE
+                source[bad] = 1
+        if source.any():
+            self._live_answers(arr, t_elapsed, sign, cmds, out, source)
 
     def _commanded_bound_rows(self, arr: NDArray[np.float64], rows: NDArray[np.intp],
                               lo0: NDArray[np.float64], sign: NDArray[np.float64],
@@ -802,7 +837,7 @@ class Policy:
         (a boolean mask), or None if there are none."""
         off = np.zeros(n, dtype=bool)
         for name, values in cmds.items():
-            if name not in self._command_names:
+            if name not in self._command_names and name != CONE_COMMAND:
                 off |= values != getattr(self.params, name)
         return off if off.any() else None
 
@@ -994,6 +1029,9 @@ def _command_values(v_d: Any, commands: Any, n: int | None = None) -> dict[str, 
                 raise InputError(f"unknown command {name!r}; the command axes are "
                                  f"{', '.join(COMMAND_AXES)}")
             out[name] = checked(name, value)
+            if axis(name).positive and not (out[name] > 0.0 if n is None
+                                            else bool((out[name] > 0.0).all())):
+                raise InputError(f"{name} must be > 0 ({axis(name).meaning}), got {value!r}")
     if v_d is not None:
         if "v_d" in out:
             raise InputError("v_d is given twice, as v_d= and in commands=; give it once")

@@ -17,6 +17,7 @@ __all__ = ["COMMANDS", "MAX_BATCH", "BatchRequest", "BatchResponse", "BatchRespo
 MAX_BATCH = 100_000
 
 FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+PositiveFloat = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0)]
 NonNegFloat = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)]
 Stance = Literal["right", "left"]
 _STANCE = ('the current stance foot, "right" or "left" (3-D tables only; a left stance is '
@@ -46,10 +47,18 @@ class _Query(BaseModel):
         "table's own bound T_s0 >= 0")
 
 
-_QUERY_COMMANDS: dict[str, Any] = {a.name: (FiniteFloat | None, Field(
-    default=None, description=f"{a.meaning} [{a.units}]; null: the table's own. Off the "
-    f"table's {a.name} axis (or unlike the single {a.name} of a table without one) the plan "
-    f"is solved live for this {a.name}")) for a in COMMANDS}
+def _query_note(a: Any) -> str:
+    if not a.tabled:  # the friction cone's mu (lutgen.CONE_COMMAND)
+        return (f"{a.meaning}, > 0; null: none (no cone). The table's plan where it stays "
+                "inside the cone, else solved live with the cone (reason \"friction_cone\")")
+    return (f"{a.meaning} [{a.units}]; null: the table's own. Off the table's {a.name} axis "
+            f"(or unlike the single {a.name} of a table without one) the plan is solved live "
+            f"for this {a.name}")
+
+
+_QUERY_COMMANDS: dict[str, Any] = {a.name: (
+    (PositiveFloat if a.positive else FiniteFloat) | None, Field(
+    default=None, description=_query_note(a))) for a in COMMANDS}
 QueryRequest = create_model("QueryRequest", __base__=_Query, __doc__=_Query.__doc__,
                             **_QUERY_COMMANDS)
 
@@ -62,7 +71,8 @@ class QueryResponse(BaseModel):
     p: float = Field(description="next foothold relative to the CoM at touchdown [m]")
     source: str = Field(description='"table" (interpolated) or "live" (solved for this query)')
     reason: str = Field(description='why it went live: "out_of_domain", "critical_line", '
-                        '"foothold_bound", "flagged_cell", "elapsed_bound"; "" for table answers')
+                        '"foothold_bound", "flagged_cell", "elapsed_bound", "friction_cone"; '
+                        '"" for table answers')
 
 
 class QueryResponse3D(BaseModel):
@@ -97,9 +107,12 @@ class _Batch(BaseModel):
         default=None, description="null, one number for all states, or one per state [s]")
 
 
-_BATCH_COMMANDS: dict[str, Any] = {a.name: (FiniteFloat | list[FiniteFloat] | None, Field(
-    default=None, description=f"{a.meaning} [{a.units}]: null (the table's own), one number "
-    "for all states, or one per state")) for a in COMMANDS}
+_BATCH_COMMANDS: dict[str, Any] = {a.name: ((
+    PositiveFloat | list[PositiveFloat] if a.positive else FiniteFloat | list[FiniteFloat])
+    | None, Field(
+    default=None, description=f"{a.meaning}{f' [{a.units}]' if a.units else ''}: null (the "
+    "table's own; for mu, no cone), one number for all states, or one per state"))
+    for a in COMMANDS}
 BatchRequest = create_model("BatchRequest", __base__=_Batch, __doc__=_Batch.__doc__,
                             **_BATCH_COMMANDS)
 

@@ -56,10 +56,10 @@ enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, CONE,
 #define N_REFINE 3
 #define XTOL 1e-11
 /* why a plan was solved live, in the order of precedence */
-enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND };
+enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND, FRICTION_CONE };
 #define BIT_CRITICAL_LINE 1u
 #define BIT_FOOTHOLD_BOUND 2u
-/* END written by lutgen export *//* END written by lutgen export */
+/* END written by lutgen export */
 #define MAX_AXES 7 /* the state's 4, t_elapsed, v_d, v_y */
 #define HEADER_AXES 6 /* the header's axis sizes; v_y's has a slot of its own */
 /* Largest deviation of a coordinate from its uniform position, in steps,
