@@ -546,6 +546,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--patch", action="append", default=[], metavar="X0,X1,MU",
                    help="a strip across the floor from X0 to X1 [m, world x] with friction "
                    "MU; repeatable, apart from one another")
+    r.add_argument("--no-cone", dest="cone", action="store_false",
+                   help="plan without the friction cone (the paper's plan). By default the "
+                   "policy and the holistic planner keep the CoM within mu z_c of the "
+                   "stance foot, mu 0.8 of the friction under it (the share the QP may "
+                   "use); fixed timing knows no friction either way")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
     r.add_argument("--video", default=None, metavar="OUT.gif",
@@ -643,7 +648,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
                          policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed,
                          video_fps=args.video_fps if args.video is not None else None,
-                         commands=commands, accel=args.accel, floor=floor)
+                         commands=commands, accel=args.accel, floor=floor, cone=args.cone)
     out = run.summary()
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from test_robot import _cli, _need_robot, _one_line
 
+import lutgen
 from lutgen import InputError, LipParams3D
 from lutserve.sim.robot import Floor, FloorPatch, load_robot, parse_patch, simulate_robot
 
@@ -123,3 +124,42 @@ def test_a_bad_floor_friction_on_the_cli_is_refused(value, tmp_path):
     r = _cli("--table", str(tmp_path / "none.zarr"), "--floor-friction", value)
     assert r.returncode == 2 and "--floor-friction" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_the_planner_takes_the_friction_but_fixed_timing_does_not():
+    """Planner: the holistic plan with mu keeps the cone the solver keeps
+    (its parameters cached per command and mu); fixed timing ignores mu."""
+    from lutserve.sim.robot._gait import PLAN_FRICTION, Planner
+
+    assert PLAN_FRICTION == 0.8  # the QP's share (lutserve/sim/robot/_wholebody.py)
+    hol = Planner("holistic", G1, None)
+    st = (0.02, 0.35, 0.08, -0.1)
+    free = hol(*st, 0.1, "right")
+    cone = hol(*st, 0.1, "right", None, 0.15)
+    ref = lutgen.solve_holistic_3d(*st, G1.replace(mu=0.15), 0.1, "right")
+    assert cone[:4] == (ref.T_s0, ref.T_s1, ref.p_x, ref.p_y) and cone[:4] != free[:4]
+    assert hol.params(None, 0.15) is hol.params(None, 0.15)
+    assert hol.params((0.2, 0.0), 0.15) == G1.replace(v_d=0.2, v_y=0.0, mu=0.15)
+    fixed = Planner("fixed-timing", G1, None)
+    assert fixed(*st, 0.1, "right", None, 0.15) == fixed(*st, 0.1, "right")
+
+
+@pytest.mark.slow
+def test_the_cone_changes_nothing_on_a_dry_floor_and_keeps_the_g1_up_on_a_wet_one():
+    """On the scene's floor (0.8 of friction 1: a 0.52 m cone) the walk with
+    the cone is the walk without it, tick for tick. On a mu = 0.15 floor
+    the holistic plan without the cone slides and falls within a few steps
+    (3 of 3 starts in benchmarks/robot_ice.py); with it the G1 walks on."""
+    _need_robot()
+    spec = load_robot("unitree_g1")
+    on = simulate_robot(spec, "holistic", params=G1, seconds=2.5)
+    off = simulate_robot(spec, "holistic", params=G1, seconds=2.5, cone=False)
+    assert on.cone and not off.cone and on.summary()["friction_cone"]
+    assert np.array_equal(on.log["com"], off.log["com"])
+    wet = Floor(0.15)
+    with_cone = simulate_robot(spec, "holistic", params=G1, seconds=5.0, floor=wet)
+    without = simulate_robot(spec, "holistic", params=G1, seconds=5.0, floor=wet, cone=False)
+    assert not with_cone.fell and with_cone.steps >= 6
+    assert without.fell or without.slip()["mean"] > 3 * with_cone.slip()["mean"]
+    with pytest.raises(InputError, match="cone must be True or False"):
+        simulate_robot(spec, "holistic", params=G1, seconds=1.0, cone="yes")

@@ -23,9 +23,15 @@ from lutgen import LipParams3D, footholds_3d, solve_holistic_3d
 from ...policy._interp import shift_point
 from ._command import Steering
 from ._spec import RobotSpec
-from ._wholebody import K_COM_Z, WholeBody
+from ._wholebody import _FRICTION, K_COM_Z, WholeBody
 
-__all__ = ["CONTROLLERS", "Gait", "Planner", "footholds_at", "sole_point", "yaw"]
+__all__ = ["CONTROLLERS", "PLAN_FRICTION", "Gait", "Planner", "footholds_at", "sole_point",
+           "yaw"]
+
+#: The plan's friction as a share of the floor's: the whole-body QP's
+#: (its contact forces stay within 0.8 of the floor's friction), so that the
+#: LIP's horizontal force m g |c - p| / z_c is one the QP may apply.
+PLAN_FRICTION = _FRICTION
 
 #: The planners of :func:`lutserve.sim.simulate_robot`.
 CONTROLLERS = ("policy", "holistic", "fixed-timing")
@@ -61,34 +67,45 @@ class Planner:
     """``(T_s0, T_s1, p_x, p_y, live)`` of a CoM state in the stance frame:
     the table (``policy``), a live holistic solve, or fixed timing; with a
     command ``(v_d, v_y)`` [m/s] each answers for it (the policy as a
-    query's commands, the others with :meth:`params` of it)."""
+    query's commands, the others with :meth:`params` of it). With a
+    friction ``mu`` the policy and the holistic plan keep the CoM within
+    ``mu z_c`` of the stance foot (the friction cone); fixed timing, the
+    baseline, knows no friction."""
 
     def __init__(self, controller: str, params: LipParams3D, policy: Any) -> None:
         self.kind = controller
         self.P = params
         self.policy = policy
-        self._cmd: tuple[float, float] | None = None
+        self._key: tuple[Any, ...] | None = None
         self._P_cmd = params
 
-    def params(self, cmd: tuple[float, float] | None) -> LipParams3D:
-        """The LIP for a command ``(v_d, v_y)`` (None: the table's own)."""
-        if cmd is None:
+    def params(self, cmd: tuple[float, float] | None, mu: float | None = None) -> LipParams3D:
+        """The LIP for a command ``(v_d, v_y)`` (None: the table's own) and,
+        but for fixed timing, a friction ``mu`` (None: no cone)."""
+        if self.kind == "fixed-timing":
+            mu = None
+        if cmd is None and mu is None:
             return self.P
-        if cmd != self._cmd:  # the command changes at most once a step
-            self._cmd, self._P_cmd = cmd, self.P.replace(v_d=cmd[0], v_y=cmd[1])
+        if (cmd, mu) != self._key:  # the command and the floor change at most once a step
+            self._key = (cmd, mu)
+            P = self.P if cmd is None else self.P.replace(v_d=cmd[0], v_y=cmd[1])
+            self._P_cmd = P if mu is None else P.replace(mu=mu)
         return self._P_cmd
 
     def __call__(self, x: float, xd: float, y: float, yd: float, t_el: float,
-                 stance: str, cmd: tuple[float, float] | None = None
-                 ) -> tuple[float, float, float, float, bool]:
+                 stance: str, cmd: tuple[float, float] | None = None,
+                 mu: float | None = None) -> tuple[float, float, float, float, bool]:
         if self.kind == "policy":
-            if cmd is None:
+            if cmd is None and mu is None:
                 p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance)
             else:
+                given = {} if cmd is None else {"v_d": cmd[0], "v_y": cmd[1]}
+                if mu is not None:
+                    given["mu"] = mu
                 p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance,
-                                      commands={"v_d": cmd[0], "v_y": cmd[1]})
+                                      commands=given)
             return p.T_s0, p.T_s1, p.p_x, p.p_y, p.source == "live"
-        P = self.params(cmd)
+        P = self.params(cmd, mu)
         if self.kind == "holistic":
             h = solve_holistic_3d(x, xd, y, yd, P, t_el, stance)
             return h.T_s0, h.T_s1, h.p_x, h.p_y, True
@@ -119,12 +136,18 @@ class Gait:
         The swing foot's planned landing point [m], world.
     steps : int
         Touchdowns so far.
+    friction : callable or None
+        The floor's sliding friction at a world ``x`` [m] (the model's,
+        :meth:`lutserve.sim.robot.Floor.mu_at`); the plan's friction cone
+        is :data:`PLAN_FRICTION` of it under the stance foot. None: no cone.
     """
 
     def __init__(self, spec: RobotSpec, params: LipParams3D, wb: WholeBody, planner: Planner,
-                 dt: float, steer: Steering | None = None) -> None:
+                 dt: float, steer: Steering | None = None,
+                 friction: Callable[[float], float] | None = None) -> None:
         self.spec, self.P, self.wb, self.plan, self.dt = spec, params, wb, planner, dt
         self.steer = steer
+        self.friction = friction
         if steer is not None:
             steer.start = spec.gait["shift_time"]
         self._v_sum, self._v_n = np.zeros(2), 0  # this step's heading-frame velocity
@@ -201,8 +224,15 @@ class Gait:
         rel = R.T @ (c - self.stance_pos)
         vh = R.T @ cv
         cmd = None if self.steer is None else self.steer.targets(t)
+        # the share of the floor's friction the QP may use (it bounds the
+        # contact forces by it): the plan asks for no more force than that
+        # and the least of the floor under the stance foot and where the swing
+        # foot lands (the plan has one friction for both steps)
+        mu = (None if self.friction is None
+              else PLAN_FRICTION * min(self.friction(float(self.stance_pos[0])),
+                                       self.friction(float(self.land[0]))))
         T0, T1, px, py, live = self.plan(float(rel[0]), float(vh[0]), float(rel[1]),
-                                         float(vh[1]), self.t_step, stance, cmd)
+                                         float(vh[1]), self.t_step, stance, cmd, mu)
         T0 = max(T0, 0.0)
         # A swing foot in the air cannot land at once where it is asked to:
         # a plan may bring the touchdown forward to no less than the lead
@@ -214,7 +244,7 @@ class Gait:
         if led:
             T0 = earliest
             px, py = footholds_at(float(rel[0]), float(vh[0]), float(rel[1]), float(vh[1]),
-                                  T0, T1, stance, self.plan.params(cmd))
+                                  T0, T1, stance, self.plan.params(cmd, mu))
         self.T0_prev = T0
         lh = np.array([_lip(rel[0], vh[0], T0, self.T_c)[0] + px,
                        _lip(rel[1], vh[1], T0, self.T_c)[0] + py, 0.0])

@@ -20,6 +20,7 @@ Menagerie model and writes nothing (the command writes the JSON).
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import os
 import time
@@ -120,6 +121,9 @@ class RobotRun:
         (:func:`~._command.gait_speed_limit`); NaN without commands.
     accel : float or None
         The commands' smoothing [m/s^2] (:class:`~._command.Steering`).
+    cone : bool
+        Whether the plan had the friction cone (``simulate_robot(cone=)``;
+        fixed timing never has it).
     """
 
     fell: bool
@@ -139,6 +143,7 @@ class RobotRun:
     turn_limit: float = math.nan
     speed_limit: tuple[float, float] = (math.nan, math.nan)
     accel: float | None = None
+    cone: bool = False
 
     #: The columns of :meth:`trace`, in order.
     TRACE_COLUMNS = ("t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
@@ -191,7 +196,7 @@ class RobotRun:
             "steps": self.steps, "mean_speed": self.mean_speed,
             "live_share": self.live_share, "lead_share": self.lead_share,
             "tick_us": self.tick_us, "realtime_factor": self.realtime_factor,
-            "landing_error_m": land_err}
+            "landing_error_m": land_err, "friction_cone": self.cone}
         out["slip_m"] = self.slip()
         if self.commands:
             out["turn_limit"] = self.turn_limit
@@ -271,7 +276,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                    seed: int = 0, video_fps: float | None = None,
                    video_size: tuple[int, int] = (240, 320),
                    commands: tuple[RobotCommand, ...] = (),
-                   accel: float | None = None, floor: Floor | None = None) -> RobotRun:
+                   accel: float | None = None, floor: Floor | None = None,
+                   cone: bool = True) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
 
     Parameters
@@ -313,6 +319,12 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         The floor's friction and strips of their own (:class:`Floor`); the
         QP is given the friction under the feet in contact each tick. None:
         the scene's floor.
+    cone : bool
+        The policy's and the holistic plan's friction cone: the CoM kept
+        within ``mu z_c`` of the stance foot, ``mu`` the share of the
+        floor's friction under it that the QP may use
+        (:data:`~._gait.PLAN_FRICTION`). False: the paper's plan, which
+        knows no friction (fixed timing never does).
 
     Returns
     -------
@@ -341,6 +353,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
             steer.check_range(command_range(policy))
     if floor is not None and not isinstance(floor, Floor):
         raise InputError("floor must be a Floor (lutserve.sim.robot.Floor)")
+    if not isinstance(cone, bool):
+        raise InputError(f"cone must be True or False, got {cone!r}")
     base_mu = math.nan
     if floor is None or floor.is_scene:
         m = model_of(spec)
@@ -377,7 +391,12 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     dt = 1.0 / spec.gait["control_hz"]
     n_sub = max(1, int(round(dt / m.opt.timestep)))
     dt = n_sub * m.opt.timestep
-    gait = Gait(spec, params, wb, planner, dt, steer)
+    # the friction under a world x: the floor's (the scene's when it is not
+    # laid) or a strip's
+    friction = (functools.partial((floor or Floor()).mu_at,
+                                  base=rm.floor_friction if math.isnan(base_mu) else base_mu)
+                if cone else None)
+    gait = Gait(spec, params, wb, planner, dt, steer, friction)
     pelvis_id = wb.pelvis
     z_fall = 0.6 * d.qpos[2]
     t = 0.0
@@ -390,6 +409,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     # a first call compiles or loads the planner's kernels (up to a second),
     # which is not the controller's cost per tick
     planner(0.0, 0.0, 0.0, 0.0, 0.0, "right")
+    if friction is not None:  # and the cone's, through a plan it binds
+        planner(0.0, 0.0, 0.0, 0.0, 0.0, "right", None, 1e-3)
     frames: list[tuple[float, np.ndarray]] = []
     camera: Any = None
     renderer: Any = None
@@ -484,7 +505,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     commands=tuple(sorted(commands, key=lambda c: c.t)),
                     turn_limit=rm.turn_limit,
                     speed_limit=steer.speed_limit if steer is not None else (math.nan, math.nan),
-                    accel=accel if steer is not None else None)
+                    accel=accel if steer is not None else None,
+                    cone=cone and controller != "fixed-timing")
 
 
 _NO_COMMAND = (math.nan, math.nan, math.nan)
