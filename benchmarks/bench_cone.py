@@ -1,6 +1,6 @@
 """The friction cone's solves (issue 41), 2-D and 3-D, scored and timed in one run.
 
-Run: python benchmarks/bench_cone.py [--robots N] [--states N]
+Run: python benchmarks/bench_cone.py [--robots N] [--states N] [--table T.zarr]
 
 Scored: on N random robots (tests/test_cone.py's: heights, step bounds,
 reaches, weights and ``Q`` at random, ``mu ~ U(0.1, 1)``), one state each
@@ -19,7 +19,9 @@ lateral plane, ``v_y`` up to 0.2 m/s; ``y`` within ``mu z_c``), against the
 Timed: the paper's robot (``LipParams()``, ``LipParams3D()``) on the same
 random states with ``mu = inf`` (the solves without a cone), 100, 0.5 and
 0.2, batch, one thread, best of 5 alternating runs; the ratios are to ``mu
-= inf``.
+= inf``. With ``--table``: ``Policy.query`` on that table (2,000 states of
+the middle half of its domain) without ``mu`` and with each finite one, and
+the share it answers from the table (the rest live with the cone).
 """
 
 from __future__ import annotations
@@ -64,9 +66,13 @@ def main() -> None:
     ap.add_argument("--robots", type=int, default=300,
                     help="random robots scored against the brute force (default 300)")
     ap.add_argument("--states", type=int, default=20_000, help="states timed (default 20000)")
+    ap.add_argument("--table", default=None, metavar="T.zarr",
+                    help="also time Policy.query on this table with and without mu")
     args = ap.parse_args()
     if args.robots < 0 or args.states < 1:
         ap.error("--robots must be >= 0 and --states >= 1")
+    if args.table is not None and not Path(args.table).is_dir():
+        ap.error(f"--table {args.table}: no such table (lutgen generate CONFIG --out T.zarr)")
     print(describe())
     rng = np.random.default_rng(4141)
     for kind in ("2-D", "3-D"):
@@ -127,6 +133,38 @@ def main() -> None:
                 best[mu] = min(best[mu], dt / n)
         cells = [f"{1e6 * best[mu]:9.2f} ({best[mu] / best[math.inf]:.1f}x)" for mu in MUS]
         print(f"{name:14s}" + "".join(cells))
+    if args.table is not None:
+        _policy(args.table, min(n, 2000), rng)
+
+
+def _policy(table: str, n: int, rng: np.random.Generator) -> None:
+    """``Policy.query`` without ``mu`` and with each of :data:`MUS` on the
+    same states of a table's domain, and the share answered from the table."""
+    from lutserve import Policy
+
+    pol = Policy.open(table)
+    lo, hi = (np.array([a[i] for a in pol.table.axes[:pol.state_dims]]) for i in (0, -1))
+    st = rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo), (n, pol.state_dims))
+    names = pol.walker.state_axes
+
+    def run(mu: float | None) -> None:
+        cmd = None if mu is None else {"mu": mu}
+        for row in st:
+            kw = dict(zip(names[2:], row[2:], strict=True))
+            pol.query(row[0], row[1], commands=cmd, **kw)
+
+    cases = (None, *MUS[1:])
+    best = {mu: np.inf for mu in cases}
+    for _ in range(5):
+        for mu in cases:
+            run(mu)  # every kernel loaded, every branch taken once before the timing
+            best[mu] = min(best[mu], timed(lambda mu=mu: run(mu))[1] / n)
+    print(f"Policy.query on {table}, {n:,} states of the middle half of its domain [us/query]:")
+    for mu in cases:
+        b = pol.query_batch(st, commands=None if mu is None else {"mu": mu})
+        share = float(np.mean(b.source == "table"))
+        print(f"  {'no mu' if mu is None else f'mu = {mu:g}':10s} {1e6 * best[mu]:8.2f} "
+              f"({best[mu] / best[None]:.1f}x)   {100 * share:5.1f}% from the table")
 
 
 if __name__ == "__main__":

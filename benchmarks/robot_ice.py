@@ -7,15 +7,19 @@ copy), the same whole-body layer for each planner (lutserve/sim/robot/).
 The floor's friction wins every contact (lutserve/sim/robot/_floor.py), and
 the QP bounds its contact forces by 0.8 of the friction under the feet.
 For each floor friction in ``--mu``, and for a strip (``--patch X0,X1,MU``)
-laid across the scene's floor, each controller walks ``--seconds`` from
-``--seeds`` starts, straight ahead at the table's speed. Prints the falls
+laid across the scene's floor, each planner walks ``--seconds`` from
+``--seeds`` starts, straight ahead at the table's speed: the policy and the
+live holistic plan with the friction cone (``mu`` 0.8 of the floor's under
+the stance foot, the QP's share) and without it (``--no-cone``), and fixed
+timing, which knows no friction. Prints the falls
 (with when), the mean speed, and ``slip_m``: how far each stance foot's
 sole point travelled from where it landed, the most over its stance (max
 and mean over the stances; on a dry floor it is about 1.5 cm: the soft
 contacts creep and the foot rolls).
 
     .venv/bin/python benchmarks/robot_ice.py --table tables/g1.zarr \\
-        [--mu 0.1,0.2,0.3,0.5] [--patch 1,3,0.1] [--seeds 3] [--seconds 20]
+        [--mu 0.1,0.2,0.3,0.5] [--patch 1,3,0.1] [--seeds 3] [--seconds 20] \\
+        [--controllers policy,holistic,fixed-timing]
 """
 
 from __future__ import annotations
@@ -41,15 +45,23 @@ from lutserve.sim.robot import (  # noqa: E402
     simulate_robot,
 )
 
+#: The planners walked: ``(controller, friction cone)``, and how they are named.
+PLANNERS = (("policy", True), ("policy", False), ("holistic", True), ("holistic", False),
+            ("fixed-timing", False))
+
+
+def _name(ctrl: str, cone: bool) -> str:
+    return ctrl if cone or ctrl == "fixed-timing" else f"{ctrl}, no cone"
+
 
 def _walk(job: tuple[Any, ...]) -> dict[str, Any]:
-    robot, table, ctrl, seed, floor, seconds = job
+    robot, table, ctrl, cone, seed, floor, seconds = job
     pol = Policy.open(table)
     r = simulate_robot(load_robot(robot), ctrl, params=pol.params,
                        policy=pol if ctrl == "policy" else None, seconds=seconds, seed=seed,
-                       floor=floor)
+                       floor=floor, cone=cone)
     return {"ctrl": ctrl, "fell": r.fell, "t_fall": r.t_fall, "speed": r.mean_speed,
-            "slip": r.slip()}
+            "slip": r.slip(), "live": r.live_share}
 
 
 def _mus(text: str) -> tuple[float, ...]:
@@ -71,6 +83,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="starts per floor (default 3)")
     ap.add_argument("--seconds", type=float, default=20.0, help="each walk (default 20 s)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--controllers", default=",".join(CONTROLLERS),
+                    help="which planners, a comma list (default all: the policy and the "
+                    "holistic planner each with and without the friction cone, and fixed "
+                    "timing)")
     args = ap.parse_args()
     try:
         mus = _mus(args.mu)
@@ -80,6 +96,9 @@ def main() -> None:
             floors.append((f"strip {p.x0:g}-{p.x1:g} m, mu {p.mu:g}", Floor(None, (p,))))
     except (ValueError, InputError) as exc:
         ap.error(str(exc))
+    args.controllers = args.controllers.split(",")
+    if not args.controllers or not set(args.controllers) <= set(CONTROLLERS):
+        ap.error(f"--controllers takes a comma list of {', '.join(CONTROLLERS)}")
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
     if args.workers < 1:
@@ -89,15 +108,16 @@ def main() -> None:
     spec, _, _ = open_robot(args)
     print(describe())
     print(f"{spec.name}, table {args.table}, {args.seconds:g} s walks from {args.seeds} starts")
-    jobs = [(args.robot, args.table, c, s, fl, args.seconds)
-            for _, fl in floors for c in CONTROLLERS for s in range(args.seeds)]
+    planners = [pl for pl in PLANNERS if pl[0] in args.controllers]
+    jobs = [(args.robot, args.table, c, cone, s, fl, args.seconds)
+            for _, fl in floors for c, cone in planners for s in range(args.seeds)]
     with ProcessPoolExecutor(args.workers) as ex:
         res = list(ex.map(_walk, jobs))
-    print(f"\n{'floor':26s} {'controller':13s} {'falls':>6s}  {'at [s]':18s} {'speed':>6s} "
-          f"{'slip max':>9s} {'slip mean':>9s}")
+    print(f"\n{'floor':26s} {'planner':18s} {'falls':>6s}  {'at [s]':18s} {'speed':>6s} "
+          f"{'slip max':>9s} {'slip mean':>9s} {'live':>5s}")
     k = 0
     for name, _ in floors:
-        for c in CONTROLLERS:
+        for c, cone in planners:
             mine = res[k:k + args.seeds]
             k += args.seeds
             falls = [r["t_fall"] for r in mine if r["fell"]]
@@ -105,8 +125,10 @@ def main() -> None:
             smax = max(s["max"] for s in slips) if slips else math.nan
             smean = float(np.mean([s["mean"] for s in slips])) if slips else math.nan
             at = ", ".join(f"{t:.1f}" for t in falls) or "-"
-            print(f"{name:26s} {c:13s} {len(falls):>2d} / {args.seeds:<2d} {at:18s} "
-                  f"{np.mean([r['speed'] for r in mine]):6.3f} {smax:9.3f} {smean:9.3f}")
+            live = np.mean([r["live"] for r in mine])
+            print(f"{name:26s} {_name(c, cone):18s} {len(falls):>2d} / {args.seeds:<2d} "
+                  f"{at:18s} {np.mean([r['speed'] for r in mine]):6.3f} {smax:9.3f} "
+                  f"{smean:9.3f} {live:5.2f}")
 
 
 if __name__ == "__main__":
