@@ -301,8 +301,8 @@ def test_simulation_answers_and_is_bounded(paper_small_table):
 @browser
 def test_a_steered_table_takes_v_y_from_the_page(steer_table, driver):
     """The page of a 3-D table with v_d and v_y axes: a slider per axis off
-    the map, an input per command, and a click with v_y set and a left
-    stance is the policy's answer for them, to the bit."""
+    the map, an input per command (mu's too), and a click with v_y and mu
+    set and a left stance is the policy's answer for them, to the bit."""
     from selenium.webdriver.support.ui import Select
 
     policy = Policy.open(steer_table)
@@ -313,15 +313,16 @@ def test_a_steered_table_takes_v_y_from_the_page(steer_table, driver):
         assert sliders == ["idx-y", "idx-ydot", "idx-v_d", "idx-v_y"]
         inputs = [e.get_attribute("id") for e in
                   driver.find_elements("css selector", "#commands input")]
-        assert inputs == ["v_d", "v_y"]
+        assert inputs == ["v_d", "v_y", "mu"]
         Select(driver.find_element("id", "stance")).select_by_value("left")
         driver.find_element("id", "v_y").send_keys("-0.13")
         driver.find_element("id", "v_d").send_keys("0.4")
+        driver.find_element("id", "mu").send_keys("0.3")  # the friction cone
         for fx, fy in [(0.4, 0.6), (0.7, 0.3)]:
             d = _click(driver, fx, fy)
             q = policy.query(float(d["x"]), float(d["xdot"]), y=float(d["y"]),
                              ydot=float(d["ydot"]), stance="left",
-                             commands={"v_d": 0.4, "v_y": -0.13})
+                             commands={"v_d": 0.4, "v_y": -0.13, "mu": 0.3})
             assert (float(d["t_s0"]), float(d["p_x"]), float(d["p_y"]), d["source"]) == \
                 (q.T_s0, q.p_x, q.p_y, q.source)
         _no_console_errors(driver)

@@ -86,6 +86,7 @@ from ._lip import (
     YR,
     _case_coeffs,
     _T0_of,
+    clip,
     coeffs_to,
     p_ls_to,
     propagate,
@@ -239,12 +240,7 @@ def _foothold(v1: float, C1: float, S1: float, m: float, lo: float, hi: float, q
     TSv = Tc * S1 * v1
     lo = max(max(lo, -m), (TSv - m) / C1)
     hi = min(min(hi, m), (TSv + m) / C1)
-    p = p_ls_to(v1, C1, S1, qx, qv, tx, tv, Tc)
-    if p > hi:
-        return hi
-    if p < lo:
-        return lo
-    return p
+    return clip(p_ls_to(v1, C1, S1, qx, qv, tx, tv, Tc), lo, hi)
 
 
 @njit(cache=CACHE, inline="always")

@@ -52,12 +52,22 @@ __all__ = [
     "T_s0_lower_bound",
     "T_s0_lower_bounds",
     "Search",
+    "no_cone",
     "as_search",
 ]
 
 #: :attr:`Plan.cone_reason`'s values; :attr:`PlanBatch.cone_reason` holds their indices.
 CONE_REASONS = ("", "the state is outside the friction cone",
                 "no plan stays inside the friction cone: the least-violating plan")
+
+def no_cone(batch: Any) -> None:
+    """A batch's cone fields where its solve had none: excess and reason 0."""
+    n = batch.T_s0.shape[0]
+    if batch.cone_excess is None:
+        object.__setattr__(batch, "cone_excess", np.zeros(n))
+    if batch.cone_reason is None:
+        object.__setattr__(batch, "cone_reason", np.zeros(n, dtype=np.int8))
+
 
 #: The holistic solvers' search over ``T_s1``: ``"fast"`` (13 grid points
 #: denser towards ``T_min``) or ``"dense"`` (29 uniform points: the tables').
@@ -133,11 +143,7 @@ class PlanBatch:
     cone_reason: NDArray[np.int8] = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        n = self.T_s0.shape[0]
-        if self.cone_excess is None:
-            object.__setattr__(self, "cone_excess", np.zeros(n))
-        if self.cone_reason is None:
-            object.__setattr__(self, "cone_reason", np.zeros(n, dtype=np.int8))
+        no_cone(self)
 
     def __len__(self) -> int:
         return int(self.T_s0.shape[0])

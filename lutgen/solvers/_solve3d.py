@@ -39,6 +39,7 @@ from ._solve import (
     as_finite,
     as_search,
     as_states,
+    no_cone,
     param_rows,
 )
 
@@ -112,11 +113,7 @@ class PlanBatch3D:
     cone_reason: NDArray[np.int8] = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        n = self.T_s0.shape[0]
-        if self.cone_excess is None:
-            object.__setattr__(self, "cone_excess", np.zeros(n))
-        if self.cone_reason is None:
-            object.__setattr__(self, "cone_reason", np.zeros(n, dtype=np.int8))
+        no_cone(self)
 
 
     def __len__(self) -> int:

@@ -171,7 +171,8 @@ def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]
             group_v_d: Any = None if v_d is None else v_d if rows is None else v_d[rows]
         else:
             group_v_d = values.pop("v_d", None)
-        groups.append((rows, _replaced(params, tuple(values.items())), group_v_d))
+        groups.append((rows, _replaced(params, tuple(values.items())) if values else params,
+                       group_v_d))
     return groups
 
 
@@ -179,4 +180,4 @@ def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]
 def _replaced(params: Any, values: tuple[tuple[str, float], ...]) -> Any:
     """``params`` with the commands ``values`` (a command changes at most
     once a step: the checks of a new parameter set are not paid per query)."""
-    return params.replace(**dict(values)) if values else params
+    return params.replace(**dict(values))
