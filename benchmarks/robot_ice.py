@@ -12,7 +12,8 @@ laid across the scene's floor, each planner walks ``--seconds`` from
 live holistic plan with the friction cone (``mu`` 0.8 of the floor's under
 the stance foot, the QP's share) and without it (``--no-cone``), and fixed
 timing, which knows no friction. Prints the falls
-(with when), the mean speed, and ``slip_m``: how far each stance foot's
+(with when), the mean speed, the least CoM x reached [m] (past a strip's
+end: every start crossed it), and ``slip_m``: how far each stance foot's
 sole point travelled from where it landed, the most over its stance (max
 and mean over the stances; on a dry floor it is about 1.5 cm: the soft
 contacts creep and the foot rolls).
@@ -61,7 +62,7 @@ def _walk(job: tuple[Any, ...]) -> dict[str, Any]:
                        policy=pol if ctrl == "policy" else None, seconds=seconds, seed=seed,
                        floor=floor, cone=cone)
     return {"ctrl": ctrl, "fell": r.fell, "t_fall": r.t_fall, "speed": r.mean_speed,
-            "slip": r.slip(), "live": r.live_share}
+            "slip": r.slip(), "live": r.live_share, "x_end": float(r.log["com"][-1, 0])}
 
 
 def _mus(text: str) -> tuple[float, ...]:
@@ -114,7 +115,7 @@ def main() -> None:
     with ProcessPoolExecutor(args.workers) as ex:
         res = list(ex.map(_walk, jobs))
     print(f"\n{'floor':26s} {'planner':18s} {'falls':>6s}  {'at [s]':18s} {'speed':>6s} "
-          f"{'slip max':>9s} {'slip mean':>9s} {'live':>5s}")
+          f"{'slip max':>9s} {'slip mean':>9s} {'live':>5s} {'x end':>6s}")
     k = 0
     for name, _ in floors:
         for c, cone in planners:
@@ -128,7 +129,7 @@ def main() -> None:
             live = np.mean([r["live"] for r in mine])
             print(f"{name:26s} {_name(c, cone):18s} {len(falls):>2d} / {args.seeds:<2d} "
                   f"{at:18s} {np.mean([r['speed'] for r in mine]):6.3f} {smax:9.3f} "
-                  f"{smean:9.3f} {live:5.2f}")
+                  f"{smean:9.3f} {live:5.2f} {min(r['x_end'] for r in mine):6.2f}")
 
 
 if __name__ == "__main__":

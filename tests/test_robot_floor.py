@@ -163,3 +163,27 @@ def test_the_cone_changes_nothing_on_a_dry_floor_and_keeps_the_g1_up_on_a_wet_on
     assert without.fell or without.slip()["mean"] > 3 * with_cone.slip()["mean"]
     with pytest.raises(InputError, match="cone must be True or False"):
         simulate_robot(spec, "holistic", params=G1, seconds=1.0, cone="yes")
+
+
+def test_the_plan_sees_a_strip_as_far_ahead_as_its_two_steps_reach():
+    """Gait.plan_friction: 0.8 of the least friction under the stance foot,
+    at the landing point and up to 2 L_max (0.6 m for the G1) ahead along
+    the heading; a strip past that, or behind, is not the plan's."""
+    from lutserve.sim.robot._gait import Gait
+
+    def floor_with(x0):
+        f = Floor(0.9, (FloorPatch(x0, x0 + 0.2, 0.2),))
+        return lambda x: f.mu_at(x, 0.9)
+
+    g = Gait.__new__(Gait)  # the friction's part of the walking state alone
+    g.stance_pos, g.land, g.psi = np.array([1.0, 0.0, 0.0]), np.array([1.2, 0.1]), 0.0
+    g._ahead = 2.0 * G1.L_max * np.linspace(0.25, 1.0, 4)
+    for x0, seen in ((1.45, True), (1.15, True), (0.95, True), (1.65, False), (0.7, False)):
+        g.friction = floor_with(x0)
+        assert g.plan_friction() == pytest.approx(0.8 * (0.2 if seen else 0.9)), x0
+    g.psi = math.pi  # walking the other way: ahead is at lower x
+    g.land = np.array([0.8, 0.1])
+    g.friction = floor_with(0.5)
+    assert g.plan_friction() == pytest.approx(0.16)
+    g.friction = floor_with(1.45)
+    assert g.plan_friction() == pytest.approx(0.72)

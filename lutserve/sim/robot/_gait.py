@@ -139,7 +139,7 @@ class Gait:
     friction : callable or None
         The floor's sliding friction at a world ``x`` [m] (the model's,
         :meth:`lutserve.sim.robot.Floor.mu_at`); the plan's friction cone
-        is :data:`PLAN_FRICTION` of it under the stance foot. None: no cone.
+        is :meth:`plan_friction`. None: no cone.
     """
 
     def __init__(self, spec: RobotSpec, params: LipParams3D, wb: WholeBody, planner: Planner,
@@ -148,6 +148,8 @@ class Gait:
         self.spec, self.P, self.wb, self.plan, self.dt = spec, params, wb, planner, dt
         self.steer = steer
         self.friction = friction
+        # the floor the two planned steps may reach, ahead along the heading
+        self._ahead = 2.0 * params.L_max * np.linspace(0.25, 1.0, 4)
         if steer is not None:
             steer.start = spec.gait["shift_time"]
         self._v_sum, self._v_n = np.zeros(2), 0  # this step's heading-frame velocity
@@ -178,6 +180,19 @@ class Gait:
         self.T0_prev = math.inf  # the touchdown the last tick planned, from then [s]
         self.touchdowns: list[tuple[float, float, float, float]] = []
         self.planned: list[np.ndarray] = []
+
+    def plan_friction(self) -> float:
+        """The friction the plan keeps its cone for: :data:`PLAN_FRICTION`
+        (the QP's share: the plan asks for no more force than it may apply)
+        of the least floor friction under the stance foot, where the swing
+        foot is to land, and ahead of the stance foot as far as the two
+        planned steps reach (``2 L_max`` along the heading). The plan has one
+        friction for both steps; one that meets a slippery strip only when a
+        foot is on it comes too fast to stop on it."""
+        assert self.friction is not None
+        x0, c = float(self.stance_pos[0]), math.cos(self.psi)
+        return PLAN_FRICTION * min(self.friction(x0), self.friction(float(self.land[0])),
+                                   *(self.friction(x0 + c * float(d)) for d in self._ahead))
 
     def foot_point(self, side: str) -> np.ndarray:
         """A foot's sole point [m], world."""
@@ -224,13 +239,7 @@ class Gait:
         rel = R.T @ (c - self.stance_pos)
         vh = R.T @ cv
         cmd = None if self.steer is None else self.steer.targets(t)
-        # the share of the floor's friction the QP may use (it bounds the
-        # contact forces by it): the plan asks for no more force than that
-        # and the least of the floor under the stance foot and where the swing
-        # foot lands (the plan has one friction for both steps)
-        mu = (None if self.friction is None
-              else PLAN_FRICTION * min(self.friction(float(self.stance_pos[0])),
-                                       self.friction(float(self.land[0]))))
+        mu = None if self.friction is None else self.plan_friction()
         T0, T1, px, py, live = self.plan(float(rel[0]), float(vh[0]), float(rel[1]),
                                          float(vh[1]), self.t_step, stance, cmd, mu)
         T0 = max(T0, 0.0)
