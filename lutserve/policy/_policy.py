@@ -606,7 +606,8 @@ class Policy:
 
     def _off_table(self, cmd: dict[str, float]) -> bool:
         """Whether a command is one the table has no axis for, and unlike its
-        own (the friction cone's ``mu`` apart: step 6 of the rule)."""
+        own; the friction cone's ``mu`` apart, whose table answers are kept
+        where their plans stay inside (:meth:`_past_table`)."""
         return any(name not in self._command_names and name != CONE_COMMAND
                    and value != getattr(self.params, name) for name, value in cmd.items())
 
