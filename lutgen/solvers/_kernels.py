@@ -164,7 +164,7 @@ def solve_holistic_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.nd
                                 fast: bool, out: np.ndarray) -> None:
     """Holistic plans of every row of ``states`` (the search as
     :func:`solve_holistic_kernel`); ``out`` has shape (n, 4); ``prms`` has
-    one parameter row for all (shape ``(1, 14)``) or one per state."""
+    one parameter row for all (shape ``(1, N_PARAMS_2D)``) or one per state."""
     one = prms.shape[0] == 1
     for i in range(states.shape[0]):
         prm = prms[0] if one else prms[i]

@@ -82,7 +82,7 @@ def plan_cost(x: float, xd: float, T0: float, T1: float, p: float, prm: np.ndarr
 def plan_cost_batch_kernel(states: np.ndarray, T0: np.ndarray, T1: np.ndarray, p: np.ndarray,
                            prms: np.ndarray, out: np.ndarray) -> None:
     """:func:`plan_cost` of every row; ``prms`` has one parameter row for all
-    (shape ``(1, 14)``) or one per state."""
+    (shape ``(1, N_PARAMS_2D)``) or one per state."""
     one = prms.shape[0] == 1
     for i in range(states.shape[0]):
         out[i] = plan_cost(states[i, 0], states[i, 1], T0[i], T1[i], p[i],
