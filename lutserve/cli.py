@@ -547,10 +547,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a strip across the floor from X0 to X1 [m, world x] with friction "
                    "MU; repeatable, apart from one another")
     r.add_argument("--no-cone", dest="cone", action="store_false",
-                   help="plan without the friction cone (the paper's plan). By default the "
-                   "policy and the holistic planner keep the CoM within mu z_c of the "
-                   "stance foot, mu 0.8 of the friction under it (the share the QP may "
-                   "use); fixed timing knows no friction either way")
+                   help="plan without the friction cone (the paper's plan). By default, on "
+                   "a floor given by --floor-friction or --patch, the policy and the "
+                   "holistic planner keep the CoM within mu z_c of the stance foot, mu 0.8 "
+                   "of the floor's friction (the share the QP may use); on the scene's own "
+                   "floor they plan as the paper, and fixed timing knows no friction either "
+                   "way")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
     r.add_argument("--video", default=None, metavar="OUT.gif",

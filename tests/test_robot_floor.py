@@ -146,16 +146,19 @@ def test_the_planner_takes_the_friction_but_fixed_timing_does_not():
 
 @pytest.mark.slow
 def test_the_cone_changes_nothing_on_a_dry_floor_and_keeps_the_g1_up_on_a_wet_one():
-    """On the scene's floor (0.8 of friction 1: a 0.52 m cone) the walk with
-    the cone is the walk without it, tick for tick. On a mu = 0.15 floor
-    the holistic plan without the cone slides and falls within a few steps
-    (3 of 3 starts in benchmarks/robot_ice.py); with it the G1 walks on."""
+    """On a dry floor (0.8 of friction 1: a 0.52 m cone) the walk with the
+    cone is the walk without it, tick for tick; the scene's own floor plans
+    without it. On a mu = 0.15 floor the holistic plan without the cone
+    slides and falls within a few steps (3 of 3 starts in
+    benchmarks/robot_ice.py); with it the G1 walks on."""
     _need_robot()
     spec = load_robot("unitree_g1")
-    on = simulate_robot(spec, "holistic", params=G1, seconds=2.5)
-    off = simulate_robot(spec, "holistic", params=G1, seconds=2.5, cone=False)
+    dry = Floor(1.0)
+    on = simulate_robot(spec, "holistic", params=G1, seconds=2.5, floor=dry)
+    off = simulate_robot(spec, "holistic", params=G1, seconds=2.5, floor=dry, cone=False)
     assert on.cone and not off.cone and on.summary()["friction_cone"]
     assert np.array_equal(on.log["com"], off.log["com"])
+    assert not simulate_robot(spec, "holistic", params=G1, seconds=1.0).cone
     wet = Floor(0.15)
     with_cone = simulate_robot(spec, "holistic", params=G1, seconds=5.0, floor=wet)
     without = simulate_robot(spec, "holistic", params=G1, seconds=5.0, floor=wet, cone=False)

@@ -122,8 +122,8 @@ class RobotRun:
     accel : float or None
         The commands' smoothing [m/s^2] (:class:`~._command.Steering`).
     cone : bool
-        Whether the plan had the friction cone (``simulate_robot(cone=)``;
-        fixed timing never has it).
+        Whether the plan had the friction cone (``simulate_robot(cone=)``
+        on a laid floor; fixed timing never has it).
     """
 
     fell: bool
@@ -320,11 +320,15 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         QP is given the friction under the feet in contact each tick. None:
         the scene's floor.
     cone : bool
-        The policy's and the holistic plan's friction cone: the CoM kept
-        within ``mu z_c`` of the stance foot, ``mu`` the share of the
-        floor's friction under it that the QP may use
+        On a floor given by ``floor``, the policy's and the holistic plan's
+        friction cone: the CoM kept within ``mu z_c`` of the stance foot,
+        ``mu`` the share of the floor's friction that the QP may use
         (:data:`~._gait.PLAN_FRICTION`). False: the paper's plan, which
-        knows no friction (fixed timing never does).
+        knows no friction (fixed timing never does). On the scene's own
+        floor the plan is the paper's either way, its walks those before
+        the cone: a push that throws the CoM past the cone (0.52 m from
+        the foot on the G1's floor) would change them, and push survival
+        with the cone on a dry floor is not measured yet.
 
     Returns
     -------
@@ -391,11 +395,11 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     dt = 1.0 / spec.gait["control_hz"]
     n_sub = max(1, int(round(dt / m.opt.timestep)))
     dt = n_sub * m.opt.timestep
-    # the friction under a world x: the floor's (the scene's when it is not
-    # laid) or a strip's
-    friction = (functools.partial((floor or Floor()).mu_at,
-                                  base=rm.floor_friction if math.isnan(base_mu) else base_mu)
-                if cone else None)
+    # the friction under a world x: the laid floor's or a strip's (base_mu
+    # is NaN on the scene's floor, which keeps the paper's plan)
+    with_cone = cone and floor is not None and not math.isnan(base_mu)
+    friction = (functools.partial(floor.mu_at, base=base_mu)
+                if with_cone and floor is not None else None)
     gait = Gait(spec, params, wb, planner, dt, steer, friction)
     pelvis_id = wb.pelvis
     z_fall = 0.6 * d.qpos[2]
@@ -506,7 +510,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     turn_limit=rm.turn_limit,
                     speed_limit=steer.speed_limit if steer is not None else (math.nan, math.nan),
                     accel=accel if steer is not None else None,
-                    cone=cone and controller != "fixed-timing")
+                    cone=with_cone and controller != "fixed-timing")
 
 
 _NO_COMMAND = (math.nan, math.nan, math.nan)
