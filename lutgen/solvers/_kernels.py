@@ -68,6 +68,7 @@ from ._lip import (
     propagate,
 )
 from ._search import (
+    N_SEQ_GRID,
     cone_stage2,
     same_stage2_grid,
     search_T1_holistic,
@@ -94,8 +95,6 @@ __all__ = ["CONE", "N_PARAMS_3D", "N_SEQ_GRID", "N_T1_FAST", "N_T1_GRID", "TC", 
 # (benchmarks/validate_global.py).
 N_T1_GRID = 29
 N_T1_FAST = 13
-# T_s1 grid of the sequential stage 2 (a cheap objective; Brent refines).
-N_SEQ_GRID = 57
 
 
 @functools.lru_cache(maxsize=64)

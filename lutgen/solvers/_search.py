@@ -45,8 +45,9 @@ from ._roots import quartic_roots
 
 # Candidate intervals refined per solve, best first.
 N_REFINE = 3
-# The T_s1 grid of the sequential stage 2 inside a friction cone.
-N_SEQ_GRID_CONE = 57
+# T_s1 grid of the sequential stage 2 (a cheap objective; Brent refines),
+# over [T_min, T_max], or inside a friction cone over its span.
+N_SEQ_GRID = 57
 _XTOL = 1e-11
 # The fast holistic search's T_s1 grid has its points at the fractions
 # (e^(G s) - 1) / (e^G - 1), s = 0 .. 1 uniform, of [T_min, T_max]: its
@@ -696,7 +697,7 @@ def cone_stage2(v1: np.ndarray, m: float, prm: np.ndarray) -> float:
     hi = cone_window_top(v1, m, prm)
     if not hi > T_min:
         return T_min
-    n = N_SEQ_GRID_CONE
+    n = N_SEQ_GRID
     grid = np.empty(n)
     vals = np.empty(n)
     for i in range(n):
