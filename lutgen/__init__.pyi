@@ -59,6 +59,7 @@ from .table._axes import split_commands as split_commands
 from .table._config import config_names as config_names
 from .table._config import config_text as config_text
 from .table._config import load_config as load_config
+from .table._flags import CONE_ABS as CONE_ABS
 from .table._flags import REASON_CODES as REASON_CODES
 from .table._flags import SOURCE_CODES as SOURCE_CODES
 from .table._flags import Flag as Flag

@@ -17,6 +17,11 @@ an axis' name, units, meaning and role from here, and act by its role:
   a query without one is answered at the table's own (``params.<name>``);
   one off the axis, or unlike the single value of a table without the
   axis, is solved live with that value (``reason = "out_of_domain"``).
+  ``mu``, the friction cone's coefficient, is a command too; a table
+  without a cone (``params.mu`` infinite, no ``[grid.mu]``) answers a
+  query's ``mu`` from its own plan where that plan stays inside the cone,
+  since it is then the cone's optimum too, and live where it does not
+  (``reason = "friction_cone"``).
 
 A new command axis is one :class:`Axis` in :data:`AXES` (its name a scalar
 parameter); ``docs/architecture.md`` has the recipe.
@@ -59,9 +64,6 @@ class Axis:
     positive : bool
         Whether a query's value must be > 0 (a command that is a physical
         magnitude, as ``mu``).
-    tabled : bool
-        Whether a table may have this axis (``[grid.<name>]``); a command
-        that is not is answered as the module docstring says.
     """
 
     name: str
@@ -69,7 +71,6 @@ class Axis:
     meaning: str
     role: AxisRole
     positive: bool = False
-    tabled: bool = True
 
     def absent(self, params: Any) -> float:
         """The coordinate of a query that gives no value for this (phase or
@@ -84,11 +85,6 @@ class Axis:
     def config_error(self, lo: float, hi: float, params: Any) -> tuple[str, str] | None:
         """``(key, message)`` when a grid axis ``[lo, hi]`` breaks this axis'
         rule with ``params``, else None."""
-        if not self.tabled:
-            return (f"grid.{self.name}",
-                    f"tables with a {self.name} axis are not built yet ({self.meaning}): "
-                    f"leave it out; a query's {self.name} is answered from the table where "
-                    "its plan stays inside the cone and live where it does not")
         if self.role == "phase":
             if lo < 0:
                 return (f"grid.{self.name}.min", f"must be >= 0 ({self.meaning}), got {lo}")
@@ -98,6 +94,8 @@ class Axis:
                         f"on T_s0 is 0, as at T_min), got {hi}")
         if self.role == "command":
             own = getattr(params, self.name)
+            if self.positive and lo <= 0:
+                return (f"grid.{self.name}.min", f"must be > 0 ({self.meaning}), got {lo}")
             if not lo <= own <= hi:
                 return (f"params.{self.name}",
                         f"must lie on the {self.name} axis [{lo}, {hi}] (it is the "
@@ -117,15 +115,14 @@ AXES: tuple[Axis, ...] = (
     Axis("v_d", "m/s", "desired end-of-step velocity (speed command)", "command"),
     Axis("v_y", "m/s", "desired lateral speed, positive to the left (3-D tables)", "command"),
     Axis("mu", "1", "floor friction coefficient: the plan keeps the CoM within mu z_c of the "
-         "stance foot (the friction cone)", "command", positive=True, tabled=False),
+         "stance foot (the friction cone)", "command", positive=True),
 )
 _BY_NAME = {a.name: a for a in AXES}
 #: ``name -> (units, meaning)`` of every axis.
 AXIS_META: dict[str, tuple[str, str]] = {a.name: (a.units, a.meaning) for a in AXES}
 #: The phase axis' name.
 PHASE_AXIS = next(a.name for a in AXES if a.role == "phase")
-#: The command that is the friction cone's coefficient (no table axis: the
-#: module docstring).
+#: The command that is the friction cone's coefficient (the module docstring).
 CONE_COMMAND = "mu"
 #: The command axes' names, in array order.
 COMMAND_AXES: tuple[str, ...] = tuple(a.name for a in AXES if a.role == "command")

@@ -16,7 +16,7 @@ import numpy as np
 from .._errors import ConfigError, ParameterError
 from ..solvers._params import LipParams
 from ..solvers._walker import PLANAR, SPATIAL, OfWalker, Walker
-from ._axes import AXES, PHASE_AXIS, axis
+from ._axes import AXES, PHASE_AXIS
 
 __all__ = ["ELAPSED_TOL", "STATE_AXES_3D", "TOUCHDOWN_NUM", "ConfigError",
            "GridAxis", "TableConfig", "parse_config"]
@@ -101,6 +101,12 @@ class TableConfig(OfWalker):
             if a.name == name:
                 return a
         return None
+
+    @property
+    def cone(self) -> bool:
+        """Whether the plans keep a friction cone: a finite ``params.mu``
+        (the mu of a query that gives none, with a ``mu`` axis)."""
+        return math.isfinite(self.params.mu)
 
     @property
     def chunk_counts(self) -> tuple[int, ...]:
@@ -194,9 +200,6 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
             if name in _REQUIRED:
                 raise ConfigError(f"{key}: missing; need min, max and num")
             continue
-        bad = axis(name).config_error(0.0, 1.0, params) if not axis(name).tabled else None
-        if bad is not None:  # before its keys: no such axis can be built
-            raise ConfigError(f"{bad[0]}: {bad[1]}")
         ax = _table(grid[name], key)
         _unknown(ax, ("min", "max", "num"), key)
         for k in ("min", "max", "num"):
@@ -222,19 +225,26 @@ def parse_config(data: dict[str, Any]) -> TableConfig:
         raise ConfigError(f"store.chunks: must be a list of {len(axes)} integers (one per "
                           f"axis: {', '.join(a.name for a in axes)}), got {chunks_raw!r}")
     chunks = tuple(_int(c, "store.chunks", 1) for c in chunks_raw)
-    touchdown = _parse_touchdown(data, axes, walker)
+    touchdown = _parse_touchdown(data, axes, walker, params)
     return TableConfig(params=params, axes=tuple(axes), chunks=chunks, touchdown=touchdown)
 
 
-def _parse_touchdown(data: dict[str, Any], axes: list[GridAxis],
-                     walker: Walker) -> tuple[int, int] | None:
+def _parse_touchdown(data: dict[str, Any], axes: list[GridAxis], walker: Walker,
+                     params: LipParams) -> tuple[int, int] | None:
     """``[touchdown]``: the touchdown table's size, for 3-D tables on the
     state axes and any command axes (a phase axis answers the bound
     itself). With command axes it holds one per command node, and is built
-    only when asked for: a table per node costs as many more solves."""
+    only when asked for: a table per node costs as many more solves. A
+    table with a friction cone has none: the certificate of its cells
+    prices the second step without the cone."""
+    cone = math.isfinite(params.mu)  # a mu axis holds params.mu: it is finite
     has = walker.is_3d and all(a.name != PHASE_AXIS for a in axes)
     if "touchdown" not in data:
-        return TOUCHDOWN_NUM if has and len(axes) == walker.state_dims else None
+        return TOUCHDOWN_NUM if has and not cone and len(axes) == walker.state_dims else None
+    if has and cone:
+        raise ConfigError("touchdown: a table with a friction cone (params.mu or [grid.mu]) "
+                          "has no touchdown table (remove [touchdown]); its queries at the "
+                          "elapsed-time bound are solved live")
     if not has:
         raise ConfigError("touchdown: only a 3-D table without a t_elapsed axis has a "
                           "touchdown table (remove [touchdown])")
@@ -260,13 +270,6 @@ def _parse_params(raw: dict[str, Any], walker: Walker) -> LipParams:
             raise ConfigError(f"params.{lateral[0]}: a lateral parameter, only for a 3-D table "
                               "(one with [grid.y] and [grid.ydot])")
     _unknown(raw, fields, "params")
-    if "mu" in raw:
-        # the flag rule does not know the cone's edge, where the table is
-        # discontinuous: a table would interpolate across it unflagged
-        raise ConfigError("params.mu: tables with a friction cone are not built yet (the flag "
-                          "rule does not know the cone's edge); leave mu out and give it with each "
-                          "query (Policy.query(..., commands={'mu': ...})), or solve with "
-                          "lutgen.solve_holistic(..., LipParams(mu=...)) live")
     kwargs: dict[str, Any] = {}
     for key, value in raw.items():
         if key in ("W1", "W2", "Q", "W1y", "W2y", "Qy"):

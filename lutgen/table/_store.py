@@ -209,7 +209,7 @@ def _classify(p: Path) -> str:
 
 def _rule(cfg: TableConfig) -> dict[str, Any]:
     """The flag rule a table of ``cfg`` is built by."""
-    return flag_rule(cfg.is_3d, cfg.touchdown is not None)
+    return flag_rule(cfg.is_3d, cfg.touchdown is not None, cfg.cone)
 
 
 def create_or_resume(path: str | Path, cfg: TableConfig, *, overwrite: bool,

@@ -14,9 +14,19 @@ from typing import Any
 
 import numpy as np
 
+from ..solvers import _cone
 from ..solvers._params import LipParams, LipParams3D
-from ._axes import COMMAND_AXES, PHASE_AXIS, split_commands
-from ._flags import PROBE_ABS, PROBE_AT, PROBE_REL, REGRET_ABS, REGRET_REL, Flag
+from ._axes import COMMAND_AXES, CONE_COMMAND, PHASE_AXIS, split_commands
+from ._flags import (
+    CONE_ABS,
+    CONE_TOL,
+    PROBE_ABS,
+    PROBE_AT,
+    PROBE_REL,
+    REGRET_ABS,
+    REGRET_REL,
+    Flag,
+)
 from ._schema import TableConfig
 from ._touchdown import elapsed_from_cells, elapsed_from_nodes
 
@@ -101,6 +111,39 @@ def _plan_costs(cfg: TableConfig, mesh: dict[str, np.ndarray],
     return out
 
 
+def _reach(cfg: TableConfig, mesh: dict[str, np.ndarray], plan: list[np.ndarray]) -> tuple[
+        np.ndarray, np.ndarray]:
+    """``(reach, radius)`` of plans at the nodes of ``mesh`` (flat): their
+    largest ``|c - p|`` in either plane (:func:`lutgen.plan_cone_excess_batch`
+    without the cone) and the node's cone radius ``mu z_c`` [m]."""
+    states = np.ascontiguousarray(_node_columns(cfg, mesh)[0])
+    n = states.shape[0]
+    feet = np.ascontiguousarray(np.column_stack([a.ravel() for a in plan[2:]]))
+    reach = np.empty(n)
+    _cone.cone_excess_rows(states, np.ascontiguousarray(plan[0].ravel()),
+                           np.ascontiguousarray(plan[1].ravel()), feet, cfg.params.T_c,
+                           np.zeros(1), reach)
+    mu = mesh[CONE_COMMAND].ravel() if CONE_COMMAND in mesh else np.full(n, cfg.params.mu)
+    return reach, mu * cfg.params.z_c
+
+
+def _cone_side(cfg: TableConfig, mesh: dict[str, np.ndarray],
+               plans: tuple[np.ndarray, ...]) -> np.ndarray:
+    """-1 where a node's plan is inside its cone, 0 on it, 1 outside (the
+    state has no plan inside), by :data:`CONE_TOL`."""
+    reach, radius = _reach(cfg, mesh, list(plans))
+    side = np.where(reach > radius + CONE_TOL, 1, np.where(reach < radius - CONE_TOL, -1, 0))
+    return side.astype(np.int8).reshape(mesh["x"].shape)
+
+
+def _leaves_cone(cfg: TableConfig, mesh: dict[str, np.ndarray],
+                 plan: list[np.ndarray]) -> np.ndarray:
+    """Whether multilinear plans at the nodes of ``mesh`` leave the node's
+    cone by more than :data:`CONE_ABS` (flat)."""
+    reach, radius = _reach(cfg, mesh, plan)
+    return reach > radius + CONE_ABS
+
+
 def _bound_side(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """-1 where ``a`` is at its lower bound, 1 at its upper, 0 between."""
     return np.where(a >= hi - _BOUND_TOL, 1, np.where(a <= lo + _BOUND_TOL, -1, 0)).astype(
@@ -167,6 +210,11 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     for foothold, b_lo, b_hi in bounds:
         lo_a, hi_a, _ = spread(_bound_side(foothold, b_lo, b_hi))
         flag |= np.where(lo_a != hi_a, Flag.FOOTHOLD_BOUND, 0).astype(np.uint8)
+    if cfg.cone:
+        # where the cone starts to bind the plan has a kink; where a state
+        # has no plan inside, the least-violating plan takes over
+        lo_c, hi_c, _ = spread(_cone_side(cfg, mesh, plans))
+        flag |= np.where(lo_c != hi_c, Flag.CONE_EDGE, 0).astype(np.uint8)
     # regret of the multilinear plan at the cell centre, where the centre
     # node has its own t_elapsed and v_d
     centres = [0.5 * (p[a:a + k] + p[a + 1:a + k + 1]) for p, a, k in zip(pts, lo, nc,
@@ -175,24 +223,33 @@ def _cell_flags(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray],
     for name, value in fixed.items():
         cmesh[name] = np.full(cmesh["x"].shape, value)
     centre_cost = solve_nodes(cfg, cmesh)[-1]
-    icost = _plan_costs(cfg, cmesh, [mean(a).ravel() for a in plans])
+    centre_plan = [mean(a).ravel() for a in plans]
+    icost = _plan_costs(cfg, cmesh, centre_plan)
     centre_icost = icost.reshape(centre_cost.shape)
     bad = centre_icost > (1 + REGRET_REL) * centre_cost + REGRET_ABS
     flag |= np.where(bad, Flag.REGRET, 0).astype(np.uint8)
+    centre_ok = centre_icost <= (1 + PROBE_REL) * centre_cost + PROBE_ABS
+    if cfg.cone:
+        # between plans on the cone's two sides of a gap in the durations it
+        # allows, the blend is outside: the plan jumps there
+        out = _leaves_cone(cfg, cmesh, centre_plan).reshape(centre_cost.shape)
+        flag |= np.where(out, Flag.CONE_EDGE, 0).astype(np.uint8)
+        centre_ok &= ~out
     if isinstance(P, LipParams3D):
-        _probe(cfg, names, pts, lo, flag, views, plans, fixed,
-               centre_icost <= (1 + PROBE_REL) * centre_cost + PROBE_ABS)
+        _probe(cfg, names, pts, lo, flag, views, plans, fixed, centre_ok)
     return flag, centre_cost
 
 
 def _probe(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray], lo: list[int],
            flag: np.ndarray, views: list[tuple[slice, ...]], plans: tuple[np.ndarray, ...],
            fixed: dict[str, float], centre_ok: np.ndarray) -> None:
-    """3-D tables: clear bits 1 and 2 (in place) of the cells whose
-    multilinear plan is within the probe tolerance of the optimum at the
-    centre (``centre_ok``) and at both probes of the main diagonal
-    (:data:`PROBE_AT`)."""
-    lines = (flag & (Flag.CRITICAL_LINE | Flag.FOOTHOLD_BOUND)) != 0
+    """3-D tables: clear bits 1 and 2, and the cone's edge, (in place) of
+    the cells whose multilinear plan is within the probe tolerance of the
+    optimum at the centre (``centre_ok``) and at both probes of the main
+    diagonal (:data:`PROBE_AT`), and there within :data:`CONE_ABS` of its
+    cone."""
+    edges = Flag.CRITICAL_LINE | Flag.FOOTHOLD_BOUND | (Flag.CONE_EDGE if cfg.cone else 0)
+    lines = (flag & edges) != 0
     cells = np.nonzero(lines & centre_ok)
     ok = np.ones(cells[0].size, dtype=bool)
     if not ok.size:
@@ -215,7 +272,9 @@ def _probe(cfg: TableConfig, names: tuple[str, ...], pts: list[np.ndarray], lo: 
             interp.append(s)
         cost = solve_nodes(cfg, pmesh)[-1]
         ok &= _plan_costs(cfg, pmesh, interp) <= (1 + PROBE_REL) * cost + PROBE_ABS
-    keep = np.uint8(~(Flag.CRITICAL_LINE | Flag.FOOTHOLD_BOUND) & 0xFF)
+        if cfg.cone:
+            ok &= ~_leaves_cone(cfg, pmesh, interp)
+    keep = np.uint8(~edges & 0xFF)
     sel = tuple(i[ok] for i in cells)
     flag[sel] &= keep
 
