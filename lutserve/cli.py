@@ -6,6 +6,7 @@ import argparse
 import errno
 import ipaddress
 import json
+import math
 import os
 import shutil
 import socket
@@ -238,13 +239,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         print(json.dumps([s.to_dict() for s in scores], indent=2))
     else:
         n = args.samples
-        speed = "" if "v_d" not in table.axis_names else ", v_d ~ U over the v_d axis"
+        speed = "".join(f", {c} ~ U over the {c} axis" for c in ("v_d", "v_y", "mu")
+                        if c in table.axis_names)
+        cone = math.isfinite(table.params.mu)
         over = "(x, xdot, y, ydot), half of them left stances" if table.is_3d else "(x, xdot)"
         print(f"table {args.table} (axes {', '.join(table.axis_names)}): {n} random states "
               f"over {over}, the second half with t_elapsed ~ U(0, T_min){speed}")
         print(f"{'policy':18s} {'within 1%':>10s} {'(no t_el)':>10s} {'(t_el)':>9s} "
               f"{'worst regret':>13s} {'p99.9 regret':>13s} "
-              f"{'fallback':>9s} {'fb (t_el)':>10s} {'elapsed':>8s} {'violations':>10s}")
+              f"{'fallback':>9s} {'fb (t_el)':>10s} {'elapsed':>8s} {'violations':>10s}"
+              + (f" {'cone':>6s}" if cone else ""))
         for s in scores:
             name = {"holistic": "holistic-live", "sequential": "sequential-live",
                     "none": "plain interp."}[s.live]
@@ -252,7 +256,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                   f"{100 * s.within_with_t_elapsed:8.3f}% {s.worst_regret:13.4g} "
                   f"{s.p999_regret:13.4g} {100 * s.fallback_rate:8.2f}% "
                   f"{100 * s.elapsed_fallback_rate:9.2f}% {100 * s.elapsed_bound_rate:7.2f}% "
-                  f"{s.violations:10d}")
+                  f"{s.violations:10d}" + (f" {s.cone_violations:6d}" if cone else ""))
         for s in scores:
             if s.live == "none":
                 continue  # plain interpolation never goes live
@@ -263,6 +267,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                 by_v = "  ".join(f"[{a:.2f},{b:.2f}] {100 * r:.1f}%"
                                  for a, b, r in s.fallback_by_v_d)
                 print(f"fallback by v_d ({s.live}-live): {by_v}")
+            if s.fallback_by_mu:
+                by_m = "  ".join(f"[{a:.2f},{b:.2f}] {100 * r:.1f}%"
+                                 for a, b, r in s.fallback_by_mu)
+                print(f"fallback by mu ({s.live}-live): {by_m}")
     if args.map is not None:
         from .sim._figures import live_map
 
@@ -437,12 +445,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="accuracy of the policy against the exact optimum",
                        description="Sample random states over the table's state domain "
-                       "(half with a random t_elapsed in [0, T_min]; with a v_d axis each with a "
-                       "random speed command over it), solve each exactly with the holistic "
-                       "solver, and report per policy: the share within 1% (+1e-3) of the "
-                       "optimal cost (all, and each half), the worst and 99.9th-percentile "
-                       "regret, the fallback rates (by t_elapsed and by v_d too) and the bound "
-                       "violations.")
+                       "(half with a random t_elapsed in [0, T_min]; with command axes, v_d, v_y "
+                       "or mu, each with a random command over each), solve each exactly with "
+                       "the holistic solver, and report per policy: the share within 1% (+1e-3) "
+                       "of the optimal cost (all, and each half), the worst and 99.9th-"
+                       "percentile regret, the fallback rates (by t_elapsed, by v_d and by mu "
+                       "too) and the bound violations; on a table with a friction cone also the "
+                       "plans that leave it by more than 1 mm past the optimum's own excess, "
+                       "which count as not within.")
     e.add_argument("table", metavar="PATH.zarr")
     e.add_argument("--samples", type=_positive_int, default=100_000,
                    help="random states (default 100000)")

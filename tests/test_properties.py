@@ -16,6 +16,7 @@ from lutserve.policy._interp import (
     ELAPSED_BOUND,
     FLAGGED_CELL,
     FOOTHOLD_BOUND,
+    FRICTION_CONE,
     OK,
     OUT_OF_DOMAIN,
     Grid,
@@ -36,8 +37,10 @@ def grids(draw):
     shape = tuple(a.size for a in axes)
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     values = rng.uniform(-5, 5, (*shape, 3))
+    # 16 and 32: bits no rule sets, which count as flagged
     flag_bits = np.array([0, 0, 0, int(Flag.CRITICAL_LINE), int(Flag.FOOTHOLD_BOUND),
-                          int(Flag.REGRET), 3, 6, 8], dtype=np.uint8)
+                          int(Flag.REGRET), int(Flag.CONE_EDGE), 3, 6, 12, 9, 16, 40],
+                         dtype=np.uint8)
     flags = rng.choice(flag_bits, size=tuple(n - 1 for n in shape))
     return axes, values, flags
 
@@ -47,6 +50,8 @@ def _expected_code(f: int) -> int:
         return CRITICAL_LINE
     if f & Flag.FOOTHOLD_BOUND:
         return FOOTHOLD_BOUND
+    if f == Flag.CONE_EDGE:  # the cone's edge alone
+        return FRICTION_CONE
     return FLAGGED_CELL if f else OK
 
 

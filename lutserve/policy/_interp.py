@@ -33,6 +33,7 @@ __all__ = ["MIN_ROWS_PER_THREAD", "REASON_CODES", "SOURCE_CODES", "Answers", "Gr
 # plain ints: the compiled kernel takes module globals as constants
 _BIT_CRITICAL_LINE = int(Flag.CRITICAL_LINE)
 _BIT_FOOTHOLD_BOUND = int(Flag.FOOTHOLD_BOUND)
+_BIT_CONE_EDGE = int(Flag.CONE_EDGE)
 # Largest deviation of a coordinate from its uniform position, in steps, for
 # which the kernel's guess of the cell (then one correction) is exact.
 _UNIFORM_TOL = 1e-6
@@ -286,6 +287,8 @@ def _cell_code(f):  # type: ignore[no-untyped-def]
         return CRITICAL_LINE
     if f & _BIT_FOOTHOLD_BOUND:
         return FOOTHOLD_BOUND
+    if f == _BIT_CONE_EDGE:  # the cone's edge alone; with the regret bit, flagged_cell
+        return FRICTION_CONE
     if f != 0:
         return FLAGGED_CELL
     return OK

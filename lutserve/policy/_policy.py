@@ -12,11 +12,15 @@ A query goes live, for the first reason that applies in this order:
    (its interpolated plan costs too much at the cell centre);
 5. ``"elapsed_bound"``: the interpolated ``T_s0`` is below
    :math:`\max(T_{min} - t_{elapsed}, 0)`;
-6. ``"friction_cone"``: the query gives the floor's friction ``mu`` and the
-   table's plan leaves the friction cone, :math:`|c - p| > \mu z_c`
-   somewhere over the two steps (:func:`lutgen.plan_cone_excess`). Where it stays
-   inside, the cone's optimum is the table's (no table has a ``mu`` axis
-   yet: its plans are those without a cone); the live solve has the cone.
+6. ``"friction_cone"``: the table's plan leaves the friction cone of the
+   query's ``mu`` (or, on a table with a cone, of its own),
+   :math:`|c - p| > \mu z_c` somewhere over the two steps
+   (:func:`lutgen.plan_cone_excess`): by any amount on a table without a
+   cone, whose plan is the cone's optimum only while inside; by more than
+   :data:`lutgen.CONE_ABS` on a table with one (a ``mu`` axis, or one
+   ``params.mu``), whose interpolated plan is its optimum's blend. A cell
+   with the cone's edge alone (flag bit 8) goes live for it too. The live
+   solve has the cone.
 
 Otherwise the answer is the multilinear interpolation of the cell's corners,
 ``source = "table"`` and ``reason = ""``. Every live solve has the query's
@@ -40,6 +44,7 @@ for the lookup, ``p_y`` negated in the answer.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -53,6 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lutgen import (
     COMMAND_AXES,
+    CONE_ABS,
     CONE_COMMAND,
     ELAPSED_TOL,
     InputError,
@@ -287,6 +293,14 @@ class Policy:
         self._commands = tuple((n, axis(n).absent(self.params)) for n in names
                                if axis(n).role == "command")
         self._command_names = frozenset(n for n, _ in self._commands)
+        # a table with a cone checks each of its answers against the cone of
+        # the query's mu, or of its own (None: a table without one)
+        own_mu = float(self.params.mu)
+        self._own_mu = own_mu if math.isfinite(own_mu) else None
+        # how far an answer may leave the cone: a plan of a table without one
+        # is the cone's optimum only while inside; one of a table with a cone
+        # is its optimum interpolated, kept within lutgen.CONE_ABS
+        self._cone_tol = 0.0 if self._own_mu is None else CONE_ABS
         # a left stance reads a 3-D table at -v_y (_mirrored)
         self._own_v_y = self.is_3d and float(getattr(self.params, "v_y", 0.0)) != 0.0
         self._extra = len(names) - self.state_dims
@@ -479,7 +493,7 @@ class Policy:
         # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
         lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
         cmd = None if v_d is None and commands is None else self._commands_of(v_d, commands)
-        mu = None if cmd is None else cmd.get(CONE_COMMAND)
+        mu = self._own_mu if cmd is None else cmd.get(CONE_COMMAND, self._own_mu)
         sign = 1.0
         if self.is_3d:
             if y is None or ydot is None:
@@ -515,8 +529,9 @@ class Policy:
                         code = -1
                 if code != OK:  # step 3
                     f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, cmd)
-            if mu is not None and code == OK and plan_cone_excess(
-                    state, f0, f1, (f2, f3) if self.is_3d else f2, self.params, mu=mu) > 0.0:
+            if mu is not None and code == OK and self.live is not None and self._outside_cone(
+                    plan_cone_excess(state, f0, f1, (f2, f3) if self.is_3d else f2, self.params,
+                                     mu=mu)):
                 code = FRICTION_CONE
             elif code == OK or (self.live is None and code != OUT_OF_DOMAIN):
                 # tuple.__new__: the named tuple's own __new__ is a Python
@@ -572,18 +587,34 @@ class Policy:
             if name not in type(self.params).FIELDS:
                 raise InputError(f"this is {self._kind}: it takes no command {name} (a "
                                  "parameter of 3-D tables)")
-        if CONE_COMMAND in cmd and self.live is None:
+        if CONE_COMMAND in cmd and self.live is None and self._own_mu is None:
             raise InputError(f"{CONE_COMMAND} (the friction cone) needs a live solver for the "
                              "plans of the table that leave the cone; open the policy with "
-                             "live='sequential' or 'holistic'")
+                             "live='sequential' or 'holistic' (or use a table with a mu axis)")
         return cmd
+
+    def _outside_cone(self, excess: float) -> bool:
+        """Whether a table answer of cone excess ``excess`` [m] is one the
+        table does not give (past :attr:`_cone_tol`)."""
+        return excess > self._cone_tol
 
     def _leave_cone(self, states: NDArray[np.float64], out: NDArray[np.float64],
                     mu: Any) -> NDArray[np.bool_]:
         """Which of the plans ``out`` (field-major) of ``states`` (in one
-        frame) leave the friction cone of ``mu`` (one value or one per row)."""
+        frame) leave the friction cone of ``mu`` (one value or one per row)
+        by more than the table allows (:attr:`_cone_tol`)."""
         feet = out[2:4].T if self.is_3d else out[2]
-        return plan_cone_excess_batch(states, out[0], out[1], feet, self.params, mu=mu) > 0.0
+        return plan_cone_excess_batch(states, out[0], out[1], feet, self.params,
+                                      mu=mu) > self._cone_tol
+
+    def _query_mu(self, cmds: dict[str, NDArray[np.float64]] | None) -> Any:
+        """The friction of a batch's rows for the cone check: the query's,
+        else the table's own; None for neither, or without a live solver."""
+        if self.live is None:
+            return None
+        if cmds is not None and CONE_COMMAND in cmds:
+            return cmds[CONE_COMMAND]
+        return self._own_mu
 
     def _mirrored(self, cmd: dict[str, Any] | None, sign: Any,
                   n: int | None = None) -> dict[str, Any]:
@@ -606,10 +637,11 @@ class Policy:
 
     def _off_table(self, cmd: dict[str, float]) -> bool:
         """Whether a command is one the table has no axis for, and unlike its
-        own; the friction cone's ``mu`` apart, whose table answers are kept
-        where their plans stay inside (:meth:`_past_table`)."""
-        return any(name not in self._command_names and name != CONE_COMMAND
-                   and value != getattr(self.params, name) for name, value in cmd.items())
+        own; the friction cone's ``mu`` on a table without a cone apart, whose
+        answers are kept where their plans stay inside (:meth:`_past_table`)."""
+        return any(name not in self._command_names and value != getattr(self.params, name)
+                   and (name != CONE_COMMAND or self._own_mu is not None)
+                   for name, value in cmd.items())
 
     def query_batch(self, states: ArrayLike, t_elapsed: ArrayLike | None = None, *,
                     stance: Stances = "right", v_d: ArrayLike | None = None,
@@ -713,7 +745,7 @@ class Policy:
                 if off is not None:
                     codes[off] = OUT_OF_DOMAIN
                 return out, reason, source, np.flatnonzero(codes == OUT_OF_DOMAIN)
-        elif any_live or off is not None or (cmds is not None and CONE_COMMAND in cmds):
+        elif any_live or off is not None or self._query_mu(cmds) is not None:
             self._past_table(arr, t_elapsed, lo0, sign, cmds, out, reason, source)
         return out, reason, source, None
 
@@ -735,11 +767,13 @@ class Policy:
                     bound_rows(arr, rows, lo0, sign, self._grid.fmeta, self._grid.imeta,
                                self._beta, self._T_c, g.fmeta, g.imeta, g.values, g.flags,
                                out, reason, source)
-        if cmds is not None and CONE_COMMAND in cmds:
+        mu = self._query_mu(cmds)
+        if mu is not None:
             rows = (source == 0).nonzero()[0]
             if rows.size:
                 # the rows as given and their answers, p_y mirrored back: one frame
-                bad = rows[self._leave_cone(arr[rows], out[:, rows], cmds[CONE_COMMAND][rows])]
+                bad = rows[self._leave_cone(arr[rows], out[:, rows],
+                                            mu if np.ndim(mu) == 0 else mu[rows])]
                 reason[bad] = FRICTION_CONE
                 source[bad] = 1
         if source.any():
@@ -838,7 +872,8 @@ class Policy:
         (a boolean mask), or None if there are none."""
         off = np.zeros(n, dtype=bool)
         for name, values in cmds.items():
-            if name not in self._command_names and name != CONE_COMMAND:
+            if name not in self._command_names and (name != CONE_COMMAND
+                                                    or self._own_mu is not None):
                 off |= values != getattr(self.params, name)
         return off if off.any() else None
 

@@ -8,7 +8,7 @@ from typing import Annotated, Any, Literal
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
-from lutgen import COMMAND_AXES, axis
+from lutgen import COMMAND_AXES, CONE_COMMAND, axis
 
 __all__ = ["COMMANDS", "MAX_BATCH", "BatchRequest", "BatchResponse", "BatchResponse3D",
            "QueryRequest", "QueryResponse", "QueryResponse3D", "error_list"]
@@ -48,9 +48,11 @@ class _Query(BaseModel):
 
 
 def _query_note(a: Any) -> str:
-    if not a.tabled:  # the friction cone's mu (lutgen.CONE_COMMAND)
-        return (f"{a.meaning}, > 0; null: none (no cone). The table's plan where it stays "
-                "inside the cone, else solved live with the cone (reason \"friction_cone\")")
+    if a.name == CONE_COMMAND:
+        return (f"{a.meaning}, > 0; null: the table's own (none for a table without a cone). "
+                "On a table without a cone or a mu axis: the table's plan where it stays "
+                "inside the cone, else solved live with the cone (reason \"friction_cone\"); "
+                "on a table with a mu axis, as any command")
     return (f"{a.meaning} [{a.units}]; null: the table's own. Off the table's {a.name} axis "
             f"(or unlike the single {a.name} of a table without one) the plan is solved live "
             f"for this {a.name}")

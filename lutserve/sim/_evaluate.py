@@ -5,16 +5,20 @@ Pure numerics over an opened table: no I/O.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from lutgen import (
+    CONE_ABS,
+    CONE_COMMAND,
     InputError,
     LipParams,
     LipParams3D,
     axis,
+    plan_cone_excess_batch,
     plan_cost_3d_batch,
     plan_cost_batch,
     solve_holistic_3d_batch,
@@ -55,12 +59,19 @@ class PolicyScore:
     violations : int
         Plans outside the bounds (``t_elapsed`` included; both footholds' for
         a 3-D table).
+    cone_violations : int
+        With a friction cone (a ``mu`` axis, or the table's own ``mu``):
+        plans that leave the row's cone by more than :data:`lutgen.CONE_ABS`
+        beyond the exact optimum's own excess (0 where a plan inside exists),
+        counted as not within either; 0 without a cone.
     fallback_by_t_elapsed : list of (float, float, float)
         ``(lo, hi, rate)``: the fallback rate of the queries with
         ``t_elapsed`` in ``[lo, hi)``, in six bins over ``[0, T_min]``.
     fallback_by_v_d : list of (float, float, float)
         For a table with a ``v_d`` axis, the fallback rate of all queries by
         speed command, one bin per interval of the axis; empty otherwise.
+    fallback_by_mu : list of (float, float, float)
+        The same by friction, for a table with a ``mu`` axis.
     """
 
     live: str
@@ -76,6 +87,8 @@ class PolicyScore:
     violations: int
     fallback_by_t_elapsed: list[tuple[float, float, float]]
     fallback_by_v_d: list[tuple[float, float, float]]
+    cone_violations: int = 0
+    fallback_by_mu: list[tuple[float, float, float]] = dataclasses.field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -111,19 +124,23 @@ def sample_states(table: Table, n: int, seed: int) -> tuple[
 
 
 def optimum(P: LipParams, states: np.ndarray, t_elapsed: np.ndarray,
-            stance: np.ndarray | None, commands: dict[str, np.ndarray]) -> np.ndarray:
-    """The exact holistic optimum (dense search) of every row, each with its commands."""
+            stance: np.ndarray | None, commands: dict[str, np.ndarray]) -> tuple[
+                np.ndarray, np.ndarray]:
+    """The exact holistic optimum (dense search) of every row, each with its
+    commands: its cost, and its cone excess [m] (0 inside the cone, or
+    without one)."""
     out = np.empty(states.shape[0])
+    excess = np.empty(states.shape[0])
     for rows, Pg, v in split_commands(P, commands):
         at: Any = slice(None) if rows is None else rows
         if isinstance(Pg, LipParams3D):
             assert stance is not None
-            out[at] = solve_holistic_3d_batch(states[at], Pg, t_elapsed[at], stance[at], v_d=v,
-                                              search="dense").cost
+            sol: Any = solve_holistic_3d_batch(states[at], Pg, t_elapsed[at], stance[at],
+                                               v_d=v, search="dense")
         else:
-            out[at] = solve_holistic_batch(states[at], Pg, t_elapsed[at], v_d=v,
-                                           search="dense").cost
-    return out
+            sol = solve_holistic_batch(states[at], Pg, t_elapsed[at], v_d=v, search="dense")
+        out[at], excess[at] = sol.cost, sol.cone_excess
+    return out, excess
 
 
 def plan_costs(P: LipParams, states: np.ndarray, plan: tuple[np.ndarray, ...],
@@ -170,7 +187,9 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     half = samples // 2
     # t_elapsed = T_min gives the lower bound 0, the same problem as None
     te_exact = np.where(np.isnan(t_el), P.T_min, t_el)
-    opt = optimum(P, states, te_exact, stance, commands)
+    opt, opt_excess = optimum(P, states, te_exact, stance, commands)
+    # the friction of every row, for the cone check (None: no cone)
+    mu: Any = commands.get(CONE_COMMAND, None if np.isinf(P.mu) else P.mu)
     lo0 = np.where(np.isnan(t_el), 0.0, np.maximum(P.T_min - te_exact, 0.0))
     ca = {k: a[:half] for k, a in commands.items()} or None
     cb = {k: a[half:] for k, a in commands.items()} or None
@@ -179,6 +198,7 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
     sb: dict[str, Any] = {} if stance is None else {"stance": stance[half:]}
     t_edges = np.linspace(0.0, P.T_min, 7)
     v_axis = dict(zip(table.axis_names, table.axes, strict=True)).get("v_d")
+    mu_axis = dict(zip(table.axis_names, table.axes, strict=True)).get(CONE_COMMAND)
     scores = []
     for mode in modes:
         pol = Policy(table, live=mode, time_shift=time_shift)
@@ -194,15 +214,22 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
             px = np.concatenate([a.p_x, b.p_x])
             py = np.concatenate([a.p_y, b.p_y])
             cost = plan_costs(P, states, (T0, T1, px, py), stance, commands)
+            feet: np.ndarray = np.column_stack([px, py])
             own = np.where(stance == "left", -py, py)  # the foothold on its own side
             viol |= (_outside(px, P.foothold_bounds) | (own < P.Ly_min - 1e-12)
                      | (own > P.Ly_max + 1e-12))
         else:
             p = np.concatenate([a.p, b.p])
             cost = plan_costs(P, states, (T0, T1, p), None, commands)
+            feet = p
             viol |= _outside(p, P.foothold_bounds)
         regret = cost - opt
-        ok = cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS
+        cone_out = np.zeros(samples, dtype=bool)
+        if mu is not None:
+            # a plan that leaves the cone can cost less than the optimum in it
+            cone_out = plan_cone_excess_batch(states, T0, T1, feet, P,
+                                              mu=mu) > opt_excess + CONE_ABS
+        ok = (cost <= (1 + WITHIN_REL) * opt + WITHIN_ABS) & ~cone_out
         scores.append(PolicyScore(
             live="none" if mode is None else mode,
             samples=samples,
@@ -218,5 +245,8 @@ def evaluate(table: Table, samples: int = 100_000, seed: int = 0,
             fallback_by_t_elapsed=_binned(t_el[half:], live[half:], t_edges),
             fallback_by_v_d=([] if v_axis is None or v_d is None
                              else _binned(v_d, live, v_axis)),
+            cone_violations=int(cone_out.sum()),
+            fallback_by_mu=([] if mu_axis is None else
+                            _binned(commands[CONE_COMMAND], live, mu_axis)),
         ))
     return scores
