@@ -21,7 +21,9 @@ random states with ``mu = inf`` (the solves without a cone), 100, 0.5 and
 0.2, batch, one thread, best of 5 alternating runs; the ratios are to ``mu
 = inf``. With ``--table``: ``Policy.query`` on that table (2,000 states of
 the middle half of its domain) without ``mu`` and with each finite one, and
-the share it answers from the table (the rest live with the cone).
+the share it answers from the table (the rest live with the cone), and of
+the answers on the cone (within 1 mm: where it binds) the share from the
+table.
 """
 
 from __future__ import annotations
@@ -45,8 +47,10 @@ from _reference import (  # noqa: E402
 from test_cone import _robot, _robot_3d  # noqa: E402
 
 from lutgen import (  # noqa: E402
+    CONE_ABS,
     LipParams,
     LipParams3D,
+    plan_cone_excess_batch,
     solve_holistic,
     solve_holistic_3d,
     solve_holistic_3d_batch,
@@ -162,9 +166,17 @@ def _policy(table: str, n: int, rng: np.random.Generator) -> None:
     print(f"Policy.query on {table}, {n:,} states of the middle half of its domain [us/query]:")
     for mu in cases:
         b = pol.query_batch(st, commands=None if mu is None else {"mu": mu})
-        share = float(np.mean(b.source == "table"))
+        table = b.source == "table"
+        on = ""
+        if mu is not None:
+            # the answers on the cone (within 1 mm): where it binds
+            feet = np.column_stack([b.p_x, b.p_y]) if pol.is_3d else b.p
+            reach = plan_cone_excess_batch(st, b.T_s0, b.T_s1, feet, pol.params, mu=1e-300)
+            cone = np.abs(reach - mu * pol.params.z_c) <= CONE_ABS
+            on = (f"; {100 * cone.mean():.1f}% on the cone, "
+                  f"{100 * (table & cone).sum() / max(cone.sum(), 1):.0f}% of them from the table")
         print(f"  {'no mu' if mu is None else f'mu = {mu:g}':10s} {1e6 * best[mu]:8.2f} "
-              f"({best[mu] / best[None]:.1f}x)   {100 * share:5.1f}% from the table")
+              f"({best[mu] / best[None]:.1f}x)   {100 * table.mean():5.1f}% from the table{on}")
 
 
 if __name__ == "__main__":
