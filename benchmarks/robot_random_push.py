@@ -8,6 +8,8 @@ Push i starts from seed i's joint angles, at a time drawn in [3 s, 3 s +
 0.1 s, with an impulse of the robot's mass times a velocity drawn in
 ``--dv`` [m/s] (so that a light and a heavy robot are pushed alike);
 survived = standing 3 s after it ends. The draws come from ``--seed``.
+``--floor-friction MU`` walks on a laid floor of friction ``MU`` (the plans
+with its cone, docs/robot.md).
 
     .venv/bin/python benchmarks/robot_random_push.py --robot booster_t1 \\
         --table tables/t1.zarr [--pushes 60]
@@ -34,21 +36,23 @@ from _machine import describe, open_robot, robot_parser  # noqa: E402
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import (  # noqa: E402
     CONTROLLERS,
+    Floor,
     RobotPush,
     load_robot,
     simulate_robot,
 )
 
-Job = tuple[str, str, str, int, float, float, float, float]
+Job = tuple[str, str, str, int, float, float, float, float, float | None]
 
 
 def _one(job: Job) -> tuple[str, int, bool]:
-    robot, table, ctrl, seed, onset, duration, fx, fy = job
+    robot, table, ctrl, seed, onset, duration, fx, fy, friction = job
     spec = load_robot(robot)
     pol = Policy.open(table)
     r = simulate_robot(spec, ctrl, params=pol.params, policy=pol if ctrl == "policy" else None,
                        seconds=onset + duration + 3.0,
-                       pushes=(RobotPush(onset, duration, fx, fy),), seed=seed)
+                       pushes=(RobotPush(onset, duration, fx, fy),), seed=seed,
+                       floor=None if friction is None else Floor(friction))
     return ctrl, seed, not r.fell
 
 
@@ -90,8 +94,13 @@ def main() -> None:
     ap = robot_parser(__doc__)
     push_arguments(ap, "how many (default 60)")
     ap.add_argument("--seed", type=int, default=0, help="seeds the draws (default 0)")
+    ap.add_argument("--floor-friction", type=float, default=None, metavar="MU",
+                    help="lay a floor of this friction (the policy and the holistic plan "
+                    "keep its friction cone; default: the scene's own floor)")
     args = ap.parse_args()
     check_push_arguments(ap, args)
+    if args.floor_friction is not None and not 0 < args.floor_friction < math.inf:
+        ap.error(f"--floor-friction must be > 0 and finite, got {args.floor_friction}")
     spec, pol, mass = open_robot(args)
     print(describe())
     rng = np.random.default_rng(args.seed)
@@ -104,9 +113,11 @@ def main() -> None:
         F = impulse / 0.1
         pushes.append((i, onset, F * math.cos(ang), F * math.sin(ang), impulse,
                        math.degrees(ang)))
+    floor = ("" if args.floor_friction is None
+             else f", on a floor of friction {args.floor_friction:g}")
     print(f"{spec.name} ({mass:.1f} kg): {args.pushes} pushes of 0.1 s, "
-          f"{mass * args.dv[0]:.1f}-{mass * args.dv[1]:.1f} N s, draws seeded {args.seed}")
-    jobs: list[Job] = [(args.robot, args.table, c, i, on, 0.1, fx, fy)
+          f"{mass * args.dv[0]:.1f}-{mass * args.dv[1]:.1f} N s, draws seeded {args.seed}{floor}")
+    jobs: list[Job] = [(args.robot, args.table, c, i, on, 0.1, fx, fy, args.floor_friction)
                        for c in CONTROLLERS for (i, on, fx, fy, _, _) in pushes]
     ok: dict[tuple[str, int], bool] = {}
     with ProcessPoolExecutor(args.workers) as ex:
