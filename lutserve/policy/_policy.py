@@ -529,9 +529,9 @@ class Policy:
                         code = -1
                 if code != OK:  # step 3
                     f0, f1, f2, f3, code = self._lookup(state, t_elapsed, lo0, cmd)
-            if mu is not None and code == OK and self.live is not None and self._outside_cone(
-                    plan_cone_excess(state, f0, f1, (f2, f3) if self.is_3d else f2, self.params,
-                                     mu=mu)):
+            if mu is not None and code == OK and self.live is not None and plan_cone_excess(
+                    state, f0, f1, (f2, f3) if self.is_3d else f2, self.params,
+                    mu=mu) > self._cone_tol:
                 code = FRICTION_CONE
             elif code == OK or (self.live is None and code != OUT_OF_DOMAIN):
                 # tuple.__new__: the named tuple's own __new__ is a Python
@@ -592,11 +592,6 @@ class Policy:
                              "plans of the table that leave the cone; open the policy with "
                              "live='sequential' or 'holistic' (or use a table with a mu axis)")
         return cmd
-
-    def _outside_cone(self, excess: float) -> bool:
-        """Whether a table answer of cone excess ``excess`` [m] is one the
-        table does not give (past :attr:`_cone_tol`)."""
-        return excess > self._cone_tol
 
     def _leave_cone(self, states: NDArray[np.float64], out: NDArray[np.float64],
                     mu: Any) -> NDArray[np.bool_]:
