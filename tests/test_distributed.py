@@ -40,16 +40,20 @@ def cluster(env, tmp_path):
             [dask, "worker", address, "--nworkers", "2", "--nthreads", "1", "--no-dashboard",
              "--host", "127.0.0.1"], env=env, cwd=tmp_path,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        # the scheduler's port first, by a plain socket: a Client that fails
+        # to connect leaves garbage whose collection can deadlock the next
+        # Client's start (lutgen.table._generate collects it at once)
         deadline = time.time() + 60
         while True:
             try:
-                with distributed.Client(address, timeout="2s") as c:
-                    c.wait_for_workers(2, timeout=30)
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
                 break
-            except (OSError, TimeoutError):
+            except OSError:
                 if time.time() > deadline:
                     raise
                 time.sleep(0.5)
+        with distributed.Client(address, timeout="30s") as c:
+            c.wait_for_workers(2, timeout=30)
         yield address
     finally:
         for p in reversed(procs):

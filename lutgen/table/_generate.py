@@ -8,6 +8,7 @@ run resumes where it stopped and ends bit-identical to an uninterrupted one.
 from __future__ import annotations
 
 import errno
+import gc
 import os
 import sys
 import time
@@ -127,6 +128,10 @@ def _connect(scheduler: str) -> Any:
     try:
         return Client(scheduler, timeout="5s")
     except (OSError, ValueError, TypeError) as exc:
+        # the half-made client is cyclic garbage whose __del__ closes its
+        # loop runner: collected later, inside another Client's start (which
+        # holds the runner's lock), it deadlocks that start. Collect it now.
+        gc.collect()
         raise ClusterError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
 
 
