@@ -18,6 +18,7 @@ from .solvers._compile import precompile as precompile
 from .solvers._compile import uncached as uncached
 from .solvers._params import LipParams as LipParams
 from .solvers._params import LipParams3D as LipParams3D
+from .solvers._push import Push as Push
 from .solvers._solve import CONE_REASONS as CONE_REASONS
 from .solvers._solve import Plan as Plan
 from .solvers._solve import PlanBatch as PlanBatch

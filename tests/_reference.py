@@ -103,8 +103,13 @@ def _plane(p0, v0, T0, T1, Tc, w1, w2, t1, t2, lo, hi, p=None):
     """One plane's two step errors for durations T0, T1 (broadcast), with the
     exact W2-weighted foothold clipped to [lo, hi] (or the given p)."""
     C0, S0 = np.cosh(T0 / Tc), np.sinh(T0 / Tc)
-    e1 = C0 * p0 + Tc * S0 * v0
-    d1 = S0 * p0 / Tc + C0 * v0
+    return plane_from_touchdown(C0 * p0 + Tc * S0 * v0, S0 * p0 / Tc + C0 * v0, T1, Tc, w1, w2,
+                                t1, t2, lo, hi, p)
+
+
+def plane_from_touchdown(e1, d1, T1, Tc, w1, w2, t1, t2, lo, hi, p=None):
+    """:func:`_plane` from the state ``(e1, d1)`` at the touchdown (however
+    the current step got there)."""
     C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
     # x_2 = -C1 p + Tc S1 d1, xdot_2 = -S1 p / Tc + C1 d1
     b0, b1 = Tc * S1 * d1 - t2[0], C1 * d1 - t2[1]

@@ -21,6 +21,7 @@ the box :math:`\max(T_{min} - T_{elap}, 0) \le T_{s0} \le T_{max}`,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -31,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._errors import InputError
 from . import _cone, _kernels
 from ._params import LipParams
+from ._push import Push, as_push
 
 __all__ = [
     "CONE_REASONS",
@@ -272,9 +274,16 @@ def _params(params: LipParams | None) -> LipParams:
 
 
 def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
-               t_elapsed: float | None, v_d: float | None, search: Search = "fast") -> Plan:
+               t_elapsed: float | None, v_d: float | None, search: Search = "fast",
+               push: Push | None = None) -> Plan:
     params = _params(params)
     fast = as_search(search)
+    if push is not None:  # the paper's problem from the push's end (_push.py)
+        pu = as_push(push, params.T_max, 2)
+        T_s0_lower_bound(params, t_elapsed)  # its checks, before it moves
+        x0, v0 = pu.start((as_finite("x", x), as_finite("xdot", xdot)), params.T_c)
+        plan = _solve_one(holistic, x0, v0, params, pu.elapsed(t_elapsed), v_d, search)
+        return dataclasses.replace(plan, T_s0=plan.T_s0 + pu.duration)
     xf = as_finite("x", x)
     vf = as_finite("xdot", xdot)
     lo0 = T_s0_lower_bound(params, t_elapsed)
@@ -331,7 +340,7 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams | None,
 
 def solve_holistic(
     x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None,
-    *, v_d: float | None = None, search: Search = "fast",
+    *, v_d: float | None = None, search: Search = "fast", push: Push | None = None,
 ) -> Plan:
     r"""Global minimiser of the holistic problem (paper eq. holistic_opt).
 
@@ -356,6 +365,12 @@ def solve_holistic(
         ``"dense"``: 29 uniform points and Illinois false position: what
         ``lutgen generate`` stores at each node, bit for bit. Both end
         within 1e-9 relative of the same optimum on the validation states.
+    push : Push or None
+        A force that still acts (:class:`lutgen.Push`, ``a_y = 0``): the
+        plan is the problem's from the state the push leaves when it ends,
+        ``push.duration`` later, with ``t_elapsed`` advanced by it, and its
+        ``T_s0`` counts from now (``T_s0 >= push.duration``; docs/solvers.md,
+        "A push that still acts"). None: the paper's problem.
 
     Returns
     -------
@@ -375,12 +390,12 @@ def solve_holistic(
     >>> round(plan.T_s0, 3), round(plan.T_s1, 3), round(plan.p, 3)
     (1.891, 0.795, 0.266)
     """
-    return _solve_one(True, x, xdot, params, t_elapsed, v_d, search)
+    return _solve_one(True, x, xdot, params, t_elapsed, v_d, search, push)
 
 
 def solve_sequential(
     x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None,
-    *, v_d: float | None = None,
+    *, v_d: float | None = None, push: Push | None = None,
 ) -> Plan:
     r"""The paper's sequential approach (Alg. 1), each stage solved exactly.
 
@@ -390,7 +405,7 @@ def solve_sequential(
     L_{max}]`. Arguments as in :func:`solve_holistic`; ``cost`` is the
     holistic objective of the resulting plan.
     """
-    return _solve_one(False, x, xdot, params, t_elapsed, v_d)
+    return _solve_one(False, x, xdot, params, t_elapsed, v_d, push=push)
 
 
 def solve_holistic_batch(

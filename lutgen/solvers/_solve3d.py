@@ -19,6 +19,7 @@ docs/solvers.md), and the bounds
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ from .._errors import InputError
 from . import _kernels
 from ._lip import VY, VYL, VYR, YL, YR
 from ._params import LipParams3D
+from ._push import Push, as_push
 from ._solve import (
     CONE_REASONS,
     Search,
@@ -178,10 +180,18 @@ def stance_rows(P: LipParams3D, v_d: ArrayLike | None,
 
 def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
                params: LipParams3D | None, t_elapsed: float | None, stance: str,
-               v_d: float | None, search: Search = "fast") -> Plan3D:
+               v_d: float | None, search: Search = "fast", push: Push | None = None) -> Plan3D:
     P = _params3d(params)
     fast = as_search(search)
     s = _sign(stance)
+    if push is not None:  # the paper's problem from the push's end (_push.py)
+        pu = as_push(push, P.T_max, 3)
+        T_s0_lower_bound(P, t_elapsed)  # its checks, before it moves
+        st0 = (as_finite("x", x), as_finite("xdot", xdot), as_finite("y", y),
+               as_finite("ydot", ydot))
+        plan = _solve_one(holistic, *pu.start(st0, P.T_c), P, pu.elapsed(t_elapsed), stance,
+                          v_d, search)
+        return dataclasses.replace(plan, T_s0=plan.T_s0 + pu.duration)
     st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
                    s * as_finite("ydot", ydot)])
     lo0 = T_s0_lower_bound(P, t_elapsed)
@@ -238,7 +248,7 @@ def _solve_many(holistic: bool, states: ArrayLike, params: LipParams3D | None,
 def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
                       params: LipParams3D | None = None, t_elapsed: float | None = None,
                       stance: str = "right", *, v_d: float | None = None,
-                      search: Search = "fast") -> Plan3D:
+                      search: Search = "fast", push: Push | None = None) -> Plan3D:
     r"""Global minimiser of the 3-D holistic problem (module docstring).
 
     Parameters
@@ -262,6 +272,10 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
     search : {"fast", "dense"}
         The search over ``T_s1``, as in :func:`lutgen.solve_holistic`
         (``"dense"``: the tables').
+    push : Push or None
+        A force that still acts (:class:`lutgen.Push`, in the frame of the
+        state), as in :func:`lutgen.solve_holistic`: the problem from the
+        push's end, ``T_s0 >= push.duration``.
 
     Returns
     -------
@@ -282,18 +296,19 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
     >>> round(plan.T_s0, 3), round(plan.p_x, 3), round(plan.p_y, 3)
     (0.8, 0.271, 0.1)
     """
-    return _solve_one(True, x, xdot, y, ydot, params, t_elapsed, stance, v_d, search)
+    return _solve_one(True, x, xdot, y, ydot, params, t_elapsed, stance, v_d, search, push)
 
 
 def solve_sequential_3d(x: float, xdot: float, y: float, ydot: float,
                         params: LipParams3D | None = None, t_elapsed: float | None = None,
-                        stance: str = "right", *, v_d: float | None = None) -> Plan3D:
+                        stance: str = "right", *, v_d: float | None = None,
+                        push: Push | None = None) -> Plan3D:
     """The sequential approach in 3-D, each stage exact: stage 1 ``T_s0``
     minimises both planes' first-step error; stage 2 ``T_s1`` both planes'
     second-step error with each foothold the ``Q`` / ``Qy``-weighted least
     squares clipped to its bounds. Arguments as in :func:`solve_holistic_3d`;
     ``cost`` is the 3-D holistic objective of the plan."""
-    return _solve_one(False, x, xdot, y, ydot, params, t_elapsed, stance, v_d)
+    return _solve_one(False, x, xdot, y, ydot, params, t_elapsed, stance, v_d, push=push)
 
 
 def solve_holistic_3d_batch(states: ArrayLike, params: LipParams3D | None = None,
