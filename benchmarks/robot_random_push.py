@@ -9,7 +9,10 @@ Push i starts from seed i's joint angles, at a time drawn in [3 s, 3 s +
 ``--dv`` [m/s] (so that a light and a heavy robot are pushed alike);
 survived = standing 3 s after it ends. The draws come from ``--seed``.
 ``--floor-friction MU`` walks on a laid floor of friction ``MU`` (the plans
-with its cone, docs/robot.md).
+with its cone, docs/robot.md). ``--push-model D`` adds the policy and the
+holistic plan told of the push while it acts (``lutserve robot
+--push-model D``: a push lasting D s from when it is seen) on the same
+pushes, as ``policy+push`` and ``holistic+push``.
 
     .venv/bin/python benchmarks/robot_random_push.py --robot booster_t1 \\
         --table tables/t1.zarr [--pushes 60]
@@ -42,18 +45,20 @@ from lutserve.sim.robot import (  # noqa: E402
     simulate_robot,
 )
 
-Job = tuple[str, str, str, int, float, float, float, float, float | None]
+Job = tuple[str, str, str, int, float, float, float, float, float | None, float | None]
 
 
 def _one(job: Job) -> tuple[str, int, bool]:
-    robot, table, ctrl, seed, onset, duration, fx, fy, friction = job
+    robot, table, label, seed, onset, duration, fx, fy, friction, push_model = job
+    ctrl = label.removesuffix("+push")
     spec = load_robot(robot)
     pol = Policy.open(table)
     r = simulate_robot(spec, ctrl, params=pol.params, policy=pol if ctrl == "policy" else None,
                        seconds=onset + duration + 3.0,
                        pushes=(RobotPush(onset, duration, fx, fy),), seed=seed,
-                       floor=None if friction is None else Floor(friction))
-    return ctrl, seed, not r.fell
+                       floor=None if friction is None else Floor(friction),
+                       push_model=push_model if label.endswith("+push") else None)
+    return label, seed, not r.fell
 
 
 def _wilson(k: int, n: int, z: float = 1.645) -> tuple[float, float]:
@@ -97,10 +102,17 @@ def main() -> None:
     ap.add_argument("--floor-friction", type=float, default=None, metavar="MU",
                     help="lay a floor of this friction (the policy and the holistic plan "
                     "keep its friction cone; default: the scene's own floor)")
+    ap.add_argument("--push-model", type=float, default=None, metavar="D",
+                    help="also walk the policy and the holistic plan told of the push "
+                    "while it acts, lasting D s from when it is seen (lutserve robot "
+                    "--push-model)")
     args = ap.parse_args()
     check_push_arguments(ap, args)
     if args.floor_friction is not None and not 0 < args.floor_friction < math.inf:
         ap.error(f"--floor-friction must be > 0 and finite, got {args.floor_friction}")
+    if args.push_model is not None and not 0 < args.push_model <= 1.0:
+        ap.error(f"--push-model must be in (0, 1] s, got {args.push_model}")
+    labels = CONTROLLERS + (() if args.push_model is None else ("policy+push", "holistic+push"))
     spec, pol, mass = open_robot(args)
     print(describe())
     rng = np.random.default_rng(args.seed)
@@ -117,8 +129,9 @@ def main() -> None:
              else f", on a floor of friction {args.floor_friction:g}")
     print(f"{spec.name} ({mass:.1f} kg): {args.pushes} pushes of 0.1 s, "
           f"{mass * args.dv[0]:.1f}-{mass * args.dv[1]:.1f} N s, draws seeded {args.seed}{floor}")
-    jobs: list[Job] = [(args.robot, args.table, c, i, on, 0.1, fx, fy, args.floor_friction)
-                       for c in CONTROLLERS for (i, on, fx, fy, _, _) in pushes]
+    jobs: list[Job] = [(args.robot, args.table, c, i, on, 0.1, fx, fy, args.floor_friction,
+                        args.push_model)
+                       for c in labels for (i, on, fx, fy, _, _) in pushes]
     ok: dict[tuple[str, int], bool] = {}
     with ProcessPoolExecutor(args.workers) as ex:
         for n, (c, i, survived) in enumerate(ex.map(_one, jobs), 1):
@@ -126,16 +139,19 @@ def main() -> None:
             if n % 20 == 0 or n == len(jobs):
                 print(f"[{n}/{len(jobs)}]", flush=True)
     n = args.pushes
-    won = {c: np.array([ok[c, i] for i in range(n)]) for c in CONTROLLERS}
+    won = {c: np.array([ok[c, i] for i in range(n)]) for c in labels}
     print(f"\n{'controller':13s} {'survived':>9s} {'90% interval':>16s}")
-    for c in CONTROLLERS:
+    for c in labels:
         k = int(won[c].sum())
         lo, hi = _wilson(k, n)
         print(f"{c:13s} {k:>4d} / {n:<3d} [{lo:.2f}, {hi:.2f}]")
     boot = np.random.default_rng(1)
     draws = boot.integers(0, n, size=(2000, n))
-    for a, b in (("policy", "fixed-timing"), ("policy", "holistic"),
-                 ("holistic", "fixed-timing")):
+    pairs = [("policy", "fixed-timing"), ("policy", "holistic"), ("holistic", "fixed-timing")]
+    if args.push_model is not None:
+        pairs += [("policy+push", "fixed-timing"), ("policy+push", "holistic+push"),
+                  ("holistic+push", "fixed-timing"), ("policy+push", "policy")]
+    for a, b in pairs:
         ka, kb = won[a].sum(), won[b].sum()
         if kb == 0:
             print(f"{a} / {b}: {b} survived none")
@@ -149,8 +165,9 @@ def main() -> None:
     if args.json:
         Path(args.json).write_text(json.dumps({
             "machine": describe(), "robot": spec.name, "mass_kg": mass,
+            "push_model": args.push_model,
             "pushes": [{"seed": i, "onset": on, "fx": fx, "fy": fy, "impulse": imp,
-                        "direction_deg": deg, **{c: ok[c, i] for c in CONTROLLERS}}
+                        "direction_deg": deg, **{c: ok[c, i] for c in labels}}
                        for (i, on, fx, fy, imp, deg) in pushes]}, indent=1) + "\n")
 
 

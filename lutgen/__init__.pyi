@@ -19,6 +19,7 @@ from .solvers._compile import uncached as uncached
 from .solvers._params import LipParams as LipParams
 from .solvers._params import LipParams3D as LipParams3D
 from .solvers._push import Push as Push
+from .solvers._push import as_push as as_push
 from .solvers._solve import CONE_REASONS as CONE_REASONS
 from .solvers._solve import Plan as Plan
 from .solvers._solve import PlanBatch as PlanBatch
@@ -31,6 +32,7 @@ from .solvers._solve import plan_cone_excess as plan_cone_excess
 from .solvers._solve import plan_cone_excess_batch as plan_cone_excess_batch
 from .solvers._solve import plan_cost as plan_cost
 from .solvers._solve import plan_cost_batch as plan_cost_batch
+from .solvers._solve import solve_during_push as solve_during_push
 from .solvers._solve import solve_holistic as solve_holistic
 from .solvers._solve import solve_holistic_batch as solve_holistic_batch
 from .solvers._solve import solve_sequential as solve_sequential
@@ -42,6 +44,7 @@ from .solvers._solve3d import as_stances as as_stances
 from .solvers._solve3d import footholds_3d as footholds_3d
 from .solvers._solve3d import plan_cost_3d as plan_cost_3d
 from .solvers._solve3d import plan_cost_3d_batch as plan_cost_3d_batch
+from .solvers._solve3d import solve_during_push_3d as solve_during_push_3d
 from .solvers._solve3d import solve_holistic_3d as solve_holistic_3d
 from .solvers._solve3d import solve_holistic_3d_batch as solve_holistic_3d_batch
 from .solvers._solve3d import solve_sequential_3d as solve_sequential_3d

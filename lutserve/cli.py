@@ -563,6 +563,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "of the floor's friction (the share the QP may use); on the scene's own "
                    "floor they plan as the paper, and fixed timing knows no friction either "
                    "way")
+    r.add_argument("--push-model", type=_positive_float, default=None, metavar="D",
+                   help="tell the policy and the holistic planner of a push while it acts: "
+                   "the force from the CoM's measured acceleration against the one asked "
+                   "for, lasting D [s] from when it is seen; they plan from its end and land "
+                   "no sooner (lutgen.Push, docs/robot.md). Fixed timing is never told")
     r.add_argument("--seed", type=int, default=0, help="seeds the start posture (default 0)")
     r.add_argument("--json", default=None, metavar="OUT.json", help="write the summary here")
     r.add_argument("--video", default=None, metavar="OUT.gif",
@@ -660,7 +665,8 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     run = simulate_robot(spec, args.controller, params=table.params,  # type: ignore[arg-type]
                          policy=policy, seconds=args.seconds, pushes=pushes, seed=args.seed,
                          video_fps=args.video_fps if args.video is not None else None,
-                         commands=commands, accel=args.accel, floor=floor, cone=args.cone)
+                         commands=commands, accel=args.accel, floor=floor, cone=args.cone,
+                         push_model=args.push_model)
     out = run.summary()
     if args.video is not None:
         out["video"] = str(write_gif(run.frames, args.video))

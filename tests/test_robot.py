@@ -432,3 +432,63 @@ def test_a_bad_video_rate_is_refused(g1_table, tmp_path):
     assert r.returncode == 2 and "--video-fps" in r.stderr, r.stderr
     _one_line(_cli("--table", str(g1_table), "--seconds", "0.2", "--video",
                    str(tmp_path / "w.gif"), "--video-fps", "500"), 2, "video_fps must be")
+
+
+# --- the push the plan is told of (--push-model) -------------------------------
+
+def test_the_push_model_sees_no_push_in_an_unpushed_walk(g1_table):
+    """Unpushed, the estimate never crosses its threshold (the touchdowns'
+    jolts are skipped), so the walk is the paper's plan's, tick for tick."""
+    a = _run(g1_table, "policy", seconds=5.0, seed=2)
+    b = _run(g1_table, "policy", seconds=5.0, seed=2, push_model=0.1)
+    assert b.pushed_share == 0.0 and b.push_model == 0.1 and a.push_model is None
+    assert np.isnan(b.log["push"]).all() and b.log["push"].shape == (len(b.log["t"]), 3)
+    for k in ("com", "com_vel", "T_s0", "land", "touchdowns"):
+        assert np.array_equal(a.log[k], b.log[k], equal_nan=True), k
+    assert b.summary()["push_model"] == {"duration": 0.1, "pushed_share": 0.0}
+    assert "push_model" not in a.summary()
+
+
+def test_a_told_plan_sees_the_push_and_lands_after_it(g1_table):
+    """A late 15 N s outward push: the estimate is the push's force per
+    unit mass within a tick or two of its start, and while it is told of
+    one the plan lands no sooner than the push's prior end."""
+    from lutserve import Policy
+    from lutserve.sim.robot import RobotPush, load_robot, simulate_robot
+    from lutserve.sim.robot._model import model_of
+
+    spec = load_robot("unitree_g1")
+    m = model_of(spec)
+    mass = float(m.body_subtreemass[m.jnt_bodyid[0]])
+    pol = Policy.open(g1_table)
+    onset = 3.3
+    r = simulate_robot(spec, "policy", params=pol.params, policy=pol, seconds=onset + 1.0,
+                       pushes=(RobotPush(onset, 0.1, 0.0, -150.0),), push_model=0.1)
+    t, push = r.log["t"], r.log["push"]
+    seen = np.isfinite(push[:, 2])
+    first = t[seen][0]
+    assert onset <= first <= onset + 0.0121
+    during = seen & (t > first + 0.01) & (t < onset + 0.095)
+    assert during.any()
+    # the tracking error rides on it (up to 1 m/s^2 here; unpushed, 2)
+    assert abs(push[during, 1].mean() + 150.0 / mass) < 0.3
+    assert np.abs(push[during, 1] + 150.0 / mass).max() < 1.5
+    assert np.abs(push[during, 0]).max() < 1.5
+    assert np.all(r.log["T_s0"][seen] >= push[seen, 2] - 1e-9)
+    assert 0 < r.pushed_share < 0.2
+
+
+@pytest.mark.parametrize("value", ["0", "-0.1", "nan", "x", "1.5"])
+def test_a_bad_push_model_is_refused(value, g1_table):
+    r = _cli("--table", str(g1_table), "--seconds", "0.2", f"--push-model={value}")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "--push-model" in r.stderr or "push model's duration must be in (0, 1]" in \
+        error_lines(r.stderr)[-1], r.stderr
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan, 2.0, "0.1"])
+def test_simulate_robot_refuses_a_bad_push_model(value, g1_table):
+    from lutgen import InputError
+
+    with pytest.raises(InputError, match="push model's duration"):
+        _run(g1_table, seconds=0.2, push_model=value)

@@ -79,12 +79,13 @@ class Push:
         S = math.sinh(tau / T_c)
         return (x + d) * C + T_c * S * xdot - d, (x + d) * S / T_c + C * xdot
 
-    def check(self, T_max: float, dims: int) -> None:
-        """Refuse a push the model cannot plan for: one that lasts past
-        ``T_max`` (no step may wait that long), or a lateral one in 2-D."""
-        if self.duration > T_max:
-            raise InputError(f"Push.duration must be <= T_max = {T_max} s (the plan lands "
-                             f"after the push ends), got {self.duration}")
+    def check(self, T_min: float, dims: int) -> None:
+        """Refuse a push the model cannot plan for: one that lasts longer
+        than the shortest step ``T_min`` (it would outlast the next step of
+        a plan that lands at once), or a lateral one in 2-D."""
+        if self.duration > T_min:
+            raise InputError(f"Push.duration must be <= T_min = {T_min} s (the model's push "
+                             f"ends within the next step), got {self.duration}")
         if dims == 2 and self.a_y != 0.0:
             raise InputError(f"a 2-D solve takes Push.a_y = 0 (it has no lateral plane), "
                              f"got {self.a_y}")
@@ -92,10 +93,10 @@ class Push:
     def start(self, state: tuple[float, ...], T_c: float) -> tuple[float, ...]:
         """The state ``(x, xdot)`` or ``(x, xdot, y, ydot)`` at the push's
         end: :meth:`ahead` of each plane."""
-        out = self.ahead(state[0], state[1], self.a_x, T_c)
+        x = self.ahead(state[0], state[1], self.a_x, T_c)
         if len(state) == 4:
-            out += self.ahead(state[2], state[3], self.a_y, T_c)
-        return out
+            return x + self.ahead(state[2], state[3], self.a_y, T_c)
+        return x
 
     def elapsed(self, t_elapsed: float | None) -> float | None:
         """``t_elapsed`` at the push's end (None stays None: no lower bound
@@ -103,10 +104,14 @@ class Push:
         return None if t_elapsed is None else float(t_elapsed) + self.duration
 
 
-def as_push(push: Any, T_max: float, dims: int) -> Push:
+def as_push(push: Any, params: Any, dims: int) -> Push:
     """``push`` checked for a solve of ``dims`` (2 or 3) dimensions with
-    this ``T_max``: a :class:`Push`, or an :class:`InputError`."""
+    these :class:`lutgen.LipParams`: a :class:`Push`, or an
+    :class:`InputError`."""
     if not isinstance(push, Push):
         raise InputError(f"push must be a lutgen.Push, got {type(push).__name__}")
-    push.check(T_max, dims)
+    push.check(params.T_min, dims)
+    if math.isfinite(params.mu):
+        raise InputError("a push with a friction cone (finite mu) is not modelled: plan "
+                         "one or the other")
     return push

@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._errors import InputError
 from . import _cone, _kernels
+from ._during import solve_during_kernel
 from ._params import LipParams
 from ._push import Push, as_push
 
@@ -278,12 +279,16 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
                push: Push | None = None) -> Plan:
     params = _params(params)
     fast = as_search(search)
-    if push is not None:  # the paper's problem from the push's end (_push.py)
-        pu = as_push(push, params.T_max, 2)
-        T_s0_lower_bound(params, t_elapsed)  # its checks, before it moves
-        x0, v0 = pu.start((as_finite("x", x), as_finite("xdot", xdot)), params.T_c)
-        plan = _solve_one(holistic, x0, v0, params, pu.elapsed(t_elapsed), v_d, search)
-        return dataclasses.replace(plan, T_s0=plan.T_s0 + pu.duration)
+    if push is not None:
+        # landing after the push: the paper's problem from its end (_push.py);
+        # during it: solve_during_push; the better of the two
+        during = solve_during_push(x, xdot, push, params, t_elapsed, v_d=v_d)
+        if push.duration == 0.0:  # it has ended: the paper's plan, to the bit
+            return _solve_one(True, x, xdot, params, t_elapsed, v_d, search)
+        x0, v0 = push.start((float(x), float(xdot)), params.T_c)
+        plan = _solve_one(True, x0, v0, params, push.elapsed(t_elapsed), v_d, search)
+        plan = dataclasses.replace(plan, T_s0=plan.T_s0 + push.duration)
+        return during if during is not None and during.cost < plan.cost else plan
     xf = as_finite("x", x)
     vf = as_finite("xdot", xdot)
     lo0 = T_s0_lower_bound(params, t_elapsed)
@@ -367,10 +372,12 @@ def solve_holistic(
         within 1e-9 relative of the same optimum on the validation states.
     push : Push or None
         A force that still acts (:class:`lutgen.Push`, ``a_y = 0``): the
-        plan is the problem's from the state the push leaves when it ends,
-        ``push.duration`` later, with ``t_elapsed`` advanced by it, and its
-        ``T_s0`` counts from now (``T_s0 >= push.duration``; docs/solvers.md,
-        "A push that still acts"). None: the paper's problem.
+        plan knows it, whether its swing foot lands after the push (the
+        problem from the state the push leaves, ``push.duration`` later,
+        with ``t_elapsed`` advanced by it and the bounds counted from there)
+        or during it (the push then acts on the next step too); ``T_s0``
+        counts from now (docs/solvers.md, "A push that still acts"). None:
+        the paper's problem.
 
     Returns
     -------
@@ -395,7 +402,7 @@ def solve_holistic(
 
 def solve_sequential(
     x: float, xdot: float, params: LipParams | None = None, t_elapsed: float | None = None,
-    *, v_d: float | None = None, push: Push | None = None,
+    *, v_d: float | None = None,
 ) -> Plan:
     r"""The paper's sequential approach (Alg. 1), each stage solved exactly.
 
@@ -405,7 +412,25 @@ def solve_sequential(
     L_{max}]`. Arguments as in :func:`solve_holistic`; ``cost`` is the
     holistic objective of the resulting plan.
     """
-    return _solve_one(False, x, xdot, params, t_elapsed, v_d, push=push)
+    return _solve_one(False, x, xdot, params, t_elapsed, v_d)
+
+
+def solve_during_push(x: float, xdot: float, push: Push, params: LipParams | None = None,
+                      t_elapsed: float | None = None, *, v_d: float | None = None
+                      ) -> Plan | None:
+    """:func:`lutgen.solve_during_push_3d` in 2-D (``push.a_y = 0``): the best
+    plan whose swing foot lands while the push still acts, or None."""
+    P = _params(params)
+    pu = as_push(push, P, 2)
+    lo0 = T_s0_lower_bound(P, t_elapsed)
+    prm = P.as_array() if v_d is None else param_rows(P, as_finite("v_d", v_d), 1)[0]
+    out = np.empty(13)
+    solve_during_kernel(np.array([as_finite("x", x), as_finite("xdot", xdot)]),
+                        np.array([pu.a_x, 0.0]), pu.duration, lo0, prm, out)
+    if not math.isfinite(out[4]):
+        return None
+    T0, T1, p, J, x1, v1, x2, v2 = (float(out[k]) for k in (0, 1, 2, 4, 5, 6, 7, 8))
+    return Plan(T_s0=T0, T_s1=T1, p=p, cost=J, x_end=(x1, v1), x_next=(x2, v2))
 
 
 def solve_holistic_batch(

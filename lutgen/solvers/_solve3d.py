@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._errors import InputError
 from . import _kernels
+from ._during import solve_during_kernel
 from ._lip import VY, VYL, VYR, YL, YR
 from ._params import LipParams3D
 from ._push import Push, as_push
@@ -184,14 +185,17 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     P = _params3d(params)
     fast = as_search(search)
     s = _sign(stance)
-    if push is not None:  # the paper's problem from the push's end (_push.py)
-        pu = as_push(push, P.T_max, 3)
-        T_s0_lower_bound(P, t_elapsed)  # its checks, before it moves
-        st0 = (as_finite("x", x), as_finite("xdot", xdot), as_finite("y", y),
-               as_finite("ydot", ydot))
-        plan = _solve_one(holistic, *pu.start(st0, P.T_c), P, pu.elapsed(t_elapsed), stance,
-                          v_d, search)
-        return dataclasses.replace(plan, T_s0=plan.T_s0 + pu.duration)
+    if push is not None:
+        # landing after the push: the paper's problem from its end (_push.py);
+        # during it: solve_during_push_3d; the better of the two
+        during = solve_during_push_3d(x, xdot, y, ydot, push, P, t_elapsed, stance, v_d=v_d)
+        pu = push
+        if pu.duration == 0.0:  # it has ended: the paper's plan, to the bit
+            return _solve_one(True, x, xdot, y, ydot, P, t_elapsed, stance, v_d, search)
+        x1, v1, y1, w1 = pu.start((float(x), float(xdot), float(y), float(ydot)), P.T_c)
+        plan = _solve_one(True, x1, v1, y1, w1, P, pu.elapsed(t_elapsed), stance, v_d, search)
+        plan = dataclasses.replace(plan, T_s0=plan.T_s0 + pu.duration)
+        return during if during is not None and during.cost < plan.cost else plan
     st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
                    s * as_finite("ydot", ydot)])
     lo0 = T_s0_lower_bound(P, t_elapsed)
@@ -274,8 +278,7 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
         (``"dense"``: the tables').
     push : Push or None
         A force that still acts (:class:`lutgen.Push`, in the frame of the
-        state), as in :func:`lutgen.solve_holistic`: the problem from the
-        push's end, ``T_s0 >= push.duration``.
+        state), as in :func:`lutgen.solve_holistic`.
 
     Returns
     -------
@@ -301,14 +304,42 @@ def solve_holistic_3d(x: float, xdot: float, y: float, ydot: float,
 
 def solve_sequential_3d(x: float, xdot: float, y: float, ydot: float,
                         params: LipParams3D | None = None, t_elapsed: float | None = None,
-                        stance: str = "right", *, v_d: float | None = None,
-                        push: Push | None = None) -> Plan3D:
+                        stance: str = "right", *, v_d: float | None = None) -> Plan3D:
     """The sequential approach in 3-D, each stage exact: stage 1 ``T_s0``
     minimises both planes' first-step error; stage 2 ``T_s1`` both planes'
     second-step error with each foothold the ``Q`` / ``Qy``-weighted least
     squares clipped to its bounds. Arguments as in :func:`solve_holistic_3d`;
     ``cost`` is the 3-D holistic objective of the plan."""
-    return _solve_one(False, x, xdot, y, ydot, params, t_elapsed, stance, v_d, push=push)
+    return _solve_one(False, x, xdot, y, ydot, params, t_elapsed, stance, v_d)
+
+
+def solve_during_push_3d(x: float, xdot: float, y: float, ydot: float, push: Push,
+                         params: LipParams3D | None = None, t_elapsed: float | None = None,
+                         stance: str = "right", *, v_d: float | None = None) -> Plan3D | None:
+    r"""The best plan whose swing foot lands while ``push`` still acts
+    (``T_s0 <= push.duration``), the push then acting on the next step too;
+    None when no touchdown may come that soon (``T_s0``'s lower bound past
+    the push). Arguments as in :func:`solve_holistic_3d`, which takes the
+    better of this and the plan that lands after the push (docs/solvers.md,
+    "A push that still acts"): exact in ``T_s0`` and the footholds for each
+    ``T_s1`` (lutgen/solvers/_during.py), ``T_s1`` searched on a 41-point
+    grid refined by golden section."""
+    P = _params3d(params)
+    s = _sign(stance)
+    pu = as_push(push, P, 3)
+    lo0 = T_s0_lower_bound(P, t_elapsed)
+    st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
+                   s * as_finite("ydot", ydot)])
+    Ps = P if s > 0 else P.mirrored()
+    prm = Ps.as_array() if v_d is None else param_rows(Ps, as_finite("v_d", v_d), 1)[0]
+    out = np.empty(13)
+    solve_during_kernel(st, np.array([pu.a_x, s * pu.a_y]), pu.duration, lo0, prm, out)
+    if not math.isfinite(out[4]):
+        return None
+    T0, T1, px, py, J, x1, v1, x2, v2, y1, w1, y2, w2 = out.tolist()
+    return Plan3D(T_s0=T0, T_s1=T1, p_x=px, p_y=s * py, cost=J, x_end=(x1, v1),
+                  x_next=(x2, v2), y_end=(s * y1, s * w1), y_next=(s * y2, s * w2),
+                  stance=stance)
 
 
 def solve_holistic_3d_batch(states: ArrayLike, params: LipParams3D | None = None,

@@ -18,9 +18,10 @@ __all__ = ["CONE_ABS", "CONE_TOL", "ELAPSED_T_STEP", "FAR_NUM", "FAR_SCALE", "PR
 #: order (bits 1, 2, then any with bit 4; the cone's edge alone is
 #: ``friction_cone``), then an interpolated ``T_s0`` below the elapsed-time
 #: bound, then a table plan that leaves the friction cone of the query's
-#: ``mu``.
+#: ``mu``; last, a plan that lands during a push (``Policy.query(push=)``,
+#: which no table holds).
 REASON_CODES = ("", "out_of_domain", "critical_line", "foothold_bound", "flagged_cell",
-                "elapsed_bound", "friction_cone")
+                "elapsed_bound", "friction_cone", "push")
 #: Where an answer came from, by code (``PolicyPlans.source_code``, ``ST_SOURCE_*``).
 SOURCE_CODES = ("table", "live")
 

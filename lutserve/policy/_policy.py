@@ -51,7 +51,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal, NamedTuple
+from typing import Any, Literal, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -63,16 +63,23 @@ from lutgen import (
     ELAPSED_TOL,
     InputError,
     LipParams,
+    LipParams3D,
+    Push,
     Stances,
     T_s0_lower_bound,
     T_s0_lower_bounds,
     as_finite,
     as_per_row,
+    as_push,
     as_stances,
     as_states,
     axis,
     plan_cone_excess,
     plan_cone_excess_batch,
+    plan_cost,
+    plan_cost_3d,
+    solve_during_push,
+    solve_during_push_3d,
     split_commands,
 )
 
@@ -444,7 +451,8 @@ class Policy:
 
     def query(self, x: float, xdot: float, t_elapsed: float | None = None, *,
               y: float | None = None, ydot: float | None = None, stance: str = "right",
-              v_d: float | None = None, commands: Mapping[str, float] | None = None) -> Any:
+              v_d: float | None = None, commands: Mapping[str, float] | None = None,
+              push: Push | None = None) -> Any:
         """The plan for one state.
 
         Parameters
@@ -474,6 +482,12 @@ class Policy:
         commands : mapping of str to float, optional
             Values of other command axes (:data:`lutgen.COMMAND_AXES`), by
             name, treated as ``v_d`` is; ``v_d`` may be given here instead.
+        push : lutgen.Push or None
+            A force that still acts (in the frame of the state): the plan is
+            the query of the state the push leaves when it ends, with
+            ``t_elapsed`` advanced by its duration, and ``T_s0`` counts from
+            now (:func:`lutgen.solve_holistic`, docs/solvers.md). None: the
+            paper's plan.
 
         Returns
         -------
@@ -490,6 +504,8 @@ class Policy:
         """
         xf = as_finite("x", x)
         vf = as_finite("xdot", xdot)
+        if push is not None:
+            return self._pushed(xf, vf, t_elapsed, y, ydot, stance, v_d, commands, push)
         # -1: no bound for the kernel (the table's own bound T_s0 >= 0)
         lo0 = -1.0 if t_elapsed is None else T_s0_lower_bound(self.params, t_elapsed)
         cmd = None if v_d is None and commands is None else self._commands_of(v_d, commands)
@@ -557,6 +573,52 @@ class Policy:
             return PolicyPlan3D(float(out[0, 0]), float(out[1, 0]), float(out[2, 0]),
                                 float(out[3, 0]), src, why)
         return PolicyPlan(float(out[0, 0]), float(out[1, 0]), float(out[2, 0]), src, why)
+
+    def _pushed(self, x: float, xdot: float, t_elapsed: float | None, y: Any, ydot: Any,
+                stance: str, v_d: float | None, commands: Mapping[str, float] | None,
+                push: Any) -> Any:
+        """:meth:`query` with a push: the table's plan from the push's end
+        (the query of that state, ``t_elapsed`` advanced by the push), or,
+        if it costs less, the live plan that lands during the push
+        (:func:`lutgen.solve_during_push_3d`; ``source = "live"``, ``reason
+        = "push"``)."""
+        if self.live is None:
+            raise InputError("a push needs a live solver for the plans that land while it "
+                             "acts; open the policy with live='holistic' or 'sequential'")
+        P = self.params
+        cmd = {} if v_d is None and commands is None else self._commands_of(v_d, commands)
+        Pc = P.replace(**cmd) if cmd else P
+        pu = as_push(push, Pc, 3 if self.is_3d else 2)
+        if t_elapsed is not None:
+            T_s0_lower_bound(P, t_elapsed)  # its checks, before it moves
+        tau = pu.duration
+        if tau == 0.0:  # it has ended: the paper's plan
+            return self.query(x, xdot, t_elapsed, y=y, ydot=ydot, stance=stance, v_d=v_d,
+                              commands=commands)
+        if self.is_3d:
+            if y is None or ydot is None:
+                raise InputError(f"this is {self._kind}: give y and ydot as well "
+                                 f"(missing: {'y' if y is None else 'ydot'})")
+            st0 = (x, xdot, as_finite("y", y), as_finite("ydot", ydot))
+            x1, v1, y1, w1 = pu.start(st0, self._T_c)
+            after = self.query(x1, v1, pu.elapsed(t_elapsed), y=y1, ydot=w1, stance=stance,
+                               v_d=v_d, commands=commands)
+            P3 = cast(LipParams3D, Pc)
+            during = solve_during_push_3d(*st0, pu, P3, t_elapsed, stance)
+            if during is None or not during.cost < plan_cost_3d(
+                    x1, v1, y1, w1, after.T_s0, after.T_s1, after.p_x, after.p_y, P3, stance):
+                return after._replace(T_s0=after.T_s0 + tau)
+            return PolicyPlan3D(during.T_s0, during.T_s1, during.p_x, during.p_y, "live",
+                                "push")
+        if y is not None or ydot is not None or stance != "right":
+            raise InputError(f"this is {self._kind}: y, ydot and stance are for 3-D tables")
+        x1, v1 = pu.start((x, xdot), self._T_c)
+        after2 = self.query(x1, v1, pu.elapsed(t_elapsed), v_d=v_d, commands=commands)
+        during2 = solve_during_push(x, xdot, pu, Pc, t_elapsed)
+        if during2 is None or not during2.cost < plan_cost(x1, v1, after2.T_s0, after2.T_s1,
+                                                           after2.p, Pc):
+            return after2._replace(T_s0=after2.T_s0 + tau)
+        return PolicyPlan(during2.T_s0, during2.T_s1, during2.p, "live", "push")
 
     def _lookup(self, state: tuple[float, ...], t_elapsed: float | None, lo0: float,
                 cmd: dict[str, float] | None) -> tuple[float, float, float, float, int]:

@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from lutgen import LipParams3D, footholds_3d, solve_holistic_3d
+from lutgen import LipParams3D, Push, footholds_3d, solve_holistic_3d
 
 from ...policy._interp import shift_point
 from ._command import Steering
+from ._push import PushEstimate
 from ._spec import RobotSpec
 from ._wholebody import _FRICTION, K_COM_Z, WholeBody
 
@@ -94,23 +95,25 @@ class Planner:
 
     def __call__(self, x: float, xd: float, y: float, yd: float, t_el: float,
                  stance: str, cmd: tuple[float, float] | None = None,
-                 mu: float | None = None) -> tuple[float, float, float, float, bool]:
+                 mu: float | None = None, push: Push | None = None
+                 ) -> tuple[float, float, float, float, bool]:
         if self.kind == "policy":
             if cmd is None and mu is None:
-                p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance)
+                p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance, push=push)
             else:
                 given = {} if cmd is None else {"v_d": cmd[0], "v_y": cmd[1]}
                 if mu is not None:
                     given["mu"] = mu
                 p = self.policy.query(x, xd, t_el, y=y, ydot=yd, stance=stance,
-                                      commands=given)
+                                      commands=given, push=push)
             return p.T_s0, p.T_s1, p.p_x, p.p_y, p.source == "live"
         P = self.params(cmd, mu)
         if self.kind == "holistic":
-            h = solve_holistic_3d(x, xd, y, yd, P, t_el, stance)
+            h = solve_holistic_3d(x, xd, y, yd, P, t_el, stance, push=push)
             return h.T_s0, h.T_s1, h.p_x, h.p_y, True
         # fixed timing: both durations the nominal T_sd, the footholds the
-        # exact optimum for them (what a fixed-timing DCM stepper does)
+        # exact optimum for them (what a fixed-timing DCM stepper does); it
+        # is the baseline, told of no push
         T0 = max(P.T_sd - t_el, 0.0)
         px, py = footholds_at(x, xd, y, yd, T0, P.T_sd, stance, P)
         return T0, P.T_sd, px, py, False
@@ -140,14 +143,19 @@ class Gait:
         The floor's sliding friction at a world ``x`` [m] (the model's,
         :meth:`lutserve.sim.robot.Floor.mu_at`); the plan's friction cone
         is :meth:`plan_friction`. None: no cone.
+    pushes : PushEstimate or None
+        The push the plan is told of (:class:`~._push.PushEstimate`); None:
+        the paper's plan, which knows the state only.
     """
 
     def __init__(self, spec: RobotSpec, params: LipParams3D, wb: WholeBody, planner: Planner,
                  dt: float, steer: Steering | None = None,
-                 friction: Callable[[float], float] | None = None) -> None:
+                 friction: Callable[[float], float] | None = None,
+                 pushes: PushEstimate | None = None) -> None:
         self.spec, self.P, self.wb, self.plan, self.dt = spec, params, wb, planner, dt
         self.steer = steer
         self.friction = friction
+        self.pushes = pushes
         # the floor the two planned steps may reach, ahead along the heading
         self._ahead = 2.0 * params.L_max * np.linspace(0.25, 1.0, 4)
         if steer is not None:
@@ -220,6 +228,9 @@ class Gait:
             Solved live; replaced by the touchdown lead.
         """
         wb, kz = self.wb, K_COM_Z
+        est = self.pushes
+        if est is not None:
+            est.update(t, cv)
         if t < self.SHIFT:  # weight over the right foot, both feet down
             SHIFT, shift_to = self.SHIFT, self.shift_to
             s = t / SHIFT
@@ -230,6 +241,8 @@ class Gait:
             c_ref[2] = self.z_c
             a_com = shift_to * ddsh + kz * (c_ref - c) + 2 * math.sqrt(kz) * (shift_to * dsh - cv)
             wb.com(a_com)
+            if est is not None:
+                est.asked(a_com)
             wb.foot_still("left")
             wb.foot_still("right")
             wb.upright(yaw(0.0))
@@ -240,8 +253,9 @@ class Gait:
         vh = R.T @ cv
         cmd = None if self.steer is None else self.steer.targets(t)
         mu = None if self.friction is None else self.plan_friction()
-        T0, T1, px, py, live = self.plan(float(rel[0]), float(vh[0]), float(rel[1]),
-                                         float(vh[1]), self.t_step, stance, cmd, mu)
+        push = None if est is None else est.push(t, R)
+        x, xd, y, yd = float(rel[0]), float(vh[0]), float(rel[1]), float(vh[1])
+        T0, T1, px, py, live = self.plan(x, xd, y, yd, self.t_step, stance, cmd, mu, push)
         T0 = max(T0, 0.0)
         # A swing foot in the air cannot land at once where it is asked to:
         # a plan may bring the touchdown forward to no less than the lead
@@ -252,11 +266,16 @@ class Gait:
         led = T0 < earliest - 1e-9
         if led:
             T0 = earliest
-            px, py = footholds_at(float(rel[0]), float(vh[0]), float(rel[1]), float(vh[1]),
-                                  T0, T1, stance, self.plan.params(cmd, mu))
+        T_free = T0
+        if push is not None:  # the CoM pushed until the touchdown or the push's end
+            pushed = Push(push.a_x, push.a_y, min(push.duration, T0))
+            x, xd, y, yd = pushed.start((x, xd, y, yd), self.T_c)
+            T_free = max(T0 - pushed.duration, 0.0)
+        if led:
+            px, py = footholds_at(x, xd, y, yd, T_free, T1, stance, self.plan.params(cmd, mu))
         self.T0_prev = T0
-        lh = np.array([_lip(rel[0], vh[0], T0, self.T_c)[0] + px,
-                       _lip(rel[1], vh[1], T0, self.T_c)[0] + py, 0.0])
+        lh = np.array([_lip(x, xd, T_free, self.T_c)[0] + px,
+                       _lip(y, yd, T_free, self.T_c)[0] + py, 0.0])
         side_sign = 1.0 if swing == "left" else -1.0
         if side_sign * lh[1] < self.spec.min_width:  # the feet never cross
             lh[1] = side_sign * self.spec.min_width
@@ -300,8 +319,11 @@ class Gait:
             swing_vel[2] = -0.3
         # the LIP over the stance foot's sole point, at the table's height
         w2, sp = self.w2, self.stance_pos
-        wb.com(np.array([w2 * (c[0] - sp[0]), w2 * (c[1] - sp[1]),
-                         kz * (self.z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]]))
+        a_com = np.array([w2 * (c[0] - sp[0]), w2 * (c[1] - sp[1]),
+                          kz * (self.z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]])
+        wb.com(a_com)
+        if est is not None:
+            est.asked(a_com)
         wb.foot_still(stance)
         wb.foot_to(swing, swing_pos - R_swing @ self.sole_level[swing], swing_vel, acc,
                    R_swing)
@@ -330,6 +352,8 @@ class Gait:
             self.stance, self.swing = swing, stance
             self.t_step = 0.0
             self.T0_prev = math.inf
+            if self.pushes is not None:
+                self.pushes.touched()
             if self.steer is not None and self._v_n:
                 v = self._v_sum / self._v_n
                 self.steer.step_done(t, (float(v[0]), float(v[1])))

@@ -37,6 +37,7 @@ from ._floor import Floor
 from ._gait import CONTROLLERS, Gait, Planner, sole_point
 from ._model import floored_model, model_of, read_model
 from ._parse import option_floats
+from ._push import PushEstimate
 from ._spec import RobotSpec
 from ._video import renderer as _renderer
 from ._wholebody import WholeBody
@@ -102,7 +103,9 @@ class RobotRun:
         3: the command ``v_x, v_y, w_z`` in force, NaN without commands),
         ``trim`` (n, 2: the speed trim added to it, :class:`~._command.Steering`),
         ``slip`` (the stance foot's sole point from where it landed [m],
-        horizontally; 0 before the weight shift ends); per touchdown:
+        horizontally; 0 before the weight shift ends), ``push`` (n, 3: the
+        push the plan was told of, ``a_x, a_y`` [m/s^2] world and how long
+        it lasts yet [s]; NaN when none); per touchdown:
         ``touchdowns`` (m, 4: t, side, x, y of the landed foot) and
         ``planned`` (m, 2, the plan just before).
     frames : list of (float, ndarray)
@@ -124,6 +127,12 @@ class RobotRun:
     cone : bool
         Whether the plan had the friction cone (``simulate_robot(cone=)``
         on a laid floor; fixed timing never has it).
+    push_model : float or None
+        The prior duration of a push [s] the plan was told of
+        (``simulate_robot(push_model=)``); None: the paper's plan.
+    pushed_share : float
+        Share of the walking ticks on which a push was seen (with
+        ``push_model``; 0 without).
     """
 
     fell: bool
@@ -144,6 +153,8 @@ class RobotRun:
     speed_limit: tuple[float, float] = (math.nan, math.nan)
     accel: float | None = None
     cone: bool = False
+    push_model: float | None = None
+    pushed_share: float = 0.0
 
     #: The columns of :meth:`trace`, in order.
     TRACE_COLUMNS = ("t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
@@ -198,6 +209,8 @@ class RobotRun:
             "tick_us": self.tick_us, "realtime_factor": self.realtime_factor,
             "landing_error_m": land_err, "friction_cone": self.cone}
         out["slip_m"] = self.slip()
+        if self.push_model is not None:
+            out["push_model"] = {"duration": self.push_model, "pushed_share": self.pushed_share}
         if self.commands:
             out["turn_limit"] = self.turn_limit
             out["speed_limit"] = list(self.speed_limit)
@@ -277,7 +290,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                    video_size: tuple[int, int] = (240, 320),
                    commands: tuple[RobotCommand, ...] = (),
                    accel: float | None = None, floor: Floor | None = None,
-                   cone: bool = True) -> RobotRun:
+                   cone: bool = True, push_model: float | None = None) -> RobotRun:
     """Walk the robot from standing for ``seconds`` with a planner.
 
     Parameters
@@ -329,6 +342,13 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         the cone: a push that throws the CoM past the cone (0.52 m from
         the foot on the G1's floor) would change them, and push survival
         with the cone on a dry floor is not measured yet.
+    push_model : float or None
+        Tell the policy's and the holistic plan of a push while it acts
+        (:class:`~._push.PushEstimate`: the force from the CoM's measured
+        acceleration against the one asked for, lasting ``push_model`` [s]
+        from when it is first seen), so that they plan from its end
+        (:class:`lutgen.Push`). None: the paper's plan; fixed timing, the
+        baseline, is never told.
 
     Returns
     -------
@@ -359,6 +379,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         raise InputError("floor must be a Floor (lutserve.sim.robot.Floor)")
     if not isinstance(cone, bool):
         raise InputError(f"cone must be True or False, got {cone!r}")
+    if push_model is not None:
+        PushEstimate(0.004, push_model)  # its checks, before the model loads
     base_mu = math.nan
     if floor is None or floor.is_scene:
         m = model_of(spec)
@@ -400,7 +422,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     with_cone = cone and floor is not None and not math.isnan(base_mu)
     friction = (functools.partial(floor.mu_at, base=base_mu)
                 if with_cone and floor is not None else None)
-    gait = Gait(spec, params, wb, planner, dt, steer, friction)
+    est = (PushEstimate(dt, push_model)
+           if push_model is not None and controller != "fixed-timing" else None)
+    gait = Gait(spec, params, wb, planner, dt, steer, friction, est)
     pelvis_id = wb.pelvis
     z_fall = 0.6 * d.qpos[2]
     t = 0.0
@@ -408,7 +432,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     n_ticks = int(round(seconds / dt))
     L: dict[str, list[Any]] = {k: [] for k in ("t", "com", "com_vel", "stance", "T_s0", "T_s1",
                                                "land", "live", "led", "yaw", "cmd",
-                                               "trim", "slip")}
+                                               "trim", "slip", "push")}
     ticks = np.empty(n_ticks)
     # a first call compiles or loads the planner's kernels (up to a second),
     # which is not the controller's cost per tick
@@ -458,6 +482,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         L["land"].append(gait.land.copy())
         L["live"].append(live)
         L["led"].append(led)
+        L["push"].append(_NO_PUSH if est is None or est.onset is None else
+                         (*est.a, est.remaining(t)))
         # how far the stance foot is from where it landed
         L["slip"].append(float(np.hypot(*(gait.foot_point(stance)[:2] - gait.stance_pos[:2])))
                          if t >= gait.SHIFT else 0.0)
@@ -500,6 +526,9 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     walking = log["t"] >= gait.SHIFT
     live_share = float(log["live"][walking].mean()) if walking.any() else 0.0
     lead_share = float(log["led"][walking].mean()) if walking.any() else 0.0
+    log["push"] = log["push"].reshape(-1, 3)
+    seen = np.isfinite(log["push"][:, 2])
+    pushed_share = float(seen[walking].mean()) if walking.any() else 0.0
     return RobotRun(fell=fell, t_fall=t_fall, seconds=round(t, 9), steps=gait.steps,
                     mean_speed=speed, live_share=live_share, lead_share=lead_share,
                     tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
@@ -510,10 +539,13 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     turn_limit=rm.turn_limit,
                     speed_limit=steer.speed_limit if steer is not None else (math.nan, math.nan),
                     accel=accel if steer is not None else None,
-                    cone=with_cone and controller != "fixed-timing")
+                    cone=with_cone and controller != "fixed-timing",
+                    push_model=push_model if est is not None else None,
+                    pushed_share=pushed_share)
 
 
 _NO_COMMAND = (math.nan, math.nan, math.nan)
+_NO_PUSH = (math.nan, math.nan, math.nan)
 
 
 def command_range(policy: Any) -> dict[str, tuple[float, float]]:
@@ -540,9 +572,10 @@ PUSH_DIRECTIONS = {"forward": 0.0, "backward": 180.0, "outward": -90.0, "inward"
 def push_survival(spec: RobotSpec, controller: str, *, params: LipParams3D, policy: Any = None,
                   direction: float, phase: float, seed: int = 0, after: float = 3.0,
                   duration: float = 0.1, hold: float = 3.0, max_impulse: float = 64.0,
-                  tol: float = 1.0) -> tuple[float, float]:
+                  tol: float = 1.0, push_model: float | None = None) -> tuple[float, float]:
     """The largest impulse [N s] of a ``duration``-long push on the pelvis
-    that the robot walks through, by bisection.
+    that the robot walks through, by bisection (``push_model`` as in
+    :func:`simulate_robot`, for the pushed walks and the unpushed one).
 
     The push comes in the first step after ``after`` seconds of the
     unpushed walk whose stance is the left foot, at ``phase`` (0 at its
@@ -566,7 +599,7 @@ def push_survival(spec: RobotSpec, controller: str, *, params: LipParams3D, poli
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise InputError(f"{name} must be a positive number, got {v!r}")
     base = simulate_robot(spec, controller, params=params, policy=policy, seconds=after + 3.0,
-                          seed=seed)
+                          seed=seed, push_model=push_model)
     td = base.log["touchdowns"]
     # the touchdown that starts a left stance is the left foot's (side 1)
     k = np.nonzero((td[:, 0] >= after) & (td[:, 1] == 1.0))[0]
@@ -582,7 +615,8 @@ def push_survival(spec: RobotSpec, controller: str, *, params: LipParams3D, poli
         F = impulse / duration
         r = simulate_robot(spec, controller, params=params, policy=policy,
                            seconds=onset + duration + hold,
-                           pushes=(RobotPush(onset, duration, F * ux, F * uy),), seed=seed)
+                           pushes=(RobotPush(onset, duration, F * ux, F * uy),), seed=seed,
+                           push_model=push_model)
         return not r.fell
 
     lo, hi = 0.0, max_impulse
