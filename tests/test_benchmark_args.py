@@ -45,6 +45,13 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
     ("robot_random_push.py", ["--floor-friction", "inf"], "--floor-friction must be > 0"),
     ("robot_random_push.py", ["--floor-friction", "nan"], "--floor-friction must be > 0"),
     ("robot_random_push.py", ["--floor-friction", "ice"], "invalid float value"),
+    ("robot_random_push.py", ["--push-model", "0"], "--push-model must be in (0, 1] s"),
+    ("robot_random_push.py", ["--push-model", "nan"], "--push-model must be in (0, 1] s"),
+    ("robot_random_push.py", ["--push-model", "2"], "--push-model must be in (0, 1] s"),
+    ("push_estimate.py", ["--pushes", "0"], "--pushes must be at least 1"),
+    ("push_estimate.py", ["--walks", "-1"], "--walks must be at least 0"),
+    ("push_estimate.py", ["--prior", "0"], "--prior must be in (0, 1] s"),
+    ("push_estimate.py", ["--prior", "soon"], "invalid float value"),
     ("robot_steer.py", ["--seeds", "0"], "--seeds must be at least 1"),
     ("robot_steer.py", ["--pushes", "0"], "--pushes must be at least 1"),
     ("robot_steer.py", ["--part", "walk"], "takes a comma list of tracking, random, pushes"),
@@ -79,6 +86,7 @@ def test_bad_counts_are_refused(script, args, words, env):
 @pytest.mark.parametrize("script, flag", [("bench_policy.py", None), ("web_page.py", None),
                                           ("robot_walk.py", "--table"), ("load_abuse.py", None),
                                           ("robot_random_push.py", "--table"),
+                                          ("push_estimate.py", "--table"),
                                           ("robot_steer.py", "--table"),
                                           ("steer_accuracy.py", "--table")])
 def test_a_missing_table_is_one_line(script, flag, env, tmp_path):

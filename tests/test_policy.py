@@ -273,7 +273,7 @@ def test_batch_reasons_are_small_integer_codes(paper_small_table):
     assert b.source_code.dtype == np.uint8 and b.reason_code.dtype == np.uint8
     assert SOURCE_CODES == ("table", "live")
     assert REASON_CODES == ("", "out_of_domain", "critical_line", "foothold_bound",
-                            "flagged_cell", "elapsed_bound", "friction_cone")
+                            "flagged_cell", "elapsed_bound", "friction_cone", "push")
     assert b.source.tolist() == [SOURCE_CODES[c] for c in b.source_code]
     assert b.reason.tolist() == [REASON_CODES[c] for c in b.reason_code]
     assert set(b.reason_code.tolist()) >= {0, 1, 2, 5}

@@ -337,3 +337,20 @@ def test_a_bad_prior_is_refused(bad):
     PushEstimate, _, _ = _estimate()
     with pytest.raises(InputError, match="duration must be in"):
         PushEstimate(0.004, bad)
+
+
+def test_a_push_across_a_touchdown_keeps_its_onset():
+    PushEstimate, BLANK, _ = _estimate()
+    dt, f = 0.004, np.array([0.0, -6.0])
+    est = PushEstimate(dt, 0.1)
+    v = np.zeros(2)
+    for k in range(30):
+        est.update(k * dt, v)
+        est.asked(np.zeros(2))
+        if k == 12:
+            est.touched()
+        pushed = 5 <= k < 25
+        v = v + dt * (f if pushed else 0.0)
+        if 6 < k < 25:
+            assert est.onset == pytest.approx(5 * dt), k  # one push, through the touchdown
+    assert est.onset is None

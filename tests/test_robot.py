@@ -451,8 +451,8 @@ def test_the_push_model_sees_no_push_in_an_unpushed_walk(g1_table):
 
 def test_a_told_plan_sees_the_push_and_lands_after_it(g1_table):
     """A late 15 N s outward push: the estimate is the push's force per
-    unit mass within a tick or two of its start, and while it is told of
-    one the plan lands no sooner than the push's prior end."""
+    unit mass within a tick or two of its start, and the plan told of it
+    is not the paper's."""
     from lutserve import Policy
     from lutserve.sim.robot import RobotPush, load_robot, simulate_robot
     from lutserve.sim.robot._model import model_of
@@ -474,19 +474,24 @@ def test_a_told_plan_sees_the_push_and_lands_after_it(g1_table):
     assert abs(push[during, 1].mean() + 150.0 / mass) < 0.3
     assert np.abs(push[during, 1] + 150.0 / mass).max() < 1.5
     assert np.abs(push[during, 0]).max() < 1.5
-    assert np.all(r.log["T_s0"][seen] >= push[seen, 2] - 1e-9)
     assert 0 < r.pushed_share < 0.2
+    # until the push is seen the walk is the paper plan's; then the plan differs
+    r0 = simulate_robot(spec, "policy", params=pol.params, policy=pol, seconds=onset + 1.0,
+                        pushes=(RobotPush(onset, 0.1, 0.0, -150.0),))
+    k = int(np.argmax(seen))
+    assert np.array_equal(r.log["T_s0"][:k], r0.log["T_s0"][:k], equal_nan=True)
+    assert r.log["T_s0"][k] != r0.log["T_s0"][k]
 
 
-@pytest.mark.parametrize("value", ["0", "-0.1", "nan", "x", "1.5"])
+@pytest.mark.parametrize("value", ["0", "-0.1", "nan", "x", "1.5", "0.35"])
 def test_a_bad_push_model_is_refused(value, g1_table):
     r = _cli("--table", str(g1_table), "--seconds", "0.2", f"--push-model={value}")
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert "--push-model" in r.stderr or "push model's duration must be in (0, 1]" in \
+    assert "--push-model" in r.stderr or "push model's duration must be" in \
         error_lines(r.stderr)[-1], r.stderr
 
 
-@pytest.mark.parametrize("value", [0.0, -1.0, math.nan, 2.0, "0.1"])
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan, 2.0, "0.1", 0.35])
 def test_simulate_robot_refuses_a_bad_push_model(value, g1_table):
     from lutgen import InputError
 

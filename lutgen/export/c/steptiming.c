@@ -56,7 +56,7 @@ enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, CONE,
 #define N_REFINE 3
 #define XTOL 1e-11
 /* why a plan was solved live, in the order of precedence */
-enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND, FRICTION_CONE };
+enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND, FRICTION_CONE, PUSH };
 #define BIT_CRITICAL_LINE 1u
 #define BIT_FOOTHOLD_BOUND 2u
 /* END written by lutgen export */

@@ -38,7 +38,8 @@ enum {
     ST_REASON_FOOTHOLD_BOUND = 3,
     ST_REASON_FLAGGED_CELL = 4,
     ST_REASON_ELAPSED_BOUND = 5,
-    ST_REASON_FRICTION_CONE = 6
+    ST_REASON_FRICTION_CONE = 6,
+    ST_REASON_PUSH = 7
 };
 /* END written by lutgen export */
 

@@ -64,7 +64,7 @@ class PushEstimate:
         self.onset: float | None = None
         self._v_prev: np.ndarray | None = None
         self._asked: np.ndarray | None = None
-        self._last = np.zeros(2)
+        self._last: np.ndarray | None = np.zeros(2)
         self._blank = 0
 
     def update(self, t: float, v: np.ndarray) -> None:
@@ -75,7 +75,8 @@ class PushEstimate:
             self._blank -= 1
         elif self._v_prev is not None and self._asked is not None:
             e = (vh - self._v_prev) / self.dt - self._asked
-            self.a = 0.5 * (e + self._last)
+            # the first tick after a touchdown's skipped ticks has no mean yet
+            self.a = e if self._last is None else 0.5 * (e + self._last)
             self._last = e
             if math.hypot(*self.a) > self.threshold:
                 if self.onset is None:
@@ -85,9 +86,10 @@ class PushEstimate:
         self._v_prev = vh
 
     def touched(self) -> None:
-        """A foot has landed: skip the next :data:`BLANK_TICKS` ticks."""
+        """A foot has landed: skip the next :data:`BLANK_TICKS` ticks (a push
+        seen before them goes on, by its first onset)."""
         self._blank = BLANK_TICKS
-        self._last = np.zeros(2)
+        self._last = None
 
     def asked(self, a: np.ndarray) -> None:
         """The horizontal CoM acceleration the whole-body layer is asked for

@@ -381,6 +381,10 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         raise InputError(f"cone must be True or False, got {cone!r}")
     if push_model is not None:
         PushEstimate(0.004, push_model)  # its checks, before the model loads
+        if push_model > params.T_min:
+            raise InputError(f"the push model's duration must be <= T_min = {params.T_min} s "
+                             f"(lutgen.Push: a push ends within the next step), got "
+                             f"{push_model}")
     base_mu = math.nan
     if floor is None or floor.is_scene:
         m = model_of(spec)
