@@ -25,9 +25,9 @@ from lutgen import (
     LipParams,
     LipParams3D,
     Push,
+    solve_during_push,
     solve_holistic,
     solve_holistic_3d,
-    solve_during_push,
 )
 
 
@@ -278,79 +278,56 @@ def test_the_policy_refuses_a_bad_push(table_3d, paper_small_table):
 
 def _estimate():
     pytest.importorskip("mujoco")
-    from lutserve.sim.robot._push import BLANK_TICKS, PUSH_THRESHOLD, PushEstimate
+    from lutserve.sim.robot._push import PUSH_THRESHOLD, PushEstimate
 
-    return PushEstimate, BLANK_TICKS, PUSH_THRESHOLD
+    return PushEstimate, PUSH_THRESHOLD
 
 
-def test_the_estimate_is_the_force_the_layer_was_not_asked_for():
-    PushEstimate, _, _ = _estimate()
-    dt, asked, f = 0.004, np.array([0.5, -0.2]), np.array([3.0, -4.0])
-    est = PushEstimate(dt, 0.1)
-    v, t = np.zeros(2), 0.0
-    seen = []
-    for k in range(40):
-        est.update(t, v)
+def _walk(est, floor, push, ticks, n_sub=2, mass=30.0):
+    """Feed ``est`` a made-up walk: the floor's force ``floor(k)`` [N] and a
+    push ``push(k)`` [N] over tick ``k``; returns each tick's onset."""
+    v, seen = np.zeros(2), []
+    for k in range(ticks):
+        est.update(k * est.dt, v)
         seen.append(est.onset)
-        est.asked(asked)
-        pushed = 10 <= k < 30
-        v = v + dt * (asked + (f if pushed else 0.0))
-        t += dt
-    # seen from the second pushed tick's measurement (two ticks' mean), its
-    # onset the tick it began; gone one tick after it ends
-    assert seen[11] is None and seen[12] == pytest.approx(11 * dt)
-    assert all(s == pytest.approx(11 * dt) for s in seen[12:31])
-    assert seen[32] is None
-    est2 = PushEstimate(dt, 0.1)
-    v = np.zeros(2)
-    for k in range(15):
-        est2.update(k * dt, v)
-        est2.asked(asked)
-        v = v + dt * (asked + f)
-    assert np.allclose(est2.a, f)
+        for _ in range(n_sub):
+            est.felt(floor(k))
+        v = v + est.dt * (floor(k) + push(k)) / mass
+    return seen
+
+
+def test_the_estimate_is_the_force_the_floor_does_not_explain():
+    PushEstimate, _ = _estimate()
+    dt, f = 0.004, np.array([90.0, -120.0])
+    est = PushEstimate(dt, 0.1, mass=30.0)
+    # the floor's force varies; only the push is left unexplained
+    seen = _walk(est, lambda k: np.array([40.0 * math.sin(k), -25.0 * math.cos(k)]),
+                 lambda k: f if 10 <= k < 30 else np.zeros(2), 40)
+    # seen at the first tick after its first, its onset the tick it began;
+    # gone one tick after it ends
+    assert seen[10] is None and seen[11] == pytest.approx(10 * dt)
+    assert all(s == pytest.approx(10 * dt) for s in seen[11:31])
+    assert seen[31] is None
+    est2 = PushEstimate(dt, 0.1, mass=30.0)
+    _walk(est2, lambda k: np.array([5.0, 5.0]), lambda k: f, 15)
+    assert np.allclose(est2.a, f / 30.0)
     R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # heading 90 deg
     p = est2.push(15 * dt, R)
-    assert (p.a_x, p.a_y) == pytest.approx((f[1], -f[0]))
+    assert (p.a_x, p.a_y) == pytest.approx((f[1] / 30.0, -f[0] / 30.0))
     assert p.duration == pytest.approx(0.1 - (15 * dt - est2.onset))
     assert est2.push(est2.onset + 0.5, R).duration == 0.0
 
 
-def test_the_estimate_skips_the_ticks_after_a_touchdown():
-    PushEstimate, BLANK, THRESHOLD = _estimate()
-    dt = 0.004
-    est = PushEstimate(dt, 0.1)
-    v = np.zeros(2)
-    est.update(0.0, v)
-    est.asked(np.zeros(2))
-    est.touched()
-    for k in range(1, BLANK + 1):  # an impact's jolt: far past the threshold
-        v = v + dt * np.array([10 * THRESHOLD, 0.0])
-        est.update(k * dt, v)
-        est.asked(np.zeros(2))
-        assert est.onset is None
-    est.update((BLANK + 1) * dt, v)  # the jolt is over
-    assert est.onset is None and est.push(0.0, np.eye(3)) is None
+def test_a_force_below_the_threshold_is_no_push():
+    PushEstimate, THRESHOLD = _estimate()
+    est = PushEstimate(0.004, 0.1, mass=30.0)
+    weak = np.array([0.9 * THRESHOLD * 30.0, 0.0])
+    seen = _walk(est, lambda k: np.zeros(2), lambda k: weak, 20)
+    assert all(s is None for s in seen) and est.push(0.0, np.eye(3)) is None
 
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, math.nan, math.inf, 1.5, "0.1", None])
 def test_a_bad_prior_is_refused(bad):
-    PushEstimate, _, _ = _estimate()
+    PushEstimate, _ = _estimate()
     with pytest.raises(InputError, match="duration must be in"):
         PushEstimate(0.004, bad)
-
-
-def test_a_push_across_a_touchdown_keeps_its_onset():
-    PushEstimate, BLANK, _ = _estimate()
-    dt, f = 0.004, np.array([0.0, -6.0])
-    est = PushEstimate(dt, 0.1)
-    v = np.zeros(2)
-    for k in range(30):
-        est.update(k * dt, v)
-        est.asked(np.zeros(2))
-        if k == 12:
-            est.touched()
-        pushed = 5 <= k < 25
-        v = v + dt * (f if pushed else 0.0)
-        if 6 < k < 25:
-            assert est.onset == pytest.approx(5 * dt), k  # one push, through the touchdown
-    assert est.onset is None

@@ -467,13 +467,12 @@ def test_a_told_plan_sees_the_push_and_lands_after_it(g1_table):
     t, push = r.log["t"], r.log["push"]
     seen = np.isfinite(push[:, 2])
     first = t[seen][0]
-    assert onset <= first <= onset + 0.0121
+    assert onset <= first <= onset + 0.0081
     during = seen & (t > first + 0.01) & (t < onset + 0.095)
     assert during.any()
-    # the tracking error rides on it (up to 1 m/s^2 here; unpushed, 2)
-    assert abs(push[during, 1].mean() + 150.0 / mass) < 0.3
-    assert np.abs(push[during, 1] + 150.0 / mass).max() < 1.5
-    assert np.abs(push[during, 0]).max() < 1.5
+    # the floor's force explains the rest of the CoM's acceleration
+    assert np.abs(push[during, 1] + 150.0 / mass).max() < 0.2
+    assert np.abs(push[during, 0]).max() < 0.2
     assert 0 < r.pushed_share < 0.2
     # until the push is seen the walk is the paper plan's; then the plan differs
     r0 = simulate_robot(spec, "policy", params=pol.params, policy=pol, seconds=onset + 1.0,

@@ -241,8 +241,6 @@ class Gait:
             c_ref[2] = self.z_c
             a_com = shift_to * ddsh + kz * (c_ref - c) + 2 * math.sqrt(kz) * (shift_to * dsh - cv)
             wb.com(a_com)
-            if est is not None:
-                est.asked(a_com)
             wb.foot_still("left")
             wb.foot_still("right")
             wb.upright(yaw(0.0))
@@ -322,8 +320,6 @@ class Gait:
         a_com = np.array([w2 * (c[0] - sp[0]), w2 * (c[1] - sp[1]),
                           kz * (self.z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]])
         wb.com(a_com)
-        if est is not None:
-            est.asked(a_com)
         wb.foot_still(stance)
         wb.foot_to(swing, swing_pos - R_swing @ self.sole_level[swing], swing_vel, acc,
                    R_swing)
@@ -352,8 +348,6 @@ class Gait:
             self.stance, self.swing = swing, stance
             self.t_step = 0.0
             self.T0_prev = math.inf
-            if self.pushes is not None:
-                self.pushes.touched()
             if self.steer is not None and self._v_n:
                 v = self._v_sum / self._v_n
                 self.steer.step_done(t, (float(v[0]), float(v[1])))

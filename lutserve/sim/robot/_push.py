@@ -1,38 +1,52 @@
 r"""The push the plan is told of: an estimate of the horizontal force still
 acting on the CoM.
 
-The whole-body layer asks for the LIP's CoM acceleration over the stance
-foot each tick. A force it does not know of adds :math:`f / m` to the
-acceleration the physics gives, so the measured acceleration (the CoM
-velocity's difference over a tick) less the one asked for the tick before
-is the force per unit mass, one tick late. Unpushed, the difference is the
-QP's tracking error: below 2 m/s^2 on the G1 but in the ticks just after a
-touchdown (the impact, and the pivot the acceleration is asked about
-moving), which the estimate skips (:data:`BLANK_TICKS`). Two ticks' mean
-above ``threshold`` is a push; its remaining duration is the prior
-``duration`` less the time since it was first seen (docs/robot.md, "A plan
-that knows the push").
+The robot's momentum changes by the forces on it: gravity, the floor's
+contact forces (what force sensors in the feet measure) and anything else.
+So the measured CoM acceleration (the CoM velocity's difference over a
+control tick) less the floor's horizontal force over that tick divided by
+the mass is the rest of the horizontal force per unit mass, one tick late:
+the push, and nothing of the whole-body layer's tracking error (the
+acceleration it asked for is not in it). Above ``threshold`` it is a push; its remaining duration is the
+prior ``duration`` less the time since it was first seen (docs/robot.md,
+"A plan that knows the push").
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from lutgen import InputError, Push
 
-__all__ = ["BLANK_TICKS", "PUSH_THRESHOLD", "PushEstimate"]
+__all__ = ["PUSH_THRESHOLD", "PushEstimate", "floor_force"]
 
-#: [m/s^2] the two-tick mean of the acceleration mismatch that is a push:
-#: above the G1's unpushed tracking error (docs/robot.md), below the
-#: random-push benchmark's least force (3.6 m/s^2 on the G1).
-PUSH_THRESHOLD = 2.5
+#: [m/s^2] the unexplained acceleration that is a push: above the G1's
+#: residual in walks that do not fall (below 0.1 m/s^2 unpushed, below 1
+#: after a push; the implicit integrator's), below the random-push
+#: benchmark's least force (3.6 m/s^2 on the G1).
+PUSH_THRESHOLD = 1.5
 
-#: The control ticks after a touchdown whose mismatch is the impact's, not
-#: a push's: the estimate keeps what it had before it (the G1's unpushed
-#: walks cross the threshold up to two ticks after a touchdown).
-BLANK_TICKS = 3
+
+def floor_force(m: Any, d: Any, is_floor: Any) -> np.ndarray:
+    """The floor's horizontal force on the robot now [N], world frame: its
+    contacts' forces (``mujoco.mj_contactForce``, in each contact's frame,
+    on ``geom2`` from ``geom1``), robot on floor only."""
+    import mujoco
+
+    out = np.zeros(3)
+    f6 = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        g1, g2 = is_floor(c.geom1), is_floor(c.geom2)
+        if g1 == g2:  # the robot on itself, or nothing of it
+            continue
+        mujoco.mj_contactForce(m, d, i, f6)
+        f = c.frame.reshape(3, 3).T @ f6[:3]
+        out += f if g1 else -f
+    return out[:2]
 
 
 class PushEstimate:
@@ -44,57 +58,51 @@ class PushEstimate:
         The control period [s].
     duration : float
         The prior: how long a push lasts from when it is first seen [s].
+    mass : float
+        The robot's [kg].
     threshold : float
         [m/s^2], see :data:`PUSH_THRESHOLD`.
 
     Attributes
     ----------
     a : ndarray, shape (2,)
-        The last two ticks' mean mismatch, world frame [m/s^2].
+        The last tick's unexplained acceleration, world frame [m/s^2].
     onset : float or None
         When the push in progress was first seen [s]; None: no push.
     """
 
-    def __init__(self, dt: float, duration: float, threshold: float = PUSH_THRESHOLD) -> None:
+    def __init__(self, dt: float, duration: float, mass: float = 1.0,
+                 threshold: float = PUSH_THRESHOLD) -> None:
         if not (isinstance(duration, (int, float)) and math.isfinite(duration)
                 and 0 < duration <= 1.0):
             raise InputError(f"the push model's duration must be in (0, 1] s, got {duration!r}")
-        self.dt, self.duration, self.threshold = dt, float(duration), threshold
+        self.dt, self.duration, self.mass, self.threshold = dt, float(duration), mass, threshold
         self.a = np.zeros(2)
         self.onset: float | None = None
         self._v_prev: np.ndarray | None = None
-        self._asked: np.ndarray | None = None
-        self._last: np.ndarray | None = np.zeros(2)
-        self._blank = 0
+        self._force = np.zeros(2)
+        self._n = 0
+
+    def felt(self, force: np.ndarray) -> None:
+        """The floor's horizontal force on the robot over one physics step
+        [N] (:func:`floor_force` after it): averaged over the tick's."""
+        self._force = self._force + force
+        self._n += 1
 
     def update(self, t: float, v: np.ndarray) -> None:
-        """Take the CoM velocity ``v`` [m/s] measured at ``t`` [s] (after the
-        tick whose acceleration :meth:`asked` recorded)."""
+        """Take the CoM velocity ``v`` [m/s] measured at ``t`` [s], after the
+        tick whose floor forces :meth:`felt` was given."""
         vh = np.array(v[:2], dtype=float)
-        if self._blank > 0:
-            self._blank -= 1
-        elif self._v_prev is not None and self._asked is not None:
-            e = (vh - self._v_prev) / self.dt - self._asked
-            # the first tick after a touchdown's skipped ticks has no mean yet
-            self.a = e if self._last is None else 0.5 * (e + self._last)
-            self._last = e
+        if self._v_prev is not None and self._n:
+            self.a = (vh - self._v_prev) / self.dt - self._force / (self._n * self.mass)
             if math.hypot(*self.a) > self.threshold:
                 if self.onset is None:
                     self.onset = t - self.dt  # it acted over the last tick
             else:
                 self.onset = None
         self._v_prev = vh
-
-    def touched(self) -> None:
-        """A foot has landed: skip the next :data:`BLANK_TICKS` ticks (a push
-        seen before them goes on, by its first onset)."""
-        self._blank = BLANK_TICKS
-        self._last = None
-
-    def asked(self, a: np.ndarray) -> None:
-        """The horizontal CoM acceleration the whole-body layer is asked for
-        this tick [m/s^2], world."""
-        self._asked = np.array(a[:2], dtype=float)
+        self._force = np.zeros(2)
+        self._n = 0
 
     def push(self, t: float, R: np.ndarray) -> Push | None:
         """The push in the plan's frame (``R``: its rotation from the

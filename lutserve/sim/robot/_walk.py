@@ -37,7 +37,7 @@ from ._floor import Floor
 from ._gait import CONTROLLERS, Gait, Planner, sole_point
 from ._model import floored_model, model_of, read_model
 from ._parse import option_floats
-from ._push import PushEstimate
+from ._push import PushEstimate, floor_force
 from ._spec import RobotSpec
 from ._video import renderer as _renderer
 from ._wholebody import WholeBody
@@ -426,7 +426,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     with_cone = cone and floor is not None and not math.isnan(base_mu)
     friction = (functools.partial(floor.mu_at, base=base_mu)
                 if with_cone and floor is not None else None)
-    est = (PushEstimate(dt, push_model)
+    est = (PushEstimate(dt, push_model, float(m.body_subtreemass[m.jnt_bodyid[0]]))
            if push_model is not None and controller != "fixed-timing" else None)
     gait = Gait(spec, params, wb, planner, dt, steer, friction, est)
     pelvis_id = wb.pelvis
@@ -507,6 +507,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
         d.xfrc_applied[pelvis_id, :3] = force
         for _ in range(n_sub):
             mujoco.mj_step(m, d)
+            if est is not None:  # the feet's force sensors
+                est.felt(floor_force(m, d, rm.is_floor))
         t += dt
         if not np.isfinite(d.qpos).all() or d.qpos[2] < z_fall:
             fell, t_fall = True, round(t, 9)
