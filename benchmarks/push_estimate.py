@@ -119,8 +119,10 @@ def main() -> None:
               f"{np.median(err[good]):.2f} m/s^2 (median over pushes), "
               f"{np.max(err[good]):.2f} (max); mean |estimate| - |applied|: "
               f"{np.median(bias[good]):+.2f} m/s^2 (median)")
+    stood = [r for r in pushed if not r["fell"]]
     print(f"missed: {missed}; ticks told of a push outside one: "
-          f"{int(sum(r['false'] for r in pushed))} in the pushed walks, "
+          f"{int(sum(r['false'] for r in pushed))} in the pushed walks "
+          f"({int(sum(r['false'] for r in stood))} in the {len(stood)} that stood 1 s after), "
           f"{int(sum(r['false'] for r in walks))} in {args.walks} unpushed walks "
           f"({sum(r['fell'] for r in walks):.0f} fell)")
 

@@ -7,9 +7,9 @@ So the measured CoM acceleration (the CoM velocity's difference over a
 control tick) less the floor's horizontal force over that tick divided by
 the mass is the rest of the horizontal force per unit mass, one tick late:
 the push, and nothing of the whole-body layer's tracking error (the
-acceleration it asked for is not in it). Above ``threshold`` it is a push; its remaining duration is the
-prior ``duration`` less the time since it was first seen (docs/robot.md,
-"A plan that knows the push").
+acceleration it asked for is not in it). Above ``threshold`` it is a push;
+its remaining duration is the prior ``duration`` less the time since it
+was first seen (docs/robot.md, "A plan that knows the push").
 """
 
 from __future__ import annotations
