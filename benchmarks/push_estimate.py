@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import describe, open_robot, robot_parser  # noqa: E402
-from robot_random_push import check_push_arguments, push_arguments  # noqa: E402
+from robot_random_push import check_push_arguments, draw_pushes, push_arguments  # noqa: E402
 
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import RobotPush, load_robot, simulate_robot  # noqa: E402
@@ -88,15 +88,8 @@ def main() -> None:
         ap.error(f"--prior must be in (0, 1] s, got {args.prior}")
     spec, pol, mass = open_robot(args)
     print(describe())
-    rng = np.random.default_rng(args.seed)
-    T_sd = pol.params.T_sd
-    jobs = []
-    for i in range(args.pushes):
-        onset = 3.0 + float(rng.uniform(0.0, 2.0 * T_sd))
-        ang = float(rng.uniform(0.0, 2.0 * math.pi))
-        F = mass * float(rng.uniform(*args.dv)) / DURATION
-        jobs.append((args.robot, args.table, i, onset, F * math.cos(ang) / mass,
-                     F * math.sin(ang) / mass, args.prior))
+    jobs = [(args.robot, args.table, i, onset, fx / mass, fy / mass, args.prior)
+            for i, onset, fx, fy, _, _ in draw_pushes(args, pol.params.T_sd, mass)]
     jobs += [(args.robot, args.table, 1000 + k, math.nan, 0.0, 0.0, args.prior)
              for k in range(args.walks)]
     print(f"{spec.name} ({mass:.1f} kg): {args.pushes} pushes of {DURATION} s, "

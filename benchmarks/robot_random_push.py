@@ -89,6 +89,23 @@ def push_arguments(ap: argparse.ArgumentParser, pushes_help: str) -> None:
     ap.add_argument("--json", default=None, help="write every push and outcome here")
 
 
+def draw_pushes(args: argparse.Namespace, T_sd: float, mass: float
+                ) -> list[tuple[int, float, float, float, float, float]]:
+    """The random pushes of ``--pushes``, ``--dv`` and ``--seed``: push i as
+    ``(i, onset [s], fx, fy [N], impulse [N s], direction [deg])``, 0.1 s
+    long, 3 s into the walk plus a time drawn over two steps of ``T_sd``."""
+    rng = np.random.default_rng(args.seed)
+    pushes = []
+    for i in range(args.pushes):
+        onset = 3.0 + float(rng.uniform(0.0, 2.0 * T_sd))
+        ang = float(rng.uniform(0.0, 2.0 * math.pi))
+        impulse = mass * float(rng.uniform(*args.dv))
+        F = impulse / 0.1
+        pushes.append((i, onset, F * math.cos(ang), F * math.sin(ang), impulse,
+                       math.degrees(ang)))
+    return pushes
+
+
 def check_push_arguments(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     for name in ("pushes", "workers"):
         if getattr(args, name) < 1:
@@ -115,16 +132,7 @@ def main() -> None:
     labels = CONTROLLERS + (() if args.push_model is None else ("policy+push", "holistic+push"))
     spec, pol, mass = open_robot(args)
     print(describe())
-    rng = np.random.default_rng(args.seed)
-    T_sd = pol.params.T_sd
-    pushes = []
-    for i in range(args.pushes):
-        onset = 3.0 + float(rng.uniform(0.0, 2.0 * T_sd))
-        ang = float(rng.uniform(0.0, 2.0 * math.pi))
-        impulse = mass * float(rng.uniform(*args.dv))
-        F = impulse / 0.1
-        pushes.append((i, onset, F * math.cos(ang), F * math.sin(ang), impulse,
-                       math.degrees(ang)))
+    pushes = draw_pushes(args, pol.params.T_sd, mass)
     floor = ("" if args.floor_friction is None
              else f", on a floor of friction {args.floor_friction:g}")
     print(f"{spec.name} ({mass:.1f} kg): {args.pushes} pushes of 0.1 s, "
