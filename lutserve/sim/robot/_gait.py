@@ -317,9 +317,8 @@ class Gait:
             swing_vel[2] = -0.3
         # the LIP over the stance foot's sole point, at the table's height
         w2, sp = self.w2, self.stance_pos
-        a_com = np.array([w2 * (c[0] - sp[0]), w2 * (c[1] - sp[1]),
-                          kz * (self.z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]])
-        wb.com(a_com)
+        wb.com(np.array([w2 * (c[0] - sp[0]), w2 * (c[1] - sp[1]),
+                         kz * (self.z_c - c[2]) - 2 * math.sqrt(kz) * cv[2]]))
         wb.foot_still(stance)
         wb.foot_to(swing, swing_pos - R_swing @ self.sole_level[swing], swing_vel, acc,
                    R_swing)
