@@ -331,3 +331,23 @@ def test_a_bad_prior_is_refused(bad):
     PushEstimate, _ = _estimate()
     with pytest.raises(InputError, match="duration must be in"):
         PushEstimate(0.004, bad)
+
+
+def test_the_during_push_solvers_refuse_bad_input(paper_small_table):
+    from lutgen import solve_during_push_3d
+    from lutserve import Policy
+
+    P = LipParams3D()
+    with pytest.raises(InputError, match="push must be a lutgen.Push"):
+        solve_during_push_3d(0.0, 0.5, 0.1, 0.0, None)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="ydot must be"):
+        solve_during_push_3d(0.0, 0.5, 0.1, math.inf, Push(1.0, 0.0, 0.1), P)
+    with pytest.raises(InputError, match="unknown stance|stance"):
+        solve_during_push_3d(0.0, 0.5, 0.1, 0.0, Push(1.0, 0.0, 0.1), P, stance="up")
+    with pytest.raises(InputError, match="t_elapsed must be >= 0"):
+        solve_during_push(0.0, 0.5, Push(1.0, 0.0, 0.1), t_elapsed=-0.5)
+    with pytest.raises(InputError, match="duration must be <= T_min"):
+        solve_during_push(0.0, 0.5, Push(1.0, 0.0, 0.7))
+    flat = Policy.open(paper_small_table, live="holistic")
+    with pytest.raises(InputError, match="takes no y"):
+        flat.query(0.0, 0.5, y=0.1, ydot=0.0, push=Push(1.0, 0.0, 0.1))

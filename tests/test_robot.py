@@ -496,3 +496,15 @@ def test_simulate_robot_refuses_a_bad_push_model(value, g1_table):
 
     with pytest.raises(InputError, match="push model's duration"):
         _run(g1_table, seconds=0.2, push_model=value)
+
+
+@pytest.mark.parametrize("value", [0.0, math.nan, 0.35])
+def test_push_survival_refuses_a_bad_push_model(value, g1_table):
+    from lutgen import InputError
+    from lutserve import Policy
+    from lutserve.sim.robot import load_robot, push_survival
+
+    pol = Policy.open(g1_table)
+    with pytest.raises(InputError, match="push model's duration"):
+        push_survival(load_robot("unitree_g1"), "policy", params=pol.params, policy=pol,
+                      direction=0.0, phase=0.5, push_model=value)

@@ -213,17 +213,16 @@ def solve_during_kernel(st: np.ndarray, acc: np.ndarray, tau: float, lo0: float,
     grid = np.empty(N_T1)
     H = np.empty(N_T1)
     for i in range(N_T1):
-        grid[i] = T_min + (T_max - T_min) * i / (N_T1 - 1) if N_T1 > 1 else T_min
+        grid[i] = T_min + (T_max - T_min) * i / (N_T1 - 1)
         H[i] = _inner(grid[i], ulo, uhi, cx, wx, tx, cy, wy, ty, planes, prm)[0]
     best_T1 = grid[0]
     best_H = H[0]
     for i in range(N_T1):
         if H[i] < best_H:
             best_H, best_T1 = H[i], grid[i]
-    # refine each grid minimum (its neighbours bracket it) by golden section
-    for i in range(N_T1):
-        if T_max <= T_min:
-            break
+    # refine each grid minimum (its neighbours bracket it) by golden section;
+    # a fixed T_s1 (T_min = T_max) has nothing to refine
+    for i in range(N_T1 if T_max > T_min else 0):
         left = H[i - 1] if i > 0 else math.inf
         right = H[i + 1] if i < N_T1 - 1 else math.inf
         if not (H[i] <= left and H[i] <= right):

@@ -282,9 +282,9 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, params: LipParams | None,
     if push is not None:
         # landing after the push: the paper's problem from its end (_push.py);
         # during it: solve_during_push; the better of the two
-        during = solve_during_push(x, xdot, push, params, t_elapsed, v_d=v_d)
-        if push.duration == 0.0:  # it has ended: the paper's plan, to the bit
+        if as_push(push, params, 2).duration == 0.0:  # it has ended: the paper's plan
             return _solve_one(True, x, xdot, params, t_elapsed, v_d, search)
+        during = solve_during_push(x, xdot, push, params, t_elapsed, v_d=v_d)
         x0, v0 = push.start((float(x), float(xdot)), params.T_c)
         plan = _solve_one(True, x0, v0, params, push.elapsed(t_elapsed), v_d, search)
         plan = dataclasses.replace(plan, T_s0=plan.T_s0 + push.duration)

@@ -188,13 +188,12 @@ def _solve_one(holistic: bool, x: Any, xdot: Any, y: Any, ydot: Any,
     if push is not None:
         # landing after the push: the paper's problem from its end (_push.py);
         # during it: solve_during_push_3d; the better of the two
-        during = solve_during_push_3d(x, xdot, y, ydot, push, P, t_elapsed, stance, v_d=v_d)
-        pu = push
-        if pu.duration == 0.0:  # it has ended: the paper's plan, to the bit
+        if as_push(push, P, 3).duration == 0.0:  # it has ended: the paper's plan
             return _solve_one(True, x, xdot, y, ydot, P, t_elapsed, stance, v_d, search)
-        x1, v1, y1, w1 = pu.start((float(x), float(xdot), float(y), float(ydot)), P.T_c)
-        plan = _solve_one(True, x1, v1, y1, w1, P, pu.elapsed(t_elapsed), stance, v_d, search)
-        plan = dataclasses.replace(plan, T_s0=plan.T_s0 + pu.duration)
+        during = solve_during_push_3d(x, xdot, y, ydot, push, P, t_elapsed, stance, v_d=v_d)
+        x1, v1, y1, w1 = push.start((float(x), float(xdot), float(y), float(ydot)), P.T_c)
+        plan = _solve_one(True, x1, v1, y1, w1, P, push.elapsed(t_elapsed), stance, v_d, search)
+        plan = dataclasses.replace(plan, T_s0=plan.T_s0 + push.duration)
         return during if during is not None and during.cost < plan.cost else plan
     st = np.array([as_finite("x", x), as_finite("xdot", xdot), s * as_finite("y", y),
                    s * as_finite("ydot", ydot)])

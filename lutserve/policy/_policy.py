@@ -483,11 +483,12 @@ class Policy:
             Values of other command axes (:data:`lutgen.COMMAND_AXES`), by
             name, treated as ``v_d`` is; ``v_d`` may be given here instead.
         push : lutgen.Push or None
-            A force that still acts (in the frame of the state): the plan is
-            the query of the state the push leaves when it ends, with
-            ``t_elapsed`` advanced by its duration, and ``T_s0`` counts from
-            now (:func:`lutgen.solve_holistic`, docs/solvers.md). None: the
-            paper's plan.
+            A force that still acts (in the frame of the state): the plan
+            that lands after it is the query of the state it leaves when it
+            ends, with ``t_elapsed`` advanced by its duration; where landing
+            during it costs less, that plan is solved live (``reason =
+            "push"``); ``T_s0`` counts from now (docs/policy.md, "A push that
+            still acts"). None: the paper's plan.
 
         Returns
         -------
@@ -595,30 +596,30 @@ class Policy:
         if tau == 0.0:  # it has ended: the paper's plan
             return self.query(x, xdot, t_elapsed, y=y, ydot=ydot, stance=stance, v_d=v_d,
                               commands=commands)
-        if self.is_3d:
-            if y is None or ydot is None:
-                raise InputError(f"this is {self._kind}: give y and ydot as well "
-                                 f"(missing: {'y' if y is None else 'ydot'})")
-            st0 = (x, xdot, as_finite("y", y), as_finite("ydot", ydot))
-            x1, v1, y1, w1 = pu.start(st0, self._T_c)
-            after = self.query(x1, v1, pu.elapsed(t_elapsed), y=y1, ydot=w1, stance=stance,
+        if not self.is_3d:
+            # the query of the push's end refuses y, ydot or a stance itself
+            x1, v1 = pu.start((x, xdot), self._T_c)
+            after = self.query(x1, v1, pu.elapsed(t_elapsed), y=y, ydot=ydot, stance=stance,
                                v_d=v_d, commands=commands)
-            P3 = cast(LipParams3D, Pc)
-            during = solve_during_push_3d(*st0, pu, P3, t_elapsed, stance)
-            if during is None or not during.cost < plan_cost_3d(
-                    x1, v1, y1, w1, after.T_s0, after.T_s1, after.p_x, after.p_y, P3, stance):
+            during = solve_during_push(x, xdot, pu, Pc, t_elapsed)
+            if during is None or not during.cost < plan_cost(x1, v1, after.T_s0, after.T_s1,
+                                                             after.p, Pc):
                 return after._replace(T_s0=after.T_s0 + tau)
-            return PolicyPlan3D(during.T_s0, during.T_s1, during.p_x, during.p_y, "live",
-                                "push")
-        if y is not None or ydot is not None or stance != "right":
-            raise InputError(f"this is {self._kind}: y, ydot and stance are for 3-D tables")
-        x1, v1 = pu.start((x, xdot), self._T_c)
-        after2 = self.query(x1, v1, pu.elapsed(t_elapsed), v_d=v_d, commands=commands)
-        during2 = solve_during_push(x, xdot, pu, Pc, t_elapsed)
-        if during2 is None or not during2.cost < plan_cost(x1, v1, after2.T_s0, after2.T_s1,
-                                                           after2.p, Pc):
-            return after2._replace(T_s0=after2.T_s0 + tau)
-        return PolicyPlan(during2.T_s0, during2.T_s1, during2.p, "live", "push")
+            return PolicyPlan(during.T_s0, during.T_s1, during.p, "live", "push")
+        if y is None or ydot is None:
+            raise InputError(f"this is {self._kind}: give y and ydot as well "
+                             f"(missing: {'y' if y is None else 'ydot'})")
+        st0 = (x, xdot, as_finite("y", y), as_finite("ydot", ydot))
+        x1, v1, y1, w1 = pu.start(st0, self._T_c)
+        after3 = self.query(x1, v1, pu.elapsed(t_elapsed), y=y1, ydot=w1, stance=stance,
+                            v_d=v_d, commands=commands)
+        P3 = cast(LipParams3D, Pc)
+        during3 = solve_during_push_3d(*st0, pu, P3, t_elapsed, stance)
+        if during3 is None or not during3.cost < plan_cost_3d(
+                x1, v1, y1, w1, after3.T_s0, after3.T_s1, after3.p_x, after3.p_y, P3, stance):
+            return after3._replace(T_s0=after3.T_s0 + tau)
+        return PolicyPlan3D(during3.T_s0, during3.T_s1, during3.p_x, during3.p_y, "live",
+                            "push")
 
     def _lookup(self, state: tuple[float, ...], t_elapsed: float | None, lo0: float,
                 cmd: dict[str, float] | None) -> tuple[float, float, float, float, int]:

@@ -21,7 +21,7 @@ import numpy as np
 
 from lutgen import InputError, Push
 
-__all__ = ["PUSH_THRESHOLD", "PushEstimate", "floor_force"]
+__all__ = ["PUSH_THRESHOLD", "PushEstimate", "check_prior", "floor_force"]
 
 #: [m/s^2] the unexplained acceleration that is a push: above the G1's
 #: residual in walks that do not fall (below 0.1 m/s^2 unpushed, below 1
@@ -49,6 +49,13 @@ def floor_force(m: Any, d: Any, is_floor: Any) -> np.ndarray:
     return out[:2]
 
 
+def check_prior(duration: Any) -> None:
+    """Refuse a prior push duration that is not a number in (0, 1] s."""
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration)
+            and 0 < duration <= 1.0):
+        raise InputError(f"the push model's duration must be in (0, 1] s, got {duration!r}")
+
+
 class PushEstimate:
     """The force per unit mass a push applies, and how long it lasts yet.
 
@@ -73,9 +80,7 @@ class PushEstimate:
 
     def __init__(self, dt: float, duration: float, mass: float = 1.0,
                  threshold: float = PUSH_THRESHOLD) -> None:
-        if not (isinstance(duration, (int, float)) and math.isfinite(duration)
-                and 0 < duration <= 1.0):
-            raise InputError(f"the push model's duration must be in (0, 1] s, got {duration!r}")
+        check_prior(duration)
         self.dt, self.duration, self.mass, self.threshold = dt, float(duration), mass, threshold
         self.a = np.zeros(2)
         self.onset: float | None = None

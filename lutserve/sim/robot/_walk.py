@@ -37,7 +37,7 @@ from ._floor import Floor
 from ._gait import CONTROLLERS, Gait, Planner, sole_point
 from ._model import floored_model, model_of, read_model
 from ._parse import option_floats
-from ._push import PushEstimate, floor_force
+from ._push import PushEstimate, check_prior, floor_force
 from ._spec import RobotSpec
 from ._video import renderer as _renderer
 from ._wholebody import WholeBody
@@ -380,7 +380,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     if not isinstance(cone, bool):
         raise InputError(f"cone must be True or False, got {cone!r}")
     if push_model is not None:
-        PushEstimate(0.004, push_model)  # its checks, before the model loads
+        check_prior(push_model)
         if push_model > params.T_min:
             raise InputError(f"the push model's duration must be <= T_min = {params.T_min} s "
                              f"(lutgen.Push: a push ends within the next step), got "
