@@ -85,6 +85,21 @@ def check_accel(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         ap.error(f"--accel must be a finite number > 0 [m/s^2], got {args.accel}")
 
 
+def push_model_argument(ap: argparse.ArgumentParser) -> None:
+    """``--push-model D``: also walk the policy and the holistic plan told of
+    the push (lutserve robot --push-model); checked by
+    :func:`check_push_model`."""
+    ap.add_argument("--push-model", type=float, default=None, metavar="D",
+                    help="also walk the policy and the holistic plan told of the push "
+                    "while it acts, lasting D s from when it is seen (lutserve robot "
+                    "--push-model)")
+
+
+def check_push_model(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    if args.push_model is not None and not 0 < args.push_model <= 1.0:
+        ap.error(f"--push-model must be in (0, 1] s, got {args.push_model}")
+
+
 def open_robot(args: argparse.Namespace) -> tuple[Any, Any, float]:
     """A robot benchmark's robot and table (``--robot``, ``--table``),
     checked against each other, and the robot's mass [kg] (the floating

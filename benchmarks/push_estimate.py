@@ -1,7 +1,10 @@
 """How well the robot's controller sees a push (lutserve robot --push-model):
 the delay from the push's start to the estimate's onset, the estimate's
 error against the force actually applied (divided by the robot's mass), and
-the ticks it tells the plan of a push where there is none.
+the ticks it tells the plan of a push where there is none; and the
+controller's time on the ticks told of a push (where the policy solves the
+during-push plan live) against the others (run with ``--workers 1`` for
+those figures: two walks on two cores share the caches).
 
 Real MuJoCo physics on the Menagerie model (MENAGERIE_ROOT), the policy told
 of the push (``simulate_robot(push_model=)``). The pushes are drawn as
@@ -20,6 +23,7 @@ import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +40,7 @@ DURATION = 0.1
 Job = tuple[str, str, int, float, float, float, float]
 
 
-def _one(job: Job) -> dict[str, float]:
+def _one(job: Job) -> dict[str, Any]:
     """One walk: ``(robot, table, seed, onset, a_x, a_y, prior)``, the push
     as its force per unit mass [m/s^2] (onset NaN: no push)."""
     robot, table, seed, onset, ax, ay, prior = job
@@ -52,8 +56,11 @@ def _one(job: Job) -> dict[str, float]:
     # as none)
     seen = np.isfinite(est[:, 2]) & (t >= 1.0)
     acting = seen & (est[:, 2] > 0.0)
-    out = {"fell": float(r.fell), "false": float(acting.sum()), "delay": math.nan,
-           "err": math.nan, "bias": math.nan}
+    walking = t >= 1.0
+    out: dict[str, Any] = {"fell": float(r.fell), "false": float(acting.sum()),
+                           "delay": math.nan, "err": math.nan, "bias": math.nan,
+                           "told_us": r.log["tick_us"][seen],
+                           "untold_us": r.log["tick_us"][walking & ~seen]}
     if pushes:
         inside = seen & (t >= onset) & (t < onset + DURATION + 0.02)
         out["false"] = float((acting & ~inside).sum())
@@ -118,6 +125,16 @@ def main() -> None:
           f"({int(sum(r['false'] for r in stood))} in the {len(stood)} that stood 1 s after), "
           f"{int(sum(r['false'] for r in walks))} in {args.walks} unpushed walks "
           f"({sum(r['fell'] for r in walks):.0f} fell)")
+    told = np.concatenate([r["told_us"] for r in res])
+    untold = np.concatenate([r["untold_us"] for r in res])
+    if len(told):
+        print(f"the controller's tick [us] (--workers {args.workers}: run with 1 for "
+              f"figures):\n"
+              f"  told of a push: mean {told.mean():.0f}, p99 {np.percentile(told, 99):.0f}, "
+              f"max {told.max():.0f} ({len(told)} ticks)\n"
+              f"  not told:       mean {untold.mean():.0f}, "
+              f"p99 {np.percentile(untold, 99):.0f}, max {untold.max():.0f} "
+              f"({len(untold)} ticks); told / not told {told.mean() / untold.mean():.2f}x")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _machine import describe, open_robot, robot_parser  # noqa: E402
+from _machine import (  # noqa: E402
+    check_push_model,
+    describe,
+    open_robot,
+    push_model_argument,
+    robot_parser,
+)
 
 from lutserve import Policy  # noqa: E402
 from lutserve.sim.robot import (  # noqa: E402
@@ -119,16 +125,12 @@ def main() -> None:
     ap.add_argument("--floor-friction", type=float, default=None, metavar="MU",
                     help="lay a floor of this friction (the policy and the holistic plan "
                     "keep its friction cone; default: the scene's own floor)")
-    ap.add_argument("--push-model", type=float, default=None, metavar="D",
-                    help="also walk the policy and the holistic plan told of the push "
-                    "while it acts, lasting D s from when it is seen (lutserve robot "
-                    "--push-model)")
+    push_model_argument(ap)
     args = ap.parse_args()
     check_push_arguments(ap, args)
     if args.floor_friction is not None and not 0 < args.floor_friction < math.inf:
         ap.error(f"--floor-friction must be > 0 and finite, got {args.floor_friction}")
-    if args.push_model is not None and not 0 < args.push_model <= 1.0:
-        ap.error(f"--push-model must be in (0, 1] s, got {args.push_model}")
+    check_push_model(ap, args)
     labels = CONTROLLERS + (() if args.push_model is None else ("policy+push", "holistic+push"))
     spec, pol, mass = open_robot(args)
     print(describe())

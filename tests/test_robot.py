@@ -445,7 +445,7 @@ def test_the_push_model_sees_no_push_in_an_unpushed_walk(g1_table):
     assert np.isnan(b.log["push"]).all() and b.log["push"].shape == (len(b.log["t"]), 3)
     for k in ("com", "com_vel", "T_s0", "land", "touchdowns"):
         assert np.array_equal(a.log[k], b.log[k], equal_nan=True), k
-    assert b.summary()["push_model"] == {"duration": 0.1, "pushed_share": 0.0}
+    assert b.summary()["push_model"] == {"duration": 0.1, "pushed_share": 0.0, "tick_us": None}
     assert "push_model" not in a.summary()
 
 
@@ -474,6 +474,10 @@ def test_a_told_plan_sees_the_push_and_lands_after_it(g1_table):
     assert np.abs(push[during, 1] + 150.0 / mass).max() < 0.2
     assert np.abs(push[during, 0]).max() < 0.2
     assert 0 < r.pushed_share < 0.2
+    # the cost of the told ticks is of those ticks: within the walk's range
+    told = r.pushed_tick_us
+    assert told is not None and told.keys() == r.tick_us.keys()
+    assert 0 < told["mean"] <= told["max"] <= r.tick_us["max"]
     # until the push is seen the walk is the paper plan's; then the plan differs
     r0 = simulate_robot(spec, "policy", params=pol.params, policy=pol, seconds=onset + 1.0,
                         pushes=(RobotPush(onset, 0.1, 0.0, -150.0),))

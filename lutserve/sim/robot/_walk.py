@@ -105,7 +105,8 @@ class RobotRun:
         ``slip`` (the stance foot's sole point from where it landed [m],
         horizontally; 0 before the weight shift ends), ``push`` (n, 3: the
         push the plan was told of, ``a_x, a_y`` [m/s^2] world and how long
-        it lasts yet [s]; NaN when none); per touchdown:
+        it lasts yet [s]; NaN when none), ``tick_us`` (the controller's
+        time on the tick [us], as in ``tick_us``); per touchdown:
         ``touchdowns`` (m, 4: t, side, x, y of the landed foot) and
         ``planned`` (m, 2, the plan just before).
     frames : list of (float, ndarray)
@@ -133,6 +134,10 @@ class RobotRun:
     pushed_share : float
         Share of the walking ticks on which a push was seen (with
         ``push_model``; 0 without).
+    pushed_tick_us : dict or None
+        ``tick_us`` over those ticks only [us] (``mean``, ``p99``, ``max``):
+        the controller's cost while the plan is told of a push, which is
+        where the policy solves live; None when no tick was.
     """
 
     fell: bool
@@ -155,6 +160,7 @@ class RobotRun:
     cone: bool = False
     push_model: float | None = None
     pushed_share: float = 0.0
+    pushed_tick_us: dict[str, float] | None = None
 
     #: The columns of :meth:`trace`, in order.
     TRACE_COLUMNS = ("t", "com_x", "com_y", "com_z", "vx", "vy", "yaw", "stance", "T_s0",
@@ -210,7 +216,8 @@ class RobotRun:
             "landing_error_m": land_err, "friction_cone": self.cone}
         out["slip_m"] = self.slip()
         if self.push_model is not None:
-            out["push_model"] = {"duration": self.push_model, "pushed_share": self.pushed_share}
+            out["push_model"] = {"duration": self.push_model, "pushed_share": self.pushed_share,
+                                 "tick_us": self.pushed_tick_us}
         if self.commands:
             out["turn_limit"] = self.turn_limit
             out["speed_limit"] = list(self.speed_limit)
@@ -523,7 +530,8 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     log["trim"] = log["trim"].reshape(-1, 2)
     log["touchdowns"] = np.asarray(gait.touchdowns, dtype=float).reshape(-1, 4)
     log["planned"] = np.asarray(gait.planned, dtype=float).reshape(-1, 2)
-    tk = ticks[:n] * 1e6 if n else np.zeros(1)
+    log["tick_us"] = ticks[:n] * 1e6
+    tk = log["tick_us"] if n else np.zeros(1)
     walk = log["t"] >= max(gait.SHIFT, (log["t"][-1] if n else 0.0) - 5.0)
     speed = 0.0
     if walk.sum() > 1:
@@ -535,10 +543,10 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     log["push"] = log["push"].reshape(-1, 3)
     seen = np.isfinite(log["push"][:, 2])
     pushed_share = float(seen[walking].mean()) if walking.any() else 0.0
+    pushed_tick_us = _tick_stats(tk[seen]) if n and seen.any() else None
     return RobotRun(fell=fell, t_fall=t_fall, seconds=round(t, 9), steps=gait.steps,
                     mean_speed=speed, live_share=live_share, lead_share=lead_share,
-                    tick_us={"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
-                             "max": float(tk.max())},
+                    tick_us=_tick_stats(tk),
                     realtime_factor=float(t / wall) if wall > 0 else math.inf, log=log,
                     frames=frames, final_qpos=d.qpos.copy(), controller=controller,
                     commands=tuple(sorted(commands, key=lambda c: c.t)),
@@ -547,7 +555,13 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
                     accel=accel if steer is not None else None,
                     cone=with_cone and controller != "fixed-timing",
                     push_model=push_model if est is not None else None,
-                    pushed_share=pushed_share)
+                    pushed_share=pushed_share, pushed_tick_us=pushed_tick_us)
+
+
+def _tick_stats(tk: np.ndarray) -> dict[str, float]:
+    """``mean``, ``p99`` and ``max`` of tick times [us]."""
+    return {"mean": float(tk.mean()), "p99": float(np.percentile(tk, 99)),
+            "max": float(tk.max())}
 
 
 _NO_COMMAND = (math.nan, math.nan, math.nan)
