@@ -4,6 +4,7 @@ project follows them. The recipes of docs/architecture.md are checked here:
 a new command axis is one line of the registry, a constraint that moves a
 foothold bound is LipParams alone."""
 
+import math
 import subprocess
 import sys
 import textwrap
@@ -14,7 +15,17 @@ import pytest
 from _reference import brute_holistic, brute_stage2, holistic_cost, stage2_cost
 
 import lutgen
-from lutgen import AXES, PLANAR, SPATIAL, InputError, LipParams, LipParams3D, axis, split_commands
+from lutgen import (
+    AXES,
+    COMMAND_AXES,
+    PLANAR,
+    SPATIAL,
+    InputError,
+    LipParams,
+    LipParams3D,
+    axis,
+    split_commands,
+)
 from lutserve import Policy
 
 
@@ -232,3 +243,21 @@ def test_a_new_command_axis_is_one_line_of_the_registry(tmp_path, env):
                         str(tmp_path / "toy.zarr")], capture_output=True, text=True, env=env,
                        timeout=600)
     assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr[-3000:]
+
+
+@pytest.mark.parametrize("name", ["paper_small_table", "table_3d"])
+def test_the_commands_a_table_lists_are_the_ones_it_takes(name, request):
+    """``describe()["commands"]`` (what the web page offers an input for) is
+    every command a query of that kind takes: each listed one answers, and
+    the one a 2-D query refuses (v_y) is not listed."""
+    pol = Policy.open(request.getfixturevalue(name))
+    listed = [c["name"] for c in pol.describe()["commands"]]
+    assert ("v_y" in listed) == pol.is_3d and "v_d" in listed and "mu" in listed
+    kw = {"y": 0.05, "ydot": 0.0} if pol.is_3d else {}
+    for n in listed:
+        own = getattr(pol.params, n)
+        value = 0.5 if not math.isfinite(own) else own + 0.01
+        assert math.isfinite(pol.query(0.0, 0.4, commands={n: value}, **kw).T_s0), n
+    for n in set(COMMAND_AXES) - set(listed):
+        with pytest.raises(InputError, match="takes no command"):
+            pol.query(0.0, 0.4, commands={n: 0.1}, **kw)

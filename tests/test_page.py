@@ -99,6 +99,9 @@ def test_page_loads_offline_and_answers_clicks_as_the_policy(paper_small_table, 
         info = driver.find_element("id", "table-info").text
         assert policy.table.attrs["table_hash"] in info and "provenance" in info
         assert driver.find_element("id", "title").text.endswith("live: sequential, time shift: off")
+        # a 2-D table's commands: no v_y (its LIP has none); mu is dimensionless
+        labels = [e.text.strip() for e in driver.find_elements("css selector", "#commands label")]
+        assert labels == ["v_d [m/s]", "mu"], labels
         seen = set()
         for fx, fy in [(0.3, 0.6), (0.7, 0.2), (0.5, 0.5), (0.1, 0.9), (0.55, 0.45)]:
             d = _click(driver, fx, fy)
@@ -314,6 +317,8 @@ def test_a_steered_table_takes_v_y_from_the_page(steer_table, driver):
         inputs = [e.get_attribute("id") for e in
                   driver.find_elements("css selector", "#commands input")]
         assert inputs == ["v_d", "v_y", "mu"]
+        labels = [e.text.strip() for e in driver.find_elements("css selector", "#commands label")]
+        assert labels == ["v_d [m/s]", "v_y [m/s]", "mu"], labels
         Select(driver.find_element("id", "stance")).select_by_value("left")
         driver.find_element("id", "v_y").send_keys("-0.13")
         driver.find_element("id", "v_d").send_keys("0.4")

@@ -1024,9 +1024,10 @@ class Policy:
             "axes": [{"name": n, "min": float(ax[0]), "max": float(ax[-1]),
                       "num": int(ax.size), "units": axis(n).units, "role": axis(n).role}
                      for n, ax in zip(self.table.axis_names, self.table.axes, strict=True)],
-            # every command a query may give (a table has an axis for some)
+            # every command a query of this kind may give (a table has an
+            # axis for some; a 2-D table's LIP has no v_y)
             "commands": [{"name": n, "units": axis(n).units, "meaning": axis(n).meaning}
-                         for n in COMMAND_AXES],
+                         for n in COMMAND_AXES if n in type(self.params).FIELDS],
             "chunks": a.get("chunks"),
             "config_hash": a.get("config_hash"),
             "table_hash": a.get("table_hash"),

@@ -80,13 +80,16 @@ function buildSliders() {
   }
 }
 
+// a quantity's name with its units; none for a dimensionless one (units "1": mu)
+function named(name, units) { return units === "1" ? name : `${name} [${units}]`; }
+
 // an input per command a query may give (the table's own when left empty)
 function buildCommands() {
   const box = $("commands");
   box.innerHTML = "";
   for (const c of S.table.commands) {
     const label = document.createElement("label");
-    label.textContent = `${c.name} [${c.units}] `;
+    label.textContent = `${named(c.name, c.units)} `;
     label.title = c.meaning;
     const input = document.createElement("input");
     Object.assign(input, { id: c.name, type: "number", step: "any", placeholder: "table's own" });
@@ -97,7 +100,8 @@ function buildCommands() {
 
 function sliderText(name) {
   const v = coords(name)[Number($("idx-" + name).value)];
-  $("val-" + name).textContent = `= ${v.toFixed(3)} ${S.axes[name].units}`;
+  const u = S.axes[name].units;
+  $("val-" + name).textContent = `= ${v.toFixed(3)}${u === "1" ? "" : " " + u}`;
 }
 
 function fixedCoordinate(name) { return coords(name)[Number($("idx-" + name).value)]; }
@@ -190,14 +194,14 @@ function drawAxes(ctx, b) {
     const [px] = toPixel(t, V.min);
     ctx.fillText(t.toFixed(2), px, b.y0 + b.h + 4);
   }
-  ctx.fillText(`${an} [${A.units}]`, b.x0 + b.w / 2, b.y0 + b.h + 22);
+  ctx.fillText(named(an, A.units), b.x0 + b.w / 2, b.y0 + b.h + 22);
   ctx.textAlign = "right"; ctx.textBaseline = "middle";
   for (const t of ticks(V.min, V.max, 4)) {
     const [, py] = toPixel(A.min, t);
     ctx.fillText(t.toFixed(2), b.x0 - 4, py);
   }
   ctx.save(); ctx.translate(14, b.y0 + b.h / 2); ctx.rotate(-Math.PI / 2);
-  ctx.textAlign = "center"; ctx.fillText(`${vn} [${V.units}]`, 0, 0); ctx.restore();
+  ctx.textAlign = "center"; ctx.fillText(named(vn, V.units), 0, 0); ctx.restore();
 }
 
 function drawCriticalLine(ctx, b) {
