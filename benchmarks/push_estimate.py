@@ -52,11 +52,11 @@ def _one(job: Job) -> dict[str, Any]:
     r = simulate_robot(spec, "policy", params=pol.params, policy=pol, seconds=seconds,
                        pushes=pushes, seed=seed, push_model=prior)
     t, est = r.log["t"], r.log["push"]
+    walking = t >= 1.0
     # seen, and still acting by the prior (a push past its prior is planned
     # as none)
-    seen = np.isfinite(est[:, 2]) & (t >= 1.0)
+    seen = np.isfinite(est[:, 2]) & walking
     acting = seen & (est[:, 2] > 0.0)
-    walking = t >= 1.0
     out: dict[str, Any] = {"fell": float(r.fell), "false": float(acting.sum()),
                            "delay": math.nan, "err": math.nan, "bias": math.nan,
                            "told_us": r.log["tick_us"][seen],

@@ -32,8 +32,10 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -73,9 +75,10 @@ def _one(job: Job) -> tuple[str, str, float, int, float, float]:
     return label, direction, phase, seed, imp, onset
 
 
-def _labels(res: dict[tuple[str, str, float, int], float]) -> tuple[str, ...]:
-    """The planners of a run, in the order they are printed and drawn."""
-    have = {k[0] for k in res}
+def _labels(keys: Iterable[tuple[Any, ...]]) -> tuple[str, ...]:
+    """The planners of a run's cells (keys led by the planner), in the order
+    they are printed and drawn."""
+    have = {k[0] for k in keys}
     return tuple(c for c in CONTROLLERS + ("policy+push", "holistic+push") if c in have)
 
 
@@ -166,9 +169,9 @@ def _report(res: dict[tuple[str, str, float, int], float]) -> None:
         ratios = [_ratio(by_seed[a], by_seed[b], rng) for a, b in pairs]
         print(f"{d:16s} " + " ".join(
             f"{f'{r:.2f} [{lo:.2f}, {hi:.2f}]':>26s}" for r, lo, hi in ratios))
-    print("\nby cell, the told policy / fixed timing (mean over the seeds)"
-          if "policy+push" in labels else "\nby cell, policy / fixed timing (mean over the seeds)")
     lead = "policy+push" if "policy+push" in labels else "policy"
+    print(f"\nby cell, {'the told policy' if lead == 'policy+push' else 'policy'} / fixed "
+          "timing (mean over the seeds)")
     print(f"{'direction':16s} " + " ".join(f"{f'at {p:.0%}':>8s}" for p in PHASES))
     for d in PUSH_DIRECTIONS:
         print(f"{d:16s} " + " ".join(
@@ -221,7 +224,7 @@ def _polar(res: dict[tuple[str, str, float], float], path: str, robot: str) -> N
     ang = np.mod(np.radians([PUSH_DIRECTIONS[d] for d in names]), 2 * np.pi)
     order = np.argsort(ang)
     top = max(res.values()) * 1.1 or 1.0
-    labels = _labels({(*k, 0): v for k, v in res.items()})
+    labels = _labels(res)
     for ax, p in zip(axes, PHASES, strict=True):
         ax.set_theta_zero_location("N")
         for c, style in zip(labels, ("-o", "--s", ":^", "-.D", "-.v"), strict=False):

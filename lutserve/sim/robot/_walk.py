@@ -543,7 +543,7 @@ def simulate_robot(spec: RobotSpec, controller: str, *, params: LipParams3D,
     log["push"] = log["push"].reshape(-1, 3)
     seen = np.isfinite(log["push"][:, 2])
     pushed_share = float(seen[walking].mean()) if walking.any() else 0.0
-    pushed_tick_us = _tick_stats(tk[seen]) if n and seen.any() else None
+    pushed_tick_us = _tick_stats(tk[seen]) if seen.any() else None
     return RobotRun(fell=fell, t_fall=t_fall, seconds=round(t, 9), steps=gait.steps,
                     mean_speed=speed, live_share=live_share, lead_share=lead_share,
                     tick_us=_tick_stats(tk),
