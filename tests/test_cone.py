@@ -21,7 +21,7 @@ from _reference import (
 
 import lutgen
 from lutgen import LipParams, LipParams3D, ParameterError
-from lutgen.solvers import _lip
+from lutgen.solvers import _cone, _lip
 from lutgen.solvers._solve import CONE_REASONS
 
 
@@ -294,3 +294,104 @@ def test_3d_footholds_for_fixed_durations_keep_the_pyramid(stance):
             [*plan.x_end, *plan.y_end], 0.0, plan.T_s1, free, P, mu=1e-300)
         if reach <= P.cone_radius:
             assert got == free
+
+
+# --- the searches' edges ----------------------------------------------------
+# lutgen's three bisections (the least radius, the longest next step, the
+# stage-2 span) skip the tests a closed-form estimate answers: here they
+# are held to the plain bisection of the same test over the whole span, and
+# each estimate to the edge it estimates.
+
+def _bisect_edge(test, lo, hi, up):
+    """The plain bisection: the least z that passes (``up``) or the largest."""
+    while True:
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            return hi if up else lo
+        if test(mid) == up:
+            hi = mid
+        else:
+            lo = mid
+
+
+def _edge_cases(seed, n, three_d):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        P = _robot_3d(rng) if three_d else _robot(rng)
+        m, w = P.cone_radius, P.cone_radius / P.T_c
+        st = [rng.uniform(-1.3, 1.3) * m, rng.uniform(-2.0, 2.0) * w]
+        if three_d:
+            st += [rng.uniform(-1.1, 1.1) * m, rng.uniform(-1.2, 1.2) * w]
+        lo0 = float(rng.choice([0.0, rng.uniform(0.0, P.T_min)]))
+        ab = _cone._ab(np.array(st), P.T_c)
+        yield P, np.array(st), lo0, ab, math.exp(lo0 / P.T_c), math.exp(P.T_max / P.T_c)
+
+
+@pytest.mark.parametrize("three_d", [False, True])
+def test_the_least_radius_is_the_bisections_and_its_estimate_the_edge(three_d):
+    found = 0
+    for P, st, lo0, ab, ulo, uhi in _edge_cases(11, 150, three_d):
+        prm = P.as_array()
+        m = P.cone_radius
+
+        def test(r, ab=ab, ulo=ulo, uhi=uhi, prm=prm, P=P):
+            return _cone._any_plan(ab, r, P.T_min, ulo, uhi, prm)
+
+        if test(m):
+            assert _cone.least_radius(st, lo0, prm) == m
+            continue
+        found += 1
+        hi = 2.0 * m
+        while not test(hi):
+            hi *= 2.0
+        edge = _bisect_edge(test, m, hi, True)
+        assert _cone.least_radius(st, lo0, prm) == pytest.approx(edge, rel=1e-12, abs=0)
+        assert _cone._radius_estimate(ab, ulo, uhi, prm) == pytest.approx(edge, rel=1e-12, abs=0)
+    assert found > 30
+
+
+@pytest.mark.parametrize("three_d", [False, True])
+def test_the_longest_next_step_is_the_bisections_and_its_estimate_the_edge(three_d):
+    found = exact = 0
+    for P, st, lo0, ab, ulo, uhi in _edge_cases(12, 150, three_d):
+        prm = P.as_array()
+        prm[_lip.CONE] = m = _cone.least_radius(st, lo0, prm)
+
+        def test(T, ab=ab, ulo=ulo, uhi=uhi, prm=prm, m=m):
+            return _cone._any_plan(ab, m, T, ulo, uhi, prm)
+
+        if test(P.T_max):
+            assert _cone.cone_T_hi(st, lo0, prm) == P.T_max
+            continue
+        found += 1
+        edge = _bisect_edge(test, P.T_min, P.T_max, False)
+        # near the edge the test itself is noisy at the rounding of a double
+        # root (about 1e-10 in T): both are edges of it
+        assert _cone.cone_T_hi(st, lo0, prm) == pytest.approx(edge, rel=1e-9, abs=0)
+        est = _cone._span_estimate(ab, m, ulo, uhi, prm)
+        # exact with one plane; with two a lower bound where their windows cross
+        assert est <= edge * (1.0 + 1e-9)
+        exact += est == pytest.approx(edge, rel=1e-12, abs=0)
+    assert found > 30
+    assert exact == found if not three_d else exact > 0.8 * found
+
+
+@pytest.mark.parametrize("three_d", [False, True])
+def test_the_stage_2_span_is_the_bisections_and_its_estimate_the_edge(three_d):
+    found = 0
+    for P, st, _, _, _, _ in _edge_cases(13, 150, three_d):
+        prm = P.as_array()
+        m = P.cone_radius
+        v1 = st[1::2].copy()  # end velocities anywhere near the windows
+
+        def test(T, v1=v1, m=m, prm=prm):
+            return _cone._holds(v1, T, m, prm)
+
+        if test(P.T_max) or not test(P.T_min):
+            continue
+        found += 1
+        edge = _bisect_edge(test, P.T_min, P.T_max, False)
+        assert _cone.cone_window_top(v1, m, prm) == pytest.approx(edge, rel=1e-12, abs=0)
+        est = min(_cone._tau_plane(P.T_c * v, m, prm, k) for k, v in enumerate(v1))
+        assert est == pytest.approx(edge, rel=1e-12, abs=0)
+    assert found > 20

@@ -482,61 +482,243 @@ def _any_plan(ab: np.ndarray, m: float, T1: float, ulo: float, uhi: float,
     return cone_intervals(ab, m, win, Tc, ulo, uhi, iv) > 0
 
 
+# The three searches below find where a test that is monotone in one
+# variable turns: the least radius with a plan, the longest next step with
+# one, the longest next step whose windows hold given end velocities. Each
+# bisects to the last bit, where the test is its rounding: within a few
+# ulps of the edge its answer can flip back and forth, so the float found
+# depends on the points tested. They therefore take the bisection's own
+# path from the whole span, always, and skip only the tests whose answer is
+# known: those outside a bracket of :data:`_FUZZ` around a closed-form
+# estimate of the edge (its two ends tested). The same float, in some
+# fifteen tests instead of some fifty.
+_RADIUS, _SPAN, _WINDOW = 0, 1, 2
+# the bracket's half width, relative: thousands of ulps, against the few
+# the rounding of a test and of an estimate span
+_FUZZ = 2.0 ** -40
+
+
+@njit(cache=CACHE)
+def _test(kind: int, z: float, ab: np.ndarray, v1: np.ndarray, m: float, ulo: float,
+          uhi: float, prm: np.ndarray) -> bool:
+    """The search ``kind``'s test at ``z``: a plan with ``T_s1 = T_min``
+    inside the cone of radius ``z`` (:data:`_RADIUS`); a plan with ``T_s1 =
+    z`` inside that of ``m`` (:data:`_SPAN`); the windows of ``T_s1 = z``
+    holding ``v1`` (:data:`_WINDOW`)."""
+    if kind == _RADIUS:
+        return _any_plan(ab, z, prm[TMIN], ulo, uhi, prm)
+    if kind == _SPAN:
+        return _any_plan(ab, m, z, ulo, uhi, prm)
+    return _holds(v1, z, m, prm)
+
+
+@njit(cache=CACHE, inline="always")
+def _test_at(kind: int, z: float, a: float, b: float, ab: np.ndarray, v1: np.ndarray,
+             m: float, ulo: float, uhi: float, prm: np.ndarray) -> bool:
+    """:func:`_test`, known without it at ``z <= a`` (the side below the
+    edge) and at ``z >= b`` (the side above)."""
+    up = kind == _RADIUS
+    if z <= a:
+        return not up
+    if z >= b:
+        return up
+    return _test(kind, z, ab, v1, m, ulo, uhi, prm)
+
+
+@njit(cache=CACHE)
+def _edge(kind: int, lo: float, hi: float, est: float, ab: np.ndarray, v1: np.ndarray,
+          m: float, ulo: float, uhi: float, prm: np.ndarray) -> float:
+    """The edge of the search ``kind``'s test between ``lo`` and ``hi``
+    (whose results differ), to the last bit: the least radius that passes
+    (:data:`_RADIUS`, which passes above its edge; ``hi`` inf: doubling from
+    ``lo``) or the longest ``T_s1`` that does (which pass below theirs).
+    ``est``: where the edge is thought to be (nan or inf: unknown)."""
+    up = kind == _RADIUS
+    a = -np.inf
+    b = np.inf
+    if abs(est) < np.inf:
+        d = _FUZZ * abs(est)
+        for _ in range(4):
+            if (_test(kind, est - d, ab, v1, m, ulo, uhi, prm) != up
+                    and _test(kind, est + d, ab, v1, m, ulo, uhi, prm) == up):
+                a = est - d
+                b = est + d
+                break
+            d *= 64.0
+    if hi == np.inf:
+        hi = 2.0 * lo
+        for _ in range(2000):
+            if _test_at(kind, hi, a, b, ab, v1, m, ulo, uhi, prm):
+                break
+            lo = hi
+            hi *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break
+        if _test_at(kind, mid, a, b, ab, v1, m, ulo, uhi, prm) == up:
+            hi = mid
+        else:
+            lo = mid
+    return hi if up else lo
+
+
+@njit(cache=CACHE, inline="always")
+def _pieces_min(pc: np.ndarray, n: int, floor: float, ulo: float, uhi: float) -> float:
+    """``min over u in [ulo, uhi] of max(floor, max_j pc[j, 0] u + pc[j, 1] / u
+    + pc[j, 2])``: the least of the maximum at the ends, at each piece's own
+    minimum and where two pieces cross (a quadratic in ``u``)."""
+    cand = np.empty(2 + n + n * (n - 1))
+    cand[0] = ulo
+    cand[1] = uhi
+    c = 2
+    for i in range(n):
+        if pc[i, 0] > 0.0 and pc[i, 1] > 0.0:
+            u = math.sqrt(pc[i, 1] / pc[i, 0])
+            if ulo < u < uhi:
+                cand[c] = u
+                c += 1
+        for j in range(i + 1, n):
+            c = _quad_roots(pc[i, 0] - pc[j, 0], pc[i, 2] - pc[j, 2], pc[i, 1] - pc[j, 1],
+                            ulo, uhi, cand, c)
+    best = np.inf
+    for i in range(c):
+        u = cand[i]
+        top = floor
+        for j in range(n):
+            top = max(top, pc[j, 0] * u + pc[j, 1] / u + pc[j, 2])
+        best = min(best, top)
+    return best
+
+
+@njit(cache=CACHE)
+def _radius_estimate(ab: np.ndarray, ulo: float, uhi: float, prm: np.ndarray) -> float:
+    """The least radius of a cone some plan with ``T_s1 = T_min`` stays
+    inside, from its closed form: at a given ``u`` each plane needs ``r >=
+    |x_1|``, ``r >= max(p_lo, -p_hi)`` (a foothold at all) and, for its end
+    velocity in the window, ``r >= max(w / (C_1 + 1), w - C_1 p_hi)`` with
+    ``w = T_c S_1 xdot_1`` (and its mirror with ``p_lo``): each ``alpha u +
+    beta / u + gamma``, so the least over ``u`` of their maximum is at an
+    end, a piece's minimum or a crossing."""
+    Tc = prm[TC]
+    C1 = math.cosh(prm[TMIN] / Tc)
+    S1 = math.sinh(prm[TMIN] / Tc)
+    planes = ab.shape[0]
+    pc = np.empty((6 * planes, 3))
+    floor = 0.0
+    s = S1 / (C1 + 1.0)
+    for k in range(planes):
+        pl = _plane(prm, k)
+        a = ab[k, 0]
+        b = ab[k, 1]
+        floor = max(floor, max(pl[0], -pl[1]))
+        j = 6 * k
+        pc[j] = (a, b, 0.0)
+        pc[j + 1] = (-a, -b, 0.0)
+        pc[j + 2] = (s * a, -s * b, 0.0)
+        pc[j + 3] = (S1 * a, -S1 * b, -C1 * pl[1])
+        pc[j + 4] = (-s * a, s * b, 0.0)
+        pc[j + 5] = (-S1 * a, S1 * b, C1 * pl[0])
+    return _pieces_min(pc, 6 * planes, floor, ulo, uhi)
+
+
 @njit(cache=CACHE)
 def least_radius(st: np.ndarray, lo0: float, prm: np.ndarray) -> float:
     """The least radius ``r >= prm[CONE]`` of a cone that some plan of the
     state stays inside (``prm[CONE]`` itself when one does): a plan with
-    ``T_s1 = T_min`` (the widest windows), by bisection to the last bits;
-    the radius returned is one that has a plan."""
+    ``T_s1 = T_min`` (the widest windows), to the last bits (:func:`_edge`
+    from :func:`_radius_estimate`); the radius returned is one that has a
+    plan."""
     Tc = prm[TC]
     ab = _ab(st, Tc)
     ulo = math.exp(lo0 / Tc)
     uhi = math.exp(prm[TMAX] / Tc)
-    T1 = prm[TMIN]
     m = prm[CONE]
-    if _any_plan(ab, m, T1, ulo, uhi, prm):
+    if _any_plan(ab, m, prm[TMIN], ulo, uhi, prm):
         return m
-    lo = m
-    hi = 2.0 * m
-    for _ in range(2000):
-        if _any_plan(ab, hi, T1, ulo, uhi, prm):
-            break
-        lo = hi
-        hi *= 2.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if not lo < mid < hi:
-            break
-        if _any_plan(ab, mid, T1, ulo, uhi, prm):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    v1 = np.empty(0)
+    return _edge(_RADIUS, m, np.inf, _radius_estimate(ab, ulo, uhi, prm), ab, v1, m, ulo,
+                 uhi, prm)
+
+
+@njit(cache=CACHE, inline="always")
+def _tau(V: float, hi: float, m: float, Tc: float) -> float:
+    """The longest ``T`` with ``V sinh(T / T_c) - hi cosh(T / T_c) <= m``
+    (``V = T_c xdot_1``: the end velocity under its window's top, ``hi =
+    min(p_hi, m)``): in ``e = exp(T / T_c)`` the quadratic ``(V - hi) e^2 -
+    2 m e - (V + hi) <= 0``; inf where every ``T`` holds."""
+    A = V - hi
+    if A <= 0.0:
+        return np.inf
+    disc = m * m + A * (V + hi)
+    if disc < 0.0:
+        return -np.inf
+    e = (m + math.sqrt(disc)) / A
+    return Tc * math.log(e) if e > 0.0 else -np.inf
+
+
+@njit(cache=CACHE, inline="always")
+def _tau_plane(V: float, m: float, prm: np.ndarray, k: int) -> float:
+    """The longest ``T_s1`` whose window of plane ``k`` holds ``xdot_1 = V /
+    T_c``: under its top and above its bottom (the top's mirror)."""
+    pl = _plane(prm, k)
+    Tc = prm[TC]
+    return min(_tau(V, min(pl[1], m), m, Tc), _tau(-V, -max(pl[0], -m), m, Tc))
+
+
+@njit(cache=CACHE)
+def _span_estimate(ab: np.ndarray, m: float, ulo: float, uhi: float,
+                   prm: np.ndarray) -> float:
+    """The longest ``T_s1`` with a plan inside the cone, from the closed form
+    of each plane's window (:func:`_tau_plane`) at the ``u`` where it can
+    change: the ends, where an ``|x_1|`` meets ``m``, where an ``xdot_1`` is
+    stationary or meets ``min(p_hi, m)`` or ``max(p_lo, -m)``. Exact with one
+    plane; with two, a lower bound where the planes' windows cross."""
+    Tc = prm[TC]
+    planes = ab.shape[0]
+    cand = np.empty(2 + 9 * planes)
+    cand[0] = ulo
+    cand[1] = uhi
+    c = 2
+    for k in range(planes):
+        pl = _plane(prm, k)
+        a = ab[k, 0]
+        b = ab[k, 1]
+        c = _quad_roots(a, -m, b, ulo, uhi, cand, c)
+        c = _quad_roots(a, m, b, ulo, uhi, cand, c)
+        c = _quad_roots(a, 0.0, b, ulo, uhi, cand, c)
+        c = _quad_roots(a, -min(pl[1], m), -b, ulo, uhi, cand, c)
+        c = _quad_roots(a, -max(pl[0], -m), -b, ulo, uhi, cand, c)
+    best = -np.inf
+    slack = m * (1.0 + 1e-12)
+    for i in range(c):
+        u = cand[i]
+        T = np.inf
+        for k in range(planes):
+            if abs(ab[k, 0] * u + ab[k, 1] / u) > slack:
+                T = -np.inf
+                break
+            T = min(T, _tau_plane(ab[k, 0] * u - ab[k, 1] / u, m, prm, k))
+        best = max(best, T)
+    return best
 
 
 @njit(cache=CACHE)
 def cone_T_hi(st: np.ndarray, lo0: float, prm: np.ndarray) -> float:
-    """The longest ``T_s1`` with a plan inside the cone of ``prm[CONE]``
-    (one with ``T_min`` exists): the windows are nested, so bisection on the
-    test. The holistic search's span is ``[T_min, T_hi]``."""
+    """The longest ``T_s1`` with a plan inside the cone of ``prm[CONE]`` (one
+    with ``T_min`` exists): the windows are nested, so :func:`_edge` from
+    :func:`_span_estimate`. The holistic search's span is ``[T_min,
+    T_hi]``."""
     Tc = prm[TC]
     ab = _ab(st, Tc)
     ulo = math.exp(lo0 / Tc)
     uhi = math.exp(prm[TMAX] / Tc)
     m = prm[CONE]
-    lo = prm[TMIN]
-    hi = prm[TMAX]
-    if _any_plan(ab, m, hi, ulo, uhi, prm):
-        return hi
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if not lo < mid < hi:
-            break
-        if _any_plan(ab, m, mid, ulo, uhi, prm):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    if _any_plan(ab, m, prm[TMAX], ulo, uhi, prm):
+        return prm[TMAX]
+    v1 = np.empty(0)
+    return _edge(_SPAN, prm[TMIN], prm[TMAX], _span_estimate(ab, m, ulo, uhi, prm), ab, v1,
+                 m, ulo, uhi, prm)
 
 
 @njit(cache=CACHE)
@@ -614,21 +796,16 @@ def _holds(v1: np.ndarray, T1: float, m: float, prm: np.ndarray) -> bool:
 @njit(cache=CACHE)
 def cone_window_top(v1: np.ndarray, m: float, prm: np.ndarray) -> float:
     """The longest ``T_s1`` whose windows hold the end velocities ``v1``
-    (nested: bisection), ``T_min`` when none does: the sequential stage 2's
+    (nested: :func:`_edge` from each plane's closed form,
+    :func:`_tau_plane`), ``T_min`` when none does: the sequential stage 2's
     span inside the cone."""
-    lo = prm[TMIN]
-    hi = prm[TMAX]
-    if _holds(v1, hi, m, prm):
-        return hi
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if not lo < mid < hi:
-            break
-        if _holds(v1, mid, m, prm):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    if _holds(v1, prm[TMAX], m, prm):
+        return prm[TMAX]
+    est = np.inf
+    for k in range(v1.shape[0]):
+        est = min(est, _tau_plane(prm[TC] * v1[k], m, prm, k))
+    ab = np.empty((0, 2))
+    return _edge(_WINDOW, prm[TMIN], prm[TMAX], est, ab, v1, m, 0.0, 0.0, prm)
 
 
 @njit(cache=CACHE)

@@ -233,36 +233,42 @@ def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
     it (``k`` 4 or 5), then the cone excess and its reason."""
     planes = st.shape[0] // 2
     k = 4 if planes == 1 else 5
-    # The optimum without the cone, if it stays inside, is the optimum inside
-    # (most states of a floor whose cone does not bind): its bits, its speed.
-    free = prm.copy()
-    free[CONE] = np.inf
-    if planes == 1:
-        solve_holistic_kernel(st[0], st[1], lo0, free, fast, out)
-    else:
-        solve_holistic_3d_kernel(st, lo0, free, fast, out)
     Tc = prm[TC]
     feet = np.empty(planes)
-    for j in range(planes):
-        feet[j] = out[2 + j]
-    reason = 0
-    if not _inside(st, out, feet, prm):
-        P = _radius(st, lo0, prm)
-        reason = CONE_NO_PLAN if P[CONE] != prm[CONE] else 0
-        T1, T0 = _search(st, lo0, P, fast)
-        C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
-        C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
-        for j in range(planes):
-            v1 = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)[1]
-            feet[j] = cone_foothold(v1, C1, S1, P[CONE], prm, j, False)
-        out[0] = T0
-        out[1] = T1
-        for j in range(planes):
-            out[2 + j] = feet[j]
+    # The least radius first: where no plan is inside (that radius is past
+    # prm's), the optimum without the cone is not either, and its solve would
+    # be thrown away.
+    P = _radius(st, lo0, prm)
+    if P[CONE] == prm[CONE]:
+        # The optimum without the cone, if it stays inside, is the optimum
+        # inside (most states of a floor whose cone does not bind): its bits,
+        # its speed.
+        free = prm.copy()
+        free[CONE] = np.inf
         if planes == 1:
-            out[3] = plan_cost(st[0], st[1], T0, T1, feet[0], prm)
+            solve_holistic_kernel(st[0], st[1], lo0, free, fast, out)
         else:
-            out[4] = plan_cost_3d(st, T0, T1, feet[0], feet[1], prm)
+            solve_holistic_3d_kernel(st, lo0, free, fast, out)
+        for j in range(planes):
+            feet[j] = out[2 + j]
+        if _inside(st, out, feet, prm):
+            out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
+            return
+    reason = CONE_NO_PLAN if P[CONE] != prm[CONE] else 0
+    T1, T0 = _search(st, lo0, P, fast)
+    C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
+    C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
+    for j in range(planes):
+        v1 = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)[1]
+        feet[j] = cone_foothold(v1, C1, S1, P[CONE], prm, j, False)
+    out[0] = T0
+    out[1] = T1
+    for j in range(planes):
+        out[2 + j] = feet[j]
+    if planes == 1:
+        out[3] = plan_cost(st[0], st[1], T0, T1, feet[0], prm)
+    else:
+        out[4] = plan_cost_3d(st, T0, T1, feet[0], feet[1], prm)
     out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, reason, prm)
 
 
