@@ -161,6 +161,12 @@ def test_the_cone_excess_is_the_largest_reach_past_the_radius():
                 reach = max(reach, np.abs(x).max(), np.abs(x2).max())
             assert ex[i] == pytest.approx(max(reach - P.cone_radius, 0.0), abs=1e-12)
             assert plan_cone_excess(st[i], plan.T_s0[i], plan.T_s1[i], f[i], P) == ex[i]
+            # numbers as a control loop has them: a tuple, a list, nested, one foot bare
+            T = (float(plan.T_s0[i]), float(plan.T_s1[i]))
+            assert plan_cone_excess(tuple(st[i].tolist()), *T, tuple(f[i].tolist()), P) == ex[i]
+            assert plan_cone_excess([st[i].tolist()], *T, [f[i].tolist()], P) == ex[i]
+            if dims == 2:
+                assert plan_cone_excess(list(st[i]), *T, float(f[i, 0]), P) == ex[i]
         assert 5 < (ex > 0).sum() < 35
         assert (plan_cone_excess_batch(st, plan.T_s0, plan.T_s1, feet, P.replace(
             mu=math.inf)) == 0.0).all()
@@ -175,6 +181,10 @@ def test_the_cone_excess_is_the_largest_reach_past_the_radius():
     (((0.0, 0.1), 0.5, 0.5, (0.1, 0.2)), "state must be"),
     (((math.nan, 0.1), 0.5, 0.5, 0.1), "finite"),
     (((0.0, 0.1), "long", 0.5, 0.1), "T_s0 must be a finite number"),
+    (((0.0, None), 0.5, 0.5, 0.1), "must be numbers"),
+    ((("x", 0.1), 0.5, 0.5, 0.1), "must be numbers"),
+    (((0.0, 0.1), 0.5, 0.5, [[0.1], 0.2]), "must be numbers"),
+    (((0.0, 0.1), 0.5, 0.5, ()), "state must be"),
 ])
 def test_bad_plans_for_the_cone_excess_are_refused(args, words):
     with pytest.raises(InputError, match=words):

@@ -808,22 +808,44 @@ def cone_window_top(v1: np.ndarray, m: float, prm: np.ndarray) -> float:
     return _edge(_WINDOW, prm[TMIN], prm[TMAX], est, ab, v1, m, 0.0, 0.0, prm)
 
 
+@njit(cache=CACHE, inline="always")
+def _plane_reach(x: float, v: float, foot: float, C0: float, S0: float, C1: float,
+                 S1: float, Tc: float) -> float:
+    """One plane's largest ``|c - p|`` of a plan: at the state, the end of
+    this step, the start and the end of the next (the magnitude is largest
+    at an end)."""
+    x1, v1 = propagate(x, v, C0, S0, Tc)
+    x2 = propagate(-foot, v1, C1, S1, Tc)[0]
+    return max(max(abs(x), abs(x1)), max(abs(foot), abs(x2)))
+
+
 @njit(cache=CACHE)
 def plan_reach(st: np.ndarray, T0: float, T1: float, feet: np.ndarray,
                Tc: float) -> tuple[float, float]:
     """``(reach, state)``: the largest ``|c - p|`` of every plane of a plan
-    (at the state, the end of this step, the start and the end of the next:
-    the magnitude is largest at an end), and the state's own."""
+    (:func:`_plane_reach`), and the state's own."""
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
     C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
     reach = 0.0
     state = 0.0
     for k in range(st.shape[0] // 2):
-        x1, v1 = propagate(st[2 * k], st[2 * k + 1], C0, S0, Tc)
-        x2 = propagate(-feet[k], v1, C1, S1, Tc)[0]
         state = max(state, abs(st[2 * k]))
-        reach = max(reach, max(max(state, abs(x1)), max(abs(feet[k]), abs(x2))))
+        reach = max(reach, _plane_reach(st[2 * k], st[2 * k + 1], feet[k], C0, S0, C1, S1, Tc))
     return reach, state
+
+
+@njit(cache=CACHE)
+def plan_reach_floats(x: float, v: float, y: float, w: float, T0: float, T1: float,
+                      p_x: float, p_y: float, planes: int, Tc: float) -> float:
+    """:func:`plan_reach`'s reach of one plan given as numbers (the second
+    plane's ignored with ``planes`` 1): the same float, without the arrays
+    whose dispatch is most of a control loop's call."""
+    C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
+    C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
+    reach = _plane_reach(x, v, p_x, C0, S0, C1, S1, Tc)
+    if planes == 2:
+        reach = max(reach, _plane_reach(y, w, p_y, C0, S0, C1, S1, Tc))
+    return reach
 
 
 @njit(cache=CACHE, nogil=True)

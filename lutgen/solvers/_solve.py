@@ -552,18 +552,13 @@ def plan_cone_excess(
     """:func:`plan_cone_excess_batch` of one plan: ``state`` ``(x, xdot)``
     or ``(x, xdot, y, ydot)``, ``feet`` ``p`` or ``(p_x, p_y)`` [m]."""
     P = _params(params)
-    # floats, not arrays, until the kernel's call: a control loop's cost
-    try:
-        sv = [float(v) for v in np.ravel(state)]
-        fv = [float(v) for v in np.ravel(feet)]
-    except (TypeError, ValueError):
-        raise InputError("state and feet must be numbers") from None
+    sv = _numbers(state)
+    fv = _numbers(feet)
     if len(sv) not in (2, 4) or len(fv) != len(sv) // 2:
         raise InputError(f"state must be (x, xdot) with feet p, or (x, xdot, y, ydot) with "
                          f"feet (p_x, p_y); got {len(sv)} and {len(fv)} values")
     if not all(math.isfinite(v) for v in (*sv, *fv)):
         raise InputError("state and feet must be finite")
-    st, f = np.array(sv), np.array(fv)
     radius = P.cone_radius
     if mu is not None:
         m = as_finite("mu", mu)
@@ -571,8 +566,26 @@ def plan_cone_excess(
             raise InputError(f"mu must be > 0, got {m}")
         radius = m * P.z_c
     T0, T1 = as_finite("T_s0", T_s0), as_finite("T_s1", T_s1)
-    excess = _cone.plan_reach(st, T0, T1, f, P.T_c)[0] - radius
+    planes = len(fv)
+    sv += [0.0] * (4 - len(sv))
+    fv += [0.0] * (2 - planes)
+    excess = _cone.plan_reach_floats(*sv, T0, T1, *fv, planes, P.T_c) - radius
     return excess if excess > _cone._ROUNDING else 0.0
+
+
+def _numbers(v: Any) -> list[float]:
+    """``v`` (a number, or numbers in any array-like) as a flat list of
+    floats; a tuple or list of numbers without numpy: a control loop's
+    cost."""
+    try:
+        if isinstance(v, (tuple, list)):
+            try:
+                return [float(x) for x in v]
+            except TypeError:  # nested: numpy flattens it
+                pass
+        return [float(x) for x in np.ravel(v)]
+    except (TypeError, ValueError):
+        raise InputError("state and feet must be numbers") from None
 
 
 def plan_cost(
