@@ -111,6 +111,17 @@ def test_split_commands_groups_rows_by_their_other_commands():
     nodes = split_commands(P, {"v_d": np.array([0.6, 0.5, 0.6])}, v_d_per_row=False)
     assert [(r.tolist(), g is P, d) for r, g, d in nodes] == [([1], True, 0.5),
                                                               ([0, 2], True, 0.6)]
+    # one row (a query's): the group of the same commands for many rows
+    for cmd, per_row in (({"T_sd": 0.7, "mu": 0.4}, True), ({"v_d": 0.6}, True),
+                         ({"v_d": 0.6, "T_sd": 0.7}, False)):
+        [(rows, Q, vd)] = split_commands(P, {k: np.array([x]) for k, x in cmd.items()},
+                                         v_d_per_row=per_row)
+        [(_, Q2, vd2)] = split_commands(P, {k: np.full(3, x) for k, x in cmd.items()},
+                                        v_d_per_row=per_row)
+        assert rows is None and Q == Q2 and (vd == vd2 if not per_row or vd is None
+                                             else vd.tolist() == [0.6])
+    with pytest.raises(lutgen.ParameterError, match="T_sd"):
+        split_commands(P, {"T_sd": np.array([-1.0, -1.0])})
 
 
 def test_the_foothold_box_is_what_the_kernels_read():

@@ -156,6 +156,13 @@ def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]
     other = {k: a for k, a in commands.items() if k != "v_d" or not v_d_per_row}
     if not other:
         return [(None, params, v_d)]
+    if all(a.shape == (1,) for a in other.values()):
+        # one row (a query's live solve): its group without the arrays'
+        # stacking and comparing, most of the call
+        values = {k: float(a[0]) for k, a in other.items()}
+        group_v_d = v_d if v_d_per_row else values.pop("v_d", None)
+        return [(None, _replaced(params, tuple(values.items())) if values else params,
+                 group_v_d)]
     cols = np.column_stack(list(other.values()))
     # one command for every row (a control loop's query): one group, without
     # np.unique's sort (a hundred microseconds)
