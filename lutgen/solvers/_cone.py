@@ -674,7 +674,6 @@ def _span_estimate(ab: np.ndarray, m: float, ulo: float, uhi: float,
     change: the ends, where an ``|x_1|`` meets ``m``, where an ``xdot_1`` is
     stationary or meets ``min(p_hi, m)`` or ``max(p_lo, -m)``. Exact with one
     plane; with two, a lower bound where the planes' windows cross."""
-    Tc = prm[TC]
     planes = ab.shape[0]
     cand = np.empty(2 + 9 * planes)
     cand[0] = ulo

@@ -569,7 +569,8 @@ def plan_cone_excess(
     planes = len(fv)
     sv += [0.0] * (4 - len(sv))
     fv += [0.0] * (2 - planes)
-    excess = _cone.plan_reach_floats(*sv, T0, T1, *fv, planes, P.T_c) - radius
+    excess = _cone.plan_reach_floats(sv[0], sv[1], sv[2], sv[3], T0, T1, fv[0], fv[1],
+                                     planes, P.T_c) - radius
     return excess if excess > _cone._ROUNDING else 0.0
 
 

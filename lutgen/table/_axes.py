@@ -160,9 +160,9 @@ def split_commands(params: LipParams, commands: Mapping[str, NDArray[np.float64]
         # one row (a query's live solve): its group without the arrays'
         # stacking and comparing, most of the call
         values = {k: float(a[0]) for k, a in other.items()}
-        group_v_d = v_d if v_d_per_row else values.pop("v_d", None)
+        one_v_d = v_d if v_d_per_row else values.pop("v_d", None)
         return [(None, _replaced(params, tuple(values.items())) if values else params,
-                 group_v_d)]
+                 one_v_d)]
     cols = np.column_stack(list(other.values()))
     # one command for every row (a control loop's query): one group, without
     # np.unique's sort (a hundred microseconds)
