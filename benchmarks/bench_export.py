@@ -16,6 +16,10 @@ C loop on
 - the live path: ``--n / 10`` states it solves live (sequential), beside
   the numba sequential kernel on the same states called from a compiled
   loop (no Python per state);
+- the friction cone (``st_query_mu``): the table-path states at mu = 1
+  (each answer checked against the cone), and ``--n / 10`` states it
+  solves live inside the cone of mu = 0.2, beside the numba kernel of the
+  cone's sequential solve;
 - a walk (3-D tables): the 8,000 queries of a 1 kHz control loop over an
   8 s walk with the forward push of the paper (simulated with the policy,
   each tick's state, t_elapsed and stance, in order), replayed; and those
@@ -47,7 +51,12 @@ from _machine import describe
 from scipy.interpolate import RegularGridInterpolator
 
 from lutgen import export_table
-from lutgen.solvers._kernels import solve_sequential_3d_batch_kernel, solve_sequential_batch_kernel
+from lutgen.solvers._kernels import (
+    solve_sequential_3d_batch_kernel,
+    solve_sequential_batch_kernel,
+    solve_sequential_cone_batch_kernel,
+)
+from lutgen.solvers._lip import CONE
 from lutserve import Policy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,10 +66,14 @@ CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]
 def _numba(states: np.ndarray, lo0: float, prm: np.ndarray, out: np.ndarray) -> None:
     """The numba sequential solves of the rows of ``states`` in one compiled
     loop: the batch kernel Policy runs for live rows (its stage-2 grid
-    computed once per batch, as the C library does at st_open)."""
+    computed once per batch, as the C library does at st_open); inside the
+    cone of ``prm``'s radius where it is finite (``out`` then has 6 or 7
+    columns)."""
     n = states.shape[0]
     prms = np.ascontiguousarray(prm[None, :])
-    if states.shape[1] == 2:
+    if np.isfinite(prm[CONE]):
+        solve_sequential_cone_batch_kernel(states, np.full(n, lo0), prms, out)
+    elif states.shape[1] == 2:
         solve_sequential_batch_kernel(states, np.full(n, lo0), prms, out)
     else:
         solve_sequential_3d_batch_kernel(states, np.full(n, lo0), prms, out)
@@ -74,10 +87,10 @@ def _uniform(pol: Policy, n: int, rng: np.random.Generator, margin: float) -> np
 
 
 def _rows(states: np.ndarray, te: float | np.ndarray = -1.0,
-          stance: float | np.ndarray = 0.0) -> np.ndarray:
+          stance: float | np.ndarray = 0.0, mu: float = np.nan) -> np.ndarray:
     n = states.shape[0]
     return np.column_stack([states, np.broadcast_to(te, (n,)), np.full(n, np.nan),
-                            np.broadcast_to(stance, (n,))])
+                            np.broadcast_to(stance, (n,)), np.full(n, mu)])
 
 
 def _walk_queries(pol: Policy) -> np.ndarray:
@@ -203,6 +216,32 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         print(f"  numba kernel      {nb_ns / 1e3:8.2f} us/solve  -> C/numba = "
               f"{c_live['mean_ns'] / nb_ns:.2f} (goal <= 1.5)")
         print(f"  C vs numba plans: largest difference {lerr:.2e}")
+
+        # the friction cone (st_query_mu): the table path's check, and the
+        # live solves inside the cone of a slippery floor
+        c_mu1, plans = cb.run(_rows(table_states, mu=1.0), repeats=20)
+        inside = float(np.mean(plans[:, 4] == 0))
+        mu = 0.2
+        ans = pol.query_batch(cand, commands={"mu": mu})
+        cone_states = np.ascontiguousarray(cand[ans.source_code == 1][:max(n // 10, 1)])
+        c_cone, plans = cb.run(_rows(cone_states, mu=mu), repeats=3)
+        assert np.all(plans[:, 4] == 1)
+        prm_c = pol.params.replace(mu=mu).as_array()
+        out = np.empty((len(cone_states), 6 if dims == 2 else 7))
+        _numba(cone_states[:2], 0.0, prm_c, out[:2])
+        best_nb = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            _numba(cone_states, 0.0, prm_c, out)
+            best_nb = min(best_nb, (time.perf_counter() - t0) / len(cone_states))
+        cerr = float(np.max(np.abs(out[:, cols] - plans[:, cols])))
+        print("friction cone (st_query_mu):")
+        print(f"  the table path at mu = 1 {c_mu1['mean_ns']:8.1f} ns/query, random order "
+              f"({100 * inside:.0f}% from the table; the check of each answer against the cone)")
+        print(f"  live inside the cone of mu = {mu}, {len(cone_states)} states: C "
+              f"{c_cone['mean_ns'] / 1e3:.2f} us/query, numba kernel {best_nb * 1e6:.2f} us/solve"
+              f" -> C/numba = {c_cone['mean_ns'] / (best_nb * 1e9):.2f}; largest difference "
+              f"{cerr:.2e}")
 
         if dims == 4:
             walk = _walk_queries(pol)

@@ -4,6 +4,7 @@ through ctypes (tests of ``lutgen export``)."""
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -50,6 +51,9 @@ class CLib:
         lib.st_query_cmd.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double),
                                      ctypes.c_double, ctypes.c_double, ctypes.c_double,
                                      ctypes.c_int, ctypes.POINTER(Plan)]
+        lib.st_query_mu.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double),
+                                    ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                    ctypes.c_double, ctypes.c_int, ctypes.POINTER(Plan)]
         lib.st_close.argtypes = [ctypes.c_void_p]
         lib.st_table_hash.restype = ctypes.c_char_p
         lib.st_table_hash.argtypes = [ctypes.c_void_p]
@@ -63,9 +67,11 @@ class CLib:
 
     def query_many(self, table: int, states: np.ndarray, t_elapsed: np.ndarray,
                    v_d: np.ndarray, stance: np.ndarray,
-                   v_y: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                   v_y: np.ndarray | None = None,
+                   mu: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """``st_query`` of every row (t_elapsed < 0: none; v_d NaN: own);
-        ``st_query_cmd`` with ``v_y`` (NaN: own)."""
+        ``st_query_cmd`` with ``v_y`` (NaN: own); ``st_query_mu`` with ``mu``
+        (NaN: none)."""
         n = states.shape[0]
         st = np.ascontiguousarray(states, dtype=np.float64)
         out = {k: np.empty(n) for k in ("T_s0", "T_s1", "p_x", "p_y")}
@@ -78,7 +84,12 @@ class CLib:
         row = st.shape[1] * 8
         dptr = ctypes.POINTER(ctypes.c_double)
         for i in range(n):
-            if v_y is None:
+            if mu is not None:
+                rc = self.lib.st_query_mu(table, ctypes.cast(base + i * row, dptr),
+                                          float(t_elapsed[i]), float(v_d[i]),
+                                          math.nan if v_y is None else float(v_y[i]),
+                                          float(mu[i]), int(stance[i]), ref)
+            elif v_y is None:
                 rc = q(table, ctypes.cast(base + i * row, dptr), float(t_elapsed[i]),
                        float(v_d[i]), int(stance[i]), ref)
             else:

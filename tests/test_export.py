@@ -17,6 +17,7 @@ import pytest
 import zarr
 from _clib import CC, CLib, Plan, compile_c
 
+import lutgen
 from lutgen import TableError, export_table
 from lutgen.export._export import FORMAT_VERSION, HEADER_SIZE, MAGIC
 from lutgen.solvers._lip import N_PARAMS_2D
@@ -155,6 +156,79 @@ def test_c_answers_equal_policy(name, exports, clib):
     assert {0, 1, 2}.issubset(seen), seen
 
 
+MUS = (0.12, 0.2, 0.3, 0.5, 1.0)
+
+
+def _policy_answers_mu(policy: Policy, states, stance, groups, mu):
+    """:func:`_policy_answers` with a friction per row (NaN: none), as
+    ``commands={"mu": ...}``, a batch per friction."""
+    n = states.shape[0]
+    ref = {k: np.empty(n) for k in ("T_s0", "T_s1", "p_x", "p_y")}
+    ref["source"] = np.empty(n, dtype=np.int64)
+    ref["reason"] = np.empty(n, dtype=np.int64)
+    te_c, vd_c = np.full(n, -1.0), np.full(n, np.nan)
+    for sl, te, vd in groups:
+        for m in (*MUS, math.nan):
+            rows = np.flatnonzero(np.isnan(mu[sl]) if math.isnan(m) else mu[sl] == m)
+            if not rows.size:
+                continue
+            r_ = rows + sl.start
+            kw = {"stance": np.where(stance[r_] == 1, "left", "right")} if policy.is_3d else {}
+            r = policy.query_batch(states[r_], None if te is None else te[rows],
+                                   v_d=None if vd is None else vd[rows],
+                                   commands=None if math.isnan(m) else {"mu": m}, **kw)
+            ref["T_s0"][r_], ref["T_s1"][r_] = r.T_s0, r.T_s1
+            ref["p_x"][r_] = r.p_x if policy.is_3d else r.p
+            ref["p_y"][r_] = r.p_y if policy.is_3d else 0.0
+            ref["source"][r_], ref["reason"][r_] = r.source_code, r.reason_code
+        if te is not None:
+            te_c[sl] = te
+        if vd is not None:
+            vd_c[sl] = vd
+    return ref, te_c, vd_c
+
+
+@pytest.mark.parametrize("name", TABLES)
+def test_c_answers_with_a_friction_cone_equal_policy(name, exports, clib):
+    """A query's ``mu`` (st_query_mu) against ``Policy``'s ``commands={"mu":
+    ...}`` on the same states: the table's plan where it stays inside the
+    cone, else the live sequential solve inside it (friction_cone), and the
+    least-violating plan where none is inside; rows without a mu as before."""
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    t = clib.open(folder / "table.bin")
+    assert t, clib.error()
+    n = N_STATES // 10
+    try:
+        states, stance, groups = _queries(policy, n, seed=50 + TABLES.index(name))
+        mu = np.random.default_rng(7).choice([*MUS, math.nan], n)
+        ref, te, vd = _policy_answers_mu(policy, states, stance, groups, mu)
+        c = clib.query_many(t, states, te, vd, stance, mu=mu)
+    finally:
+        clib.lib.st_close(t)
+    _compare(c, ref, name + " (mu)")
+    # the table's plan left the cone on some (friction_cone) ...
+    assert (ref["reason"] == 6).sum() > 0.05 * n, name
+    # ... and some states have no plan inside: the least-violating plan
+    feet = np.column_stack([c["p_x"], c["p_y"]]) if policy.is_3d else c["p_x"]
+    ex = lutgen.plan_cone_excess_batch(states, c["T_s0"], c["T_s1"], feet, policy.params,
+                                       mu=np.where(np.isnan(mu), 1e300, mu))
+    assert (ex > 1e-6).sum() > 0, name
+
+
+@pytest.mark.parametrize("name", ["speed_table", "phase_table_3d"])
+def test_c_answers_with_a_friction_cone_under_sanitizers(name, exports, st_check, tmp_path):
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    states, stance, groups = _queries(policy, 4_000, seed=9)
+    mu = np.random.default_rng(9).choice([*MUS, math.nan], states.shape[0])
+    ref, te, vd = _policy_answers_mu(policy, states, stance, groups, mu)
+    out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance, mu)
+    c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
+    c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
+    _compare(c, ref, name + " (mu, sanitizers)")
+
+
 @pytest.mark.parametrize("name", ["table_3d", "phase_table_3d"])
 def test_portable_c_answers_equal_policy(name, exports, tmp_path):
     """steptiming.c sums a 3-D cell's corners in GCC's and Clang's vector
@@ -208,10 +282,12 @@ def test_c_answers_on_grid_nodes_equal_policy(name, exports, clib):
     assert np.mean(ref["source"] == 0) > 0.1  # and many of them table answers
 
 
-def _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance) -> np.ndarray:
+def _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance,
+                       mu=None) -> np.ndarray:
     """The C answers of ``states`` from the sanitizer build: rows of
-    ``T_s0, T_s1, p_x, p_y, source, reason``."""
-    rows = np.column_stack([states, te, vd, stance.astype(np.float64)])
+    ``T_s0, T_s1, p_x, p_y, source, reason`` (``mu`` NaN or None: none)."""
+    mu = np.full(states.shape[0], np.nan) if mu is None else mu
+    rows = np.column_stack([states, te, vd, stance.astype(np.float64), mu])
     (tmp_path / "in.bin").write_bytes(rows.tobytes())
     r = subprocess.run([str(st_check), "query", str(folder / "table.bin"),
                         str(tmp_path / "in.bin"), str(tmp_path / "out.bin")],
@@ -332,6 +408,16 @@ def test_bad_query_input_is_refused_and_out_untouched(kind, exports, clib):
             assert (plan.T_s0, plan.source) == (7.0, 7)
         plan = Plan()
         assert clib.lib.st_query_cmd(t, arr, -1.0, math.nan, math.nan, 0, ctypes.byref(plan)) == 0
+        # st_query_mu: a mu that is not a positive finite number (NaN: no cone)
+        for bad in (0.0, -0.3, math.inf, -math.inf):
+            plan = Plan(T_s0=7.0, T_s1=7.0, p_x=7.0, p_y=7.0, source=7, reason=7)
+            rc = clib.lib.st_query_mu(t, arr, -1.0, math.nan, math.nan, bad, 0,
+                                      ctypes.byref(plan))
+            assert rc != 0 and "mu must be > 0 and finite" in clib.error(), (bad, clib.error())
+            assert (plan.T_s0, plan.source) == (7.0, 7)
+        for fine in (math.nan, 0.4):
+            assert clib.lib.st_query_mu(t, arr, -1.0, math.nan, math.nan, fine, 0,
+                                        ctypes.byref(plan)) == 0
     finally:
         clib.lib.st_close(t)
     clib.lib.st_close(None)  # allowed
@@ -379,6 +465,8 @@ def test_format_is_as_documented(exports):
     prm = np.frombuffer(data, "<f8", N_PARAMS_2D, off)
     assert np.array_equal(prm, policy.params.as_array())
     off += N_PARAMS_2D * 8
+    assert struct.unpack_from("<d", data, off)[0] == policy.params.z_c
+    off += 8
     for ax in policy.table.axes:
         assert np.array_equal(np.frombuffer(data, "<f8", ax.size, off), ax)
         off += ax.size * 8
@@ -431,8 +519,11 @@ def _damaged(data: bytes, rng: np.random.Generator) -> list[tuple[str, bytes]]:
                 out.append((f"header {off} = {v}", _fix_crc(b)))
     # contents: an axis out of order, a non-uniform axis, a NaN value
     h = _header(data)
-    ax0 = HEADER_SIZE + 8 * h["params"]
-    for label, pos, v in [("axis not increasing", ax0 + 8, -10.0),
+    zc = HEADER_SIZE + 8 * h["params"]
+    ax0 = zc + 8
+    for label, pos, v in [("z_c 0", zc, 0.0), ("z_c negative", zc, -0.5),
+                          ("z_c NaN", zc, math.nan), ("z_c inf", zc, math.inf),
+                          ("axis not increasing", ax0 + 8, -10.0),
                           ("axis not uniform", ax0 + 16, struct.unpack_from("<d", data,
                                                                             ax0 + 16)[0] + 1e-4),
                           ("non-finite axis", ax0, math.inf),

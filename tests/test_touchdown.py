@@ -232,6 +232,21 @@ def test_c_answers_at_the_bound_equal_policy(pol, table_3d, tmp_path):
                                                                          a.reason_code)
     for f in ("T_s0", "T_s1", "p_x", "p_y"):
         assert np.array_equal(c[f][at], getattr(a, f)[at]), f
+    # with a friction: the bound's answers too leave for the live solve
+    # inside the cone where they leave it, as Policy's
+    mu = 0.3
+    a = pol.query_batch(st, te, stance=stance, commands={"mu": mu})
+    t = lib.open(tmp_path / "ex" / "table.bin")
+    c = lib.query_many(t, st, te, np.full(3000, np.nan), (stance == "left").astype(int),
+                       mu=np.full(3000, mu))
+    lib.lib.st_close(t)
+    assert np.array_equal(c["source"], a.source_code) and np.array_equal(c["reason"],
+                                                                         a.reason_code)
+    assert ((a.reason_code == 6) & at).sum() > 0  # bound answers that left the cone
+    for f in ("T_s0", "T_s1", "p_x", "p_y"):
+        table = a.source_code == 0
+        assert np.array_equal(c[f][table], getattr(a, f)[table]), f
+        np.testing.assert_allclose(c[f][~table], getattr(a, f)[~table], rtol=0, atol=1e-9)
 
 
 def test_objective_of_the_reference_agrees(table):
@@ -261,7 +276,8 @@ def test_touchdown_sections_are_as_documented(table, table_3d, tmp_path):
     td = table.touchdown
     assert (has, reserved, nx, ny) == (1, 0, td.axes[0].size, td.axes[1].size)
     pts, cells = table.values.shape[:-1], table.flag.shape
-    off = (HEADER_SIZE + 8 * N_PARAMS_3D + 8 * sum(a.size for a in table.axes)
+    # the parameters, then z_c, then the axes
+    off = (HEADER_SIZE + 8 * N_PARAMS_3D + 8 + 8 * sum(a.size for a in table.axes)
            + 8 * 4 * int(np.prod(pts)) + -(-int(np.prod(cells)) // 8) * 8)
     n = int(np.prod(cells))
     assert np.array_equal(np.frombuffer(data, "<f8", n, off), table.elapsed_from.ravel())

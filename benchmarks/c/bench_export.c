@@ -1,9 +1,10 @@
 /*
- * bench_export: time st_query in a C loop (benchmarks/bench_export.py runs it).
+ * bench_export: time st_query_mu in a C loop (benchmarks/bench_export.py runs it).
  *
  *   bench_export TABLE.bin STATES.bin REPEATS [PLANS.bin]
  *
- * STATES.bin holds rows of (state..., t_elapsed, v_d, stance) as doubles.
+ * STATES.bin holds rows of (state..., t_elapsed, v_d, stance, mu) as doubles (mu
+ * NaN: no friction cone, st_query's answer).
  * Prints the time st_open took, the mean ns per query over REPEATS passes of a plain loop,
  * then the median, 99th and 99.9th percentiles and the largest single query of one timed
  * pass (each timed alone: those include the clock's own cost, printed too),
@@ -14,6 +15,7 @@
  * p_y, source, reason) doubles, for scoring them.
  */
 #define _POSIX_C_SOURCE 199309L
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
@@ -55,7 +57,7 @@ int main(int argc, char **argv)
         return 1;
     }
     dims = st_state_dims(t);
-    w = dims + 3;
+    w = dims + 4;
     f = fopen(argv[2], "rb");
     if (!f || fseek(f, 0, SEEK_END) != 0 || (size = ftell(f)) < 0 || fseek(f, 0, SEEK_SET))
         return 1;
@@ -70,15 +72,15 @@ int main(int argc, char **argv)
     if (argc == 5 && !(fo = fopen(argv[4], "wb")))
         return 1;
     for (i = 0; i < n; i++) { /* warm the caches once */
-        st_query(t, rows + i * w, rows[i * w + dims], rows[i * w + dims + 1],
-                 (int)rows[i * w + dims + 2], &p);
+        const double *s = rows + i * w;
+        st_query_mu(t, s, s[dims], s[dims + 1], NAN, s[dims + 3], (int)s[dims + 2], &p);
         sink += p.T_s0;
     }
     t0 = now_ns();
     for (r = 0; r < repeats; r++)
         for (i = 0; i < n; i++) {
             const double *s = rows + i * w;
-            st_query(t, s, s[dims], s[dims + 1], (int)s[dims + 2], &p);
+            st_query_mu(t, s, s[dims], s[dims + 1], NAN, s[dims + 3], (int)s[dims + 2], &p);
             sink += p.T_s0;
         }
     total = now_ns() - t0;
@@ -90,7 +92,7 @@ int main(int argc, char **argv)
         const double *s = rows + i * w;
         double a = now_ns(), b;
         int k;
-        st_query(t, s, s[dims], s[dims + 1], (int)s[dims + 2], &p);
+        st_query_mu(t, s, s[dims], s[dims + 1], NAN, s[dims + 3], (int)s[dims + 2], &p);
         lap[i] = now_ns() - a;
         sink += p.T_s0;
         /* the query's own cost: the best of RETRIES more (a preemption of
@@ -99,7 +101,7 @@ int main(int argc, char **argv)
         for (k = 0; k < RETRIES; k++) {
             st_plan q;
             a = now_ns();
-            st_query(t, s, s[dims], s[dims + 1], (int)s[dims + 2], &q);
+            st_query_mu(t, s, s[dims], s[dims + 1], NAN, s[dims + 3], (int)s[dims + 2], &q);
             b = now_ns() - a;
             sink += q.T_s0;
             if (b < own[i])

@@ -26,6 +26,7 @@ at a multiple of 8 bytes)::
     172     4     u32 size of the v_y axis (3-D tables), after v_d's; 0 without one
     176     16    u64[2] touchdown axis sizes (xdot_1, ydot_1); 0 without one
     192           f64[parameters]  LipParams(3D).as_array()
+                  f64 z_c [m], the CoM height (a query's mu: a cone of radius mu z_c)
                   f64[sum of sizes] the coordinates of every axis, in order
                   f64[points * fields] values, C order, fields last
                   u8[cells] flags (lutgen.Flag bits), zero-padded to 8 bytes
@@ -38,7 +39,8 @@ at a multiple of 8 bytes)::
 
 Version 1 was the same without the bytes 168 to 191 and the touchdown
 sections; versions 2 and 3 had 24 parameters for 3-D tables (not y_L, w_d,
-v_y) and no v_y axis; version 4 had 14 and 28 (no cone radius, CONE).
+v_y) and no v_y axis; version 4 had 14 and 28 (no cone radius, CONE);
+version 5 had no z_c.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_tabl
 
 MAGIC = b"\x89STL\r\n\x1a\n"
 #: The ``table.bin`` version written (``ST_FORMAT_VERSION`` in steptiming.h).
-FORMAT_VERSION = 5
+FORMAT_VERSION = 6
 HEADER_SIZE = 192
 _SOURCES = ("steptiming.h", "steptiming.c")
 
@@ -140,7 +142,10 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
     axes = [a.astype("<f8", copy=False) for a in t.axes]
     has_face = t.has_face
     prm = params.as_array().astype("<f8")
-    body = [prm.tobytes(), *(a.tobytes() for a in axes), values.tobytes(),
+    # z_c after them: a query's mu is a cone of radius mu z_c (not in the
+    # layout, whose kernels take the radius)
+    body = [prm.tobytes(), np.array([params.z_c], "<f8").tobytes(),
+            *(a.tobytes() for a in axes), values.tobytes(),
             _pad(t.flag.tobytes())]
     if t.face_flag is not None and has_face:
         body += [np.ascontiguousarray(np.take(values, -1, axis=dims)).tobytes(),

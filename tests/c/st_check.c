@@ -4,10 +4,12 @@
  * behaviour fails the test.
  *
  *   st_check open FILE...        one line per file: "OK <dims>" or "NULL <st_error()>"
- *   st_check query TABLE IN OUT  IN: rows of (state..., t_elapsed, v_d, stance) as
- *                                doubles; OUT: rows of (T_s0, T_s1, p_x, p_y, source,
- *                                reason) as doubles
+ *   st_check query TABLE IN OUT  IN: rows of (state..., t_elapsed, v_d, stance, mu)
+ *                                as doubles (st_query_mu, v_y the table's own);
+ *                                OUT: rows of (T_s0, T_s1, p_x, p_y, source, reason)
+ *                                as doubles
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -34,7 +36,7 @@ static int cmd_query(const char *table, const char *in, const char *out)
     st_table *t = st_open(table);
     FILE *fi, *fo;
     int dims, k;
-    double row[7];
+    double row[8];
     if (!t) {
         fprintf(stderr, "%s\n", st_error());
         return 1;
@@ -44,10 +46,11 @@ static int cmd_query(const char *table, const char *in, const char *out)
     fo = fopen(out, "wb");
     if (!fi || !fo)
         return 1;
-    while (fread(row, sizeof(double), (size_t)dims + 3, fi) == (size_t)dims + 3) {
+    while (fread(row, sizeof(double), (size_t)dims + 4, fi) == (size_t)dims + 4) {
         st_plan p;
         double res[6];
-        if (st_query(t, row, row[dims], row[dims + 1], (int)row[dims + 2], &p) != 0) {
+        if (st_query_mu(t, row, row[dims], row[dims + 1], NAN, row[dims + 3],
+                        (int)row[dims + 2], &p) != 0) {
             fprintf(stderr, "st_query: %s\n", st_error());
             return 1;
         }

@@ -59,6 +59,9 @@ enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, CONE,
 enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND, FRICTION_CONE, PUSH };
 #define BIT_CRITICAL_LINE 1u
 #define BIT_FOOTHOLD_BOUND 2u
+/* the friction cone: its edges' bracket (relative), an excess read as 0 [m] */
+#define CONE_FUZZ 9.094947017729282e-13
+#define CONE_ROUNDING 1e-12
 /* END written by lutgen export */
 #define MAX_AXES 7 /* the state's 4, t_elapsed, v_d, v_y */
 #define HEADER_AXES 6 /* the header's axis sizes; v_y's has a slot of its own */
@@ -86,6 +89,7 @@ struct st_table {
     unsigned char *buf;
     int state_dims, nfields, has_t, has_v, has_vy, has_face, naxes, has_td;
     double prm[N_PARAMS_3D];
+    double z_c; /* [m]: a query's mu is a cone of radius mu z_c */
     st_grid grid, face;
     /* with a touchdown table: it (3 fields over the end-of-step velocities)
      * and the cells' elapsed_from (lutgen._touchdown) */
@@ -406,7 +410,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         return 0;
     }
     need = HEADER_SIZE;
-    if (!add_mul(&need, nparams + coords, 8) || !add_mul(&need, vbytes, 1)
+    if (!add_mul(&need, nparams + 1 + coords, 8) || !add_mul(&need, vbytes, 1)
         || !add_mul(&need, fbytes, 1)) {
         fail("table.bin: sizes overflow");
         return 0;
@@ -443,8 +447,14 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
     for (k = 0; k < (int)nparams; k++)
         t->prm[k] = rdf64(b + off + 8 * (size_t)k);
     off += 8 * (size_t)nparams;
-    /* CONE is the friction cone's radius: inf, as this library solves
-       without one (lutgen export refuses a table with a cone) */
+    t->z_c = rdf64(b + off);
+    off += 8;
+    if (!(isfinite(t->z_c) && t->z_c > 0.0)) {
+        fail("table.bin: bad CoM height z_c");
+        return 0;
+    }
+    /* CONE is the friction cone's radius: inf, as a table of this library
+       has none (lutgen export refuses one); a query's mu sets it */
     if (!(t->prm[CONE] == HUGE_VAL)) {
         fail("table.bin: the parameters have a friction cone, which this library does not "
              "solve; export a table with mu = inf");
@@ -1035,11 +1045,17 @@ static double seq_stage2(const double *v1, int dims, double T1, const double *pr
 static int seq_stage2_dc(const double *v1, int dims, double C1, double S1, const double *prm,
                          int cases, double *J, double *dJ);
 
+static double cone_stage2_value(const double *v1, int planes, double T1, double m,
+                                const double *prm);
+
 /* the stage-2 cost at T1, the footholds' cases decided (cases -1) or imposed
- * (lutgen._search._stage2_value) */
+ * (lutgen._search._stage2_value); cases -2: inside the cone of prm[CONE]
+ * (lutgen._cone.cone_stage2_value) */
 static double stage2_value(const double *v1, int dims, double T1, const double *prm, int cases)
 {
     double J, dJ;
+    if (cases == -2)
+        return cone_stage2_value(v1, dims / 2, T1, prm[CONE], prm);
     if (cases < 0)
         return seq_stage2(v1, dims, T1, prm);
     (void)seq_stage2_dc(v1, dims, cosh(T1 / prm[TC]), sinh(T1 / prm[TC]), prm, cases, &J, &dJ);
@@ -1547,6 +1563,552 @@ static void solve_sequential(const double *st, int dims, double lo0, const doubl
     out[3] = py;
 }
 
+/* --- the friction cone (lutgen.solvers._cone, _kernels._cone_sequential) --- */
+
+/* A query's mu keeps the CoM within m = mu z_c of the stance foot over the
+ * rest of this step and the whole next one (docs/solvers.md, "The friction
+ * cone"); each function below is the Python one of the same name, the same
+ * expressions in the same order. ab[k] = (a, b) of plane k: x_1 = a u + b/u,
+ * u = exp(T_s0 / T_c). */
+
+/* plane k's (p_lo, p_hi, W1x, W1v, W2x, W2v, Qx, Qv, t1x, t1v, t2x, t2v) */
+static void cone_plane(const double *prm, int k, double *pl)
+{
+    static const int idx[2][12] = {
+        {PLO, LMAX, W1X, W1V, W2X, W2V, QX, QV, XD, VD, XD, VD},
+        {LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YR, VYR, YL, VYL}};
+    int j;
+    for (j = 0; j < 12; j++)
+        pl[j] = prm[idx[k][j]];
+}
+
+/* the roots of A u^2 + B u + C strictly inside (lo, hi), appended at out[n] */
+static int quad_roots(double A, double B, double C, double lo, double hi, double *out, int n)
+{
+    double disc, q, r1, r2;
+    if (A == 0.0) {
+        if (B != 0.0) {
+            double r = -C / B;
+            if (lo < r && r < hi)
+                out[n++] = r;
+        }
+        return n;
+    }
+    disc = B * B - 4.0 * A * C;
+    if (disc < 0.0)
+        return n;
+    q = -0.5 * (B + copysign(sqrt(disc), B));
+    r1 = q / A;
+    r2 = q != 0.0 ? C / q : r1;
+    if (lo < r1 && r1 < hi)
+        out[n++] = r1;
+    if (r2 != r1 && lo < r2 && r2 < hi)
+        out[n++] = r2;
+    return n;
+}
+
+static void cone_window(double C1, double S1, double m, double lo, double hi, double Tc,
+                        double *vlo, double *vhi)
+{
+    double TS;
+    lo = lo > -m ? lo : -m;
+    hi = hi < m ? hi : m;
+    if (lo > hi) {
+        *vlo = INFINITY;
+        *vhi = -INFINITY;
+        return;
+    }
+    TS = Tc * S1;
+    *vlo = (C1 * lo - m) / TS;
+    *vhi = (C1 * hi + m) / TS;
+}
+
+static int cone_inside_u(double ab[2][2], int planes, double u, double m,
+                         double win[2][2], double Tc)
+{
+    int k;
+    for (k = 0; k < planes; k++) {
+        double x1 = ab[k][0] * u + ab[k][1] / u, v1 = (ab[k][0] * u - ab[k][1] / u) / Tc;
+        if (!(fabs(x1) <= m && win[k][0] <= v1 && v1 <= win[k][1]))
+            return 0;
+    }
+    return 1;
+}
+
+/* whether some u in [ulo, uhi] ends inside in every plane (cone_intervals > 0) */
+static int cone_any_u(double ab[2][2], int planes, double m, double win[2][2],
+                      double Tc, double ulo, double uhi)
+{
+    double pts[2 + 16];
+    int n = 1, k, i, j;
+    if (!(uhi > ulo))
+        return cone_inside_u(ab, planes, ulo, m, win, Tc);
+    pts[0] = ulo;
+    for (k = 0; k < planes; k++) {
+        double a = ab[k][0], b = ab[k][1];
+        if (win[k][0] > win[k][1])
+            return 0;
+        n = quad_roots(a, -m, b, ulo, uhi, pts, n);
+        n = quad_roots(a, m, b, ulo, uhi, pts, n);
+        n = quad_roots(a, -Tc * win[k][1], -b, ulo, uhi, pts, n);
+        n = quad_roots(a, -Tc * win[k][0], -b, ulo, uhi, pts, n);
+    }
+    for (i = 2; i < n; i++) { /* insertion sort of the roots */
+        double x = pts[i];
+        j = i - 1;
+        while (j >= 1 && pts[j] > x) {
+            pts[j + 1] = pts[j];
+            j--;
+        }
+        pts[j + 1] = x;
+    }
+    pts[n++] = uhi;
+    for (i = 0; i < n - 1; i++)
+        if (pts[i + 1] > pts[i] && cone_inside_u(ab, planes, 0.5 * (pts[i] + pts[i + 1]), m, win, Tc))
+            return 1;
+    return 0;
+}
+
+static void cone_windows(double C1, double S1, double m, const double *prm, int planes,
+                         double win[2][2])
+{
+    double pl[12];
+    int k;
+    for (k = 0; k < planes; k++) {
+        cone_plane(prm, k, pl);
+        cone_window(C1, S1, m, pl[0], pl[1], prm[TC], &win[k][0], &win[k][1]);
+    }
+}
+
+static int cone_any_plan(double ab[2][2], int planes, double m, double T1, double ulo,
+                         double uhi, const double *prm)
+{
+    double win[2][2], Tc = prm[TC];
+    cone_windows(cosh(T1 / Tc), sinh(T1 / Tc), m, prm, planes, win);
+    return cone_any_u(ab, planes, m, win, Tc, ulo, uhi);
+}
+
+static int cone_holds(const double *v1, int planes, double T1, double m, const double *prm)
+{
+    double Tc = prm[TC], C1 = cosh(T1 / Tc), S1 = sinh(T1 / Tc), pl[12], vlo, vhi;
+    int k;
+    for (k = 0; k < planes; k++) {
+        cone_plane(prm, k, pl);
+        cone_window(C1, S1, m, pl[0], pl[1], Tc, &vlo, &vhi);
+        if (!(vlo <= v1[k] && v1[k] <= vhi))
+            return 0;
+    }
+    return 1;
+}
+
+enum { CONE_RADIUS, CONE_SPAN, CONE_WINDOW };
+
+static int cone_test(int kind, double z, double ab[2][2], int planes, const double *v1,
+                     double m, double ulo, double uhi, const double *prm)
+{
+    if (kind == CONE_RADIUS)
+        return cone_any_plan(ab, planes, z, prm[TMIN], ulo, uhi, prm);
+    if (kind == CONE_SPAN)
+        return cone_any_plan(ab, planes, m, z, ulo, uhi, prm);
+    return cone_holds(v1, planes, z, m, prm);
+}
+
+static int cone_test_at(int kind, double z, double a, double b, double ab[2][2],
+                        int planes, const double *v1, double m, double ulo, double uhi,
+                        const double *prm)
+{
+    int up = kind == CONE_RADIUS;
+    if (z <= a)
+        return !up;
+    if (z >= b)
+        return up;
+    return cone_test(kind, z, ab, planes, v1, m, ulo, uhi, prm);
+}
+
+/* the edge of a search's test, to the last bit, along the plain bisection's
+ * path, the tests outside the bracket CONE_FUZZ around est skipped (_edge) */
+static double cone_edge(int kind, double lo, double hi, double est, double ab[2][2],
+                        int planes, const double *v1, double m, double ulo, double uhi,
+                        const double *prm)
+{
+    int up = kind == CONE_RADIUS, i;
+    double a = -INFINITY, b = INFINITY;
+    if (fabs(est) < INFINITY) {
+        double d = CONE_FUZZ * fabs(est);
+        for (i = 0; i < 4; i++) {
+            if (cone_test(kind, est - d, ab, planes, v1, m, ulo, uhi, prm) != up
+                && cone_test(kind, est + d, ab, planes, v1, m, ulo, uhi, prm) == up) {
+                a = est - d;
+                b = est + d;
+                break;
+            }
+            d *= 64.0;
+        }
+    }
+    if (hi == INFINITY) {
+        hi = 2.0 * lo;
+        for (i = 0; i < 2000; i++) {
+            if (cone_test_at(kind, hi, a, b, ab, planes, v1, m, ulo, uhi, prm))
+                break;
+            lo = hi;
+            hi *= 2.0;
+        }
+    }
+    for (i = 0; i < 200; i++) {
+        double mid = 0.5 * (lo + hi);
+        if (!(lo < mid && mid < hi))
+            break;
+        if (cone_test_at(kind, mid, a, b, ab, planes, v1, m, ulo, uhi, prm) == up)
+            hi = mid;
+        else
+            lo = mid;
+    }
+    return up ? hi : lo;
+}
+
+/* min over u of the maximum of the pieces pc[j] = (alpha, beta, gamma) and floor */
+static double cone_pieces_min(double pc[12][3], int n, double floor_, double ulo,
+                              double uhi)
+{
+    double cand[2 + 12 + 12 * 11], best = INFINITY;
+    int c = 2, i, j;
+    cand[0] = ulo;
+    cand[1] = uhi;
+    for (i = 0; i < n; i++) {
+        if (pc[i][0] > 0.0 && pc[i][1] > 0.0) {
+            double u = sqrt(pc[i][1] / pc[i][0]);
+            if (ulo < u && u < uhi)
+                cand[c++] = u;
+        }
+        for (j = i + 1; j < n; j++)
+            c = quad_roots(pc[i][0] - pc[j][0], pc[i][2] - pc[j][2], pc[i][1] - pc[j][1], ulo,
+                           uhi, cand, c);
+    }
+    for (i = 0; i < c; i++) {
+        double u = cand[i], top = floor_;
+        for (j = 0; j < n; j++) {
+            double p = pc[j][0] * u + pc[j][1] / u + pc[j][2];
+            top = top > p ? top : p;
+        }
+        best = best < top ? best : top;
+    }
+    return best;
+}
+
+static double cone_radius_estimate(double ab[2][2], int planes, double ulo, double uhi,
+                                   const double *prm)
+{
+    double Tc = prm[TC], C1 = cosh(prm[TMIN] / Tc), S1 = sinh(prm[TMIN] / Tc), pc[12][3],
+           floor_ = 0.0, s = S1 / (C1 + 1.0), pl[12];
+    int k;
+    for (k = 0; k < planes; k++) {
+        double a = ab[k][0], b = ab[k][1], f;
+        int j = 6 * k;
+        cone_plane(prm, k, pl);
+        f = pl[0] > -pl[1] ? pl[0] : -pl[1];
+        floor_ = floor_ > f ? floor_ : f;
+        pc[j][0] = a, pc[j][1] = b, pc[j][2] = 0.0;
+        pc[j + 1][0] = -a, pc[j + 1][1] = -b, pc[j + 1][2] = 0.0;
+        pc[j + 2][0] = s * a, pc[j + 2][1] = -s * b, pc[j + 2][2] = 0.0;
+        pc[j + 3][0] = S1 * a, pc[j + 3][1] = -S1 * b, pc[j + 3][2] = -C1 * pl[1];
+        pc[j + 4][0] = -s * a, pc[j + 4][1] = s * b, pc[j + 4][2] = 0.0;
+        pc[j + 5][0] = -S1 * a, pc[j + 5][1] = S1 * b, pc[j + 5][2] = C1 * pl[0];
+    }
+    return cone_pieces_min(pc, 6 * planes, floor_, ulo, uhi);
+}
+
+static void cone_ab(const double *st, int planes, double Tc, double ab[2][2])
+{
+    int k;
+    for (k = 0; k < planes; k++) {
+        ab[k][0] = 0.5 * (st[2 * k] + Tc * st[2 * k + 1]);
+        ab[k][1] = 0.5 * (st[2 * k] - Tc * st[2 * k + 1]);
+    }
+}
+
+/* the least radius >= prm[CONE] of a cone some plan of the state stays inside */
+static double cone_least_radius(const double *st, int planes, double lo0, const double *prm)
+{
+    double Tc = prm[TC], ab[2][2], ulo = exp(lo0 / Tc), uhi = exp(prm[TMAX] / Tc), m = prm[CONE];
+    cone_ab(st, planes, Tc, ab);
+    if (cone_any_plan(ab, planes, m, prm[TMIN], ulo, uhi, prm))
+        return m;
+    return cone_edge(CONE_RADIUS, m, INFINITY, cone_radius_estimate(ab, planes, ulo, uhi, prm),
+                     ab, planes, NULL, m, ulo, uhi, prm);
+}
+
+static double cone_tau(double V, double hi, double m, double Tc)
+{
+    double A = V - hi, disc, e;
+    if (A <= 0.0)
+        return INFINITY;
+    disc = m * m + A * (V + hi);
+    if (disc < 0.0)
+        return -INFINITY;
+    e = (m + sqrt(disc)) / A;
+    return e > 0.0 ? Tc * log(e) : -INFINITY;
+}
+
+static double cone_tau_plane(double V, double m, const double *prm, int k)
+{
+    double pl[12], t1, t2;
+    cone_plane(prm, k, pl);
+    t1 = cone_tau(V, pl[1] < m ? pl[1] : m, m, prm[TC]);
+    t2 = cone_tau(-V, -(pl[0] > -m ? pl[0] : -m), m, prm[TC]);
+    return t1 < t2 ? t1 : t2;
+}
+
+static double cone_window_top(const double *v1, int planes, double m, const double *prm)
+{
+    double est = INFINITY, ab[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+    int k;
+    if (cone_holds(v1, planes, prm[TMAX], m, prm))
+        return prm[TMAX];
+    for (k = 0; k < planes; k++) {
+        double t = cone_tau_plane(prm[TC] * v1[k], m, prm, k);
+        est = est < t ? est : t;
+    }
+    return cone_edge(CONE_WINDOW, prm[TMIN], prm[TMAX], est, ab, planes, v1, m, 0.0, 0.0, prm);
+}
+
+static double cone_T0_of(double u, double ulo, double uhi, double lo0, double T_max, double Tc)
+{
+    double T;
+    if (u == ulo)
+        return lo0;
+    if (u == uhi)
+        return T_max;
+    T = Tc * log(u);
+    T = T > lo0 ? T : lo0;
+    return T < T_max ? T : T_max;
+}
+
+/* the intervals of u in [ulo, uhi] ending inside in every plane (cone_intervals) */
+static int cone_intervals(double ab[2][2], int planes, double m, double win[2][2],
+                          double Tc, double ulo, double uhi, double iv[][2])
+{
+    double pts[2 + 16];
+    int n = 1, k, i, j, c = 0;
+    if (!(uhi > ulo)) {
+        if (cone_inside_u(ab, planes, ulo, m, win, Tc)) {
+            iv[0][0] = ulo;
+            iv[0][1] = ulo;
+            return 1;
+        }
+        return 0;
+    }
+    pts[0] = ulo;
+    for (k = 0; k < planes; k++) {
+        double a = ab[k][0], b = ab[k][1];
+        if (win[k][0] > win[k][1])
+            return 0;
+        n = quad_roots(a, -m, b, ulo, uhi, pts, n);
+        n = quad_roots(a, m, b, ulo, uhi, pts, n);
+        n = quad_roots(a, -Tc * win[k][1], -b, ulo, uhi, pts, n);
+        n = quad_roots(a, -Tc * win[k][0], -b, ulo, uhi, pts, n);
+    }
+    for (i = 2; i < n; i++) {
+        double x = pts[i];
+        j = i - 1;
+        while (j >= 1 && pts[j] > x) {
+            pts[j + 1] = pts[j];
+            j--;
+        }
+        pts[j + 1] = x;
+    }
+    pts[n++] = uhi;
+    for (i = 0; i < n - 1; i++) {
+        double ua = pts[i], ub = pts[i + 1];
+        if (!(ub > ua))
+            continue;
+        if (cone_inside_u(ab, planes, 0.5 * (ua + ub), m, win, Tc)) {
+            if (c > 0 && iv[c - 1][1] == ua) {
+                iv[c - 1][1] = ub;
+            } else {
+                iv[c][0] = ua;
+                iv[c][1] = ub;
+                c++;
+            }
+        }
+    }
+    return c;
+}
+
+/* the sequential stage 1 inside the cone of radius m */
+static double cone_stage1(const double *st, int planes, double lo0, double m, const double *prm)
+{
+    double Tc = prm[TC], ab[2][2], ulo = exp(lo0 / Tc), uhi = exp(prm[TMAX] / Tc), win[2][2],
+           iv[2 + 16][2], P = 0.0, Q = 0.0, R = 0.0, S = 0.0, best = INFINITY, best_u, pl[12];
+    int n_iv, k, i, j;
+    cone_ab(st, planes, Tc, ab);
+    cone_windows(cosh(prm[TMIN] / Tc), sinh(prm[TMIN] / Tc), m, prm, planes, win);
+    n_iv = cone_intervals(ab, planes, m, win, Tc, ulo, uhi, iv);
+    for (k = 0; k < planes; k++) {
+        double c4[4];
+        cone_plane(prm, k, pl);
+        coeffs_to(ab[k][0], ab[k][1], pl[2], pl[3], pl[8], pl[9], Tc, &c4[0], &c4[1], &c4[2],
+                  &c4[3]);
+        P += c4[0];
+        Q += c4[1];
+        R += c4[2];
+        S += c4[3];
+    }
+    best_u = n_iv == 0 ? ulo : iv[0][0];
+    for (i = 0; i < n_iv; i++) {
+        double r1 = 0.0, r2 = 0.0;
+        int n = quartic_minima(P, Q, R, S, iv[i][0], iv[i][1], &r1, &r2);
+        for (j = 0; j < n + 2; j++) {
+            double u = j == n ? iv[i][0] : (j == n + 1 ? iv[i][1] : (j == 0 ? r1 : r2)), f = 0.0;
+            for (k = 0; k < planes; k++) {
+                double x1 = ab[k][0] * u + ab[k][1] / u, v1 = (ab[k][0] * u - ab[k][1] / u) / Tc;
+                cone_plane(prm, k, pl);
+                f += pl[2] * sq(x1 - pl[8]) + pl[3] * sq(v1 - pl[9]);
+            }
+            if (f < best) {
+                best = f;
+                best_u = u;
+            }
+        }
+    }
+    return cone_T0_of(best_u, ulo, uhi, lo0, prm[TMAX], Tc);
+}
+
+/* one plane's least-squares foothold clipped to its box and the cone's bounds */
+static double cone_foothold_of(double v1, double C1, double S1, double m, double lo, double hi,
+                               double qx, double qv, double tx, double tv, double Tc)
+{
+    double TSv = Tc * S1 * v1, l2 = (TSv - m) / C1, h2 = (TSv + m) / C1;
+    lo = lo > -m ? lo : -m;
+    lo = lo > l2 ? lo : l2;
+    hi = hi < m ? hi : m;
+    hi = hi < h2 ? hi : h2;
+    return clip(p_ls_to(v1, C1, S1, qx, qv, tx, tv, Tc), lo, hi);
+}
+
+/* the sequential (Q-weighted) foothold of plane k inside the cone */
+static double cone_foothold(double v1, double C1, double S1, double m, const double *prm, int k)
+{
+    double pl[12];
+    cone_plane(prm, k, pl);
+    return cone_foothold_of(v1, C1, S1, m, pl[0], pl[1], pl[6], pl[7], pl[10], pl[11], prm[TC]);
+}
+
+static double cone_stage2_value(const double *v1, int planes, double T1, double m,
+                                const double *prm)
+{
+    double Tc = prm[TC], C1 = cosh(T1 / Tc), S1 = sinh(T1 / Tc), J = 0.0, pl[12];
+    int k;
+    for (k = 0; k < planes; k++) {
+        double p, x2, w2;
+        cone_plane(prm, k, pl);
+        p = cone_foothold_of(v1[k], C1, S1, m, pl[0], pl[1], pl[6], pl[7], pl[10], pl[11], Tc);
+        propagate(-p, v1[k], C1, S1, Tc, &x2, &w2);
+        J += pl[4] * sq(x2 - pl[10]) + pl[5] * sq(w2 - pl[11]);
+    }
+    return J;
+}
+
+/* the sequential stage 2 inside the cone of radius m (_search.cone_stage2) */
+static double cone_stage2(const double *v1, int planes, double m, const double *prm)
+{
+    double T_min = prm[TMIN], hi = cone_window_top(v1, planes, m, prm), grid[N_SEQ_GRID],
+           vals[N_SEQ_GRID], keys[N_SEQ_GRID], best_T1, best_f, pm[N_PARAMS_3D];
+    int cand[N_SEQ_GRID], order[N_REFINE], nc = 0, ib = 0, i, j, nr;
+    if (!(hi > T_min))
+        return T_min;
+    for (i = 0; i < N_SEQ_GRID; i++) {
+        grid[i] = i == N_SEQ_GRID - 1 ? hi : T_min + (hi - T_min) * i / (N_SEQ_GRID - 1);
+        vals[i] = cone_stage2_value(v1, planes, grid[i], m, prm);
+    }
+    for (i = 1; i < N_SEQ_GRID; i++)
+        if (vals[i] < vals[ib])
+            ib = i;
+    best_T1 = grid[ib];
+    best_f = vals[ib];
+    for (i = 0; i < N_SEQ_GRID; i++) { /* _grid_minima */
+        double left = i > 0 ? vals[i - 1] : INFINITY;
+        double right = i < N_SEQ_GRID - 1 ? vals[i + 1] : INFINITY;
+        if (vals[i] <= left && vals[i] <= right)
+            cand[nc++] = i;
+    }
+    for (j = 0; j < nc; j++)
+        keys[j] = vals[cand[j]];
+    nr = best_first(keys, nc, N_REFINE, order);
+    memcpy(pm, prm, sizeof pm);
+    pm[CONE] = m; /* the cone value of brent's (stage2_value, cases -2) */
+    for (j = 0; j < nr; j++) {
+        int c = cand[order[j]];
+        double f, T1 = brent(v1, 2 * planes, pm, grid[c > 0 ? c - 1 : 0],
+                             grid[c < N_SEQ_GRID - 1 ? c + 1 : N_SEQ_GRID - 1], -2, &f);
+        if (f < best_f) {
+            best_f = f;
+            best_T1 = T1;
+        }
+    }
+    return best_T1;
+}
+
+/* the largest |c - p| of a plan: at the state, the end of this step, the
+ * start and the end of the next, in each plane (_cone.plan_reach) */
+static double cone_reach(const double *st, int planes, double T0, double T1, const double *feet,
+                         double Tc)
+{
+    double C0 = cosh(T0 / Tc), S0 = sinh(T0 / Tc), C1 = cosh(T1 / Tc), S1 = sinh(T1 / Tc),
+           reach = 0.0;
+    int k;
+    for (k = 0; k < planes; k++) {
+        double x1, v1, x2, v2, r;
+        propagate(st[2 * k], st[2 * k + 1], C0, S0, Tc, &x1, &v1);
+        propagate(-feet[k], v1, C1, S1, Tc, &x2, &v2);
+        r = fmax(fmax(fabs(st[2 * k]), fabs(x1)), fmax(fabs(feet[k]), fabs(x2)));
+        reach = reach > r ? reach : r;
+    }
+    return reach;
+}
+
+/* whether a plan ends both steps within the cone (_kernels._inside) */
+static int cone_plan_inside(const double *st, int planes, const double *out, const double *prm)
+{
+    double Tc = prm[TC], m = prm[CONE], C0 = cosh(out[0] / Tc), S0 = sinh(out[0] / Tc),
+           C1 = cosh(out[1] / Tc), S1 = sinh(out[1] / Tc);
+    int j, inside = 1;
+    for (j = 0; j < planes; j++) {
+        double x1, v1, x2, v2;
+        propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc, &x1, &v1);
+        propagate(-out[2 + j], v1, C1, S1, Tc, &x2, &v2);
+        inside = inside && fabs(x1) <= m && fabs(out[2 + j]) <= m && fabs(x2) <= m;
+    }
+    return inside;
+}
+
+/* the sequential plan inside the cone of radius prm[CONE] (the
+ * least-violating one when none is inside): out = T_s0, T_s1, p_x, p_y */
+static void solve_sequential_cone(const double *st, int dims, double lo0, const double *prm,
+                                  const double g[6][N_SEQ_GRID], double *out)
+{
+    double free_[N_PARAMS_3D], Tc = prm[TC], m, T0, T1, C0, S0, C1, S1, v[2] = {0.0, 0.0}, x1;
+    int planes = dims / 2, j;
+    memcpy(free_, prm, sizeof free_);
+    free_[CONE] = INFINITY;
+    solve_sequential(st, dims, lo0, free_, g, out);
+    if (cone_plan_inside(st, planes, out, prm))
+        return;
+    m = cone_least_radius(st, planes, lo0, prm);
+    T0 = cone_stage1(st, planes, lo0, m, prm);
+    C0 = cosh(T0 / Tc);
+    S0 = sinh(T0 / Tc);
+    for (j = 0; j < planes; j++)
+        propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc, &x1, &v[j]);
+    T1 = cone_stage2(v, planes, m, prm);
+    C1 = cosh(T1 / Tc);
+    S1 = sinh(T1 / Tc);
+    out[0] = T0;
+    out[1] = T1;
+    out[3] = 0.0;
+    for (j = 0; j < planes; j++)
+        out[2 + j] = cone_foothold(v[j], C1, S1, m, prm, j);
+}
+
 /* --- the policy (lutserve._policy.Policy.query) ---------------------------- */
 
 /* The table's answer for the (mirrored) state q[0..dims): the reason code
@@ -1621,7 +2183,7 @@ static int at_bound(const st_table *t, const double *q, double lo0, double *r)
 
 /* The plan of a query that st_query checked (the policy's rules in full) */
 static ST_NOINLINE int plan(const st_table *t, const double *state, double t_elapsed,
-                            double v_d, double v_y, int stance, st_plan *out);
+                            double v_d, double v_y, double mu, int stance, st_plan *out);
 
 int st_query(const st_table *t, const double *state, double t_elapsed, double v_d, int stance,
              st_plan *out)
@@ -1632,13 +2194,20 @@ int st_query(const st_table *t, const double *state, double t_elapsed, double v_
 int st_query_cmd(const st_table *t, const double *state, double t_elapsed, double v_d,
                  double v_y, int stance, st_plan *out)
 {
+    return st_query_mu(t, state, t_elapsed, v_d, v_y, NAN, stance, out);
+}
+
+int st_query_mu(const st_table *t, const double *state, double t_elapsed, double v_d,
+                double v_y, double mu, int stance, st_plan *out)
+{
     int dims, d;
     /* A valid query (every check below passes) of a 3-D table on its state
      * axes, without t_elapsed, at the table's own speed: plan comes to
      * interp4 at the (mirrored) state. Before the checks and without plan's
      * frame: both cost a tenth of the answer. */
     if (t && state && out && t->naxes == 4 && t->state_dims == 4 && t_elapsed < 0.0
-        && isnan(v_d) && isnan(v_y) && (stance == 0 || (stance == 1 && t->prm[VY] == 0.0))
+        && isnan(v_d) && isnan(v_y) && isnan(mu)
+        && (stance == 0 || (stance == 1 && t->prm[VY] == 0.0))
         && isfinite(state[0])
         && isfinite(state[1]) && isfinite(state[2]) && isfinite(state[3])) {
         double q[4], r[4], sign = stance == 1 ? -1.0 : 1.0;
@@ -1679,6 +2248,10 @@ int st_query_cmd(const st_table *t, const double *state, double t_elapsed, doubl
                        : "st_query: v_y must be finite (NaN for the table's own)");
         return 1;
     }
+    if (!isnan(mu) && !(isfinite(mu) && mu > 0.0)) {
+        fail("st_query: mu must be > 0 and finite (NaN for no friction cone)");
+        return 1;
+    }
     if (stance != 0 && stance != 1) {
         fail("st_query: stance must be 0 (right) or 1 (left), got %d", stance);
         return 1;
@@ -1687,7 +2260,7 @@ int st_query_cmd(const st_table *t, const double *state, double t_elapsed, doubl
         fail("st_query: a 2-D table takes stance 0 only");
         return 1;
     }
-    return plan(t, state, t_elapsed, v_d, v_y, stance, out);
+    return plan(t, state, t_elapsed, v_d, v_y, mu, stance, out);
 }
 
 /* The lateral targets of the periodic gait with step width w_d and lateral
@@ -1705,7 +2278,7 @@ static void lateral_targets(double *prm, double v_y)
 }
 
 static int plan(const st_table *t, const double *state, double t_elapsed, double v_d,
-                double v_y, int stance, st_plan *out)
+                double v_y, double mu, int stance, st_plan *out)
 {
     double q[MAX_AXES], r[4], sign = stance == 1 ? -1.0 : 1.0, lo0, vq, vyq = 0.0;
     int dims = t->state_dims, d, code, own_v, own_vy = 1;
@@ -1743,6 +2316,11 @@ static int plan(const st_table *t, const double *state, double t_elapsed, double
         code = lookup(t, q, t_elapsed, lo0, vq, vyq, r);
     if (code == ELAPSED_BOUND && t->has_td)
         code = at_bound(t, q, lo0, r);
+    /* with a mu, the table's plan only while it stays inside the cone, where
+     * it is the cone's optimum too (Policy's friction_cone) */
+    if (code == OK && !isnan(mu)
+        && cone_reach(q, dims / 2, r[0], r[1], r + 2, t->prm[TC]) - mu * t->z_c > CONE_ROUNDING)
+        code = FRICTION_CONE;
     if (code == OK) {
         out->T_s0 = r[0];
         out->T_s1 = r[1];
@@ -1760,7 +2338,12 @@ static int plan(const st_table *t, const double *state, double t_elapsed, double
         }
         if (!own_vy) /* the targets of the (mirrored) lateral speed */
             lateral_targets(prm, vyq);
-        solve_sequential(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, t->seq_grid, s);
+        if (isnan(mu)) {
+            solve_sequential(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, t->seq_grid, s);
+        } else {
+            prm[CONE] = mu * t->z_c;
+            solve_sequential_cone(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, t->seq_grid, s);
+        }
         out->T_s0 = s[0];
         out->T_s1 = s[1];
         out->p_x = s[2];
