@@ -92,19 +92,31 @@ def _queries(policy: Policy, n: int, seed: int):
     return states, stance, groups
 
 
-def _policy_answers(policy: Policy, states, stance, groups):
+def _policy_answers(policy: Policy, states, stance, groups, mu=None):
+    """Policy's answers to the queries of :func:`_queries`, a batch per
+    group (and per friction: ``mu`` per row, NaN none, as
+    ``commands={"mu": ...}``), with t_elapsed and v_d as the C library
+    takes them (-1 and NaN for none)."""
     n = states.shape[0]
     ref = {k: np.empty(n) for k in ("T_s0", "T_s1", "p_x", "p_y")}
     ref["source"] = np.empty(n, dtype=np.int64)
     ref["reason"] = np.empty(n, dtype=np.int64)
     te_c, vd_c = np.full(n, -1.0), np.full(n, np.nan)
+    mu = np.full(n, np.nan) if mu is None else mu
     for sl, te, vd in groups:
-        kw = {"stance": np.where(stance[sl] == 1, "left", "right")} if policy.is_3d else {}
-        r = policy.query_batch(states[sl], te, v_d=vd, **kw)
-        ref["T_s0"][sl], ref["T_s1"][sl] = r.T_s0, r.T_s1
-        ref["p_x"][sl] = r.p_x if policy.is_3d else r.p
-        ref["p_y"][sl] = r.p_y if policy.is_3d else 0.0
-        ref["source"][sl], ref["reason"][sl] = r.source_code, r.reason_code
+        for m in np.unique(mu[sl]):  # NaN last, once
+            rows = np.flatnonzero(np.isnan(mu[sl]) if np.isnan(m) else mu[sl] == m)
+            if not rows.size:
+                continue
+            r_ = rows + sl.start
+            kw = {"stance": np.where(stance[r_] == 1, "left", "right")} if policy.is_3d else {}
+            r = policy.query_batch(states[r_], None if te is None else te[rows],
+                                   v_d=None if vd is None else vd[rows],
+                                   commands=None if np.isnan(m) else {"mu": float(m)}, **kw)
+            ref["T_s0"][r_], ref["T_s1"][r_] = r.T_s0, r.T_s1
+            ref["p_x"][r_] = r.p_x if policy.is_3d else r.p
+            ref["p_y"][r_] = r.p_y if policy.is_3d else 0.0
+            ref["source"][r_], ref["reason"][r_] = r.source_code, r.reason_code
         if te is not None:
             te_c[sl] = te
         if vd is not None:
@@ -159,35 +171,6 @@ def test_c_answers_equal_policy(name, exports, clib):
 MUS = (0.12, 0.2, 0.3, 0.5, 1.0)
 
 
-def _policy_answers_mu(policy: Policy, states, stance, groups, mu):
-    """:func:`_policy_answers` with a friction per row (NaN: none), as
-    ``commands={"mu": ...}``, a batch per friction."""
-    n = states.shape[0]
-    ref = {k: np.empty(n) for k in ("T_s0", "T_s1", "p_x", "p_y")}
-    ref["source"] = np.empty(n, dtype=np.int64)
-    ref["reason"] = np.empty(n, dtype=np.int64)
-    te_c, vd_c = np.full(n, -1.0), np.full(n, np.nan)
-    for sl, te, vd in groups:
-        for m in (*MUS, math.nan):
-            rows = np.flatnonzero(np.isnan(mu[sl]) if math.isnan(m) else mu[sl] == m)
-            if not rows.size:
-                continue
-            r_ = rows + sl.start
-            kw = {"stance": np.where(stance[r_] == 1, "left", "right")} if policy.is_3d else {}
-            r = policy.query_batch(states[r_], None if te is None else te[rows],
-                                   v_d=None if vd is None else vd[rows],
-                                   commands=None if math.isnan(m) else {"mu": m}, **kw)
-            ref["T_s0"][r_], ref["T_s1"][r_] = r.T_s0, r.T_s1
-            ref["p_x"][r_] = r.p_x if policy.is_3d else r.p
-            ref["p_y"][r_] = r.p_y if policy.is_3d else 0.0
-            ref["source"][r_], ref["reason"][r_] = r.source_code, r.reason_code
-        if te is not None:
-            te_c[sl] = te
-        if vd is not None:
-            vd_c[sl] = vd
-    return ref, te_c, vd_c
-
-
 @pytest.mark.parametrize("name", TABLES)
 def test_c_answers_with_a_friction_cone_equal_policy(name, exports, clib):
     """A query's ``mu`` (st_query_mu) against ``Policy``'s ``commands={"mu":
@@ -202,7 +185,7 @@ def test_c_answers_with_a_friction_cone_equal_policy(name, exports, clib):
     try:
         states, stance, groups = _queries(policy, n, seed=50 + TABLES.index(name))
         mu = np.random.default_rng(7).choice([*MUS, math.nan], n)
-        ref, te, vd = _policy_answers_mu(policy, states, stance, groups, mu)
+        ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
         c = clib.query_many(t, states, te, vd, stance, mu=mu)
     finally:
         clib.lib.st_close(t)
@@ -222,7 +205,7 @@ def test_c_answers_with_a_friction_cone_under_sanitizers(name, exports, st_check
     policy = Policy.open(table)
     states, stance, groups = _queries(policy, 4_000, seed=9)
     mu = np.random.default_rng(9).choice([*MUS, math.nan], states.shape[0])
-    ref, te, vd = _policy_answers_mu(policy, states, stance, groups, mu)
+    ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
     out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance, mu)
     c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
     c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)

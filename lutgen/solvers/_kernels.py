@@ -254,13 +254,23 @@ def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
         if _inside(st, out, feet, prm):
             out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
             return
-    reason = CONE_NO_PLAN if P[CONE] != prm[CONE] else 0
     T1, T0 = _search(st, lo0, P, fast)
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
     C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
     for j in range(planes):
         v1 = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)[1]
         feet[j] = cone_foothold(v1, C1, S1, P[CONE], prm, j, False)
+    _write_cone_plan(st, T0, T1, feet, P[CONE], prm, out)
+
+
+@njit(cache=CACHE)
+def _write_cone_plan(st: np.ndarray, T0: float, T1: float, feet: np.ndarray, m: float,
+                     prm: np.ndarray, out: np.ndarray) -> None:
+    """A plan solved inside the cone of radius ``m`` into ``out`` as the
+    solves without a cone write it (its cost under ``prm``), then its cone
+    excess and reason (no plan inside where ``m`` is past ``prm``'s)."""
+    planes = st.shape[0] // 2
+    k = 4 if planes == 1 else 5
     out[0] = T0
     out[1] = T1
     for j in range(planes):
@@ -269,7 +279,8 @@ def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
         out[3] = plan_cost(st[0], st[1], T0, T1, feet[0], prm)
     else:
         out[4] = plan_cost_3d(st, T0, T1, feet[0], feet[1], prm)
-    out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, reason, prm)
+    out[k], out[k + 1] = finish_cone(st, T0, T1, feet, CONE_NO_PLAN if m != prm[CONE] else 0,
+                                     prm)
 
 
 @njit(cache=CACHE)
@@ -311,16 +322,7 @@ def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
     C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
     for j in range(planes):
         feet[j] = cone_foothold(v[j], C1, S1, m, prm, j, True)
-    out[0] = T0
-    out[1] = T1
-    for j in range(planes):
-        out[2 + j] = feet[j]
-    if planes == 1:
-        out[3] = plan_cost(st[0], st[1], T0, T1, feet[0], prm)
-    else:
-        out[4] = plan_cost_3d(st, T0, T1, feet[0], feet[1], prm)
-    out[k], out[k + 1] = finish_cone(st, T0, T1, feet, CONE_NO_PLAN if m != prm[CONE] else 0,
-                                     prm)
+    _write_cone_plan(st, T0, T1, feet, m, prm, out)
 
 
 @njit(cache=CACHE)

@@ -1635,14 +1635,20 @@ static int cone_inside_u(double ab[2][2], int planes, double u, double m,
     return 1;
 }
 
-/* whether some u in [ulo, uhi] ends inside in every plane (cone_intervals > 0) */
-static int cone_any_u(double ab[2][2], int planes, double m, double win[2][2],
-                      double Tc, double ulo, double uhi)
+/* the intervals of u in [ulo, uhi] ending inside in every plane (cone_intervals) */
+static int cone_intervals(double ab[2][2], int planes, double m, double win[2][2],
+                          double Tc, double ulo, double uhi, double iv[][2])
 {
     double pts[2 + 16];
-    int n = 1, k, i, j;
-    if (!(uhi > ulo))
-        return cone_inside_u(ab, planes, ulo, m, win, Tc);
+    int n = 1, k, i, j, c = 0;
+    if (!(uhi > ulo)) {
+        if (cone_inside_u(ab, planes, ulo, m, win, Tc)) {
+            iv[0][0] = ulo;
+            iv[0][1] = ulo;
+            return 1;
+        }
+        return 0;
+    }
     pts[0] = ulo;
     for (k = 0; k < planes; k++) {
         double a = ab[k][0], b = ab[k][1];
@@ -1653,7 +1659,7 @@ static int cone_any_u(double ab[2][2], int planes, double m, double win[2][2],
         n = quad_roots(a, -Tc * win[k][1], -b, ulo, uhi, pts, n);
         n = quad_roots(a, -Tc * win[k][0], -b, ulo, uhi, pts, n);
     }
-    for (i = 2; i < n; i++) { /* insertion sort of the roots */
+    for (i = 2; i < n; i++) {
         double x = pts[i];
         j = i - 1;
         while (j >= 1 && pts[j] > x) {
@@ -1663,10 +1669,21 @@ static int cone_any_u(double ab[2][2], int planes, double m, double win[2][2],
         pts[j + 1] = x;
     }
     pts[n++] = uhi;
-    for (i = 0; i < n - 1; i++)
-        if (pts[i + 1] > pts[i] && cone_inside_u(ab, planes, 0.5 * (pts[i] + pts[i + 1]), m, win, Tc))
-            return 1;
-    return 0;
+    for (i = 0; i < n - 1; i++) {
+        double ua = pts[i], ub = pts[i + 1];
+        if (!(ub > ua))
+            continue;
+        if (cone_inside_u(ab, planes, 0.5 * (ua + ub), m, win, Tc)) {
+            if (c > 0 && iv[c - 1][1] == ua) {
+                iv[c - 1][1] = ub;
+            } else {
+                iv[c][0] = ua;
+                iv[c][1] = ub;
+                c++;
+            }
+        }
+    }
+    return c;
 }
 
 static void cone_windows(double C1, double S1, double m, const double *prm, int planes,
@@ -1683,9 +1700,9 @@ static void cone_windows(double C1, double S1, double m, const double *prm, int 
 static int cone_any_plan(double ab[2][2], int planes, double m, double T1, double ulo,
                          double uhi, const double *prm)
 {
-    double win[2][2], Tc = prm[TC];
+    double win[2][2], iv[2 + 16][2], Tc = prm[TC];
     cone_windows(cosh(T1 / Tc), sinh(T1 / Tc), m, prm, planes, win);
-    return cone_any_u(ab, planes, m, win, Tc, ulo, uhi);
+    return cone_intervals(ab, planes, m, win, Tc, ulo, uhi, iv) > 0;
 }
 
 static int cone_holds(const double *v1, int planes, double T1, double m, const double *prm)
@@ -1881,57 +1898,6 @@ static double cone_T0_of(double u, double ulo, double uhi, double lo0, double T_
     T = Tc * log(u);
     T = T > lo0 ? T : lo0;
     return T < T_max ? T : T_max;
-}
-
-/* the intervals of u in [ulo, uhi] ending inside in every plane (cone_intervals) */
-static int cone_intervals(double ab[2][2], int planes, double m, double win[2][2],
-                          double Tc, double ulo, double uhi, double iv[][2])
-{
-    double pts[2 + 16];
-    int n = 1, k, i, j, c = 0;
-    if (!(uhi > ulo)) {
-        if (cone_inside_u(ab, planes, ulo, m, win, Tc)) {
-            iv[0][0] = ulo;
-            iv[0][1] = ulo;
-            return 1;
-        }
-        return 0;
-    }
-    pts[0] = ulo;
-    for (k = 0; k < planes; k++) {
-        double a = ab[k][0], b = ab[k][1];
-        if (win[k][0] > win[k][1])
-            return 0;
-        n = quad_roots(a, -m, b, ulo, uhi, pts, n);
-        n = quad_roots(a, m, b, ulo, uhi, pts, n);
-        n = quad_roots(a, -Tc * win[k][1], -b, ulo, uhi, pts, n);
-        n = quad_roots(a, -Tc * win[k][0], -b, ulo, uhi, pts, n);
-    }
-    for (i = 2; i < n; i++) {
-        double x = pts[i];
-        j = i - 1;
-        while (j >= 1 && pts[j] > x) {
-            pts[j + 1] = pts[j];
-            j--;
-        }
-        pts[j + 1] = x;
-    }
-    pts[n++] = uhi;
-    for (i = 0; i < n - 1; i++) {
-        double ua = pts[i], ub = pts[i + 1];
-        if (!(ub > ua))
-            continue;
-        if (cone_inside_u(ab, planes, 0.5 * (ua + ub), m, win, Tc)) {
-            if (c > 0 && iv[c - 1][1] == ua) {
-                iv[c - 1][1] = ub;
-            } else {
-                iv[c][0] = ua;
-                iv[c][1] = ub;
-                c++;
-            }
-        }
-    }
-    return c;
 }
 
 /* the sequential stage 1 inside the cone of radius m */
