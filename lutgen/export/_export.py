@@ -181,7 +181,9 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
     Parameters
     ----------
     path : path
-        A complete table (``lutgen generate``), 2-D or 3-D, with any axes.
+        A complete table (``lutgen generate``), 2-D or 3-D, over the state
+        axes and any of ``t_elapsed``, ``v_d`` and ``v_y``, without a
+        friction cone of its own (a query gives ``mu``: ``st_query_mu``).
     out : path
         The folder to write to (created if missing). Each file is written
         to a temporary name and renamed, so a crash leaves the old file or
@@ -194,7 +196,9 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
     Raises
     ------
     TableError
-        Missing, incomplete, unknown-schema or damaged table: nothing written.
+        Missing, incomplete, unknown-schema or damaged table, one with
+        another axis, a cone or a touchdown table per command node:
+        nothing written.
     StoreError
         ``out`` exists and is not a folder, or cannot be written.
     """
