@@ -204,7 +204,8 @@ def test_http_takes_mu_on_a_mu_table(mu_table):
 def test_the_c_export_refuses_a_table_with_a_cone(mu_table, tmp_path):
     from lutgen import export_table
 
-    with pytest.raises(TableError, match="friction cone .*mu = 0.6, a mu axis.*Policy"):
+    with pytest.raises(TableError,
+                       match="friction cone .*mu = 0.6, a mu axis.*st_query_mu.*Policy"):
         export_table(mu_table, tmp_path / "c")
     assert not (tmp_path / "c").exists() or not any((tmp_path / "c").iterdir())
 

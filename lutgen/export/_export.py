@@ -117,11 +117,13 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
     names, params, dims = t.axis_names, t.params, t.walker.state_dims
     has_t, has_v, has_vy = "t_elapsed" in names, "v_d" in names, "v_y" in names
     if math.isfinite(params.mu):
-        # its live solves would drop the cone, and its answers skip the check
+        # the C library reads no mu axis and keeps no cone of a table's own:
+        # its cone is a query's (st_query_mu)
         raise TableError(f"{path}: the table keeps a friction cone (mu = {params.mu:g}"
-                         f"{', a mu axis' if 'mu' in names else ''}); the C library's live "
-                         "solver and its answers know no cone. Export a table without mu, or "
-                         "use lutserve's Policy (Python or HTTP) for this one")
+                         f"{', a mu axis' if 'mu' in names else ''}); the C library takes the "
+                         "friction per query (st_query_mu) on a table without one. Export a "
+                         "table without mu, or use lutserve's Policy (Python or HTTP) for "
+                         "this one")
     known = (*t.walker.state_axes, "t_elapsed", "v_d", "v_y")
     unknown = [n for n in names if n not in known]
     if unknown:
