@@ -163,7 +163,8 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         # what a compiler without GCC's vector extension gets (3-D cells)
         c_plain, _ = CBench(Path(tmp) / "export", Path(tmp), "-DST_PORTABLE").run(hot_rows, 20)
         axes = pol.table.axes
-        fixed = [pol.params.T_min if a == "t_elapsed" else pol.params.v_d
+        # the query's own commands (and mu, on a table with a cone), t_elapsed none
+        fixed = [pol.params.T_min if a == "t_elapsed" else getattr(pol.params, a)
                  for a in pol.table.axis_names[dims:]]
         rgi = RegularGridInterpolator(tuple(axes), pol.table.values)
         q = np.hstack([table_states, np.broadcast_to(fixed, (len(table_states), len(fixed)))])

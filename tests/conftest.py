@@ -178,6 +178,47 @@ def phase_table_3d(tmp_path_factory):
     return _build(tmp_path_factory, table_3d_toml(True), "t3d_phase.zarr")
 
 
+# Tables with a friction cone (issue 41): a mu axis, or one mu of their own.
+MU_AXIS = "\n[grid.mu]\nmin = 0.2\nmax = 0.8\nnum = 4\n"
+
+
+@pytest.fixture(scope="session")
+def mu_table(tmp_path_factory):
+    """A 2-D table of the paper's robot over (x, xdot, mu), 21 x 41 x 4; a
+    query without mu is answered at mu = 0.6."""
+    text = "[params]\nmu = 0.6\n" + paper_toml(21, 41).replace(
+        "[store]\nchunks = [16, 16]", MU_AXIS + "[store]\nchunks = [16, 16, 4]")
+    return _build(tmp_path_factory, text, "mu.zarr")
+
+
+@pytest.fixture(scope="session")
+def mu_table_3d(tmp_path_factory):
+    """A 3-D table over (x, xdot, y, ydot, mu), 9 x 13 x 7 x 9 x 4, mu 0.6 own."""
+    text = TABLE_3D_TOML.format(phase="", phase_chunk=", 4", touchdown="")
+    text = text.replace("w_d = 0.2\n", "w_d = 0.2\nmu = 0.6\n").replace("[store]",
+                                                                      MU_AXIS + "[store]")
+    return _build(tmp_path_factory, text, "mu3d.zarr")
+
+
+@pytest.fixture(scope="session")
+def mu_speed_table(tmp_path_factory):
+    """:func:`speed_table`'s axes and a mu axis (x, xdot, t_elapsed, v_d,
+    mu), 21 x 41 x 4 x 3 x 4, mu 0.6 own."""
+    text = PHASE_SPEED_TOML.format(speed="\n[grid.v_d]\nmin = 0.6\nmax = 1.4\nnum = 3\n"
+                                   + MU_AXIS, speed_chunk=", 3, 4")
+    return _build(tmp_path_factory, text.replace("v_d = 1.0\n", "v_d = 1.0\nmu = 0.6\n"),
+                  "mu_speed.zarr")
+
+
+@pytest.fixture(scope="session")
+def one_mu_table_3d(tmp_path_factory):
+    """A 3-D table on its state axes alone, 9 x 13 x 7 x 9, with one friction
+    of its own (mu = 0.5) and no mu axis."""
+    text = TABLE_3D_TOML.format(phase="", phase_chunk="", touchdown="")
+    return _build(tmp_path_factory, text.replace("w_d = 0.2\n", "w_d = 0.2\nmu = 0.5\n"),
+                  "mu1_3d.zarr")
+
+
 # A foothold weight Q far from W2 and a short reach: the live stage 2 meets
 # clip breakpoints in a tenth (2-D) to a third (3-D) of the live solves.
 OWN_Q_PARAMS = """

@@ -20,7 +20,7 @@ from _clib import CC, CLib, Plan, compile_c
 import lutgen
 from lutgen import TableError, export_table
 from lutgen.export._export import FORMAT_VERSION, HEADER_SIZE, MAGIC
-from lutgen.solvers._lip import N_PARAMS_2D
+from lutgen.solvers._lip import CONE, N_PARAMS_2D
 from lutserve import Policy
 
 # slow: deselected by `bash scripts/check --fast`
@@ -197,6 +197,74 @@ def test_c_answers_with_a_friction_cone_equal_policy(name, exports, clib):
     ex = lutgen.plan_cone_excess_batch(states, c["T_s0"], c["T_s1"], feet, policy.params,
                                        mu=np.where(np.isnan(mu), 1e300, mu))
     assert (ex > 1e-6).sum() > 0, name
+
+
+# tables with a cone of their own (issue 41): over a mu axis, the G1's
+# g1-mu.toml's kind, or with one mu
+CONE_TABLES = ["mu_table", "mu_table_3d", "mu_speed_table", "one_mu_table_3d"]
+
+
+def _table_mus(policy: Policy, n: int, seed: int) -> np.ndarray:
+    """Per row: a mu on the table's axis (or its one mu), its own, one off
+    the axis (or another), or NaN (the table's own, unsaid)."""
+    rng = np.random.default_rng(seed)
+    own = policy.params.mu
+    if "mu" in policy.domain:
+        a, b = policy.domain["mu"]
+        on = rng.uniform(a, b, n)
+        off = np.where(rng.random(n) < 0.5, 0.5 * a, b + 0.2)
+    else:
+        on = np.full(n, own)
+        off = np.full(n, own + 0.2)
+    pick = rng.integers(0, 4, n)
+    return np.select([pick == 0, pick == 1, pick == 2], [on, np.full(n, own), off], np.nan)
+
+
+@pytest.mark.parametrize("name", CONE_TABLES)
+def test_c_answers_of_a_table_with_a_cone_equal_policy(name, exports, clib):
+    """A table with a friction cone of its own: mu interpolated on its axis,
+    solved live off it (out_of_domain) and in the cells on the cone's edge
+    (friction_cone), every table answer kept within CONE_ABS of the query's
+    cone; a query without a mu answered at the table's own: as Policy."""
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    t = clib.open(folder / "table.bin")
+    assert t, clib.error()
+    n = N_STATES // 5
+    try:
+        states, stance, groups = _queries(policy, n, seed=70 + CONE_TABLES.index(name))
+        mu = _table_mus(policy, n, 8)
+        ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
+        c = clib.query_many(t, states, te, vd, stance, mu=mu)
+    finally:
+        clib.lib.st_close(t)
+    _compare(c, ref, name + " (a table with a cone)")
+    seen = set(np.unique(ref["reason"]).tolist())
+    assert {0, 1, 6}.issubset(seen), seen  # table, off the axis, the cone
+    # the cone flags most cells of these small tables: 2-6% (hundreds of
+    # answers) from the table
+    assert (ref["source"] == 0).sum() > 200
+    # the live plans keep the query's cone (or the table's) wherever a plan
+    # can: half of them (the others, fast states off the domain, have none)
+    live = ref["source"] == 1
+    feet = np.column_stack([c["p_x"], c["p_y"]]) if policy.is_3d else c["p_x"]
+    ex = lutgen.plan_cone_excess_batch(states[live], c["T_s0"][live], c["T_s1"][live],
+                                       feet[live], policy.params,
+                                       mu=np.where(np.isnan(mu), policy.params.mu, mu)[live])
+    assert np.mean(ex == 0.0) > 0.4, name
+
+
+@pytest.mark.parametrize("name", ["mu_speed_table", "mu_table_3d"])
+def test_c_answers_of_a_table_with_a_cone_under_sanitizers(name, exports, st_check, tmp_path):
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    states, stance, groups = _queries(policy, 4_000, seed=11)
+    mu = _table_mus(policy, states.shape[0], 12)
+    ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
+    out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance, mu)
+    c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
+    c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
+    _compare(c, ref, name + " (a table with a cone, sanitizers)")
 
 
 @pytest.mark.parametrize("name", ["speed_table", "phase_table_3d"])
@@ -427,7 +495,9 @@ def _header(data: bytes) -> dict:
             "size": struct.unpack_from("<Q", data, 16)[0], "dims": dims, "has_t": has_t,
             "has_v": has_v, "has_face": has_face, "fields": nf, "params": npar,
             "sizes": struct.unpack_from("<6Q", data, 48),
-            "tol": struct.unpack_from("<d", data, 96)[0]}
+            "tol": struct.unpack_from("<d", data, 96)[0],
+            "vy_size": struct.unpack_from("<I", data, 172)[0],
+            "mu_size": struct.unpack_from("<Q", data, 192)[0]}
 
 
 def test_format_is_as_documented(exports):
@@ -443,19 +513,38 @@ def test_format_is_as_documented(exports):
     assert (h["dims"], h["has_t"], h["has_v"], h["has_face"], h["fields"],
             h["params"]) == (2, 1, 1, 1, 3, N_PARAMS_2D)
     assert h["sizes"] == (*(a.size for a in policy.table.axes), 0, 0)
+    assert (h["vy_size"], h["mu_size"]) == (0, 0)
     assert h["tol"] == 1e-9
     off = HEADER_SIZE
     prm = np.frombuffer(data, "<f8", N_PARAMS_2D, off)
     assert np.array_equal(prm, policy.params.as_array())
     off += N_PARAMS_2D * 8
-    assert struct.unpack_from("<d", data, off)[0] == policy.params.z_c
-    off += 8
+    assert struct.unpack_from("<2d", data, off) == (policy.params.z_c, math.inf)  # no cone
+    off += 16
     for ax in policy.table.axes:
         assert np.array_equal(np.frombuffer(data, "<f8", ax.size, off), ax)
         off += ax.size * 8
     n_pts = int(np.prod(h["sizes"][:4]))
     vals = np.frombuffer(data, "<f8", n_pts * 3, off).reshape(policy.table.values.shape)
     assert np.array_equal(vals, policy.table.values)
+
+
+def test_format_of_a_table_with_a_mu_axis(exports):
+    """The mu axis' size in its own slot, the table's own mu after z_c, the
+    axis' coordinates last."""
+    table, folder = exports("mu_table_3d")
+    data = (folder / "table.bin").read_bytes()
+    h = _header(data)
+    policy = Policy.open(table, warm=False)
+    axes = policy.table.axes
+    assert h["sizes"] == (*(a.size for a in axes[:4]), 0, 0)
+    assert (h["vy_size"], h["mu_size"]) == (0, axes[-1].size)
+    off = HEADER_SIZE + 8 * h["params"]
+    assert struct.unpack_from("<2d", data, off) == (policy.params.z_c, 0.6)
+    assert np.frombuffer(data, "<f8", h["params"], HEADER_SIZE)[CONE] == (
+        policy.params.cone_radius)
+    off += 16 + 8 * sum(a.size for a in axes[:4])
+    assert np.array_equal(np.frombuffer(data, "<f8", axes[-1].size, off), axes[-1])
 
 
 def _fix_crc(b: bytearray) -> bytes:
@@ -490,8 +579,9 @@ def _damaged(data: bytes, rng: np.random.Generator) -> list[tuple[str, bytes]]:
         *[(48 + 8 * d, "<Q", [0, 1, 3, 2**24 + 1, 2**40, 2**63]) for d in range(6)],
         (96, "<d", [-1.0, math.nan, math.inf, 1.0]),  # elapsed tolerance
         (104, "<B", [ord("G"), 0xFF]),                  # table hash
-        (168, "<I", [0, 1, 2, 0xFFFFFFFF]), (172, "<I", [1]),  # touchdown, reserved
+        (168, "<I", [0, 1, 2, 0xFFFFFFFF]), (172, "<I", [1]),  # touchdown, v_y's size
         *[(176 + 8 * d, "<Q", [0, 1, 3, 2**24 + 1, 2**63]) for d in range(2)],
+        (192, "<Q", [0, 1, 3, 2**24 + 1, 2**63]),      # mu's size
         (HEADER_SIZE, "<d", [0.0, -1.0, math.nan]),     # T_c
         (HEADER_SIZE + 4 * 8, "<d", [-1.0]),            # T_max < T_min
     ]:
@@ -503,9 +593,16 @@ def _damaged(data: bytes, rng: np.random.Generator) -> list[tuple[str, bytes]]:
     # contents: an axis out of order, a non-uniform axis, a NaN value
     h = _header(data)
     zc = HEADER_SIZE + 8 * h["params"]
-    ax0 = zc + 8
+    mu = zc + 8
+    ax0 = mu + 8
+    own = struct.unpack_from("<d", data, mu)[0]
     for label, pos, v in [("z_c 0", zc, 0.0), ("z_c negative", zc, -0.5),
                           ("z_c NaN", zc, math.nan), ("z_c inf", zc, math.inf),
+                          ("mu 0", mu, 0.0), ("mu negative", mu, -0.5), ("mu NaN", mu, math.nan),
+                          # unlike the cone radius in the parameters (mu z_c)
+                          ("mu changed", mu, 0.5 if own == math.inf else own * (1 + 1e-15)),
+                          ("cone radius changed", HEADER_SIZE + 8 * CONE,
+                           0.5 if own == math.inf else math.inf),
                           ("axis not increasing", ax0 + 8, -10.0),
                           ("axis not uniform", ax0 + 16, struct.unpack_from("<d", data,
                                                                             ax0 + 16)[0] + 1e-4),
@@ -515,6 +612,23 @@ def _damaged(data: bytes, rng: np.random.Generator) -> list[tuple[str, bytes]]:
         b = bytearray(data)
         struct.pack_into("<d", b, pos, v)
         out.append((label, _fix_crc(b)))
+    if h["mu_size"]:
+        # with a mu axis: the table's own mu off it (its cone radius with it)
+        # or inf (no cone of its own), the axis from 0 (uniform still,
+        # holding the table's own mu)
+        a0 = ax0 + 8 * (sum(h["sizes"]) + h["vy_size"])
+        a = np.frombuffer(data, "<f8", h["mu_size"], a0)
+        z = struct.unpack_from("<d", data, zc)[0]
+        assert a[0] <= own - a[0] <= a[-1] - a[0]
+        for label, m in [("mu below the axis", 0.5 * a[0]), ("mu above the axis", 2.0 * a[-1]),
+                         ("mu inf with an axis", math.inf)]:
+            b = bytearray(data)
+            struct.pack_into("<d", b, mu, m)
+            struct.pack_into("<d", b, HEADER_SIZE + 8 * CONE, m * z)
+            out.append((label, _fix_crc(b)))
+        b = bytearray(data)
+        b[a0:a0 + 8 * a.size] = (a - a[0]).astype("<f8").tobytes()
+        out.append(("mu axis from 0", _fix_crc(b)))
     return out
 
 
@@ -537,7 +651,7 @@ def _touchdown_damage(data: bytes, h: dict, ax0: int) -> list[tuple[str, int, fl
             ("NaN touchdown value", tv + 8, math.nan)]
 
 
-@pytest.mark.parametrize("name", ["phase_table", "table_3d"])
+@pytest.mark.parametrize("name", ["phase_table", "table_3d", "mu_speed_table"])
 def test_damaged_files_are_refused_never_crash(name, exports, st_check, tmp_path):
     _, folder = exports(name)
     data = (folder / "table.bin").read_bytes()

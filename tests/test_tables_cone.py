@@ -1,6 +1,6 @@
 """Tables with a friction cone (issue 41): a ``mu`` axis, the cone's edge in
-the flag rule, and the policy, the evaluation, HTTP and the C export over
-such a table."""
+the flag rule, and the policy, the evaluation and HTTP over such a table
+(the C export's: tests/test_export.py)."""
 
 import math
 
@@ -12,29 +12,9 @@ from conftest import TABLE_3D_TOML, _build, paper_toml
 from scipy.interpolate import RegularGridInterpolator
 
 import lutgen
-from lutgen import CONE_ABS, Flag, TableError, plan_cone_excess_batch
+from lutgen import CONE_ABS, Flag, plan_cone_excess_batch
 from lutgen.table._flags import CONE_TOL, flag_rule
 from lutserve import Policy, create_app
-
-MU_AXIS = "\n[grid.mu]\nmin = 0.2\nmax = 0.8\nnum = 4\n"
-
-
-@pytest.fixture(scope="module")
-def mu_table(tmp_path_factory):
-    """A 2-D table of the paper's robot over (x, xdot, mu), 21 x 41 x 4; a
-    query without mu is answered at mu = 0.6."""
-    text = "[params]\nmu = 0.6\n" + paper_toml(21, 41).replace(
-        "[store]\nchunks = [16, 16]", MU_AXIS + "[store]\nchunks = [16, 16, 4]")
-    return _build(tmp_path_factory, text, "mu.zarr")
-
-
-@pytest.fixture(scope="module")
-def mu_table_3d(tmp_path_factory):
-    """A 3-D table over (x, xdot, y, ydot, mu), 9 x 13 x 7 x 9 x 4, mu 0.6 own."""
-    text = TABLE_3D_TOML.format(phase="", phase_chunk=", 4", touchdown="")
-    text = text.replace("w_d = 0.2\n", "w_d = 0.2\nmu = 0.6\n").replace("[store]",
-                                                                      MU_AXIS + "[store]")
-    return _build(tmp_path_factory, text, "mu3d.zarr")
 
 
 def _nodes(t):
@@ -199,15 +179,6 @@ def test_http_takes_mu_on_a_mu_table(mu_table):
         for bad in (0, -0.3, "ice"):
             r = httpx.post(f"{base}/v1/query", json={"x": 0.05, "xdot": 0.4, "mu": bad})
             assert r.status_code == 422 and "mu" in r.text
-
-
-def test_the_c_export_refuses_a_table_with_a_cone(mu_table, tmp_path):
-    from lutgen import export_table
-
-    with pytest.raises(TableError,
-                       match="friction cone .*mu = 0.6, a mu axis.*st_query_mu.*Policy"):
-        export_table(mu_table, tmp_path / "c")
-    assert not (tmp_path / "c").exists() or not any((tmp_path / "c").iterdir())
 
 
 def test_g1_mu_config_is_the_g1_table_with_a_mu_axis():

@@ -276,8 +276,8 @@ def test_touchdown_sections_are_as_documented(table, table_3d, tmp_path):
     td = table.touchdown
     assert (has, reserved, nx, ny) == (1, 0, td.axes[0].size, td.axes[1].size)
     pts, cells = table.values.shape[:-1], table.flag.shape
-    # the parameters, then z_c, then the axes
-    off = (HEADER_SIZE + 8 * N_PARAMS_3D + 8 + 8 * sum(a.size for a in table.axes)
+    # the parameters, then z_c and mu, then the axes
+    off = (HEADER_SIZE + 8 * N_PARAMS_3D + 16 + 8 * sum(a.size for a in table.axes)
            + 8 * 4 * int(np.prod(pts)) + -(-int(np.prod(cells)) // 8) * 8)
     n = int(np.prod(cells))
     assert np.array_equal(np.frombuffer(data, "<f8", n, off), table.elapsed_from.ravel())

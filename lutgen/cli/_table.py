@@ -167,15 +167,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "of lutserve's\nPolicy(live='sequential') in C99 (libm only, no allocation after "
         "st_open),\nand the table's arrays, flags, axes and parameters in a checksummed "
         "file that\nst_open validates. Any complete table, 2-D or 3-D, over the state axes and\n"
-        "any of t_elapsed, v_d and v_y.\n\n"
+        "any of t_elapsed, v_d, v_y and mu, with a friction cone of its own or without.\n\n"
         "  st_table *t = st_open(\"DIR/table.bin\");\n"
         "  st_plan plan; double s[2] = {0.04, -0.12};\n"
         "  st_query(t, s, /*t_elapsed*/ 0.1, /*v_d*/ NAN, /*stance*/ 0, &plan);\n"
         "  /* on a floor of friction 0.3: the plan inside its friction cone */\n"
         "  st_query_mu(t, s, 0.1, NAN, /*v_y*/ NAN, /*mu*/ 0.3, 0, &plan);\n\n"
-        "A table that keeps a friction cone of its own (params.mu, a mu axis) is\n"
-        "refused: Policy serves it. docs/export.md has the API, the file format and a\n"
-        "complete example.")
+        "On a table with a cone of its own (params.mu, a mu axis) a NaN mu is the\n"
+        "table's own. docs/export.md has the API, the file format and a complete\n"
+        "example.")
     ex.add_argument("table", metavar="TABLE.zarr", help="a complete table")
     ex.add_argument("--out", required=True, metavar="DIR",
                     help="folder for the three files (created if missing; existing files "

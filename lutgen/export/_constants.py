@@ -13,7 +13,7 @@ place too.
 from __future__ import annotations
 
 from ..solvers import _cone, _kernels, _lip, _search
-from ..table._flags import REASON_CODES, SOURCE_CODES, Flag
+from ..table._flags import CONE_ABS, REASON_CODES, SOURCE_CODES, Flag
 
 __all__ = ["BEGIN", "END", "c_block", "h_block", "with_block"]
 
@@ -38,7 +38,8 @@ def c_block(header_size: int) -> str:
     """The block of ``steptiming.c``: the parameter layout
     (``LipParams(3D).as_array``), the size of ``table.bin``'s header, the
     sequential solve's grid, refinements and tolerance, the reason codes,
-    the flag bits and the friction cone's search bracket and rounding."""
+    the flag bits and the friction cone's search bracket, rounding and
+    tolerance."""
     layout = list(_lip.PARAM_LAYOUT)
     assert [getattr(_lip, n) for n in layout] == list(range(_lip.N_PARAMS_3D))
     reasons = ["OK" if r == "" else r.upper() for r in REASON_CODES]
@@ -58,9 +59,12 @@ def c_block(header_size: int) -> str:
         "enum { " + ", ".join(reasons) + " };",
         f"#define BIT_CRITICAL_LINE {int(Flag.CRITICAL_LINE)}u",
         f"#define BIT_FOOTHOLD_BOUND {int(Flag.FOOTHOLD_BOUND)}u",
-        "/* the friction cone: its edges' bracket (relative), an excess read as 0 [m] */",
+        f"#define BIT_CONE_EDGE {int(Flag.CONE_EDGE)}u",
+        "/* the friction cone: its edges' bracket (relative), an excess read as 0 [m],",
+        " * the excess a table with a cone answers within [m] */",
         f"#define CONE_FUZZ {_cone._FUZZ!r}",
         f"#define CONE_ROUNDING {_cone._ROUNDING!r}",
+        f"#define CONE_ABS {CONE_ABS!r}",
         END,
     ])
 

@@ -5,12 +5,12 @@ rules and the sequential solvers in C, shipped with this package) and
 ``table.bin``, the table in the little-endian format below, which
 ``st_open`` validates.
 
-``table.bin``, version 4 (every number little-endian; every section starts
+``table.bin``, version 7 (every number little-endian; every section starts
 at a multiple of 8 bytes)::
 
     offset  size  field
     0       8     magic 89 53 54 4C 0D 0A 1A 0A ("\\x89STL\\r\\n\\x1a\\n")
-    8       4     u32 format version (5)
+    8       4     u32 format version (7)
     12      4     u32 CRC-32 (zlib's) of bytes 16 to the end
     16      8     u64 file size in bytes
     24      4     u32 state dims: 2 (x, xdot) or 4 (x, xdot, y, ydot)
@@ -25,8 +25,10 @@ at a multiple of 8 bytes)::
     168     4     u32 has a touchdown table (0 or 1; 3-D tables on x, xdot, y, ydot)
     172     4     u32 size of the v_y axis (3-D tables), after v_d's; 0 without one
     176     16    u64[2] touchdown axis sizes (xdot_1, ydot_1); 0 without one
-    192           f64[parameters]  LipParams(3D).as_array()
+    192     8     u64 size of the mu axis, the last; 0 without one
+    200           f64[parameters]  LipParams(3D).as_array()
                   f64 z_c [m], the CoM height (a query's mu: a cone of radius mu z_c)
+                  f64 mu, the table's own friction (inf: no cone of its own)
                   f64[sum of sizes] the coordinates of every axis, in order
                   f64[points * fields] values, C order, fields last
                   u8[cells] flags (lutgen.Flag bits), zero-padded to 8 bytes
@@ -40,12 +42,12 @@ at a multiple of 8 bytes)::
 Version 1 was the same without the bytes 168 to 191 and the touchdown
 sections; versions 2 and 3 had 24 parameters for 3-D tables (not y_L, w_d,
 v_y) and no v_y axis; version 4 had 14 and 28 (no cone radius, CONE);
-version 5 had no z_c.
+version 5 had no z_c; version 6 had no mu axis nor mu of its own (a
+192-byte header).
 """
 
 from __future__ import annotations
 
-import math
 import os
 import struct
 import tempfile
@@ -57,6 +59,7 @@ from pathlib import Path
 import numpy as np
 
 from .._errors import StoreError, TableError
+from ..table._axes import CONE_COMMAND
 from ..table._schema import ELAPSED_TOL
 from ..table._store import load_table
 from ._constants import c_block, h_block, with_block
@@ -65,8 +68,8 @@ __all__ = ["FORMAT_VERSION", "MAGIC", "ExportSummary", "c_sources", "export_tabl
 
 MAGIC = b"\x89STL\r\n\x1a\n"
 #: The ``table.bin`` version written (``ST_FORMAT_VERSION`` in steptiming.h).
-FORMAT_VERSION = 6
-HEADER_SIZE = 192
+FORMAT_VERSION = 7
+HEADER_SIZE = 200
 _SOURCES = ("steptiming.h", "steptiming.c")
 
 
@@ -116,20 +119,13 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
     t = load_table(path)
     names, params, dims = t.axis_names, t.params, t.walker.state_dims
     has_t, has_v, has_vy = "t_elapsed" in names, "v_d" in names, "v_y" in names
-    if math.isfinite(params.mu):
-        # the C library reads no mu axis and keeps no cone of a table's own:
-        # its cone is a query's (st_query_mu)
-        raise TableError(f"{path}: the table keeps a friction cone (mu = {params.mu:g}"
-                         f"{', a mu axis' if 'mu' in names else ''}); the C library takes the "
-                         "friction per query (st_query_mu) on a table without one. Export a "
-                         "table without mu, or use lutserve's Policy (Python or HTTP) for "
-                         "this one")
-    known = (*t.walker.state_axes, "t_elapsed", "v_d", "v_y")
+    has_mu = CONE_COMMAND in names
+    known = (*t.walker.state_axes, "t_elapsed", "v_d", "v_y", CONE_COMMAND)
     unknown = [n for n in names if n not in known]
     if unknown:
         # the C library's lookup() maps a query onto these axes alone
         raise TableError(f"{path}: the C library answers tables over the state axes, "
-                         f"t_elapsed, v_d and v_y; this one has {', '.join(unknown)} as well "
+                         f"t_elapsed, v_d, v_y and mu; this one has {', '.join(unknown)} as well "
                          "(teach steptiming.c's lookup() and st_query() the axis to export it)")
     if t.touchdown is not None and (has_v or has_vy):
         # one touchdown table per command node: the C library's at_bound() reads one
@@ -138,15 +134,16 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
                          "(build it without [touchdown] to export it, or teach "
                          "steptiming.c's at_bound() the command axes)")
     if names != (*t.walker.state_axes, *(("t_elapsed",) if has_t else ()),
-                 *(("v_d",) if has_v else ()), *(("v_y",) if has_vy else ())):
+                 *(("v_d",) if has_v else ()), *(("v_y",) if has_vy else ()),
+                 *((CONE_COMMAND,) if has_mu else ())):
         raise TableError(f"{path}: axes {names} are not in the order a table has")
     values = t.values.astype("<f8", copy=False)
     axes = [a.astype("<f8", copy=False) for a in t.axes]
     has_face = t.has_face
     prm = params.as_array().astype("<f8")
-    # z_c after them: a query's mu is a cone of radius mu z_c (not in the
-    # layout, whose kernels take the radius)
-    body = [prm.tobytes(), np.array([params.z_c], "<f8").tobytes(),
+    # z_c and mu after them: a query's mu is a cone of radius mu z_c, and
+    # mu is the table's own (not in the layout, whose kernels take the radius)
+    body = [prm.tobytes(), np.array([params.z_c, params.mu], "<f8").tobytes(),
             *(a.tobytes() for a in axes), values.tobytes(),
             _pad(t.flag.tobytes())]
     if t.face_flag is not None and has_face:
@@ -161,16 +158,20 @@ def table_bytes(path: str | Path) -> tuple[bytes, int, tuple[str, ...]]:
                  np.ascontiguousarray(td.values[..., :3], dtype="<f8").tobytes(),
                  _pad(td.flag.astype(np.uint8).tobytes())]
     payload = b"".join(body)
-    # v_y's size has a slot of its own (the header's six are the others')
-    sizes = [a.size for a in axes[:len(axes) - int(has_vy)]]
+    # v_y's size and mu's have slots of their own (the header's six are the
+    # others')
+    mu_size = axes[-1].size if has_mu else 0
+    rest_axes = axes[:len(axes) - int(has_mu)]
+    vy_size = rest_axes[-1].size if has_vy else 0
+    sizes = [a.size for a in rest_axes[:len(rest_axes) - int(has_vy)]]
     sizes += [0] * (6 - len(sizes))
-    vy_size = axes[-1].size if has_vy else 0
     table_hash = str(t.attrs.get("table_hash", "")).encode("ascii")[:64]
     rest = (struct.pack("<Q5I I 6Q d", HEADER_SIZE + len(payload), dims, int(has_t),
                         int(has_v), int(has_face), len(t.fields), prm.size, *sizes,
                         ELAPSED_TOL if has_t else 0.0)
             + table_hash.ljust(64, b"\0")
-            + struct.pack("<II2Q", int(td_sizes[0] > 0), vy_size, *td_sizes) + payload)
+            + struct.pack("<II3Q", int(td_sizes[0] > 0), vy_size, *td_sizes, mu_size)
+            + payload)
     crc = zlib.crc32(rest)
     data = MAGIC + struct.pack("<II", FORMAT_VERSION, crc) + rest
     assert len(data) == HEADER_SIZE + len(payload)
@@ -184,8 +185,9 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
     ----------
     path : path
         A complete table (``lutgen generate``), 2-D or 3-D, over the state
-        axes and any of ``t_elapsed``, ``v_d`` and ``v_y``, without a
-        friction cone of its own (a query gives ``mu``: ``st_query_mu``).
+        axes and any of ``t_elapsed``, ``v_d``, ``v_y`` and ``mu``, with a
+        friction cone of its own or without (a query's ``mu``:
+        ``st_query_mu``).
     out : path
         The folder to write to (created if missing). Each file is written
         to a temporary name and renamed, so a crash leaves the old file or
@@ -199,8 +201,8 @@ def export_table(path: str | Path, out: str | Path) -> ExportSummary:
     ------
     TableError
         Missing, incomplete, unknown-schema or damaged table, one with
-        another axis, a cone or a touchdown table per command node:
-        nothing written.
+        another axis or a touchdown table per command node: nothing
+        written.
     StoreError
         ``out`` exists and is not a folder, or cannot be written.
     """

@@ -50,7 +50,7 @@ enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, CONE,
        VYR, LYMIN, LYMAX, W1YX, W1YV, W2YX, W2YV, QYX, QYV, YL, VYL, WD, VY,
        N_PARAMS_3D };
 #define N_PARAMS_2D 15
-#define HEADER_SIZE 192
+#define HEADER_SIZE 200
 /* sequential solve: T_s1 grid points, candidate minima refined, tolerance [s] */
 #define N_SEQ_GRID 57
 #define N_REFINE 3
@@ -59,12 +59,15 @@ enum { TC, XD, VD, TMIN, TMAX, LMAX, W1X, W1V, W2X, W2V, QX, QV, TSD, PLO, CONE,
 enum { OK, OUT_OF_DOMAIN, CRITICAL_LINE, FOOTHOLD_BOUND, FLAGGED_CELL, ELAPSED_BOUND, FRICTION_CONE, PUSH };
 #define BIT_CRITICAL_LINE 1u
 #define BIT_FOOTHOLD_BOUND 2u
-/* the friction cone: its edges' bracket (relative), an excess read as 0 [m] */
+#define BIT_CONE_EDGE 8u
+/* the friction cone: its edges' bracket (relative), an excess read as 0 [m],
+ * the excess a table with a cone answers within [m] */
 #define CONE_FUZZ 9.094947017729282e-13
 #define CONE_ROUNDING 1e-12
+#define CONE_ABS 0.001
 /* END written by lutgen export */
-#define MAX_AXES 7 /* the state's 4, t_elapsed, v_d, v_y */
-#define HEADER_AXES 6 /* the header's axis sizes; v_y's has a slot of its own */
+#define MAX_AXES 8 /* the state's 4, t_elapsed, v_d, v_y, mu */
+#define HEADER_AXES 6 /* the header's axis sizes; v_y's and mu's have slots of their own */
 /* Largest deviation of a coordinate from its uniform position, in steps,
  * for which the cell guess (then one correction) is exact (lutserve._interp). */
 #define UNIFORM_TOL 1e-6
@@ -87,9 +90,12 @@ typedef struct {
 
 struct st_table {
     unsigned char *buf;
-    int state_dims, nfields, has_t, has_v, has_vy, has_face, naxes, has_td;
+    int state_dims, nfields, has_t, has_v, has_vy, has_mu, has_face, naxes, has_td;
     double prm[N_PARAMS_3D];
     double z_c; /* [m]: a query's mu is a cone of radius mu z_c */
+    /* the table's own friction (inf: no cone of its own), the mu of a query
+     * that gives none; the cone of a table's plans, on its mu axis or not */
+    double mu;
     st_grid grid, face;
     /* with a touchdown table: it (3 fields over the end-of-step velocities)
      * and the cells' elapsed_from (lutgen._touchdown) */
@@ -358,10 +364,11 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         fail("table.bin: a v_y axis on a 2-D table");
         return 0;
     }
-    t->naxes = t->state_dims + t->has_t + t->has_v + t->has_vy;
+    t->has_mu = rd64(b + 192) != 0; /* mu's axis size, 0: none */
+    t->naxes = t->state_dims + t->has_t + t->has_v + t->has_vy + t->has_mu;
     for (d = 0; d < HEADER_AXES; d++) {
         uint64_t nd = rd64(b + 48 + 8 * d);
-        if (d < t->naxes - t->has_vy ? (nd < 2 || nd > (1u << 24)) : nd != 0) {
+        if (d < t->naxes - t->has_vy - t->has_mu ? (nd < 2 || nd > (1u << 24)) : nd != 0) {
             fail("table.bin: bad size of axis %d", d);
             return 0;
         }
@@ -374,8 +381,17 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
             fail("table.bin: bad size of the v_y axis");
             return 0;
         }
-        n[t->naxes - 1] = (size_t)nd;
+        n[t->naxes - 1 - t->has_mu] = (size_t)nd;
         coords += nd;
+    }
+    if (t->has_mu) {
+        uint64_t nd = rd64(b + 192);
+        if (nd < 2 || nd > (1u << 24)) {
+            fail("table.bin: bad size of the mu axis");
+            return 0;
+        }
+        n[t->naxes - 1] = (size_t)nd;
+        coords += (size_t)nd;
     }
     t->grid.tol = rdf64(b + 96);
     if (!(t->grid.tol >= 0.0 && t->grid.tol < 1e-3)) {
@@ -410,7 +426,7 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         return 0;
     }
     need = HEADER_SIZE;
-    if (!add_mul(&need, nparams + 1 + coords, 8) || !add_mul(&need, vbytes, 1)
+    if (!add_mul(&need, nparams + 2 + coords, 8) || !add_mul(&need, vbytes, 1)
         || !add_mul(&need, fbytes, 1)) {
         fail("table.bin: sizes overflow");
         return 0;
@@ -448,16 +464,17 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         t->prm[k] = rdf64(b + off + 8 * (size_t)k);
     off += 8 * (size_t)nparams;
     t->z_c = rdf64(b + off);
-    off += 8;
+    t->mu = rdf64(b + off + 8);
+    off += 16;
     if (!(isfinite(t->z_c) && t->z_c > 0.0)) {
         fail("table.bin: bad CoM height z_c");
         return 0;
     }
-    /* CONE is the friction cone's radius: inf, as a table of this library
-       has none (lutgen export refuses one); a query's mu sets it */
-    if (!(t->prm[CONE] == HUGE_VAL)) {
-        fail("table.bin: the parameters have a friction cone, which this library does not "
-             "solve; export a table with mu = inf");
+    /* CONE is the friction cone's radius mu z_c (LipParams.cone_radius),
+     * inf without a cone; a table with a mu axis has a mu of its own */
+    if (!(t->mu > 0.0) || !(t->prm[CONE] == (isinf(t->mu) ? HUGE_VAL : t->mu * t->z_c))
+        || (t->has_mu && isinf(t->mu))) {
+        fail("table.bin: bad friction mu or cone radius");
         return 0;
     }
     if (!all_finite(t->prm, CONE) || !all_finite(t->prm + CONE + 1, nparams - CONE - 1)
@@ -467,8 +484,18 @@ static int parse(st_table *t, const unsigned char *b, size_t size)
         fail("table.bin: bad parameters");
         return 0;
     }
-    if (!place_axes(&t->grid, t->naxes, n, b, &off)
-        || !place_values(&t->grid, b, &off, vbytes, fbytes))
+    if (!place_axes(&t->grid, t->naxes, n, b, &off))
+        return 0;
+    if (t->has_mu) {
+        /* frictions > 0, the table's own on the axis: a query without a mu
+         * reads it */
+        const double *a = t->grid.ax[t->naxes - 1];
+        if (!(a[0] > 0.0 && a[0] <= t->mu && t->mu <= a[n[t->naxes - 1] - 1])) {
+            fail("table.bin: the mu axis must be > 0 and hold the table's own mu");
+            return 0;
+        }
+    }
+    if (!place_values(&t->grid, b, &off, vbytes, fbytes))
         return 0;
     if (t->has_face) {
         int e = 0;
@@ -579,6 +606,8 @@ static int cell_code(unsigned f)
         return CRITICAL_LINE;
     if (f & BIT_FOOTHOLD_BOUND)
         return FOOTHOLD_BOUND;
+    if (f == BIT_CONE_EDGE) /* the cone's edge alone; with the regret bit, flagged_cell */
+        return FRICTION_CONE;
     return f != 0 ? FLAGGED_CELL : OK;
 }
 
@@ -2080,7 +2109,7 @@ static void solve_sequential_cone(const double *st, int dims, double lo0, const 
 /* The table's answer for the (mirrored) state q[0..dims): the reason code
  * and the fields in r (Policy._lookup); q is not changed. */
 static int lookup(const st_table *t, const double *state, double t_elapsed, double lo0,
-                  double vq, double vyq, double *r)
+                  double vq, double vyq, double muq, double *r)
 {
     double q[MAX_AXES];
     int d, dims = t->state_dims;
@@ -2097,7 +2126,9 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
         if (t->has_v)
             q[d++] = vq;
         if (t->has_vy)
-            q[d] = vyq;
+            q[d++] = vyq;
+        if (t->has_mu)
+            q[d] = muq;
         return interp(&t->face, t->nfields, q, lo0, r);
     }
     d = dims;
@@ -2106,7 +2137,9 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
     if (t->has_v)
         q[d++] = vq;
     if (t->has_vy)
-        q[d] = vyq;
+        q[d++] = vyq;
+    if (t->has_mu)
+        q[d] = muq;
     return interp(&t->grid, t->nfields, q, lo0, r);
 }
 
@@ -2172,7 +2205,7 @@ int st_query_mu(const st_table *t, const double *state, double t_elapsed, double
      * interp4 at the (mirrored) state. Before the checks and without plan's
      * frame: both cost a tenth of the answer. */
     if (t && state && out && t->naxes == 4 && t->state_dims == 4 && t_elapsed < 0.0
-        && isnan(v_d) && isnan(v_y) && isnan(mu)
+        && isnan(v_d) && isnan(v_y) && isnan(mu) && isinf(t->mu)
         && (stance == 0 || (stance == 1 && t->prm[VY] == 0.0))
         && isfinite(state[0])
         && isfinite(state[1]) && isfinite(state[2]) && isfinite(state[3])) {
@@ -2215,7 +2248,7 @@ int st_query_mu(const st_table *t, const double *state, double t_elapsed, double
         return 1;
     }
     if (!isnan(mu) && !(isfinite(mu) && mu > 0.0)) {
-        fail("st_query: mu must be > 0 and finite (NaN for no friction cone)");
+        fail("st_query: mu must be > 0 and finite (NaN for the table's own, or none)");
         return 1;
     }
     if (stance != 0 && stance != 1) {
@@ -2246,9 +2279,11 @@ static void lateral_targets(double *prm, double v_y)
 static int plan(const st_table *t, const double *state, double t_elapsed, double v_d,
                 double v_y, double mu, int stance, st_plan *out)
 {
-    double q[MAX_AXES], r[4], sign = stance == 1 ? -1.0 : 1.0, lo0, vq, vyq = 0.0;
-    int dims = t->state_dims, d, code, own_v, own_vy = 1;
+    double q[MAX_AXES], r[4], sign = stance == 1 ? -1.0 : 1.0, lo0, vq, vyq = 0.0, muq;
+    int dims = t->state_dims, d, code, own_v, own_vy = 1, own_mu = isnan(mu);
     lo0 = t_elapsed < 0.0 ? -1.0 : fmax(t->prm[TMIN] - t_elapsed, 0.0);
+    /* the cone of the query: its mu, or the table's own (inf: none) */
+    muq = own_mu ? t->mu : mu;
     own_v = isnan(v_d);
     vq = own_v ? t->prm[VD] : v_d;
     if (dims == 4) {
@@ -2264,28 +2299,33 @@ static int plan(const st_table *t, const double *state, double t_elapsed, double
     }
     code = -1;
     if ((!own_v && !t->has_v && vq != t->prm[VD])
-        || (!own_vy && !t->has_vy && vyq != t->prm[VY])) {
-        code = OUT_OF_DOMAIN; /* another command than the table's single one */
+        || (!own_vy && !t->has_vy && vyq != t->prm[VY])
+        || (!own_mu && !t->has_mu && isfinite(t->mu) && mu != t->mu)) {
+        /* another command than the table's single one (a mu on a table
+         * without a cone is kept where the plans stay inside, below) */
+        code = OUT_OF_DOMAIN;
     } else if (lo0 > 0.0 && (t->has_t || dims == 4)) {
         /* Policy's default time_shift: the plan tau = lo0 later, without a
          * bound, T_s0 longer by tau (docs/policy.md) */
         double qs[MAX_AXES], C = cosh(lo0 / t->prm[TC]), S = sinh(lo0 / t->prm[TC]);
         for (d = 0; d < dims; d += 2)
             propagate(q[d], q[d + 1], C, S, t->prm[TC], &qs[d], &qs[d + 1]);
-        code = lookup(t, qs, -1.0, -1.0, vq, vyq, r);
+        code = lookup(t, qs, -1.0, -1.0, vq, vyq, muq, r);
         if (code == OK && lo0 + r[0] <= t->prm[TMAX])
             r[0] = lo0 + r[0];
         else
             code = -1;
     }
     if (code < 0)
-        code = lookup(t, q, t_elapsed, lo0, vq, vyq, r);
+        code = lookup(t, q, t_elapsed, lo0, vq, vyq, muq, r);
     if (code == ELAPSED_BOUND && t->has_td)
         code = at_bound(t, q, lo0, r);
-    /* with a mu, the table's plan only while it stays inside the cone, where
-     * it is the cone's optimum too (Policy's friction_cone) */
-    if (code == OK && !isnan(mu)
-        && cone_reach(q, dims / 2, r[0], r[1], r + 2, t->prm[TC]) - mu * t->z_c > CONE_ROUNDING)
+    /* with a cone, the table's plan only while it stays inside (Policy's
+     * friction_cone): a table without one, where its plan is the cone's
+     * optimum too; one with a cone, interpolated, within CONE_ABS */
+    if (code == OK && isfinite(muq)
+        && cone_reach(q, dims / 2, r[0], r[1], r + 2, t->prm[TC]) - muq * t->z_c
+               > (isinf(t->mu) ? CONE_ROUNDING : CONE_ABS))
         code = FRICTION_CONE;
     if (code == OK) {
         out->T_s0 = r[0];
@@ -2304,10 +2344,11 @@ static int plan(const st_table *t, const double *state, double t_elapsed, double
         }
         if (!own_vy) /* the targets of the (mirrored) lateral speed */
             lateral_targets(prm, vyq);
-        if (isnan(mu)) {
+        if (isinf(muq)) {
             solve_sequential(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, t->seq_grid, s);
         } else {
-            prm[CONE] = mu * t->z_c;
+            if (!own_mu) /* the cone of the query's mu (own: the table's, in prm) */
+                prm[CONE] = mu * t->z_c;
             solve_sequential_cone(q, dims, t_elapsed < 0.0 ? 0.0 : lo0, prm, t->seq_grid, s);
         }
         out->T_s0 = s[0];

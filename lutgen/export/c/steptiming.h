@@ -8,8 +8,9 @@
  * The rules are those of lutserve's Policy(live="sequential"): interpolate
  * the table where it is safe, else solve live with the sequential solver,
  * for the first reason that applies (out_of_domain, critical_line,
- * foothold_bound, flagged_cell, elapsed_bound; with a query's mu,
- * friction_cone where the table's plan leaves the cone); a 3-D table with a
+ * foothold_bound, flagged_cell, elapsed_bound; with a friction cone, the
+ * query's mu or the table's own, friction_cone in a cell on the cone's edge
+ * and where the table's plan leaves the cone); a 3-D table with a
  * touchdown table answers a query at its elapsed-time bound from it where
  * its cell certifies that (docs/policy.md).
  *
@@ -26,7 +27,7 @@ extern "C" {
 
 /* BEGIN written by lutgen export from lutgen's definitions: do not edit */
 /* The table.bin format version this library reads. */
-#define ST_FORMAT_VERSION 6
+#define ST_FORMAT_VERSION 7
 
 /* Where a plan came from. */
 enum { ST_SOURCE_TABLE = 0, ST_SOURCE_LIVE = 1 };
@@ -88,7 +89,10 @@ int st_query_cmd(const st_table *t, const double *state, double t_elapsed, doubl
  *              mu z_c of the stance foot over this step and the next (the
  *              friction cone, docs/solvers.md); the table's plan where it
  *              stays inside, else solved live inside the cone (reason
- *              ST_REASON_FRICTION_CONE). NaN: no cone.
+ *              ST_REASON_FRICTION_CONE). A table with a mu axis reads it
+ *              there (off the axis: ST_REASON_OUT_OF_DOMAIN); one with a
+ *              single mu of its own answers another live (the same).
+ *              NaN: the table's own cone, or none on a table without one.
  * st_query_cmd(..., v_y, stance, out) is st_query_mu(..., v_y, NAN, stance, out). */
 int st_query_mu(const st_table *t, const double *state, double t_elapsed, double v_d,
                 double v_y, double mu, int stance, st_plan *out);
