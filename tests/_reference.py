@@ -345,6 +345,36 @@ def brute_stage1_cone(x, xd, P: LipParams, r, lo0=0.0, n=20001):
     return float(f[i]), float(T0[i])
 
 
+def stage2_cost_cone(v1, T1, P: LipParams, r):
+    """|x_2 - x_d|^2_W2 of the sequential stage 2 (broadcast over T1) with
+    the Q-weighted least-squares foothold clipped to the footholds that keep
+    the plan inside the cone of radius ``r``; inf where none does."""
+    Tc, (xdes, vdes), q = P.T_c, P.x_d, P.Q_eff
+    C1, S1 = np.cosh(T1 / Tc), np.sinh(T1 / Tc)
+    e0, e1 = Tc * S1 * v1 - xdes, C1 * v1 - vdes
+    p = (q[0] * C1 * e0 + q[1] * S1 / Tc * e1) / (q[0] * C1**2 + q[1] * S1**2 / Tc**2)
+    lo, hi = _p_interval(v1, C1, S1, Tc, r, *P.foothold_bounds)
+    p = np.minimum(np.maximum(p, lo), hi)
+    J = P.W2[0] * (e0 - C1 * p) ** 2 + P.W2[1] * (e1 - S1 * p / Tc) ** 2
+    return np.where(lo <= hi, J, np.inf)
+
+
+def brute_stage2_cone(v1, P: LipParams, r, n=20001) -> float:
+    """The sequential stage 2 inside the cone: the least stage-2 cost over a
+    dense T1 grid on [T_min, T_max] among the T1 some foothold keeps inside,
+    polished by bounded Brent between the best point's neighbours."""
+    T1 = np.linspace(P.T_min, P.T_max, n)
+    f = stage2_cost_cone(v1, T1, P, r)
+    i = int(np.argmin(f))
+    best = float(f[i])
+    a, b = T1[max(i - 1, 0)], T1[min(i + 1, n - 1)]
+    if best < np.inf and b > a:
+        res = minimize_scalar(lambda t: float(stage2_cost_cone(v1, t, P, r)), bounds=(a, b),
+                              method="bounded")
+        best = min(best, float(res.fun))
+    return best
+
+
 def _plane_cone(p0, v0, T0, T1, Tc, w1, w2, t1, t2, lo, hi, r):
     """One plane's two step errors (broadcast over T0, T1) with the exact
     W2-weighted foothold inside the cone of radius r; inf where none is."""

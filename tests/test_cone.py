@@ -13,10 +13,12 @@ from _reference import (
     brute_holistic_cone,
     brute_least_radius,
     brute_stage1_cone,
+    brute_stage2_cone,
     cone_reach,
     cone_reach_3d,
     holistic_cost,
     stage1_cost,
+    stage2_cost_cone,
 )
 
 import lutgen
@@ -169,6 +171,28 @@ def test_sequential_stage_1_is_the_brute_force_one_inside_the_cone(seed):
         f, _ = brute_stage1_cone(x, xd, P, r)
         mine = stage1_cost(x, xd, plan.T_s0, P)
         assert mine <= f * (1 + 1e-6) + 1e-12
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_sequential_stage_2_is_the_brute_force_one_inside_the_cone(seed):
+    """From the end velocity of the plan's T_s0, its T_s1 is the least
+    stage-2 cost over every next step that some foothold keeps inside the
+    cone (the least radius with a plan where none is inside)."""
+    bound = 0
+    for P, x, xd in _cases(200 + seed, 60):
+        plan = lutgen.solve_sequential(x, xd, P)
+        r = P.cone_radius + (plan.cone_excess if plan.cone_reason == CONE_REASONS[2] else 0.0)
+        Tc = P.T_c
+        v1 = x / Tc * math.sinh(plan.T_s0 / Tc) + xd * math.cosh(plan.T_s0 / Tc)
+        mine = float(stage2_cost_cone(v1, plan.T_s1, P, r * (1 + 1e-12)))
+        f = brute_stage2_cone(v1, P, r)
+        if f == math.inf:
+            continue  # no next step inside: the least-violating plan's T_min
+        assert mine <= f * (1 + 1e-6) + 1e-12, (P, x, xd, mine, f)
+        # the cone bound the next step: the brute force without it is better
+        free = brute_stage2_cone(v1, P, math.inf, n=2001)
+        bound += free < f * (1 - 1e-6) - 1e-12
+    assert bound >= 3, bound  # the cone bound stage 2 on some of them
 
 
 # --- batches ------------------------------------------------------------------

@@ -767,8 +767,15 @@ def cone_stage2_value(v1: np.ndarray, T1: float, m: float, prm: np.ndarray) -> f
     """The sequential stage-2 cost at ``T1`` (every plane's ``|x_2 -
     t_2|^2_W2``) with each ``Q``-weighted foothold inside the cone."""
     Tc = prm[TC]
-    C1 = math.cosh(T1 / Tc)
-    S1 = math.sinh(T1 / Tc)
+    return cone_stage2_value_at(v1, math.cosh(T1 / Tc), math.sinh(T1 / Tc), m, prm)
+
+
+@njit(cache=CACHE)
+def cone_stage2_value_at(v1: np.ndarray, C1: float, S1: float, m: float,
+                         prm: np.ndarray) -> float:
+    """:func:`cone_stage2_value` at the ``T1`` of ``C1 = cosh(T1 / T_c)``,
+    ``S1 = sinh(T1 / T_c)``."""
+    Tc = prm[TC]
     J = 0.0
     for k in range(v1.shape[0]):
         pl = _plane(prm, k)

@@ -296,29 +296,41 @@ def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
     planes = st.shape[0] // 2
     k = 4 if planes == 1 else 5
     Tc = prm[TC]
-    # Each stage's optimum without the cone, if the plan stays inside, is
-    # that stage's optimum inside (stage 1's T_s0 can be followed inside:
-    # by this plan's next step), as for the holistic plan.
-    free = prm.copy()
-    free[CONE] = np.inf
-    if planes == 1:
-        solve_sequential_kernel(st[0], st[1], lo0, free, g, out)
-    else:
-        solve_sequential_3d_kernel(st, lo0, free, g, out)
     feet = np.empty(planes)
+    # A state whose capture point is outside the cone in a plane mostly has
+    # no plan inside (half the states of the paper's robot at mu = 0.2): its
+    # least radius first. Past prm's, the plan without the cone cannot be
+    # inside either (a plan inside is one with T_min's widest windows too)
+    # and its solve is skipped; the same plan as after it, as the radius is
+    # the same (a margin above rounding keeps any doubt on the long path).
+    far = False
     for j in range(planes):
-        feet[j] = out[2 + j]
-    if _inside(st, out, feet, prm):
-        out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
-        return
-    P = _radius(st, lo0, prm)
+        far = far or abs(st[2 * j] + Tc * st[2 * j + 1]) > prm[CONE]
+    P = _radius(st, lo0, prm) if far else prm
+    if not far or P[CONE] <= prm[CONE] * (1.0 + 1e-9):
+        # Each stage's optimum without the cone, if the plan stays inside, is
+        # that stage's optimum inside (stage 1's T_s0 can be followed inside:
+        # by this plan's next step), as for the holistic plan.
+        free = prm.copy()
+        free[CONE] = np.inf
+        if planes == 1:
+            solve_sequential_kernel(st[0], st[1], lo0, free, g, out)
+        else:
+            solve_sequential_3d_kernel(st, lo0, free, g, out)
+        for j in range(planes):
+            feet[j] = out[2 + j]
+        if _inside(st, out, feet, prm):
+            out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
+            return
+        if not far:
+            P = _radius(st, lo0, prm)
     m = P[CONE]
     T0 = cone_stage1(st, lo0, m, prm)
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
     v = np.empty(planes)
     for j in range(planes):
         v[j] = propagate(st[2 * j], st[2 * j + 1], C0, S0, Tc)[1]
-    T1 = cone_stage2(v, m, prm)
+    T1 = cone_stage2(v, m, prm, g)
     C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
     for j in range(planes):
         feet[j] = cone_foothold(v[j], C1, S1, m, prm, j, True)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._cone import cone_stage2_value, cone_T_hi, cone_window_top
+from ._cone import cone_stage2_value, cone_stage2_value_at, cone_T_hi, cone_window_top
 from ._inner import inner_any, inner_T0_any
 from ._lip import (
     CACHE,
@@ -688,11 +688,13 @@ def search_T1_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, n_grid: int,
 
 
 @njit(cache=CACHE)
-def cone_stage2(v1: np.ndarray, m: float, prm: np.ndarray) -> float:
+def cone_stage2(v1: np.ndarray, m: float, prm: np.ndarray, g: np.ndarray) -> float:
     """The sequential stage 2 inside the cone of radius ``m`` from the end
     velocities ``v1`` (``(xdot_1,)`` or ``(xdot_1, ydot_1)``): ``T_s1`` over
     ``[T_min, T_hi]`` (the ``T_s1`` whose windows hold ``v1``), by a grid and
-    bounded Brent around its best local minima."""
+    bounded Brent around its best local minima. ``g``: the stage-2 grid
+    without a cone (:func:`stage2_grid`), whose points and ``cosh``,
+    ``sinh`` these are where ``T_hi = T_max``."""
     T_min = prm[TMIN]
     hi = cone_window_top(v1, m, prm)
     if not hi > T_min:
@@ -700,9 +702,16 @@ def cone_stage2(v1: np.ndarray, m: float, prm: np.ndarray) -> float:
     n = N_SEQ_GRID
     grid = np.empty(n)
     vals = np.empty(n)
+    # the whole span (every window holds v1 at T_max, as where the cone
+    # binds in stage 1 alone): the grid's points are g's, to the bit, but
+    # the last (T_max itself)
+    full = hi == prm[TMAX] and g.shape[1] == n
     for i in range(n):
         grid[i] = hi if i == n - 1 else T_min + (hi - T_min) * i / (n - 1)
-        vals[i] = cone_stage2_value(v1, grid[i], m, prm)
+        if full and i < n - 1:
+            vals[i] = cone_stage2_value_at(v1, g[1, i], g[2, i], m, prm)
+        else:
+            vals[i] = cone_stage2_value(v1, grid[i], m, prm)
     ib = 0
     for i in range(1, n):
         if vals[i] < vals[ib]:
