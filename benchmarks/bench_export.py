@@ -63,13 +63,22 @@ ROOT = Path(__file__).resolve().parents[1]
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off"]
 
 
+def _out(states: np.ndarray, prm: np.ndarray) -> np.ndarray:
+    """The output block of :func:`_numba` for ``states`` and ``prm``: 4 or 5
+    columns, and the cone's excess and reason where its radius is finite
+    (the kernels write what they are given room for: numba checks no
+    bounds)."""
+    cols = 4 if states.shape[1] == 2 else 5
+    return np.empty((states.shape[0], cols + 2 * bool(np.isfinite(prm[CONE]))))
+
+
 def _numba(states: np.ndarray, lo0: float, prm: np.ndarray, out: np.ndarray) -> None:
     """The numba sequential solves of the rows of ``states`` in one compiled
     loop: the batch kernel Policy runs for live rows (its stage-2 grid
     computed once per batch, as the C library does at st_open); inside the
-    cone of ``prm``'s radius where it is finite (``out`` then has 6 or 7
-    columns)."""
+    cone of ``prm``'s radius where it is finite. ``out``: :func:`_out`'s."""
     n = states.shape[0]
+    assert out.shape == _out(states, prm).shape, "the kernel would write past out"
     prms = np.ascontiguousarray(prm[None, :])
     if np.isfinite(prm[CONE]):
         solve_sequential_cone_batch_kernel(states, np.full(n, lo0), prms, out)
@@ -143,7 +152,11 @@ class CBench:
 def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
     pol = Policy.open(path)
     dims = pol.state_dims
-    print(f"\n== {path}: {dims // 2 + 1}-D, axes {', '.join(pol.table.axis_names)}")
+    own_mu = pol.params.mu
+    cone = (f"; a cone of its own, mu = {own_mu:g} for a query without one: each table "
+            "answer checked against it, each live solve inside it"
+            if np.isfinite(own_mu) else "")
+    print(f"\n== {path}: {dims // 2 + 1}-D, axes {', '.join(pol.table.axis_names)}{cone}")
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         export_table(path, Path(tmp) / "export")
@@ -202,7 +215,7 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         c_live, plans = cb.run(_rows(live_states), repeats=3)
         assert np.all(plans[:, 4] == 1)
         prm = pol.params.as_array()
-        out = np.empty((len(live_states), 4 if dims == 2 else 5))
+        out = _out(live_states, prm)
         _numba(live_states[:2], 0.0, prm, out[:2])  # compile / load
         best_nb = np.inf
         for _ in range(3):
@@ -228,7 +241,7 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
         c_cone, plans = cb.run(_rows(cone_states, mu=mu), repeats=3)
         assert np.all(plans[:, 4] == 1)
         prm_c = pol.params.replace(mu=mu).as_array()
-        out = np.empty((len(cone_states), 6 if dims == 2 else 7))
+        out = _out(cone_states, prm_c)
         _numba(cone_states[:2], 0.0, prm_c, out[:2])
         best_nb = np.inf
         for _ in range(3):
