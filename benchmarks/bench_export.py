@@ -25,6 +25,8 @@ C loop on
   each tick's state, t_elapsed and stance, in order), replayed; and those
   of its states the table answers without t_elapsed, in order (the table
   path with the cells a control loop keeps in cache);
+- the rules: ``--n / 5`` mixed queries (tests/test_export.py's, with a
+  friction each) answered in C and by ``Policy``, row by row;
 - the worst case: ``--worst`` states uniform over the domain and 10% around
   it, with t_elapsed ~ U(0, T_min) (the table and live paths mixed), each
   query timed alone; and each query's own cost, the best of it and four
@@ -273,6 +275,8 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
                   f"in order {c_wtab['mean_ns']:8.1f} ns/query (the table path with the cells "
                   "a control loop keeps in cache; goal <= 50 ns)")
 
+        _against_policy(pol, cb, max(n // 5, 1))
+
         # the worst case over a mixed stream
         mixed = _uniform(pol, worst, rng, 0.1)
         te = rng.uniform(0.0, pol.params.T_min, worst)
@@ -287,6 +291,36 @@ def bench(path: str, n: int, worst: int, rng: np.random.Generator) -> None:
               "process; the 1 kHz loop's budget is 1000 us)")
         print(f"  each query's own cost (the best of 5 runs of it in a row): p99.9 "
               f"{c_mix['own_p999_ns'] / 1e3:.2f} us, largest {c_mix['own_max_ns'] / 1e3:.1f} us")
+
+
+def _against_policy(pol: Policy, cb: CBench, n: int) -> None:
+    """The C answers of ``n`` mixed queries against ``Policy``'s, row by row:
+    tests/test_export.py's queries (in and 10% around the domain; with and
+    without t_elapsed and v_d; stances mixed), each with a friction: on a
+    table with a cone, on its mu axis, its own, off it or none; else 0.2,
+    0.5, 1 or none."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_export import _policy_answers, _queries, _table_mus
+
+    states, stance, groups = _queries(pol, n, 5)
+    if np.isfinite(pol.params.mu):
+        mu = _table_mus(pol, n, 6)
+    else:
+        mu = np.random.default_rng(6).choice([0.2, 0.5, 1.0, np.nan], n)
+    ref, te, vd = _policy_answers(pol, states, stance, groups, mu)
+    rows = np.column_stack([states, te, vd, stance.astype(np.float64), mu])
+    _, plans = cb.run(rows, repeats=1, runs=1)
+    same = bool(np.array_equal(plans[:, 4], ref["source"])
+                and np.array_equal(plans[:, 5], ref["reason"]))
+    table = ref["source"] == 0
+    fields = ("T_s0", "T_s1", "p_x", "p_y")
+    bits = all(np.array_equal(plans[table, i], ref[f][table]) for i, f in enumerate(fields))
+    live = max((float(np.max(np.abs(plans[~table, i] - ref[f][~table]))) for i, f in
+                enumerate(fields)), default=0.0)
+    print(f"against Policy, {n} mixed queries (mu, t_elapsed, v_d; {100 * np.mean(table):.0f}% "
+          f"from the table): sources and reasons {'equal' if same else 'DIFFER'}; table "
+          f"answers {'the same bits' if bits else 'DIFFER'}; live, largest difference "
+          f"{live:.1e}")
 
 
 def main() -> None:
