@@ -171,24 +171,35 @@ def test_c_answers_equal_policy(name, exports, clib):
 MUS = (0.12, 0.2, 0.3, 0.5, 1.0)
 
 
+def _answers_with_mu(exports, clib, name, n, seed, mu):
+    """Policy's and C's answers to ``n`` of :func:`_queries` on the table
+    ``name``, each with its friction: ``mu`` per row (NaN none), or a
+    function of the policy and ``n`` giving it. Returns ``(policy,
+    states, mu, Policy's, C's)``."""
+    table, folder = exports(name)
+    policy = Policy.open(table)
+    t = clib.open(folder / "table.bin")
+    assert t, clib.error()
+    try:
+        states, stance, groups = _queries(policy, n, seed=seed)
+        mu = mu(policy, n) if callable(mu) else mu
+        ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
+        c = clib.query_many(t, states, te, vd, stance, mu=mu)
+    finally:
+        clib.lib.st_close(t)
+    return policy, states, mu, ref, c
+
+
 @pytest.mark.parametrize("name", TABLES)
 def test_c_answers_with_a_friction_cone_equal_policy(name, exports, clib):
     """A query's ``mu`` (st_query_mu) against ``Policy``'s ``commands={"mu":
     ...}`` on the same states: the table's plan where it stays inside the
     cone, else the live sequential solve inside it (friction_cone), and the
     least-violating plan where none is inside; rows without a mu as before."""
-    table, folder = exports(name)
-    policy = Policy.open(table)
-    t = clib.open(folder / "table.bin")
-    assert t, clib.error()
     n = N_STATES // 10
-    try:
-        states, stance, groups = _queries(policy, n, seed=50 + TABLES.index(name))
-        mu = np.random.default_rng(7).choice([*MUS, math.nan], n)
-        ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
-        c = clib.query_many(t, states, te, vd, stance, mu=mu)
-    finally:
-        clib.lib.st_close(t)
+    policy, states, mu, ref, c = _answers_with_mu(
+        exports, clib, name, n, 50 + TABLES.index(name),
+        np.random.default_rng(7).choice([*MUS, math.nan], n))
     _compare(c, ref, name + " (mu)")
     # the table's plan left the cone on some (friction_cone) ...
     assert (ref["reason"] == 6).sum() > 0.05 * n, name
@@ -204,7 +215,7 @@ def test_c_answers_with_a_friction_cone_equal_policy(name, exports, clib):
 CONE_TABLES = ["mu_table", "mu_table_3d", "mu_speed_table", "one_mu_table_3d"]
 
 
-def _table_mus(policy: Policy, n: int, seed: int) -> np.ndarray:
+def _table_mus(policy: Policy, n: int, seed: int = 8) -> np.ndarray:
     """Per row: a mu on the table's axis (or its one mu), its own, one off
     the axis (or another), or NaN (the table's own, unsaid)."""
     rng = np.random.default_rng(seed)
@@ -226,18 +237,8 @@ def test_c_answers_of_a_table_with_a_cone_equal_policy(name, exports, clib):
     solved live off it (out_of_domain) and in the cells on the cone's edge
     (friction_cone), every table answer kept within CONE_ABS of the query's
     cone; a query without a mu answered at the table's own: as Policy."""
-    table, folder = exports(name)
-    policy = Policy.open(table)
-    t = clib.open(folder / "table.bin")
-    assert t, clib.error()
-    n = N_STATES // 5
-    try:
-        states, stance, groups = _queries(policy, n, seed=70 + CONE_TABLES.index(name))
-        mu = _table_mus(policy, n, 8)
-        ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
-        c = clib.query_many(t, states, te, vd, stance, mu=mu)
-    finally:
-        clib.lib.st_close(t)
+    policy, states, mu, ref, c = _answers_with_mu(exports, clib, name, N_STATES // 5,
+                                                  70 + CONE_TABLES.index(name), _table_mus)
     _compare(c, ref, name + " (a table with a cone)")
     seen = set(np.unique(ref["reason"]).tolist())
     assert {0, 1, 6}.issubset(seen), seen  # table, off the axis, the cone

@@ -190,6 +190,10 @@ def solve_sequential_batch_kernel(states: np.ndarray, lo0: np.ndarray, prms: np.
 
 # --- the friction cone: lutgen.solvers._cone -----------------------------------
 
+# the stage-2 grid argument of a holistic solve, which has none
+_NO_GRID = np.empty((6, 0))
+
+
 @njit(cache=CACHE, inline="always")
 def _radius(st: np.ndarray, lo0: float, prm: np.ndarray) -> np.ndarray:
     """``prm``, or a copy with the least radius that has a plan in place of
@@ -225,6 +229,34 @@ def _inside(st: np.ndarray, out: np.ndarray, feet: np.ndarray, prm: np.ndarray) 
 
 
 @njit(cache=CACHE)
+def _free_plan_inside(st: np.ndarray, lo0: float, prm: np.ndarray, holistic: bool,
+                      fast: bool, g: np.ndarray, out: np.ndarray, feet: np.ndarray) -> bool:
+    """The plan without the cone (holistic with ``fast``, or sequential with
+    the stage-2 grid ``g``) into ``out`` and its footholds into ``feet``;
+    whether it stays inside the cone of ``prm`` (its excess and reason then
+    written too). Where it does it is the optimum inside, of the plan or of
+    each sequential stage (stage 1's ``T_s0`` can be followed inside: by
+    this plan's next step)."""
+    free = prm.copy()
+    free[CONE] = np.inf
+    if holistic and st.shape[0] == 2:
+        solve_holistic_kernel(st[0], st[1], lo0, free, fast, out)
+    elif holistic:
+        solve_holistic_3d_kernel(st, lo0, free, fast, out)
+    elif st.shape[0] == 2:
+        solve_sequential_kernel(st[0], st[1], lo0, free, g, out)
+    else:
+        solve_sequential_3d_kernel(st, lo0, free, g, out)
+    k = 4 if st.shape[0] == 2 else 5
+    for j in range(feet.shape[0]):
+        feet[j] = out[2 + j]
+    if _inside(st, out, feet, prm):
+        out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
+        return True
+    return False
+
+
+@njit(cache=CACHE)
 def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
                    out: np.ndarray) -> None:
     """The global holistic plan inside the cone of radius ``prm[CONE]`` of a
@@ -232,28 +264,17 @@ def _cone_holistic(st: np.ndarray, lo0: float, prm: np.ndarray, fast: bool,
     when none is inside): ``out[0:k]`` as the solve without a cone writes
     it (``k`` 4 or 5), then the cone excess and its reason."""
     planes = st.shape[0] // 2
-    k = 4 if planes == 1 else 5
     Tc = prm[TC]
     feet = np.empty(planes)
     # The least radius first: where no plan is inside (that radius is past
     # prm's), the optimum without the cone is not either, and its solve would
     # be thrown away.
     P = _radius(st, lo0, prm)
-    if P[CONE] == prm[CONE]:
-        # The optimum without the cone, if it stays inside, is the optimum
-        # inside (most states of a floor whose cone does not bind): its bits,
-        # its speed.
-        free = prm.copy()
-        free[CONE] = np.inf
-        if planes == 1:
-            solve_holistic_kernel(st[0], st[1], lo0, free, fast, out)
-        else:
-            solve_holistic_3d_kernel(st, lo0, free, fast, out)
-        for j in range(planes):
-            feet[j] = out[2 + j]
-        if _inside(st, out, feet, prm):
-            out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
-            return
+    # The optimum without the cone, if it stays inside, is the optimum inside
+    # (most states of a floor whose cone does not bind): its bits, its speed.
+    if P[CONE] == prm[CONE] and _free_plan_inside(st, lo0, prm, True, fast, _NO_GRID, out,
+                                                  feet):
+        return
     T1, T0 = _search(st, lo0, P, fast)
     C0, S0 = math.cosh(T0 / Tc), math.sinh(T0 / Tc)
     C1, S1 = math.cosh(T1 / Tc), math.sinh(T1 / Tc)
@@ -294,7 +315,6 @@ def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
     stage-2 grid of the solve without a cone. Writes as
     :func:`_cone_holistic`."""
     planes = st.shape[0] // 2
-    k = 4 if planes == 1 else 5
     Tc = prm[TC]
     feet = np.empty(planes)
     # A state whose capture point is outside the cone in a plane mostly has
@@ -308,19 +328,7 @@ def _cone_sequential(st: np.ndarray, lo0: float, prm: np.ndarray, g: np.ndarray,
         far = far or abs(st[2 * j] + Tc * st[2 * j + 1]) > prm[CONE]
     P = _radius(st, lo0, prm) if far else prm
     if not far or P[CONE] <= prm[CONE] * (1.0 + 1e-9):
-        # Each stage's optimum without the cone, if the plan stays inside, is
-        # that stage's optimum inside (stage 1's T_s0 can be followed inside:
-        # by this plan's next step), as for the holistic plan.
-        free = prm.copy()
-        free[CONE] = np.inf
-        if planes == 1:
-            solve_sequential_kernel(st[0], st[1], lo0, free, g, out)
-        else:
-            solve_sequential_3d_kernel(st, lo0, free, g, out)
-        for j in range(planes):
-            feet[j] = out[2 + j]
-        if _inside(st, out, feet, prm):
-            out[k], out[k + 1] = finish_cone(st, out[0], out[1], feet, 0, prm)
+        if _free_plan_inside(st, lo0, prm, False, False, g, out, feet):
             return
         if not far:
             P = _radius(st, lo0, prm)
