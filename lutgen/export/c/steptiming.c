@@ -2112,7 +2112,7 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
                   double vq, double vyq, double muq, double *r)
 {
     double q[MAX_AXES];
-    int d, dims = t->state_dims;
+    int d, dims = t->state_dims, face;
     /* the state as it is where the axes are the state's (a copy of it here
      * was a libc memcpy call, a fifth of a 3-D table answer) */
     if (t->naxes == 2)
@@ -2121,18 +2121,9 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
         return interp(&t->grid, t->nfields, state, lo0, r);
     for (d = 0; d < dims; d++)
         q[d] = state[d];
-    if (t->has_face && (t_elapsed < 0.0 || lo0 == 0.0)) {
-        d = dims; /* the face t_elapsed = T_min: the axes but t_elapsed */
-        if (t->has_v)
-            q[d++] = vq;
-        if (t->has_vy)
-            q[d++] = vyq;
-        if (t->has_mu)
-            q[d] = muq;
-        return interp(&t->face, t->nfields, q, lo0, r);
-    }
-    d = dims;
-    if (t->has_t)
+    /* on the face t_elapsed = T_min: the axes but t_elapsed */
+    face = t->has_face && (t_elapsed < 0.0 || lo0 == 0.0);
+    if (t->has_t && !face)
         q[d++] = t_elapsed < 0.0 ? t->prm[TMIN] : fmin(t_elapsed, t->prm[TMIN]);
     if (t->has_v)
         q[d++] = vq;
@@ -2140,7 +2131,7 @@ static int lookup(const st_table *t, const double *state, double t_elapsed, doub
         q[d++] = vyq;
     if (t->has_mu)
         q[d] = muq;
-    return interp(&t->grid, t->nfields, q, lo0, r);
+    return interp(face ? &t->face : &t->grid, t->nfields, q, lo0, r);
 }
 
 /* A 3-D query's plan at its elapsed-time bound lo0 (Policy, lutgen._touchdown):
