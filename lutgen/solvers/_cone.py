@@ -491,7 +491,9 @@ def _any_plan(ab: np.ndarray, m: float, T1: float, ulo: float, uhi: float,
 # path from the whole span, always, and skip only the tests whose answer is
 # known: those outside a bracket of :data:`_FUZZ` around a closed-form
 # estimate of the edge (its two ends tested). The same float, in some
-# fifteen tests instead of some fifty.
+# fifteen tests instead of some fifty, but where the test flips back
+# further out than the bracket (15 of 700,000 random states, by 1e-15 at
+# most, when the estimates came in).
 _RADIUS, _SPAN, _WINDOW = 0, 1, 2
 # the bracket's half width, relative: thousands of ulps, against the few
 # the rounding of a test and of an estimate span
