@@ -255,29 +255,20 @@ def test_c_answers_of_a_table_with_a_cone_equal_policy(name, exports, clib):
     assert np.mean(ex == 0.0) > 0.4, name
 
 
-@pytest.mark.parametrize("name", ["mu_speed_table", "mu_table_3d"])
-def test_c_answers_of_a_table_with_a_cone_under_sanitizers(name, exports, st_check, tmp_path):
-    table, folder = exports(name)
-    policy = Policy.open(table)
-    states, stance, groups = _queries(policy, 4_000, seed=11)
-    mu = _table_mus(policy, states.shape[0], 12)
-    ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
-    out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance, mu)
-    c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
-    c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
-    _compare(c, ref, name + " (a table with a cone, sanitizers)")
-
-
-@pytest.mark.parametrize("name", ["speed_table", "phase_table_3d"])
+@pytest.mark.parametrize("name", ["speed_table", "phase_table_3d", "mu_speed_table",
+                                  "mu_table_3d"])
 def test_c_answers_with_a_friction_cone_under_sanitizers(name, exports, st_check, tmp_path):
+    """A query's mu on tables without a cone (:data:`MUS` or none), and on
+    tables with one (:func:`_table_mus`), from the sanitizer build."""
     table, folder = exports(name)
     policy = Policy.open(table)
-    states, stance, groups = _queries(policy, 4_000, seed=9)
-    mu = np.random.default_rng(9).choice([*MUS, math.nan], states.shape[0])
+    cone = name in CONE_TABLES
+    states, stance, groups = _queries(policy, 4_000, seed=11 if cone else 9)
+    n = states.shape[0]
+    mu = (_table_mus(policy, n, 12) if cone
+          else np.random.default_rng(9).choice([*MUS, math.nan], n))
     ref, te, vd = _policy_answers(policy, states, stance, groups, mu)
-    out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance, mu)
-    c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
-    c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
+    c = _as_answers(_sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance, mu))
     _compare(c, ref, name + " (mu, sanitizers)")
 
 
@@ -334,6 +325,13 @@ def test_c_answers_on_grid_nodes_equal_policy(name, exports, clib):
     assert np.mean(ref["source"] == 0) > 0.1  # and many of them table answers
 
 
+def _as_answers(out: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`_sanitized_answers`' rows as :meth:`CLib.query_many`'s columns."""
+    c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
+    c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
+    return c
+
+
 def _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance,
                        mu=None) -> np.ndarray:
     """The C answers of ``states`` from the sanitizer build: rows of
@@ -356,9 +354,7 @@ def test_c_answers_under_sanitizers(name, exports, clib, st_check, tmp_path):
     policy = Policy.open(table)
     states, stance, groups = _queries(policy, 20_000, seed=7)
     ref, te, vd = _policy_answers(policy, states, stance, groups)
-    out = _sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance)
-    c = {f: out[:, i] for i, f in enumerate(("T_s0", "T_s1", "p_x", "p_y"))}
-    c["source"], c["reason"] = out[:, 4].astype(np.int64), out[:, 5].astype(np.int64)
+    c = _as_answers(_sanitized_answers(st_check, folder, tmp_path, states, te, vd, stance))
     _compare(c, ref, name + " (sanitizers)")
 
 
